@@ -1,0 +1,68 @@
+cmake_minimum_required(VERSION 3.25)
+project(delaylab VERSION 0.1.0 DESCRIPTION "Control of processes with noise and time delays" LANGUAGES CXX)
+
+if(PROJECT_SOURCE_DIR STREQUAL PROJECT_BINARY_DIR)
+  message(FATAL_ERROR "delaylab: in-source builds are not supported; use 'make' or 'cmake --preset release'.")
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(DELAYLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DELAYLAB_BUILD_TESTS "Build the test suite and benchmarks" ON)
+
+include(GNUInstallDirs)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+# The one plugin folder of a build; the CLI finds it relative to itself (see core/src/plugin_path.cpp).
+set(DELAYLAB_PLUGIN_SUBDIR ${CMAKE_INSTALL_LIBDIR}/delaylab/plugins)
+set(DELAYLAB_PLUGIN_OUTPUT_DIR ${PROJECT_BINARY_DIR}/lib/delaylab/plugins)
+
+if(DELAYLAB_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)
+find_package(TBB REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs freetype)
+
+# Warnings are errors in our own code, set per target.
+# -Wno-restrict: GCC 12 reports false positives inside libstdc++'s string
+# concatenation (GCC bug 105329).
+function(delaylab_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror -Wno-restrict)
+endfunction()
+
+set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
+add_subdirectory(core)
+include(cmake/delaylab_plugin.cmake)
+add_subdirectory(plugins)
+add_subdirectory(reports)
+
+if(DELAYLAB_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# Package for out-of-tree plugin authors: find_package(delaylab CONFIG REQUIRED).
+include(CMakePackageConfigHelpers)
+set(DELAYLAB_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/delaylab)
+install(EXPORT delaylabTargets NAMESPACE delaylab:: DESTINATION ${DELAYLAB_CMAKE_DIR})
+configure_package_config_file(cmake/delaylabConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/delaylabConfig.cmake INSTALL_DESTINATION ${DELAYLAB_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/delaylabConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/delaylabConfig.cmake ${PROJECT_BINARY_DIR}/delaylabConfigVersion.cmake
+  cmake/delaylab_plugin.cmake DESTINATION ${DELAYLAB_CMAKE_DIR})

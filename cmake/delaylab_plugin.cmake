@@ -1,0 +1,30 @@
+# delaylab_add_plugin(NAME SOURCES src... [LIBRARIES lib...] [NO_INSTALL])
+#
+# Builds one delaylab plugin as a shared library. The same function builds the
+# in-tree plugins and a user's out-of-tree ones. The library exports exactly one
+# symbol (the descriptor, from DELAYLAB_PLUGIN in <delaylab/plugin.hpp>); all else
+# is hidden. In-tree it lands in the build's plugin folder, which the CLI searches
+# without flags; out of tree it lands in the caller's build folder, to be found
+# through DELAYLAB_PLUGIN_PATH or --plugin-path.
+function(delaylab_add_plugin name)
+  cmake_parse_arguments(ARG "NO_INSTALL" "" "SOURCES;LIBRARIES" ${ARGN})
+  if(NOT ARG_SOURCES)
+    message(FATAL_ERROR "delaylab_add_plugin(${name}): SOURCES is required")
+  endif()
+  add_library(${name} MODULE ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE delaylab::plugin_api ${ARG_LIBRARIES})
+  set_target_properties(${name} PROPERTIES
+    PREFIX "" OUTPUT_NAME "delaylab_${name}"
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  target_compile_options(${name} PRIVATE -Wall -Wextra -Wpedantic)
+  if(TARGET delaylab_plugin_api AND DEFINED DELAYLAB_PLUGIN_OUTPUT_DIR)
+    # in-tree: our warnings are errors, and the library goes to the build's plugin folder
+    target_compile_options(${name} PRIVATE -Werror -Wno-restrict)
+    set_target_properties(${name} PROPERTIES
+      LIBRARY_OUTPUT_DIRECTORY ${DELAYLAB_PLUGIN_OUTPUT_DIR}
+      INSTALL_RPATH "$ORIGIN/../..")
+    if(NOT ARG_NO_INSTALL)
+      install(TARGETS ${name} LIBRARY DESTINATION ${DELAYLAB_PLUGIN_SUBDIR})
+    endif()
+  endif()
+endfunction()

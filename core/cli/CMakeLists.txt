@@ -1,0 +1,8 @@
+file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(delaylab ${cli_sources})
+target_link_libraries(delaylab PRIVATE delaylab::core CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(TARGET delaylab_reports)
+  target_link_libraries(delaylab PRIVATE delaylab_reports)
+endif()
+delaylab_warnings(delaylab)
+install(TARGETS delaylab RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

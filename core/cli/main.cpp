@@ -1,0 +1,87 @@
+// delaylab command line. Exit codes: 0 ok, 1 a run failed (diverged, non-finite,
+// plugin error), 2 bad input (experiment file, parameter, plugin), 3 an
+// expectation failed.
+#include "commands.hpp"
+
+#include <delaylab/errors.hpp>
+#include <delaylab/version.hpp>
+
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+int main(int argc, char** argv) {
+  using namespace delaylab::cli;
+  CLI::App app{"delaylab: simulate, compare and report on feedback control of processes with noise and time delays"};
+  app.set_version_flag("--version", std::string("delaylab ") + delaylab::version_string + " (plugin ABI " +
+                                        std::to_string(delaylab::plugin_abi_version) + ")");
+  app.require_subcommand(1);
+
+  CommonOptions common;
+  auto add_common = [&](CLI::App* sub) {
+    sub->add_option("--plugin-path", common.plugin_path, "extra plugin folder or library (repeatable)");
+  };
+
+  RunOptions run;
+  auto* run_cmd = app.add_subcommand("run", "run an experiment file; writes DIR/trace.csv and DIR/summary.json");
+  run_cmd->add_option("experiment", run.file, "experiment file (TOML)")->required();
+  run_cmd->add_option("--out", run.out, "output folder (default: out/<experiment name>)");
+  run_cmd->add_option("--set", run.overrides, "override a parameter: path=value, e.g. predictor.alpha=0.5");
+  run_cmd->add_option("--jobs,-j", run.jobs, "parallel runs (default: all cores)");
+  run_cmd->add_flag("--quiet,-q", run.quiet, "no progress output");
+  run_cmd->add_option("--max-runs", run.max_runs, "refuse grids with more runs than this (default 100000)");
+  add_common(run_cmd);
+
+  RunOptions validate;
+  auto* validate_cmd = app.add_subcommand("validate", "check an experiment file without running it");
+  validate_cmd->add_option("experiment", validate.file, "experiment file (TOML)")->required();
+  validate_cmd->add_option("--set", validate.overrides, "override a parameter: path=value");
+  add_common(validate_cmd);
+
+  bool plugins_json = false;
+  auto* plugins_cmd = app.add_subcommand("plugins", "list the plugins on the plugin path");
+  plugins_cmd->add_flag("--json", plugins_json, "machine-readable output");
+  add_common(plugins_cmd);
+
+  std::string describe_name;
+  auto* describe_cmd = app.add_subcommand("describe", "print a plugin's help: summary and parameters");
+  describe_cmd->add_option("name", describe_name, "plugin name")->required();
+  add_common(describe_cmd);
+
+  RunOptions analyze;
+  bool analyze_json = false;
+  auto* analyze_cmd = app.add_subcommand(
+      "analyze", "innovation-model analysis of the experiment's predictor (Eqs. 14-15): G_F, poles, gains");
+  analyze_cmd->add_option("experiment", analyze.file, "experiment file (TOML)")->required();
+  analyze_cmd->add_option("--set", analyze.overrides, "override a parameter: path=value");
+  analyze_cmd->add_flag("--json", analyze_json, "machine-readable output");
+  add_common(analyze_cmd);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return exit_bad_input;
+  }
+
+  try {
+    if (*run_cmd) return command_run(run, common);
+    if (*validate_cmd) return command_validate(validate, common);
+    if (*plugins_cmd) return command_plugins(plugins_json, common);
+    if (*describe_cmd) return command_describe(describe_name, common);
+    if (*analyze_cmd) return command_analyze(analyze, analyze_json, common);
+  } catch (const delaylab::Error& e) {
+    std::cerr << "delaylab: error: " << e.what() << '\n';
+    return exit_bad_input;
+  } catch (const std::exception& e) {
+    std::cerr << "delaylab: internal error: " << e.what() << '\n';
+    return exit_run_failed;
+  }
+  return exit_ok;
+}

@@ -1,0 +1,68 @@
+// The process model and the paper's augmented state space.
+//
+// ARX/ARMAX model with delay (Eqs. 1-5, DESIGN.md convention 2):
+//   A(q⁻¹) y(t) = q⁻⁽¹⁺ᵈ⁾ B'(q⁻¹) u(t) + c ξ(t)
+//   A(q⁻¹)  = 1 + a1 q⁻¹ + … + an q⁻ⁿ                         (Eq. 2)
+//   B'(q⁻¹) = b1 + b2 q⁻¹ + … + bn q⁻⁽ⁿ⁻¹⁾                    (Eq. 5)
+//   G_p = q⁻¹ B'/A (no delay), G_m = q⁻⁽¹⁺ᵈ⁾ B'/A.
+//
+// Augmented state space (Eqs. 6-7, convention 3), x = [x1 … xn, x_{n+1} … x_{n+d}]:
+//   x(t+1) = Φ x(t) + Λ u(t) + Γ w(t),   y(t) = Θ x(t) + v(t)
+//   Φ = [Φ1 0; Φx Φ2], Λ = [Λ1; 0], Γ = [Γ1; 0], Θ = [0 Θ2]
+//   Φ1: ones on the subdiagonal, last column [−an … −a1]ᵀ;  Λ1 = [bn … b1]ᵀ
+//   Φx: a single 1 in row 1, column n (x_{n+1}(t+1) = x_n(t));  Φ2: the shift
+// so x_n(t) is the noise-free y(t+d) and x_{n+d−i}(t) the noise-free y(t+i).
+//
+// Disturbance-augmented form (Eqs. 28-29), x = [x_p, x1 … x_{n+d}]:
+//   x_p(t+1) = x_p(t) + w(t);  the process states receive Γ1 x_p(t).
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+namespace delaylab {
+
+struct ArxModel {
+  std::vector<double> a;          // a1 … an (n ≥ 1)
+  std::vector<double> b;          // b1 … bn; shorter lists are padded with zeros
+  int delay = 0;                  // d ≥ 0, excluding the hold's one sample
+  double disturbance_gain = 1.0;  // c: ξ enters the output as c/A(q⁻¹) ξ(t)
+
+  int order() const noexcept { return static_cast<int>(a.size()); }
+  // b padded to n coefficients.
+  std::vector<double> b_padded() const;
+  // Steady-state gain of G_p: B'(1)/A(1). Infinite when A(1) = 0.
+  double static_gain() const;
+  // The same model with B' scaled by `factor` (Figs. 16-17: 0.8).
+  ArxModel with_gain_factor(double factor) const;
+  // Throws ParamError naming `a`, `b` or `delay` when the model is unusable.
+  void validate() const;
+};
+
+struct StateSpace {
+  Eigen::MatrixXd phi;       // Φ
+  Eigen::VectorXd lambda;    // Λ
+  Eigen::VectorXd gamma;     // Γ
+  Eigen::RowVectorXd theta;  // Θ
+  int n = 0;                 // process order
+  int d = 0;                 // delay states
+  int offset = 0;            // index of x1: 0, or 1 for the form of Eq. 28 (x_p first)
+
+  int size() const noexcept { return static_cast<int>(phi.rows()); }
+  // Index in x of x_k, k = 1 … n+d (the paper's 1-based numbering).
+  int index(int k) const noexcept { return offset + k - 1; }
+  // Index in x of the state that estimates y(t+i), i = 0 … d (convention 4).
+  int prediction_index(int i) const noexcept { return offset + n + d - i - 1; }
+};
+
+// x ← Φ x + Λ u + Γ w, in O(n + d) operations: the companion column, the
+// shift of the delay chain and (Eq. 28) the x_p column, never a dense product.
+void propagate(const StateSpace& ss, Eigen::Ref<Eigen::VectorXd> x, double u, double w);
+
+// Eqs. 6-7. `gamma1` (length n) defaults to ones.
+StateSpace augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1 = {});
+
+// Eqs. 28-29: x_p first, the process noise entering only through x_p.
+StateSpace disturbance_augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1 = {});
+
+}  // namespace delaylab

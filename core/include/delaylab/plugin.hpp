@@ -1,0 +1,199 @@
+// The plugin API: the four interfaces, what a factory receives, the
+// descriptor every plugin library exports, and the registration macro.
+//
+// A plugin is one shared library exporting one symbol,
+// `delaylab_plugin_descriptor`, made by DELAYLAB_PLUGIN(Class). Write:
+//
+//   class MyPredictor final : public delaylab::Predictor {
+//    public:
+//     static constexpr delaylab::PluginInfo info{"my_predictor", "1.0.0", "one-line summary"};
+//     static std::vector<delaylab::ParamDecl> parameters();
+//     explicit MyPredictor(const delaylab::BuildContext& ctx);
+//    protected:
+//     void do_update(double y, std::span<double> yhat, std::span<double> extra) override;
+//     void do_advance(double u) override;
+//   };
+//   DELAYLAB_PLUGIN(MyPredictor)
+//
+// The public methods of each interface are non-virtual and call the protected
+// do_* half (Drake's NVI), so the host's checks apply to every plugin. The
+// engine calls each method at most once per sample, in the order documented
+// in the engine (DESIGN.md, "The loop"). All times are integer samples.
+#pragma once
+
+#include <delaylab/errors.hpp>
+#include <delaylab/model.hpp>
+#include <delaylab/params.hpp>
+#include <delaylab/rng.hpp>
+#include <delaylab/signals.hpp>
+#include <delaylab/version.hpp>
+
+#include <boost/config.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+namespace delaylab {
+
+enum class PluginKind : std::uint32_t { plant = 1, disturbance = 2, predictor = 3, controller = 4 };
+
+std::string_view to_string(PluginKind kind) noexcept;
+
+// What a factory receives. References are valid for the call only; copy what
+// the instance needs.
+struct BuildContext {
+  const Params& params;
+  // The design model (DESIGN.md, "Models"): the plant's model unless the
+  // experiment declares a mismatch. Null for plants and disturbances.
+  const ArxModel* model = nullptr;
+  // The instance's own stream; copy it. Plants and disturbances use it.
+  const RandomStream& rng;
+  long samples = 0;  // horizon T of the run
+};
+
+// Common base: instances are destroyed through it, inside their library.
+class DELAYLAB_API PluginBase {
+ public:
+  virtual ~PluginBase();  // key function in the api library
+  PluginBase() = default;
+  PluginBase(const PluginBase&) = delete;
+  PluginBase& operator=(const PluginBase&) = delete;
+};
+
+// The process. Per sample: y(t) = measure(ξ(t)), then advance(u(t)).
+//   x(t+1) = f(x(t), u(t), w(t)),  y_true(t) = h(x(t), ξ(t)),  y(t) = y_true(t) + v(t)
+// ξ enters at the output without delay (convention 6), so measure() takes ξ(t).
+class DELAYLAB_API Plant : public PluginBase {
+ public:
+  static constexpr PluginKind plugin_kind = PluginKind::plant;
+
+  double measure(double xi) { return do_measure(xi); }
+  // y_true(t) of the last measure(): the output without measurement noise.
+  double true_output() const { return do_true_output(); }
+  void advance(double u) { do_advance(u); }
+  // The model the plant simulates, if it is an ARX model: the default design model.
+  virtual std::optional<ArxModel> model() const { return std::nullopt; }
+
+ protected:
+  virtual double do_measure(double xi) = 0;
+  virtual double do_true_output() const = 0;
+  virtual void do_advance(double u) = 0;
+};
+
+// An additive disturbance term of ξ(t); the engine sums all of them.
+class DELAYLAB_API Disturbance : public PluginBase {
+ public:
+  static constexpr PluginKind plugin_kind = PluginKind::disturbance;
+  double value(long t) { return do_value(t); }
+
+ protected:
+  virtual double do_value(long t) = 0;
+};
+
+// Per sample: update(y(t)) (measurement update), then advance(u(t)) (time update).
+class DELAYLAB_API Predictor : public PluginBase {
+ public:
+  static constexpr PluginKind plugin_kind = PluginKind::predictor;
+
+  // `delay` is d of the design model; `extra_signals` names further outputs
+  // the engine records (a disturbance estimate, say), one column each.
+  explicit Predictor(int delay, std::vector<std::string> extra_signals = {});
+
+  const Prediction& update(double y);
+  void advance(double u) { do_advance(u); }
+
+  int delay() const noexcept { return static_cast<int>(yhat_.size()) - 1; }
+  const std::vector<std::string>& extra_signals() const noexcept { return extra_names_; }
+  // Smallest i for which ŷ(t+i|t) is provided; d when only ŷ(t+d|t) is.
+  virtual int first_horizon() const { return 0; }
+
+ protected:
+  // Write ŷ(t+i|t) into yhat[i] (i = first_horizon() … d) and the extra signals.
+  virtual void do_update(double y, std::span<double> yhat, std::span<double> extra) = 0;
+  virtual void do_advance(double u) = 0;
+
+ private:
+  std::vector<double> yhat_;
+  std::vector<double> extra_;
+  std::vector<std::string> extra_names_;
+  Prediction prediction_;
+};
+
+// u(t) from the set point trajectory, y(t) and the prediction.
+class DELAYLAB_API Controller : public PluginBase {
+ public:
+  static constexpr PluginKind plugin_kind = PluginKind::controller;
+
+  double compute(const ControlInput& in) { return do_compute(in); }
+  // Smallest i of ŷ(t+i|t) this controller reads; the engine refuses a
+  // predictor whose first_horizon() is larger. Default: only ŷ(t+d|t).
+  virtual int needs_horizon_from(int delay) const { return delay; }
+
+ protected:
+  virtual double do_compute(const ControlInput& in) = 0;
+};
+
+// Name, version and summary of a plugin class: `static constexpr PluginInfo info{...}`.
+struct PluginInfo {
+  const char* name;
+  const char* version;
+  const char* summary;
+};
+
+// The one exported structure. The handshake fields come first and keep their
+// layout across ABI versions; the loader reads nothing else until they match.
+struct PluginDescriptor {
+  std::uint32_t magic;            // descriptor_magic
+  std::uint32_t abi_version;      // plugin_abi_version the plugin was built with
+  const char* build_fingerprint;  // DELAYLAB_BUILD_FINGERPRINT of the plugin's build
+  std::uint32_t descriptor_size;  // sizeof(PluginDescriptor) in the plugin's build
+  // --- valid only when the handshake matches ---
+  PluginKind kind;
+  PluginInfo info;
+  std::vector<ParamDecl> (*parameters)();
+  PluginBase* (*create)(const BuildContext&);  // new instance; throws on bad parameters
+};
+
+inline constexpr std::uint32_t descriptor_magic = 0x424c4444u;  // "DDLB"
+inline constexpr const char* descriptor_symbol = "delaylab_plugin_descriptor";
+
+namespace detail {
+template <class T>
+inline constexpr int interface_count = int(std::is_base_of_v<Plant, T>) + int(std::is_base_of_v<Disturbance, T>) +
+                                       int(std::is_base_of_v<Predictor, T>) + int(std::is_base_of_v<Controller, T>);
+
+template <class T>
+PluginDescriptor make_descriptor() {
+  static_assert(interface_count<T> == 1,
+                "DELAYLAB_PLUGIN: the class must derive from exactly one of delaylab::Plant, "
+                "delaylab::Disturbance, delaylab::Predictor, delaylab::Controller");
+  static_assert(std::is_constructible_v<T, const BuildContext&>,
+                "DELAYLAB_PLUGIN: the class needs a constructor taking (const delaylab::BuildContext&)");
+  static_assert(std::is_same_v<decltype(T::info), const PluginInfo>,
+                "DELAYLAB_PLUGIN: the class needs `static constexpr delaylab::PluginInfo info{name, version, summary}`");
+  static_assert(std::is_same_v<decltype(&T::parameters), std::vector<ParamDecl> (*)()>,
+                "DELAYLAB_PLUGIN: the class needs `static std::vector<delaylab::ParamDecl> parameters()`");
+  return PluginDescriptor{descriptor_magic,
+                          plugin_abi_version,
+                          DELAYLAB_BUILD_FINGERPRINT,
+                          sizeof(PluginDescriptor),
+                          T::plugin_kind,
+                          T::info,
+                          &T::parameters,
+                          [](const BuildContext& ctx) -> PluginBase* { return new T(ctx); }};
+}
+}  // namespace detail
+
+}  // namespace delaylab
+
+// Exports the plugin's one symbol. Use once per library, at namespace scope.
+#define DELAYLAB_PLUGIN(Class)                                                                       \
+  extern "C" BOOST_SYMBOL_EXPORT const ::delaylab::PluginDescriptor* delaylab_plugin_descriptor() { \
+    static const ::delaylab::PluginDescriptor descriptor = ::delaylab::detail::make_descriptor<Class>(); \
+    return &descriptor;                                                                              \
+  }

@@ -1,0 +1,555 @@
+#include "config.hpp"
+
+#include "engine.hpp"
+
+#include <nlohmann/json.hpp>
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace delaylab {
+
+namespace fs = std::filesystem;
+
+const SourceLocation& PluginSpec::where(const std::string& key) const {
+  const auto it = key_at.find(key);
+  return it == key_at.end() ? at : it->second;
+}
+
+std::string did_you_mean(std::string_view word, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_d = std::max<std::size_t>(2, word.size() / 3) + 1;
+  for (const auto& c : candidates) {
+    std::vector<std::size_t> row(c.size() + 1);
+    for (std::size_t j = 0; j <= c.size(); ++j) row[j] = j;
+    for (std::size_t i = 1; i <= word.size(); ++i) {
+      std::size_t prev = row[0];
+      row[0] = i;
+      for (std::size_t j = 1; j <= c.size(); ++j) {
+        const std::size_t cur = row[j];
+        row[j] = std::min({row[j] + 1, row[j - 1] + 1, prev + (word[i - 1] == c[j - 1] ? 0u : 1u)});
+        prev = cur;
+      }
+    }
+    if (row[c.size()] < best_d) {
+      best_d = row[c.size()];
+      best = c;
+    }
+  }
+  return best;
+}
+
+struct ExperimentDocument::Impl {
+  toml::table root;
+  fs::path file;
+  std::string display;                            // file name in messages
+  std::string text;                               // as written
+  std::map<std::string, std::string> overrides;   // path -> "--set path=value"
+};
+
+ExperimentDocument::ExperimentDocument(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ExperimentDocument::ExperimentDocument(const ExperimentDocument& o) : impl_(std::make_unique<Impl>(*o.impl_)) {}
+ExperimentDocument& ExperimentDocument::operator=(const ExperimentDocument& o) {
+  impl_ = std::make_unique<Impl>(*o.impl_);
+  return *this;
+}
+ExperimentDocument::ExperimentDocument(ExperimentDocument&&) noexcept = default;
+ExperimentDocument& ExperimentDocument::operator=(ExperimentDocument&&) noexcept = default;
+ExperimentDocument::~ExperimentDocument() = default;
+
+const fs::path& ExperimentDocument::file() const noexcept { return impl_->file; }
+std::string ExperimentDocument::source_text() const { return impl_->text; }
+
+namespace {
+
+std::string where_text(const std::string& display, const toml::source_region& r) {
+  return display + ":" + std::to_string(r.begin.line) + ":" + std::to_string(r.begin.column);
+}
+
+ExperimentDocument::Impl parse_impl(const std::string& text, const std::string& display, const fs::path& file) {
+  ExperimentDocument::Impl impl;
+  impl.file = file;
+  impl.display = display;
+  impl.text = text;
+  try {
+    impl.root = toml::parse(text, display);
+  } catch (const toml::parse_error& e) {
+    throw ConfigError(where_text(display, e.source()) + ": TOML syntax error: " + std::string(e.description()));
+  }
+  return impl;
+}
+
+}  // namespace
+
+ExperimentDocument ExperimentDocument::parse_file(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ConfigError(file.string() + ": cannot read the experiment file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ExperimentDocument(std::make_unique<Impl>(parse_impl(ss.str(), file.string(), file)));
+}
+
+ExperimentDocument ExperimentDocument::parse_string(const std::string& text, const std::string& name) {
+  return ExperimentDocument(std::make_unique<Impl>(parse_impl(text, name, {})));
+}
+
+namespace {
+
+// One step of a parameter path: a key, optionally indexed (disturbance[0]).
+struct PathStep {
+  std::string key;
+  std::optional<std::size_t> index;
+};
+
+std::vector<PathStep> split_path(const std::string& path, const std::string& origin) {
+  std::vector<PathStep> steps;
+  std::stringstream ss(path);
+  std::string part;
+  while (std::getline(ss, part, '.')) {
+    PathStep s;
+    const auto lb = part.find('[');
+    if (lb != std::string::npos) {
+      const auto rb = part.find(']', lb);
+      if (rb == std::string::npos || rb != part.size() - 1)
+        throw ConfigError(origin + ": bad parameter path '" + path + "': expected name[index]");
+      try {
+        s.index = std::stoul(part.substr(lb + 1, rb - lb - 1));
+      } catch (const std::exception&) {
+        throw ConfigError(origin + ": bad index in parameter path '" + path + "'");
+      }
+      part = part.substr(0, lb);
+    }
+    if (part.empty()) throw ConfigError(origin + ": bad parameter path '" + path + "': empty name");
+    s.key = part;
+    steps.push_back(std::move(s));
+  }
+  if (steps.size() < 2)
+    throw ConfigError(origin + ": parameter path '" + path +
+                      "' needs a section and a key, e.g. predictor.alpha or disturbance[0].size");
+  return steps;
+}
+
+void insert_value(toml::table& t, const std::string& key, const ParamValue& v) {
+  struct Visitor {
+    toml::table& t;
+    const std::string& key;
+    void operator()(double x) const { t.insert_or_assign(key, x); }
+    void operator()(std::int64_t x) const { t.insert_or_assign(key, x); }
+    void operator()(bool x) const { t.insert_or_assign(key, x); }
+    void operator()(const std::string& x) const { t.insert_or_assign(key, x); }
+    void operator()(const std::vector<double>& x) const {
+      toml::array a;
+      for (double e : x) a.push_back(e);
+      t.insert_or_assign(key, std::move(a));
+    }
+  };
+  std::visit(Visitor{t, key}, v);
+}
+
+}  // namespace
+
+void ExperimentDocument::set_value(const std::string& path, const ParamValue& value, const std::string& origin) {
+  const auto steps = split_path(path, origin);
+  toml::table* t = &impl_->root;
+  for (std::size_t i = 0; i + 1 < steps.size(); ++i) {
+    const auto& s = steps[i];
+    toml::node* n = t->get(s.key);
+    if (s.index) {
+      toml::array* arr = n ? n->as_array() : nullptr;
+      if (!arr || *s.index >= arr->size() || !(*arr)[*s.index].is_table()) {
+        const std::size_t have = arr ? arr->size() : 0;
+        throw ConfigError(origin + ": '" + s.key + "[" + std::to_string(*s.index) + "]' does not exist (the file has " +
+                          std::to_string(have) + " [[" + s.key + "]] entries)");
+      }
+      t = (*arr)[*s.index].as_table();
+    } else {
+      if (!n) n = &t->insert_or_assign(s.key, toml::table{}).first->second;
+      if (!n->is_table()) throw ConfigError(origin + ": '" + s.key + "' is not a section");
+      t = n->as_table();
+    }
+  }
+  insert_value(*t, steps.back().key, value);
+  std::string canonical;
+  for (const auto& s : steps) {
+    if (!canonical.empty()) canonical += '.';
+    canonical += s.key;
+    if (s.index) canonical += "[" + std::to_string(*s.index) + "]";
+  }
+  impl_->overrides[canonical] = origin;
+}
+
+namespace {
+std::optional<ParamValue> value_of(const toml::node& n) {
+  if (n.is_floating_point()) return ParamValue(n.as_floating_point()->get());
+  if (n.is_integer()) return ParamValue(static_cast<std::int64_t>(n.as_integer()->get()));
+  if (n.is_boolean()) return ParamValue(n.as_boolean()->get());
+  if (n.is_string()) return ParamValue(n.as_string()->get());
+  if (const toml::array* a = n.as_array()) {
+    std::vector<double> v;
+    for (const auto& e : *a) {
+      if (e.is_floating_point())
+        v.push_back(e.as_floating_point()->get());
+      else if (e.is_integer())
+        v.push_back(static_cast<double>(e.as_integer()->get()));
+      else
+        return std::nullopt;
+    }
+    return ParamValue(std::move(v));
+  }
+  return std::nullopt;
+}
+}  // namespace
+
+void ExperimentDocument::set(const std::string& assignment) {
+  const std::string origin = "--set " + assignment;
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw ConfigError(origin + ": expected path=value, e.g. --set predictor.alpha=0.5");
+  const std::string path = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  ParamValue value = text;  // a bare word is a string
+  try {
+    const toml::table t = toml::parse("v = " + text);
+    if (const toml::node* n = t.get("v")) {
+      auto v = value_of(*n);
+      if (!v) throw ConfigError(origin + ": the value must be a number, integer, bool, string or list of numbers");
+      value = *v;
+    }
+  } catch (const toml::parse_error&) {
+  }
+  set_value(path, value, origin);
+}
+
+// ---------------------------------------------------------------------------
+// Resolution
+
+namespace {
+
+class Resolver {
+ public:
+  Resolver(const ExperimentDocument::Impl& doc, const PluginRegistry& reg) : doc_(doc), reg_(reg) {}
+
+  SourceLocation loc(const std::string& path, const toml::node* n) const {
+    const auto it = doc_.overrides.find(path);
+    if (it != doc_.overrides.end()) return {it->second};
+    if (n && n->source().begin.line > 0) return {where_text(doc_.display, n->source())};
+    return {doc_.display};
+  }
+
+  [[noreturn]] void fail(const SourceLocation& at, const std::string& path, const std::string& msg) const {
+    throw ConfigError(at.text + ": " + path + ": " + msg);
+  }
+
+  // Validates `tbl` against `decls` (plus the `reserved` keys the caller handles).
+  Params params(const toml::table& tbl, const std::string& path, const std::vector<ParamDecl>& decls,
+                const std::string& owner, const std::vector<std::string>& reserved,
+                std::map<std::string, SourceLocation>* key_at) const {
+    std::vector<std::string> names = reserved;
+    for (const auto& d : decls) names.push_back(d.name);
+    for (auto&& [k, v] : tbl) {
+      const std::string key(k.str());
+      if (std::find(names.begin(), names.end(), key) != names.end()) continue;
+      std::string msg = "unknown parameter of " + owner;
+      const std::string near = did_you_mean(key, names);
+      if (!near.empty()) msg += "; did you mean '" + near + "'?";
+      std::string valid;
+      for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
+      msg += " (valid: " + (valid.empty() ? std::string("none") : valid) + ")";
+      fail(loc(path + "." + key, &v), path + "." + key, msg);
+    }
+    std::vector<std::pair<std::string, ParamValue>> values;
+    for (const auto& d : decls) {
+      const std::string p = path + "." + d.name;
+      const toml::node* n = tbl.get(d.name);
+      if (!n) {
+        if (d.required()) fail(loc(path, &tbl), p, "missing required parameter of " + owner + ": " + d.valid_description() +
+                                                        (d.doc.empty() ? "" : " (" + d.doc + ")"));
+        values.emplace_back(d.name, *d.default_value);
+        continue;
+      }
+      if (key_at) (*key_at)[d.name] = loc(p, n);
+      auto v = value_of(*n);
+      // integers are numbers too
+      if (v && d.type == ParamType::number && std::holds_alternative<std::int64_t>(*v))
+        v = static_cast<double>(std::get<std::int64_t>(*v));
+      const std::string problem = v ? d.check(*v) : "expected " + d.valid_description();
+      if (!problem.empty()) fail(loc(p, n), p, problem);
+      values.emplace_back(d.name, *v);
+    }
+    return Params(std::move(values));
+  }
+
+  PluginSpec plugin_section(const toml::table& tbl, const std::string& path, PluginKind kind) const {
+    PluginSpec spec;
+    spec.section = path;
+    spec.at = loc(path, &tbl);
+    const toml::node* pn = tbl.get("plugin");
+    if (!pn) fail(spec.at, path + ".plugin", "missing: name the " + std::string(to_string(kind)) + " plugin, e.g. " +
+                                                 example_names(kind));
+    if (!pn->is_string()) fail(loc(path + ".plugin", pn), path + ".plugin", "expected a string (a plugin name)");
+    const std::string name = pn->as_string()->get();
+    try {
+      spec.entry = &reg_.find(kind, name);
+    } catch (const UnknownPluginError& e) {
+      std::string msg = e.what();
+      std::vector<std::string> names;
+      for (auto* entry : reg_.of_kind(kind)) names.push_back(entry->name);
+      const std::string near = did_you_mean(name, names);
+      if (!near.empty()) msg += "; did you mean '" + near + "'?";
+      fail(loc(path + ".plugin", pn), path + ".plugin", msg);
+    }
+    spec.params = params(tbl, path, spec.entry->params,
+                         std::string(to_string(kind)) + " '" + spec.entry->name + "'", {"plugin"}, &spec.key_at);
+    spec.key_at["plugin"] = loc(path + ".plugin", pn);
+    return spec;
+  }
+
+  std::string example_names(PluginKind kind) const {
+    std::string s;
+    for (auto* e : reg_.of_kind(kind)) s += (s.empty() ? "" : ", ") + ("plugin = \"" + e->name + "\"");
+    return s.empty() ? "plugin = \"...\"" : s;
+  }
+
+  const toml::table& section(const std::string& name, bool required) const {
+    static const toml::table empty;
+    const toml::node* n = doc_.root.get(name);
+    if (!n) {
+      if (required) fail(SourceLocation{doc_.display}, name, "missing required section [" + name + "]");
+      return empty;
+    }
+    if (!n->is_table()) fail(loc(name, n), name, "expected a section [" + name + "]");
+    return *n->as_table();
+  }
+
+  Experiment resolve() const;
+
+ private:
+  const ExperimentDocument::Impl& doc_;
+  const PluginRegistry& reg_;
+};
+
+const std::vector<std::string> known_sections = {"experiment", "plant",    "model",      "predictor",
+                                                 "controller", "setpoint", "disturbance", "metrics"};
+
+std::vector<ParamDecl> experiment_decls() {
+  return {ParamDecl::string("name", "").describe("experiment name; outputs go to out/<name> (default: the file name)"),
+          ParamDecl::integer("samples").at_least(1).in_unit("samples").describe("horizon T"),
+          ParamDecl::integer("seed", 1).at_least(0).describe("experiment seed; every run's stream derives from it"),
+          ParamDecl::integer("replicates", 1).at_least(1).describe("Monte Carlo runs per grid cell"),
+          ParamDecl::string("description", "").describe("free text for reports")};
+}
+
+std::vector<ParamDecl> model_decls() {
+  return {ParamDecl::number("gain_factor", 1.0).above(0.0).describe("design-model gain ÷ plant gain (Figs. 16-17: 0.8)"),
+          ParamDecl::number_list("a", std::vector<double>{}).describe("override A(q⁻¹) coefficients a1 … an"),
+          ParamDecl::number_list("b", std::vector<double>{}).describe("override B'(q⁻¹) coefficients b1 … bn"),
+          ParamDecl::integer("delay", -1).at_least(-1).in_unit("samples").describe("override d (-1: the plant's)"),
+          ParamDecl::number("disturbance_gain", 0.0).describe("override c (0: the plant's)")};
+}
+
+std::vector<ParamDecl> metrics_decls() {
+  return {ParamDecl::integer("start", 0).at_least(0).in_unit("samples").describe("first sample of the metrics window"),
+          ParamDecl::integer("end", -1).at_least(-1).in_unit("samples").describe("one past the last (-1: horizon)"),
+          ParamDecl::integer("offset_samples", 50).at_least(1).in_unit("samples").describe(
+              "N: offset = mean of y* − y over the window's last N samples")};
+}
+
+Experiment Resolver::resolve() const {
+  for (auto&& [k, v] : doc_.root) {
+    const std::string key(k.str());
+    if (std::find(known_sections.begin(), known_sections.end(), key) != known_sections.end()) continue;
+    std::string msg = "unknown section";
+    const std::string near = did_you_mean(key, known_sections);
+    if (!near.empty()) msg += "; did you mean [" + near + "]?";
+    msg += " (valid: experiment, plant, model, predictor, controller, setpoint, [[disturbance]], metrics)";
+    fail(loc(key, &v), key, msg);
+  }
+  Experiment e;
+  e.file = doc_.file;
+  {
+    const Params p = params(section("experiment", true), "experiment", experiment_decls(), "[experiment]", {}, nullptr);
+    e.name = p.string("name");
+    if (e.name.empty()) e.name = doc_.file.empty() ? std::string("experiment") : doc_.file.stem().string();
+    e.samples = p.integer("samples");
+    e.seed = static_cast<std::uint64_t>(p.integer("seed"));
+    e.replicates = p.integer("replicates");
+    e.description = p.string("description");
+  }
+  e.plant = plugin_section(section("plant", true), "plant", PluginKind::plant);
+  e.predictor = plugin_section(section("predictor", true), "predictor", PluginKind::predictor);
+  e.controller = plugin_section(section("controller", true), "controller", PluginKind::controller);
+  if (const toml::node* dn = doc_.root.get("disturbance")) {
+    const toml::array* arr = dn->as_array();
+    if (!arr || !arr->is_array_of_tables())
+      fail(loc("disturbance", dn), "disturbance", "expected [[disturbance]] entries (an array of tables)");
+    for (std::size_t i = 0; i < arr->size(); ++i)
+      e.disturbances.push_back(plugin_section(*(*arr)[i].as_table(), "disturbance[" + std::to_string(i) + "]",
+                                              PluginKind::disturbance));
+  }
+  {
+    const toml::table& sp = section("setpoint", false);
+    for (auto&& [k, v] : sp) {
+      const std::string key(k.str());
+      if (key == "initial" || key == "steps") continue;
+      const std::string near = did_you_mean(key, {"initial", "steps"});
+      fail(loc("setpoint." + key, &v), "setpoint." + key,
+           "unknown key" + (near.empty() ? std::string() : "; did you mean '" + near + "'?") +
+               " (valid: initial, steps)");
+    }
+    if (const toml::node* n = sp.get("initial")) {
+      if (!n->is_number()) fail(loc("setpoint.initial", n), "setpoint.initial", "expected a number");
+      e.setpoint_initial = n->value<double>().value_or(0.0);
+    }
+    if (const toml::node* n = sp.get("steps")) {
+      const toml::array* arr = n->as_array();
+      if (!arr) fail(loc("setpoint.steps", n), "setpoint.steps", "expected a list like [{ at = 10, value = 1.0 }]");
+      for (std::size_t i = 0; i < arr->size(); ++i) {
+        const std::string p = "setpoint.steps[" + std::to_string(i) + "]";
+        const toml::table* st = (*arr)[i].as_table();
+        if (!st) fail(loc(p, &(*arr)[i]), p, "expected { at = <sample>, value = <number> }");
+        const auto at = (*st)["at"].value<std::int64_t>();
+        const auto* vn = st->get("value");
+        for (auto&& [sk, sv] : *st) {
+          const std::string key(sk.str());
+          if (key != "at" && key != "value")
+            fail(loc(p, &sv), p + "." + key, "unknown key (valid: at, value)");
+        }
+        if (!at || !(*st)["at"].is_integer() || *at < 0)
+          fail(loc(p, st), p + ".at", "expected an integer sample index ≥ 0");
+        if (!vn || !vn->is_number()) fail(loc(p, st), p + ".value", "expected a number");
+        e.setpoint_steps.push_back({static_cast<long>(*at), vn->value<double>().value_or(0.0)});
+      }
+      std::stable_sort(e.setpoint_steps.begin(), e.setpoint_steps.end(),
+                       [](const auto& a, const auto& b) { return a.at < b.at; });
+    }
+  }
+  {
+    const Params p = params(section("metrics", false), "metrics", metrics_decls(), "[metrics]", {}, nullptr);
+    e.metrics.start = p.integer("start");
+    e.metrics.end = p.integer("end");
+    e.metrics.offset_samples = p.integer("offset_samples");
+    const long end = e.metrics.end < 0 ? e.samples : e.metrics.end;
+    if (end > e.samples || e.metrics.start >= end)
+      fail(loc("metrics", doc_.root.get("metrics")), "metrics",
+           "the window [start, end) = [" + std::to_string(e.metrics.start) + ", " + std::to_string(end) +
+               ") must be non-empty and within the horizon of " + std::to_string(e.samples) + " samples");
+  }
+
+  // The plant, built once: its own checks, and its model as the default design model.
+  const RandomStream probe(0);
+  std::optional<ArxModel> plant_model;
+  try {
+    auto plant = PluginRegistry::create<Plant>(*e.plant.entry, BuildContext{e.plant.params, nullptr, probe, e.samples});
+    plant_model = plant->model();
+  } catch (const ParamError& err) {
+    fail(e.plant.where(err.param()), "plant." + err.param(), err.what());
+  } catch (const Error& err) {
+    fail(e.plant.at, "plant", err.what());
+  }
+  {
+    const toml::table& mt = section("model", false);
+    std::map<std::string, SourceLocation> at;
+    const Params p = params(mt, "model", model_decls(), "[model]", {}, &at);
+    auto model_loc = [&](const std::string& key) { return at.count(key) ? at[key] : loc("model", &mt); };
+    const bool overrides_all = !p.numbers("a").empty() && !p.numbers("b").empty() && p.integer("delay") >= 0;
+    if (!plant_model && !overrides_all)
+      fail(loc("model", &mt), "model",
+           "plant '" + e.plant.entry->name + "' has no ARX model to default to; give model.a, model.b and model.delay");
+    ArxModel m = plant_model.value_or(ArxModel{});
+    if (!p.numbers("a").empty()) m.a = p.numbers("a");
+    if (!p.numbers("b").empty()) m.b = p.numbers("b");
+    if (p.integer("delay") >= 0) m.delay = static_cast<int>(p.integer("delay"));
+    if (p.number("disturbance_gain") != 0.0) m.disturbance_gain = p.number("disturbance_gain");
+    m = m.with_gain_factor(p.number("gain_factor"));
+    try {
+      m.validate();
+    } catch (const ParamError& err) {
+      fail(model_loc(err.param()), "model." + err.param(), err.what());
+    }
+    e.design_model = m;
+  }
+
+  // Every other plugin, built once, so its own checks run before anything does.
+  auto probe_build = [&](const PluginSpec& spec, auto tag) {
+    using Interface = typename decltype(tag)::type;
+    try {
+      const ArxModel* model = (spec.entry->kind == PluginKind::predictor || spec.entry->kind == PluginKind::controller)
+                                  ? &e.design_model
+                                  : nullptr;
+      return PluginRegistry::create<Interface>(*spec.entry, BuildContext{spec.params, model, probe, e.samples});
+    } catch (const ParamError& err) {
+      fail(spec.where(err.param()), spec.section + "." + err.param(), err.what());
+    } catch (const Error& err) {
+      fail(spec.at, spec.section, err.what());
+    }
+  };
+  struct P { using type = Predictor; };
+  struct C { using type = Controller; };
+  struct D { using type = Disturbance; };
+  for (const auto& d : e.disturbances) probe_build(d, D{});
+  auto pred = probe_build(e.predictor, P{});
+  auto ctrl = probe_build(e.controller, C{});
+  const int need = ctrl->needs_horizon_from(e.design_model.delay);
+  if (pred->first_horizon() > need)
+    fail(e.controller.where("plugin"), "controller.plugin",
+         "controller '" + e.controller.entry->name + "' needs the predictions ŷ(t+i|t) for i = " + std::to_string(need) +
+             " … " + std::to_string(e.design_model.delay) + ", but predictor '" + e.predictor.entry->name +
+             "' provides only i ≥ " + std::to_string(pred->first_horizon()) +
+             "; choose a predictor that provides the whole horizon (smith, kfp, mkfp)");
+  return e;
+}
+
+}  // namespace
+
+Experiment ExperimentDocument::resolve(const PluginRegistry& registry) const {
+  return Resolver(*impl_, registry).resolve();
+}
+
+std::vector<double> Experiment::setpoint_trajectory() const {
+  const std::size_t len = static_cast<std::size_t>(samples) + static_cast<std::size_t>(design_model.delay) + 2;
+  std::vector<double> sp(len, setpoint_initial);
+  for (const auto& s : setpoint_steps)
+    for (std::size_t t = static_cast<std::size_t>(s.at); t < len; ++t) sp[t] = s.value;
+  return sp;
+}
+
+namespace {
+nlohmann::json param_json(const ParamValue& v) {
+  return std::visit([](const auto& x) { return nlohmann::json(x); }, v);
+}
+nlohmann::json plugin_json(const PluginSpec& s) {
+  nlohmann::json j;
+  j["plugin"] = s.entry->name;
+  j["version"] = s.entry->version;
+  nlohmann::json p = nlohmann::json::object();
+  for (const auto& [k, v] : s.params.entries()) p[k] = param_json(v);
+  j["params"] = p;
+  return j;
+}
+}  // namespace
+
+nlohmann::json Experiment::to_json() const {
+  nlohmann::json j;
+  j["experiment"] = {{"name", name},         {"samples", samples},        {"seed", seed},
+                     {"replicates", replicates}, {"description", description}, {"file", file.string()}};
+  j["plant"] = plugin_json(plant);
+  j["model"] = {{"a", design_model.a},
+                {"b", design_model.b},
+                {"delay", design_model.delay},
+                {"disturbance_gain", design_model.disturbance_gain}};
+  j["predictor"] = plugin_json(predictor);
+  j["controller"] = plugin_json(controller);
+  j["disturbance"] = nlohmann::json::array();
+  for (const auto& d : disturbances) j["disturbance"].push_back(plugin_json(d));
+  nlohmann::json steps = nlohmann::json::array();
+  for (const auto& s : setpoint_steps) steps.push_back({{"at", s.at}, {"value", s.value}});
+  j["setpoint"] = {{"initial", setpoint_initial}, {"steps", steps}};
+  j["metrics"] = {{"start", metrics.start}, {"end", metrics.end < 0 ? samples : metrics.end},
+                  {"offset_samples", metrics.offset_samples}};
+  return j;
+}
+
+}  // namespace delaylab

@@ -1,0 +1,108 @@
+// Experiment files (TOML): parsing, --set overrides, validation, resolution.
+//
+// Sections (DESIGN.md, "Experiments and grids"): [experiment], [plant],
+// [model], [predictor], [controller], [setpoint], [[disturbance]], [metrics].
+// A plugin section's keys are `plugin` and the parameters its plugin
+// declares. Everything is validated before anything runs; each error names
+// `file:line:column` (or the --set that caused it), the parameter path and
+// what would be valid, with "did you mean" for near misses.
+#pragma once
+
+#include "loader.hpp"
+
+#include <delaylab/model.hpp>
+#include <delaylab/params.hpp>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace delaylab {
+
+// Where a value came from: "file:line:column", or "--set path=value".
+struct SourceLocation {
+  std::string text;
+  std::string str() const { return text; }
+};
+
+struct PluginSpec {
+  std::string section;  // "plant", "predictor", "disturbance[0]", ...
+  const PluginEntry* entry = nullptr;
+  Params params;
+  SourceLocation at;                              // the section
+  std::map<std::string, SourceLocation> key_at;   // each given key
+  const SourceLocation& where(const std::string& key) const;
+};
+
+struct SetpointStep {
+  long at = 0;
+  double value = 0.0;
+};
+
+struct MetricsSpec {
+  long start = 0;           // first sample of the metrics window
+  long end = -1;            // one past the last; -1 = the horizon
+  long offset_samples = 50; // N: `offset` is the mean of y* − y over the window's last N samples
+};
+
+struct Experiment {
+  std::string name;
+  std::filesystem::path file;  // empty for an in-memory document
+  long samples = 0;
+  std::uint64_t seed = 1;
+  long replicates = 1;
+  std::string description;
+  PluginSpec plant, predictor, controller;
+  std::vector<PluginSpec> disturbances;
+  ArxModel design_model;  // the model predictor and controller see
+  double setpoint_initial = 0.0;
+  std::vector<SetpointStep> setpoint_steps;
+  MetricsSpec metrics;
+
+  // y*(t) for t = 0 … samples + d + 1 (the controller reads d + 2 ahead).
+  std::vector<double> setpoint_trajectory() const;
+  // The resolved experiment, every parameter with its value (defaults too).
+  nlohmann::json to_json() const;
+};
+
+// A parsed experiment file plus overrides, not yet resolved against plugins.
+class ExperimentDocument {
+ public:
+  static ExperimentDocument parse_file(const std::filesystem::path& file);
+  static ExperimentDocument parse_string(const std::string& text, const std::string& name);
+  ExperimentDocument(const ExperimentDocument&);
+  ExperimentDocument& operator=(const ExperimentDocument&);
+  ExperimentDocument(ExperimentDocument&&) noexcept;
+  ExperimentDocument& operator=(ExperimentDocument&&) noexcept;
+  ~ExperimentDocument();
+
+  // "--set path=value": value is TOML (0.5, true, [1, 2], "text"); a bare
+  // word is a string. Paths: section.key, disturbance[i].key.
+  void set(const std::string& assignment);
+  // Sets one value at `path`; `origin` names where it came from in errors.
+  void set_value(const std::string& path, const ParamValue& value, const std::string& origin);
+
+  // Validates everything (types, ranges, unknown keys, plugin names, and each
+  // plugin's own checks by building one instance) and resolves defaults.
+  Experiment resolve(const PluginRegistry& registry) const;
+
+  const std::filesystem::path& file() const noexcept;
+  std::string source_text() const;  // the file as written (for reports)
+
+ struct Impl;  // defined in config.cpp
+
+ private:
+  explicit ExperimentDocument(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// Levenshtein-nearest candidate within a small distance, or empty.
+std::string did_you_mean(std::string_view word, const std::vector<std::string>& candidates);
+
+}  // namespace delaylab

@@ -1,0 +1,159 @@
+#include "engine.hpp"
+
+#include "atomic_file.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <optional>
+#include <sstream>
+
+namespace delaylab {
+
+const std::vector<double>* Trace::find(const std::string& name) const noexcept {
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (names[i] == name) return &columns[i];
+  return nullptr;
+}
+
+const std::vector<double>& Trace::column(const std::string& name) const {
+  if (const auto* c = find(name)) return *c;
+  throw Error("trace has no column '" + name + "'");
+}
+
+Engine::Engine(const Experiment& experiment) : experiment_(experiment), setpoint_(experiment.setpoint_trajectory()) {}
+
+std::uint64_t Engine::run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept {
+  return RandomStream::derive_key(experiment_.seed, {cell, replicate});
+}
+
+namespace {
+enum Column : std::size_t { c_t, c_y, c_y_true, c_y_sp, c_u, c_xi, c_yhat, c_fixed };
+
+std::string who(const PluginSpec& s) { return std::string(to_string(s.entry->kind)) + " '" + s.entry->name + "'"; }
+}  // namespace
+
+RunResult Engine::run(std::uint64_t key) const {
+  const Experiment& e = experiment_;
+  RunResult result;
+  Trace& tr = result.trace;
+  RunStatus& st = result.status;
+  const RandomStream stream(key);
+  const long T = e.samples;
+  const int d = e.design_model.delay;
+  long t = -1;
+  std::string stage = "building the plugins";
+
+  try {
+    auto plant = PluginRegistry::create<Plant>(
+        *e.plant.entry, BuildContext{e.plant.params, nullptr, stream.substream(0), T});
+    auto predictor = PluginRegistry::create<Predictor>(
+        *e.predictor.entry, BuildContext{e.predictor.params, &e.design_model, stream.substream(1), T});
+    auto controller = PluginRegistry::create<Controller>(
+        *e.controller.entry, BuildContext{e.controller.params, &e.design_model, stream.substream(2), T});
+    std::vector<Instance<Disturbance>> disturbances;
+    for (std::size_t k = 0; k < e.disturbances.size(); ++k)
+      disturbances.push_back(PluginRegistry::create<Disturbance>(
+          *e.disturbances[k].entry, BuildContext{e.disturbances[k].params, nullptr, stream.substream(3 + k), T}));
+    if (predictor->delay() != d)
+      throw Error(who(e.predictor) + " was built for delay " + std::to_string(predictor->delay()) +
+                  " but the design model has d = " + std::to_string(d));
+
+    tr.names = {"t", "y", "y_true", "y_sp", "u", "xi", "yhat"};
+    for (const auto& name : predictor->extra_signals()) tr.names.push_back(name);
+    tr.columns.assign(tr.names.size(), std::vector<double>(static_cast<std::size_t>(T)));
+    const std::size_t n_extra = predictor->extra_signals().size();
+    double* col[c_fixed];
+    for (std::size_t c = 0; c < c_fixed; ++c) col[c] = tr.columns[c].data();
+
+    const std::string plant_who = who(e.plant), pred_who = who(e.predictor), ctrl_who = who(e.controller);
+    auto non_finite = [&](const std::string& signal, const std::string& plugin) {
+      st.code = RunStatus::Code::non_finite;
+      st.sample = t;
+      st.signal = signal;
+      st.plugin = plugin;
+      st.message = "non-finite " + signal + " at sample " + std::to_string(t) + " from " + plugin;
+    };
+
+    for (t = 0; t < T; ++t) {
+      const std::size_t i = static_cast<std::size_t>(t);
+      stage = "evaluating the disturbances";
+      double xi = 0.0;
+      for (std::size_t k = 0; k < disturbances.size(); ++k) {
+        const double v = disturbances[k]->value(t);
+        if (!std::isfinite(v)) {
+          non_finite("xi", who(e.disturbances[k]));
+          break;
+        }
+        xi += v;
+      }
+      if (!st.ok()) break;
+      stage = "measuring the plant";
+      const double y = plant->measure(xi);
+      const double y_true = plant->true_output();
+      if (!std::isfinite(y) || !std::isfinite(y_true)) {
+        non_finite(std::isfinite(y) ? "y_true" : "y", plant_who);
+        break;
+      }
+      stage = "updating the predictor";
+      const Prediction& p = predictor->update(y);
+      for (int h = predictor->first_horizon(); h <= d; ++h)
+        if (!std::isfinite(p.yhat[static_cast<std::size_t>(h)])) {
+          non_finite(h == d ? std::string("yhat") : "yhat(t+" + std::to_string(h) + "|t)", pred_who);
+          break;
+        }
+      for (std::size_t k = 0; k < n_extra && st.ok(); ++k)
+        if (!std::isfinite(p.extra[k])) non_finite(tr.names[c_fixed + k], pred_who);
+      if (!st.ok()) break;
+      stage = "computing the control";
+      const double u = controller->compute(
+          ControlInput{t, y, std::span<const double>(setpoint_.data() + i, static_cast<std::size_t>(d) + 2), &p});
+      if (!std::isfinite(u)) {
+        non_finite("u", ctrl_who);
+        break;
+      }
+      stage = "advancing the predictor";
+      predictor->advance(u);
+      stage = "advancing the plant";
+      plant->advance(u);
+
+      col[c_t][i] = static_cast<double>(t);
+      col[c_y][i] = y;
+      col[c_y_true][i] = y_true;
+      col[c_y_sp][i] = setpoint_[i];
+      col[c_u][i] = u;
+      col[c_xi][i] = xi;
+      col[c_yhat][i] = p.yhat[static_cast<std::size_t>(d)];
+      for (std::size_t k = 0; k < n_extra; ++k) tr.columns[c_fixed + k][i] = p.extra[k];
+    }
+    if (t > T) t = T;
+  } catch (const std::exception& ex) {
+    st.code = RunStatus::Code::failed;
+    st.sample = t;
+    st.message = (t >= 0 ? "at sample " + std::to_string(t) + ", " : std::string()) + stage + ": " + ex.what();
+  }
+  tr.samples = std::max<long>(0, st.ok() ? T : t);
+  for (auto& c : tr.columns) c.resize(static_cast<std::size_t>(tr.samples));
+  return result;
+}
+
+void write_trace_csv(const Trace& trace, const std::filesystem::path& file) {
+  AtomicFile out(file);
+  std::ostream& os = out.stream();
+  for (std::size_t c = 0; c < trace.names.size(); ++c) os << (c ? "," : "") << trace.names[c];
+  os << '\n';
+  os << std::setprecision(10);
+  for (long r = 0; r < trace.samples; ++r) {
+    for (std::size_t c = 0; c < trace.columns.size(); ++c) {
+      if (c) os << ',';
+      if (c == 0)
+        os << static_cast<long>(trace.columns[c][static_cast<std::size_t>(r)]);
+      else
+        os << trace.columns[c][static_cast<std::size_t>(r)];
+    }
+    os << '\n';
+  }
+  out.commit();
+}
+
+}  // namespace delaylab

@@ -1,0 +1,78 @@
+// The loop engine: one run of an experiment.
+//
+// One run is T samples of a discrete-time SISO loop (DESIGN.md, "The loop";
+// conventions 1 and 6). Exactly this, once per sample, in this order:
+//
+//   for t = 0 … T−1:
+//     ξ(t)      = Σ_k disturbance_k.value(t)                  // exogenous
+//     y(t)      = plant.measure(ξ(t))                         // with measurement noise
+//     y_true(t) = plant.true_output()
+//     p         = predictor.update(y(t))                      // ŷ(t+i|t), i = 0 … d
+//     u(t)      = controller.compute({t, y(t), y*(t … t+d+1), p})
+//     predictor.advance(u(t))                                 // time update
+//     plant.advance(u(t))                                     // x(t+1)
+//     record t, y, y_true, y_sp = y*(t), u, xi, yhat = ŷ(t+d|t), predictor extras
+//
+// ξ(t) is evaluated before the plant is measured because it enters the output
+// without delay (y(t) = x_{n+d}(t) + D(t) + v(t), A D = c ξ). Plugins never
+// call each other. The engine owns all randomness: a run's key gives each
+// plugin instance its own substream (slot 0 the plant, 1 the predictor, 2 the
+// controller, 3 + k disturbance k). A non-finite value, or an exception from a
+// plugin, ends the run with a status naming the sample, the signal and the
+// plugin; it never ends the program.
+#pragma once
+
+#include "config.hpp"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace delaylab {
+
+struct RunStatus {
+  enum class Code { ok, non_finite, failed };
+  Code code = Code::ok;
+  long sample = -1;     // where it stopped (-1: before the loop)
+  std::string signal;   // the non-finite signal
+  std::string plugin;   // "predictor 'kfp'"
+  std::string message;  // human-readable, complete
+  bool ok() const noexcept { return code == Code::ok; }
+};
+
+// Column-major record of one run; columns[i] has `samples` values.
+struct Trace {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> columns;
+  long samples = 0;  // rows actually recorded (less than T if the run stopped)
+
+  const std::vector<double>& column(const std::string& name) const;
+  const std::vector<double>* find(const std::string& name) const noexcept;
+};
+
+struct RunResult {
+  RunStatus status;
+  Trace trace;
+};
+
+// Runs of one resolved experiment. Thread-safe: run() builds fresh instances.
+class Engine {
+ public:
+  explicit Engine(const Experiment& experiment);
+
+  // The key of replicate `replicate` of grid cell `cell`.
+  std::uint64_t run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept;
+
+  RunResult run(std::uint64_t key) const;
+
+  const Experiment& experiment() const noexcept { return experiment_; }
+
+ private:
+  const Experiment& experiment_;
+  std::vector<double> setpoint_;
+};
+
+// Writes a trace as CSV: a header row, then one row per sample.
+void write_trace_csv(const Trace& trace, const std::filesystem::path& file);
+
+}  // namespace delaylab

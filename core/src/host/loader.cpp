@@ -1,0 +1,150 @@
+#include "loader.hpp"
+
+#include <boost/dll/runtime_symbol_info.hpp>
+#include <boost/dll/shared_library.hpp>
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <set>
+
+namespace delaylab {
+
+class LoadedLibrary {
+ public:
+  boost::dll::shared_library lib;
+};
+
+namespace fs = std::filesystem;
+
+const ParamDecl* PluginEntry::param(std::string_view n) const {
+  for (const auto& p : params)
+    if (p.name == n) return &p;
+  return nullptr;
+}
+
+std::vector<fs::path> PluginRegistry::search_path(const std::vector<fs::path>& extra) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  const fs::path exe = boost::dll::program_location(ec);
+  fs::path own = ec ? fs::path{} : exe.parent_path().parent_path() / DELAYLAB_PLUGIN_SUBDIR;
+  if (!own.empty() && fs::is_directory(own))
+    out.push_back(own);
+  else
+    out.emplace_back(DELAYLAB_INSTALL_PLUGIN_DIR);  // a host program outside our tree
+  if (const char* env = std::getenv("DELAYLAB_PLUGIN_PATH")) {
+    std::string_view s(env);
+    while (!s.empty()) {
+      const auto colon = s.find(':');
+      const std::string_view part = s.substr(0, colon);
+      if (!part.empty()) out.emplace_back(std::string(part));
+      if (colon == std::string_view::npos) break;
+      s.remove_prefix(colon + 1);
+    }
+  }
+  out.insert(out.end(), extra.begin(), extra.end());
+  return out;
+}
+
+PluginRegistry PluginRegistry::discover(const std::vector<fs::path>& path) {
+  PluginRegistry reg;
+  std::set<fs::path> seen;
+  for (const auto& p : path) {
+    std::error_code ec;
+    if (fs::is_directory(p, ec)) {
+      std::vector<fs::path> files;
+      for (const auto& e : fs::directory_iterator(p, ec))
+        if (e.path().extension() == ".so") files.push_back(e.path());
+      std::sort(files.begin(), files.end());
+      for (const auto& f : files)
+        if (seen.insert(fs::weakly_canonical(f)).second) reg.load_file(f);
+    } else if (fs::exists(p, ec)) {
+      if (seen.insert(fs::weakly_canonical(p)).second) reg.load_file(p);
+    }
+    // a search-path folder that does not exist contributes nothing
+  }
+  return reg;
+}
+
+void PluginRegistry::load_file(const fs::path& file) {
+  auto loaded = std::make_shared<LoadedLibrary>();
+  try {
+    loaded->lib.load(file, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local);
+  } catch (const std::exception& e) {
+    throw PluginLoadError(file.string() + ": not a loadable library (" + e.what() + ")");
+  }
+  if (!loaded->lib.has(descriptor_symbol))
+    throw PluginLoadError(file.string() + ": not a delaylab plugin: no '" + std::string(descriptor_symbol) +
+                          "' symbol (build it with delaylab_add_plugin and DELAYLAB_PLUGIN)");
+  const auto get = loaded->lib.get<const PluginDescriptor*()>(descriptor_symbol);
+  const PluginDescriptor* d = get();
+  if (d == nullptr || d->magic != descriptor_magic)
+    throw PluginLoadError(file.string() + ": the '" + std::string(descriptor_symbol) +
+                          "' symbol does not return a delaylab plugin descriptor");
+  if (d->abi_version != plugin_abi_version)
+    throw AbiMismatchError(file.string() + ": built for plugin ABI version " + std::to_string(d->abi_version) +
+                           ", this delaylab needs version " + std::to_string(plugin_abi_version) +
+                           "; rebuild the plugin against this delaylab");
+  const char* fp = d->build_fingerprint ? d->build_fingerprint : "";
+  if (std::strcmp(fp, DELAYLAB_BUILD_FINGERPRINT) != 0 || d->descriptor_size != sizeof(PluginDescriptor))
+    throw AbiMismatchError(file.string() + ": build fingerprint mismatch: plugin '" + fp + "', delaylab '" +
+                           DELAYLAB_BUILD_FINGERPRINT + "'; rebuild the plugin with the same compiler and libraries");
+  if (d->kind < PluginKind::plant || d->kind > PluginKind::controller || !d->info.name || !d->parameters ||
+      !d->create)
+    throw PluginLoadError(file.string() + ": incomplete plugin descriptor");
+
+  auto entry = std::make_unique<PluginEntry>();
+  entry->kind = d->kind;
+  entry->name = d->info.name;
+  entry->version = d->info.version ? d->info.version : "";
+  entry->summary = d->info.summary ? d->info.summary : "";
+  entry->file = file;
+  entry->descriptor = d;
+  try {
+    entry->params = d->parameters();
+  } catch (const std::exception& e) {
+    throw PluginLoadError(file.string() + ": parameters() threw: " + e.what());
+  }
+  for (const auto& other : entries_)
+    if (other->name == entry->name)
+      throw PluginLoadError("two plugins are named '" + entry->name + "': " + other->file.string() + " and " +
+                            file.string() + "; remove one from the plugin path");
+  entry->library = std::move(loaded);
+  entries_.push_back(std::move(entry));
+}
+
+const PluginEntry* PluginRegistry::find_any(std::string_view name) const {
+  for (const auto& e : entries_)
+    if (e->name == name) return e.get();
+  return nullptr;
+}
+
+std::vector<const PluginEntry*> PluginRegistry::of_kind(PluginKind kind) const {
+  std::vector<const PluginEntry*> out;
+  for (const auto& e : entries_)
+    if (e->kind == kind) out.push_back(e.get());
+  std::sort(out.begin(), out.end(), [](auto* a, auto* b) { return a->name < b->name; });
+  return out;
+}
+
+const PluginEntry& PluginRegistry::find(PluginKind kind, std::string_view name) const {
+  const PluginEntry* e = find_any(name);
+  if (e && e->kind == kind) return *e;
+  std::string msg = "unknown " + std::string(to_string(kind)) + " plugin '" + std::string(name) + "'";
+  if (e) msg += " ('" + std::string(name) + "' is a " + std::string(to_string(e->kind)) + " plugin)";
+  const auto names = of_kind(kind);
+  if (names.empty()) {
+    msg += "; no " + std::string(to_string(kind)) + " plugins are on the plugin path";
+  } else {
+    msg += "; available " + std::string(to_string(kind)) + " plugins: ";
+    for (std::size_t i = 0; i < names.size(); ++i) msg += (i ? ", " : "") + names[i]->name;
+  }
+  throw UnknownPluginError(msg);
+}
+
+PluginBase* PluginRegistry::construct(const PluginEntry& entry, const BuildContext& ctx) {
+  return guard_plugin_call(std::string(to_string(entry.kind)) + " '" + entry.name + "'",
+                           [&] { return entry.descriptor->create(ctx); });
+}
+
+}  // namespace delaylab

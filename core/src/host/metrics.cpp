@@ -1,0 +1,94 @@
+#include "metrics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace delaylab {
+
+const std::vector<std::string>& metric_names() {
+  static const std::vector<std::string> names = {"var_e",    "var_e_true", "iae",       "ise",       "offset",
+                                                 "var_u",    "var_du",     "var_pred",  "overshoot", "settling_time"};
+  return names;
+}
+
+MetricsWindow metrics_window(const Experiment& e) {
+  return {e.metrics.start, e.metrics.end < 0 ? e.samples : e.metrics.end, e.metrics.offset_samples,
+          e.design_model.delay};
+}
+
+namespace {
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+// Two-pass variance (population) of f(t) over t in [a, b).
+template <class F>
+double variance(long a, long b, F f) {
+  if (b <= a) return nan;
+  double mean = 0.0;
+  for (long t = a; t < b; ++t) mean += f(t);
+  mean /= static_cast<double>(b - a);
+  double s = 0.0;
+  for (long t = a; t < b; ++t) {
+    const double d = f(t) - mean;
+    s += d * d;
+  }
+  return s / static_cast<double>(b - a);
+}
+}  // namespace
+
+Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
+  Metrics m;
+  for (const auto& n : metric_names()) m[n] = nan;
+  const long a = std::max<long>(0, w.start), b = std::min<long>(w.end, tr.samples);
+  if (b <= a) return m;
+  const auto& y = tr.column("y");
+  const auto& yt = tr.column("y_true");
+  const auto& sp = tr.column("y_sp");
+  const auto& u = tr.column("u");
+  const auto& yhat = tr.column("yhat");
+  auto at = [](const std::vector<double>& v, long t) { return v[static_cast<std::size_t>(t)]; };
+
+  m["var_e"] = variance(a, b, [&](long t) { return at(y, t) - at(sp, t); });
+  m["var_e_true"] = variance(a, b, [&](long t) { return at(yt, t) - at(sp, t); });
+  double iae = 0.0, ise = 0.0;
+  for (long t = a; t < b; ++t) {
+    const double e = at(y, t) - at(sp, t);
+    iae += std::fabs(e);
+    ise += e * e;
+  }
+  m["iae"] = iae;
+  m["ise"] = ise;
+  const long n_off = std::min<long>(w.offset_samples, b - a);
+  double off = 0.0;
+  for (long t = b - n_off; t < b; ++t) off += at(sp, t) - at(y, t);
+  m["offset"] = off / static_cast<double>(n_off);
+  m["var_u"] = variance(a, b, [&](long t) { return at(u, t); });
+  const long a1 = std::max<long>(a, 1);
+  m["var_du"] = variance(a1, b, [&](long t) { return at(u, t) - at(u, t - 1); });
+  m["var_pred"] = variance(a, b - w.delay, [&](long t) { return at(y, t + w.delay) - at(yhat, t); });
+
+  // first set-point step inside the window
+  for (long t = std::max<long>(a, 1); t < b; ++t) {
+    const double step = at(sp, t) - at(sp, t - 1);
+    if (step == 0.0) continue;
+    const double target = at(sp, t), dir = step > 0 ? 1.0 : -1.0;
+    long next = b;  // until the next set-point change
+    for (long k = t + 1; k < b; ++k)
+      if (at(sp, k) != target) {
+        next = k;
+        break;
+      }
+    double worst = 0.0;
+    long settled = t;
+    for (long k = t; k < next; ++k) {
+      worst = std::max(worst, (at(yt, k) - target) * dir);
+      if (std::fabs(at(yt, k) - target) > 0.05 * std::fabs(step)) settled = k + 1;
+    }
+    m["overshoot"] = worst / std::fabs(step);
+    m["settling_time"] = settled < next ? static_cast<double>(settled - t) : nan;
+    break;
+  }
+  return m;
+}
+
+}  // namespace delaylab

@@ -1,0 +1,37 @@
+// Metrics of one run over the experiment's window [start, end).
+//
+//   var_e        variance of e = y − y* (measured y)
+//   var_e_true   the same with y_true (no measurement noise)
+//   iae, ise     Σ |y − y*|, Σ (y − y*)² (measured y)
+//   offset       mean of y* − y over the window's last N samples
+//   var_u        variance of u;  var_du  variance of Δu(t) = u(t) − u(t−1)
+//   var_pred     variance of y(t+d) − ŷ(t+d|t), over t with t+d in the window
+//   overshoot    after the window's first set-point step: the largest excursion
+//                of y_true beyond the new set point, as a fraction of the step
+//   settling_time samples from that step until y_true stays within 5% of the step
+// Undefined values (no step in the window) are NaN.
+#pragma once
+
+#include "engine.hpp"
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace delaylab {
+
+struct MetricsWindow {
+  long start = 0, end = 0;  // [start, end) within the trace
+  long offset_samples = 50;
+  int delay = 0;            // d, for var_pred
+};
+
+using Metrics = std::map<std::string, double>;
+
+// The metric names, in report order.
+const std::vector<std::string>& metric_names();
+
+Metrics compute_metrics(const Trace& trace, const MetricsWindow& window);
+MetricsWindow metrics_window(const Experiment& e);
+
+}  // namespace delaylab

@@ -1,0 +1,1 @@
+delaylab_add_plugin(pid SOURCES pid.cpp)

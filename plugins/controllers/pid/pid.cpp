@@ -1,0 +1,73 @@
+// pid — PI/PID on the predicted output (Eq. 13, DESIGN.md convention 7).
+//
+//   e(t) = y*(t) − ŷ(t+d|t)        (lookahead: y*(t+d) − ŷ(t+d|t))
+//   I(t) = I(t−1) + e(t)           the rectangle (backward) sum Σ_{k≤t} e(k)
+//   D(t) = Tf/(Tf+1) · D(t−1) + Td/(Tf+1) · (e(t) − e(t−1)),   Tf = Td/N
+//          the backward-difference derivative through a first-order filter
+//   u(t) = Kp [e(t) + I(t)/Ti + D(t)],  clamped to [u_min, u_max]
+//
+// Times Ti, Td are in samples; ti = 0 means no integral action. Anti-windup
+// by conditional integration: when u saturates and e(t) would push it further
+// out, I(t) keeps its previous value. The paper's τ_I = 574 (its own time
+// unit) is the first-order plant's time constant, −1/ln 0.9321 ≈ 14.2 samples.
+#include <delaylab/plugin.hpp>
+
+#include <algorithm>
+#include <limits>
+
+namespace {
+using namespace delaylab;
+
+class PidController final : public Controller {
+ public:
+  static constexpr PluginInfo info{"pid", "1.0.0", "PI/PID on the predicted output (Eq. 13), with anti-windup"};
+  static std::vector<ParamDecl> parameters() {
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    return {ParamDecl::number("kp").describe("proportional gain Kp (the paper: −1.36)"),
+            ParamDecl::number("ti", 0.0).at_least(0.0).in_unit("samples").describe(
+                "integral time Ti; 0 = no integral action"),
+            ParamDecl::number("td", 0.0).at_least(0.0).in_unit("samples").describe("derivative time Td"),
+            ParamDecl::number("derivative_filter", 10.0).above(0.0).describe("N: the derivative filter's Tf = Td/N"),
+            ParamDecl::boolean("lookahead", false).describe("use y*(t+d) in e(t) instead of y*(t)"),
+            ParamDecl::number("u_min", -inf).describe("lower output limit"),
+            ParamDecl::number("u_max", inf).describe("upper output limit")};
+  }
+  explicit PidController(const BuildContext& ctx)
+      : kp_(ctx.params.number("kp")),
+        ti_(ctx.params.number("ti")),
+        td_(ctx.params.number("td")),
+        tf_(td_ / ctx.params.number("derivative_filter")),
+        u_min_(ctx.params.number("u_min")),
+        u_max_(ctx.params.number("u_max")),
+        lookahead_(ctx.params.boolean("lookahead")),
+        d_(ctx.model->delay) {
+    if (u_min_ >= u_max_) throw ParamError("u_max", "u_max must be greater than u_min");
+  }
+
+ protected:
+  double do_compute(const ControlInput& in) override {
+    const double sp = lookahead_ ? in.setpoint[static_cast<std::size_t>(d_)] : in.setpoint[0];
+    const double e = sp - in.prediction->delay_compensated();
+    if (first_) e_prev_ = e, first_ = false;
+    deriv_ = td_ > 0.0 ? (tf_ * deriv_ + td_ * (e - e_prev_)) / (tf_ + 1.0) : 0.0;
+    e_prev_ = e;
+    const double integral = integral_ + e;
+    const double i_term = ti_ > 0.0 ? integral / ti_ : 0.0;
+    const double u = kp_ * (e + i_term + deriv_);
+    const double clamped = std::clamp(u, u_min_, u_max_);
+    // conditional integration: keep I(t) when saturated and e pushes outward
+    const bool wind = (u > u_max_ && kp_ * e > 0.0) || (u < u_min_ && kp_ * e < 0.0);
+    if (!wind) integral_ = integral;
+    return clamped;
+  }
+
+ private:
+  double kp_, ti_, td_, tf_, u_min_, u_max_;
+  bool lookahead_;
+  int d_;
+  double integral_ = 0.0, e_prev_ = 0.0, deriv_ = 0.0;
+  bool first_ = true;
+};
+}  // namespace
+
+DELAYLAB_PLUGIN(PidController)

@@ -1,0 +1,1 @@
+delaylab_add_plugin(ramp SOURCES ramp.cpp)

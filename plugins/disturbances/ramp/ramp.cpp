@@ -1,0 +1,36 @@
+// ramp — ξ(t) = slope · (t − at) for at ≤ t < at + duration, then held.
+#include <delaylab/plugin.hpp>
+
+#include <algorithm>
+
+namespace {
+using namespace delaylab;
+
+class RampDisturbance final : public Disturbance {
+ public:
+  static constexpr PluginInfo info{"ramp", "1.0.0", "ramp disturbance: ξ rises by `slope` per sample from `at`"};
+  static std::vector<ParamDecl> parameters() {
+    return {ParamDecl::integer("at", 0).at_least(0).in_unit("samples").describe("sample where the ramp starts"),
+            ParamDecl::number("slope", 0.01).in_unit("per sample").describe("rise of ξ per sample"),
+            ParamDecl::integer("duration", 0).at_least(0).in_unit("samples").describe(
+                "samples the ramp lasts before ξ is held (0: forever)")};
+  }
+  explicit RampDisturbance(const BuildContext& ctx)
+      : at_(static_cast<long>(ctx.params.integer("at"))),
+        duration_(static_cast<long>(ctx.params.integer("duration"))),
+        slope_(ctx.params.number("slope")) {}
+
+ protected:
+  double do_value(long t) override {
+    if (t < at_) return 0.0;
+    const long k = duration_ > 0 ? std::min(t - at_, duration_) : t - at_;
+    return slope_ * static_cast<double>(k);
+  }
+
+ private:
+  long at_, duration_;
+  double slope_;
+};
+}  // namespace
+
+DELAYLAB_PLUGIN(RampDisturbance)

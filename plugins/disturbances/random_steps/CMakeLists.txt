@@ -1,0 +1,1 @@
+delaylab_add_plugin(random_steps SOURCES random_steps.cpp)

@@ -1,0 +1,1 @@
+delaylab_add_plugin(sine SOURCES sine.cpp)

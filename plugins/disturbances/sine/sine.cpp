@@ -1,0 +1,36 @@
+// sine — ξ(t) = amplitude · sin(2π (t − at)/period + phase) for t ≥ at, else 0.
+#include <delaylab/plugin.hpp>
+
+#include <cmath>
+#include <numbers>
+
+namespace {
+using namespace delaylab;
+
+class SineDisturbance final : public Disturbance {
+ public:
+  static constexpr PluginInfo info{"sine", "1.0.0", "sinusoidal disturbance"};
+  static std::vector<ParamDecl> parameters() {
+    return {ParamDecl::number("amplitude", 1.0).describe("peak value of ξ"),
+            ParamDecl::number("period", 50.0).above(0.0).in_unit("samples").describe("period of the sine"),
+            ParamDecl::number("phase", 0.0).in_unit("rad").describe("phase at t = at"),
+            ParamDecl::integer("at", 0).at_least(0).in_unit("samples").describe("first sample with ξ ≠ 0")};
+  }
+  explicit SineDisturbance(const BuildContext& ctx)
+      : amplitude_(ctx.params.number("amplitude")),
+        omega_(2.0 * std::numbers::pi / ctx.params.number("period")),
+        phase_(ctx.params.number("phase")),
+        at_(static_cast<long>(ctx.params.integer("at"))) {}
+
+ protected:
+  double do_value(long t) override {
+    return t < at_ ? 0.0 : amplitude_ * std::sin(omega_ * static_cast<double>(t - at_) + phase_);
+  }
+
+ private:
+  double amplitude_, omega_, phase_;
+  long at_;
+};
+}  // namespace
+
+DELAYLAB_PLUGIN(SineDisturbance)

@@ -1,0 +1,78 @@
+// arx — the ARX/ARMAX process with delay of Eqs. 1-7 (DESIGN.md conventions 2, 3, 5, 6).
+//
+//   x(t+1) = Φ x(t) + Λ u(t) + Γ w(t)          w white, variance process_noise_variance,
+//                                               added to each of the n process states via Γ1
+//   A(q⁻¹) D(t) = c ξ(t)                        the disturbance, at the output, no delay
+//   y_true(t) = Θ x(t) + D(t),   y(t) = y_true(t) + v(t)   v white, measurement_noise_variance
+//
+// Equivalently A y_true(t) = q⁻⁽¹⁺ᵈ⁾ B' u(t) + c ξ(t) + (noise): the paper's
+// difference equations, e.g. y(t) − 0.9321 y(t−1) = −0.1717 u(t−4) + 0.9329 ξ(t).
+// All states start at rest (convention 1).
+#include <delaylab/plugin.hpp>
+
+#include <cmath>
+
+namespace {
+
+using namespace delaylab;
+
+class ArxPlant final : public Plant {
+ public:
+  static constexpr PluginInfo info{"arx", "1.0.0", "ARX process with delay and process/measurement noise (Eqs. 1-7)"};
+
+  static std::vector<ParamDecl> parameters() {
+    return {
+        ParamDecl::number_list("a", std::nullopt, 1).describe("A(q⁻¹) = 1 + a1 q⁻¹ + … + an q⁻ⁿ: [a1, …, an] (Eq. 2)"),
+        ParamDecl::number_list("b", std::nullopt, 1).describe("B'(q⁻¹) = b1 + b2 q⁻¹ + …: [b1, …, bn] (Eq. 5)"),
+        ParamDecl::integer("delay").at_least(0).in_unit("samples").describe(
+            "d, the delay excluding the hold's one sample (Eq. 3)"),
+        ParamDecl::number("disturbance_gain", 1.0).describe("c: ξ enters the output as c/A(q⁻¹) ξ(t)"),
+        ParamDecl::number("process_noise_variance", 0.0).at_least(0.0).describe(
+            "variance of the white noise w added to each process state through Γ1"),
+        ParamDecl::number("measurement_noise_variance", 0.0).at_least(0.0).describe(
+            "variance of the white noise v at the output"),
+        ParamDecl::number_list("gamma1", std::vector<double>{}).describe("Γ1 (length n); empty: ones"),
+    };
+  }
+
+  explicit ArxPlant(const BuildContext& ctx) : rng_(ctx.rng) {
+    const Params& p = ctx.params;
+    model_.a = p.numbers("a");
+    model_.b = p.numbers("b");
+    model_.delay = static_cast<int>(p.integer("delay"));
+    model_.disturbance_gain = p.number("disturbance_gain");
+    const auto& g = p.numbers("gamma1");
+    ss_ = augmented_state_space(model_, Eigen::Map<const Eigen::VectorXd>(g.data(), static_cast<Eigen::Index>(g.size())));
+    x_ = Eigen::VectorXd::Zero(ss_.size());
+    dist_.assign(model_.a.size(), 0.0);
+    sw_ = std::sqrt(p.number("process_noise_variance"));
+    sv_ = std::sqrt(p.number("measurement_noise_variance"));
+  }
+
+  std::optional<ArxModel> model() const override { return model_; }
+
+ protected:
+  double do_measure(double xi) override {
+    // D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n); dist_[k] holds D(t−1−k)
+    double dt = model_.disturbance_gain * xi;
+    for (std::size_t k = 0; k < dist_.size(); ++k) dt -= model_.a[k] * dist_[k];
+    for (std::size_t k = dist_.size() - 1; k > 0; --k) dist_[k] = dist_[k - 1];
+    dist_[0] = dt;
+    y_true_ = x_(ss_.size() - 1) + dt;
+    return sv_ > 0.0 ? y_true_ + sv_ * rng_.normal() : y_true_;
+  }
+  double do_true_output() const override { return y_true_; }
+  void do_advance(double u) override { propagate(ss_, x_, u, sw_ > 0.0 ? sw_ * rng_.normal() : 0.0); }
+
+ private:
+  RandomStream rng_;
+  ArxModel model_;
+  StateSpace ss_;
+  Eigen::VectorXd x_;
+  std::vector<double> dist_;
+  double sw_ = 0.0, sv_ = 0.0, y_true_ = 0.0;
+};
+
+}  // namespace
+
+DELAYLAB_PLUGIN(ArxPlant)

@@ -1,0 +1,46 @@
+// smith — the Smith predictor (Eq. 16) with the exponential filter of Fig. 4
+// on the model error (DESIGN.md conventions 8 and 10):
+//
+//   y_e(t) = y(t) − G_m u(t)                       model error
+//   y_f(t) = α y_e(t) + (1 − α) y_f(t−1)           α = 1: no filter (G_F = 1)
+//   ŷ(t+i|t) = y_p(t+i−d) + y_f(t),  i = 0 … d     y_p = G_p u, so ŷ(t+d|t) = G_p u(t) + y_f(t)
+//
+// G_p u and G_m u come from the design model's state space (Eqs. 6-7) run
+// open loop: x_n(t) = y_p(t) and x_{n+d}(t) = y_p(t−d) = G_m u(t).
+#include <delaylab/plugin.hpp>
+
+namespace {
+using namespace delaylab;
+
+class SmithPredictor final : public Predictor {
+ public:
+  static constexpr PluginInfo info{"smith", "1.0.0", "Smith predictor (Eq. 16) with an exponential filter (Fig. 4)"};
+  static std::vector<ParamDecl> parameters() {
+    return {ParamDecl::number("alpha", 1.0).range(0.0, 1.0).describe(
+        "exponential filter constant on the model error; 1 = no filter")};
+  }
+  explicit SmithPredictor(const BuildContext& ctx)
+      : Predictor(ctx.model->delay, {"y_f"}),
+        ss_(augmented_state_space(*ctx.model)),
+        x_(Eigen::VectorXd::Zero(ss_.size())),
+        alpha_(ctx.params.number("alpha")) {
+    if (alpha_ <= 0.0) throw ParamError("alpha", "alpha = 0 never updates the filter (no feedback); use 0 < alpha ≤ 1");
+  }
+
+ protected:
+  void do_update(double y, std::span<double> yhat, std::span<double> extra) override {
+    const double y_e = y - x_(ss_.prediction_index(0));
+    y_f_ = alpha_ * y_e + (1.0 - alpha_) * y_f_;
+    for (int i = 0; i <= ss_.d; ++i) yhat[static_cast<std::size_t>(i)] = x_(ss_.prediction_index(i)) + y_f_;
+    extra[0] = y_f_;
+  }
+  void do_advance(double u) override { propagate(ss_, x_, u, 0.0); }
+
+ private:
+  StateSpace ss_;
+  Eigen::VectorXd x_;
+  double alpha_, y_f_ = 0.0;
+};
+}  // namespace
+
+DELAYLAB_PLUGIN(SmithPredictor)

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Installs the Debian packages delaylab needs, and nothing when all are present.
+# The one list of build and test dependencies lives here.
+set -euo pipefail
+packages=(
+  build-essential cmake pkg-config
+  libeigen3-dev          # linear algebra (core, plugins)
+  libboost-dev           # Boost.DLL, header-only (plugin loader)
+  libtbb-dev             # oneTBB (grid runner)
+  libtomlplusplus-dev    # experiment files
+  libcli11-dev           # command line
+  nlohmann-json3-dev     # summary.json, --json outputs
+  libopencv-dev libopencv-contrib-dev  # off-screen plots (imgproc, imgcodecs, freetype)
+  fonts-dejavu-core      # plot text
+  catch2                 # unit and integration tests (v2)
+  libbenchmark-dev       # tests/bench
+  libslicot-dev gfortran # independent Riccati solution (SB02OD), tests only
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+if ! command -v apt-get >/dev/null 2>&1; then
+  echo "deps: missing packages: ${missing[*]}" >&2
+  echo "deps: this machine has no apt-get; install the equivalents of these Debian 12 packages by hand." >&2
+  exit 1
+fi
+sudo=""
+if [ "$(id -u)" -ne 0 ]; then
+  if command -v sudo >/dev/null 2>&1; then sudo="sudo"; else
+    echo "deps: missing packages: ${missing[*]}; run 'make deps' as root (no sudo here)." >&2; exit 1; fi
+fi
+echo "deps: installing ${missing[*]}"
+$sudo apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,37 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+add_library(delaylab_catch_main STATIC catch_main.cpp)
+target_link_libraries(delaylab_catch_main PUBLIC Catch2::Catch2)
+
+# One executable per tests/unit/*_test.cpp file: test_<name>. Each test case
+# becomes its own ctest entry.
+function(delaylab_add_test_file file)
+  get_filename_component(stem ${file} NAME_WE)
+  string(REGEX REPLACE "_test$" "" name ${stem})
+  add_executable(test_${name} ${file})
+  target_link_libraries(test_${name} PRIVATE delaylab_catch_main delaylab::core ${ARGN})
+  target_compile_definitions(test_${name} PRIVATE
+    DELAYLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    DELAYLAB_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    DELAYLAB_PLUGIN_DIR="${DELAYLAB_PLUGIN_OUTPUT_DIR}"
+    DELAYLAB_CLI="$<TARGET_FILE:delaylab>")
+  delaylab_warnings(test_${name})
+  catch_discover_tests(test_${name} TEST_PREFIX "${name}: " PROPERTIES LABELS unit)
+endfunction()
+
+file(GLOB unit_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
+foreach(file ${unit_tests})
+  delaylab_add_test_file(${file})
+endforeach()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
+  add_subdirectory(integration)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()
+
+if(TARGET test_plot)
+  target_link_libraries(test_plot PRIVATE delaylab_reports)
+endif()
