@@ -23,6 +23,7 @@ function(delaylab_add_plugin name)
     set_target_properties(${name} PROPERTIES
       LIBRARY_OUTPUT_DIRECTORY ${DELAYLAB_PLUGIN_OUTPUT_DIR}
       INSTALL_RPATH "$ORIGIN/../..")
+    set_property(GLOBAL APPEND PROPERTY DELAYLAB_PLUGIN_TARGETS ${name})
     if(NOT ARG_NO_INSTALL)
       install(TARGETS ${name} LIBRARY DESTINATION ${DELAYLAB_PLUGIN_SUBDIR})
     endif()

@@ -1,4 +1,8 @@
 find_package(Catch2 2 REQUIRED)
+
+# Tests load the build's plugins: build them first.
+get_property(plugin_targets GLOBAL PROPERTY DELAYLAB_PLUGIN_TARGETS)
+add_custom_target(delaylab_all_plugins DEPENDS ${plugin_targets})
 include(Catch)
 
 add_library(delaylab_catch_main STATIC catch_main.cpp)
@@ -11,6 +15,8 @@ function(delaylab_add_test_file file)
   string(REGEX REPLACE "_test$" "" name ${stem})
   add_executable(test_${name} ${file})
   target_link_libraries(test_${name} PRIVATE delaylab_catch_main delaylab::core ${ARGN})
+  target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  add_dependencies(test_${name} delaylab_all_plugins)
   target_compile_definitions(test_${name} PRIVATE
     DELAYLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     DELAYLAB_BINARY_DIR="${PROJECT_BINARY_DIR}"
@@ -34,4 +40,13 @@ endif()
 
 if(TARGET test_plot)
   target_link_libraries(test_plot PRIVATE delaylab_reports)
+endif()
+
+# The Riccati test compares with SLICOT's SB02OD when libslicot is installed.
+if(TARGET test_riccati)
+  find_library(DELAYLAB_SLICOT_LIBRARY NAMES slicot)
+  if(DELAYLAB_SLICOT_LIBRARY)
+    target_link_libraries(test_riccati PRIVATE ${DELAYLAB_SLICOT_LIBRARY})
+    target_compile_definitions(test_riccati PRIVATE DELAYLAB_HAVE_SLICOT=1)
+  endif()
 endif()

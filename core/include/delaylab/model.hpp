@@ -57,12 +57,33 @@ struct StateSpace {
 
 // x ← Φ x + Λ u + Γ w, in O(n + d) operations: the companion column, the
 // shift of the delay chain and (Eq. 28) the x_p column, never a dense product.
-void propagate(const StateSpace& ss, Eigen::Ref<Eigen::VectorXd> x, double u, double w);
+// Inline: plants and predictors call it once per sample.
+inline void propagate(const StateSpace& ss, Eigen::VectorXd& x, double u, double w);
 
 // Eqs. 6-7. `gamma1` (length n) defaults to ones.
 StateSpace augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1 = {});
 
 // Eqs. 28-29: x_p first, the process noise entering only through x_p.
 StateSpace disturbance_augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1 = {});
+
+inline void propagate(const StateSpace& ss, Eigen::VectorXd& x, double u, double w) {
+  const int n = ss.n, off = ss.offset;
+  const int last = off + n - 1;  // x_n
+  double* v = x.data();
+  const double* companion = ss.phi.data() + static_cast<Eigen::Index>(last) * ss.phi.rows();
+  const double* lambda = ss.lambda.data();
+  const double* gamma = ss.gamma.data();
+  const double xn = v[last];
+  // delay chain, from its end: x_{n+k}(t+1) = x_{n+k−1}(t)
+  for (int k = off + n + ss.d - 1; k > last; --k) v[k] = v[k - 1];
+  // companion block, from x_n down so x_{k−1} is still the old value
+  for (int k = last; k > off; --k) v[k] = v[k - 1] + companion[k] * xn + lambda[k] * u + gamma[k] * w;
+  v[off] = companion[off] * xn + lambda[off] * u + gamma[off] * w;
+  if (off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
+    const double xp = v[0];
+    for (int k = 1; k <= n; ++k) v[k] += ss.phi(k, 0) * xp;
+    v[0] = xp + gamma[0] * w;
+  }
+}
 
 }  // namespace delaylab

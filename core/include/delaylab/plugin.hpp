@@ -104,7 +104,10 @@ class DELAYLAB_API Predictor : public PluginBase {
   // the engine records (a disturbance estimate, say), one column each.
   explicit Predictor(int delay, std::vector<std::string> extra_signals = {});
 
-  const Prediction& update(double y);
+  const Prediction& update(double y) {
+    do_update(y, yhat_, extra_);
+    return prediction_;
+  }
   void advance(double u) { do_advance(u); }
 
   int delay() const noexcept { return static_cast<int>(yhat_.size()) - 1; }

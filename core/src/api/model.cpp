@@ -86,21 +86,4 @@ StateSpace disturbance_augmented_state_space(const ArxModel& model, const Eigen:
   return ss;
 }
 
-void propagate(const StateSpace& ss, Eigen::Ref<Eigen::VectorXd> x, double u, double w) {
-  const int n = ss.n, d = ss.d, off = ss.offset;
-  const int last = off + n - 1;  // x_n
-  const double xn = x(last);
-  // delay chain, from its end: x_{n+k}(t+1) = x_{n+k−1}(t)
-  for (int k = off + n + d - 1; k > last; --k) x(k) = x(k - 1);
-  // companion block, from x_n down so x_{k−1} is still the old value
-  const auto companion = ss.phi.col(last);
-  for (int k = last; k >= off; --k)
-    x(k) = (k > off ? x(k - 1) : 0.0) + companion(k) * xn + ss.lambda(k) * u + ss.gamma(k) * w;
-  if (off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
-    const double xp = x(0);
-    for (int k = 1; k <= n; ++k) x(k) += ss.phi(k, 0) * xp;
-    x(0) = xp + ss.gamma(0) * w;
-  }
-}
-
 }  // namespace delaylab

@@ -22,11 +22,6 @@ Predictor::Predictor(int delay, std::vector<std::string> extra_signals)
   if (delay < 0) throw ParamError("delay", "the delay d must be ≥ 0 samples");
 }
 
-const Prediction& Predictor::update(double y) {
-  do_update(y, yhat_, extra_);
-  return prediction_;
-}
-
 }  // namespace delaylab
 
 namespace delaylab {

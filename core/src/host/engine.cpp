@@ -34,15 +34,19 @@ std::string who(const PluginSpec& s) { return std::string(to_string(s.entry->kin
 }  // namespace
 
 RunResult Engine::run(std::uint64_t key) const {
-  const Experiment& e = experiment_;
   RunResult result;
-  Trace& tr = result.trace;
-  RunStatus& st = result.status;
+  result.status = run_into(key, result.trace);
+  return result;
+}
+
+RunStatus Engine::run_into(std::uint64_t key, Trace& tr) const {
+  const Experiment& e = experiment_;
+  RunStatus st;
   const RandomStream stream(key);
   const long T = e.samples;
   const int d = e.design_model.delay;
   long t = -1;
-  std::string stage = "building the plugins";
+  const char* stage = "building the plugins";  // for the message of a failed run
 
   try {
     auto plant = PluginRegistry::create<Plant>(
@@ -61,7 +65,8 @@ RunResult Engine::run(std::uint64_t key) const {
 
     tr.names = {"t", "y", "y_true", "y_sp", "u", "xi", "yhat"};
     for (const auto& name : predictor->extra_signals()) tr.names.push_back(name);
-    tr.columns.assign(tr.names.size(), std::vector<double>(static_cast<std::size_t>(T)));
+    tr.columns.resize(tr.names.size());
+    for (auto& c : tr.columns) c.resize(static_cast<std::size_t>(T));
     const std::size_t n_extra = predictor->extra_signals().size();
     double* col[c_fixed];
     for (std::size_t c = 0; c < c_fixed; ++c) col[c] = tr.columns[c].data();
@@ -75,36 +80,38 @@ RunResult Engine::run(std::uint64_t key) const {
       st.message = "non-finite " + signal + " at sample " + std::to_string(t) + " from " + plugin;
     };
 
+    // Which signal is non-finite, and from which plugin; false if none is
+    // (a finite sum can overflow).
+    std::vector<double> xi_parts(disturbances.size());
+    auto find_non_finite = [&](double xi, double y, double y_true, const Prediction& p) {
+      for (std::size_t k = 0; k < disturbances.size(); ++k)
+        if (!std::isfinite(xi_parts[k])) return non_finite("xi", who(e.disturbances[k])), true;
+      if (!std::isfinite(xi)) return non_finite("xi", "the sum of the disturbances"), true;
+      if (!std::isfinite(y)) return non_finite("y", plant_who), true;
+      if (!std::isfinite(y_true)) return non_finite("y_true", plant_who), true;
+      if (!std::isfinite(p.yhat[static_cast<std::size_t>(d)])) return non_finite("yhat", pred_who), true;
+      for (std::size_t k = 0; k < n_extra; ++k)
+        if (!std::isfinite(p.extra[k])) return non_finite(tr.names[c_fixed + k], pred_who), true;
+      return false;
+    };
+
     for (t = 0; t < T; ++t) {
       const std::size_t i = static_cast<std::size_t>(t);
       stage = "evaluating the disturbances";
       double xi = 0.0;
-      for (std::size_t k = 0; k < disturbances.size(); ++k) {
-        const double v = disturbances[k]->value(t);
-        if (!std::isfinite(v)) {
-          non_finite("xi", who(e.disturbances[k]));
-          break;
-        }
-        xi += v;
-      }
-      if (!st.ok()) break;
+      for (std::size_t k = 0; k < disturbances.size(); ++k) xi += xi_parts[k] = disturbances[k]->value(t);
       stage = "measuring the plant";
       const double y = plant->measure(xi);
       const double y_true = plant->true_output();
-      if (!std::isfinite(y) || !std::isfinite(y_true)) {
-        non_finite(std::isfinite(y) ? "y_true" : "y", plant_who);
-        break;
-      }
       stage = "updating the predictor";
       const Prediction& p = predictor->update(y);
-      for (int h = predictor->first_horizon(); h <= d; ++h)
-        if (!std::isfinite(p.yhat[static_cast<std::size_t>(h)])) {
-          non_finite(h == d ? std::string("yhat") : "yhat(t+" + std::to_string(h) + "|t)", pred_who);
-          break;
-        }
-      for (std::size_t k = 0; k < n_extra && st.ok(); ++k)
-        if (!std::isfinite(p.extra[k])) non_finite(tr.names[c_fixed + k], pred_who);
-      if (!st.ok()) break;
+      const double yhat = p.yhat[static_cast<std::size_t>(d)];
+      double extra_sum = 0.0;
+      for (std::size_t k = 0; k < n_extra; ++k) extra_sum += p.extra[k];
+      // one test on the sum per sample; only a non-finite sum looks closer
+      if (!std::isfinite(xi + y + y_true + yhat + extra_sum)) {
+        if (find_non_finite(xi, y, y_true, p)) break;
+      }
       stage = "computing the control";
       const double u = controller->compute(
           ControlInput{t, y, std::span<const double>(setpoint_.data() + i, static_cast<std::size_t>(d) + 2), &p});
@@ -123,18 +130,18 @@ RunResult Engine::run(std::uint64_t key) const {
       col[c_y_sp][i] = setpoint_[i];
       col[c_u][i] = u;
       col[c_xi][i] = xi;
-      col[c_yhat][i] = p.yhat[static_cast<std::size_t>(d)];
+      col[c_yhat][i] = yhat;
       for (std::size_t k = 0; k < n_extra; ++k) tr.columns[c_fixed + k][i] = p.extra[k];
     }
     if (t > T) t = T;
   } catch (const std::exception& ex) {
     st.code = RunStatus::Code::failed;
     st.sample = t;
-    st.message = (t >= 0 ? "at sample " + std::to_string(t) + ", " : std::string()) + stage + ": " + ex.what();
+    st.message = (t >= 0 ? "at sample " + std::to_string(t) + ", " : std::string()) + std::string(stage) + ": " + ex.what();
   }
   tr.samples = std::max<long>(0, st.ok() ? T : t);
   for (auto& c : tr.columns) c.resize(static_cast<std::size_t>(tr.samples));
-  return result;
+  return st;
 }
 
 void write_trace_csv(const Trace& trace, const std::filesystem::path& file) {

@@ -64,6 +64,9 @@ class Engine {
   std::uint64_t run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept;
 
   RunResult run(std::uint64_t key) const;
+  // The same, recording into `trace`, whose storage is reused from run to run
+  // (a grid worker keeps one per thread: no allocation per run).
+  RunStatus run_into(std::uint64_t key, Trace& trace) const;
 
   const Experiment& experiment() const noexcept { return experiment_; }
 

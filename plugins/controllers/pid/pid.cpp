@@ -12,7 +12,6 @@
 // unit) is the first-order plant's time constant, −1/ln 0.9321 ≈ 14.2 samples.
 #include <delaylab/plugin.hpp>
 
-#include <algorithm>
 #include <limits>
 
 namespace {
@@ -39,32 +38,36 @@ class PidController final : public Controller {
         tf_(td_ / ctx.params.number("derivative_filter")),
         u_min_(ctx.params.number("u_min")),
         u_max_(ctx.params.number("u_max")),
-        lookahead_(ctx.params.boolean("lookahead")),
-        d_(ctx.model->delay) {
+        setpoint_index_(ctx.params.boolean("lookahead") ? static_cast<std::size_t>(ctx.model->delay) : 0) {
     if (u_min_ >= u_max_) throw ParamError("u_max", "u_max must be greater than u_min");
   }
 
  protected:
   double do_compute(const ControlInput& in) override {
-    const double sp = lookahead_ ? in.setpoint[static_cast<std::size_t>(d_)] : in.setpoint[0];
-    const double e = sp - in.prediction->delay_compensated();
-    if (first_) e_prev_ = e, first_ = false;
-    deriv_ = td_ > 0.0 ? (tf_ * deriv_ + td_ * (e - e_prev_)) / (tf_ + 1.0) : 0.0;
-    e_prev_ = e;
+    const double e = in.setpoint[setpoint_index_] - in.prediction->delay_compensated();
+    if (td_ > 0.0) {
+      if (first_) e_prev_ = e, first_ = false;  // no derivative kick at t = 0
+      deriv_ = (tf_ * deriv_ + td_ * (e - e_prev_)) / (tf_ + 1.0);
+      e_prev_ = e;
+    }
     const double integral = integral_ + e;
-    const double i_term = ti_ > 0.0 ? integral / ti_ : 0.0;
-    const double u = kp_ * (e + i_term + deriv_);
-    const double clamped = std::clamp(u, u_min_, u_max_);
+    const double u = kp_ * (e + (ti_ > 0.0 ? integral / ti_ : 0.0) + deriv_);
     // conditional integration: keep I(t) when saturated and e pushes outward
-    const bool wind = (u > u_max_ && kp_ * e > 0.0) || (u < u_min_ && kp_ * e < 0.0);
-    if (!wind) integral_ = integral;
-    return clamped;
+    if (u > u_max_) {
+      if (kp_ * e <= 0.0) integral_ = integral;
+      return u_max_;
+    }
+    if (u < u_min_) {
+      if (kp_ * e >= 0.0) integral_ = integral;
+      return u_min_;
+    }
+    integral_ = integral;
+    return u;
   }
 
  private:
   double kp_, ti_, td_, tf_, u_min_, u_max_;
-  bool lookahead_;
-  int d_;
+  std::size_t setpoint_index_;  // 0: y*(t); d: y*(t+d) (lookahead)
   double integral_ = 0.0, e_prev_ = 0.0, deriv_ = 0.0;
   bool first_ = true;
 };

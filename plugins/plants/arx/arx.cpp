@@ -45,6 +45,8 @@ class ArxPlant final : public Plant {
     ss_ = augmented_state_space(model_, Eigen::Map<const Eigen::VectorXd>(g.data(), static_cast<Eigen::Index>(g.size())));
     x_ = Eigen::VectorXd::Zero(ss_.size());
     dist_.assign(model_.a.size(), 0.0);
+    a_ = model_.a.data();
+    last_ = ss_.size() - 1;
     sw_ = std::sqrt(p.number("process_noise_variance"));
     sv_ = std::sqrt(p.number("measurement_noise_variance"));
   }
@@ -54,11 +56,12 @@ class ArxPlant final : public Plant {
  protected:
   double do_measure(double xi) override {
     // D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n); dist_[k] holds D(t−1−k)
+    const std::size_t n = dist_.size();
     double dt = model_.disturbance_gain * xi;
-    for (std::size_t k = 0; k < dist_.size(); ++k) dt -= model_.a[k] * dist_[k];
-    for (std::size_t k = dist_.size() - 1; k > 0; --k) dist_[k] = dist_[k - 1];
+    for (std::size_t k = 0; k < n; ++k) dt -= a_[k] * dist_[k];
+    for (std::size_t k = n - 1; k > 0; --k) dist_[k] = dist_[k - 1];
     dist_[0] = dt;
-    y_true_ = x_(ss_.size() - 1) + dt;
+    y_true_ = x_(last_) + dt;
     return sv_ > 0.0 ? y_true_ + sv_ * rng_.normal() : y_true_;
   }
   double do_true_output() const override { return y_true_; }
@@ -69,7 +72,9 @@ class ArxPlant final : public Plant {
   ArxModel model_;
   StateSpace ss_;
   Eigen::VectorXd x_;
-  std::vector<double> dist_;
+  std::vector<double> dist_;  // D(t−1) … D(t−n)
+  const double* a_ = nullptr;
+  Eigen::Index last_ = 0;
   double sw_ = 0.0, sv_ = 0.0, y_true_ = 0.0;
 };
 

@@ -1,0 +1,21 @@
+# Benchmarks (Google Benchmark): one executable bench_<name> per
+# tests/bench/<name>_bench.cpp, built with the tests but not registered with
+# ctest. Run them by hand, e.g. build/bin/bench_kalman --benchmark_min_time=0.05
+find_package(benchmark REQUIRED)
+file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(file ${bench_sources})
+  get_filename_component(stem ${file} NAME_WE)
+  string(REGEX REPLACE "_bench$" "" name ${stem})
+  add_executable(bench_${name} ${file})
+  target_link_libraries(bench_${name} PRIVATE delaylab::core benchmark::benchmark)
+  target_include_directories(bench_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../support)
+  target_compile_definitions(bench_${name} PRIVATE
+    DELAYLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DELAYLAB_PLUGIN_DIR="${DELAYLAB_PLUGIN_OUTPUT_DIR}")
+  add_dependencies(bench_${name} delaylab_all_plugins)
+  delaylab_warnings(bench_${name})
+endforeach()
+
+# A benchmark that needs more libraries gets its own block here.
+if(TARGET bench_plot)
+  target_link_libraries(bench_plot PRIVATE delaylab_reports)
+endif()

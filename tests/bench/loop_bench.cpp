@@ -1,0 +1,82 @@
+// The Smith + PI loop of experiments/examples/smith-pi.toml through the loaded
+// plugins (Engine::run), against the same arithmetic hand-fused into one
+// function. Both draw the same two normals per sample and record the same
+// eight columns. Target (issue 2): the plugin loop within 1.5x of the fused one.
+#include "test_support.hpp"
+
+#include <delaylab/rng.hpp>
+
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <vector>
+
+using namespace delaylab;
+
+namespace {
+constexpr long samples = 20000;
+
+const Experiment& smith_pi() {
+  static const Experiment e = [] {
+    ExperimentDocument doc = ExperimentDocument::parse_file(DELAYLAB_SOURCE_DIR "/experiments/examples/smith-pi.toml");
+    doc.set("experiment.samples=" + std::to_string(samples));
+    return doc.resolve(test::registry());
+  }();
+  return e;
+}
+
+void BM_plugin_loop(benchmark::State& state) {
+  const Engine engine(smith_pi());
+  std::uint64_t rep = 0;
+  Trace trace;  // reused, as a grid worker does
+  for (auto _ : state) {
+    RunStatus st = engine.run_into(engine.run_key(0, rep++), trace);
+    benchmark::DoNotOptimize(st);
+    benchmark::DoNotOptimize(trace.columns.data());
+  }
+  state.counters["samples_per_s"] = benchmark::Counter(double(samples) * double(state.iterations()),
+                                                       benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_plugin_loop)->Unit(benchmark::kMicrosecond);
+
+// y(t) − 0.9321 y(t−1) = −0.1717 u(t−4) + 0.9329 ξ(t), Smith predictor (α = 1), PI.
+void fused(std::uint64_t key, std::vector<std::vector<double>>& cols) {
+  const RandomStream root(key);
+  RandomStream plant_rng = root.substream(0);
+  const double a = 0.9321, b = -0.1717, c = 0.9329, sw = std::sqrt(0.001), sv = std::sqrt(0.1);
+  const double kp = -1.36, ti = 14.2;
+  double x[4] = {0, 0, 0, 0}, m[4] = {0, 0, 0, 0}, dist = 0.0, integral = 0.0;
+  for (long t = 0; t < samples; ++t) {
+    const std::size_t i = static_cast<std::size_t>(t);
+    const double xi = t >= 100 ? 0.4 : 0.0;
+    dist = c * xi + a * dist;
+    const double y_true = x[3] + dist;
+    const double y = y_true + sv * plant_rng.normal();
+    const double yf = y - m[3];
+    const double yhat = m[0] + yf;
+    const double sp = t >= 10 ? 1.0 : 0.0;
+    const double e = sp - yhat;
+    integral += e;
+    const double u = kp * (e + integral / ti);
+    m[3] = m[2], m[2] = m[1], m[1] = m[0], m[0] = a * m[0] + b * u;
+    const double w = sw * plant_rng.normal();
+    x[3] = x[2], x[2] = x[1], x[1] = x[0], x[0] = a * x[0] + b * u + w;
+    cols[0][i] = double(t), cols[1][i] = y, cols[2][i] = y_true, cols[3][i] = sp;
+    cols[4][i] = u, cols[5][i] = xi, cols[6][i] = yhat, cols[7][i] = yf;
+  }
+}
+
+void BM_hand_fused(benchmark::State& state) {
+  std::uint64_t rep = 0;
+  std::vector<std::vector<double>> cols(8, std::vector<double>(samples));
+  for (auto _ : state) {
+    fused(RandomStream::derive_key(1, {0, rep++}), cols);
+    benchmark::DoNotOptimize(cols.data());
+  }
+  state.counters["samples_per_s"] = benchmark::Counter(double(samples) * double(state.iterations()),
+                                                       benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_hand_fused)->Unit(benchmark::kMicrosecond);
+}  // namespace
+
+BENCHMARK_MAIN();
