@@ -46,10 +46,10 @@ endfunction()
 set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
 set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
-add_subdirectory(core)
+add_subdirectory(reports)   # off-screen plotting; independent of core
+add_subdirectory(core)      # the CLI links both
 include(cmake/delaylab_plugin.cmake)
 add_subdirectory(plugins)
-add_subdirectory(reports)
 
 if(DELAYLAB_BUILD_TESTS)
   enable_testing()

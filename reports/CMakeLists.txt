@@ -1,1 +1,24 @@
-# delaylab::reports is added by the reports work (OpenCV plotting, report assembly).
+# delaylab::reports — off-screen plotting on OpenCV (figures of stacked line
+# plots, heat maps) and PNG output. It does not depend on delaylab::core, so it
+# can be reused by anything that has numbers to draw.
+file(GLOB report_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(delaylab_reports SHARED ${report_sources})
+add_library(delaylab::reports ALIAS delaylab_reports)
+target_include_directories(delaylab_reports PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# OpenCV's headers trip C++20 deprecation warnings; include them as system headers.
+target_include_directories(delaylab_reports SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+# The public headers use cv::Mat, cv::Rect and cv::Point2d (opencv_core);
+# imgproc and imgcodecs are public too, as users of a rendered cv::Mat (and
+# our tests) read, convert and write images. FreeType stays private.
+target_link_libraries(delaylab_reports
+  PUBLIC opencv_core opencv_imgproc opencv_imgcodecs
+  PRIVATE opencv_freetype)
+set_target_properties(delaylab_reports PROPERTIES
+  OUTPUT_NAME delaylab_reports EXPORT_NAME reports
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+delaylab_warnings(delaylab_reports)
+
+install(TARGETS delaylab_reports LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/delaylab DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,0 +1,149 @@
+// delaylab::reports — off-screen line plots drawn with OpenCV.
+//
+// A Figure is a column of subplots (Axes), each holding line Series. render()
+// draws it into an 8-bit BGR image; write_png() writes it atomically (to a
+// temporary name in the target folder, then renamed). Nothing needs a display.
+//
+//   Figure fig{.name = "fig4", .title = "Step response", .share_x = true};
+//   Axes& ax = fig.subplots.emplace_back();
+//   ax.x_label = "time [s]"; ax.y_label = "y [m]";
+//   ax.series.push_back({.label = "ŷ (KFP)", .x = t, .y = yhat});
+//   write_png(fig, "out/fig4.png");
+//
+// Data → pixel mapping (PlotArea::to_pixel), with T(v) = v on a linear axis
+// and T(v) = log10(v) on a log axis, rect = (left, top, width, height):
+//
+//   px = left + (T(x) − T(x0)) / (T(x1) − T(x0)) · (width − 1)
+//   py = top + (height − 1) − (T(y) − T(y0)) / (T(y1) − T(y0)) · (height − 1)
+//
+// so x0 is the left pixel column, x1 the right one, y0 the bottom row and y1
+// the top row of the plot area; integer pixel coordinates are pixel centres.
+//
+// Axis limits, when not fixed by Axes::x_range / y_range, are the extent of
+// the finite data (bands included); y gets 5 % padding each side (in log10
+// units on a log axis), x none. Ticks are "nice" numbers (1, 2, 5 × 10^k) on
+// linear axes and decades on log axes (with minor ticks at 2..9 × 10^k).
+//
+// Errors: anything that makes a plot impossible to draw (no subplots, a
+// series without data or without a single finite point, x and y of different
+// lengths, a log axis over a non-positive value, an inverted range, a font
+// that cannot be found) throws PlotError, whose message starts with
+// "plot 'NAME': ".
+#pragma once
+
+#include <delaylab/reports/palette.hpp>
+
+#include <opencv2/core.hpp>
+
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace delaylab::reports {
+
+/// A plot that cannot be drawn or written. what() is "plot 'NAME': PROBLEM".
+class PlotError : public std::runtime_error {
+ public:
+  PlotError(const std::string& plot_name, const std::string& problem);
+  /// The name of the plot (Figure::name or Heatmap::name).
+  [[nodiscard]] const std::string& plot_name() const noexcept { return plot_name_; }
+
+ private:
+  std::string plot_name_;
+};
+
+enum class LineStyle {
+  solid,
+  dashed,  ///< e.g. set points, references
+  dotted,
+  none,    ///< no line: markers and/or band only
+};
+
+/// Where the legend box goes inside the plot area; `best` picks the corner
+/// that covers the fewest drawn points.
+enum class LegendPos { best, upper_right, upper_left, lower_left, lower_right, none };
+
+/// Closed interval [first, second] with first < second.
+using Range = std::pair<double, double>;
+
+struct Series {
+  std::string label{};        ///< legend entry; an empty label is left out of the legend
+  std::vector<double> x{}, y{}; ///< same length; a NaN in either breaks the line
+  std::optional<Color> color{}; ///< default: palette(index of the series in its Axes)
+  LineStyle style = LineStyle::solid;
+  double width = 2.0;         ///< line width in pixels, > 0
+  bool step = false;          ///< zero-order hold: y[i] is drawn until x[i+1]
+  bool markers = false;       ///< a dot at every finite point
+  /// Optional shaded band, e.g. a confidence interval: both empty, or both of
+  /// x.size(). A NaN in lo, hi or x breaks the band.
+  std::vector<double> band_lo{}, band_hi{};
+  double band_alpha = 0.22;   ///< opacity of the band, in (0, 1]
+};
+
+struct Axes {
+  std::string title{};
+  std::string x_label{}, y_label{};  ///< with units, e.g. "time [s]"
+  bool log_x = false, log_y = false;
+  std::optional<Range> x_range{}, y_range{};  ///< fixed limits; default: from the data
+  std::vector<Series> series{};
+  LegendPos legend = LegendPos::best;
+};
+
+struct Figure {
+  std::string name{};   ///< names the plot in errors, e.g. "fig4"
+  std::string title{};  ///< drawn centred above the subplots; may be empty
+  int width_px = 1200;
+  int subplot_height_px = 320;  ///< image height = title band + subplots × this
+  /// One x range for every subplot (the first x_range given, else the union
+  /// of the data); x tick labels and x label only under the bottom subplot
+  /// (whose x_label is used, or the first non-empty one).
+  bool share_x = false;
+  std::vector<Axes> subplots{};  ///< top to bottom
+};
+
+/// Where one subplot's data lands in the image: the geometry render() uses.
+struct PlotArea {
+  cv::Rect rect{};              ///< plot area in image pixels (inside the frame line)
+  double x0 = 0, x1 = 1;        ///< data x at the left and right pixel columns
+  double y0 = 0, y1 = 1;        ///< data y at the bottom and top pixel rows
+  bool log_x = false, log_y = false;
+  /// Image pixel coordinates of a data point (see the formula above); not
+  /// clamped to rect; NaN for a non-positive value on a log axis.
+  [[nodiscard]] cv::Point2d to_pixel(double x, double y) const;
+};
+
+/// The plot areas of fig's subplots, top to bottom. Validates like render().
+[[nodiscard]] std::vector<PlotArea> layout(const Figure& fig);
+
+/// Draws fig into an 8-bit 3-channel BGR image of width_px × (title band +
+/// subplots · subplot_height_px). Throws PlotError.
+[[nodiscard]] cv::Mat render(const Figure& fig);
+
+/// render(fig), then write it as PNG atomically (parent folders are created).
+void write_png(const Figure& fig, const std::filesystem::path& path);
+
+/// Ticks at nice numbers (1, 2 or 5 × 10^k apart) inside [lo, hi], as close to
+/// target_count of them as such a step allows. Ticks are exact decimals
+/// (0.6, not 0.6000000000000001). Empty if lo or hi is not finite; {lo} if
+/// lo == hi.
+[[nodiscard]] std::vector<double> nice_ticks(double lo, double hi, int target_count);
+
+/// Decades 10^k inside [lo, hi] (lo > 0, else empty). When there would be
+/// more than 10, every n-th decade (k a multiple of n) so that at most 10 remain.
+[[nodiscard]] std::vector<double> log_ticks(double lo, double hi);
+
+/// Minor log ticks m · 10^k, m = 2..9, inside [lo, hi] (lo > 0, else empty).
+[[nodiscard]] std::vector<double> log_minor_ticks(double lo, double hi);
+
+/// PNG bytes of an 8-bit image. Throws PlotError naming plot_name.
+[[nodiscard]] std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& plot_name);
+
+/// Writes image as PNG to path atomically: the bytes go to a temporary file in
+/// the same folder, which is then renamed over path; on failure no file is
+/// left behind. Parent folders are created. Throws PlotError naming plot_name.
+void write_png(const cv::Mat& image, const std::filesystem::path& path, const std::string& plot_name);
+
+}  // namespace delaylab::reports

@@ -1,0 +1,531 @@
+#include "detail.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace delaylab::reports {
+
+cv::Point2d PlotArea::to_pixel(double x, double y) const {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto t = [nan](double v, bool log) { return log ? (v > 0.0 ? std::log10(v) : nan) : v; };
+  const double fx = (t(x, log_x) - t(x0, log_x)) / (t(x1, log_x) - t(x0, log_x));
+  const double fy = (t(y, log_y) - t(y0, log_y)) / (t(y1, log_y) - t(y0, log_y));
+  return {rect.x + fx * (rect.width - 1), rect.y + (rect.height - 1) - fy * (rect.height - 1)};
+}
+
+namespace {
+
+using detail::AxisTicks;
+using detail::Font;
+using detail::HAlign;
+using detail::Text;
+using detail::VAlign;
+using detail::Weight;
+
+// Type sizes in pixels.
+const Font title_font{22, Weight::bold};
+const Font axes_title_font{17, Weight::bold};
+const Font label_font{16};
+const Font tick_font{14};
+const Font legend_font{14};
+
+constexpr int tick_len = 5;
+constexpr int tick_gap = 5;   // tick mark to tick label
+constexpr int label_gap = 9;  // tick labels to axis label
+constexpr int right_margin = 34;
+constexpr int outer = 14;     // image edge to the outermost text
+
+std::string subplot_name(std::size_t i, const Axes& ax) {
+  std::string s = "subplot " + std::to_string(i + 1);
+  if (!ax.title.empty()) s += " ('" + ax.title + "')";
+  return s;
+}
+
+std::string series_name(std::size_t k, const Series& s) {
+  return s.label.empty() ? "series #" + std::to_string(k + 1) : "series '" + s.label + "'";
+}
+
+struct Extent {
+  double lo = std::numeric_limits<double>::infinity();
+  double hi = -std::numeric_limits<double>::infinity();
+  void add(double v) {
+    if (!std::isfinite(v)) return;
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+  }
+  void add(const Extent& e) {
+    add(e.lo);
+    add(e.hi);
+  }
+  [[nodiscard]] bool empty() const { return lo > hi; }
+};
+
+void check_range(const std::string& name, const std::string& where, const char* axis, const Range& r, bool log) {
+  if (!std::isfinite(r.first) || !std::isfinite(r.second) || !(r.first < r.second))
+    throw PlotError(name, where + ": " + axis + " range [" + detail::num(r.first) + ", " + detail::num(r.second) +
+                              "] must be finite with lower < upper");
+  if (log && !(r.first > 0.0))
+    throw PlotError(name, where + ": log " + axis + " range needs positive limits, got [" + detail::num(r.first) +
+                              ", " + detail::num(r.second) + "]");
+}
+
+void check_log(const std::string& name, const char* axis, const std::vector<double>& v, const char* what,
+               std::size_t k, const Series& s, std::size_t i, const Axes& ax) {
+  for (std::size_t j = 0; j < v.size(); ++j)
+    if (std::isfinite(v[j]) && !(v[j] > 0.0))
+      throw PlotError(name, std::string("log ") + axis + " axis needs positive values, got " + detail::num(v[j]) +
+                                " at index " + std::to_string(j) + " of " + what + series_name(k, s) + " in " +
+                                subplot_name(i, ax));
+}
+
+void validate(const Figure& fig) {
+  const std::string& name = fig.name;
+  if (fig.subplots.empty()) throw PlotError(name, "no subplots to draw");
+  if (fig.width_px < 300 || fig.subplot_height_px < 120)
+    throw PlotError(name, "figure too small: " + std::to_string(fig.width_px) + " px wide, " +
+                              std::to_string(fig.subplot_height_px) +
+                              " px per subplot (at least 300 wide and 120 per subplot)");
+  for (std::size_t i = 0; i < fig.subplots.size(); ++i) {
+    const Axes& ax = fig.subplots[i];
+    const std::string where = subplot_name(i, ax);
+    if (ax.series.empty()) throw PlotError(name, where + ": no data (no series)");
+    if (ax.x_range) check_range(name, where, "x", *ax.x_range, ax.log_x);
+    if (ax.y_range) check_range(name, where, "y", *ax.y_range, ax.log_y);
+    if (fig.share_x && ax.log_x != fig.subplots.front().log_x)
+      throw PlotError(name, where + ": share_x needs every subplot to have the same log_x");
+    for (std::size_t k = 0; k < ax.series.size(); ++k) {
+      const Series& s = ax.series[k];
+      const std::string who = series_name(k, s) + " in " + where;
+      if (s.x.size() != s.y.size())
+        throw PlotError(name, who + ": x has " + std::to_string(s.x.size()) + " values but y has " +
+                                  std::to_string(s.y.size()));
+      if (s.x.empty()) throw PlotError(name, who + ": no data");
+      const bool band = !s.band_lo.empty() || !s.band_hi.empty();
+      if (band && (s.band_lo.size() != s.x.size() || s.band_hi.size() != s.x.size()))
+        throw PlotError(name, who + ": band_lo and band_hi need " + std::to_string(s.x.size()) +
+                                  " values each (as x), got " + std::to_string(s.band_lo.size()) + " and " +
+                                  std::to_string(s.band_hi.size()));
+      if (!(s.width > 0.0) || !std::isfinite(s.width))
+        throw PlotError(name, who + ": line width must be positive, got " + detail::num(s.width));
+      if (band && !(s.band_alpha > 0.0 && s.band_alpha <= 1.0))
+        throw PlotError(name, who + ": band_alpha must be in (0, 1], got " + detail::num(s.band_alpha));
+      bool any = false;
+      for (std::size_t j = 0; j < s.x.size() && !any; ++j) any = std::isfinite(s.x[j]) && std::isfinite(s.y[j]);
+      if (!any) throw PlotError(name, who + ": no finite points (all " + std::to_string(s.x.size()) + " are NaN or infinite)");
+      if (ax.log_x) check_log(name, "x", s.x, "", k, s, i, ax);
+      if (ax.log_y) {
+        check_log(name, "y", s.y, "", k, s, i, ax);
+        check_log(name, "y", s.band_lo, "the band of ", k, s, i, ax);
+        check_log(name, "y", s.band_hi, "the band of ", k, s, i, ax);
+      }
+    }
+  }
+}
+
+Extent x_extent(const Axes& ax) {
+  Extent e;
+  for (const Series& s : ax.series)
+    for (std::size_t j = 0; j < s.x.size(); ++j)
+      if (std::isfinite(s.y[j]) ||
+          (!s.band_lo.empty() && std::isfinite(s.band_lo[j]) && std::isfinite(s.band_hi[j])))
+        e.add(s.x[j]);
+  return e;
+}
+
+Extent y_extent(const Axes& ax, const Range& xr) {
+  Extent e;
+  const double lo = std::min(xr.first, xr.second), hi = std::max(xr.first, xr.second);
+  for (const Series& s : ax.series)
+    for (std::size_t j = 0; j < s.x.size(); ++j) {
+      if (!(s.x[j] >= lo && s.x[j] <= hi)) continue;  // only what is in view
+      e.add(s.y[j]);
+      if (!s.band_lo.empty()) {
+        e.add(s.band_lo[j]);
+        e.add(s.band_hi[j]);
+      }
+    }
+  return e;
+}
+
+// Limits from a data extent: padded by pad × span each side (in log10 units on
+// a log axis); a zero span is widened.
+Range limits(Extent e, bool log, double pad) {
+  if (e.empty()) return log ? Range{1.0, 10.0} : Range{0.0, 1.0};
+  double lo = log ? std::log10(e.lo) : e.lo;
+  double hi = log ? std::log10(e.hi) : e.hi;
+  if (hi - lo <= 1e-12 * std::max(1.0, std::abs(hi))) {
+    const double w = log ? 0.5 : std::max(std::abs(lo) * 0.1, 0.5);
+    lo -= w;
+    hi += w;
+  } else {
+    const double p = (hi - lo) * pad;
+    lo -= p;
+    hi += p;
+  }
+  return log ? Range{std::pow(10.0, lo), std::pow(10.0, hi)} : Range{lo, hi};
+}
+
+// Everything render() needs to know about where things go.
+struct Geometry {
+  int width = 0, height = 0;
+  int title_band = 0;
+  std::vector<PlotArea> areas;
+  std::vector<AxisTicks> xt, yt;
+  std::vector<bool> x_labels_shown;  // tick labels under this subplot
+  std::vector<std::string> x_label;  // axis label under this subplot
+  int y_label_x = 0;                 // centre column of the rotated y labels
+};
+
+int max_width(const Text& text, const std::vector<std::string>& labels, const Font& f) {
+  int w = 0;
+  for (const auto& l : labels) w = std::max(w, text.width(l, f));
+  return w;
+}
+
+// Ticks whose labels do not collide: fewer ticks until they fit.
+AxisTicks fitting_x_ticks(const Text& text, double lo, double hi, bool log, int px) {
+  int target = std::clamp(px / 110, 3, 10);
+  for (;; --target) {
+    AxisTicks t = detail::axis_ticks(lo, hi, log, target);
+    if (target <= 2 || t.major.size() < 2) return t;
+    const PlotArea a{{0, 0, px, 10}, lo, hi, 0, 1, log, false};
+    double spacing = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 1; i < t.major.size(); ++i)
+      spacing = std::min(spacing, a.to_pixel(t.major[i], 0).x - a.to_pixel(t.major[i - 1], 0).x);
+    if (spacing >= max_width(text, t.labels, tick_font) + 14) return t;
+  }
+}
+
+AxisTicks fitting_y_ticks(double lo, double hi, bool log, int px) {
+  int target = std::clamp(px / 55, 3, 8);
+  for (;; --target) {
+    AxisTicks t = detail::axis_ticks(lo, hi, log, target);
+    if (target <= 2 || t.major.size() < 2) return t;
+    const PlotArea a{{0, 0, 10, px}, 0, 1, lo, hi, false, log};
+    double spacing = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 1; i < t.major.size(); ++i)
+      spacing = std::min(spacing, a.to_pixel(0, t.major[i - 1]).y - a.to_pixel(0, t.major[i]).y);
+    if (spacing >= 2.2 * Text::cap_height(tick_font)) return t;
+  }
+}
+
+// fig must have passed validate().
+Geometry compute(const Figure& fig, const Text& text) {
+  const std::size_t n = fig.subplots.size();
+  Geometry g;
+  g.width = fig.width_px;
+  g.title_band = fig.title.empty() ? 10 : outer + Text::cap_height(title_font) + Text::descent(title_font) + 12;
+  g.height = g.title_band + static_cast<int>(n) * fig.subplot_height_px;
+
+  // x limits.
+  std::vector<Range> xr(n);
+  if (fig.share_x) {
+    std::optional<Range> fixed;
+    Extent all;
+    for (const Axes& ax : fig.subplots) {
+      if (!fixed && ax.x_range) fixed = ax.x_range;
+      all.add(x_extent(ax));
+    }
+    const Range r = fixed ? *fixed : limits(all, fig.subplots.front().log_x, 0.0);
+    std::fill(xr.begin(), xr.end(), r);
+  } else {
+    for (std::size_t i = 0; i < n; ++i) {
+      const Axes& ax = fig.subplots[i];
+      xr[i] = ax.x_range ? *ax.x_range : limits(x_extent(ax), ax.log_x, 0.0);
+    }
+  }
+  std::vector<Range> yr(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Axes& ax = fig.subplots[i];
+    yr[i] = ax.y_range ? *ax.y_range : limits(y_extent(ax, xr[i]), ax.log_y, 0.05);
+  }
+
+  // Vertical: equal plot heights; each subplot has its title above and its
+  // tick labels (and x label) below.
+  std::string shared_label;
+  for (auto it = fig.subplots.rbegin(); it != fig.subplots.rend() && shared_label.empty(); ++it)
+    shared_label = it->x_label;
+  g.x_labels_shown.resize(n);
+  g.x_label.resize(n);
+  std::vector<int> top(n), bottom(n);
+  const int tick_text = Text::cap_height(tick_font) + Text::descent(tick_font);
+  const int label_text = Text::cap_height(label_font) + Text::descent(label_font);
+  int chrome = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Axes& ax = fig.subplots[i];
+    const bool last = i + 1 == n;
+    g.x_labels_shown[i] = !fig.share_x || last;
+    g.x_label[i] = fig.share_x ? (last ? shared_label : std::string()) : ax.x_label;
+    top[i] = ax.title.empty() ? 12 : 12 + Text::cap_height(axes_title_font) + Text::descent(axes_title_font) + 10;
+    bottom[i] = g.x_labels_shown[i] ? tick_len + tick_gap + tick_text + 10 : 10;
+    if (!g.x_label[i].empty()) bottom[i] += label_gap + label_text - 4;
+    chrome += top[i] + bottom[i];
+  }
+  const int plot_h = (static_cast<int>(n) * fig.subplot_height_px - chrome) / static_cast<int>(n);
+  if (plot_h < 40)
+    throw PlotError(fig.name, "subplot_height_px " + std::to_string(fig.subplot_height_px) +
+                                  " leaves no room for the plot area; use at least 160");
+
+  // y ticks (they only need the height), then the left margin that fits
+  // their labels, the same for every subplot so the axes line up.
+  g.yt.resize(n);
+  int widest = 0;
+  bool any_y_label = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    g.yt[i] = fitting_y_ticks(yr[i].first, yr[i].second, fig.subplots[i].log_y, plot_h);
+    widest = std::max(widest, max_width(text, g.yt[i].labels, tick_font));
+    any_y_label = any_y_label || !fig.subplots[i].y_label.empty();
+  }
+  const int label_band = any_y_label ? label_text + label_gap : 0;
+  const int left = outer + label_band + widest + tick_gap + tick_len;
+  g.y_label_x = outer + label_text / 2;
+  const int plot_w = fig.width_px - left - right_margin;
+  if (plot_w < 60) throw PlotError(fig.name, "width_px " + std::to_string(fig.width_px) + " leaves no room for the plot area");
+
+  g.xt.resize(n);
+  int y = g.title_band;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Axes& ax = fig.subplots[i];
+    y += top[i];
+    PlotArea a;
+    a.rect = {left, y, plot_w, plot_h};
+    a.x0 = xr[i].first;
+    a.x1 = xr[i].second;
+    a.y0 = yr[i].first;
+    a.y1 = yr[i].second;
+    a.log_x = ax.log_x;
+    a.log_y = ax.log_y;
+    g.areas.push_back(a);
+    g.xt[i] = fitting_x_ticks(text, a.x0, a.x1, a.log_x, plot_w);
+    y += plot_h + bottom[i];
+  }
+  return g;
+}
+
+// ---- drawing one subplot ----------------------------------------------------
+
+cv::Scalar series_color(const Series& s, std::size_t k) { return detail::bgr(s.color ? *s.color : palette(k)); }
+
+std::vector<cv::Point2d> pixel_path(const PlotArea& a, const std::vector<double>& x, const std::vector<double>& y,
+                                    bool step) {
+  const cv::Point2d gap(std::numeric_limits<double>::quiet_NaN(), 0.0);
+  std::vector<cv::Point2d> pts;
+  pts.reserve(step ? 2 * x.size() : x.size());
+  for (std::size_t j = 0; j < x.size(); ++j) {
+    if (!std::isfinite(x[j]) || !std::isfinite(y[j])) {
+      pts.push_back(gap);
+      continue;
+    }
+    pts.push_back(a.to_pixel(x[j], y[j]));
+    if (step && j + 1 < x.size() && std::isfinite(x[j + 1])) pts.push_back(a.to_pixel(x[j + 1], y[j]));
+  }
+  return pts;
+}
+
+std::vector<std::vector<cv::Point2d>> band_polygons(const PlotArea& a, const Series& s) {
+  std::vector<std::vector<cv::Point2d>> polys;
+  std::vector<cv::Point2d> upper, lower;
+  auto flush = [&] {
+    if (upper.size() >= 2) {
+      std::vector<cv::Point2d>& p = polys.emplace_back(upper);
+      p.insert(p.end(), lower.rbegin(), lower.rend());
+    }
+    upper.clear();
+    lower.clear();
+  };
+  const std::size_t n = s.x.size();
+  for (std::size_t j = 0; j < n; ++j) {
+    if (!std::isfinite(s.x[j]) || !std::isfinite(s.band_lo[j]) || !std::isfinite(s.band_hi[j])) {
+      flush();
+      continue;
+    }
+    upper.push_back(a.to_pixel(s.x[j], s.band_hi[j]));
+    lower.push_back(a.to_pixel(s.x[j], s.band_lo[j]));
+    if (s.step && j + 1 < n && std::isfinite(s.x[j + 1])) {
+      upper.push_back(a.to_pixel(s.x[j + 1], s.band_hi[j]));
+      lower.push_back(a.to_pixel(s.x[j + 1], s.band_lo[j]));
+    }
+  }
+  flush();
+  return polys;
+}
+
+void draw_grid(cv::Mat& img, const PlotArea& a, const AxisTicks& xt, const AxisTicks& yt) {
+  const cv::Rect& r = a.rect;
+  auto vline = [&](double v, const cv::Scalar& c) {
+    const int px = static_cast<int>(std::lround(a.to_pixel(v, a.y0).x));
+    if (px > r.x && px < r.x + r.width - 1) cv::line(img, {px, r.y}, {px, r.y + r.height - 1}, c, 1, cv::LINE_8);
+  };
+  auto hline = [&](double v, const cv::Scalar& c) {
+    const int py = static_cast<int>(std::lround(a.to_pixel(a.x0, v).y));
+    if (py > r.y && py < r.y + r.height - 1) cv::line(img, {r.x, py}, {r.x + r.width - 1, py}, c, 1, cv::LINE_8);
+  };
+  for (double v : xt.minor) vline(v, detail::minor_grid_color);
+  for (double v : yt.minor) hline(v, detail::minor_grid_color);
+  for (double v : xt.major) vline(v, detail::grid_color);
+  for (double v : yt.major) hline(v, detail::grid_color);
+}
+
+void draw_frame_and_ticks(cv::Mat& img, const Text& text, const PlotArea& a, const AxisTicks& xt, const AxisTicks& yt,
+                          bool x_labels) {
+  const cv::Rect& r = a.rect;
+  const int bottom = r.y + r.height - 1, right = r.x + r.width - 1;
+  cv::rectangle(img, {r.x - 1, r.y - 1}, {right + 1, bottom + 1}, detail::frame_color, 1, cv::LINE_8);
+  auto x_tick = [&](double v, int len) {
+    const int px = static_cast<int>(std::lround(a.to_pixel(v, a.y0).x));
+    if (px >= r.x - 1 && px <= right + 1) cv::line(img, {px, bottom + 1}, {px, bottom + 1 + len}, detail::frame_color);
+    return px;
+  };
+  auto y_tick = [&](double v, int len) {
+    const int py = static_cast<int>(std::lround(a.to_pixel(a.x0, v).y));
+    if (py >= r.y - 1 && py <= bottom + 1) cv::line(img, {r.x - 1 - len, py}, {r.x - 1, py}, detail::frame_color);
+    return py;
+  };
+  for (double v : xt.minor) x_tick(v, tick_len - 2);
+  for (double v : yt.minor) y_tick(v, tick_len - 2);
+  for (std::size_t i = 0; i < xt.major.size(); ++i) {
+    const int px = x_tick(xt.major[i], tick_len);
+    if (x_labels)
+      text.draw(img, xt.labels[i], {px, bottom + 1 + tick_len + tick_gap}, tick_font, HAlign::center, VAlign::top);
+  }
+  for (std::size_t i = 0; i < yt.major.size(); ++i) {
+    const int py = y_tick(yt.major[i], tick_len);
+    text.draw(img, yt.labels[i], {r.x - 1 - tick_len - tick_gap, py}, tick_font, HAlign::right, VAlign::middle);
+  }
+}
+
+struct LegendEntry {
+  std::string label;
+  cv::Scalar color;
+  LineStyle style;
+  double width;
+  bool band, markers;
+  double band_alpha;
+};
+
+// How many sampled points of the drawn paths fall in box.
+int covered(const std::vector<std::vector<cv::Point2d>>& paths, const cv::Rect& box) {
+  int count = 0;
+  const cv::Rect2d b(box.x, box.y, box.width, box.height);
+  for (const auto& path : paths)
+    for (std::size_t j = 1; j < path.size(); ++j) {
+      const cv::Point2d p = path[j - 1], q = path[j];
+      if (!std::isfinite(p.x) || !std::isfinite(q.x)) continue;
+      const int steps = std::clamp(static_cast<int>(std::hypot(q.x - p.x, q.y - p.y) / 4.0), 1, 400);
+      for (int s = 0; s < steps; ++s)
+        if (b.contains(p + (q - p) * (static_cast<double>(s) / steps))) ++count;
+    }
+  return count;
+}
+
+void draw_legend(cv::Mat& img, const Text& text, const PlotArea& a, LegendPos pos,
+                 const std::vector<LegendEntry>& entries, const std::vector<std::vector<cv::Point2d>>& paths) {
+  if (pos == LegendPos::none || entries.empty()) return;
+  constexpr int pad = 9, swatch = 30, gap = 8, inset = 10;
+  const int row = legend_font.height_px + 8;
+  int label_w = 0;
+  for (const auto& e : entries) label_w = std::max(label_w, text.width(e.label, legend_font));
+  const int w = pad + swatch + gap + label_w + pad;
+  const int h = 2 * pad + static_cast<int>(entries.size()) * row - 6;
+  const cv::Rect& r = a.rect;
+  auto box_at = [&](LegendPos p) {
+    const bool right = p == LegendPos::upper_right || p == LegendPos::lower_right;
+    const bool upper = p == LegendPos::upper_right || p == LegendPos::upper_left;
+    return cv::Rect(right ? r.x + r.width - inset - w : r.x + inset, upper ? r.y + inset : r.y + r.height - inset - h,
+                    w, h);
+  };
+  if (pos == LegendPos::best) {
+    int best = std::numeric_limits<int>::max();
+    for (LegendPos p : {LegendPos::upper_right, LegendPos::upper_left, LegendPos::lower_left, LegendPos::lower_right}) {
+      const int c = covered(paths, box_at(p));
+      if (c < best) {
+        best = c;
+        pos = p;
+      }
+    }
+  }
+  const cv::Rect box = box_at(pos);
+  detail::fill_rect(img, box, detail::background, 0.88);
+  cv::rectangle(img, box, cv::Scalar(200, 200, 200), 1, cv::LINE_8);
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    const LegendEntry& e = entries[i];
+    const int cy = box.y + pad + static_cast<int>(i) * row + (row - 6) / 2;
+    const int x0 = box.x + pad, x1 = x0 + swatch;
+    if (e.band) detail::fill_rect(img, {x0, cy - 6, swatch, 13}, e.color, e.band_alpha);
+    detail::draw_path(img, box, {{double(x0), double(cy)}, {double(x1), double(cy)}}, e.color, e.width, e.style);
+    if (e.markers) cv::circle(img, {(x0 + x1) / 2, cy}, 3, e.color, cv::FILLED, cv::LINE_AA);
+    text.draw(img, e.label, {x1 + gap, cy}, legend_font, HAlign::left, VAlign::middle);
+  }
+}
+
+void draw_subplot(cv::Mat& img, const Text& text, const Geometry& g, std::size_t i, const Axes& ax) {
+  const PlotArea& a = g.areas[i];
+  draw_grid(img, a, g.xt[i], g.yt[i]);
+
+  for (std::size_t k = 0; k < ax.series.size(); ++k) {
+    const Series& s = ax.series[k];
+    if (!s.band_lo.empty()) detail::fill_polygons(img, a.rect, band_polygons(a, s), series_color(s, k), s.band_alpha);
+  }
+  std::vector<std::vector<cv::Point2d>> paths;
+  std::vector<LegendEntry> entries;
+  for (std::size_t k = 0; k < ax.series.size(); ++k) {
+    const Series& s = ax.series[k];
+    const cv::Scalar color = series_color(s, k);
+    auto& path = paths.emplace_back(pixel_path(a, s.x, s.y, s.step));
+    detail::draw_path(img, a.rect, path, color, s.width, s.style);
+    if (s.markers) {
+      cv::Mat roi = img(a.rect);
+      const int radius = std::max(2, static_cast<int>(std::lround(s.width * 1.3)));
+      for (std::size_t j = 0; j < s.x.size(); ++j) {
+        if (!std::isfinite(s.x[j]) || !std::isfinite(s.y[j])) continue;
+        const cv::Point2d p = a.to_pixel(s.x[j], s.y[j]);
+        if (p.x < a.rect.x - radius || p.x > a.rect.x + a.rect.width + radius || p.y < a.rect.y - radius ||
+            p.y > a.rect.y + a.rect.height + radius)
+          continue;
+        const cv::Point c(static_cast<int>(std::lround((p.x - a.rect.x) * 16)),
+                          static_cast<int>(std::lround((p.y - a.rect.y) * 16)));
+        cv::circle(roi, c, radius * 16, color, cv::FILLED, cv::LINE_AA, 4);
+      }
+    }
+    if (!s.label.empty())
+      entries.push_back({s.label, color, s.style, s.width, !s.band_lo.empty(), s.markers, s.band_alpha});
+  }
+
+  draw_frame_and_ticks(img, text, a, g.xt[i], g.yt[i], g.x_labels_shown[i]);
+
+  const cv::Rect& r = a.rect;
+  if (!ax.title.empty())
+    text.draw(img, ax.title, {r.x + r.width / 2, r.y - 1 - 10}, axes_title_font, HAlign::center, VAlign::bottom);
+  if (!g.x_label[i].empty()) {
+    const int y = r.y + r.height + tick_len + tick_gap + Text::cap_height(tick_font) + Text::descent(tick_font) +
+                  label_gap;
+    text.draw(img, g.x_label[i], {r.x + r.width / 2, y}, label_font, HAlign::center, VAlign::top);
+  }
+  if (!ax.y_label.empty()) text.draw_vertical(img, ax.y_label, {g.y_label_x, r.y + r.height / 2}, label_font);
+
+  draw_legend(img, text, a, ax.legend, entries, paths);
+}
+
+}  // namespace
+
+std::vector<PlotArea> layout(const Figure& fig) {
+  validate(fig);  // before the fonts, so data errors come first
+  return compute(fig, Text::get(fig.name)).areas;
+}
+
+cv::Mat render(const Figure& fig) {
+  validate(fig);
+  const Text& text = Text::get(fig.name);
+  const Geometry g = compute(fig, text);
+  cv::Mat img(g.height, g.width, CV_8UC3, detail::background);
+  if (!fig.title.empty()) text.draw(img, fig.title, {g.width / 2, outer}, title_font, HAlign::center, VAlign::top);
+  for (std::size_t i = 0; i < fig.subplots.size(); ++i) draw_subplot(img, text, g, i, fig.subplots[i]);
+  return img;
+}
+
+void write_png(const Figure& fig, const std::filesystem::path& path) { write_png(render(fig), path, fig.name); }
+
+}  // namespace delaylab::reports
