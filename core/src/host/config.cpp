@@ -1,11 +1,13 @@
 #include "config.hpp"
 
+#include "document.hpp"
+
 #include "engine.hpp"
 
 #include <nlohmann/json.hpp>
-#include <toml++/toml.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -42,13 +44,6 @@ std::string did_you_mean(std::string_view word, const std::vector<std::string>& 
   return best;
 }
 
-struct ExperimentDocument::Impl {
-  toml::table root;
-  fs::path file;
-  std::string display;                            // file name in messages
-  std::string text;                               // as written
-  std::map<std::string, std::string> overrides;   // path -> "--set path=value"
-};
 
 ExperimentDocument::ExperimentDocument(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 ExperimentDocument::ExperimentDocument(const ExperimentDocument& o) : impl_(std::make_unique<Impl>(*o.impl_)) {}
@@ -181,8 +176,7 @@ void ExperimentDocument::set_value(const std::string& path, const ParamValue& va
   impl_->overrides[canonical] = origin;
 }
 
-namespace {
-std::optional<ParamValue> value_of(const toml::node& n) {
+std::optional<ParamValue> toml_to_value(const toml::node& n) {
   if (n.is_floating_point()) return ParamValue(n.as_floating_point()->get());
   if (n.is_integer()) return ParamValue(static_cast<std::int64_t>(n.as_integer()->get()));
   if (n.is_boolean()) return ParamValue(n.as_boolean()->get());
@@ -201,7 +195,13 @@ std::optional<ParamValue> value_of(const toml::node& n) {
   }
   return std::nullopt;
 }
-}  // namespace
+
+std::string origin_of(const ExperimentDocument::Impl& doc, const std::string& path, const toml::node* n) {
+  const auto it = doc.overrides.find(path);
+  if (it != doc.overrides.end()) return it->second;
+  if (n && n->source().begin.line > 0) return where_text(doc.display, n->source());
+  return doc.display;
+}
 
 void ExperimentDocument::set(const std::string& assignment) {
   const std::string origin = "--set " + assignment;
@@ -214,7 +214,7 @@ void ExperimentDocument::set(const std::string& assignment) {
   try {
     const toml::table t = toml::parse("v = " + text);
     if (const toml::node* n = t.get("v")) {
-      auto v = value_of(*n);
+      auto v = toml_to_value(*n);
       if (!v) throw ConfigError(origin + ": the value must be a number, integer, bool, string or list of numbers");
       value = *v;
     }
@@ -232,12 +232,7 @@ class Resolver {
  public:
   Resolver(const ExperimentDocument::Impl& doc, const PluginRegistry& reg) : doc_(doc), reg_(reg) {}
 
-  SourceLocation loc(const std::string& path, const toml::node* n) const {
-    const auto it = doc_.overrides.find(path);
-    if (it != doc_.overrides.end()) return {it->second};
-    if (n && n->source().begin.line > 0) return {where_text(doc_.display, n->source())};
-    return {doc_.display};
-  }
+  SourceLocation loc(const std::string& path, const toml::node* n) const { return {origin_of(doc_, path, n)}; }
 
   [[noreturn]] void fail(const SourceLocation& at, const std::string& path, const std::string& msg) const {
     throw ConfigError(at.text + ": " + path + ": " + msg);
@@ -271,10 +266,15 @@ class Resolver {
         continue;
       }
       if (key_at) (*key_at)[d.name] = loc(p, n);
-      auto v = value_of(*n);
+      auto v = toml_to_value(*n);
       // integers are numbers too
       if (v && d.type == ParamType::number && std::holds_alternative<std::int64_t>(*v))
         v = static_cast<double>(std::get<std::int64_t>(*v));
+      // a whole number written as 3.0 (or made by a grid's linspace) is an integer
+      if (v && d.type == ParamType::integer && std::holds_alternative<double>(*v)) {
+        const double x = std::get<double>(*v);
+        if (x == std::floor(x) && std::fabs(x) < 9e15) v = static_cast<std::int64_t>(x);
+      }
       const std::string problem = v ? d.check(*v) : "expected " + d.valid_description();
       if (!problem.empty()) fail(loc(p, n), p, problem);
       values.emplace_back(d.name, *v);
@@ -331,15 +331,18 @@ class Resolver {
   const PluginRegistry& reg_;
 };
 
-const std::vector<std::string> known_sections = {"experiment", "plant",    "model",      "predictor",
-                                                 "controller", "setpoint", "disturbance", "metrics"};
+const std::vector<std::string> known_sections = {"experiment", "plant",       "model",   "predictor", "controller",
+                                                 "setpoint",   "disturbance", "metrics", "grid",      "plot",
+                                                 "expect",     "report"};
 
 std::vector<ParamDecl> experiment_decls() {
   return {ParamDecl::string("name", "").describe("experiment name; outputs go to out/<name> (default: the file name)"),
           ParamDecl::integer("samples").at_least(1).in_unit("samples").describe("horizon T"),
           ParamDecl::integer("seed", 1).at_least(0).describe("experiment seed; every run's stream derives from it"),
           ParamDecl::integer("replicates", 1).at_least(1).describe("Monte Carlo runs per grid cell"),
-          ParamDecl::string("description", "").describe("free text for reports")};
+          ParamDecl::string("description", "").describe("free text for reports"),
+          ParamDecl::boolean("common_random_numbers", false)
+              .describe("give every grid cell the same noise for a replicate (sharper comparisons)")};
 }
 
 std::vector<ParamDecl> model_decls() {
@@ -364,7 +367,8 @@ Experiment Resolver::resolve() const {
     std::string msg = "unknown section";
     const std::string near = did_you_mean(key, known_sections);
     if (!near.empty()) msg += "; did you mean [" + near + "]?";
-    msg += " (valid: experiment, plant, model, predictor, controller, setpoint, [[disturbance]], metrics)";
+    msg += " (valid: experiment, plant, model, predictor, controller, setpoint, [[disturbance]], metrics, grid, "
+           "[[plot]], [[expect]], report)";
     fail(loc(key, &v), key, msg);
   }
   Experiment e;
@@ -377,6 +381,7 @@ Experiment Resolver::resolve() const {
     e.seed = static_cast<std::uint64_t>(p.integer("seed"));
     e.replicates = p.integer("replicates");
     e.description = p.string("description");
+    e.common_random_numbers = p.boolean("common_random_numbers");
   }
   e.plant = plugin_section(section("plant", true), "plant", PluginKind::plant);
   e.predictor = plugin_section(section("predictor", true), "predictor", PluginKind::predictor);

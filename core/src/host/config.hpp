@@ -58,6 +58,7 @@ struct Experiment {
   std::uint64_t seed = 1;
   long replicates = 1;
   std::string description;
+  bool common_random_numbers = false;  // run keys from (seed, replicate) only
   PluginSpec plant, predictor, controller;
   std::vector<PluginSpec> disturbances;
   ArxModel design_model;  // the model predictor and controller see
@@ -95,11 +96,14 @@ class ExperimentDocument {
   const std::filesystem::path& file() const noexcept;
   std::string source_text() const;  // the file as written (for reports)
 
- struct Impl;  // defined in config.cpp
+ struct Impl;  // defined in document.hpp
 
  private:
   explicit ExperimentDocument(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
+  friend struct Grid expand_grid(const ExperimentDocument&);
+  friend std::vector<struct Expectation> parse_expectations(const ExperimentDocument&, const struct Grid&);
+  friend std::vector<struct PlotSpec> parse_plots(const ExperimentDocument&);
 };
 
 // Levenshtein-nearest candidate within a small distance, or empty.

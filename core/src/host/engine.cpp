@@ -24,6 +24,7 @@ const std::vector<double>& Trace::column(const std::string& name) const {
 Engine::Engine(const Experiment& experiment) : experiment_(experiment), setpoint_(experiment.setpoint_trajectory()) {}
 
 std::uint64_t Engine::run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept {
+  if (experiment_.common_random_numbers) return RandomStream::derive_key(experiment_.seed, {replicate});
   return RandomStream::derive_key(experiment_.seed, {cell, replicate});
 }
 

@@ -60,7 +60,8 @@ class Engine {
  public:
   explicit Engine(const Experiment& experiment);
 
-  // The key of replicate `replicate` of grid cell `cell`.
+  // The key of replicate `replicate` of grid cell `cell`: derived from
+  // (seed, cell, replicate), or (seed, replicate) with common random numbers.
   std::uint64_t run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept;
 
   RunResult run(std::uint64_t key) const;

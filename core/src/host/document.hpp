@@ -1,0 +1,26 @@
+// The parsed form of an experiment file (config.cpp and grid.cpp share it).
+#pragma once
+
+#include "config.hpp"
+
+#include <toml++/toml.h>
+
+#include <filesystem>
+#include <map>
+#include <string>
+
+namespace delaylab {
+
+struct ExperimentDocument::Impl {
+  toml::table root;
+  std::filesystem::path file;
+  std::string display;                            // file name in messages
+  std::string text;                               // as written
+  std::map<std::string, std::string> overrides;   // path -> "--set path=value"
+};
+
+// "file:line:column" of a node, or the --set / grid origin recorded for `path`.
+std::string origin_of(const ExperimentDocument::Impl& doc, const std::string& path, const toml::node* n);
+std::optional<ParamValue> toml_to_value(const toml::node& n);
+
+}  // namespace delaylab

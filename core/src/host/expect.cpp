@@ -1,0 +1,275 @@
+#include "expect.hpp"
+
+#include "document.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace delaylab {
+
+namespace {
+
+nlohmann::json toml_json(const toml::node& n) {
+  if (n.is_string()) return n.as_string()->get();
+  if (n.is_integer()) return n.as_integer()->get();
+  if (n.is_floating_point()) return n.as_floating_point()->get();
+  if (n.is_boolean()) return n.as_boolean()->get();
+  if (const toml::table* t = n.as_table()) {
+    nlohmann::json j = nlohmann::json::object();
+    for (auto&& [k, v] : *t) j[std::string(k.str())] = toml_json(v);
+    return j;
+  }
+  if (const toml::array* a = n.as_array()) {
+    nlohmann::json j = nlohmann::json::array();
+    for (const auto& v : *a) j.push_back(toml_json(v));
+    return j;
+  }
+  return nullptr;
+}
+
+bool same(const nlohmann::json& a, const nlohmann::json& b) {
+  if (a.is_number() && b.is_number()) {
+    const double x = a.get<double>(), y = b.get<double>();
+    return x == y || std::fabs(x - y) <= 1e-12 * std::max(std::fabs(x), std::fabs(y));
+  }
+  return a == b;
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(4);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+std::vector<std::size_t> select_cells(const Grid& grid, const nlohmann::json& where) {
+  std::vector<std::size_t> out;
+  for (const auto& c : grid.cells) {
+    bool ok = true;
+    for (auto it = where.begin(); it != where.end() && ok; ++it)
+      ok = c.coords.contains(it.key()) && same(c.coords[it.key()], it.value());
+    if (ok) out.push_back(c.index);
+  }
+  return out;
+}
+
+std::vector<Expectation> parse_expectations(const ExperimentDocument& document, const Grid& grid) {
+  const ExperimentDocument::Impl& doc = *document.impl_;
+  std::vector<Expectation> out;
+  const toml::node* node = doc.root.get("expect");
+  if (!node) return out;
+  const toml::array* arr = node->as_array();
+  if (!arr || !arr->is_array_of_tables())
+    throw ConfigError(origin_of(doc, "expect", node) + ": expect: expected [[expect]] entries");
+  const std::vector<std::string> keys = {"name", "claim", "kind", "left", "op", "right", "value",
+                                         "along", "trend", "tolerance", "deviation"};
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    const toml::table& t = *(*arr)[i].as_table();
+    const std::string path = "expect[" + std::to_string(i) + "]";
+    const std::string at = origin_of(doc, path, &t);
+    auto fail = [&](const std::string& key, const std::string& msg) -> void {
+      throw ConfigError(at + ": " + path + (key.empty() ? "" : "." + key) + ": " + msg);
+    };
+    for (auto&& [k, v] : t) {
+      const std::string key(k.str());
+      if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
+        const std::string near = did_you_mean(key, keys);
+        throw ConfigError(origin_of(doc, path + "." + key, &v) + ": " + path + "." + key + ": unknown key" +
+                          (near.empty() ? "" : "; did you mean '" + near + "'?"));
+      }
+    }
+    Expectation e;
+    e.at = at;
+    e.name = t["name"].value<std::string>().value_or(path);
+    e.claim = t["claim"].value<std::string>().value_or("");
+    e.kind = t["kind"].value<std::string>().value_or("compare");
+    e.deviation = t["deviation"].value<std::string>().value_or("");
+    e.tolerance = t["tolerance"].value<double>().value_or(0.0);
+    e.kind = t["kind"].value<std::string>().value_or("compare");
+    const std::string default_reduce = e.kind == "monotonic" ? "each" : "single";
+    auto selector = [&](const std::string& key) {
+      Selector s;
+      const toml::table* st = t[key].as_table();
+      if (!st) fail(key, "expected { where = { axis = value, … }, metric = \"name\", reduce = \"single\" }");
+      for (auto&& [k, v] : *st) {
+        const std::string sk(k.str());
+        if (sk != "where" && sk != "metric" && sk != "reduce" && sk != "abs")
+          fail(key + "." + sk, "unknown key (valid: where, metric, reduce, abs)");
+      }
+      s.metric = (*st)["metric"].value<std::string>().value_or("");
+      if (std::find(metric_names().begin(), metric_names().end(), s.metric) == metric_names().end()) {
+        std::string valid;
+        for (const auto& m : metric_names()) valid += (valid.empty() ? "" : ", ") + m;
+        const std::string near = did_you_mean(s.metric, metric_names());
+        fail(key + ".metric", "unknown metric '" + s.metric + "'" + (near.empty() ? "" : "; did you mean '" + near + "'?") +
+                                  " (valid: " + valid + ")");
+      }
+      s.reduce = (*st)["reduce"].value<std::string>().value_or(default_reduce);
+      if (s.reduce != "single" && s.reduce != "min" && s.reduce != "max" && s.reduce != "mean" && s.reduce != "each")
+        fail(key + ".reduce", "'" + s.reduce + "' is not one of single, min, max, mean, each");
+      s.abs = (*st)["abs"].value<bool>().value_or(false);
+      if (const toml::node* w = st->get("where")) {
+        if (!w->is_table()) fail(key + ".where", "expected a table of axis = value");
+        s.where = toml_json(*w);
+      }
+      const auto cells = select_cells(grid, s.where);
+      if (cells.empty()) fail(key + ".where", "matches no grid cell: " + s.where.dump());
+      if (s.reduce == "single" && cells.size() != 1)
+        fail(key + ".where", "matches " + std::to_string(cells.size()) + " cells; narrow it, or set reduce = \"min\", "
+                             "\"max\", \"mean\" or \"each\"");
+      return s;
+    };
+    e.left = selector("left");
+    if (e.kind == "compare") {
+      e.op = t["op"].value<std::string>().value_or("");
+      static const std::vector<std::string> ops = {"<", "<=", ">", ">=", "==", "!="};
+      if (std::find(ops.begin(), ops.end(), e.op) == ops.end()) fail("op", "expected one of <, <=, >, >=, ==, !=");
+      if (t.contains("right")) e.right = selector("right");
+      if (t.contains("value")) {
+        if (!t["value"].is_number()) fail("value", "expected a number");
+        e.value = t["value"].value<double>();
+      }
+      if (e.right.has_value() == e.value.has_value()) fail("", "give exactly one of right = { … } or value = <number>");
+    } else if (e.kind == "monotonic") {
+      e.along = t["along"].value<std::string>().value_or("");
+      e.trend = t["trend"].value<std::string>().value_or("");
+      if (std::find(grid.axes.begin(), grid.axes.end(), e.along) == grid.axes.end())
+        fail("along", "'" + e.along + "' is not a grid axis");
+      if (e.trend != "increasing" && e.trend != "decreasing") fail("trend", "expected \"increasing\" or \"decreasing\"");
+    } else {
+      fail("kind", "expected \"compare\" or \"monotonic\"");
+    }
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+namespace {
+
+struct Values {
+  std::vector<std::size_t> cells;
+  std::vector<double> v;
+};
+
+Values side(const Selector& s, const Grid& grid, const std::vector<std::map<std::string, Aggregate>>& agg) {
+  Values out;
+  const auto cells = select_cells(grid, s.where);
+  std::vector<double> vals;
+  for (auto c : cells) {
+    const double m = agg[c].at(s.metric).mean;
+    vals.push_back(s.abs ? std::fabs(m) : m);
+  }
+  if (s.reduce == "each" || s.reduce == "single") {
+    out.cells = cells;
+    out.v = vals;
+    return out;
+  }
+  double r = vals.front();
+  std::size_t at = cells.front();
+  for (std::size_t i = 0; i < vals.size(); ++i) {
+    if (s.reduce == "min" && vals[i] < r) r = vals[i], at = cells[i];
+    if (s.reduce == "max" && vals[i] > r) r = vals[i], at = cells[i];
+  }
+  if (s.reduce == "mean") {
+    r = 0;
+    for (double x : vals) r += x;
+    r /= double(vals.size());
+  }
+  out.cells = {at};
+  out.v = {r};
+  return out;
+}
+
+bool holds(double l, const std::string& op, double r, double tol) {
+  if (!std::isfinite(l) || !std::isfinite(r)) return false;
+  if (op == "<") return l < r;
+  if (op == "<=") return l <= r;
+  if (op == ">") return l > r;
+  if (op == ">=") return l >= r;
+  if (op == "==") return std::fabs(l - r) <= tol;
+  return std::fabs(l - r) > tol;
+}
+
+std::string label(const Grid& grid, std::size_t cell) { return grid.cells[cell].coords.dump(); }
+
+}  // namespace
+
+std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectation>& list, const Grid& grid,
+                                                     const std::vector<std::map<std::string, Aggregate>>& agg) {
+  std::vector<ExpectationResult> out;
+  for (const auto& e : list) {
+    ExpectationResult r;
+    r.pass = true;
+    nlohmann::json checks = nlohmann::json::array();
+    std::ostringstream detail;
+    const Values L = side(e.left, grid, agg);
+    if (e.kind == "monotonic") {
+      std::vector<std::pair<double, double>> pts;
+      for (std::size_t i = 0; i < L.cells.size(); ++i) {
+        const auto& c = grid.cells[L.cells[i]].coords;
+        if (c.contains(e.along) && c[e.along].is_number()) pts.emplace_back(c[e.along].get<double>(), L.v[i]);
+      }
+      std::sort(pts.begin(), pts.end());
+      for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+        const bool ok = e.trend == "increasing" ? pts[i + 1].second >= pts[i].second - e.tolerance
+                                                : pts[i + 1].second <= pts[i].second + e.tolerance;
+        r.pass = r.pass && ok && std::isfinite(pts[i].second) && std::isfinite(pts[i + 1].second);
+      }
+      if (pts.size() < 2) r.pass = false;
+      detail << e.left.metric << " along " << e.along << ":";
+      for (const auto& [x, y] : pts) {
+        detail << " " << fmt(x) << "→" << fmt(y);
+        checks.push_back({{"x", x}, {"value", y}});
+      }
+      detail << " (" << e.trend << (r.pass ? ")" : ": does not hold)");
+    } else {
+      auto one = [&](std::size_t lc, double lv, std::optional<std::size_t> rc, double rv) {
+        const bool ok = holds(lv, e.op, rv, e.tolerance);
+        r.pass = r.pass && ok;
+        nlohmann::json c{{"left", lv}, {"right", rv}, {"holds", ok}, {"left_cell", grid.cells[lc].coords}};
+        if (rc) c["right_cell"] = grid.cells[*rc].coords;
+        checks.push_back(c);
+        detail << (checks.size() > 1 ? "; " : "") << e.left.metric << " " << fmt(lv) << " " << e.op << " " << fmt(rv)
+               << (ok ? "" : " ✗");
+      };
+      if (e.value) {
+        for (std::size_t i = 0; i < L.v.size(); ++i) one(L.cells[i], L.v[i], std::nullopt, *e.value);
+      } else {
+        const Values R = side(*e.right, grid, agg);
+        if (L.v.size() == 1 || R.v.size() == 1) {
+          for (std::size_t i = 0; i < L.v.size(); ++i)
+            for (std::size_t j = 0; j < R.v.size(); ++j) one(L.cells[i], L.v[i], R.cells[j], R.v[j]);
+        } else {
+          // pair by the coordinates neither side selects on
+          for (std::size_t i = 0; i < L.cells.size(); ++i) {
+            bool paired = false;
+            for (std::size_t j = 0; j < R.cells.size(); ++j) {
+              nlohmann::json a = grid.cells[L.cells[i]].coords, b = grid.cells[R.cells[j]].coords;
+              for (auto it = e.left.where.begin(); it != e.left.where.end(); ++it) a.erase(it.key()), b.erase(it.key());
+              for (auto it = e.right->where.begin(); it != e.right->where.end(); ++it) a.erase(it.key()), b.erase(it.key());
+              if (a == b) {
+                one(L.cells[i], L.v[i], R.cells[j], R.v[j]);
+                paired = true;
+              }
+            }
+            if (!paired) {
+              r.pass = false;
+              detail << "; no right-hand cell pairs with " << label(grid, L.cells[i]);
+            }
+          }
+        }
+      }
+    }
+    r.detail = detail.str();
+    r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
+              {"detail", r.detail}, {"checks", checks}, {"at", e.at}};
+    if (!e.deviation.empty()) r.json["deviation"] = e.deviation;
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace delaylab

@@ -1,0 +1,69 @@
+// Expectations: claims on metrics, checked after a grid runs (a CI gate).
+//
+//   [[expect]]
+//   name  = "kfp-beats-sp"                       short id
+//   claim = "the KFP's minimum var_e is below the SP's for every α"
+//   left  = { where = { predictor = "KFP" }, metric = "var_e", reduce = "min" }
+//   op    = "<"                                  <, <=, >, >=, ==, != (== and != use `tolerance`)
+//   right = { where = { predictor = "SP" }, metric = "var_e", reduce = "each" }
+//   # or: value = 1e-3
+//
+//   [[expect]]                                   a trend along an axis
+//   kind  = "monotonic"
+//   left  = { where = { predictor = "SP" }, metric = "var_du" }
+//   along = "predictor.alpha"
+//   trend = "increasing"                         or "decreasing"
+//
+// A side selects the cells whose coordinates match `where`, takes each one's
+// mean of `metric` (|mean| with abs = true) and reduces them: "single" (the
+// default: exactly one cell), "min", "max", "mean", or "each" (the claim must
+// hold for every one; two "each" sides pair cells by their other coordinates).
+// `deviation = "why"` marks a claim of the paper that our faithful reading
+// does not reproduce: it is checked and reported, but does not fail the run.
+#pragma once
+
+#include "config.hpp"
+#include "grid.hpp"
+#include "runner.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace delaylab {
+
+struct Selector {
+  nlohmann::json where = nlohmann::json::object();
+  std::string metric;
+  std::string reduce = "single";
+  bool abs = false;
+};
+
+struct Expectation {
+  std::string name, claim, kind = "compare", op, along, trend, deviation;
+  Selector left;
+  std::optional<Selector> right;
+  std::optional<double> value;
+  double tolerance = 0.0;
+  std::string at;  // file:line:column
+};
+
+struct ExpectationResult {
+  bool pass = false;
+  std::string detail;  // the values behind the verdict, in words
+  nlohmann::json json;
+};
+
+// Parses and checks the [[expect]] entries against the grid (every selector
+// must match a cell); throws ConfigError with file:line.
+std::vector<Expectation> parse_expectations(const ExperimentDocument& doc, const Grid& grid);
+
+std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectation>& expectations, const Grid& grid,
+                                                     const std::vector<std::map<std::string, Aggregate>>& aggregates);
+
+// Cells whose coordinates match `where` (numbers compared to 1e-12 relative).
+std::vector<std::size_t> select_cells(const Grid& grid, const nlohmann::json& where);
+
+}  // namespace delaylab

@@ -1,0 +1,43 @@
+// Experiment grids: the [grid] table expanded into cells.
+//
+//   [grid]
+//   "predictor.alpha"   = [1.0, 0.8, 0.6]                 an explicit list
+//   "model.gain_factor" = { linspace = [0.8, 1.2, 5] }    5 values, ends included
+//   "controller.kp"     = { logspace = [-2, 0, 3] }       10^-2, 10^-1, 10^0
+//   [grid.zip.tuning]                                     axes that vary together
+//   "controller.kp" = [-1.0, -1.36]
+//   "controller.ti" = [10.0, 14.2]
+//   [[grid.predictor]]                                    an axis over plugin choices
+//   label = "SP"                                          (default: the plugin name)
+//   plugin = "smith"                                      the section is replaced by
+//   grid = { alpha = [1.0, 0.6, 0.2] }                    these keys; sub-axes per choice
+//
+// Cells are the cartesian product of the axes, in the order the file lists
+// them (then zips, then choices); each has coordinates (axis → value, a
+// choice axis → its label) and its own validated experiment.
+#pragma once
+
+#include "config.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace delaylab {
+
+struct GridCell {
+  std::size_t index = 0;
+  nlohmann::json coords = nlohmann::json::object();  // axis name → number or label
+  ExperimentDocument document;
+};
+
+struct Grid {
+  std::vector<std::string> axes;  // every coordinate name, in column order
+  std::vector<GridCell> cells;
+};
+
+// Throws ConfigError naming the [grid] key, its line, and what is valid.
+Grid expand_grid(const ExperimentDocument& doc);
+
+}  // namespace delaylab

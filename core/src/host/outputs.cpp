@@ -1,0 +1,79 @@
+#include "outputs.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+namespace delaylab {
+
+nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+namespace {
+std::string num(double v) {
+  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+std::string coord(const nlohmann::json& j) {
+  if (j.is_null()) return "";
+  if (j.is_string()) return j.get<std::string>();
+  if (j.is_number()) return num(j.get<double>());
+  return j.dump();
+}
+const char* status_name(RunStatus::Code c) {
+  switch (c) {
+    case RunStatus::Code::ok: return "ok";
+    case RunStatus::Code::non_finite: return "non_finite";
+    case RunStatus::Code::failed: return "failed";
+  }
+  return "?";
+}
+}  // namespace
+
+std::string cells_csv(const Grid& grid, const GridResult& result) {
+  std::string out = "cell,replicate";
+  for (const auto& a : grid.axes) out += "," + a;
+  out += ",seed,status";
+  for (const auto& m : metric_names()) out += "," + m;
+  out += '\n';
+  for (const RunRecord& r : result.runs) {
+    out += std::to_string(r.cell) + "," + std::to_string(r.replicate);
+    const auto& coords = grid.cells[r.cell].coords;
+    for (const auto& a : grid.axes) out += "," + (coords.contains(a) ? coord(coords[a]) : std::string());
+    out += "," + std::to_string(r.key) + "," + status_name(r.status.code);
+    for (const auto& m : metric_names()) out += "," + num(r.metrics.count(m) ? r.metrics.at(m) : NAN);
+    out += '\n';
+  }
+  return out;
+}
+
+nlohmann::json cells_json(const Grid& grid, const GridResult& result,
+                          const std::vector<std::map<std::string, Aggregate>>& aggregates) {
+  nlohmann::json out = nlohmann::json::array();
+  const std::size_t R = static_cast<std::size_t>(result.replicates);
+  for (const auto& c : grid.cells) {
+    nlohmann::json metrics = nlohmann::json::object();
+    for (const auto& [name, a] : aggregates[c.index])
+      metrics[name] = {{"mean", number_or_null(a.mean)}, {"std", number_or_null(a.std)},
+                       {"ci95", number_or_null(a.ci95)}, {"n", a.n}};
+    std::size_t failed = 0;
+    for (std::size_t r = 0; r < R; ++r) failed += !result.runs[c.index * R + r].status.ok();
+    out.push_back({{"index", c.index}, {"axes", c.coords}, {"metrics", metrics}, {"runs", R}, {"failed", failed}});
+  }
+  return out;
+}
+
+nlohmann::json failures_json(const Grid& grid, const GridResult& result) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const RunRecord& r : result.runs)
+    if (!r.status.ok())
+      out.push_back({{"cell", r.cell},
+                     {"axes", grid.cells[r.cell].coords},
+                     {"replicate", r.replicate},
+                     {"status", status_name(r.status.code)},
+                     {"sample", r.status.sample},
+                     {"message", r.status.message}});
+  return out;
+}
+
+}  // namespace delaylab

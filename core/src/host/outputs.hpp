@@ -1,0 +1,28 @@
+// The machine-readable outputs of a run: DIR/cells.csv and the summary.json
+// object (both written atomically by the caller).
+#pragma once
+
+#include "expect.hpp"
+#include "runner.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+namespace delaylab {
+
+// One row per cell × replicate: cell, replicate, axis values, seed (the run's
+// key), status, metrics. Byte-identical for any --jobs.
+std::string cells_csv(const Grid& grid, const GridResult& result);
+
+// Per-cell aggregates: [{index, axes, metrics: {name: {mean, std, ci95, n}}, runs, failed}].
+nlohmann::json cells_json(const Grid& grid, const GridResult& result,
+                          const std::vector<std::map<std::string, Aggregate>>& aggregates);
+
+// Failed runs with their coordinates and messages.
+nlohmann::json failures_json(const Grid& grid, const GridResult& result);
+
+// A finite number, or null (JSON has no NaN).
+nlohmann::json number_or_null(double v);
+
+}  // namespace delaylab

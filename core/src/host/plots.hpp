@@ -1,0 +1,27 @@
+// [[plot]] declarations of an experiment file, read into a toml-free form
+// that the report assembly (reports/) validates against the grid and draws.
+//
+//   [[plot]]
+//   name = "fig4"                      file name of the PNG (letters, digits, - and _)
+//   kind = "timeseries" | "metric_vs_param" | "heatmap" | "frequency_response"
+//   title = "…"                         and the kind's own keys (see reports/report.hpp)
+#pragma once
+
+#include "config.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace delaylab {
+
+struct PlotSpec {
+  std::string name, kind;
+  nlohmann::json options;  // every key of the table, name and kind included
+  std::string at;          // file:line:column
+};
+
+std::vector<PlotSpec> parse_plots(const ExperimentDocument& doc);
+
+}  // namespace delaylab

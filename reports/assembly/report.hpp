@@ -1,0 +1,53 @@
+// Report assembly: a finished grid into PNG plots (with the CSV data behind
+// each), and an index.html that works opened from disk.
+//
+// Plot kinds ([[plot]] in the experiment file; `where` selects cells by their
+// coordinates, as [[expect]] does):
+//   timeseries       where, replicate = 0, signals = ["y", "y_sp", "yhat"], lower = ["u"],
+//                    range = [t0, t1], label_by = "<axis>"  (one series per matched cell)
+//   metric_vs_param  metric, x = "<axis>" or { <label> = "<axis>", … } per series,
+//                    series_by = "<axis>", where, log_x, log_y, band = true (95% CI)
+//   heatmap          metric, x = "<axis>", y = "<axis>", where, log_x, log_y
+//   frequency_response  where: the predictor's G_F(e^{jω}) magnitude and phase
+// A plot that cannot be drawn is an error naming the plot.
+#pragma once
+
+#include "expect.hpp"
+#include "plots.hpp"
+#include "runner.hpp"
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace delaylab::reports {
+
+// The (cell, replicate) traces the plots need; throws ConfigError naming the
+// plot when a declaration does not fit the grid (unknown axis, no cell).
+std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec>& plots, const Grid& grid);
+
+struct ReportInput {
+  std::string title;
+  const ExperimentDocument* document = nullptr;
+  const Grid* grid = nullptr;
+  const std::vector<ResolvedCell>* cells = nullptr;
+  const GridResult* result = nullptr;
+  const std::vector<std::map<std::string, Aggregate>>* aggregates = nullptr;
+  const std::vector<PlotSpec>* plots = nullptr;
+  const std::vector<ExpectationResult>* expectations = nullptr;
+  const std::map<std::pair<std::size_t, long>, Trace>* traces = nullptr;
+  nlohmann::json provenance;  // tool, versions, git revision, seed, timings
+  std::filesystem::path out_dir;
+};
+
+// Writes DIR/<plot>.png and DIR/<plot>.csv for every plot; returns the PNG
+// file names. Throws reports::PlotError naming the plot.
+std::vector<std::string> write_plots(const ReportInput& in);
+
+// Writes DIR/index.html: every plot, the metrics table, expectations with
+// their values, failures, the experiment file, provenance.
+void write_index_html(const ReportInput& in, const std::vector<std::string>& pngs);
+
+}  // namespace delaylab::reports
