@@ -8,6 +8,7 @@ target_include_directories(delaylab_plugin_api PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(delaylab_plugin_api PUBLIC Eigen3::Eigen Boost::headers)
+target_compile_features(delaylab_plugin_api PUBLIC cxx_std_20)  # plugins need it too (std::span)
 set_target_properties(delaylab_plugin_api PROPERTIES
   OUTPUT_NAME delaylab_plugin_api EXPORT_NAME plugin_api
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})

@@ -135,8 +135,11 @@ std::string ParamDecl::valid_description() const {
     for (std::size_t i = 0; i < choices.size(); ++i) what += (i ? ", \"" : "\"") + choices[i] + "\"";
   }
   if (min || max) {
-    const std::string lo = min ? format_number(*min) : "-inf";
-    const std::string hi = max ? format_number(*max) : "inf";
+    auto bound = [&](double v) {
+      return type == ParamType::integer ? std::to_string(static_cast<long long>(v)) : format_number(v);
+    };
+    const std::string lo = min ? bound(*min) : "-inf";
+    const std::string hi = max ? bound(*max) : "inf";
     if (type == ParamType::number_list) what += ", each";
     if (min && max)
       what += std::string(" in ") + (min_exclusive ? "(" : "[") + lo + ", " + hi + "]";

@@ -71,6 +71,7 @@ ExperimentDocument::Impl parse_impl(const std::string& text, const std::string& 
   impl.text = text;
   try {
     impl.root = toml::parse(text, display);
+    impl.original = std::make_shared<const toml::table>(toml::parse(text, display));
   } catch (const toml::parse_error& e) {
     throw ConfigError(where_text(display, e.source()) + ": TOML syntax error: " + std::string(e.description()));
   }
@@ -196,10 +197,28 @@ std::optional<ParamValue> toml_to_value(const toml::node& n) {
   return std::nullopt;
 }
 
+namespace {
+// `inner` is `outer` or lies inside it (outer.key, outer[i]).
+bool within(const std::string& inner, const std::string& outer) {
+  return inner.size() >= outer.size() && inner.compare(0, outer.size(), outer) == 0 &&
+         (inner.size() == outer.size() || inner[outer.size()] == '.' || inner[outer.size()] == '[');
+}
+}  // namespace
+
 std::string origin_of(const ExperimentDocument::Impl& doc, const std::string& path, const toml::node* n) {
-  const auto it = doc.overrides.find(path);
-  if (it != doc.overrides.end()) return it->second;
+  // 1. an override of exactly this path, or of a section it lies in (a grid choice)
+  if (const auto it = doc.overrides.find(path); it != doc.overrides.end()) return it->second;
+  for (const auto& [p, origin] : doc.overrides)
+    if (within(path, p)) return origin;
+  // 2. where the node stands in the file
   if (n && n->source().begin.line > 0) return where_text(doc.display, n->source());
+  if (doc.original) {
+    const toml::node_view<const toml::node> v = doc.original->at_path(path);
+    if (v && v.node()->source().begin.line > 0) return where_text(doc.display, v.node()->source());
+  }
+  // 3. an override inside this path (--set newsection.key=…)
+  for (const auto& [p, origin] : doc.overrides)
+    if (within(p, path)) return origin;
   return doc.display;
 }
 
@@ -233,6 +252,11 @@ class Resolver {
   Resolver(const ExperimentDocument::Impl& doc, const PluginRegistry& reg) : doc_(doc), reg_(reg) {}
 
   SourceLocation loc(const std::string& path, const toml::node* n) const { return {origin_of(doc_, path, n)}; }
+  // An unknown key is reported at the key itself, where its position survived.
+  SourceLocation loc(const std::string& path, const toml::key& k, const toml::node* n) const {
+    if (!doc_.overrides.count(path) && k.source().begin.line > 0) return {where_text(doc_.display, k.source())};
+    return loc(path, n);
+  }
 
   [[noreturn]] void fail(const SourceLocation& at, const std::string& path, const std::string& msg) const {
     throw ConfigError(at.text + ": " + path + ": " + msg);
@@ -253,7 +277,7 @@ class Resolver {
       std::string valid;
       for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
       msg += " (valid: " + (valid.empty() ? std::string("none") : valid) + ")";
-      fail(loc(path + "." + key, &v), path + "." + key, msg);
+      fail(loc(path + "." + key, k, &v), path + "." + key, msg);
     }
     std::vector<std::pair<std::string, ParamValue>> values;
     for (const auto& d : decls) {
@@ -333,7 +357,7 @@ class Resolver {
 
 const std::vector<std::string> known_sections = {"experiment", "plant",       "model",   "predictor", "controller",
                                                  "setpoint",   "disturbance", "metrics", "grid",      "plot",
-                                                 "expect",     "report"};
+                                                 "expect"};
 
 std::vector<ParamDecl> experiment_decls() {
   return {ParamDecl::string("name", "").describe("experiment name; outputs go to out/<name> (default: the file name)"),
@@ -368,8 +392,8 @@ Experiment Resolver::resolve() const {
     const std::string near = did_you_mean(key, known_sections);
     if (!near.empty()) msg += "; did you mean [" + near + "]?";
     msg += " (valid: experiment, plant, model, predictor, controller, setpoint, [[disturbance]], metrics, grid, "
-           "[[plot]], [[expect]], report)";
-    fail(loc(key, &v), key, msg);
+           "[[plot]], [[expect]])";
+    fail(loc(key, k, &v), key, msg);
   }
   Experiment e;
   e.file = doc_.file;
@@ -523,6 +547,8 @@ std::vector<double> Experiment::setpoint_trajectory() const {
 
 namespace {
 nlohmann::json param_json(const ParamValue& v) {
+  // JSON has no infinity: write non-finite numbers as TOML writes them
+  if (const double* x = std::get_if<double>(&v); x && !std::isfinite(*x)) return format_value(v);
   return std::visit([](const auto& x) { return nlohmann::json(x); }, v);
 }
 nlohmann::json plugin_json(const PluginSpec& s) {

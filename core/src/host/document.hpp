@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <string>
 
 namespace delaylab {
@@ -17,6 +18,9 @@ struct ExperimentDocument::Impl {
   std::string display;                            // file name in messages
   std::string text;                               // as written
   std::map<std::string, std::string> overrides;   // path -> "--set path=value"
+  // The file as parsed: toml++ drops a node's source position when it is
+  // copied (every grid cell copies the document), so positions come from here.
+  std::shared_ptr<const toml::table> original;
 };
 
 // "file:line:column" of a node, or the --set / grid origin recorded for `path`.

@@ -52,7 +52,7 @@ class Expander {
       const auto count = static_cast<std::size_t>((*a)[2].value<std::int64_t>().value_or(1));
       for (std::size_t i = 0; i < count; ++i) {
         const double f = count == 1 ? 0.0 : double(i) / double(count - 1);
-        const double x = lo + (hi - lo) * f;
+        const double x = i + 1 == count && count > 1 ? hi : lo + (hi - lo) * f;  // both ends exact
         out.emplace_back(lin ? x : std::pow(10.0, x));
       }
       return out;

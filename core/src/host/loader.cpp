@@ -42,7 +42,11 @@ std::vector<fs::path> PluginRegistry::search_path(const std::vector<fs::path>& e
       s.remove_prefix(colon + 1);
     }
   }
-  out.insert(out.end(), extra.begin(), extra.end());
+  for (const auto& p : extra) {
+    if (!fs::exists(p, ec))
+      throw PluginLoadError(p.string() + ": --plugin-path names no folder or library");
+    out.push_back(p);
+  }
   return out;
 }
 
@@ -61,7 +65,8 @@ PluginRegistry PluginRegistry::discover(const std::vector<fs::path>& path) {
     } else if (fs::exists(p, ec)) {
       if (seen.insert(fs::weakly_canonical(p)).second) reg.load_file(p);
     }
-    // a search-path folder that does not exist contributes nothing
+    // a default folder that does not exist contributes nothing; search_path()
+    // refuses a --plugin-path that does not exist
   }
   return reg;
 }
@@ -85,8 +90,12 @@ void PluginRegistry::load_file(const fs::path& file) {
     throw AbiMismatchError(file.string() + ": built for plugin ABI version " + std::to_string(d->abi_version) +
                            ", this delaylab needs version " + std::to_string(plugin_abi_version) +
                            "; rebuild the plugin against this delaylab");
+  if (d->descriptor_size != sizeof(PluginDescriptor))
+    throw AbiMismatchError(file.string() + ": plugin descriptor of " + std::to_string(d->descriptor_size) +
+                           " bytes, this delaylab expects " + std::to_string(sizeof(PluginDescriptor)) +
+                           "; rebuild the plugin against this delaylab");
   const char* fp = d->build_fingerprint ? d->build_fingerprint : "";
-  if (std::strcmp(fp, DELAYLAB_BUILD_FINGERPRINT) != 0 || d->descriptor_size != sizeof(PluginDescriptor))
+  if (std::strcmp(fp, DELAYLAB_BUILD_FINGERPRINT) != 0)
     throw AbiMismatchError(file.string() + ": build fingerprint mismatch: plugin '" + fp + "', delaylab '" +
                            DELAYLAB_BUILD_FINGERPRINT + "'; rebuild the plugin with the same compiler and libraries");
   if (d->kind < PluginKind::plant || d->kind > PluginKind::controller || !d->info.name || !d->parameters ||

@@ -1,0 +1,1 @@
+delaylab_add_plugin(incremental_predictive SOURCES incremental_predictive.cpp)

@@ -1,0 +1,59 @@
+// incremental_predictive — the incremental (ARIMA) predictive law of Eq. 32,
+// aligned like Eq. 31 (DESIGN.md convention 11). With p(t) = ŷ(t+d|t):
+//
+//   b1 Δu(t) = y*(t+d+1) − p(t) + Σ_{i=1..n} a_i [p(t+1−i) − p(t−i)] − Σ_{j=2..n} b_j Δu(t+1−j)
+//   u(t) = u(t−1) + Δu(t)
+//
+// It follows from A Δy(t+d+1) = B' Δu(t) with y(t+d+1) = y*(t+d+1) and
+// y(t+d−k) read as p(t−k). The integration in u makes it offset-free with the
+// MKFP for steps; with a noise-free perfect model y(t+d+1) = y*(t+d+1).
+// Without look-ahead, y*(t+d+1) is read as y*(t).
+#include <delaylab/plugin.hpp>
+
+#include <algorithm>
+
+namespace {
+using namespace delaylab;
+
+class IncrementalPredictive final : public Controller {
+ public:
+  static constexpr PluginInfo info{"incremental_predictive", "1.0.0",
+                                   "incremental predictive control law (Eq. 32, ARIMA form)"};
+  static std::vector<ParamDecl> parameters() {
+    return {ParamDecl::boolean("lookahead", false).describe("use y*(t+d+1) (known ahead) instead of y*(t)")};
+  }
+  explicit IncrementalPredictive(const BuildContext& ctx)
+      : a_(ctx.model->a),
+        b_(ctx.model->b_padded()),
+        d_(ctx.model->delay),
+        lookahead_(ctx.params.boolean("lookahead")),
+        du_past_(b_.size(), 0.0),
+        p_past_(a_.size() + 1, 0.0) {
+    if (b_[0] == 0.0) throw ParamError("b", "Eq. 32 divides by b1; the design model has b1 = 0");
+  }
+
+ protected:
+  double do_compute(const ControlInput& in) override {
+    // p_past_[k] = p(t−k) once p(t) is shifted in
+    std::rotate(p_past_.rbegin(), p_past_.rbegin() + 1, p_past_.rend());
+    p_past_[0] = in.prediction->delay_compensated();
+    double acc = in.setpoint[lookahead_ ? static_cast<std::size_t>(d_) + 1 : 0] - p_past_[0];
+    for (std::size_t i = 1; i <= a_.size(); ++i) acc += a_[i - 1] * (p_past_[i - 1] - p_past_[i]);
+    for (std::size_t j = 1; j < b_.size(); ++j) acc -= b_[j] * du_past_[j - 1];  // b_{j+1} Δu(t−j)
+    const double du = acc / b_[0];
+    std::rotate(du_past_.rbegin(), du_past_.rbegin() + 1, du_past_.rend());
+    du_past_[0] = du;
+    u_ += du;
+    return u_;
+  }
+
+ private:
+  std::vector<double> a_, b_;
+  int d_;
+  bool lookahead_;
+  std::vector<double> du_past_, p_past_;
+  double u_ = 0.0;
+};
+}  // namespace
+
+DELAYLAB_PLUGIN(IncrementalPredictive)

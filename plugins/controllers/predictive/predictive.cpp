@@ -1,0 +1,63 @@
+// predictive — the predictive control law of Eq. 31 on the design model
+// (DESIGN.md convention 10):
+//
+//   u(t) = (1/b1) { y*(t+d+1) − [1 − A(q⁻¹)] ŷ(t+d+1) + [b1 − B'(q⁻¹)] u(t) }
+//        = (1/b1) [ y*(t+d+1) + Σ_{k=1..n} a_k ŷ(t+d+1−k|t) − Σ_{j=2..n} b_j u(t+1−j) ]
+//
+// with the predictor's current estimates ŷ(t+i|t); for n > d+1 the terms with
+// t+d+1−k < t use the past filtered outputs ŷ(s|s). A deadbeat law for a model
+// without disturbance: with a perfect model and no noise, y(t+d+1) = y*(t+d+1).
+// Without look-ahead, y*(t+d+1) is read as y*(t): y follows y* d+1 samples late.
+#include <delaylab/plugin.hpp>
+
+#include <algorithm>
+#include <deque>
+
+namespace {
+using namespace delaylab;
+
+class Predictive final : public Controller {
+ public:
+  static constexpr PluginInfo info{"predictive", "1.0.0", "predictive control law (Eq. 31) on the design model"};
+  static std::vector<ParamDecl> parameters() {
+    return {ParamDecl::boolean("lookahead", false).describe("use y*(t+d+1) (known ahead) instead of y*(t)")};
+  }
+  explicit Predictive(const BuildContext& ctx)
+      : a_(ctx.model->a),
+        b_(ctx.model->b_padded()),
+        d_(ctx.model->delay),
+        lookahead_(ctx.params.boolean("lookahead")),
+        u_past_(b_.size(), 0.0),
+        y_past_(a_.size(), 0.0) {
+    if (b_[0] == 0.0) throw ParamError("b", "Eq. 31 divides by b1; the design model has b1 = 0");
+  }
+  int needs_horizon_from(int delay) const override { return std::max(0, delay + 1 - static_cast<int>(a_.size())); }
+
+ protected:
+  double do_compute(const ControlInput& in) override {
+    const Prediction& p = *in.prediction;
+    const int n = static_cast<int>(a_.size());
+    double acc = in.setpoint[lookahead_ ? static_cast<std::size_t>(d_) + 1 : 0];
+    for (int k = 1; k <= n; ++k) {
+      const int i = d_ + 1 - k;  // ŷ(t+i|t)
+      acc += a_[static_cast<std::size_t>(k - 1)] * (i >= 0 ? p.at(i) : y_past_[static_cast<std::size_t>(-i - 1)]);
+    }
+    for (std::size_t j = 1; j < b_.size(); ++j) acc -= b_[j] * u_past_[j - 1];  // b_{j+1} u(t−j)
+    const double u = acc / b_[0];
+    // histories: u(t−1), u(t−2), …  and ŷ(t−1|t−1), ŷ(t−2|t−2), …
+    std::rotate(u_past_.rbegin(), u_past_.rbegin() + 1, u_past_.rend());
+    u_past_[0] = u;
+    std::rotate(y_past_.rbegin(), y_past_.rbegin() + 1, y_past_.rend());
+    y_past_[0] = p.at(0);
+    return u;
+  }
+
+ private:
+  std::vector<double> a_, b_;
+  int d_;
+  bool lookahead_;
+  std::vector<double> u_past_, y_past_;
+};
+}  // namespace
+
+DELAYLAB_PLUGIN(Predictive)

@@ -1,0 +1,75 @@
+// The Kalman filter predictor shared by the kfp and mkfp plugins: the filter
+// of <delaylab/kalman.hpp> on a given augmented state space, read out as
+// ŷ(t+i|t) = x̂_{n+d−i}(t), i = 0 … d (DESIGN.md convention 4).
+#pragma once
+
+#include <delaylab/kalman.hpp>
+#include <delaylab/plugin.hpp>
+
+#include <variant>
+
+namespace delaylab::plugins {
+
+// The parameters both predictors declare.
+inline std::vector<ParamDecl> kalman_predictor_parameters() {
+  return {
+      ParamDecl::number("rw_over_rv", 0.01).at_least(0.0).describe(
+          "Rw/Rv, the tuning knob (convention 9): process over measurement noise covariance"),
+      ParamDecl::number("rv", 1.0).above(0.0).describe("Rv; only the covariances scale with it, not the gains"),
+      ParamDecl::string("mode", "steady-state", {"steady-state", "time-varying"})
+          .describe("steady-state gain from the Riccati equation, or the time-varying filter of Eqs. 8-12"),
+      ParamDecl::string("implementation", "structured", {"structured", "dense"})
+          .describe("exploit the shift structure of Φ, or plain matrix products (same numbers)"),
+      ParamDecl::number_list("gamma1", std::vector<double>{}).describe("Γ1 (length n); empty: ones"),
+      ParamDecl::number("initial_covariance", 1.0).at_least(0.0).describe(
+          "time-varying mode: M(0) = this × I"),
+  };
+}
+
+class KalmanPredictor {
+ public:
+  KalmanPredictor(StateSpace ss, const Params& p) : filter_(make(std::move(ss), p)) {}
+
+  template <class F>
+  decltype(auto) visit(F&& f) {
+    return std::visit([&](auto& k) -> decltype(auto) { return f(k); }, filter_);
+  }
+
+  // Measurement update; writes ŷ(t+i|t) for i = 0 … d.
+  const Eigen::VectorXd& update(double y, std::span<double> yhat) {
+    return visit([&](auto& k) -> const Eigen::VectorXd& {
+      k.measurement_update(y);
+      const Eigen::VectorXd& x = k.x_hat();
+      for (std::size_t i = 0; i < yhat.size(); ++i) yhat[i] = x(k.model().prediction_index(static_cast<int>(i)));
+      return x;
+    });
+  }
+  void advance(double u) {
+    visit([&](auto& k) { k.time_update(u); });
+  }
+
+ private:
+  using Filter = std::variant<KalmanFilter, SteadyStateKalmanFilter>;
+  static Filter make(StateSpace ss, const Params& p) {
+    const KalmanNoise noise{p.number("rw_over_rv") * p.number("rv"), p.number("rv")};
+    const Implementation impl =
+        p.string("implementation") == "dense" ? Implementation::dense : Implementation::structured;
+    if (p.string("mode") == "time-varying") {
+      const Eigen::MatrixXd m0 = p.number("initial_covariance") * Eigen::MatrixXd::Identity(ss.size(), ss.size());
+      return Filter(std::in_place_type<KalmanFilter>, std::move(ss), noise, m0, impl);
+    }
+    try {
+      return Filter(std::in_place_type<SteadyStateKalmanFilter>, std::move(ss), noise, impl);
+    } catch (const RiccatiError& e) {
+      throw ParamError("rw_over_rv", e.what());
+    }
+  }
+  Filter filter_;
+};
+
+inline Eigen::VectorXd gamma1_of(const Params& p) {
+  const auto& g = p.numbers("gamma1");
+  return Eigen::Map<const Eigen::VectorXd>(g.data(), static_cast<Eigen::Index>(g.size()));
+}
+
+}  // namespace delaylab::plugins

@@ -1,0 +1,1 @@
+delaylab_add_plugin(kfp SOURCES kfp.cpp)

@@ -1,0 +1,123 @@
+# Integration tests: the plugin loader against real (broken) plugin libraries,
+# the compile-time checks of DELAYLAB_PLUGIN, the validation of experiment
+# files and --set overrides through the CLI, and the out-of-tree plugin round
+# trip through an installed delaylab.
+#
+#   ctest -L integration     everything here
+#   ctest -L slow            the out-of-tree round trip only (install + configure + build)
+
+# --------------------------------------------------------------------------
+# Test plugins, gz-plugin style: each in its own folder under plugin_cases/,
+# never in the build's plugin folder, so a test can point --plugin-path at
+# exactly one of them.
+set(DELAYLAB_ITEST_PLUGIN_CASES ${CMAKE_CURRENT_BINARY_DIR}/plugin_cases)
+set(itest_plugin_targets "")
+
+# delaylab_itest_plugin(CASE SOURCES src...): a MODULE library linking
+# delaylab::plugin_api, built like delaylab_add_plugin() builds one (hidden
+# visibility, delaylab_<case>.so) but into plugin_cases/<case>/.
+function(delaylab_itest_plugin case)
+  cmake_parse_arguments(ARG "" "" "SOURCES" ${ARGN})
+  set(target itest_plugin_${case})
+  add_library(${target} MODULE ${ARG_SOURCES})
+  target_link_libraries(${target} PRIVATE delaylab::plugin_api)
+  set_target_properties(${target} PROPERTIES
+    PREFIX "" OUTPUT_NAME "delaylab_${case}"
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+    # $<0:> keeps multi-config generators from appending a per-config folder
+    LIBRARY_OUTPUT_DIRECTORY ${DELAYLAB_ITEST_PLUGIN_CASES}/${case}$<0:>)
+  delaylab_warnings(${target})
+  set(itest_plugin_targets ${itest_plugin_targets} ${target} PARENT_SCOPE)
+endfunction()
+
+delaylab_itest_plugin(no_symbol SOURCES plugins/no_symbol/no_symbol.cpp)
+delaylab_itest_plugin(bad_magic SOURCES plugins/bad_magic/bad_magic.cpp)
+delaylab_itest_plugin(bad_abi SOURCES plugins/bad_abi/bad_abi.cpp)
+delaylab_itest_plugin(bad_fingerprint SOURCES plugins/bad_fingerprint/bad_fingerprint.cpp)
+delaylab_itest_plugin(bad_descriptor_size SOURCES plugins/bad_descriptor_size/bad_descriptor_size.cpp)
+delaylab_itest_plugin(duplicate_name SOURCES plugins/duplicate_name/duplicate_smith.cpp)
+delaylab_itest_plugin(throwing_parameters SOURCES plugins/throwing_parameters/throwing_parameters.cpp)
+
+# A text file named like a library, copied into its own folder at build time.
+set(garbage_so ${DELAYLAB_ITEST_PLUGIN_CASES}/garbage/delaylab_garbage.so)
+add_custom_command(OUTPUT ${garbage_so}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${DELAYLAB_ITEST_PLUGIN_CASES}/garbage
+  COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/plugins/garbage/not_a_library.txt ${garbage_so}
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plugins/garbage/not_a_library.txt
+  COMMENT "itest: a text file posing as a plugin library")
+add_custom_target(itest_plugin_garbage ALL DEPENDS ${garbage_so})
+list(APPEND itest_plugin_targets itest_plugin_garbage)
+
+# --------------------------------------------------------------------------
+# Catch2 executables that drive the C++ API and the CLI of this build.
+add_library(itest_cli_runner STATIC cli_runner.cpp)
+target_link_libraries(itest_cli_runner PUBLIC Catch2::Catch2)
+target_compile_definitions(itest_cli_runner PRIVATE
+  DELAYLAB_CLI="$<TARGET_FILE:delaylab>"
+  DELAYLAB_PLUGIN_DIR="${DELAYLAB_PLUGIN_OUTPUT_DIR}"
+  DELAYLAB_ITEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+  DELAYLAB_ITEST_PLUGIN_CASES="${DELAYLAB_ITEST_PLUGIN_CASES}"
+  DELAYLAB_ITEST_SCRATCH_DIR="${CMAKE_CURRENT_BINARY_DIR}/scratch")
+delaylab_warnings(itest_cli_runner)
+
+function(delaylab_itest_executable name)
+  add_executable(itest_${name} ${name}_test.cpp)
+  target_link_libraries(itest_${name} PRIVATE delaylab_catch_main itest_cli_runner delaylab::core nlohmann_json::nlohmann_json)
+  # the CLI, the built-in plugins and the test plugins must exist before the tests run
+  add_dependencies(itest_${name} delaylab ${itest_plugin_targets})
+  delaylab_warnings(itest_${name})
+  catch_discover_tests(itest_${name} TEST_PREFIX "integration/"
+    PROPERTIES LABELS integration ENVIRONMENT_MODIFICATION "DELAYLAB_PLUGIN_PATH=unset:")
+endfunction()
+
+delaylab_itest_executable(loader)
+delaylab_itest_executable(experiment)
+
+# The built-in plugins are loaded by these tests: make sure they are built first.
+get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)
+foreach(dir ${plugin_dirs})
+  get_property(targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
+  if(targets)
+    add_dependencies(itest_loader ${targets})
+    add_dependencies(itest_experiment ${targets})
+  endif()
+endforeach()
+
+# --------------------------------------------------------------------------
+# DELAYLAB_PLUGIN on a wrong class must not compile. Each case is an object
+# library excluded from the build; its test builds it and expects the build
+# to fail with the static_assert's text. The control (a correct class, same
+# settings) must build.
+function(delaylab_itest_compile name expect should_fail)
+  add_library(itest_compile_${name} OBJECT EXCLUDE_FROM_ALL compile_fail/${name}.cpp)
+  # what delaylab::plugin_api gives a plugin at compile time, without depending on
+  # the library target: building this target must not rebuild anything else
+  # while other tests use the build tree
+  target_include_directories(itest_compile_${name} PRIVATE ${PROJECT_SOURCE_DIR}/core/include)
+  target_link_libraries(itest_compile_${name} PRIVATE Eigen3::Eigen Boost::headers)
+  delaylab_warnings(itest_compile_${name})
+  add_test(NAME "integration/compile: ${name}"
+    COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DTARGET=itest_compile_${name}
+      "-DEXPECT=${expect}" -DSHOULD_FAIL=${should_fail}
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_build_failure.cmake)
+  # builds in the main build tree: one at a time, and not during the install of the round trip
+  set_tests_properties("integration/compile: ${name}" PROPERTIES
+    LABELS integration RESOURCE_LOCK delaylab_build_tree TIMEOUT 180)
+endfunction()
+
+delaylab_itest_compile(control_ok "" OFF)
+delaylab_itest_compile(no_base "must derive from exactly one of delaylab::Plant" ON)
+delaylab_itest_compile(two_bases "must derive from exactly one of delaylab::Plant" ON)
+delaylab_itest_compile(no_build_context_ctor "needs a constructor taking \\(const delaylab::BuildContext&\\)" ON)
+
+# --------------------------------------------------------------------------
+# The out-of-tree round trip: install this build into a scratch prefix, build
+# tests/integration/out_of_tree/ against it with find_package(delaylab), run
+# the installed CLI with that plugin. Needs the whole build (it installs it);
+# `make test` and `ctest` after a full build satisfy that.
+add_test(NAME "integration/out_of_tree: plugin round trip"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree_roundtrip.sh
+    ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scratch/out_of_tree)
+set_tests_properties("integration/out_of_tree: plugin round trip" PROPERTIES
+  LABELS "integration;slow" TIMEOUT 300 RESOURCE_LOCK delaylab_build_tree
+  ENVIRONMENT_MODIFICATION "DELAYLAB_PLUGIN_PATH=unset:;CMAKE_PREFIX_PATH=unset:")

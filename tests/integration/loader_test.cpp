@@ -1,0 +1,370 @@
+// The plugin loader against real libraries, broken ones included (gz-plugin's
+// test/plugins/BadPlugin*): each test plugin is built by this test suite into
+// its own folder (tests/integration/CMakeLists.txt), so each test can point
+// the loader at exactly one of them. Tested twice: through the C++ API
+// (PluginRegistry), and through the CLI (exit code 2 and a message on stderr
+// that names the file and says what is wrong).
+#include "cli_runner.hpp"
+
+#include "loader.hpp"
+
+#include <delaylab/plugin.hpp>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+
+using namespace delaylab;
+using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
+namespace fs = std::filesystem;
+
+namespace {
+
+// The message of the exception `f` throws; fails the test if it throws
+// nothing or something other than E.
+template <class E, class F>
+std::string message_of(F&& f) {
+  try {
+    f();
+  } catch (const E& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    FAIL("threw the wrong exception type: " << e.what());
+  }
+  FAIL("threw nothing");
+  return {};
+}
+
+std::vector<std::string> names_of_kind(const PluginRegistry& reg, PluginKind kind) {
+  std::vector<std::string> names;
+  for (const PluginEntry* e : reg.of_kind(kind)) names.push_back(e->name);
+  return names;
+}
+
+bool same_file(const fs::path& a, const fs::path& b) { return fs::weakly_canonical(a) == fs::weakly_canonical(b); }
+
+}  // namespace
+
+// --------------------------------------------------------------------------
+// C++ API
+
+TEST_CASE("api: the default search path starts with the build's plugin folder, which holds the built-ins",
+          "[loader][api]") {
+  const auto path = PluginRegistry::search_path();
+  REQUIRE_FALSE(path.empty());
+  CHECK(same_file(path.front(), itest::builtin_plugin_dir()));
+  const PluginRegistry reg = PluginRegistry::discover(path);
+  for (const char* name : {"arx", "smith", "none", "pid", "step"}) {
+    INFO("plugin " << name);
+    const PluginEntry* e = reg.find_any(name);
+    REQUIRE(e != nullptr);
+    CHECK(same_file(e->file.parent_path(), itest::builtin_plugin_dir()));
+  }
+  CHECK(reg.find(PluginKind::predictor, "smith").kind == PluginKind::predictor);
+  // no test plugin leaked into the build's plugin folder
+  CHECK(reg.find_any("throwing_parameters") == nullptr);
+}
+
+TEST_CASE("api: a file named like a library that is not one is refused by name", "[loader][api]") {
+  const fs::path file = itest::plugin_case_file("garbage");
+  const std::string msg = message_of<PluginLoadError>([&] { PluginRegistry::discover({file.parent_path()}); });
+  CHECK_THAT(msg, StartsWith(file.string() + ": not a loadable library"));
+  CHECK(message_of<PluginLoadError>([&] {
+          PluginRegistry reg;
+          reg.load_file(file);
+        }) == msg);
+}
+
+TEST_CASE("api: a shared library without the descriptor symbol is refused", "[loader][api]") {
+  const fs::path file = itest::plugin_case_file("no_symbol");
+  PluginRegistry reg;
+  const std::string msg = message_of<PluginLoadError>([&] { reg.load_file(file); });
+  CHECK_THAT(msg, StartsWith(file.string() + ": "));
+  CHECK_THAT(msg, Contains("not a delaylab plugin: no 'delaylab_plugin_descriptor' symbol"));
+  CHECK(reg.entries().empty());
+}
+
+TEST_CASE("api: a descriptor symbol that returns no delaylab descriptor (wrong magic) is refused", "[loader][api]") {
+  const fs::path file = itest::plugin_case_file("bad_magic");
+  PluginRegistry reg;
+  const std::string msg = message_of<PluginLoadError>([&] { reg.load_file(file); });
+  CHECK_THAT(msg, StartsWith(file.string() + ": "));
+  CHECK_THAT(msg, Contains("does not return a delaylab plugin descriptor"));
+}
+
+TEST_CASE("api: a plugin built for another ABI version throws AbiMismatchError before anything else is read",
+          "[loader][api]") {
+  const fs::path file = itest::plugin_case_file("bad_abi");
+  PluginRegistry reg;
+  // The test plugin's descriptor has null kind, name, parameters and factory:
+  // reading any of them first would crash or give another message.
+  const std::string msg = message_of<AbiMismatchError>([&] { reg.load_file(file); });
+  CHECK_THAT(msg, StartsWith(file.string() + ": "));
+  CHECK_THAT(msg, Contains("built for plugin ABI version " + std::to_string(plugin_abi_version + 1)));
+  CHECK_THAT(msg, Contains("needs version " + std::to_string(plugin_abi_version)));
+  CHECK(reg.entries().empty());
+}
+
+TEST_CASE("api: a plugin with another build fingerprint throws AbiMismatchError naming both fingerprints",
+          "[loader][api]") {
+  const fs::path file = itest::plugin_case_file("bad_fingerprint");
+  PluginRegistry reg;
+  const std::string msg = message_of<AbiMismatchError>([&] { reg.load_file(file); });
+  CHECK_THAT(msg, StartsWith(file.string() + ": "));
+  CHECK_THAT(msg, Contains("build fingerprint mismatch"));
+  CHECK_THAT(msg, Contains("othercc-1.0;otherlib-1;cplusplus-201703L;eigen-3.3.0;ptr4"));
+  CHECK_THAT(msg, Contains(DELAYLAB_BUILD_FINGERPRINT));
+}
+
+TEST_CASE("api: a descriptor of another size throws AbiMismatchError that says the size differs",
+          "[loader][api]") {
+  const fs::path file = itest::plugin_case_file("bad_descriptor_size");
+  PluginRegistry reg;
+  const std::string msg = message_of<AbiMismatchError>([&] { reg.load_file(file); });
+  CHECK_THAT(msg, StartsWith(file.string() + ": "));
+  // The fingerprints match, so a message that only prints both fingerprints
+  // tells the user nothing: it must name the size and the two values.
+  CHECK_THAT(msg, Contains("size"));
+  CHECK_THAT(msg, Contains(std::to_string(sizeof(PluginDescriptor) + 24)));
+  CHECK_THAT(msg, Contains(std::to_string(sizeof(PluginDescriptor))));
+}
+
+TEST_CASE("api: two plugins of one name are refused, naming both files, in either order", "[loader][api]") {
+  const fs::path dup = itest::plugin_case_file("duplicate_name");
+  const fs::path builtin = itest::builtin_plugin_dir() / "delaylab_smith.so";
+  REQUIRE(fs::exists(builtin));
+  for (const bool builtin_first : {true, false}) {
+    INFO("built-in folder first: " << builtin_first);
+    const std::vector<fs::path> path = builtin_first ? std::vector<fs::path>{itest::builtin_plugin_dir(), dup.parent_path()}
+                                                     : std::vector<fs::path>{dup.parent_path(), itest::builtin_plugin_dir()};
+    std::string msg;
+    try {
+      PluginRegistry::discover(path);
+      FAIL("discover() accepted two plugins named smith");
+    } catch (const AbiMismatchError& e) {
+      FAIL("a name clash is not an ABI mismatch: " << e.what());
+    } catch (const PluginLoadError& e) {
+      msg = e.what();
+    }
+    CHECK_THAT(msg, Contains("two plugins are named 'smith'"));
+    CHECK_THAT(msg, Contains(builtin.string()));
+    CHECK_THAT(msg, Contains(dup.string()));
+  }
+}
+
+TEST_CASE("api: an exception from a plugin's parameters() becomes a PluginLoadError naming the file",
+          "[loader][api]") {
+  const fs::path file = itest::plugin_case_file("throwing_parameters");
+  PluginRegistry reg;
+  const std::string msg = message_of<PluginLoadError>([&] { reg.load_file(file); });
+  CHECK_THAT(msg, StartsWith(file.string() + ": "));
+  CHECK_THAT(msg, Contains("parameters() threw: itest: parameters() refuses to declare anything"));
+  CHECK(reg.entries().empty());
+}
+
+TEST_CASE("api: a refused library leaves the registry as it was", "[loader][api]") {
+  PluginRegistry reg = PluginRegistry::discover({itest::builtin_plugin_dir()});
+  const std::size_t before = reg.entries().size();
+  REQUIRE(before > 0);
+  for (const char* c : {"garbage", "no_symbol", "bad_magic", "bad_abi", "bad_fingerprint", "bad_descriptor_size",
+                        "duplicate_name", "throwing_parameters"}) {
+    INFO("test plugin " << c);
+    CHECK_THROWS_AS(reg.load_file(itest::plugin_case_file(c)), PluginLoadError);
+    CHECK(reg.entries().size() == before);
+  }
+  const PluginEntry& smith = reg.find(PluginKind::predictor, "smith");
+  CHECK(same_file(smith.file, itest::builtin_plugin_dir() / "delaylab_smith.so"));
+  CHECK(smith.version != "9.9.9");  // not the duplicate's
+}
+
+TEST_CASE("api: one library reached twice (same folder twice, a symlink) is loaded once", "[loader][api]") {
+  const fs::path dir = itest::fresh_dir("api_symlink");
+  fs::create_symlink(itest::builtin_plugin_dir() / "delaylab_smith.so", dir / "delaylab_smith_link.so");
+  const PluginRegistry reg =
+      PluginRegistry::discover({itest::builtin_plugin_dir(), itest::builtin_plugin_dir(), dir,
+                                itest::builtin_plugin_dir() / "delaylab_pid.so"});
+  const PluginRegistry plain = PluginRegistry::discover({itest::builtin_plugin_dir()});
+  CHECK(reg.entries().size() == plain.entries().size());
+}
+
+TEST_CASE("api: a folder that does not exist contributes nothing, a path may name one library", "[loader][api]") {
+  const fs::path missing = itest::fresh_dir("api_missing") / "no_such_folder";
+  CHECK(PluginRegistry::discover({missing}).entries().empty());
+  const PluginRegistry one = PluginRegistry::discover({missing, itest::builtin_plugin_dir() / "delaylab_pid.so"});
+  REQUIRE(one.entries().size() == 1);
+  CHECK(one.entries().front()->name == "pid");
+  CHECK(one.entries().front()->kind == PluginKind::controller);
+}
+
+TEST_CASE("api: an unknown name lists the plugins of that kind, a name of another kind says so", "[loader][api]") {
+  const PluginRegistry reg = PluginRegistry::discover({itest::builtin_plugin_dir()});
+  const auto predictors = names_of_kind(reg, PluginKind::predictor);
+  REQUIRE(predictors.size() >= 2);
+  std::string list;
+  for (const auto& n : predictors) list += (list.empty() ? "" : ", ") + n;
+
+  const std::string msg = message_of<UnknownPluginError>([&] { reg.find(PluginKind::predictor, "smtih"); });
+  CHECK(msg == "unknown predictor plugin 'smtih'; available predictor plugins: " + list);
+
+  const std::string other = message_of<UnknownPluginError>([&] { reg.find(PluginKind::predictor, "pid"); });
+  CHECK_THAT(other, StartsWith("unknown predictor plugin 'pid' ('pid' is a controller plugin)"));
+  CHECK_THAT(other, Contains("available predictor plugins: " + list));
+
+  const PluginRegistry empty;
+  CHECK_THAT(message_of<UnknownPluginError>([&] { empty.find(PluginKind::controller, "pid"); }),
+             Contains("no controller plugins are on the plugin path"));
+}
+
+TEST_CASE("api: an instance keeps its library loaded after the registry is gone", "[loader][api]") {
+  Instance<Disturbance> step;
+  {
+    const PluginRegistry reg = PluginRegistry::discover({itest::builtin_plugin_dir() / "delaylab_step.so"});
+    const Params params({{"at", ParamValue(std::int64_t{5})}, {"size", ParamValue(2.5)}});
+    const RandomStream rng(0);
+    step = PluginRegistry::create<Disturbance>(reg.find(PluginKind::disturbance, "step"),
+                                               BuildContext{params, nullptr, rng, 100});
+  }
+  // The registry (and its entries) are destroyed; the vtable and code of the
+  // instance live in the library, which must still be loaded.
+  REQUIRE(step.get() != nullptr);
+  CHECK(step->value(4) == 0.0);
+  CHECK(step->value(5) == 2.5);
+  CHECK(step->value(99) == 2.5);
+}
+
+// --------------------------------------------------------------------------
+// CLI: `delaylab plugins --plugin-path <one test plugin's folder>`
+
+namespace {
+
+// Runs `plugins --plugin-path <folder of case>` and checks the refusal.
+void check_cli_refusal(const std::string& test_case, const std::vector<std::string>& expected) {
+  const fs::path file = itest::plugin_case_file(test_case);
+  const auto r = itest::delaylab({"plugins", "--plugin-path", file.parent_path().string()});
+  INFO("stderr: " << r.err);
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, StartsWith("delaylab: error: "));
+  CHECK_THAT(r.err, Contains(file.string()));
+  for (const auto& e : expected) CHECK_THAT(r.err, Contains(e));
+  CHECK(r.out.empty());  // no partial listing
+}
+
+}  // namespace
+
+TEST_CASE("cli: plugins lists the built-ins and exits 0 (control)", "[loader][cli]") {
+  const auto r = itest::delaylab({"plugins"});
+  INFO("stderr: " << r.err);
+  CHECK(r.exit_code == 0);
+  CHECK(r.err.empty());
+  for (const char* s : {"plants:", "predictors:", "controllers:", "disturbances:", "smith", "pid", "arx", "step"})
+    CHECK_THAT(r.out, Contains(s));
+}
+
+TEST_CASE("cli: a file named like a library that is not one", "[loader][cli]") {
+  check_cli_refusal("garbage", {itest::plugin_case_file("garbage").string() + ": not a loadable library"});
+}
+
+TEST_CASE("cli: a library without the descriptor symbol", "[loader][cli]") {
+  check_cli_refusal("no_symbol", {"no 'delaylab_plugin_descriptor' symbol"});
+}
+
+TEST_CASE("cli: a descriptor with the wrong magic number", "[loader][cli]") {
+  check_cli_refusal("bad_magic", {"does not return a delaylab plugin descriptor"});
+}
+
+TEST_CASE("cli: a plugin built for another ABI version", "[loader][cli]") {
+  check_cli_refusal("bad_abi", {"built for plugin ABI version " + std::to_string(plugin_abi_version + 1),
+                                "needs version " + std::to_string(plugin_abi_version), "rebuild the plugin"});
+}
+
+TEST_CASE("cli: a plugin with another build fingerprint", "[loader][cli]") {
+  check_cli_refusal("bad_fingerprint", {"build fingerprint mismatch", "othercc-1.0", DELAYLAB_BUILD_FINGERPRINT});
+}
+
+TEST_CASE("cli: a plugin with another descriptor size", "[loader][cli]") {
+  check_cli_refusal("bad_descriptor_size", {"size", std::to_string(sizeof(PluginDescriptor) + 24)});
+}
+
+TEST_CASE("cli: a second predictor named smith clashes with the built-in one, both files named", "[loader][cli]") {
+  check_cli_refusal("duplicate_name",
+                    {"two plugins are named 'smith'", (itest::builtin_plugin_dir() / "delaylab_smith.so").string()});
+}
+
+TEST_CASE("cli: an exception from parameters()", "[loader][cli]") {
+  check_cli_refusal("throwing_parameters", {"parameters() threw: itest: parameters() refuses to declare anything"});
+}
+
+TEST_CASE("cli: DELAYLAB_PLUGIN_PATH is searched like --plugin-path", "[loader][cli]") {
+  const fs::path file = itest::plugin_case_file("bad_abi");
+  const auto r = itest::delaylab({"plugins"}, {{"DELAYLAB_PLUGIN_PATH", "/nonexistent/itest:" + file.parent_path().string()}});
+  INFO("stderr: " << r.err);
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains(file.string() + ": built for plugin ABI version"));
+}
+
+TEST_CASE("cli: the built-in folder given again, or a symlink to a built-in, is no name clash", "[loader][cli]") {
+  const fs::path dir = itest::fresh_dir("cli_symlink");
+  fs::create_symlink(itest::builtin_plugin_dir() / "delaylab_smith.so", dir / "delaylab_smith_link.so");
+  const auto r = itest::delaylab({"plugins", "--plugin-path", itest::builtin_plugin_dir().string(), "--plugin-path",
+                                  dir.string()},
+                                 {{"DELAYLAB_PLUGIN_PATH", itest::builtin_plugin_dir().string()}});
+  INFO("stderr: " << r.err);
+  CHECK(r.exit_code == 0);
+}
+
+TEST_CASE("cli: run and validate refuse a broken plugin on the path before writing anything", "[loader][cli]") {
+  const fs::path dir = itest::fresh_dir("cli_run_broken_plugin");
+  const fs::path file = itest::plugin_case_file("bad_fingerprint");
+  for (const char* cmd : {"validate", "run"}) {
+    INFO("delaylab " << cmd);
+    std::vector<std::string> args{cmd, itest::experiment("good.toml").string(), "--plugin-path",
+                                  file.parent_path().string()};
+    if (std::string(cmd) == "run") args.insert(args.end(), {"--out", (dir / "out").string()});
+    const auto r = itest::delaylab(args, {}, dir);
+    INFO("stderr: " << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains(file.string() + ": build fingerprint mismatch"));
+  }
+  CHECK(itest::files_under(dir).empty());
+}
+
+TEST_CASE("cli: describe of an unknown name suggests the near miss and lists what exists", "[loader][cli]") {
+  const auto r = itest::delaylab({"describe", "smiht"});
+  INFO("stderr: " << r.err);
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains("unknown plugin 'smiht'; did you mean 'smith'?"));
+  CHECK_THAT(r.err, Contains("available: "));
+  CHECK_THAT(r.err, Contains("pid"));
+}
+
+TEST_CASE("cli: an unknown plugin name in an experiment lists every plugin of that kind", "[loader][cli]") {
+  // The list the message must give, from an independent source: `plugins --json`.
+  const auto listing = itest::delaylab({"plugins", "--json"});
+  REQUIRE(listing.exit_code == 0);
+  std::vector<std::string> predictors;
+  for (const auto& p : nlohmann::json::parse(listing.out))
+    if (p.at("kind") == "predictor") predictors.push_back(p.at("name").get<std::string>());
+  std::sort(predictors.begin(), predictors.end());
+  REQUIRE(predictors.size() >= 2);
+  std::string list;
+  for (const auto& n : predictors) list += (list.empty() ? "" : ", ") + n;
+
+  const fs::path file = itest::bad_experiment("unknown_plugin.toml");
+  const int line = itest::line_of(file, "\"smtih\"");
+  for (const char* cmd : {"validate", "run"}) {
+    INFO("delaylab " << cmd);
+    const fs::path out = itest::fresh_dir(std::string("cli_unknown_plugin_") + cmd) / "out";
+    std::vector<std::string> args{cmd, file.string()};
+    if (std::string(cmd) == "run") args.insert(args.end(), {"--out", out.string()});
+    const auto r = itest::delaylab(args);
+    INFO("stderr: " << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains(file.string() + ":" + std::to_string(line) + ":"));
+    CHECK_THAT(r.err, Contains("predictor.plugin: unknown predictor plugin 'smtih'"));
+    CHECK_THAT(r.err, Contains("available predictor plugins: " + list + ";"));
+    CHECK_THAT(r.err, Contains("did you mean 'smith'?"));
+    CHECK(itest::files_under(out).empty());
+  }
+}

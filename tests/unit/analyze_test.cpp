@@ -1,0 +1,69 @@
+// `delaylab analyze --json`: the documented keys and the paper's claims
+// (Eq. 26: KFP G_F(1) ≠ 1; Eq. 30: MKFP G_F(1) = 1; SP G_F = exponential
+// filter; the multiplication counts of "Implementation of the KFP").
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstdio>
+#include <string>
+
+namespace {
+struct Output {
+  int code;
+  std::string out;
+};
+Output cli(const std::string& args) {
+  const std::string cmd = std::string(DELAYLAB_CLI) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
+  const int status = pclose(p);
+  return {WEXITSTATUS(status), out};
+}
+const std::string examples = std::string(DELAYLAB_SOURCE_DIR) + "/experiments/examples/";
+}  // namespace
+
+TEST_CASE("analyze --json: KFP on the first-order plant") {
+  const Output o = cli("analyze " + examples + "kfp-pi.toml --json");
+  REQUIRE(o.code == 0);
+  const auto j = nlohmann::json::parse(o.out);
+  for (const char* key : {"predictor", "kalman_gain", "riccati", "filter_poles", "stable", "gf", "multiplications"})
+    CHECK(j.contains(key));
+  CHECK(j["predictor"] == "kfp");
+  CHECK(j["kalman_gain"].size() == 4);
+  CHECK(j["riccati"].size() == 16);
+  CHECK(j["gf"]["den"][0].get<double>() == 1.0);
+  CHECK(std::abs(j["gf"]["dc_gain"].get<double>() - 1.0) > 1e-3);  // Eq. 26
+  CHECK(j["stable"] == true);
+  CHECK(j["multiplications_all"]["time-varying"]["dense"]["multiplications"] == 208);  // the paper's count
+  CHECK(j["multiplications"]["structured"].get<long>() < j["multiplications"]["dense"].get<long>());
+}
+
+TEST_CASE("analyze --json: MKFP's G_F(1) = 1 (Eq. 30), x_p first in the gain") {
+  const Output o = cli("analyze " + examples + "mkfp-pi.toml --json");
+  REQUIRE(o.code == 0);
+  const auto j = nlohmann::json::parse(o.out);
+  CHECK(j["gf"]["dc_gain"].get<double>() == Approx(1.0).margin(1e-9));
+  CHECK(j["kalman_gain"].size() == 5);
+  CHECK(j["riccati"].size() == 25);
+}
+
+TEST_CASE("analyze: the Smith predictor's G_F is the exponential filter") {
+  const Output o = cli("analyze " + examples + "smith-pi.toml --set predictor.alpha=0.25 --json");
+  REQUIRE(o.code == 0);
+  const auto j = nlohmann::json::parse(o.out);
+  CHECK(j["gf"]["num"][0].get<double>() == Approx(0.25));
+  CHECK(j["gf"]["den"][1].get<double>() == Approx(-0.75));
+  CHECK(j["kalman_gain"].is_null());
+  const Output text = cli("analyze " + examples + "smith-pi.toml");
+  CHECK(text.code == 0);
+  CHECK(text.out.find("G_F(1)") != std::string::npos);
+}
+
+TEST_CASE("analyze refuses a predictor without an innovation form") {
+  const Output o = cli("analyze " + examples + "smith-pi.toml --set predictor.plugin=none --set predictor.alpha=1");
+  CHECK(o.code == 2);
+}
