@@ -1,6 +1,8 @@
 // The subcommands of the delaylab CLI, one function each.
 #pragma once
 
+#include <nlohmann/json.hpp>
+
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -23,6 +25,17 @@ struct RunOptions {
   unsigned jobs = 0;  // 0: all cores
   bool quiet = false;
   long max_runs = 100000;
+  bool reduced = false;  // apply the file's [reduced] overrides (CI)
+};
+
+// What one experiment run produced (for the suite's front page).
+struct RunOutcome {
+  int exit_code = 0;
+  std::string name, figure, caption;
+  std::filesystem::path dir;
+  std::vector<std::string> pngs;
+  nlohmann::json expectations;  // the summary's verdicts
+  std::size_t failed_runs = 0, runs = 0;
 };
 
 int command_run(const RunOptions& opt, const CommonOptions& common);
@@ -30,5 +43,16 @@ int command_validate(const RunOptions& opt, const CommonOptions& common);
 int command_plugins(bool json, const CommonOptions& common);
 int command_describe(const std::string& name, const CommonOptions& common);
 int command_analyze(const RunOptions& opt, bool json, const CommonOptions& common);
+int command_suite(const std::filesystem::path& dir, const RunOptions& opt, const CommonOptions& common);
+
+}  // namespace delaylab::cli
+
+namespace delaylab {
+class PluginRegistry;
+}
+
+namespace delaylab::cli {
+// Runs one experiment file and writes its outputs (command_run's body).
+RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& registry);
 
 }  // namespace delaylab::cli

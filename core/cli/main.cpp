@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--set", run.overrides, "override a parameter: path=value, e.g. predictor.alpha=0.5");
   run_cmd->add_option("--jobs,-j", run.jobs, "parallel runs (default: all cores)");
   run_cmd->add_flag("--quiet,-q", run.quiet, "no progress output");
+  run_cmd->add_flag("--reduced", run.reduced, "apply the file's [reduced] overrides (fewer samples, for CI)");
   run_cmd->add_option("--max-runs", run.max_runs, "refuse grids with more runs than this (default 100000)");
   add_common(run_cmd);
 
@@ -47,6 +48,17 @@ int main(int argc, char** argv) {
   auto* describe_cmd = app.add_subcommand("describe", "print a plugin's help: summary and parameters");
   describe_cmd->add_option("name", describe_name, "plugin name")->required();
   add_common(describe_cmd);
+
+  RunOptions suite;
+  std::filesystem::path suite_dir;
+  auto* suite_cmd = app.add_subcommand(
+      "suite", "run every experiment file of a folder and write one report with a front page (make demo)");
+  suite_cmd->add_option("folder", suite_dir, "folder of experiment files, e.g. experiments/walgama1989")->required();
+  suite_cmd->add_option("--out", suite.out, "output folder (default: out/<folder name>)");
+  suite_cmd->add_flag("--reduced", suite.reduced, "apply each file's [reduced] overrides (fewer samples, for CI)");
+  suite_cmd->add_option("--jobs,-j", suite.jobs, "parallel runs (default: all cores)");
+  suite_cmd->add_flag("--quiet,-q", suite.quiet, "no progress output");
+  add_common(suite_cmd);
 
   RunOptions analyze;
   bool analyze_json = false;
@@ -76,6 +88,7 @@ int main(int argc, char** argv) {
     if (*plugins_cmd) return command_plugins(plugins_json, common);
     if (*describe_cmd) return command_describe(describe_name, common);
     if (*analyze_cmd) return command_analyze(analyze, analyze_json, common);
+    if (*suite_cmd) return command_suite(suite_dir, suite, common);
   } catch (const delaylab::Error& e) {
     std::cerr << "delaylab: error: " << e.what() << '\n';
     return exit_bad_input;

@@ -60,7 +60,8 @@ Progress progress_mode(bool quiet) {
 
 int command_validate(const RunOptions& opt, const CommonOptions& common) {
   const PluginRegistry reg = load_registry(common);
-  const ExperimentDocument doc = load_document(opt);
+  ExperimentDocument doc = load_document(opt);
+  if (opt.reduced) doc.apply_reduced();
   const Grid grid = expand_grid(doc);
   const auto cells = resolve_cells(grid, reg);
   parse_expectations(doc, grid);
@@ -73,8 +74,12 @@ int command_validate(const RunOptions& opt, const CommonOptions& common) {
 }
 
 int command_run(const RunOptions& opt, const CommonOptions& common) {
-  const PluginRegistry reg = load_registry(common);
-  const ExperimentDocument doc = load_document(opt);
+  return run_experiment(opt, load_registry(common)).exit_code;
+}
+
+RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
+  ExperimentDocument doc = load_document(opt);
+  if (opt.reduced) doc.apply_reduced();
   const Grid grid = expand_grid(doc);
   const std::vector<ResolvedCell> cells = resolve_cells(grid, reg);
   const std::vector<Expectation> expectations = parse_expectations(doc, grid);
@@ -119,7 +124,7 @@ int command_run(const RunOptions& opt, const CommonOptions& common) {
   };
   const GridResult result = run_grid(cells, R, ro);
   const auto aggregates = aggregate(result, cells.size());
-  const auto verdicts = evaluate_expectations(expectations, grid, aggregates);
+  const auto verdicts = evaluate_expectations(expectations, grid, aggregates, cells);
 
   nlohmann::json summary;
   summary["tool"] = {{"name", "delaylab"}, {"version", version_string}, {"plugin_abi", plugin_abi_version}};
@@ -166,17 +171,17 @@ int command_run(const RunOptions& opt, const CommonOptions& common) {
       std::cout << "  " << (v.pass ? "PASS " : (v.json.contains("deviation") ? "DEVIATION " : "FAIL ")) << v.json["name"].get<std::string>()
                 << ": " << v.detail << '\n';
   }
+  RunOutcome outcome{exit_ok, base.name, base.figure, base.caption, dir, pngs, exp, result.failures(), runs};
   if (result.failures() > 0) {
     std::cerr << "delaylab: " << result.failures() << " of " << runs << " run(s) failed; the first: "
               << summary["failures"][0]["message"].get<std::string>() << " (cell " << summary["failures"][0]["cell"]
               << " " << summary["failures"][0]["axes"].dump() << ")\n";
-    return exit_run_failed;
-  }
-  if (failed_claims > 0) {
+    outcome.exit_code = exit_run_failed;
+  } else if (failed_claims > 0) {
     std::cerr << "delaylab: " << failed_claims << " expectation(s) failed\n";
-    return exit_expectation_failed;
+    outcome.exit_code = exit_expectation_failed;
   }
-  return exit_ok;
+  return outcome;
 }
 
 }  // namespace delaylab::cli

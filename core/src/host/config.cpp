@@ -242,6 +242,22 @@ void ExperimentDocument::set(const std::string& assignment) {
   set_value(path, value, origin);
 }
 
+void ExperimentDocument::apply_reduced() {
+  const toml::node* n = impl_->root.get("reduced");
+  if (!n) return;
+  const toml::table* t = n->as_table();
+  if (!t) throw ConfigError(origin_of(*impl_, "reduced", n) + ": reduced: expected a table of path = value");
+  std::vector<std::pair<std::string, ParamValue>> sets;
+  for (auto&& [k, v] : *t) {
+    const std::string path(k.str());
+    auto value = toml_to_value(v);
+    if (!value) throw ConfigError(origin_of(*impl_, "reduced." + path, &v) + ": reduced." + path + ": expected a value");
+    sets.emplace_back(path, *value);
+  }
+  for (const auto& [path, value] : sets)
+    set_value(path, value, "[reduced] " + path + " at " + origin_of(*impl_, "reduced." + path, t->get(path)));
+}
+
 // ---------------------------------------------------------------------------
 // Resolution
 
@@ -357,7 +373,7 @@ class Resolver {
 
 const std::vector<std::string> known_sections = {"experiment", "plant",       "model",   "predictor", "controller",
                                                  "setpoint",   "disturbance", "metrics", "grid",      "plot",
-                                                 "expect"};
+                                                 "expect",     "reduced"};
 
 std::vector<ParamDecl> experiment_decls() {
   return {ParamDecl::string("name", "").describe("experiment name; outputs go to out/<name> (default: the file name)"),
@@ -365,6 +381,8 @@ std::vector<ParamDecl> experiment_decls() {
           ParamDecl::integer("seed", 1).at_least(0).describe("experiment seed; every run's stream derives from it"),
           ParamDecl::integer("replicates", 1).at_least(1).describe("Monte Carlo runs per grid cell"),
           ParamDecl::string("description", "").describe("free text for reports"),
+          ParamDecl::string("figure", "").describe("the paper's figure this reproduces, e.g. \"Fig. 4\""),
+          ParamDecl::string("caption", "").describe("the paper's caption, shown beside the plots"),
           ParamDecl::boolean("common_random_numbers", false)
               .describe("give every grid cell the same noise for a replicate (sharper comparisons)")};
 }
@@ -392,7 +410,7 @@ Experiment Resolver::resolve() const {
     const std::string near = did_you_mean(key, known_sections);
     if (!near.empty()) msg += "; did you mean [" + near + "]?";
     msg += " (valid: experiment, plant, model, predictor, controller, setpoint, [[disturbance]], metrics, grid, "
-           "[[plot]], [[expect]])";
+           "[[plot]], [[expect]], reduced)";
     fail(loc(key, k, &v), key, msg);
   }
   Experiment e;
@@ -406,6 +424,8 @@ Experiment Resolver::resolve() const {
     e.replicates = p.integer("replicates");
     e.description = p.string("description");
     e.common_random_numbers = p.boolean("common_random_numbers");
+    e.figure = p.string("figure");
+    e.caption = p.string("caption");
   }
   e.plant = plugin_section(section("plant", true), "plant", PluginKind::plant);
   e.predictor = plugin_section(section("predictor", true), "predictor", PluginKind::predictor);

@@ -59,6 +59,7 @@ struct Experiment {
   long replicates = 1;
   std::string description;
   bool common_random_numbers = false;  // run keys from (seed, replicate) only
+  std::string figure, caption;         // for the paper's suite
   PluginSpec plant, predictor, controller;
   std::vector<PluginSpec> disturbances;
   ArxModel design_model;  // the model predictor and controller see
@@ -88,6 +89,10 @@ class ExperimentDocument {
   void set(const std::string& assignment);
   // Sets one value at `path`; `origin` names where it came from in errors.
   void set_value(const std::string& path, const ParamValue& value, const std::string& origin);
+
+  // Applies the [reduced] table (path = value overrides: fewer samples and
+  // replicates for CI), as if each were a --set.
+  void apply_reduced();
 
   // Validates everything (types, ranges, unknown keys, plugin names, and each
   // plugin's own checks by building one instance) and resolves defaults.

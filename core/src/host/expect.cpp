@@ -1,6 +1,9 @@
 #include "expect.hpp"
 
+#include "analysis.hpp"
 #include "document.hpp"
+
+#include "outputs.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -64,8 +67,8 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
   const toml::array* arr = node->as_array();
   if (!arr || !arr->is_array_of_tables())
     throw ConfigError(origin_of(doc, "expect", node) + ": expect: expected [[expect]] entries");
-  const std::vector<std::string> keys = {"name", "claim", "kind", "left", "op", "right", "value",
-                                         "along", "trend", "tolerance", "deviation"};
+  const std::vector<std::string> keys = {"name", "claim", "kind",      "left",      "op",    "right",   "value",
+                                         "along", "trend", "tolerance", "deviation", "where", "quantity"};
   for (std::size_t i = 0; i < arr->size(); ++i) {
     const toml::table& t = *(*arr)[i].as_table();
     const std::string path = "expect[" + std::to_string(i) + "]";
@@ -122,6 +125,26 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
                              "\"max\", \"mean\" or \"each\"");
       return s;
     };
+    auto op_and_value = [&] {
+      e.op = t["op"].value<std::string>().value_or("");
+      static const std::vector<std::string> ops = {"<", "<=", ">", ">=", "==", "!="};
+      if (std::find(ops.begin(), ops.end(), e.op) == ops.end()) fail("op", "expected one of <, <=, >, >=, ==, !=");
+    };
+    if (e.kind == "analysis") {
+      if (const toml::node* w = t.get("where")) {
+        if (!w->is_table()) fail("where", "expected a table of axis = value");
+        e.where = toml_json(*w);
+      }
+      if (select_cells(grid, e.where).empty()) fail("where", "matches no grid cell: " + e.where.dump());
+      e.quantity = t["quantity"].value<std::string>().value_or("");
+      if (e.quantity.empty() || e.quantity[0] != '/')
+        fail("quantity", "expected a JSON pointer into `delaylab analyze --json`, e.g. \"/gf/dc_gain\"");
+      op_and_value();
+      if (!t["value"].is_number()) fail("value", "expected a number");
+      e.value = t["value"].value<double>();
+      out.push_back(std::move(e));
+      continue;
+    }
     e.left = selector("left");
     if (e.kind == "compare") {
       e.op = t["op"].value<std::string>().value_or("");
@@ -140,7 +163,7 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
         fail("along", "'" + e.along + "' is not a grid axis");
       if (e.trend != "increasing" && e.trend != "decreasing") fail("trend", "expected \"increasing\" or \"decreasing\"");
     } else {
-      fail("kind", "expected \"compare\" or \"monotonic\"");
+      fail("kind", "expected \"compare\", \"monotonic\" or \"analysis\"");
     }
     out.push_back(std::move(e));
   }
@@ -198,13 +221,39 @@ std::string label(const Grid& grid, std::size_t cell) { return grid.cells[cell].
 }  // namespace
 
 std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectation>& list, const Grid& grid,
-                                                     const std::vector<std::map<std::string, Aggregate>>& agg) {
+                                                     const std::vector<std::map<std::string, Aggregate>>& agg,
+                                                     const std::vector<ResolvedCell>& cells) {
   std::vector<ExpectationResult> out;
   for (const auto& e : list) {
     ExpectationResult r;
     r.pass = true;
     nlohmann::json checks = nlohmann::json::array();
     std::ostringstream detail;
+    if (e.kind == "analysis") {
+      for (std::size_t c : select_cells(grid, e.where)) {
+        double v = std::nan("");
+        std::string note;
+        try {
+          const nlohmann::json a = analyze_predictor(*cells[c].experiment);
+          const nlohmann::json::json_pointer ptr(e.quantity);
+          if (a.contains(ptr) && a[ptr].is_number()) v = a[ptr].get<double>();
+          else note = " (no number at " + e.quantity + ")";
+        } catch (const std::exception& ex) {
+          note = std::string(" (") + ex.what() + ")";
+        }
+        const bool ok = holds(v, e.op, *e.value, e.tolerance);
+        r.pass = r.pass && ok;
+        checks.push_back({{"cell", grid.cells[c].coords}, {"value", number_or_null(v)}, {"holds", ok}});
+        detail << (checks.size() > 1 ? "; " : "") << e.quantity << " = " << fmt(v) << " " << e.op << " "
+               << fmt(*e.value) << note << (ok ? "" : " ✗");
+      }
+      r.detail = detail.str();
+      r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
+                {"detail", r.detail}, {"checks", checks}, {"at", e.at}};
+      if (!e.deviation.empty()) r.json["deviation"] = e.deviation;
+      out.push_back(std::move(r));
+      continue;
+    }
     const Values L = side(e.left, grid, agg);
     if (e.kind == "monotonic") {
       std::vector<std::pair<double, double>> pts;

@@ -18,6 +18,13 @@
 // mean of `metric` (|mean| with abs = true) and reduces them: "single" (the
 // default: exactly one cell), "min", "max", "mean", or "each" (the claim must
 // hold for every one; two "each" sides pair cells by their other coordinates).
+//
+//   [[expect]]                                   a property of the predictor's analysis
+//   kind = "analysis"                            (`delaylab analyze --json`, Eqs. 14-15)
+//   where = { predictor = "KFP" }                every matching cell's predictor
+//   quantity = "/multiplications_all/time-varying/dense/multiplications"   a JSON pointer
+//   op = "==" value = 208
+//
 // `deviation = "why"` marks a claim of the paper that our faithful reading
 // does not reproduce: it is checked and reported, but does not fail the run.
 #pragma once
@@ -42,7 +49,8 @@ struct Selector {
 };
 
 struct Expectation {
-  std::string name, claim, kind = "compare", op, along, trend, deviation;
+  std::string name, claim, kind = "compare", op, along, trend, deviation, quantity;
+  nlohmann::json where = nlohmann::json::object();  // kind = "analysis"
   Selector left;
   std::optional<Selector> right;
   std::optional<double> value;
@@ -61,7 +69,8 @@ struct ExpectationResult {
 std::vector<Expectation> parse_expectations(const ExperimentDocument& doc, const Grid& grid);
 
 std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectation>& expectations, const Grid& grid,
-                                                     const std::vector<std::map<std::string, Aggregate>>& aggregates);
+                                                     const std::vector<std::map<std::string, Aggregate>>& aggregates,
+                                                     const std::vector<ResolvedCell>& cells);
 
 // Cells whose coordinates match `where` (numbers compared to 1e-12 relative).
 std::vector<std::size_t> select_cells(const Grid& grid, const nlohmann::json& where);

@@ -1,0 +1,32 @@
+// The innovation-model analysis of the experiment's
+// predictor at steady state (Eqs. 14-15): ŷ(t+d|t) = G_p u(t) + G_F [y(t) − G_m u(t)].
+//
+// kfp, mkfp: the Riccati solution and gain for the predictor's Rw/Rv on the
+// design model (Eqs. 6-7, or 28 for mkfp; a time-varying filter converges to
+// this), G_F = e_kᵀ(I − Φ̄q⁻¹)⁻¹L, the eigenvalues of Φ̄ = Φ − LΘΦ, and the
+// multiplications per sample of the dense and structured implementations
+// (counted by running the filter on a counting scalar). smith: G_F is the
+// exponential filter α/(1 − (1−α)q⁻¹). Other predictors have no declared
+// innovation form.
+//
+// JSON: {predictor, model: {a, b, delay}, rw_over_rv, kalman_gain (state
+// order of Eqs. 6-7 or 28, x_p first), riccati (row-major), filter_poles
+// ([re, im] of G_F's poles), filter_eigenvalues (of Φ̄), stable, gf: {num, den
+// (powers of q⁻¹, den[0] = 1), dc_gain}, multiplications: {dense, structured}
+// for the predictor's mode, multiplications_all: {mode: {implementation:
+// {multiplications, divisions, additions}}}}.
+#pragma once
+
+#include "config.hpp"
+
+#include <delaylab/innovation.hpp>
+
+#include <nlohmann/json.hpp>
+
+namespace delaylab {
+
+// The analysis of the experiment's predictor on its design model, as the
+// JSON above; throws Error for a predictor without an innovation form.
+nlohmann::json analyze_predictor(const Experiment& e);
+
+}  // namespace delaylab
