@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
-# `make demo`: runs the demo experiments with the freshly built CLI and writes
-# the report under out/. Later suites add themselves to the list below.
+# `make demo`: regenerates the paper's figures (experiments/walgama1989) into
+# out/walgama1989/index.html, then runs the examples into out/<name>/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cli=build/bin/delaylab
-experiments=(experiments/examples/smith-pi.toml)
-for e in "${experiments[@]}"; do
-  "$cli" run "$e"
+status=0
+start=$(date +%s%N)
+"$cli" suite experiments/walgama1989 --out out/walgama1989 || status=$?
+end=$(date +%s%N)
+for e in experiments/examples/*.toml; do
+  "$cli" run "$e" -q || status=$?
 done
-echo "demo: outputs under out/"
+echo "demo: the paper's suite took $(( (end - start) / 1000000 )) ms; report: out/walgama1989/index.html; examples under out/"
+exit $status

@@ -14,7 +14,7 @@ packages=(
   fonts-dejavu-core      # plot text
   catch2                 # unit and integration tests (v2)
   libbenchmark-dev       # tests/bench
-  libslicot-dev gfortran # independent Riccati solution (SB02OD), tests only
+  libslicot-dev          # independent Riccati solution (SB02OD), tests only
 )
 missing=()
 for p in "${packages[@]}"; do

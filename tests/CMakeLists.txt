@@ -26,6 +26,7 @@ function(delaylab_add_test_file file)
   catch_discover_tests(test_${name} TEST_PREFIX "${name}: " PROPERTIES LABELS unit)
 endfunction()
 
+add_subdirectory(plugins)
 file(GLOB unit_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
 foreach(file ${unit_tests})
   delaylab_add_test_file(${file})
@@ -50,3 +51,23 @@ if(TARGET test_riccati)
     target_compile_definitions(test_riccati PRIVATE DELAYLAB_HAVE_SLICOT=1)
   endif()
 endif()
+
+# The report tests decode the PNGs (OpenCV) and check plot declarations in process.
+if(TARGET test_report)
+  target_link_libraries(test_report PRIVATE delaylab_report)
+endif()
+
+# The paper's suite in reduced mode (fewer samples and replicates, the same
+# claims): a change that breaks a result of the paper fails here.
+add_test(NAME "paper: reduced suite of experiments/walgama1989"
+  COMMAND delaylab suite ${PROJECT_SOURCE_DIR}/experiments/walgama1989 --reduced
+          --out ${CMAKE_BINARY_DIR}/paper-reduced -q)
+set_tests_properties("paper: reduced suite of experiments/walgama1989" PROPERTIES
+  LABELS paper TIMEOUT 600 ENVIRONMENT "DELAYLAB_PLUGIN_PATH=")
+# Every example experiment validates and runs.
+file(GLOB example_experiments CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/experiments/examples/*.toml)
+foreach(file ${example_experiments})
+  get_filename_component(stem ${file} NAME_WE)
+  add_test(NAME "example: ${stem}" COMMAND delaylab run ${file} --out ${CMAKE_BINARY_DIR}/examples/${stem} -q)
+  set_tests_properties("example: ${stem}" PROPERTIES LABELS example ENVIRONMENT "DELAYLAB_PLUGIN_PATH=")
+endforeach()

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   auto* validate_cmd = app.add_subcommand("validate", "check an experiment file without running it");
   validate_cmd->add_option("experiment", validate.file, "experiment file (TOML)")->required();
   validate_cmd->add_option("--set", validate.overrides, "override a parameter: path=value");
+  validate_cmd->add_flag("--reduced", validate.reduced, "apply the file's [reduced] overrides");
   add_common(validate_cmd);
 
   bool plugins_json = false;

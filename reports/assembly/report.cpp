@@ -1,5 +1,6 @@
 #include "report.hpp"
 
+#include "analysis.hpp"
 #include "atomic_file.hpp"
 #include "outputs.hpp"
 
@@ -135,7 +136,7 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
       strings(p, "signals", {});
       strings(p, "lower", {});
     } else if (p.kind == "metric_vs_param") {
-      check_keys(p, {"metric", "x", "series_by", "where", "log_x", "log_y", "band", "x_label", "y_label"});
+      check_keys(p, {"metric", "x", "series_by", "where", "log_x", "log_y", "band", "x_label", "y_label", "y_range"});
       need_metric(p);
       for (const auto& [label, axis] : x_axes(p)) need_axis(p, grid, "x", axis);
       if (p.options.contains("series_by")) need_axis(p, grid, "series_by", str(p, "series_by"));
@@ -148,7 +149,9 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
       need_axis(p, grid, "y", str(p, "y"));
       if (select_cells(grid, where(p)).empty()) bad(p, "where", "matches no grid cell");
     } else if (p.kind == "frequency_response") {
-      bad(p, "kind", "frequency_response plots need the predictor analysis, which this build does not have yet");
+      check_keys(p, {"where", "label_by", "points", "log_y"});
+      if (select_cells(grid, where(p)).empty()) bad(p, "where", "matches no grid cell: " + where(p).dump());
+      if (p.options.contains("label_by")) need_axis(p, grid, "label_by", str(p, "label_by"));
     }
   }
   return traces;
@@ -174,8 +177,18 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
   if (lower.empty()) top.x_label = "t [samples]";
   std::vector<std::pair<std::string, const std::vector<double>*>> columns;
   const std::vector<double>* t_col = nullptr;
+  // Several cells: one colour per cell, the signals told apart by line style;
+  // one cell: one colour per signal. Black is the set point's alone.
   std::size_t colour = 0;
+  auto next_colour = [&] {
+    Color c = palette(colour++);
+    if (c.r == 0 && c.g == 0 && c.b == 0) c = palette(colour++);
+    return c;
+  };
+  const LineStyle styles[] = {LineStyle::solid, LineStyle::dashed, LineStyle::dotted};
   for (std::size_t ci = 0; ci < cells.size(); ++ci) {
+    const Color cell_colour = cells.size() > 1 ? next_colour() : Color{};
+    std::size_t signal_index = 0;
     const auto it = in.traces->find({cells[ci], rep});
     if (it == in.traces->end())
       throw PlotError(p.name, "no trace of cell " + std::to_string(cells[ci]) + " replicate " + std::to_string(rep) +
@@ -200,8 +213,11 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
         s.style = LineStyle::dashed;
         s.color = Color{0, 0, 0};
         s.label = "y* (set point)";
+      } else if (cells.size() > 1) {
+        s.color = cell_colour;
+        s.style = styles[signal_index++ % 3];
       } else {
-        s.color = palette(colour++);
+        s.color = next_colour();
       }
       if (sig == "y" && cells.size() == 1) s.width = 1.5;
       ax.series.push_back(std::move(s));
@@ -262,10 +278,21 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
   std::size_t colour = 0;
   for (const auto& axis : axes_used) {
     Axes ax;
-    ax.x_label = axes_used.size() > 1 || !p.options.contains("x_label") ? axis : str(p, "x_label");
+    ax.x_label = axis;
+    if (p.options.contains("x_label")) {  // a string, or { <axis> = "label" } per subplot
+      const auto& xl = p.options["x_label"];
+      if (xl.is_string() && axes_used.size() == 1) ax.x_label = xl.get<std::string>();
+      if (xl.is_object() && xl.contains(axis) && xl[axis].is_string()) ax.x_label = xl[axis].get<std::string>();
+    }
     ax.y_label = str(p, "y_label", metric + " (mean, 95% CI)");
     ax.log_x = flag(p, "log_x");
     ax.log_y = flag(p, "log_y");
+    if (p.options.contains("y_range")) {  // one y range for every subplot, to compare across x axes
+      const auto& r = p.options["y_range"];
+      if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number())
+        throw PlotError(p.name, "y_range must be [lo, hi]");
+      ax.y_range = Range{r[0].get<double>(), r[1].get<double>()};
+    }
     for (const auto& l : order) {
       if (axis_of[l] != axis) continue;
       auto v = pts[l];
@@ -326,6 +353,56 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
   write_png(h, png);
 }
 
+// |G_F(e^{jω})| and its phase for every selected cell's predictor (Eq. 14).
+void frequency_response(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv) {
+  const Grid& g = *in.grid;
+  const std::string by = str(p, "label_by");
+  const int points = p.options.value("points", 400);
+  std::vector<double> omega;
+  for (int i = 0; i < points; ++i) omega.push_back(std::pow(10.0, -3.0 + (std::log10(M_PI) + 3.0) * i / (points - 1)));
+  Figure fig;
+  fig.name = p.name;
+  fig.title = str(p, "title", "Frequency response of the predictor's filter G_F");
+  fig.share_x = true;
+  Axes mag, phase;
+  mag.y_label = "|G_F(e^jω)|";
+  mag.log_x = phase.log_x = true;
+  mag.log_y = flag(p, "log_y", true);
+  phase.y_label = "phase [deg]";
+  phase.x_label = "ω [rad/sample]";
+  csv = "cell,label,omega,magnitude,phase_deg\n";
+  std::size_t colour = 0;
+  for (auto c : select_cells(g, where(p))) {
+    nlohmann::json a;
+    try {
+      a = analyze_predictor(*(*in.cells)[c].experiment);
+    } catch (const std::exception& e) {
+      throw PlotError(p.name, std::string("cell ") + std::to_string(c) + ": " + e.what());
+    }
+    FilterTransferFunction tf;
+    tf.num = a["gf"]["num"].get<std::vector<double>>();
+    tf.den = a["gf"]["den"].get<std::vector<double>>();
+    Series sm, sp;
+    sm.label = sp.label = cell_label(g, c, by);
+    sm.color = sp.color = palette(colour++);
+    for (double w : omega) {
+      const auto z = tf.frequency_response(w);
+      sm.x.push_back(w);
+      sm.y.push_back(std::abs(z));
+      sp.x.push_back(w);
+      sp.y.push_back(std::arg(z) * 180.0 / M_PI);
+      csv += std::to_string(c) + ",\"" + sm.label + "\"," + num(w) + "," + num(std::abs(z)) + "," +
+             num(std::arg(z) * 180.0 / M_PI) + "\n";
+    }
+    mag.series.push_back(std::move(sm));
+    phase.series.push_back(std::move(sp));
+  }
+  phase.legend = LegendPos::none;
+  fig.subplots.push_back(std::move(mag));
+  fig.subplots.push_back(std::move(phase));
+  write_png(fig, png);
+}
+
 std::string html_escape(const std::string& s) {
   std::string o;
   for (char c : s) {
@@ -353,6 +430,8 @@ std::vector<std::string> write_plots(const ReportInput& in) {
       metric_vs_param(in, p, png, csv);
     else if (p.kind == "heatmap")
       heatmap(in, p, png, csv);
+    else if (p.kind == "frequency_response")
+      frequency_response(in, p, png, csv);
     write_file_atomically(in.out_dir / (p.name + ".csv"), csv);
     pngs.push_back(p.name + ".png");
   }

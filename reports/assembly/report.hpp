@@ -2,11 +2,12 @@
 // each), and an index.html that works opened from disk.
 //
 // Plot kinds ([[plot]] in the experiment file; `where` selects cells by their
-// coordinates, as [[expect]] does):
+// coordinates, as [[expect]] does; a list value matches any of its elements):
 //   timeseries       where, replicate = 0, signals = ["y", "y_sp", "yhat"], lower = ["u"],
 //                    range = [t0, t1], label_by = "<axis>"  (one series per matched cell)
 //   metric_vs_param  metric, x = "<axis>" or { <label> = "<axis>", … } per series,
-//                    series_by = "<axis>", where, log_x, log_y, band = true (95% CI)
+//                    series_by = "<axis>", where, log_x, log_y, band = true (95% CI),
+//                    y_range = [lo, hi], x_label = "…" or { <axis> = "…" }
 //   heatmap          metric, x = "<axis>", y = "<axis>", where, log_x, log_y
 //   frequency_response  where: the predictor's G_F(e^{jω}) magnitude and phase
 // A plot that cannot be drawn is an error naming the plot.

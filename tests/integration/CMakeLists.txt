@@ -37,6 +37,7 @@ delaylab_itest_plugin(bad_fingerprint SOURCES plugins/bad_fingerprint/bad_finger
 delaylab_itest_plugin(bad_descriptor_size SOURCES plugins/bad_descriptor_size/bad_descriptor_size.cpp)
 delaylab_itest_plugin(duplicate_name SOURCES plugins/duplicate_name/duplicate_smith.cpp)
 delaylab_itest_plugin(throwing_parameters SOURCES plugins/throwing_parameters/throwing_parameters.cpp)
+delaylab_itest_plugin(partial_horizon SOURCES plugins/partial_horizon/partial_horizon.cpp)
 
 # A text file named like a library, copied into its own folder at build time.
 set(garbage_so ${DELAYLAB_ITEST_PLUGIN_CASES}/garbage/delaylab_garbage.so)

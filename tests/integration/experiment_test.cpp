@@ -4,6 +4,7 @@
 // code 2 and the same message, naming the file, the line of the fault (found
 // in the file itself, not hard-coded), the parameter path and what is wrong,
 // and a refused `run` must leave nothing behind.
+#include <fstream>
 #include "cli_runner.hpp"
 
 #include <catch2/catch.hpp>
@@ -314,4 +315,30 @@ TEST_CASE("experiment: a refused run leaves earlier results in its --out folder 
     REQUIRE(after.count(name) == 1);
     CHECK(after.at(name) == text);
   }
+}
+
+TEST_CASE("experiment: a controller refuses a predictor that lacks the horizon it reads", "[experiment][cli]") {
+  const fs::path dir = itest::fresh_dir("partial_horizon");
+  const fs::path file = dir / "partial.toml";
+  {
+    std::ofstream f(file);
+    f << "[experiment]\nname = \"partial\"\nsamples = 50\n"
+         "[plant]\nplugin = \"arx\"\na = [-1.8954, 0.8981]\nb = [0.7975, -0.7758]\ndelay = 3\n"
+         "[predictor]\nplugin = \"partial_horizon\"\n"
+         "[controller]\nplugin = \"predictive\"\n";
+  }
+  const std::string path = itest::plugin_case_dir("partial_horizon").string();
+  const fs::path out = dir / "out";
+  // Eq. 31 reads ŷ(t+d+1−k|t), k = 1 … n: refused before anything runs
+  const auto bad = itest::delaylab({"run", file.string(), "--out", out.string(), "--plugin-path", path});
+  INFO(bad.err);
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.err, Catch::Contains("controller 'predictive' needs the predictions") &&
+                          Catch::Contains("predictor 'partial_horizon' provides only"));
+  CHECK(itest::files_under(out).empty());
+  // the incremental law (Eq. 32) reads only ŷ(t+d|t): accepted
+  const auto ok = itest::delaylab({"validate", file.string(), "--plugin-path", path, "--set",
+                                   "controller.plugin=incremental_predictive"});
+  INFO(ok.err);
+  CHECK(ok.exit_code == 0);
 }

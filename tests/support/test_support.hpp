@@ -27,6 +27,14 @@ inline RunResult run(const Experiment& e, std::uint64_t replicate = 0) {
   return engine.run(engine.run_key(0, replicate));
 }
 
+// An in-memory experiment: a [plant] section, then [predictor], [controller]
+// bodies, and any further sections.
+inline std::string experiment(const std::string& plant, const std::string& predictor, const std::string& controller,
+                              const std::string& rest = "", long samples = 300) {
+  return "[experiment]\nname = \"t\"\nsamples = " + std::to_string(samples) + "\n" + plant + "\n[predictor]\n" +
+         predictor + "\n[controller]\n" + controller + "\n" + rest;
+}
+
 // The paper's plants ("Simulation Results and Discussion"), d = 3, noise-free.
 inline const char* first_order_plant =
     "[plant]\nplugin = \"arx\"\na = [-0.9321]\nb = [-0.1717]\ndelay = 3\ndisturbance_gain = 0.9329\n";

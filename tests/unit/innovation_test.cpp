@@ -3,6 +3,8 @@
 #include <delaylab/kalman.hpp>
 #include <delaylab/model.hpp>
 
+#include "paper_models.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <Eigen/LU>
@@ -12,18 +14,9 @@
 #include <vector>
 
 using namespace delaylab;
+using namespace delaylab::test;
 
 namespace {
-
-ArxModel first_order() { return {{-0.9321}, {-0.1717}, 3, 0.9329}; }
-ArxModel second_order() { return {{-1.8954, 0.8981}, {0.7975, -0.7758}, 3, 1.0}; }
-
-std::vector<StateSpace> paper_state_spaces(int d = 3) {
-  ArxModel a = first_order(), b = second_order();
-  a.delay = b.delay = d;
-  return {augmented_state_space(a), disturbance_augmented_state_space(a), augmented_state_space(b),
-          disturbance_augmented_state_space(b)};
-}
 
 // e_kᵀ (I − Φ̄ q⁻¹)⁻¹ L evaluated directly.
 std::complex<double> state_space_gf(const StateSpace& ss, const Eigen::VectorXd& L, std::complex<double> q_inv) {

@@ -3,6 +3,8 @@
 #include <delaylab/kalman.hpp>
 #include <delaylab/model.hpp>
 
+#include "paper_models.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -11,16 +13,9 @@
 #include <vector>
 
 using namespace delaylab;
+using namespace delaylab::test;
 
 namespace {
-
-ArxModel first_order() { return {{-0.9321}, {-0.1717}, 3, 0.9329}; }
-ArxModel second_order() { return {{-1.8954, 0.8981}, {0.7975, -0.7758}, 3, 1.0}; }
-
-std::vector<StateSpace> paper_state_spaces() {
-  return {augmented_state_space(first_order()), disturbance_augmented_state_space(first_order()),
-          augmented_state_space(second_order()), disturbance_augmented_state_space(second_order())};
-}
 
 // Noisy input/output data from the state space itself (u: random steps).
 struct Data {

@@ -12,11 +12,6 @@ using namespace delaylab;
 using namespace delaylab::test;
 
 namespace {
-std::string experiment(const std::string& plant, const std::string& predictor, const std::string& controller,
-                       const std::string& rest = "", long samples = 300) {
-  return "[experiment]\nname = \"t\"\nsamples = " + std::to_string(samples) + "\n" + plant + "\n[predictor]\n" +
-         predictor + "\n[controller]\n" + controller + "\n" + rest;
-}
 const std::string smith = "plugin = \"smith\"\n";
 const std::string pi = "plugin = \"pid\"\nkp = -1.36\nti = 14.2\n";
 const std::string open_loop = "plugin = \"pid\"\nkp = 0.0\n";

@@ -3,13 +3,15 @@
 #include <delaylab/errors.hpp>
 #include <delaylab/model.hpp>
 
+#include "paper_models.hpp"
+
 #include <catch2/catch.hpp>
 
 using namespace delaylab;
 
 namespace {
-const ArxModel first{{-0.9321}, {-0.1717}, 3, 0.9329};
-const ArxModel second{{-1.8954, 0.8981}, {0.7975, -0.7758}, 3, 1.0};
+const ArxModel first = test::first_order();
+const ArxModel second = test::second_order();
 }  // namespace
 
 TEST_CASE("first-order plant: Eqs. 6-7 by hand") {

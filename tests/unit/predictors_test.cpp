@@ -13,11 +13,6 @@ using namespace delaylab;
 using namespace delaylab::test;
 
 namespace {
-std::string experiment(const std::string& plant, const std::string& predictor, const std::string& controller,
-                       const std::string& rest = "", long samples = 300) {
-  return "[experiment]\nname = \"t\"\nsamples = " + std::to_string(samples) + "\n" + plant + "\n[predictor]\n" +
-         predictor + "\n[controller]\n" + controller + "\n" + rest;
-}
 const std::string pi = "plugin = \"pid\"\nkp = -1.36\nti = 14.2\n";
 const std::string setpoint = "[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n";
 const std::string load = "[[disturbance]]\nplugin = \"step\"\nat = 100\nsize = 0.4\n";

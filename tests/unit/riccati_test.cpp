@@ -3,6 +3,8 @@
 #include <delaylab/kalman.hpp>
 #include <delaylab/model.hpp>
 
+#include "paper_models.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -11,17 +13,9 @@
 #include <vector>
 
 using namespace delaylab;
+using namespace delaylab::test;
 
 namespace {
-
-// The paper's two plants (simulation section), d = 3.
-ArxModel first_order() { return {{-0.9321}, {-0.1717}, 3, 0.9329}; }
-ArxModel second_order() { return {{-1.8954, 0.8981}, {0.7975, -0.7758}, 3, 1.0}; }
-
-std::vector<StateSpace> paper_state_spaces() {
-  return {augmented_state_space(first_order()), disturbance_augmented_state_space(first_order()),
-          augmented_state_space(second_order()), disturbance_augmented_state_space(second_order())};
-}
 
 double rel(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return (a - b).norm() / std::max(1e-300, std::max(a.norm(), b.norm()));

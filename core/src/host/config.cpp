@@ -205,6 +205,24 @@ bool within(const std::string& inner, const std::string& outer) {
 }
 }  // namespace
 
+nlohmann::json toml_to_json(const toml::node& n) {
+  if (n.is_string()) return n.as_string()->get();
+  if (n.is_integer()) return n.as_integer()->get();
+  if (n.is_floating_point()) return n.as_floating_point()->get();
+  if (n.is_boolean()) return n.as_boolean()->get();
+  if (const toml::table* t = n.as_table()) {
+    nlohmann::json j = nlohmann::json::object();
+    for (auto&& [k, v] : *t) j[std::string(k.str())] = toml_to_json(v);
+    return j;
+  }
+  if (const toml::array* a = n.as_array()) {
+    nlohmann::json j = nlohmann::json::array();
+    for (const auto& v : *a) j.push_back(toml_to_json(v));
+    return j;
+  }
+  return nullptr;
+}
+
 std::string origin_of(const ExperimentDocument::Impl& doc, const std::string& path, const toml::node* n) {
   // 1. an override of exactly this path, or of a section it lies in (a grid choice)
   if (const auto it = doc.overrides.find(path); it != doc.overrides.end()) return it->second;

@@ -3,6 +3,7 @@
 
 #include "config.hpp"
 
+#include <nlohmann/json.hpp>
 #include <toml++/toml.h>
 
 #include <filesystem>
@@ -26,5 +27,7 @@ struct ExperimentDocument::Impl {
 // "file:line:column" of a node, or the --set / grid origin recorded for `path`.
 std::string origin_of(const ExperimentDocument::Impl& doc, const std::string& path, const toml::node* n);
 std::optional<ParamValue> toml_to_value(const toml::node& n);
+// Any TOML node as JSON (tables, arrays and values), for [[plot]] and [[expect]].
+nlohmann::json toml_to_json(const toml::node& n);
 
 }  // namespace delaylab

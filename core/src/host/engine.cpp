@@ -69,8 +69,8 @@ RunStatus Engine::run_into(std::uint64_t key, Trace& tr) const {
     tr.columns.resize(tr.names.size());
     for (auto& c : tr.columns) c.resize(static_cast<std::size_t>(T));
     const std::size_t n_extra = predictor->extra_signals().size();
-    double* col[c_fixed];
-    for (std::size_t c = 0; c < c_fixed; ++c) col[c] = tr.columns[c].data();
+    std::vector<double*> col(tr.columns.size());  // c_fixed columns, then the extras
+    for (std::size_t c = 0; c < col.size(); ++c) col[c] = tr.columns[c].data();
 
     const std::string plant_who = who(e.plant), pred_who = who(e.predictor), ctrl_who = who(e.controller);
     auto non_finite = [&](const std::string& signal, const std::string& plugin) {
@@ -132,7 +132,7 @@ RunStatus Engine::run_into(std::uint64_t key, Trace& tr) const {
       col[c_u][i] = u;
       col[c_xi][i] = xi;
       col[c_yhat][i] = yhat;
-      for (std::size_t k = 0; k < n_extra; ++k) tr.columns[c_fixed + k][i] = p.extra[k];
+      for (std::size_t k = 0; k < n_extra; ++k) col[c_fixed + k][i] = p.extra[k];
     }
     if (t > T) t = T;
   } catch (const std::exception& ex) {

@@ -13,23 +13,6 @@ namespace delaylab {
 
 namespace {
 
-nlohmann::json toml_json(const toml::node& n) {
-  if (n.is_string()) return n.as_string()->get();
-  if (n.is_integer()) return n.as_integer()->get();
-  if (n.is_floating_point()) return n.as_floating_point()->get();
-  if (n.is_boolean()) return n.as_boolean()->get();
-  if (const toml::table* t = n.as_table()) {
-    nlohmann::json j = nlohmann::json::object();
-    for (auto&& [k, v] : *t) j[std::string(k.str())] = toml_json(v);
-    return j;
-  }
-  if (const toml::array* a = n.as_array()) {
-    nlohmann::json j = nlohmann::json::array();
-    for (const auto& v : *a) j.push_back(toml_json(v));
-    return j;
-  }
-  return nullptr;
-}
 
 bool same(const nlohmann::json& a, const nlohmann::json& b) {
   if (a.is_number() && b.is_number()) {
@@ -52,8 +35,13 @@ std::vector<std::size_t> select_cells(const Grid& grid, const nlohmann::json& wh
   std::vector<std::size_t> out;
   for (const auto& c : grid.cells) {
     bool ok = true;
-    for (auto it = where.begin(); it != where.end() && ok; ++it)
-      ok = c.coords.contains(it.key()) && same(c.coords[it.key()], it.value());
+    for (auto it = where.begin(); it != where.end() && ok; ++it) {
+      ok = c.coords.contains(it.key());
+      if (ok && it.value().is_array())  // any of a list: { predictor = ["SP", "KFP"] }
+        ok = std::any_of(it.value().begin(), it.value().end(), [&](const auto& v) { return same(c.coords[it.key()], v); });
+      else if (ok)
+        ok = same(c.coords[it.key()], it.value());
+    }
     if (ok) out.push_back(c.index);
   }
   return out;
@@ -116,7 +104,7 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
       s.abs = (*st)["abs"].value<bool>().value_or(false);
       if (const toml::node* w = st->get("where")) {
         if (!w->is_table()) fail(key + ".where", "expected a table of axis = value");
-        s.where = toml_json(*w);
+        s.where = toml_to_json(*w);
       }
       const auto cells = select_cells(grid, s.where);
       if (cells.empty()) fail(key + ".where", "matches no grid cell: " + s.where.dump());
@@ -133,7 +121,7 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
     if (e.kind == "analysis") {
       if (const toml::node* w = t.get("where")) {
         if (!w->is_table()) fail("where", "expected a table of axis = value");
-        e.where = toml_json(*w);
+        e.where = toml_to_json(*w);
       }
       if (select_cells(grid, e.where).empty()) fail("where", "matches no grid cell: " + e.where.dump());
       e.quantity = t["quantity"].value<std::string>().value_or("");
@@ -193,6 +181,7 @@ Values side(const Selector& s, const Grid& grid, const std::vector<std::map<std:
   double r = vals.front();
   std::size_t at = cells.front();
   for (std::size_t i = 0; i < vals.size(); ++i) {
+    if (std::isnan(vals[i])) { r = vals[i], at = cells[i]; break; }  // a NaN cell fails min/max, wherever it is
     if (s.reduce == "min" && vals[i] < r) r = vals[i], at = cells[i];
     if (s.reduce == "max" && vals[i] > r) r = vals[i], at = cells[i];
   }

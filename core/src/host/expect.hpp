@@ -14,7 +14,8 @@
 //   along = "predictor.alpha"
 //   trend = "increasing"                         or "decreasing"
 //
-// A side selects the cells whose coordinates match `where`, takes each one's
+// A side selects the cells whose coordinates match `where` (a list value
+// matches any of its elements: { predictor = ["SP", "KFP"] }), takes each one's
 // mean of `metric` (|mean| with abs = true) and reduces them: "single" (the
 // default: exactly one cell), "min", "max", "mean", or "each" (the claim must
 // hold for every one; two "each" sides pair cells by their other coordinates).
@@ -72,7 +73,8 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
                                                      const std::vector<std::map<std::string, Aggregate>>& aggregates,
                                                      const std::vector<ResolvedCell>& cells);
 
-// Cells whose coordinates match `where` (numbers compared to 1e-12 relative).
+// Cells whose coordinates match `where` (numbers compared to 1e-12 relative;
+// a list matches any of its elements).
 std::vector<std::size_t> select_cells(const Grid& grid, const nlohmann::json& where);
 
 }  // namespace delaylab

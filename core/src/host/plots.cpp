@@ -7,26 +7,6 @@
 
 namespace delaylab {
 
-namespace {
-nlohmann::json to_json(const toml::node& n) {
-  if (n.is_string()) return n.as_string()->get();
-  if (n.is_integer()) return n.as_integer()->get();
-  if (n.is_floating_point()) return n.as_floating_point()->get();
-  if (n.is_boolean()) return n.as_boolean()->get();
-  if (const toml::table* t = n.as_table()) {
-    nlohmann::json j = nlohmann::json::object();
-    for (auto&& [k, v] : *t) j[std::string(k.str())] = to_json(v);
-    return j;
-  }
-  if (const toml::array* a = n.as_array()) {
-    nlohmann::json j = nlohmann::json::array();
-    for (const auto& v : *a) j.push_back(to_json(v));
-    return j;
-  }
-  return nullptr;
-}
-}  // namespace
-
 std::vector<PlotSpec> parse_plots(const ExperimentDocument& document) {
   const ExperimentDocument::Impl& doc = *document.impl_;
   std::vector<PlotSpec> out;
@@ -51,7 +31,7 @@ std::vector<PlotSpec> parse_plots(const ExperimentDocument& document) {
     if (!kinds.count(p.kind))
       throw ConfigError(p.at + ": " + path + ".kind: expected one of timeseries, metric_vs_param, heatmap, "
                                              "frequency_response");
-    p.options = to_json(t);
+    p.options = toml_to_json(t);
     out.push_back(std::move(p));
   }
   return out;

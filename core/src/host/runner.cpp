@@ -74,7 +74,8 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
         const Engine& engine = *cells[c].engine;
         rec.key = engine.run_key(c, static_cast<std::uint64_t>(rep));
         rec.status = engine.run_into(rec.key, trace);
-        rec.metrics = compute_metrics(trace, metrics_window(engine.experiment()));
+        static const Trace no_trace;  // a failed run has no metrics (NaN), not those of the part that ran
+        rec.metrics = compute_metrics(rec.status.ok() ? trace : no_trace, metrics_window(engine.experiment()));
         if (opt.keep_trace && opt.on_trace && opt.keep_trace(c, rep)) opt.on_trace(c, rep, trace);
         done.fetch_add(1, std::memory_order_relaxed);
       }

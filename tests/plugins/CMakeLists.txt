@@ -1,0 +1,37 @@
+# Test plugins for the unit tests (runner_test): real plugin libraries that
+# misbehave at run time. They are built into their own folder, never into the
+# build's plugin folder, so no other user of the build sees them; a test loads
+# them with PluginRegistry::discover({DELAYLAB_PLUGIN_DIR, DELAYLAB_TEST_PLUGIN_DIR})
+# or passes --plugin-path DELAYLAB_TEST_PLUGIN_DIR to the CLI.
+#
+#   throwing/throw_at.cpp   disturbance test_throw_at: throws at sample `at`
+#   throwing/nan_at.cpp     disturbance test_nan_at:   ξ(t) = NaN at sample `at`
+set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins/throwing)
+set(delaylab_test_plugin_targets "")
+foreach(case throw_at nan_at)
+  set(target delaylab_test_plugin_${case})
+  add_library(${target} MODULE throwing/${case}.cpp)
+  target_link_libraries(${target} PRIVATE delaylab::plugin_api)
+  set_target_properties(${target} PROPERTIES
+    PREFIX "" OUTPUT_NAME "delaylab_test_${case}"
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+    # $<0:> keeps multi-config generators from appending a per-config folder
+    LIBRARY_OUTPUT_DIRECTORY ${DELAYLAB_TEST_PLUGIN_DIR}$<0:>)
+  delaylab_warnings(${target})
+  list(APPEND delaylab_test_plugin_targets ${target})
+endforeach()
+add_custom_target(delaylab_test_plugins DEPENDS ${delaylab_test_plugin_targets})
+set(DELAYLAB_TEST_PLUGIN_DIR ${DELAYLAB_TEST_PLUGIN_DIR} PARENT_SCOPE)
+
+# The unit tests that use these plugins (and the CLI) are defined after this
+# folder is read; wire them up once tests/CMakeLists.txt is finished.
+function(delaylab_wire_test_plugins)
+  foreach(test test_runner test_expect test_report)
+    if(TARGET ${test})
+      target_compile_definitions(${test} PRIVATE DELAYLAB_TEST_PLUGIN_DIR="${DELAYLAB_TEST_PLUGIN_DIR}")
+      # these tests run the CLI: it must be built before they run
+      add_dependencies(${test} delaylab_test_plugins delaylab)
+    endif()
+  endforeach()
+endfunction()
+cmake_language(DEFER DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/.. CALL delaylab_wire_test_plugins)

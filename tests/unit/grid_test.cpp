@@ -1,0 +1,311 @@
+// Grid expansion (grid.hpp): axes from lists, linspace, logspace, zips and
+// plugin choices with their own sub-axes, expanded into cells whose
+// coordinates and documents are checked value by value; and the refusals
+// (bad values, bad key forms), each naming the grid key and its file:line.
+#include "test_support.hpp"
+
+#include "grid.hpp"
+#include "runner.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <functional>
+#include <set>
+#include <string>
+#include <vector>
+
+using namespace delaylab;
+using namespace delaylab::test;
+
+namespace {
+
+// The paper's first-order plant under Smith + PI; `grid` is appended.
+std::string with_grid(const std::string& grid, const std::string& extra = "") {
+  return std::string("[experiment]\nname = \"g\"\nsamples = 50\n") + first_order_plant +
+         "\n[predictor]\nplugin = \"smith\"\nalpha = 0.7\n"
+         "\n[controller]\nplugin = \"pid\"\nkp = -1.36\nti = 14.2\n"
+         "\n[[disturbance]]\nplugin = \"step\"\nat = 20\nsize = 0.4\n" +
+         extra + "\n" + grid;
+}
+
+Grid expand(const std::string& text) { return expand_grid(ExperimentDocument::parse_string(text, "test.toml")); }
+
+// 1-based line of the first line of `text` containing `needle`.
+int line_of(const std::string& text, const std::string& needle) {
+  const auto pos = text.find(needle);
+  REQUIRE(pos != std::string::npos);
+  int line = 1;
+  for (std::size_t i = 0; i < pos; ++i) line += text[i] == '\n';
+  return line;
+}
+
+// "test.toml:<line>:" — where an error should point.
+std::string at_line(const std::string& text, const std::string& needle) {
+  return "test.toml:" + std::to_string(line_of(text, needle)) + ":";
+}
+
+std::string config_error(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  FAIL("expected a ConfigError");
+  return "";
+}
+
+double coord(const GridCell& c, const std::string& axis) {
+  REQUIRE(c.coords.contains(axis));
+  REQUIRE(c.coords[axis].is_number());
+  return c.coords[axis].get<double>();
+}
+
+}  // namespace
+
+TEST_CASE("no [grid]: one cell with no coordinates, the document unchanged") {
+  const Grid g = expand(with_grid(""));
+  REQUIRE(g.cells.size() == 1);
+  CHECK(g.axes.empty());
+  CHECK(g.cells[0].index == 0);
+  CHECK(g.cells[0].coords.empty());
+  CHECK(g.cells[0].document.resolve(registry()).predictor.params.number("alpha") == 0.7);
+}
+
+TEST_CASE("an explicit list: one cell per value, applied to the cell's document") {
+  const Grid g = expand(with_grid("[grid]\n\"predictor.alpha\" = [1.0, 0.8, 0.25]\n"));
+  REQUIRE(g.cells.size() == 3);
+  REQUIRE(g.axes == std::vector<std::string>{"predictor.alpha"});
+  const double want[] = {1.0, 0.8, 0.25};
+  for (std::size_t i = 0; i < 3; ++i) {
+    CHECK(g.cells[i].index == i);
+    CHECK(coord(g.cells[i], "predictor.alpha") == want[i]);
+    const Experiment e = g.cells[i].document.resolve(registry());
+    CHECK(e.predictor.params.number("alpha") == want[i]);
+    CHECK(e.controller.params.number("kp") == -1.36);  // untouched
+  }
+}
+
+TEST_CASE("linspace: count values, both ends included exactly") {
+  SECTION("0.8 … 1.2 in 5") {
+    const Grid g = expand(with_grid("[grid]\n\"model.gain_factor\" = { linspace = [0.8, 1.2, 5] }\n"));
+    REQUIRE(g.cells.size() == 5);
+    const double want[] = {0.8, 0.9, 1.0, 1.1, 1.2};
+    for (std::size_t i = 0; i < 5; ++i) CHECK(coord(g.cells[i], "model.gain_factor") == Approx(want[i]).epsilon(1e-15));
+    CHECK(coord(g.cells.front(), "model.gain_factor") == 0.8);
+    CHECK(coord(g.cells.back(), "model.gain_factor") == 1.2);
+    // the design model's gain is scaled: b1 = −0.1717 × factor
+    for (std::size_t i = 0; i < 5; ++i)
+      CHECK(g.cells[i].document.resolve(registry()).design_model.b[0] == Approx(-0.1717 * want[i]).epsilon(1e-12));
+  }
+  SECTION("an end that lo + (hi − lo)·1 misses in floating point") {
+    // −1 + (0.3 − (−1)) = 0.30000000000000004: the last value must still be 0.3
+    const Grid g = expand(with_grid("[grid]\n\"controller.kp\" = { linspace = [-1.0, 0.3, 7] }\n"));
+    REQUIRE(g.cells.size() == 7);
+    CHECK(coord(g.cells.front(), "controller.kp") == -1.0);
+    CHECK(coord(g.cells.back(), "controller.kp") == 0.3);
+    for (std::size_t i = 0; i < 7; ++i)
+      CHECK(coord(g.cells[i], "controller.kp") == Approx(-1.0 + 1.3 * double(i) / 6.0).epsilon(1e-14));
+  }
+  SECTION("count 1 is the start value") {
+    const Grid g = expand(with_grid("[grid]\n\"controller.kp\" = { linspace = [-0.5, 2.0, 1] }\n"));
+    REQUIRE(g.cells.size() == 1);
+    CHECK(coord(g.cells[0], "controller.kp") == -0.5);
+  }
+  SECTION("whole numbers of an integer parameter are integers") {
+    const Grid g = expand(with_grid("[grid]\n\"disturbance[0].at\" = { linspace = [10, 30, 3] }\n"));
+    REQUIRE(g.cells.size() == 3);
+    for (std::size_t i = 0; i < 3; ++i)
+      CHECK(g.cells[i].document.resolve(registry()).disturbances[0].params.integer("at") == 10 + 10 * long(i));
+  }
+}
+
+TEST_CASE("logspace: 10^e for count exponents from..to") {
+  const Grid g = expand(with_grid("[grid]\n\"controller.ti\" = { logspace = [-2, 1, 4] }\n"));
+  REQUIRE(g.cells.size() == 4);
+  const double want[] = {0.01, 0.1, 1.0, 10.0};
+  for (std::size_t i = 0; i < 4; ++i) {
+    CHECK(coord(g.cells[i], "controller.ti") == Approx(want[i]).epsilon(1e-14));
+    CHECK(g.cells[i].document.resolve(registry()).controller.params.number("ti") == Approx(want[i]).epsilon(1e-14));
+  }
+}
+
+TEST_CASE("zipped axes vary together — a length mismatch names the key and its line") {
+  SECTION("pairs, not a product") {
+    const Grid g = expand(with_grid(
+        "[grid.zip.tuning]\n\"controller.kp\" = [-1.0, -1.36, -2.0]\n\"controller.ti\" = [10.0, 14.2, 20.0]\n"));
+    REQUIRE(g.cells.size() == 3);
+    const double kp[] = {-1.0, -1.36, -2.0}, ti[] = {10.0, 14.2, 20.0};
+    for (std::size_t i = 0; i < 3; ++i) {
+      CHECK(coord(g.cells[i], "controller.kp") == kp[i]);
+      CHECK(coord(g.cells[i], "controller.ti") == ti[i]);
+      const Experiment e = g.cells[i].document.resolve(registry());
+      CHECK(e.controller.params.number("kp") == kp[i]);
+      CHECK(e.controller.params.number("ti") == ti[i]);
+    }
+  }
+  SECTION("a zip times a list: 3 × 2 cells") {
+    const Grid g = expand(with_grid("[grid]\n\"predictor.alpha\" = [1.0, 0.5]\n"
+                                     "[grid.zip.tuning]\n\"controller.kp\" = [-1.0, -1.36, -2.0]\n"
+                                     "\"controller.ti\" = [10.0, 14.2, 20.0]\n"));
+    REQUIRE(g.cells.size() == 6);
+    // the list axis varies slowest, the zip fastest
+    for (std::size_t i = 0; i < 6; ++i) {
+      CHECK(coord(g.cells[i], "predictor.alpha") == (i < 3 ? 1.0 : 0.5));
+      CHECK(coord(g.cells[i], "controller.kp") == std::vector<double>{-1.0, -1.36, -2.0}[i % 3]);
+    }
+  }
+  SECTION("mismatch") {
+    const std::string text =
+        with_grid("[grid.zip.tuning]\n\"controller.kp\" = [-1.0, -1.36, -2.0]\n\"controller.ti\" = [10.0, 14.2]\n");
+    const std::string msg = config_error([&] { expand(text); });
+    CHECK_THAT(msg, Catch::Contains("grid.zip.tuning.controller.ti"));
+    CHECK_THAT(msg, Catch::Contains(at_line(text, "\"controller.ti\" = [10.0, 14.2]")));
+    CHECK_THAT(msg, Catch::Contains("2 vs 3"));
+  }
+}
+
+TEST_CASE("plugin-choice axes: label, plugin, fixed parameters and per-choice sub-axes") {
+  const std::string choices =
+      "[[grid.predictor]]\nlabel = \"SP\"\nplugin = \"smith\"\ngrid = { alpha = [1.0, 0.6, 0.2] }\n"
+      "[[grid.predictor]]\nlabel = \"SP-half\"\nplugin = \"smith\"\nalpha = 0.5\n"
+      "[[grid.predictor]]\nplugin = \"none\"\n";
+  SECTION("alone: SP × 3 α, SP-half, none") {
+    const Grid g = expand(with_grid("[grid]\n" + choices));
+    REQUIRE(g.cells.size() == 5);
+    REQUIRE(g.axes == std::vector<std::string>{"predictor", "predictor.alpha"});
+    const double alpha[] = {1.0, 0.6, 0.2};
+    for (std::size_t i = 0; i < 3; ++i) {
+      CHECK(g.cells[i].coords["predictor"] == "SP");
+      CHECK(coord(g.cells[i], "predictor.alpha") == alpha[i]);
+      const Experiment e = g.cells[i].document.resolve(registry());
+      CHECK(e.predictor.entry->name == "smith");
+      CHECK(e.predictor.params.number("alpha") == alpha[i]);
+    }
+    // a fixed parameter is not a coordinate
+    CHECK(g.cells[3].coords == nlohmann::json{{"predictor", "SP-half"}});
+    CHECK(g.cells[3].document.resolve(registry()).predictor.params.number("alpha") == 0.5);
+    // the label defaults to the plugin name; the section is replaced, so the
+    // base file's alpha = 0.7 does not reach a predictor that has no alpha
+    CHECK(g.cells[4].coords == nlohmann::json{{"predictor", "none"}});
+    const Experiment none = g.cells[4].document.resolve(registry());
+    CHECK(none.predictor.entry->name == "none");
+    CHECK(none.predictor.params.entries().empty());
+  }
+  SECTION("times a parameter axis: 5 × 2 cells, every coordinate combination once") {
+    const Grid g = expand(with_grid("[grid]\n\"model.gain_factor\" = [0.9, 1.1]\n" + choices));
+    REQUIRE(g.cells.size() == 10);
+    std::set<std::string> seen;
+    for (const auto& c : g.cells) {
+      CHECK(seen.insert(c.coords.dump()).second);
+      const Experiment e = c.document.resolve(registry());
+      CHECK(e.design_model.b[0] == Approx(-0.1717 * coord(c, "model.gain_factor")).epsilon(1e-12));
+      CHECK(e.predictor.entry->name == (c.coords["predictor"] == "none" ? "none" : "smith"));
+    }
+    // choices vary slowest: the first two cells are SP α = 1.0 at both gains
+    CHECK(g.cells[0].coords == nlohmann::json{{"predictor", "SP"}, {"predictor.alpha", 1.0}, {"model.gain_factor", 0.9}});
+    CHECK(g.cells[1].coords == nlohmann::json{{"predictor", "SP"}, {"predictor.alpha", 1.0}, {"model.gain_factor", 1.1}});
+    CHECK(g.cells[9].coords == nlohmann::json{{"predictor", "none"}, {"model.gain_factor", 1.1}});
+  }
+  SECTION("two choice axes multiply") {
+    const Grid g = expand(with_grid("[grid]\n" + choices +
+                                     "[[grid.controller]]\nlabel = \"PI\"\nplugin = \"pid\"\nkp = -1.36\nti = 14.2\n"
+                                     "[[grid.controller]]\nlabel = \"P\"\nplugin = \"pid\"\nkp = -0.5\n"));
+    REQUIRE(g.cells.size() == 10);
+    std::size_t p_only = 0;
+    for (const auto& c : g.cells) {
+      const Experiment e = c.document.resolve(registry());
+      if (c.coords["controller"] == "P") {
+        ++p_only;
+        CHECK(e.controller.params.number("kp") == -0.5);
+        CHECK(e.controller.params.number("ti") == 0.0);  // the default, not the base file's 14.2
+      }
+    }
+    CHECK(p_only == 5);
+  }
+}
+
+TEST_CASE("cartesian product: counts multiply and the first axis varies slowest") {
+  const Grid g = expand(with_grid("[grid]\n\"controller.kp\" = [-1.0, -1.36]\n"
+                                   "\"model.gain_factor\" = { linspace = [0.8, 1.2, 3] }\n"
+                                   "\"predictor.alpha\" = [1.0, 0.8, 0.6, 0.4]\n"));
+  REQUIRE(g.cells.size() == 2 * 3 * 4);
+  REQUIRE(g.axes.size() == 3);
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < g.cells.size(); ++i) {
+    const auto& c = g.cells[i];
+    CHECK(c.index == i);
+    CHECK(seen.insert(c.coords.dump()).second);
+    CHECK(coord(c, "controller.kp") == (i / 12 == 0 ? -1.0 : -1.36));
+    CHECK(coord(c, "model.gain_factor") == Approx(0.8 + 0.2 * double((i / 4) % 3)));
+    CHECK(coord(c, "predictor.alpha") == Approx(1.0 - 0.2 * double(i % 4)));
+  }
+  // the cells resolve and can be run
+  CHECK(resolve_cells(g, registry()).size() == 24);
+}
+
+TEST_CASE("a bad grid value is refused by resolve_cells, naming the grid key and its file:line") {
+  SECTION("in a list") {
+    const std::string text = with_grid("[grid]\n\"predictor.alpha\" = [1.0, 1.5]\n");
+    const Grid g = expand(text);  // expansion does not know the plugin's ranges
+    REQUIRE(g.cells.size() == 2);
+    const std::string msg = config_error([&] { resolve_cells(g, registry()); });
+    CHECK_THAT(msg, Catch::Contains("grid key \"predictor.alpha\""));
+    CHECK_THAT(msg, Catch::Contains(at_line(text, "\"predictor.alpha\" = [1.0, 1.5]")));
+    CHECK_THAT(msg, Catch::Contains("1.5"));
+    CHECK_THAT(msg, Catch::Contains("[0.0, 1.0]"));
+  }
+  SECTION("in a choice's sub-axis") {
+    const std::string text =
+        with_grid("[[grid.predictor]]\nlabel = \"SP\"\nplugin = \"smith\"\ngrid = { alpha = [0.5, -0.1] }\n");
+    const Grid g = expand(text);
+    const std::string msg = config_error([&] { resolve_cells(g, registry()); });
+    CHECK_THAT(msg, Catch::Contains("predictor[0].grid.alpha"));
+    CHECK_THAT(msg, Catch::Contains(at_line(text, "grid = { alpha")));
+  }
+  SECTION("a linspace that makes a non-integer for an integer parameter") {
+    const std::string text = with_grid("[grid]\n\"disturbance[0].at\" = { linspace = [10, 20, 4] }\n");
+    const std::string msg = config_error([&] { resolve_cells(expand(text), registry()); });
+    CHECK_THAT(msg, Catch::Contains("disturbance[0].at"));
+    CHECK_THAT(msg, Catch::Contains(at_line(text, "\"disturbance[0].at\"")));
+  }
+  SECTION("a parameter the plugin does not declare") {
+    const std::string text = with_grid("[grid]\n\"predictor.alhpa\" = [1.0]\n");
+    const std::string msg = config_error([&] { resolve_cells(expand(text), registry()); });
+    CHECK_THAT(msg, Catch::Contains("predictor.alhpa"));
+    CHECK_THAT(msg, Catch::Contains(at_line(text, "\"predictor.alhpa\"")));
+    CHECK_THAT(msg, Catch::Contains("did you mean 'alpha'"));
+  }
+}
+
+TEST_CASE("bad grid key forms are refused with the key and its line") {
+  struct Case {
+    const char* grid;
+    const char* key;     // named in the message
+    const char* needle;  // the line it points at: the value, or a table's header
+    const char* says;
+  };
+  const Case cases[] = {
+      {"[grid]\nalpha = [1.0, 0.5]\n", "grid.alpha", "alpha = [1.0, 0.5]", "parameter path"},
+      {"[grid]\n\"predictor.alpha\" = []\n", "grid.predictor.alpha", "\"predictor.alpha\" = []", "at least one value"},
+      {"[grid]\n\"predictor.alpha\" = 0.5\n", "grid.predictor.alpha", "\"predictor.alpha\" = 0.5", "expected a list"},
+      {"[grid]\n\"predictor.alpha\" = { linspace = [0.1, 1.0] }\n", "grid.predictor.alpha", "linspace", "count"},
+      {"[grid]\n\"predictor.alpha\" = { linspace = [0.1, 1.0, 0] }\n", "grid.predictor.alpha", "linspace", "≥ 1"},
+      {"[grid]\n\"predictor.alpha\" = { range = [0.1, 1.0, 3] }\n", "grid.predictor.alpha", "range", "linspace"},
+      {"[grid]\n\"predictor.alpha\" = [1.0, [1, \"a\"]]\n", "grid.predictor.alpha", "[1, \"a\"]", "axis values"},
+      {"[[grid.disturbance]]\nplugin = \"step\"\n", "grid.disturbance", "[[grid.disturbance]]", "plant, predictor or controller"},
+      {"[[grid.predictor]]\nlabel = \"SP\"\n", "grid.predictor[0]", "[[grid.predictor]]", "plugin = "},
+      {"[[grid.predictor]]\nplugin = \"smith\"\ngrid = [1.0]\n", "grid.predictor[0].grid", "grid = [1.0]", "sub-axes"},
+      {"[grid.zip.tuning]\n\"controller.kp\" = 1.0\n", "grid.zip.tuning.controller.kp", "\"controller.kp\" = 1.0", "expected a list"},
+  };
+  for (const auto& c : cases) {
+    INFO(c.grid);
+    const std::string text = with_grid(c.grid);
+    const std::string msg = config_error([&] { expand(text); });
+    UNSCOPED_INFO(msg);
+    CHECK_THAT(msg, Catch::Contains(c.key));
+    CHECK_THAT(msg, Catch::Contains(c.says));
+    // the line of the offending value, or the header of the offending table
+    CHECK_THAT(msg, Catch::Contains(at_line(text, c.needle)));
+  }
+}

@@ -1,0 +1,411 @@
+// Report assembly (reports/assembly/report.hpp) through the CLI: the index
+// page and the PNGs it names, the images by structure (size, not blank, the
+// series colours where they belong — never byte for byte), the CSV behind
+// each plot against summary.json, cells.csv's shape, no temporary files left
+// behind; and plot declarations that cannot be drawn, refused with the plot's
+// name.
+#include "test_support.hpp"
+
+#include "grid.hpp"
+#include "metrics.hpp"
+#include "plots.hpp"
+#include "report.hpp"
+
+#include <delaylab/reports/palette.hpp>
+#include <delaylab/reports/plot.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+using namespace delaylab;
+using namespace delaylab::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Scratch {
+  fs::path dir;
+  explicit Scratch(const std::string& name)
+      : dir(fs::path(DELAYLAB_BINARY_DIR) / "test-scratch" / ("report-" + name + "-" + std::to_string(::getpid()))) {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  ~Scratch() {
+    std::error_code ec;
+    if (!std::getenv("KEEP")) fs::remove_all(dir, ec);
+  }
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct Cli {
+  int code = -1;
+  std::string err;
+  fs::path out;
+};
+
+// Writes `text` as DIR/<name>.toml and runs `delaylab run FILE --out DIR/<name> -q`.
+Cli run_cli(const Scratch& s, const std::string& name, const std::string& text) {
+  const fs::path file = s.dir / (name + ".toml"), err = s.dir / (name + ".err");
+  std::ofstream(file) << text;
+  Cli r;
+  r.out = s.dir / name;
+  const std::string cmd = "env -u DELAYLAB_PLUGIN_PATH '" + std::string(DELAYLAB_CLI) + "' run '" + file.string() +
+                          "' --out '" + r.out.string() + "' -q >/dev/null 2>'" + err.string() + "'";
+  const int status = std::system(cmd.c_str());
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = slurp(err);
+  return r;
+}
+
+std::vector<std::vector<std::string>> read_csv(const fs::path& p) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(slurp(p));
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> row;
+    std::string field;
+    std::istringstream ls(line);
+    while (std::getline(ls, field, ',')) {
+      if (field.size() >= 2 && field.front() == '"' && field.back() == '"') field = field.substr(1, field.size() - 2);
+      row.push_back(field);
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ",") + x;
+  return s;
+}
+
+// Files under `dir` (recursively) whose name has a temporary's marker.
+std::vector<std::string> leftovers(const fs::path& dir) {
+  std::vector<std::string> out;
+  if (!fs::exists(dir)) return out;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.path().filename().string().find(".tmp-") != std::string::npos) out.push_back(e.path().string());
+  return out;
+}
+
+// Pixels within `tol` of colour c, per channel.
+std::size_t count_colour(const cv::Mat& img, reports::Color c, int row0 = 0, int row1 = -1, int tol = 12) {
+  if (row1 < 0) row1 = img.rows;
+  std::size_t n = 0;
+  for (int y = row0; y < row1; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(y, x);
+      n += std::abs(p[2] - c.r) <= tol && std::abs(p[1] - c.g) <= tol && std::abs(p[0] - c.b) <= tol;
+    }
+  return n;
+}
+
+double non_white_fraction(const cv::Mat& img) {
+  std::size_t n = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(y, x);
+      n += p[0] < 240 || p[1] < 240 || p[2] < 240;
+    }
+  return double(n) / double(img.total());
+}
+
+// The height of a figure's title band: a titled one-subplot figure's height
+// less its subplot (the band depends on the font, not on the title text).
+int title_band() {
+  reports::Figure fig;
+  fig.name = "probe";
+  fig.title = "probe";
+  auto& ax = fig.subplots.emplace_back();
+  ax.series.push_back(reports::Series{"s", {0.0, 1.0}, {0.0, 1.0}});
+  return reports::render(fig).rows - fig.subplot_height_px;
+}
+
+const std::string base =
+    std::string("[experiment]\nname = \"rep\"\nsamples = 200\nreplicates = 2\nseed = 3\n") + first_order_plant +
+    "process_noise_variance = 0.001\nmeasurement_noise_variance = 0.05\n"
+    "\n[predictor]\nplugin = \"smith\"\n\n[controller]\nplugin = \"pid\"\nkp = -1.36\nti = 14.2\n"
+    "\n[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n\n[[disturbance]]\nplugin = \"step\"\nat = 100\nsize = 0.4\n";
+
+// 3 α × 2 model gains = 6 cells; model.gain_factor varies slowest (its axis sorts first).
+const std::string grid = "\n[grid]\n\"predictor.alpha\" = [1.0, 0.6, 0.3]\n\"model.gain_factor\" = [0.9, 1.1]\n";
+
+const std::string plots =
+    "\n[[plot]]\nname = \"ts\"\nkind = \"timeseries\"\ntitle = \"Time response\"\n"
+    "where = { \"predictor.alpha\" = 1.0, \"model.gain_factor\" = 0.9 }\n"
+    "\n[[plot]]\nname = \"mvp\"\nkind = \"metric_vs_param\"\ntitle = \"var_e against alpha\"\nmetric = \"var_e\"\n"
+    "x = \"predictor.alpha\"\nseries_by = \"model.gain_factor\"\n"
+    "\n[[plot]]\nname = \"heat\"\nkind = \"heatmap\"\ntitle = \"var_e map\"\nmetric = \"var_e\"\n"
+    "x = \"predictor.alpha\"\ny = \"model.gain_factor\"\n";
+
+}  // namespace
+
+TEST_CASE("a report: index.html, PNGs that decode to the expected size, CSVs that match summary.json") {
+  // one run for all the sections below (Catch re-enters the test case for each)
+  static const Scratch s("full");
+  static const Cli r = run_cli(s, "full", base + grid + plots);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const fs::path& dir = r.out;
+  const nlohmann::json summary = nlohmann::json::parse(slurp(dir / "summary.json"));
+  REQUIRE(summary["cells"].size() == 6);
+
+  SECTION("index.html names every PNG in the folder, and every image it shows exists") {
+    const std::string html = slurp(dir / "index.html");
+    std::set<std::string> pngs, shown;
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.path().extension() == ".png") pngs.insert(e.path().filename().string());
+    CHECK(pngs == std::set<std::string>{"heat.png", "mvp.png", "ts.png"});
+    const std::regex img("<img src=\"([^\"]+)\"");
+    for (auto it = std::sregex_iterator(html.begin(), html.end(), img); it != std::sregex_iterator(); ++it)
+      shown.insert((*it)[1].str());
+    CHECK(shown == pngs);
+    for (const auto& p : shown) CHECK(fs::is_regular_file(dir / p));
+    // each plot's data is linked and exists
+    for (const char* csv : {"ts.csv", "mvp.csv", "heat.csv", "cells.csv", "summary.json"}) {
+      INFO(csv);
+      CHECK_THAT(html, Catch::Contains(std::string("href=\"") + csv + "\""));
+      CHECK(fs::is_regular_file(dir / csv));
+    }
+  }
+
+  SECTION("the PNGs decode, have the expected size and are not blank") {
+    const int band = title_band();
+    REQUIRE(band > 0);
+    const cv::Mat ts = cv::imread((dir / "ts.png").string(), cv::IMREAD_COLOR);
+    const cv::Mat mvp = cv::imread((dir / "mvp.png").string(), cv::IMREAD_COLOR);
+    const cv::Mat heat = cv::imread((dir / "heat.png").string(), cv::IMREAD_COLOR);
+    REQUIRE_FALSE(ts.empty());
+    REQUIRE_FALSE(mvp.empty());
+    REQUIRE_FALSE(heat.empty());
+    // timeseries: outputs above, u below, 320 px each under the title band
+    CHECK(ts.cols == 1200);
+    CHECK(ts.rows == band + 2 * 320);
+    // metric_vs_param: one x axis, one 480 px subplot
+    CHECK(mvp.cols == 1200);
+    CHECK(mvp.rows == band + 480);
+    CHECK(heat.cols == 900);
+    CHECK(heat.rows == 700);
+    for (const cv::Mat* img : {&ts, &mvp, &heat}) {
+      CHECK(non_white_fraction(*img) > 0.01);
+      CHECK(non_white_fraction(*img) < 0.9);
+    }
+    // the two series of metric_vs_param in the first two palette colours
+    CHECK(count_colour(mvp, reports::palette(0)) > 200);
+    CHECK(count_colour(mvp, reports::palette(1)) > 200);
+    // timeseries: y, ŷ in the top subplot; u (the third colour) in the bottom one
+    const int split = band + 320;
+    CHECK(count_colour(ts, reports::palette(0), 0, split) > 300);
+    CHECK(count_colour(ts, reports::palette(1), 0, split) > 300);
+    const std::size_t u_low = count_colour(ts, reports::palette(2), split), u_high = count_colour(ts, reports::palette(2), 0, split);
+    CHECK(u_low > 300);
+    CHECK(u_low > 20 * u_high);
+    // heat map: viridis cells — many saturated colours
+    std::set<int> saturated;
+    for (int y = 0; y < heat.rows; ++y)
+      for (int x = 0; x < heat.cols; ++x) {
+        const cv::Vec3b p = heat.at<cv::Vec3b>(y, x);
+        if (std::max({p[0], p[1], p[2]}) - std::min({p[0], p[1], p[2]}) > 60) saturated.insert(p[0] << 16 | p[1] << 8 | p[2]);
+      }
+    CHECK(saturated.size() >= 6);
+  }
+
+  SECTION("the CSV behind each plot holds the summary's numbers") {
+    // cells: index = 3·(gain index) + (alpha index)
+    auto mean = [&](std::size_t cell, const char* m) { return summary["cells"][cell]["metrics"][m]["mean"].get<double>(); };
+    auto ci = [&](std::size_t cell, const char* m) { return summary["cells"][cell]["metrics"][m]["ci95"].get<double>(); };
+    for (std::size_t c = 0; c < 6; ++c) {
+      CHECK(summary["cells"][c]["axes"]["model.gain_factor"] == (c < 3 ? 0.9 : 1.1));
+      CHECK(summary["cells"][c]["axes"]["predictor.alpha"] == std::vector<double>{1.0, 0.6, 0.3}[c % 3]);
+    }
+    const auto mvp = read_csv(dir / "mvp.csv");
+    REQUIRE(mvp.size() == 7);
+    CHECK(join(mvp[0]) == "series,x_axis,x,var_e_mean,var_e_ci95");
+    std::map<std::pair<std::string, double>, std::size_t> cell_of = {
+        {{"0.9", 1.0}, 0}, {{"0.9", 0.6}, 1}, {{"0.9", 0.3}, 2}, {{"1.1", 1.0}, 3}, {{"1.1", 0.6}, 4}, {{"1.1", 0.3}, 5}};
+    std::set<std::size_t> seen;
+    for (std::size_t i = 1; i < mvp.size(); ++i) {
+      REQUIRE(mvp[i].size() == 5);
+      CHECK(mvp[i][1] == "predictor.alpha");
+      const auto key = std::make_pair(mvp[i][0], std::stod(mvp[i][2]));
+      REQUIRE(cell_of.count(key) == 1);
+      const std::size_t c = cell_of[key];
+      seen.insert(c);
+      CHECK(std::stod(mvp[i][3]) == Approx(mean(c, "var_e")).epsilon(1e-9));
+      CHECK(std::stod(mvp[i][4]) == Approx(ci(c, "var_e")).epsilon(1e-9));
+      CHECK(ci(c, "var_e") > 0.0);  // 2 replicates: a real spread
+    }
+    CHECK(seen.size() == 6);
+
+    const auto heat = read_csv(dir / "heat.csv");
+    REQUIRE(heat.size() == 7);
+    CHECK(join(heat[0]) == "predictor.alpha,model.gain_factor,var_e_mean");
+    for (std::size_t i = 1; i < heat.size(); ++i) {
+      const std::size_t c = cell_of.at({std::stod(heat[i][1]) == 0.9 ? "0.9" : "1.1", std::stod(heat[i][0])});
+      CHECK(std::stod(heat[i][2]) == Approx(mean(c, "var_e")).epsilon(1e-9));
+    }
+
+    // the timeseries CSV is cell 0, replicate 0: the same numbers as its trace
+    const auto ts = read_csv(dir / "ts.csv");
+    const auto trace = read_csv(dir / "traces" / "cell0_rep0.csv");
+    REQUIRE(ts.size() == 201);
+    REQUIRE(trace.size() == 201);
+    CHECK(join(ts[0]) == "t,y_sp,y,yhat,u");
+    std::map<std::string, std::size_t> col;
+    for (std::size_t j = 0; j < trace[0].size(); ++j) col[trace[0][j]] = j;
+    for (std::size_t i = 1; i < ts.size(); ++i) {
+      CHECK(std::stod(ts[i][0]) == double(i - 1));
+      CHECK(std::stod(ts[i][2]) == Approx(std::stod(trace[i][col.at("y")])).epsilon(1e-9));
+      CHECK(std::stod(ts[i][4]) == Approx(std::stod(trace[i][col.at("u")])).epsilon(1e-9));
+      CHECK(std::stod(ts[i][1]) == (i - 1 >= 10 ? 1.0 : 0.0));
+    }
+  }
+
+  SECTION("cells.csv: one row per cell × replicate; the header has the axes and every metric") {
+    const auto rows = read_csv(dir / "cells.csv");
+    REQUIRE(rows.size() == 1 + 6 * 2);
+    CHECK(join(rows[0]) == "cell,replicate,model.gain_factor,predictor.alpha,seed,status," + join(metric_names()));
+    std::set<std::string> seeds;
+    for (std::size_t i = 1; i < rows.size(); ++i) {
+      REQUIRE(rows[i].size() == rows[0].size());
+      CHECK(rows[i][0] == std::to_string((i - 1) / 2));
+      CHECK(rows[i][1] == std::to_string((i - 1) % 2));
+      CHECK(rows[i][2] == ((i - 1) / 2 < 3 ? "0.9" : "1.1"));
+      CHECK(rows[i][5] == "ok");
+      seeds.insert(rows[i][4]);
+      CHECK(std::isfinite(std::stod(rows[i][6])));  // var_e
+    }
+    CHECK(seeds.size() == 12);
+  }
+
+  SECTION("outputs are written atomically: no temporary files are left") {
+    CHECK(leftovers(dir).empty());
+    CHECK(fs::is_regular_file(dir / "traces" / "cell0_rep0.csv"));
+  }
+}
+
+TEST_CASE("plot declarations that do not fit the grid are refused before anything runs, naming the plot") {
+  const Scratch s("bad");
+  struct Case {
+    const char* name;
+    std::string plot;
+    const char* says;
+  };
+  const Case cases[] = {
+      {"unknown_axis",
+       "name = \"bad_axis\"\nkind = \"metric_vs_param\"\nmetric = \"var_e\"\nx = \"predictor.beta\"\n",
+       "'predictor.beta' is not a grid axis"},
+      {"unknown_metric", "name = \"bad_metric\"\nkind = \"heatmap\"\nmetric = \"var_ee\"\nx = \"predictor.alpha\"\ny = \"model.gain_factor\"\n",
+       "did you mean 'var_e'"},
+      {"unknown_key", "name = \"bad_key\"\nkind = \"timeseries\"\nsignal = [\"y\"]\n", "did you mean 'signals'"},
+      {"no_cell", "name = \"bad_where\"\nkind = \"timeseries\"\nwhere = { \"predictor.alpha\" = 0.5 }\n", "matches no grid cell"},
+  };
+  for (const auto& c : cases) {
+    INFO(c.name);
+    const std::string text = base + grid + "\n[[plot]]\n" + c.plot;
+    const Cli r = run_cli(s, c.name, text);
+    INFO(r.err);
+    CHECK(r.code == 2);
+    const std::string plot_name = c.plot.substr(8, c.plot.find('"', 8) - 8);
+    CHECK_THAT(r.err, Catch::Contains("plot '" + plot_name + "'"));
+    CHECK_THAT(r.err, Catch::Contains(c.says));
+    // with the file and line of the [[plot]]
+    const auto line = 1 + std::count(text.begin(), text.begin() + static_cast<long>(text.find("[[plot]]")), '\n');
+    CHECK_THAT(r.err, Catch::Contains(std::string(c.name) + ".toml:" + std::to_string(line) + ":"));
+    CHECK_FALSE(fs::exists(r.out / "summary.json"));
+  }
+}
+
+TEST_CASE("a log axis over non-positive values: the plot error names the plot, and no temporary is left") {
+  const Scratch s("log");
+  const std::string text = base + "\n[grid]\n\"disturbance[0].size\" = [-0.4, 0.0, 0.4]\n" +
+                           "\n[[plot]]\nname = \"fine\"\nkind = \"metric_vs_param\"\nmetric = \"iae\"\n"
+                           "x = \"disturbance[0].size\"\n"
+                           "\n[[plot]]\nname = \"bad_log\"\nkind = \"metric_vs_param\"\nmetric = \"iae\"\n"
+                           "x = \"disturbance[0].size\"\nlog_x = true\n";
+  const Cli r = run_cli(s, "log", text);
+  INFO(r.err);
+  CHECK(r.code != 0);
+  CHECK(r.code != 3);
+  CHECK_THAT(r.err, Catch::Contains("plot 'bad_log'"));
+  CHECK_THAT(r.err, Catch::Contains("log x axis needs positive values"));
+  CHECK_FALSE(fs::exists(r.out / "bad_log.png"));
+  CHECK(leftovers(r.out).empty());
+}
+
+TEST_CASE("check_plots in process: every refusal names the plot and its line") {
+  const std::string text = base + grid;
+  struct Case {
+    std::string plot;
+    const char* says;
+  };
+  const Case cases[] = {
+      {"name = \"p\"\nkind = \"metric_vs_param\"\nmetric = \"var_e\"\nx = \"predictor.alpha\"\nseries_by = \"model.gain\"\n",
+       "'model.gain' is not a grid axis"},
+      {"name = \"p\"\nkind = \"metric_vs_param\"\nmetric = \"var_e\"\n", "x: missing"},
+      {"name = \"p\"\nkind = \"metric_vs_param\"\nmetric = \"var_e\"\nx = { SP = \"predictor.alpha\", KFP = \"kfp.rw\" }\n",
+       "'kfp.rw' is not a grid axis"},
+      {"name = \"p\"\nkind = \"heatmap\"\nmetric = \"var_e\"\nx = \"predictor.alpha\"\ny = \"plant.delay\"\n",
+       "'plant.delay' is not a grid axis"},
+      {"name = \"p\"\nkind = \"timeseries\"\nlabel_by = \"predictor\"\n", "'predictor' is not a grid axis"},
+      {"name = \"p\"\nkind = \"timeseries\"\nreplicate = -1\n", "integer ≥ 0"},
+      {"name = \"p\"\nkind = \"timeseries\"\nsignals = \"y\"\n", "list of signal names"},
+      {"name = \"p\"\nkind = \"metric_vs_param\"\nmetric = \"var_e\"\nx = \"predictor.alpha\"\nlog_x = \"yes\"\n",
+       "true or false"},
+      {"name = \"p\"\nkind = \"frequency_response\"\nlabel_by = \"predictor\"\n", "'predictor' is not a grid axis"},
+  };
+  for (const auto& c : cases) {
+    INFO(c.plot);
+    const std::string doc_text = text + "\n[[plot]]\n" + c.plot;
+    const ExperimentDocument doc = ExperimentDocument::parse_string(doc_text, "test.toml");
+    const Grid g = expand_grid(doc);
+    const auto specs = parse_plots(doc);
+    REQUIRE(specs.size() == 1);
+    std::string msg;
+    try {
+      reports::check_plots(specs, g);
+    } catch (const ConfigError& e) {
+      msg = e.what();
+    }
+    CHECK_THAT(msg, Catch::Contains("plot 'p'"));
+    CHECK_THAT(msg, Catch::Contains(c.says));
+    const auto line = 1 + std::count(doc_text.begin(), doc_text.begin() + static_cast<long>(doc_text.find("[[plot]]")), '\n');
+    CHECK_THAT(msg, Catch::Contains("test.toml:" + std::to_string(line) + ":"));
+  }
+  // parse_plots itself: a kind it does not know, a name that is not a file name, a second plot of one name
+  for (const char* bad : {"[[plot]]\nname = \"p\"\nkind = \"scatter\"\n", "[[plot]]\nname = \"a/b\"\nkind = \"heatmap\"\n",
+                          "[[plot]]\nname = \"p\"\nkind = \"timeseries\"\n[[plot]]\nname = \"p\"\nkind = \"timeseries\"\n"}) {
+    INFO(bad);
+    const ExperimentDocument doc = ExperimentDocument::parse_string(text + "\n" + bad, "test.toml");
+    CHECK_THROWS_AS(parse_plots(doc), ConfigError);
+  }
+  // a declaration that fits gives the traces the plots need
+  const ExperimentDocument ok = ExperimentDocument::parse_string(text + plots, "test.toml");
+  const auto traces = reports::check_plots(parse_plots(ok), expand_grid(ok));
+  CHECK(traces == std::vector<std::pair<std::size_t, long>>{{0, 0}});
+}

@@ -1,0 +1,440 @@
+// The grid runner (runner.hpp) and its outputs (outputs.hpp): results that do
+// not depend on --jobs, common random numbers, runs that fail without failing
+// the grid (real plugin libraries that throw or return NaN, from
+// tests/plugins/throwing), the aggregates against hand computation, and the
+// CLI's --max-runs refusal.
+#include "test_support.hpp"
+
+#include "grid.hpp"
+#include "metrics.hpp"
+#include "outputs.hpp"
+#include "runner.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+using namespace delaylab;
+using namespace delaylab::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
+
+// The build's plugins plus the misbehaving test plugins.
+const PluginRegistry& test_registry() {
+  static const PluginRegistry reg = PluginRegistry::discover({DELAYLAB_PLUGIN_DIR, DELAYLAB_TEST_PLUGIN_DIR});
+  return reg;
+}
+
+// The paper's first-order plant with process and measurement noise, Smith + PI,
+// a set-point step and a load step; `tail` adds [grid] and more.
+std::string noisy(const std::string& experiment_keys, const std::string& tail,
+                  const std::string& disturbance = "plugin = \"step\"\nat = 100\nsize = 0.4\n") {
+  return "[experiment]\nname = \"r\"\nsamples = 200\nseed = 7\n" + experiment_keys + "\n" + first_order_plant +
+         "process_noise_variance = 0.001\nmeasurement_noise_variance = 0.1\n"
+         "\n[predictor]\nplugin = \"smith\"\n"
+         "\n[controller]\nplugin = \"pid\"\nkp = -1.36\nti = 14.2\n"
+         "\n[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n"
+         "\n[[disturbance]]\n" + disturbance + "\n" + tail;
+}
+
+struct Run {
+  Grid grid;
+  std::vector<ResolvedCell> cells;
+  long replicates = 1;
+};
+
+// Grid + resolved cells; the cells point into run.grid, so build in place.
+std::unique_ptr<Run> prepare(const std::string& text) {
+  auto r = std::make_unique<Run>();
+  r->grid = expand_grid(ExperimentDocument::parse_string(text, "test.toml"));
+  r->cells = resolve_cells(r->grid, test_registry());
+  r->replicates = r->cells.front().experiment->replicates;
+  return r;
+}
+
+GridResult run(const Run& r, unsigned jobs, RunnerOptions opt = {}) {
+  opt.jobs = jobs;
+  return run_grid(r.cells, r.replicates, opt);
+}
+
+// Every trace a grid produces, by (cell, replicate), copied from the workers.
+struct TraceSink {
+  std::mutex m;
+  std::map<std::pair<std::size_t, long>, Trace> traces;
+  RunnerOptions options() {
+    RunnerOptions o;
+    o.keep_trace = [](std::size_t, long) { return true; };
+    o.on_trace = [this](std::size_t c, long r, const Trace& t) {
+      std::lock_guard<std::mutex> lock(m);
+      traces[{c, r}] = t;
+    };
+    return o;
+  }
+  // y − y_true: the measurement noise v(t) of one run
+  std::vector<double> noise(std::size_t c, long r) const {
+    const Trace& t = traces.at({c, r});
+    const auto& y = t.column("y");
+    const auto& yt = t.column("y_true");
+    std::vector<double> v(y.size());
+    for (std::size_t i = 0; i < y.size(); ++i) v[i] = y[i] - yt[i];
+    return v;
+  }
+};
+
+double mean_abs_diff(const std::vector<double>& a, const std::vector<double>& b) {
+  REQUIRE(a.size() == b.size());
+  double s = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) s += std::fabs(a[i] - b[i]);
+  return s / double(a.size());
+}
+
+// A scratch folder in the build tree, removed afterwards.
+struct Scratch {
+  fs::path dir;
+  explicit Scratch(const std::string& name)
+      : dir(fs::path(DELAYLAB_BINARY_DIR) / "test-scratch" / ("runner-" + name + "-" + std::to_string(::getpid()))) {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  ~Scratch() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+  fs::path write(const std::string& file, const std::string& text) const {
+    std::ofstream(dir / file) << text;
+    return dir / file;
+  }
+};
+
+struct Cli {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Runs the delaylab CLI of this build with `args` (already quoted).
+Cli cli(const Scratch& s, const std::string& args) {
+  const fs::path out = s.dir / "stdout.txt", err = s.dir / "stderr.txt";
+  const std::string cmd = "env -u DELAYLAB_PLUGIN_PATH '" + std::string(DELAYLAB_CLI) + "' " + args + " >'" +
+                          out.string() + "' 2>'" + err.string() + "'";
+  const int status = std::system(cmd.c_str());
+  Cli r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+std::size_t lines(const std::string& text) { return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')); }
+
+}  // namespace
+
+TEST_CASE("cells.csv and the cells aggregates are byte-identical for jobs = 1 and jobs = 2") {
+  const auto r = prepare(noisy("replicates = 5", "[grid]\n\"predictor.alpha\" = [1.0, 0.6, 0.3]\n"
+                                                  "\"model.gain_factor\" = [0.9, 1.1]\n"));
+  REQUIRE(r->cells.size() == 6);
+  const GridResult one = run(*r, 1), two = run(*r, 2), again = run(*r, 2);
+  REQUIRE(one.runs.size() == 30);
+  CHECK(one.failures() == 0);
+  const std::string csv1 = cells_csv(r->grid, one);
+  CHECK(csv1 == cells_csv(r->grid, two));
+  CHECK(csv1 == cells_csv(r->grid, again));
+  const auto agg1 = aggregate(one, 6), agg2 = aggregate(two, 6);
+  CHECK(cells_json(r->grid, one, agg1).dump() == cells_json(r->grid, two, agg2).dump());
+
+  // not trivially equal: replicates see different noise, cells differ
+  std::set<std::uint64_t> keys;
+  for (const auto& rec : one.runs) keys.insert(rec.key);
+  CHECK(keys.size() == 30);
+  CHECK(one.runs[0].metrics.at("var_e") != one.runs[1].metrics.at("var_e"));
+  CHECK(agg1[0].at("var_e").mean != agg1[5].at("var_e").mean);
+  CHECK(lines(csv1) == 31);
+
+  // the run at index cell·R + replicate is that cell's replicate, as one run of its engine gives it
+  const RunRecord& rec = one.runs[4 * 5 + 3];
+  CHECK(rec.cell == 4);
+  CHECK(rec.replicate == 3);
+  const Engine& engine = *r->cells[4].engine;
+  CHECK(rec.key == engine.run_key(4, 3));
+  const RunResult alone = engine.run(rec.key);
+  REQUIRE(alone.status.ok());
+  const Metrics m = compute_metrics(alone.trace, metrics_window(engine.experiment()));
+  for (const auto& name : metric_names()) {
+    INFO(name);
+    if (std::isnan(m.at(name)))
+      CHECK(std::isnan(rec.metrics.at(name)));
+    else
+      CHECK(rec.metrics.at(name) == m.at(name));
+  }
+}
+
+TEST_CASE("common random numbers: a replicate has the same noise in every cell") {
+  const std::string grid = "[grid]\n\"predictor.alpha\" = [1.0, 0.3]\n";
+  SECTION("on") {
+    const auto r = prepare(noisy("replicates = 2\ncommon_random_numbers = true", grid));
+    TraceSink sink;
+    const GridResult res = run(*r, 2, sink.options());
+    REQUIRE(res.failures() == 0);
+    REQUIRE(sink.traces.size() == 4);
+    CHECK(res.runs[0].key == res.runs[2].key);  // (cell 0, rep 0) and (cell 1, rep 0)
+    CHECK(res.runs[1].key == res.runs[3].key);
+    CHECK(res.runs[0].key != res.runs[1].key);
+    for (long rep = 0; rep < 2; ++rep) {
+      const auto a = sink.noise(0, rep), b = sink.noise(1, rep);
+      REQUIRE(a.size() == 200);
+      // y − y_true recovers v(t) up to the rounding of the sum
+      for (std::size_t t = 0; t < a.size(); ++t) REQUIRE(a[t] == Approx(b[t]).margin(1e-12));
+    }
+    // and yet the cells differ (α changes the loop), and the replicates differ
+    CHECK(mean_abs_diff(sink.traces.at({0, 0}).column("y"), sink.traces.at({1, 0}).column("y")) > 1e-3);
+    CHECK(mean_abs_diff(sink.noise(0, 0), sink.noise(0, 1)) > 0.1);
+  }
+  SECTION("off: every cell has its own noise") {
+    const auto r = prepare(noisy("replicates = 2", grid));
+    TraceSink sink;
+    const GridResult res = run(*r, 2, sink.options());
+    REQUIRE(res.failures() == 0);
+    CHECK(res.runs[0].key != res.runs[2].key);
+    // E|v1 − v2| = 2·sqrt(0.1/π) ≈ 0.357 for independent v of variance 0.1
+    CHECK(mean_abs_diff(sink.noise(0, 0), sink.noise(1, 0)) == Approx(0.357).margin(0.08));
+  }
+}
+
+TEST_CASE("a plugin that throws fails its runs with its message and sample — the other cells finish") {
+  const auto r = prepare(noisy("replicates = 2", "[grid]\n\"disturbance[0].at\" = [-1, 50, 120]\n",
+                               "plugin = \"test_throw_at\"\nat = -1\n"));
+  REQUIRE(r->cells.size() == 3);
+  TraceSink sink;
+  const GridResult res = run(*r, 2, sink.options());
+  REQUIRE(res.runs.size() == 6);
+  CHECK(res.failures() == 4);
+  for (long rep = 0; rep < 2; ++rep) {
+    const RunRecord& ok = res.runs[static_cast<std::size_t>(rep)];
+    CHECK(ok.status.ok());
+    CHECK(std::isfinite(ok.metrics.at("var_e")));
+    CHECK(sink.traces.at({0, rep}).samples == 200);
+    for (std::size_t c = 1; c < 3; ++c) {
+      const long at = c == 1 ? 50 : 120;
+      const RunRecord& bad = res.runs[c * 2 + static_cast<std::size_t>(rep)];
+      INFO("cell " << c << " replicate " << rep << ": " << bad.status.message);
+      CHECK(bad.status.code == RunStatus::Code::failed);
+      CHECK(bad.status.sample == at);
+      CHECK_THAT(bad.status.message, Catch::Contains("test_throw_at: deliberate failure at t = " + std::to_string(at)));
+      CHECK_THAT(bad.status.message, Catch::Contains("sample " + std::to_string(at)));
+      CHECK(sink.traces.at({c, rep}).samples == at);  // the samples before the throw
+      // a failed run has no metrics (not metrics of the part that ran)
+      for (const auto& name : metric_names()) CHECK(std::isnan(bad.metrics.at(name)));
+    }
+  }
+  const auto agg = aggregate(res, 3);
+  CHECK(agg[0].at("var_e").n == 2);
+  CHECK(agg[1].at("var_e").n == 0);
+  CHECK(std::isnan(agg[1].at("var_e").mean));
+
+  const std::string csv = cells_csv(r->grid, res);
+  std::istringstream rows(csv);
+  std::string header, row;
+  std::getline(rows, header);
+  CHECK_THAT(header, Catch::StartsWith("cell,replicate,disturbance[0].at,seed,status,var_e,"));
+  std::vector<std::string> status;
+  while (std::getline(rows, row)) status.push_back(row);
+  REQUIRE(status.size() == 6);
+  CHECK_THAT(status[0], Catch::StartsWith("0,0,-1,"));
+  CHECK_THAT(status[0], Catch::Contains(",ok,"));
+  CHECK_THAT(status[2], Catch::StartsWith("1,0,50,"));
+  CHECK_THAT(status[2], Catch::Contains(",failed,nan,nan,"));
+
+  const nlohmann::json failures = failures_json(r->grid, res);
+  REQUIRE(failures.size() == 4);
+  CHECK(failures[0]["cell"] == 1);
+  CHECK(failures[0]["replicate"] == 0);
+  CHECK(failures[0]["status"] == "failed");
+  CHECK(failures[0]["sample"] == 50);
+  CHECK(failures[0]["axes"] == nlohmann::json{{"disturbance[0].at", 50}});
+  const nlohmann::json cells = cells_json(r->grid, res, agg);
+  CHECK(cells[0]["failed"] == 0);
+  CHECK(cells[1]["failed"] == 2);
+  CHECK(cells[1]["metrics"]["var_e"]["mean"].is_null());
+}
+
+TEST_CASE("a plugin that returns NaN ends its runs as non_finite, naming the signal and the plugin") {
+  const auto r = prepare(noisy("replicates = 3", "[grid]\n\"disturbance[0].at\" = [-1, 50]\n",
+                               "plugin = \"test_nan_at\"\nat = -1\n"));
+  TraceSink sink;
+  const GridResult res = run(*r, 2, sink.options());
+  REQUIRE(res.runs.size() == 6);
+  CHECK(res.failures() == 3);
+  for (long rep = 0; rep < 3; ++rep) {
+    CHECK(res.runs[static_cast<std::size_t>(rep)].status.ok());
+    const RunStatus& st = res.runs[3 + static_cast<std::size_t>(rep)].status;
+    INFO(st.message);
+    CHECK(st.code == RunStatus::Code::non_finite);
+    CHECK(st.sample == 50);
+    CHECK(st.signal == "xi");
+    CHECK(st.plugin == "disturbance 'test_nan_at'");
+    CHECK_THAT(st.message, Catch::Contains("xi"));
+    CHECK_THAT(st.message, Catch::Contains("disturbance 'test_nan_at'"));
+    CHECK_THAT(st.message, Catch::Contains("sample 50"));
+    const Trace& t = sink.traces.at({1, rep});
+    CHECK(t.samples == 50);
+    for (const auto& col : t.columns) {
+      REQUIRE(col.size() == 50);
+      for (double v : col) REQUIRE(std::isfinite(v));  // nothing non-finite was recorded
+    }
+  }
+  CHECK_THAT(cells_csv(r->grid, res), Catch::Contains("\n1,0,50,"));
+  CHECK(failures_json(r->grid, res)[0]["status"] == "non_finite");
+}
+
+TEST_CASE("aggregate: mean, sample std, Student-t 95% CI and n over a cell's finite, successful runs") {
+  // A grid of 3 cells, results written by hand.
+  const Grid grid = expand_grid(
+      ExperimentDocument::parse_string(noisy("", "[grid]\n\"predictor.alpha\" = [1.0, 0.5, 0.25]\n"), "test.toml"));
+  REQUIRE(grid.cells.size() == 3);
+  GridResult res;
+  res.replicates = 4;
+  res.runs.resize(12);
+  // cell 0: var_e = 1, 2, 4, 5; iae = 10 everywhere
+  // cell 1: var_e = 3, NaN, 7, <failed run: 1000>; iae only in one run
+  // cell 2: every run failed
+  const double var_e[3][4] = {{1, 2, 4, 5}, {3, NaN, 7, 1000}, {9, 9, 9, 9}};
+  for (std::size_t c = 0; c < 3; ++c)
+    for (std::size_t k = 0; k < 4; ++k) {
+      RunRecord& rec = res.runs[c * 4 + k];
+      rec.cell = c;
+      rec.replicate = static_cast<long>(k);
+      for (const auto& name : metric_names()) rec.metrics[name] = NaN;
+      rec.metrics["var_e"] = var_e[c][k];
+      rec.metrics["iae"] = c == 0 ? 10.0 : (k == 0 ? 2.5 : NaN);
+      if ((c == 1 && k == 3) || c == 2) rec.status.code = RunStatus::Code::failed;
+    }
+  CHECK(res.failures() == 5);
+  const auto agg = aggregate(res, 3);
+  REQUIRE(agg.size() == 3);
+  for (const auto& name : metric_names()) CHECK(agg[0].count(name) == 1);
+
+  const Aggregate& a = agg[0].at("var_e");
+  CHECK(a.n == 4);
+  CHECK(a.mean == Approx(3.0));
+  // Σ(x − 3)² = 4 + 1 + 1 + 4 = 10; s = sqrt(10/3)
+  CHECK(a.std == Approx(std::sqrt(10.0 / 3.0)));
+  CHECK(a.ci95 == Approx(3.182 * std::sqrt(10.0 / 3.0) / 2.0));
+  const Aggregate& flat = agg[0].at("iae");
+  CHECK(flat.n == 4);
+  CHECK(flat.mean == 10.0);
+  CHECK(flat.std == 0.0);
+  CHECK(flat.ci95 == 0.0);
+
+  const Aggregate& b = agg[1].at("var_e");  // the NaN and the failed run are left out
+  CHECK(b.n == 2);
+  CHECK(b.mean == Approx(5.0));
+  CHECK(b.std == Approx(std::sqrt(8.0)));
+  CHECK(b.ci95 == Approx(12.706 * std::sqrt(8.0) / std::sqrt(2.0)));
+  const Aggregate& single = agg[1].at("iae");
+  CHECK(single.n == 1);
+  CHECK(single.mean == 2.5);
+  CHECK(single.std == 0.0);
+  CHECK(single.ci95 == 0.0);
+
+  const Aggregate& none = agg[2].at("var_e");
+  CHECK(none.n == 0);
+  CHECK(std::isnan(none.mean));
+  CHECK(std::isnan(agg[0].at("overshoot").mean));
+  CHECK(agg[0].at("overshoot").n == 0);
+
+  // summary.json: NaN becomes null, n stays
+  const nlohmann::json cells = cells_json(grid, res, agg);
+  CHECK(cells[0]["metrics"]["var_e"]["mean"].get<double>() == Approx(3.0));
+  CHECK(cells[0]["metrics"]["var_e"]["n"] == 4);
+  CHECK(cells[1]["failed"] == 1);
+  CHECK(cells[2]["failed"] == 4);
+  CHECK(cells[2]["metrics"]["var_e"]["mean"].is_null());
+  CHECK(cells[0]["axes"] == nlohmann::json{{"predictor.alpha", 1.0}});
+}
+
+TEST_CASE("student_t975: the table and the large-dof expansion") {
+  CHECK(std::isnan(student_t975(0)));
+  CHECK(student_t975(1) == Approx(12.706).margin(5e-4));
+  CHECK(student_t975(2) == Approx(4.303).margin(5e-4));
+  CHECK(student_t975(5) == Approx(2.571).margin(5e-4));
+  CHECK(student_t975(10) == Approx(2.228).margin(5e-4));
+  CHECK(student_t975(30) == Approx(2.042).margin(5e-4));
+  // reference quantiles t(0.975; ν)
+  CHECK(student_t975(31) == Approx(2.0395).margin(5e-4));
+  CHECK(student_t975(40) == Approx(2.0211).margin(5e-4));
+  CHECK(student_t975(60) == Approx(2.0003).margin(5e-4));
+  CHECK(student_t975(120) == Approx(1.9799).margin(5e-4));
+  CHECK(student_t975(1000000) == Approx(1.95996).margin(1e-4));
+  // decreasing towards z = 1.96 across the table's end
+  double prev = student_t975(1);
+  for (std::size_t dof = 2; dof <= 200; ++dof) {
+    INFO(dof);
+    const double t = student_t975(dof);
+    CHECK(t < prev);
+    CHECK(t > 1.959963984540054);
+    prev = t;
+  }
+}
+
+TEST_CASE("the CLI refuses a grid larger than --max-runs, naming the run count and the flag") {
+  const Scratch s("max-runs");
+  const fs::path file = s.write("grid.toml", noisy("replicates = 4", "[grid]\n\"predictor.alpha\" = [1.0, 0.6, 0.3]\n"));
+  const fs::path out = s.dir / "out";
+  const Cli refused = cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --max-runs 11");
+  INFO(refused.err);
+  CHECK(refused.code == 2);
+  CHECK_THAT(refused.err, Catch::Contains("3 cells × 4 replicates = 12 runs"));
+  CHECK_THAT(refused.err, Catch::Contains("--max-runs 11"));
+  CHECK_THAT(refused.err, Catch::Contains("--max-runs 12"));  // how to run it anyway
+  CHECK_FALSE(fs::exists(out / "cells.csv"));
+
+  const Cli ran = cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --max-runs 12 --jobs 2");
+  INFO(ran.err);
+  CHECK(ran.code == 0);
+  CHECK(lines(slurp(out / "cells.csv")) == 13);
+}
+
+TEST_CASE("the CLI: a grid with failing runs exits 1, reports the first failure, and still writes its outputs") {
+  const Scratch s("failing");
+  const fs::path file = s.write("fail.toml", noisy("replicates = 2", "[grid]\n\"disturbance[0].at\" = [-1, 30]\n",
+                                                   "plugin = \"test_throw_at\"\nat = -1\n"));
+  const fs::path out = s.dir / "out";
+  const Cli r = cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --plugin-path '" +
+                           DELAYLAB_TEST_PLUGIN_DIR + "'");
+  INFO(r.err);
+  CHECK(r.code == 1);
+  CHECK_THAT(r.err, Catch::Contains("2 of 4 run(s) failed"));
+  CHECK_THAT(r.err, Catch::Contains("test_throw_at: deliberate failure at t = 30"));
+  const nlohmann::json summary = nlohmann::json::parse(slurp(out / "summary.json"));
+  CHECK(summary["status"]["failed"] == 2);
+  REQUIRE(summary["failures"].size() == 2);
+  CHECK(summary["failures"][1]["replicate"] == 1);
+  CHECK(summary["cells"][0]["failed"] == 0);
+  CHECK(summary["cells"][0]["metrics"]["var_e"]["n"] == 2);
+}
