@@ -64,6 +64,14 @@ void need_metric(const PlotSpec& p) {
     bad(p, "metric", "unknown metric '" + m + "'" + (near.empty() ? "" : "; did you mean '" + near + "'?"));
   }
 }
+// log_x = true (every subplot) or { <axis> = true } (the subplots of those x axes)
+bool log_for(const PlotSpec& p, const std::string& key, const std::string& axis) {
+  if (!p.options.contains(key)) return false;
+  const auto& v = p.options[key];
+  if (v.is_boolean()) return v.get<bool>();
+  if (v.is_object()) return v.contains(axis) && v[axis].is_boolean() && v[axis].get<bool>();
+  bad(p, key, "expected true or false, or { <axis> = true }");
+}
 std::vector<std::string> strings(const PlotSpec& p, const std::string& key, std::vector<std::string> def) {
   if (!p.options.contains(key)) return def;
   std::vector<std::string> out;
@@ -141,7 +149,7 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
       for (const auto& [label, axis] : x_axes(p)) need_axis(p, grid, "x", axis);
       if (p.options.contains("series_by")) need_axis(p, grid, "series_by", str(p, "series_by"));
       if (select_cells(grid, where(p)).empty()) bad(p, "where", "matches no grid cell");
-      flag(p, "log_x"), flag(p, "log_y"), flag(p, "band");
+      log_for(p, "log_x", ""), log_for(p, "log_y", ""), flag(p, "band");
     } else if (p.kind == "heatmap") {
       check_keys(p, {"metric", "x", "y", "where", "log_x", "log_y", "x_label", "y_label"});
       need_metric(p);
@@ -278,6 +286,7 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
   std::size_t colour = 0;
   for (const auto& axis : axes_used) {
     Axes ax;
+    ax.log_x = log_for(p, "log_x", axis);
     ax.x_label = axis;
     if (p.options.contains("x_label")) {  // a string, or { <axis> = "label" } per subplot
       const auto& xl = p.options["x_label"];
@@ -285,8 +294,7 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
       if (xl.is_object() && xl.contains(axis) && xl[axis].is_string()) ax.x_label = xl[axis].get<std::string>();
     }
     ax.y_label = str(p, "y_label", metric + " (mean, 95% CI)");
-    ax.log_x = flag(p, "log_x");
-    ax.log_y = flag(p, "log_y");
+    ax.log_y = log_for(p, "log_y", axis);
     if (p.options.contains("y_range")) {  // one y range for every subplot, to compare across x axes
       const auto& r = p.options["y_range"];
       if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number())

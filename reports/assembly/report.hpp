@@ -6,7 +6,8 @@
 //   timeseries       where, replicate = 0, signals = ["y", "y_sp", "yhat"], lower = ["u"],
 //                    range = [t0, t1], label_by = "<axis>"  (one series per matched cell)
 //   metric_vs_param  metric, x = "<axis>" or { <label> = "<axis>", … } per series,
-//                    series_by = "<axis>", where, log_x, log_y, band = true (95% CI),
+//                    series_by = "<axis>", where, log_x, log_y (true, or { <axis> = true }
+//                    for the subplot of that x axis), band = true (95% CI),
 //                    y_range = [lo, hi], x_label = "…" or { <axis> = "…" }
 //   heatmap          metric, x = "<axis>", y = "<axis>", where, log_x, log_y
 //   frequency_response  where: the predictor's G_F(e^{jω}) magnitude and phase

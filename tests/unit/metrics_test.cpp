@@ -44,6 +44,7 @@ TEST_CASE("var_pred compares y(t+d) with ŷ(t+d|t)") {
   const Metrics m = compute_metrics(tr, {0, 5, 1, 2});
   // y(t+2) − ŷ = [1−0, 2−3, 3−2] = [1, −1, 1]: variance 8/9
   CHECK(m.at("var_pred") == Approx(8.0 / 9.0));
+  CHECK(m.at("mean_pred") == Approx(1.0 / 3.0));  // the bias
 }
 
 TEST_CASE("overshoot and settling time after a set-point step") {

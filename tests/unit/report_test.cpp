@@ -23,6 +23,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -41,6 +42,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// A scratch folder in the build tree, removed afterwards (kept when
+// DELAYLAB_KEEP_TEST_SCRATCH is set, to look at the report).
 struct Scratch {
   fs::path dir;
   explicit Scratch(const std::string& name)
@@ -50,7 +53,7 @@ struct Scratch {
   }
   ~Scratch() {
     std::error_code ec;
-    if (!std::getenv("KEEP")) fs::remove_all(dir, ec);
+    if (!std::getenv("DELAYLAB_KEEP_TEST_SCRATCH")) fs::remove_all(dir, ec);
   }
 };
 
@@ -215,16 +218,26 @@ TEST_CASE("a report: index.html, PNGs that decode to the expected size, CSVs tha
       CHECK(non_white_fraction(*img) > 0.01);
       CHECK(non_white_fraction(*img) < 0.9);
     }
-    // the two series of metric_vs_param in the first two palette colours
-    CHECK(count_colour(mvp, reports::palette(0)) > 200);
-    CHECK(count_colour(mvp, reports::palette(1)) > 200);
-    // timeseries: y, ŷ in the top subplot; u (the third colour) in the bottom one
+    // Series colours by structure, not by palette order: the palette colours
+    // (black aside, it is the set point's and the text's) drawn with > 300 px.
+    auto drawn = [](const cv::Mat& img, int row0, int row1) {
+      std::vector<std::size_t> out;
+      for (std::size_t i = 0; i < reports::palette_size; ++i) {
+        const reports::Color c = reports::palette(i);
+        if (c.r + c.g + c.b < 60) continue;
+        if (count_colour(img, c, row0, row1) > 300) out.push_back(i);
+      }
+      return out;
+    };
+    // metric_vs_param: two series, two colours
+    CHECK(drawn(mvp, 0, mvp.rows).size() == 2);
+    // timeseries: y and ŷ in the top subplot; u below, in a colour the top one does not use
     const int split = band + 320;
-    CHECK(count_colour(ts, reports::palette(0), 0, split) > 300);
-    CHECK(count_colour(ts, reports::palette(1), 0, split) > 300);
-    const std::size_t u_low = count_colour(ts, reports::palette(2), split), u_high = count_colour(ts, reports::palette(2), 0, split);
-    CHECK(u_low > 300);
-    CHECK(u_low > 20 * u_high);
+    const auto top = drawn(ts, 0, split), bottom = drawn(ts, split, ts.rows);
+    CHECK(top.size() == 2);
+    REQUIRE(bottom.size() == 1);
+    CHECK(std::find(top.begin(), top.end(), bottom[0]) == top.end());
+    CHECK(count_colour(ts, reports::palette(bottom[0]), 0, split) < 20);
     // heat map: viridis cells — many saturated colours
     std::set<int> saturated;
     for (int y = 0; y < heat.rows; ++y)

@@ -87,8 +87,8 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
       if (!st) fail(key, "expected { where = { axis = value, … }, metric = \"name\", reduce = \"single\" }");
       for (auto&& [k, v] : *st) {
         const std::string sk(k.str());
-        if (sk != "where" && sk != "metric" && sk != "reduce" && sk != "abs")
-          fail(key + "." + sk, "unknown key (valid: where, metric, reduce, abs)");
+        if (sk != "where" && sk != "metric" && sk != "reduce" && sk != "abs" && sk != "factor")
+          fail(key + "." + sk, "unknown key (valid: where, metric, reduce, abs, factor)");
       }
       s.metric = (*st)["metric"].value<std::string>().value_or("");
       if (std::find(metric_names().begin(), metric_names().end(), s.metric) == metric_names().end()) {
@@ -102,6 +102,10 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
       if (s.reduce != "single" && s.reduce != "min" && s.reduce != "max" && s.reduce != "mean" && s.reduce != "each")
         fail(key + ".reduce", "'" + s.reduce + "' is not one of single, min, max, mean, each");
       s.abs = (*st)["abs"].value<bool>().value_or(false);
+      if (const toml::node* f = st->get("factor")) {
+        if (!f->is_number()) fail(key + ".factor", "expected a number");
+        s.factor = f->value<double>().value_or(1.0);
+      }
       if (const toml::node* w = st->get("where")) {
         if (!w->is_table()) fail(key + ".where", "expected a table of axis = value");
         s.where = toml_to_json(*w);
@@ -171,7 +175,7 @@ Values side(const Selector& s, const Grid& grid, const std::vector<std::map<std:
   std::vector<double> vals;
   for (auto c : cells) {
     const double m = agg[c].at(s.metric).mean;
-    vals.push_back(s.abs ? std::fabs(m) : m);
+    vals.push_back(s.factor * (s.abs ? std::fabs(m) : m));
   }
   if (s.reduce == "each" || s.reduce == "single") {
     out.cells = cells;

@@ -16,7 +16,7 @@
 //
 // A side selects the cells whose coordinates match `where` (a list value
 // matches any of its elements: { predictor = ["SP", "KFP"] }), takes each one's
-// mean of `metric` (|mean| with abs = true) and reduces them: "single" (the
+// mean of `metric` (|mean| with abs = true, times `factor`) and reduces them: "single" (the
 // default: exactly one cell), "min", "max", "mean", or "each" (the claim must
 // hold for every one; two "each" sides pair cells by their other coordinates).
 //
@@ -47,6 +47,7 @@ struct Selector {
   std::string metric;
   std::string reduce = "single";
   bool abs = false;
+  double factor = 1.0;  // the side's values are multiplied by it ("left < 0.5 × right")
 };
 
 struct Expectation {

@@ -8,7 +8,8 @@ namespace delaylab {
 
 const std::vector<std::string>& metric_names() {
   static const std::vector<std::string> names = {"var_e",    "var_e_true", "iae",       "ise",       "offset",
-                                                 "var_u",    "var_du",     "var_pred",  "overshoot", "settling_time"};
+                                                 "var_u",    "var_du",     "var_pred",  "mean_pred", "overshoot",
+                                                 "settling_time"};
   return names;
 }
 
@@ -66,6 +67,11 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   const long a1 = std::max<long>(a, 1);
   m["var_du"] = variance(a1, b, [&](long t) { return at(u, t) - at(u, t - 1); });
   m["var_pred"] = variance(a, b - w.delay, [&](long t) { return at(y, t + w.delay) - at(yhat, t); });
+  if (b - w.delay > a) {
+    double bias = 0.0;
+    for (long t = a; t < b - w.delay; ++t) bias += at(y, t + w.delay) - at(yhat, t);
+    m["mean_pred"] = bias / static_cast<double>(b - w.delay - a);
+  }
 
   // first set-point step inside the window
   for (long t = std::max<long>(a, 1); t < b; ++t) {

@@ -6,6 +6,7 @@
 //   offset       mean of y* − y over the window's last N samples
 //   var_u        variance of u;  var_du  variance of Δu(t) = u(t) − u(t−1)
 //   var_pred     variance of y(t+d) − ŷ(t+d|t), over t with t+d in the window
+//   mean_pred    its mean: the prediction's bias (Eq. 26 for the KFP after a step)
 //   overshoot    after the window's first set-point step: the largest excursion
 //                of y_true beyond the new set point, as a fraction of the step
 //   settling_time samples from that step until y_true stays within 5% of the step
