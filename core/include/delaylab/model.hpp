@@ -57,7 +57,13 @@ struct StateSpace {
 
 // x ← Φ x + Λ u + Γ w, in O(n + d) operations: the companion column, the
 // shift of the delay chain and (Eq. 28) the x_p column, never a dense product.
-// Inline: plants and predictors call it once per sample.
+// Plants and predictors call it once per sample. Its loops stay plain
+// scalar loops: GCC would otherwise make the shift a memmove call and
+// vectorize the rest, both of which cost more than the few moves and
+// products of a short model.
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("no-tree-loop-distribute-patterns", "no-tree-vectorize")))
+#endif
 inline void propagate(const StateSpace& ss, Eigen::VectorXd& x, double u, double w);
 
 // Eqs. 6-7. `gamma1` (length n) defaults to ones.
@@ -66,6 +72,9 @@ StateSpace augmented_state_space(const ArxModel& model, const Eigen::VectorXd& g
 // Eqs. 28-29: x_p first, the process noise entering only through x_p.
 StateSpace disturbance_augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1 = {});
 
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("no-tree-loop-distribute-patterns", "no-tree-vectorize")))
+#endif
 inline void propagate(const StateSpace& ss, Eigen::VectorXd& x, double u, double w) {
   const int n = ss.n, off = ss.offset;
   const int last = off + n - 1;  // x_n

@@ -29,10 +29,10 @@ class SmithPredictor final : public Predictor {
 
  protected:
   void do_update(double y, std::span<double> yhat, std::span<double> extra) override {
-    const double y_e = y - x_(ss_.prediction_index(0));
-    y_f_ = alpha_ * y_e + (1.0 - alpha_) * y_f_;
-    for (int i = 0; i <= ss_.d; ++i) yhat[static_cast<std::size_t>(i)] = x_(ss_.prediction_index(i)) + y_f_;
-    extra[0] = y_f_;
+    const double* y_p = x_.data() + ss_.prediction_index(0);  // y_p(t−d); y_p[−i] = y_p(t+i−d)
+    const double y_f = alpha_ * (y - y_p[0]) + (1.0 - alpha_) * y_f_;
+    for (std::size_t i = 0; i < yhat.size(); ++i) yhat[i] = y_p[-static_cast<std::ptrdiff_t>(i)] + y_f;
+    y_f_ = extra[0] = y_f;
   }
   void do_advance(double u) override { propagate(ss_, x_, u, 0.0); }
 
