@@ -1,5 +1,7 @@
 #include "metrics.hpp"
 
+#include <delaylab/errors.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -12,6 +14,20 @@ const std::vector<std::string>& metric_names() {
                                                  "settling_time"};
   return names;
 }
+static_assert(Metrics::count == 11, "metric_names() lists Metrics::count names");
+
+namespace {
+std::size_t metric_index(std::string_view name) {
+  const auto& names = metric_names();
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (names[i] == name) return i;
+  throw Error("unknown metric '" + std::string(name) + "'");
+}
+}  // namespace
+
+Metrics::Metrics() { values_.fill(std::numeric_limits<double>::quiet_NaN()); }
+double Metrics::at(std::string_view name) const { return values_[metric_index(name)]; }
+double& Metrics::operator[](std::string_view name) { return values_[metric_index(name)]; }
 
 MetricsWindow metrics_window(const Experiment& e) {
   return {e.metrics.start, e.metrics.end < 0 ? e.samples : e.metrics.end, e.metrics.offset_samples,
@@ -37,9 +53,9 @@ double variance(long a, long b, F f) {
 }
 }  // namespace
 
+// Indices below follow metric_names().
 Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   Metrics m;
-  for (const auto& n : metric_names()) m[n] = nan;
   const long a = std::max<long>(0, w.start), b = std::min<long>(w.end, tr.samples);
   if (b <= a) return m;
   const auto& y = tr.column("y");
@@ -49,28 +65,28 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   const auto& yhat = tr.column("yhat");
   auto at = [](const std::vector<double>& v, long t) { return v[static_cast<std::size_t>(t)]; };
 
-  m["var_e"] = variance(a, b, [&](long t) { return at(y, t) - at(sp, t); });
-  m["var_e_true"] = variance(a, b, [&](long t) { return at(yt, t) - at(sp, t); });
+  m[std::size_t{0}] = variance(a, b, [&](long t) { return at(y, t) - at(sp, t); });
+  m[std::size_t{1}] = variance(a, b, [&](long t) { return at(yt, t) - at(sp, t); });
   double iae = 0.0, ise = 0.0;
   for (long t = a; t < b; ++t) {
     const double e = at(y, t) - at(sp, t);
     iae += std::fabs(e);
     ise += e * e;
   }
-  m["iae"] = iae;
-  m["ise"] = ise;
+  m[std::size_t{2}] = iae;
+  m[std::size_t{3}] = ise;
   const long n_off = std::min<long>(w.offset_samples, b - a);
   double off = 0.0;
   for (long t = b - n_off; t < b; ++t) off += at(sp, t) - at(y, t);
-  m["offset"] = off / static_cast<double>(n_off);
-  m["var_u"] = variance(a, b, [&](long t) { return at(u, t); });
+  m[std::size_t{4}] = off / static_cast<double>(n_off);
+  m[std::size_t{5}] = variance(a, b, [&](long t) { return at(u, t); });
   const long a1 = std::max<long>(a, 1);
-  m["var_du"] = variance(a1, b, [&](long t) { return at(u, t) - at(u, t - 1); });
-  m["var_pred"] = variance(a, b - w.delay, [&](long t) { return at(y, t + w.delay) - at(yhat, t); });
+  m[std::size_t{6}] = variance(a1, b, [&](long t) { return at(u, t) - at(u, t - 1); });
+  m[std::size_t{7}] = variance(a, b - w.delay, [&](long t) { return at(y, t + w.delay) - at(yhat, t); });
   if (b - w.delay > a) {
     double bias = 0.0;
     for (long t = a; t < b - w.delay; ++t) bias += at(y, t + w.delay) - at(yhat, t);
-    m["mean_pred"] = bias / static_cast<double>(b - w.delay - a);
+    m[std::size_t{8}] = bias / static_cast<double>(b - w.delay - a);
   }
 
   // first set-point step inside the window
@@ -90,8 +106,8 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
       worst = std::max(worst, (at(yt, k) - target) * dir);
       if (std::fabs(at(yt, k) - target) > 0.05 * std::fabs(step)) settled = k + 1;
     }
-    m["overshoot"] = worst / std::fabs(step);
-    m["settling_time"] = settled < next ? static_cast<double>(settled - t) : nan;
+    m[std::size_t{9}] = worst / std::fabs(step);
+    m[std::size_t{10}] = settled < next ? static_cast<double>(settled - t) : nan;
     break;
   }
   return m;

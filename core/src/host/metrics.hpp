@@ -15,7 +15,9 @@
 
 #include "engine.hpp"
 
+#include <array>
 #include <map>
+#include <string_view>
 #include <string>
 #include <vector>
 
@@ -27,10 +29,24 @@ struct MetricsWindow {
   int delay = 0;            // d, for var_pred
 };
 
-using Metrics = std::map<std::string, double>;
-
 // The metric names, in report order.
 const std::vector<std::string>& metric_names();
+
+// One run's metrics: a fixed array in the order of metric_names(), so a grid
+// of many short runs allocates nothing per run. Undefined values are NaN.
+class Metrics {
+ public:
+  static constexpr std::size_t count = 11;
+  Metrics();
+  // Throws Error for a name that is not in metric_names().
+  double at(std::string_view name) const;
+  double& operator[](std::string_view name);
+  double operator[](std::size_t i) const noexcept { return values_[i]; }
+  double& operator[](std::size_t i) noexcept { return values_[i]; }
+
+ private:
+  std::array<double, count> values_;
+};
 
 Metrics compute_metrics(const Trace& trace, const MetricsWindow& window);
 MetricsWindow metrics_window(const Experiment& e);

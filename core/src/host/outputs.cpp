@@ -41,7 +41,7 @@ std::string cells_csv(const Grid& grid, const GridResult& result) {
     const auto& coords = grid.cells[r.cell].coords;
     for (const auto& a : grid.axes) out += "," + (coords.contains(a) ? coord(coords[a]) : std::string());
     out += "," + std::to_string(r.key) + "," + status_name(r.status.code);
-    for (const auto& m : metric_names()) out += "," + num(r.metrics.count(m) ? r.metrics.at(m) : NAN);
+    for (std::size_t m = 0; m < Metrics::count; ++m) out += "," + num(r.metrics[m]);
     out += '\n';
   }
   return out;

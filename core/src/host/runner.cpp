@@ -132,13 +132,14 @@ std::vector<std::map<std::string, Aggregate>> aggregate(const GridResult& result
   std::vector<std::map<std::string, Aggregate>> out(cells);
   const std::size_t R = static_cast<std::size_t>(result.replicates);
   for (std::size_t c = 0; c < cells; ++c) {
-    for (const auto& name : metric_names()) {
+    for (std::size_t mi = 0; mi < Metrics::count; ++mi) {
+      const std::string& name = metric_names()[mi];
       double s = 0, s2 = 0;
       std::size_t n = 0;
       for (std::size_t r = 0; r < R; ++r) {  // fixed order: the same sums for any scheduling
         const RunRecord& rec = result.runs[c * R + r];
         if (!rec.status.ok()) continue;
-        const double v = rec.metrics.at(name);
+        const double v = rec.metrics[mi];
         if (!std::isfinite(v)) continue;
         s += v;
         ++n;
@@ -148,8 +149,8 @@ std::vector<std::map<std::string, Aggregate>> aggregate(const GridResult& result
       a.mean = n ? s / double(n) : std::numeric_limits<double>::quiet_NaN();
       for (std::size_t r = 0; r < R && n; ++r) {
         const RunRecord& rec = result.runs[c * R + r];
-        if (!rec.status.ok() || !std::isfinite(rec.metrics.at(name))) continue;
-        s2 += (rec.metrics.at(name) - a.mean) * (rec.metrics.at(name) - a.mean);
+        if (!rec.status.ok() || !std::isfinite(rec.metrics[mi])) continue;
+        s2 += (rec.metrics[mi] - a.mean) * (rec.metrics[mi] - a.mean);
       }
       a.std = n > 1 ? std::sqrt(s2 / double(n - 1)) : 0.0;
       a.ci95 = n > 1 ? student_t975(n - 1) * a.std / std::sqrt(double(n)) : 0.0;
