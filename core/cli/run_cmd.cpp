@@ -159,7 +159,13 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
   write_file_atomically(dir / "summary.json", summary.dump(2) + "\n");
   reports::ReportInput in{base.name, &doc, &grid, &cells, &result, &aggregates, &plots, &verdicts, &traces,
                           summary, dir};
-  const auto pngs = reports::write_plots(in);
+  std::vector<std::string> pngs;
+  try {
+    pngs = reports::write_plots(in);
+  } catch (const reports::PlotsFailed& e) {
+    reports::write_index_html(in, e.drawn());  // the report of what could be drawn
+    throw;
+  }
   reports::write_index_html(in, pngs);
 
   if (!opt.quiet) {

@@ -429,20 +429,27 @@ std::string html_escape(const std::string& s) {
 
 std::vector<std::string> write_plots(const ReportInput& in) {
   std::vector<std::string> pngs;
+  std::string errors;
   for (const auto& p : *in.plots) {
     const std::filesystem::path png = in.out_dir / (p.name + ".png");
     std::string csv;
-    if (p.kind == "timeseries")
-      timeseries(in, p, png, csv);
-    else if (p.kind == "metric_vs_param")
-      metric_vs_param(in, p, png, csv);
-    else if (p.kind == "heatmap")
-      heatmap(in, p, png, csv);
-    else if (p.kind == "frequency_response")
-      frequency_response(in, p, png, csv);
+    try {
+      if (p.kind == "timeseries")
+        timeseries(in, p, png, csv);
+      else if (p.kind == "metric_vs_param")
+        metric_vs_param(in, p, png, csv);
+      else if (p.kind == "heatmap")
+        heatmap(in, p, png, csv);
+      else if (p.kind == "frequency_response")
+        frequency_response(in, p, png, csv);
+    } catch (const PlotError& e) {  // the other plots are still drawn
+      errors += (errors.empty() ? "" : "\n") + p.at + ": " + e.what();
+      continue;
+    }
     write_file_atomically(in.out_dir / (p.name + ".csv"), csv);
     pngs.push_back(p.name + ".png");
   }
+  if (!errors.empty()) throw PlotsFailed(errors, pngs);
   return pngs;
 }
 

@@ -44,8 +44,20 @@ struct ReportInput {
   std::filesystem::path out_dir;
 };
 
+// Plots that could not be drawn (each message names the plot, its file:line
+// and what is wrong), and the PNGs of those that were.
+class PlotsFailed : public ConfigError {
+ public:
+  PlotsFailed(const std::string& messages, std::vector<std::string> drawn)
+      : ConfigError(messages), drawn_(std::move(drawn)) {}
+  const std::vector<std::string>& drawn() const noexcept { return drawn_; }
+
+ private:
+  std::vector<std::string> drawn_;
+};
+
 // Writes DIR/<plot>.png and DIR/<plot>.csv for every plot; returns the PNG
-// file names. Throws reports::PlotError naming the plot.
+// file names. Throws PlotsFailed when a plot cannot be drawn.
 std::vector<std::string> write_plots(const ReportInput& in);
 
 // Writes DIR/index.html: every plot, the metrics table, expectations with

@@ -18,6 +18,7 @@
 #include <chrono>
 #include <memory>
 #include <stdexcept>
+#include <thread>
 #include <vector>
 
 using namespace delaylab;
@@ -77,30 +78,57 @@ BENCHMARK(BM_grid_smith_pi)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseR
 // (b) parallel efficiency: 1 and 2 threads alternately in each iteration, so
 // both see the same machine load; efficiency = t1 / (2 · t2) in wall time.
 // On a shared machine that is bounded by the cores the process actually got,
-// so the process CPU time is reported too: cores_used_J = cpuJ / tJ (J when
-// the machine gave us J cores), and cpu_ratio = cpu1 / cpu2 (1 when running on two
-// threads costs no extra work: no contention, no false sharing).
+// so two load-independent figures come with it:
+//   cores_used_J = cpuJ / tJ      process CPU time over wall time (J when the
+//                                 machine gave us J cores)
+//   cpu_ratio    = cpu1 / cpu2    1 when two threads cost no extra work (no
+//                                 contention, no false sharing)
+// and a control measured in the same iteration: independent arithmetic on
+// plain std::threads, whose efficiency is the most the machine allows right
+// now; relative_efficiency = efficiency / control_efficiency.
 double process_cpu_seconds() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
+// `total` units of independent work split over `threads` std::threads; seconds.
+double control(int threads, long total) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<double> out(static_cast<std::size_t>(threads));
+  std::vector<std::thread> pool;
+  for (int j = 0; j < threads; ++j)
+    pool.emplace_back([&out, j, n = total / threads] {
+      double x = 1.0 + j;
+      for (long i = 0; i < n; ++i) x = x * 0.999999 + 1e-7 * double(i & 7);  // a dependent chain: no memory, no vector units
+      out[static_cast<std::size_t>(j)] = x;
+    });
+  for (auto& t : pool) t.join();
+  benchmark::DoNotOptimize(out.data());
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 void BM_grid_parallel_efficiency(benchmark::State& state) {
   smith_pi();
-  double t1 = 0, t2 = 0, cpu1 = 0, cpu2 = 0;
+  constexpr long control_work = 8'000'000;  // ≈ the duration of one grid on one thread
+  double t1 = 0, t2 = 0, cpu1 = 0, cpu2 = 0, c1 = 0, c2 = 0;
   for (auto _ : state) {
-    double c0 = process_cpu_seconds();
+    c1 += control(1, control_work);
+    c2 += control(2, control_work);
+    const double p0 = process_cpu_seconds();
     t1 += run_once(1);
-    double c1 = process_cpu_seconds();
+    const double p1 = process_cpu_seconds();
     t2 += run_once(2);
-    cpu1 += c1 - c0;
-    cpu2 += process_cpu_seconds() - c1;
+    cpu1 += p1 - p0;
+    cpu2 += process_cpu_seconds() - p1;
   }
   const double n = double(state.iterations());
+  const double efficiency = t1 / (2.0 * t2), control_efficiency = c1 / (2.0 * c2);
   state.counters["runs_per_s_1"] = double(runs) * n / t1;
   state.counters["runs_per_s_2"] = double(runs) * n / t2;
-  state.counters["efficiency"] = t1 / (2.0 * t2);
+  state.counters["efficiency"] = efficiency;
+  state.counters["control_efficiency"] = control_efficiency;
+  state.counters["relative_efficiency"] = efficiency / control_efficiency;
   state.counters["cores_used_1"] = cpu1 / t1;
   state.counters["cores_used_2"] = cpu2 / t2;
   state.counters["cpu_ratio"] = cpu1 / cpu2;

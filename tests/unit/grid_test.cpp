@@ -309,3 +309,13 @@ TEST_CASE("bad grid key forms are refused with the key and its line") {
     CHECK_THAT(msg, Catch::Contains(at_line(text, c.needle)));
   }
 }
+
+TEST_CASE("axes keep the order the file writes them, and the first varies slowest") {
+  const Grid g = expand(with_grid("[grid]\n\"predictor.alpha\" = [1.0, 0.5]\n\"controller.kp\" = [-1.0, -1.2, -1.4]\n"));
+  REQUIRE(g.axes == std::vector<std::string>{"predictor.alpha", "controller.kp"});
+  REQUIRE(g.cells.size() == 6);
+  CHECK(g.cells[0].coords["predictor.alpha"] == 1.0);
+  CHECK(g.cells[2].coords["predictor.alpha"] == 1.0);
+  CHECK(g.cells[3].coords["predictor.alpha"] == 0.5);
+  CHECK(g.cells[1].coords["controller.kp"] == -1.2);
+}

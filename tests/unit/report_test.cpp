@@ -156,7 +156,8 @@ const std::string base =
     "\n[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n\n[[disturbance]]\nplugin = \"step\"\nat = 100\nsize = 0.4\n";
 
 // 3 α × 2 model gains = 6 cells; model.gain_factor varies slowest (its axis sorts first).
-const std::string grid = "\n[grid]\n\"predictor.alpha\" = [1.0, 0.6, 0.3]\n\"model.gain_factor\" = [0.9, 1.1]\n";
+// axes vary in the order the file writes them: the gain slowest
+const std::string grid = "\n[grid]\n\"model.gain_factor\" = [0.9, 1.1]\n\"predictor.alpha\" = [1.0, 0.6, 0.3]\n";
 
 const std::string plots =
     "\n[[plot]]\nname = \"ts\"\nkind = \"timeseries\"\ntitle = \"Time response\"\n"

@@ -247,6 +247,7 @@ TEST_CASE("a plugin that throws fails its runs with its message and sample — t
       CHECK(bad.status.sample == at);
       CHECK_THAT(bad.status.message, Catch::Contains("test_throw_at: deliberate failure at t = " + std::to_string(at)));
       CHECK_THAT(bad.status.message, Catch::Contains("sample " + std::to_string(at)));
+      CHECK(bad.status.plugin == "disturbance 'test_throw_at'");  // the plugin that threw
       CHECK(sink.traces.at({c, rep}).samples == at);  // the samples before the throw
       // a failed run has no metrics (not metrics of the part that ran)
       for (const auto& name : metric_names()) CHECK(std::isnan(bad.metrics.at(name)));

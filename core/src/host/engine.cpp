@@ -48,6 +48,7 @@ RunStatus Engine::run_into(std::uint64_t key, Trace& tr) const {
   const int d = e.design_model.delay;
   long t = -1;
   const char* stage = "building the plugins";  // for the message of a failed run
+  const PluginSpec* current = nullptr;         // the plugin being called, if one is
 
   try {
     auto plant = PluginRegistry::create<Plant>(
@@ -100,11 +101,16 @@ RunStatus Engine::run_into(std::uint64_t key, Trace& tr) const {
       const std::size_t i = static_cast<std::size_t>(t);
       stage = "evaluating the disturbances";
       double xi = 0.0;
-      for (std::size_t k = 0; k < disturbances.size(); ++k) xi += xi_parts[k] = disturbances[k]->value(t);
+      for (std::size_t k = 0; k < disturbances.size(); ++k) {
+        current = &e.disturbances[k];
+        xi += xi_parts[k] = disturbances[k]->value(t);
+      }
+      current = &e.plant;
       stage = "measuring the plant";
       const double y = plant->measure(xi);
       const double y_true = plant->true_output();
       stage = "updating the predictor";
+      current = &e.predictor;
       const Prediction& p = predictor->update(y);
       const double yhat = p.yhat[static_cast<std::size_t>(d)];
       double extra_sum = 0.0;
@@ -114,6 +120,7 @@ RunStatus Engine::run_into(std::uint64_t key, Trace& tr) const {
         if (find_non_finite(xi, y, y_true, p)) break;
       }
       stage = "computing the control";
+      current = &e.controller;
       const double u = controller->compute(
           ControlInput{t, y, std::span<const double>(setpoint_.data() + i, static_cast<std::size_t>(d) + 2), &p});
       if (!std::isfinite(u)) {
@@ -121,8 +128,10 @@ RunStatus Engine::run_into(std::uint64_t key, Trace& tr) const {
         break;
       }
       stage = "advancing the predictor";
+      current = &e.predictor;
       predictor->advance(u);
       stage = "advancing the plant";
+      current = &e.plant;
       plant->advance(u);
 
       col[c_t][i] = static_cast<double>(t);
@@ -138,7 +147,9 @@ RunStatus Engine::run_into(std::uint64_t key, Trace& tr) const {
   } catch (const std::exception& ex) {
     st.code = RunStatus::Code::failed;
     st.sample = t;
-    st.message = (t >= 0 ? "at sample " + std::to_string(t) + ", " : std::string()) + std::string(stage) + ": " + ex.what();
+    if (current) st.plugin = who(*current);
+    st.message = (t >= 0 ? "at sample " + std::to_string(t) + ", " : std::string()) + std::string(stage) +
+                 (current ? " (" + st.plugin + ")" : std::string()) + ": " + ex.what();
   }
   tr.samples = std::max<long>(0, st.ok() ? T : t);
   for (auto& c : tr.columns) c.resize(static_cast<std::size_t>(tr.samples));

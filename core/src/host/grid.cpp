@@ -2,6 +2,7 @@
 
 #include "document.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 
@@ -150,10 +151,6 @@ class Expander {
   const ExperimentDocument::Impl& doc_;
 };
 
-void collect_axes(const nlohmann::json& coords, std::vector<std::string>& axes) {
-  for (auto it = coords.begin(); it != coords.end(); ++it)
-    if (std::find(axes.begin(), axes.end(), it.key()) == axes.end()) axes.push_back(it.key());
-}
 
 }  // namespace
 
@@ -161,40 +158,59 @@ Grid expand_grid(const ExperimentDocument& document) {
   const ExperimentDocument::Impl& doc = *document.impl_;
   Expander ex(doc);
   Axis cells(1);  // no grid: one cell
+  std::vector<std::string> axis_order;  // coordinate names, in the order the file lists their keys
   if (const toml::node* g = doc.root.get("grid")) {
     const toml::table* grid = g->as_table();
     if (!grid) throw ConfigError(origin_of(doc, "grid", g) + ": grid: expected a [grid] table");
+    // toml++ tables are sorted by key: restore the file's order (keys made by --set last)
+    std::vector<std::pair<std::string, const toml::node*>> entries;
+    for (auto&& [k, v] : *grid) entries.emplace_back(std::string(k.str()), &v);
+    auto position = [](const toml::node* n) {
+      const auto& b = n->source().begin;
+      return b.line > 0 ? std::make_pair(b.line, b.column) : std::make_pair(~0u, ~0u);
+    };
+    std::stable_sort(entries.begin(), entries.end(),
+                     [&](const auto& x, const auto& y) { return position(x.second) < position(y.second); });
     std::vector<Axis> paths, zips, choices;
-    for (auto&& [k, v] : *grid) {
-      const std::string key(k.str());
+    auto note_axes = [&](const Axis& axis) {
+      for (const auto& o : axis)
+        for (auto it = o.coords.begin(); it != o.coords.end(); ++it)
+          if (std::find(axis_order.begin(), axis_order.end(), it.key()) == axis_order.end())
+            axis_order.push_back(it.key());
+    };
+    for (const auto& [key, node] : entries) {
+      const toml::node& v = *node;
       if (key == "zip") {
         const toml::table* zt = v.as_table();
         if (!zt) ex.fail(&v, key, "expected [grid.zip.NAME] tables of axes that vary together");
         for (auto&& [zk, zv] : *zt) {
           if (!zv.is_table()) ex.fail(&zv, "zip." + std::string(zk.str()), "expected a table of axes");
           zips.push_back(ex.zip_axis(std::string(zk.str()), *zv.as_table()));
+          note_axes(zips.back());
         }
-      } else if (const toml::array* arr = v.as_array(); arr && arr->is_array_of_tables() && !arr->empty()) {
-        choices.push_back(ex.choice_axis(key, *arr));
       } else if (key.find('.') != std::string::npos) {
         paths.push_back(ex.path_axis(key, v, key));
+        note_axes(paths.back());
+      } else if (const toml::array* arr = v.as_array(); arr && arr->is_array_of_tables() && !arr->empty()) {
+        choices.push_back(ex.choice_axis(key, *arr));
+        note_axes(choices.back());
       } else {
         ex.fail(&v, key,
                 "a grid key is a parameter path (\"predictor.alpha\"), [grid.zip.NAME], or [[grid.<section>]] "
                 "plugin choices");
       }
     }
-    // choices first, so that parameter axes apply on top of the chosen plugin
+    // choices first (they vary slowest), so that parameter axes apply on top of the chosen plugin
     for (const auto& a : choices) cells = Expander::product(cells, a);
     for (const auto& a : paths) cells = Expander::product(cells, a);
     for (const auto& a : zips) cells = Expander::product(cells, a);
   }
   Grid grid;
+  grid.axes = axis_order;
   for (std::size_t i = 0; i < cells.size(); ++i) {
     GridCell c{i, cells[i].coords, document};
     ExperimentDocument::Impl& impl = *c.document.impl_;
     for (const auto& f : cells[i].apply) f(impl, c.document);
-    collect_axes(c.coords, grid.axes);
     grid.cells.push_back(std::move(c));
   }
   return grid;

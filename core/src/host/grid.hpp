@@ -12,9 +12,10 @@
 //   plugin = "smith"                                      the section is replaced by
 //   grid = { alpha = [1.0, 0.6, 0.2] }                    these keys; sub-axes per choice
 //
-// Cells are the cartesian product of the axes, in the order the file lists
-// them (then zips, then choices); each has coordinates (axis → value, a
-// choice axis → its label) and its own validated experiment.
+// Cells are the cartesian product of the axes: plugin choices vary slowest,
+// then parameter paths, then zips. Each cell has coordinates (axis → value, a
+// choice axis → its label) and its own experiment; Grid::axes lists the
+// coordinate names in the order the file writes their keys.
 #pragma once
 
 #include "config.hpp"
