@@ -1,33 +1,26 @@
 // `delaylab analyze --json`: the documented keys and the paper's claims
 // (Eq. 26: KFP G_F(1) ≠ 1; Eq. 30: MKFP G_F(1) = 1; SP G_F = exponential
 // filter; the multiplication counts of "Implementation of the KFP").
+#include "cli_support.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>
 
-#include <array>
-#include <cstdio>
 #include <string>
 
 namespace {
-struct Output {
-  int code;
-  std::string out;
-};
-Output cli(const std::string& args) {
-  const std::string cmd = std::string(DELAYLAB_CLI) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
-  const int status = pclose(p);
-  return {WEXITSTATUS(status), out};
+using delaylab::test::CliResult;
+using delaylab::test::Scratch;
+CliResult cli(const std::string& args) {
+  const Scratch s("analyze");
+  return delaylab::test::run_cli(s, args);
 }
 const std::string examples = std::string(DELAYLAB_SOURCE_DIR) + "/experiments/examples/";
 }  // namespace
 
 TEST_CASE("analyze --json: KFP on the first-order plant") {
-  const Output o = cli("analyze " + examples + "kfp-pi.toml --json");
+  const CliResult o = cli("analyze " + examples + "kfp-pi.toml --json");
   REQUIRE(o.code == 0);
   const auto j = nlohmann::json::parse(o.out);
   for (const char* key : {"predictor", "kalman_gain", "riccati", "filter_poles", "stable", "gf", "multiplications"})
@@ -43,7 +36,7 @@ TEST_CASE("analyze --json: KFP on the first-order plant") {
 }
 
 TEST_CASE("analyze --json: MKFP's G_F(1) = 1 (Eq. 30), x_p first in the gain") {
-  const Output o = cli("analyze " + examples + "mkfp-pi.toml --json");
+  const CliResult o = cli("analyze " + examples + "mkfp-pi.toml --json");
   REQUIRE(o.code == 0);
   const auto j = nlohmann::json::parse(o.out);
   CHECK(j["gf"]["dc_gain"].get<double>() == Approx(1.0).margin(1e-9));
@@ -52,18 +45,18 @@ TEST_CASE("analyze --json: MKFP's G_F(1) = 1 (Eq. 30), x_p first in the gain") {
 }
 
 TEST_CASE("analyze: the Smith predictor's G_F is the exponential filter") {
-  const Output o = cli("analyze " + examples + "smith-pi.toml --set predictor.alpha=0.25 --json");
+  const CliResult o = cli("analyze " + examples + "smith-pi.toml --set predictor.alpha=0.25 --json");
   REQUIRE(o.code == 0);
   const auto j = nlohmann::json::parse(o.out);
   CHECK(j["gf"]["num"][0].get<double>() == Approx(0.25));
   CHECK(j["gf"]["den"][1].get<double>() == Approx(-0.75));
   CHECK(j["kalman_gain"].is_null());
-  const Output text = cli("analyze " + examples + "smith-pi.toml");
+  const CliResult text = cli("analyze " + examples + "smith-pi.toml");
   CHECK(text.code == 0);
   CHECK(text.out.find("G_F(1)") != std::string::npos);
 }
 
 TEST_CASE("analyze refuses a predictor without an innovation form") {
-  const Output o = cli("analyze " + examples + "smith-pi.toml --set predictor.plugin=none --set predictor.alpha=1");
+  const CliResult o = cli("analyze " + examples + "smith-pi.toml --set predictor.plugin=none --set predictor.alpha=1");
   CHECK(o.code == 2);
 }

@@ -9,6 +9,8 @@
 #include "metrics.hpp"
 #include "runner.hpp"
 
+#include "cli_support.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>
@@ -384,45 +386,9 @@ TEST_CASE("parse errors are ConfigErrors naming the entry, what is wrong and the
 
 namespace {
 
-struct Scratch {
-  fs::path dir;
-  explicit Scratch(const std::string& name)
-      : dir(fs::path(DELAYLAB_BINARY_DIR) / "test-scratch" / ("expect-" + name + "-" + std::to_string(::getpid()))) {
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
-struct Cli {
-  int code = -1;
-  std::string err;
-  nlohmann::json summary;
-};
 
-// Writes `text` as an experiment file and runs it with the CLI of this build.
-Cli run_cli(const Scratch& s, const std::string& name, const std::string& text) {
-  const fs::path file = s.dir / (name + ".toml"), out = s.dir / name, err = s.dir / (name + ".err");
-  std::ofstream(file) << text;
-  const std::string cmd = "env -u DELAYLAB_PLUGIN_PATH '" + std::string(DELAYLAB_CLI) + "' run '" + file.string() +
-                          "' --out '" + out.string() + "' -q >/dev/null 2>'" + err.string() + "'";
-  const int status = std::system(cmd.c_str());
-  Cli r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = slurp(err);
-  if (fs::exists(out / "summary.json")) r.summary = nlohmann::json::parse(slurp(out / "summary.json"));
-  return r;
-}
 
 // Noise-free Smith + PI with a perfect model: after the set-point step the
 // integral action removes the offset; no predictor gives the same loop a
@@ -446,7 +412,7 @@ const std::string impossible =
 TEST_CASE("the CLI: a passing expectation exits 0, a failing one 3, a deviation 0 — summary.json records each") {
   const Scratch s("cli");
   SECTION("pass") {
-    const Cli r = run_cli(s, "pass", real_experiment(offset_gone));
+    const ExperimentRun r = run_experiment_text(s, "pass", real_experiment(offset_gone));
     INFO(r.err);
     CHECK(r.code == 0);
     REQUIRE(r.summary["expectations"].size() == 1);
@@ -461,7 +427,7 @@ TEST_CASE("the CLI: a passing expectation exits 0, a failing one 3, a deviation 
     CHECK(e["checks"][0]["right"] == 1e-3);
   }
   SECTION("fail") {
-    const Cli r = run_cli(s, "fail", real_experiment(offset_gone + impossible));
+    const ExperimentRun r = run_experiment_text(s, "fail", real_experiment(offset_gone + impossible));
     INFO(r.err);
     CHECK(r.code == 3);
     CHECK_THAT(r.err, Catch::Contains("1 expectation(s) failed"));
@@ -477,7 +443,7 @@ TEST_CASE("the CLI: a passing expectation exits 0, a failing one 3, a deviation 
     CHECK(min_iae > 0.0);
   }
   SECTION("a failing claim marked as a deviation does not fail the run") {
-    const Cli r = run_cli(s, "deviation",
+    const ExperimentRun r = run_experiment_text(s, "deviation",
                           real_experiment(impossible + "deviation = \"recorded, not a failure\"\n" + offset_gone));
     INFO(r.err);
     CHECK(r.code == 0);
@@ -489,7 +455,7 @@ TEST_CASE("the CLI: a passing expectation exits 0, a failing one 3, a deviation 
   SECTION("a bad expectation is refused before anything runs: exit 2 with the line") {
     const std::string text = real_experiment("[[expect]]\nleft = { where = {}, metric = \"var_ee\", reduce = \"min\" }\n"
                                              "op = \"<\"\nvalue = 1\n");
-    const Cli r = run_cli(s, "bad", text);
+    const ExperimentRun r = run_experiment_text(s, "bad", text);
     CHECK(r.code == 2);
     CHECK_THAT(r.err, Catch::Contains("bad.toml:" + std::to_string(line_of(text, "[[expect]]")) + ":"));
     CHECK_THAT(r.err, Catch::Contains("did you mean 'var_e'"));

@@ -14,6 +14,8 @@
 #include <delaylab/reports/palette.hpp>
 #include <delaylab/reports/plot.hpp>
 
+#include "cli_support.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>
@@ -42,47 +44,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// A scratch folder in the build tree, removed afterwards (kept when
-// DELAYLAB_KEEP_TEST_SCRATCH is set, to look at the report).
-struct Scratch {
-  fs::path dir;
-  explicit Scratch(const std::string& name)
-      : dir(fs::path(DELAYLAB_BINARY_DIR) / "test-scratch" / ("report-" + name + "-" + std::to_string(::getpid()))) {
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~Scratch() {
-    std::error_code ec;
-    if (!std::getenv("DELAYLAB_KEEP_TEST_SCRATCH")) fs::remove_all(dir, ec);
-  }
-};
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
-struct Cli {
-  int code = -1;
-  std::string err;
-  fs::path out;
-};
 
-// Writes `text` as DIR/<name>.toml and runs `delaylab run FILE --out DIR/<name> -q`.
-Cli run_cli(const Scratch& s, const std::string& name, const std::string& text) {
-  const fs::path file = s.dir / (name + ".toml"), err = s.dir / (name + ".err");
-  std::ofstream(file) << text;
-  Cli r;
-  r.out = s.dir / name;
-  const std::string cmd = "env -u DELAYLAB_PLUGIN_PATH '" + std::string(DELAYLAB_CLI) + "' run '" + file.string() +
-                          "' --out '" + r.out.string() + "' -q >/dev/null 2>'" + err.string() + "'";
-  const int status = std::system(cmd.c_str());
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = slurp(err);
-  return r;
-}
 
 std::vector<std::vector<std::string>> read_csv(const fs::path& p) {
   std::vector<std::vector<std::string>> rows;
@@ -172,7 +136,7 @@ const std::string plots =
 TEST_CASE("a report: index.html, PNGs that decode to the expected size, CSVs that match summary.json") {
   // one run for all the sections below (Catch re-enters the test case for each)
   static const Scratch s("full");
-  static const Cli r = run_cli(s, "full", base + grid + plots);
+  static const ExperimentRun r = run_experiment_text(s, "full", base + grid + plots);
   INFO(r.err);
   REQUIRE(r.code == 0);
   const fs::path& dir = r.out;
@@ -342,7 +306,7 @@ TEST_CASE("plot declarations that do not fit the grid are refused before anythin
   for (const auto& c : cases) {
     INFO(c.name);
     const std::string text = base + grid + "\n[[plot]]\n" + c.plot;
-    const Cli r = run_cli(s, c.name, text);
+    const ExperimentRun r = run_experiment_text(s, c.name, text);
     INFO(r.err);
     CHECK(r.code == 2);
     const std::string plot_name = c.plot.substr(8, c.plot.find('"', 8) - 8);
@@ -362,7 +326,7 @@ TEST_CASE("a log axis over non-positive values: the plot error names the plot, a
                            "x = \"disturbance[0].size\"\n"
                            "\n[[plot]]\nname = \"bad_log\"\nkind = \"metric_vs_param\"\nmetric = \"iae\"\n"
                            "x = \"disturbance[0].size\"\nlog_x = true\n";
-  const Cli r = run_cli(s, "log", text);
+  const ExperimentRun r = run_experiment_text(s, "log", text);
   INFO(r.err);
   CHECK(r.code != 0);
   CHECK(r.code != 3);

@@ -10,6 +10,8 @@
 #include "outputs.hpp"
 #include "runner.hpp"
 
+#include "cli_support.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>
@@ -109,47 +111,9 @@ double mean_abs_diff(const std::vector<double>& a, const std::vector<double>& b)
 }
 
 // A scratch folder in the build tree, removed afterwards.
-struct Scratch {
-  fs::path dir;
-  explicit Scratch(const std::string& name)
-      : dir(fs::path(DELAYLAB_BINARY_DIR) / "test-scratch" / ("runner-" + name + "-" + std::to_string(::getpid()))) {
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~Scratch() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-  fs::path write(const std::string& file, const std::string& text) const {
-    std::ofstream(dir / file) << text;
-    return dir / file;
-  }
-};
 
-struct Cli {
-  int code = -1;
-  std::string out, err;
-};
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
-// Runs the delaylab CLI of this build with `args` (already quoted).
-Cli cli(const Scratch& s, const std::string& args) {
-  const fs::path out = s.dir / "stdout.txt", err = s.dir / "stderr.txt";
-  const std::string cmd = "env -u DELAYLAB_PLUGIN_PATH '" + std::string(DELAYLAB_CLI) + "' " + args + " >'" +
-                          out.string() + "' 2>'" + err.string() + "'";
-  const int status = std::system(cmd.c_str());
-  Cli r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(out);
-  r.err = slurp(err);
-  return r;
-}
 
 std::size_t lines(const std::string& text) { return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')); }
 
@@ -407,7 +371,7 @@ TEST_CASE("the CLI refuses a grid larger than --max-runs, naming the run count a
   const Scratch s("max-runs");
   const fs::path file = s.write("grid.toml", noisy("replicates = 4", "[grid]\n\"predictor.alpha\" = [1.0, 0.6, 0.3]\n"));
   const fs::path out = s.dir / "out";
-  const Cli refused = cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --max-runs 11");
+  const CliResult refused = run_cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --max-runs 11");
   INFO(refused.err);
   CHECK(refused.code == 2);
   CHECK_THAT(refused.err, Catch::Contains("3 cells × 4 replicates = 12 runs"));
@@ -415,7 +379,7 @@ TEST_CASE("the CLI refuses a grid larger than --max-runs, naming the run count a
   CHECK_THAT(refused.err, Catch::Contains("--max-runs 12"));  // how to run it anyway
   CHECK_FALSE(fs::exists(out / "cells.csv"));
 
-  const Cli ran = cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --max-runs 12 --jobs 2");
+  const CliResult ran = run_cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --max-runs 12 --jobs 2");
   INFO(ran.err);
   CHECK(ran.code == 0);
   CHECK(lines(slurp(out / "cells.csv")) == 13);
@@ -426,7 +390,7 @@ TEST_CASE("the CLI: a grid with failing runs exits 1, reports the first failure,
   const fs::path file = s.write("fail.toml", noisy("replicates = 2", "[grid]\n\"disturbance[0].at\" = [-1, 30]\n",
                                                    "plugin = \"test_throw_at\"\nat = -1\n"));
   const fs::path out = s.dir / "out";
-  const Cli r = cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --plugin-path '" +
+  const CliResult r = run_cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --plugin-path '" +
                            DELAYLAB_TEST_PLUGIN_DIR + "'");
   INFO(r.err);
   CHECK(r.code == 1);
