@@ -26,6 +26,7 @@ struct RunOptions {
   bool quiet = false;
   long max_runs = 100000;
   bool reduced = false;  // apply the file's [reduced] overrides (CI)
+  std::string title;     // suite: the front page's heading
 };
 
 // What one experiment run produced (for the suite's front page).

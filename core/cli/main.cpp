@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
       "suite", "run every experiment file of a folder and write one report with a front page (make demo)");
   suite_cmd->add_option("folder", suite_dir, "folder of experiment files, e.g. experiments/walgama1989")->required();
   suite_cmd->add_option("--out", suite.out, "output folder (default: out/<folder name>)");
+  suite_cmd->add_option("--title", suite.title, "the front page's heading (default: the folder name)");
   suite_cmd->add_flag("--reduced", suite.reduced, "apply each file's [reduced] overrides (fewer samples, for CI)");
   suite_cmd->add_option("--jobs,-j", suite.jobs, "parallel runs (default: all cores)");
   suite_cmd->add_flag("--quiet,-q", suite.quiet, "no progress output");
