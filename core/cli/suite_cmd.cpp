@@ -6,6 +6,7 @@
 #include "common.hpp"
 
 #include "atomic_file.hpp"
+#include "report.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -17,11 +18,8 @@ namespace delaylab::cli {
 
 namespace {
 
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : c == '"' ? "&quot;" : std::string(1, c);
-  return o;
-}
+using reports::html_escape;
+const auto& esc = html_escape;
 
 struct Entry {
   std::filesystem::path file;

@@ -411,6 +411,9 @@ void frequency_response(const ReportInput& in, const PlotSpec& p, const std::fil
   write_png(fig, png);
 }
 
+
+}  // namespace
+
 std::string html_escape(const std::string& s) {
   std::string o;
   for (char c : s) {
@@ -424,8 +427,6 @@ std::string html_escape(const std::string& s) {
   }
   return o;
 }
-
-}  // namespace
 
 std::vector<std::string> write_plots(const ReportInput& in) {
   std::vector<std::string> pngs;

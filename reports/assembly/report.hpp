@@ -60,6 +60,9 @@ class PlotsFailed : public ConfigError {
 // file names. Throws PlotsFailed when a plot cannot be drawn.
 std::vector<std::string> write_plots(const ReportInput& in);
 
+// Text for HTML: &, <, > and " escaped.
+std::string html_escape(const std::string& s);
+
 // Writes DIR/index.html: every plot, the metrics table, expectations with
 // their values, failures, the experiment file, provenance.
 void write_index_html(const ReportInput& in, const std::vector<std::string>& pngs);

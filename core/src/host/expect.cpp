@@ -76,7 +76,6 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
     e.at = at;
     e.name = t["name"].value<std::string>().value_or(path);
     e.claim = t["claim"].value<std::string>().value_or("");
-    e.kind = t["kind"].value<std::string>().value_or("compare");
     e.deviation = t["deviation"].value<std::string>().value_or("");
     e.tolerance = t["tolerance"].value<double>().value_or(0.0);
     e.kind = t["kind"].value<std::string>().value_or("compare");
