@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
   };
 
   RunOptions run;
-  auto* run_cmd = app.add_subcommand("run", "run an experiment file; writes DIR/trace.csv and DIR/summary.json");
+  auto* run_cmd = app.add_subcommand("run", "run an experiment (grid): DIR/summary.json, cells.csv, trace(s), plots, index.html");
   run_cmd->add_option("experiment", run.file, "experiment file (TOML)")->required();
   run_cmd->add_option("--out", run.out, "output folder (default: out/<experiment name>)");
   run_cmd->add_option("--set", run.overrides, "override a parameter: path=value, e.g. predictor.alpha=0.5");
