@@ -36,6 +36,11 @@ struct Font {
   cv::Scalar color = text_color;
 };
 
+/// The type sizes every figure shares, in pixels.
+inline const Font title_font{22, Weight::bold};
+inline const Font label_font{16};
+inline const Font tick_font{14};
+
 /// DejaVu Sans regular and bold, loaded once per thread.
 class Text {
  public:

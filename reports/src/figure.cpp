@@ -25,11 +25,11 @@ using detail::Text;
 using detail::VAlign;
 using detail::Weight;
 
-// Type sizes in pixels.
-const Font title_font{22, Weight::bold};
+using detail::label_font;
+using detail::tick_font;
+using detail::title_font;
+// Type sizes in pixels; the others are shared with the heat map (detail.hpp).
 const Font axes_title_font{17, Weight::bold};
-const Font label_font{16};
-const Font tick_font{14};
 const Font legend_font{14};
 
 constexpr int tick_len = 5;

@@ -18,9 +18,9 @@ using detail::Text;
 using detail::VAlign;
 using detail::Weight;
 
-const Font title_font{22, Weight::bold};
-const Font label_font{16};
-const Font tick_font{14};
+using detail::label_font;
+using detail::tick_font;
+using detail::title_font;
 const Font cell_font{13};
 const Font large_cell_font{15};
 

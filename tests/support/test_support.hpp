@@ -35,6 +35,11 @@ inline std::string experiment(const std::string& plant, const std::string& predi
          predictor + "\n[controller]\n" + controller + "\n" + rest;
 }
 
+// Sections used across the loop tests: the paper's PI (Kp = −1.36, τ_I = 14.2
+// samples), a unit set-point step at t = 10, and the first-order plant's load step.
+inline const std::string pi_controller = "plugin = \"pid\"\nkp = -1.36\nti = 14.2\n";
+inline const std::string setpoint_step = "[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n";
+
 // The paper's plants ("Simulation Results and Discussion"), d = 3, noise-free.
 inline const char* first_order_plant =
     "[plant]\nplugin = \"arx\"\na = [-0.9321]\nb = [-0.1717]\ndelay = 3\ndisturbance_gain = 0.9329\n";

@@ -13,10 +13,10 @@ using namespace delaylab::test;
 
 namespace {
 const std::string smith = "plugin = \"smith\"\n";
-const std::string pi = "plugin = \"pid\"\nkp = -1.36\nti = 14.2\n";
+const std::string& pi = pi_controller;
 const std::string open_loop = "plugin = \"pid\"\nkp = 0.0\n";
 const std::string no_pred = "plugin = \"none\"\n";
-const std::string setpoint = "[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n";
+const std::string& setpoint = setpoint_step;
 }  // namespace
 
 TEST_CASE("arx plant follows the paper's difference equations sample by sample") {

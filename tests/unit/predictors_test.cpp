@@ -13,8 +13,8 @@ using namespace delaylab;
 using namespace delaylab::test;
 
 namespace {
-const std::string pi = "plugin = \"pid\"\nkp = -1.36\nti = 14.2\n";
-const std::string setpoint = "[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n";
+const std::string& pi = pi_controller;
+const std::string& setpoint = setpoint_step;
 const std::string load = "[[disturbance]]\nplugin = \"step\"\nat = 100\nsize = 0.4\n";
 const std::string noisy_first = std::string(first_order_plant) +
                                 "process_noise_variance = 0.001\nmeasurement_noise_variance = 0.1\n";
