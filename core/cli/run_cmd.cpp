@@ -97,9 +97,12 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
                       std::to_string(opt.max_runs) + "; pass --max-runs " + std::to_string(runs) +
                       " to run it anyway");
   if (!opt.quiet) {
+    // the second of two runs: a worker builds its plugins once, then restarts them
+    Workspace probe;
+    const Engine& first = *cells.front().engine;
+    first.run_into(first.run_key(0, 0), probe);
     const auto t0 = std::chrono::steady_clock::now();
-    Trace probe;
-    cells.front().engine->run_into(cells.front().engine->run_key(0, 0), probe);
+    first.run_into(first.run_key(0, 1), probe);
     const double one = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const unsigned jobs = opt.jobs ? opt.jobs : std::max(1u, std::thread::hardware_concurrency());
     std::cerr << base.name << ": " << cells.size() << " cell(s) × " << R << " replicate(s) = " << runs

@@ -47,6 +47,10 @@ class KalmanPredictor {
   void advance(double u) {
     visit([&](auto& k) { k.time_update(u); });
   }
+  // x̄ = x̂ = 0 and, time-varying, M = M(0): the filter as built.
+  void reset() {
+    visit([](auto& k) { k.reset(); });
+  }
 
  private:
   using Filter = std::variant<KalmanFilter, SteadyStateKalmanFilter>;

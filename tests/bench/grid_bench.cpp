@@ -108,6 +108,37 @@ double control(int threads, long total) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// (c) the parts of one 300-sample run: the run alone (plugins built, loop,
+// trace recorded), the metrics of its trace, and the run with T = 1 (building
+// the plugins and the engine's per-run set-up).
+void BM_one_run(benchmark::State& state) {
+  const Engine& engine = *smith_pi().cells.front().engine;
+  Workspace ws;
+  std::uint64_t rep = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(engine.run_into(engine.run_key(0, rep++), ws));
+}
+BENCHMARK(BM_one_run)->Unit(benchmark::kMicrosecond);
+
+void BM_one_run_metrics(benchmark::State& state) {
+  const Engine& engine = *smith_pi().cells.front().engine;
+  Workspace ws;
+  engine.run_into(engine.run_key(0, 0), ws);
+  const MetricsWindow window = metrics_window(engine.experiment());
+  for (auto _ : state) benchmark::DoNotOptimize(compute_metrics(ws.trace, window));
+}
+BENCHMARK(BM_one_run_metrics)->Unit(benchmark::kMicrosecond);
+
+void BM_one_run_setup(benchmark::State& state) {
+  ExperimentDocument doc = ExperimentDocument::parse_file(DELAYLAB_SOURCE_DIR "/experiments/examples/smith-pi.toml");
+  doc.set("experiment.samples=1");
+  const Experiment e = doc.resolve(test::registry());
+  const Engine engine(e);
+  Workspace ws;
+  std::uint64_t rep = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(engine.run_into(engine.run_key(0, rep++), ws));
+}
+BENCHMARK(BM_one_run_setup)->Unit(benchmark::kMicrosecond);
+
 void BM_grid_parallel_efficiency(benchmark::State& state) {
   smith_pi();
   constexpr long control_work = 8'000'000;  // ≈ the duration of one grid on one thread

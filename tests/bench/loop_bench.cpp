@@ -28,11 +28,11 @@ const Experiment& smith_pi() {
 void BM_plugin_loop(benchmark::State& state) {
   const Engine engine(smith_pi());
   std::uint64_t rep = 0;
-  Trace trace;  // reused, as a grid worker does
+  Workspace ws;  // reused, as a grid worker does
   for (auto _ : state) {
-    RunStatus st = engine.run_into(engine.run_key(0, rep++), trace);
+    RunStatus st = engine.run_into(engine.run_key(0, rep++), ws);
     benchmark::DoNotOptimize(st);
-    benchmark::DoNotOptimize(trace.columns.data());
+    benchmark::DoNotOptimize(ws.trace.columns.data());
   }
   state.counters["samples_per_s"] = benchmark::Counter(double(samples) * double(state.iterations()),
                                                        benchmark::Counter::kIsRate);

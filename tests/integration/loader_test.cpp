@@ -229,9 +229,11 @@ TEST_CASE("api: an instance keeps its library loaded after the registry is gone"
   // The registry (and its entries) are destroyed; the vtable and code of the
   // instance live in the library, which must still be loaded.
   REQUIRE(step.get() != nullptr);
-  CHECK(step->value(4) == 0.0);
-  CHECK(step->value(5) == 2.5);
-  CHECK(step->value(99) == 2.5);
+  std::vector<double> xi(100);
+  step->values(0, xi);
+  CHECK(xi[4] == 0.0);
+  CHECK(xi[5] == 2.5);
+  CHECK(xi[99] == 2.5);
 }
 
 // --------------------------------------------------------------------------

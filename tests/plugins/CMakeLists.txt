@@ -26,7 +26,7 @@ set(DELAYLAB_TEST_PLUGIN_DIR ${DELAYLAB_TEST_PLUGIN_DIR} PARENT_SCOPE)
 # The unit tests that use these plugins (and the CLI) are defined after this
 # folder is read; wire them up once tests/CMakeLists.txt is finished.
 function(delaylab_wire_test_plugins)
-  foreach(test test_runner test_expect test_report)
+  foreach(test test_runner test_expect test_report test_restart)
     if(TARGET ${test})
       target_compile_definitions(${test} PRIVATE DELAYLAB_TEST_PLUGIN_DIR="${DELAYLAB_TEST_PLUGIN_DIR}")
       # these tests run the CLI: it must be built before they run

@@ -30,7 +30,7 @@ TEST_CASE("arx plant follows the paper's difference equations sample by sample")
       xi[t] = t >= 50 ? 0.3 : 0.0;
     }
     for (std::size_t t = 0; t < 200; ++t) {
-      const double meas = plant->measure(xi[t]);
+      const Measurement meas = plant->measure(xi[t]);
       plant->advance(u[t]);
       // independent: the difference equation with y(t) on the left
       double ref;
@@ -41,8 +41,8 @@ TEST_CASE("arx plant follows the paper's difference equations sample by sample")
       else
         ref = 1.8954 * Y(1) - 0.8981 * Y(2) + 0.7975 * U(4) - 0.7758 * U(5) + xi[t];
       y[t] = ref;
-      REQUIRE(meas == Approx(ref).margin(1e-10));
-      REQUIRE(plant->true_output() == meas);  // no measurement noise
+      REQUIRE(meas.y == Approx(ref).margin(1e-10));
+      REQUIRE(meas.y_true == meas.y);  // no measurement noise
     }
   }
 }

@@ -191,8 +191,12 @@ TEST_CASE("common random numbers: a replicate has the same noise in every cell")
 }
 
 TEST_CASE("a plugin that throws fails its runs with its message and sample — the other cells finish") {
-  const auto r = prepare(noisy("replicates = 2", "[grid]\n\"disturbance[0].at\" = [-1, 50, 120]\n",
-                               "plugin = \"test_throw_at\"\nat = -1\n"));
+  // 400 samples: ξ is asked for in blocks of 256 (engine.hpp), so a throw at
+  // t = 50 fails the run at sample 0 and one at t = 300 at sample 256
+  std::string text = noisy("replicates = 2", "[grid]\n\"disturbance[0].at\" = [-1, 50, 300]\n",
+                           "plugin = \"test_throw_at\"\nat = -1\n");
+  text.replace(text.find("samples = 200"), 13, "samples = 400");
+  const auto r = prepare(text);
   REQUIRE(r->cells.size() == 3);
   TraceSink sink;
   const GridResult res = run(*r, 2, sink.options());
@@ -202,17 +206,18 @@ TEST_CASE("a plugin that throws fails its runs with its message and sample — t
     const RunRecord& ok = res.runs[static_cast<std::size_t>(rep)];
     CHECK(ok.status.ok());
     CHECK(std::isfinite(ok.metrics.at("var_e")));
-    CHECK(sink.traces.at({0, rep}).samples == 200);
+    CHECK(sink.traces.at({0, rep}).samples == 400);
     for (std::size_t c = 1; c < 3; ++c) {
-      const long at = c == 1 ? 50 : 120;
+      const long at = c == 1 ? 50 : 300, block = c == 1 ? 0 : 256;
       const RunRecord& bad = res.runs[c * 2 + static_cast<std::size_t>(rep)];
       INFO("cell " << c << " replicate " << rep << ": " << bad.status.message);
       CHECK(bad.status.code == RunStatus::Code::failed);
-      CHECK(bad.status.sample == at);
+      CHECK(bad.status.sample == block);
       CHECK_THAT(bad.status.message, Catch::Contains("test_throw_at: deliberate failure at t = " + std::to_string(at)));
-      CHECK_THAT(bad.status.message, Catch::Contains("sample " + std::to_string(at)));
+      CHECK_THAT(bad.status.message,
+                 Catch::Contains("for samples " + std::to_string(block) + "…" + std::to_string(c == 1 ? 255 : 399)));
       CHECK(bad.status.plugin == "disturbance 'test_throw_at'");  // the plugin that threw
-      CHECK(sink.traces.at({c, rep}).samples == at);  // the samples before the throw
+      CHECK(sink.traces.at({c, rep}).samples == block);  // the samples before the block
       // a failed run has no metrics (not metrics of the part that ran)
       for (const auto& name : metric_names()) CHECK(std::isnan(bad.metrics.at(name)));
     }
@@ -240,7 +245,7 @@ TEST_CASE("a plugin that throws fails its runs with its message and sample — t
   CHECK(failures[0]["cell"] == 1);
   CHECK(failures[0]["replicate"] == 0);
   CHECK(failures[0]["status"] == "failed");
-  CHECK(failures[0]["sample"] == 50);
+  CHECK(failures[0]["sample"] == 0);
   CHECK(failures[0]["axes"] == nlohmann::json{{"disturbance[0].at", 50}});
   const nlohmann::json cells = cells_json(r->grid, res, agg);
   CHECK(cells[0]["failed"] == 0);

@@ -18,7 +18,10 @@
 // The public methods of each interface are non-virtual and call the protected
 // do_* half (Drake's NVI), so the host's checks apply to every plugin. The
 // engine calls each method at most once per sample, in the order documented
-// in the engine (DESIGN.md, "The loop"). All times are integer samples.
+// in the engine (DESIGN.md, "The loop"); disturbances, which do not depend on
+// the loop, a block of samples at a time. All times are integer samples.
+// Overriding do_restart() (see PluginBase) lets a grid reuse an instance
+// from one replicate to the next.
 #pragma once
 
 #include <delaylab/errors.hpp>
@@ -63,36 +66,50 @@ class DELAYLAB_API PluginBase {
   PluginBase() = default;
   PluginBase(const PluginBase&) = delete;
   PluginBase& operator=(const PluginBase&) = delete;
+
+  // Puts the instance back in the state it was built in, with `rng` as its
+  // stream, for the next run of the same experiment (the next replicate):
+  // a grid of many short runs then builds each plugin once per worker, not
+  // once per run. Optional. A plugin that does not override do_restart() is
+  // built afresh for every run; one that does must behave exactly as a new
+  // instance built with `rng` (the tests check every plugin of ours).
+  bool restart(const RandomStream& rng) { return do_restart(rng); }
+
+ protected:
+  // Returns true when restarted; the default, false, means "build me again".
+  virtual bool do_restart(const RandomStream& rng);
 };
 
-// The process. Per sample: y(t) = measure(ξ(t)), then advance(u(t)).
+// The process. Per sample: measure(ξ(t)), then advance(u(t)).
 //   x(t+1) = f(x(t), u(t), w(t)),  y_true(t) = h(x(t), ξ(t)),  y(t) = y_true(t) + v(t)
 // ξ enters at the output without delay (convention 6), so measure() takes ξ(t).
 class DELAYLAB_API Plant : public PluginBase {
  public:
   static constexpr PluginKind plugin_kind = PluginKind::plant;
 
-  double measure(double xi) { return do_measure(xi); }
-  // y_true(t) of the last measure(): the output without measurement noise.
-  double true_output() const { return do_true_output(); }
+  // y(t) and y_true(t), the output with and without measurement noise.
+  Measurement measure(double xi) { return do_measure(xi); }
   void advance(double u) { do_advance(u); }
   // The model the plant simulates, if it is an ARX model: the default design model.
   virtual std::optional<ArxModel> model() const { return std::nullopt; }
 
  protected:
-  virtual double do_measure(double xi) = 0;
-  virtual double do_true_output() const = 0;
+  virtual Measurement do_measure(double xi) = 0;
   virtual void do_advance(double u) = 0;
 };
 
-// An additive disturbance term of ξ(t); the engine sums all of them.
+// An additive disturbance term of ξ(t); the engine sums all of them. A
+// disturbance is exogenous: it depends on t and its own stream only, never
+// on the loop, so the engine asks for it a block of samples at a time:
+// values(t0, out) writes ξ_k(t0 + i) into out[i]. Blocks come in order,
+// t0 = 0, then the sample after the last block, …
 class DELAYLAB_API Disturbance : public PluginBase {
  public:
   static constexpr PluginKind plugin_kind = PluginKind::disturbance;
-  double value(long t) { return do_value(t); }
+  void values(long t0, std::span<double> out) { do_values(t0, out); }
 
  protected:
-  virtual double do_value(long t) = 0;
+  virtual void do_values(long t0, std::span<double> out) = 0;
 };
 
 // Per sample: update(y(t)) (measurement update), then advance(u(t)) (time update).

@@ -19,10 +19,13 @@ namespace delaylab {
 
 namespace detail {
 // Ziggurat tables, computed once on first use: x[i] layer edges (x[0] the base
-// strip's pseudo-width, x[256] = 0), f[i] = exp(−x[i]²/2).
+// strip's pseudo-width, x[256] = 0), f[i] = exp(−x[i]²/2), and
+// inner[i] = x[i+1]/x[i], the part of layer i inside the layer above (no
+// division per draw).
 struct ZigguratTables {
   double x[257];
   double f[257];
+  double inner[256];
 };
 const ZigguratTables& ziggurat_tables() noexcept;
 }  // namespace detail
@@ -65,7 +68,7 @@ class RandomStream {
       const double u = static_cast<double>(static_cast<std::int64_t>(bits >> 11) - (std::int64_t{1} << 52)) *
                        0x1.0p-52;
       const double x = u * z.x[i];
-      if (std::fabs(u) < z.x[i + 1] / z.x[i]) return x;  // inside the rectangle: ~99% of draws
+      if (std::fabs(u) < z.inner[i]) return x;  // inside the rectangle: ~99% of draws
       const double r = normal_slow(i, u, x);
       if (!std::isnan(r)) return r;
     }

@@ -8,6 +8,12 @@
 
 namespace delaylab {
 
+// The plant's output at sample t (convention 5).
+struct Measurement {
+  double y;       // measured: y_true(t) + v(t)
+  double y_true;  // without the measurement noise
+};
+
 // The predictor's output after the measurement update with y(t) (convention 4).
 struct Prediction {
   // yhat[i] = ŷ(t+i|t), i = 0 … d: yhat[0] the filtered current output,

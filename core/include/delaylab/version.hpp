@@ -21,7 +21,7 @@ inline constexpr const char* version_string = "0.1.0";
 
 // Bump whenever a type in <delaylab/*.hpp> that crosses the plugin boundary
 // changes layout or meaning (descriptor, interfaces, BuildContext, Params).
-inline constexpr std::uint32_t plugin_abi_version = 1;
+inline constexpr std::uint32_t plugin_abi_version = 2;
 
 #define DELAYLAB_STR2(x) #x
 #define DELAYLAB_STR(x) DELAYLAB_STR2(x)

@@ -26,5 +26,6 @@ Predictor::Predictor(int delay, std::vector<std::string> extra_signals)
 
 namespace delaylab {
 PluginBase::~PluginBase() = default;
+bool PluginBase::do_restart(const RandomStream&) { return false; }
 Error::~Error() = default;
 }  // namespace delaylab

@@ -28,6 +28,7 @@ detail::ZigguratTables make_tables() noexcept {
   for (int i = 1; i < 255; ++i) t.x[i + 1] = std::sqrt(-2.0 * std::log(zig_v / t.x[i] + pdf(t.x[i])));
   t.x[256] = 0.0;
   for (int i = 0; i <= 256; ++i) t.f[i] = pdf(t.x[i]);
+  for (int i = 0; i < 256; ++i) t.inner[i] = t.x[i + 1] / t.x[i];
   return t;
 }
 }  // namespace

@@ -2,6 +2,8 @@
 
 #include "atomic_file.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -21,7 +23,12 @@ const std::vector<double>& Trace::column(const std::string& name) const {
   throw Error("trace has no column '" + name + "'");
 }
 
-Engine::Engine(const Experiment& experiment) : experiment_(experiment), setpoint_(experiment.setpoint_trajectory()) {}
+namespace {
+std::atomic<std::uint64_t> next_engine_id{1};
+}
+
+Engine::Engine(const Experiment& experiment)
+    : experiment_(experiment), setpoint_(experiment.setpoint_trajectory()), id_(next_engine_id++) {}
 
 std::uint64_t Engine::run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept {
   if (experiment_.common_random_numbers) return RandomStream::derive_key(experiment_.seed, {replicate});
@@ -31,49 +38,86 @@ std::uint64_t Engine::run_key(std::uint64_t cell, std::uint64_t replicate) const
 namespace {
 enum Column : std::size_t { c_t, c_y, c_y_true, c_y_sp, c_u, c_xi, c_yhat, c_fixed };
 
+// Samples of ξ asked of each disturbance at a time.
+constexpr long xi_block = 256;
+
 std::string who(const PluginSpec& s) { return std::string(to_string(s.entry->kind)) + " '" + s.entry->name + "'"; }
+
+// The instance in `slot` restarted with `rng`, or a new one when there is
+// none or it does not restart.
+template <class Interface>
+void restart_or_build(Instance<Interface>& slot, const PluginSpec& spec, const BuildContext& ctx) {
+  if (slot.get() && slot->restart(ctx.rng)) return;
+  slot = PluginRegistry::create<Interface>(*spec.entry, ctx);
+}
 }  // namespace
 
 RunResult Engine::run(std::uint64_t key) const {
+  Workspace ws;
   RunResult result;
-  result.status = run_into(key, result.trace);
+  result.status = run_into(key, ws);
+  result.trace = std::move(ws.trace);
   return result;
 }
 
-RunStatus Engine::run_into(std::uint64_t key, Trace& tr) const {
+RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
   const Experiment& e = experiment_;
+  Trace& tr = ws.trace;
   RunStatus st;
   const RandomStream stream(key);
   const long T = e.samples;
   const int d = e.design_model.delay;
+  const std::size_t K = e.disturbances.size();
   long t = -1;
-  const char* stage = "building the plugins";  // for the message of a failed run
-  const PluginSpec* current = nullptr;         // the plugin being called, if one is
+  // Which plugin is being called, for the message of a failed run:
+  // 0 … K−1 disturbance k, then the others.
+  enum Phase : long { building = -1, plant_measure = -2, predictor_update = -3, controller_compute = -4,
+                      predictor_advance = -5, plant_advance = -6 };
+  long phase = building;
+  const bool same_engine = ws.engine_id == id_;
+  ws.engine_id = 0;  // until this run ends well
 
   try {
-    auto plant = PluginRegistry::create<Plant>(
-        *e.plant.entry, BuildContext{e.plant.params, nullptr, stream.substream(0), T});
-    auto predictor = PluginRegistry::create<Predictor>(
-        *e.predictor.entry, BuildContext{e.predictor.params, &e.design_model, stream.substream(1), T});
-    auto controller = PluginRegistry::create<Controller>(
-        *e.controller.entry, BuildContext{e.controller.params, &e.design_model, stream.substream(2), T});
-    std::vector<Instance<Disturbance>> disturbances;
-    for (std::size_t k = 0; k < e.disturbances.size(); ++k)
-      disturbances.push_back(PluginRegistry::create<Disturbance>(
-          *e.disturbances[k].entry, BuildContext{e.disturbances[k].params, nullptr, stream.substream(3 + k), T}));
-    if (predictor->delay() != d)
-      throw Error(who(e.predictor) + " was built for delay " + std::to_string(predictor->delay()) +
+    if (!same_engine) {  // another experiment's plugins, or a failed run's: build afresh
+      ws.plant = {};
+      ws.predictor = {};
+      ws.controller = {};
+      ws.disturbances.clear();
+    }
+    ws.disturbances.resize(K);
+    restart_or_build(ws.plant, e.plant, BuildContext{e.plant.params, nullptr, stream.substream(0), T});
+    restart_or_build(ws.predictor, e.predictor,
+                     BuildContext{e.predictor.params, &e.design_model, stream.substream(1), T});
+    restart_or_build(ws.controller, e.controller,
+                     BuildContext{e.controller.params, &e.design_model, stream.substream(2), T});
+    for (std::size_t k = 0; k < K; ++k)
+      restart_or_build(ws.disturbances[k], e.disturbances[k],
+                       BuildContext{e.disturbances[k].params, nullptr, stream.substream(3 + k), T});
+    Plant& plant = *ws.plant;
+    Predictor& predictor = *ws.predictor;
+    Controller& controller = *ws.controller;
+    if (predictor.delay() != d)
+      throw Error(who(e.predictor) + " was built for delay " + std::to_string(predictor.delay()) +
                   " but the design model has d = " + std::to_string(d));
 
-    tr.names = {"t", "y", "y_true", "y_sp", "u", "xi", "yhat"};
-    for (const auto& name : predictor->extra_signals()) tr.names.push_back(name);
+    const std::size_t n_extra = predictor.extra_signals().size();
+    if (!same_engine || tr.names.size() != c_fixed + n_extra) {
+      tr.names = {"t", "y", "y_true", "y_sp", "u", "xi", "yhat"};
+      for (const auto& name : predictor.extra_signals()) tr.names.push_back(name);
+    }
     tr.columns.resize(tr.names.size());
     for (auto& c : tr.columns) c.resize(static_cast<std::size_t>(T));
-    const std::size_t n_extra = predictor->extra_signals().size();
-    std::vector<double*> col(tr.columns.size());  // c_fixed columns, then the extras
-    for (std::size_t c = 0; c < col.size(); ++c) col[c] = tr.columns[c].data();
+    double* const col_t = tr.columns[c_t].data();
+    double* const col_y = tr.columns[c_y].data();
+    double* const col_y_true = tr.columns[c_y_true].data();
+    double* const col_y_sp = tr.columns[c_y_sp].data();
+    double* const col_u = tr.columns[c_u].data();
+    double* const col_xi = tr.columns[c_xi].data();
+    double* const col_yhat = tr.columns[c_yhat].data();
+    ws.xi_parts.resize(K * static_cast<std::size_t>(xi_block));
+    ws.xi.resize(static_cast<std::size_t>(xi_block));
+    const double* const setpoint = setpoint_.data();
 
-    const std::string plant_who = who(e.plant), pred_who = who(e.predictor), ctrl_who = who(e.controller);
     auto non_finite = [&](const std::string& signal, const std::string& plugin) {
       st.code = RunStatus::Code::non_finite;
       st.sample = t;
@@ -81,78 +125,99 @@ RunStatus Engine::run_into(std::uint64_t key, Trace& tr) const {
       st.plugin = plugin;
       st.message = "non-finite " + signal + " at sample " + std::to_string(t) + " from " + plugin;
     };
-
     // Which signal is non-finite, and from which plugin; false if none is
     // (a finite sum can overflow).
-    std::vector<double> xi_parts(disturbances.size());
-    auto find_non_finite = [&](double xi, double y, double y_true, const Prediction& p) {
-      for (std::size_t k = 0; k < disturbances.size(); ++k)
-        if (!std::isfinite(xi_parts[k])) return non_finite("xi", who(e.disturbances[k])), true;
+    auto find_non_finite = [&](long t0, double xi, Measurement m, const Prediction& p) {
+      for (std::size_t k = 0; k < K; ++k)
+        if (!std::isfinite(ws.xi_parts[k * xi_block + static_cast<std::size_t>(t - t0)]))
+          return non_finite("xi", who(e.disturbances[k])), true;
       if (!std::isfinite(xi)) return non_finite("xi", "the sum of the disturbances"), true;
-      if (!std::isfinite(y)) return non_finite("y", plant_who), true;
-      if (!std::isfinite(y_true)) return non_finite("y_true", plant_who), true;
-      if (!std::isfinite(p.yhat[static_cast<std::size_t>(d)])) return non_finite("yhat", pred_who), true;
+      if (!std::isfinite(m.y)) return non_finite("y", who(e.plant)), true;
+      if (!std::isfinite(m.y_true)) return non_finite("y_true", who(e.plant)), true;
+      if (!std::isfinite(p.yhat[static_cast<std::size_t>(d)])) return non_finite("yhat", who(e.predictor)), true;
       for (std::size_t k = 0; k < n_extra; ++k)
-        if (!std::isfinite(p.extra[k])) return non_finite(tr.names[c_fixed + k], pred_who), true;
+        if (!std::isfinite(p.extra[k])) return non_finite(tr.names[c_fixed + k], who(e.predictor)), true;
       return false;
     };
 
-    for (t = 0; t < T; ++t) {
-      const std::size_t i = static_cast<std::size_t>(t);
-      stage = "evaluating the disturbances";
-      double xi = 0.0;
-      for (std::size_t k = 0; k < disturbances.size(); ++k) {
-        current = &e.disturbances[k];
-        xi += xi_parts[k] = disturbances[k]->value(t);
+    bool stopped = false;
+    for (long t0 = 0; t0 < T && !stopped; t0 += xi_block) {
+      // ξ for samples t0 … t1−1: each disturbance's block, then their sum
+      const long t1 = std::min(T, t0 + xi_block);
+      const std::size_t len = static_cast<std::size_t>(t1 - t0);
+      double* const xi_sum = ws.xi.data();
+      std::fill(xi_sum, xi_sum + len, 0.0);
+      t = t0;
+      for (std::size_t k = 0; k < K; ++k) {
+        phase = static_cast<long>(k);
+        double* part = ws.xi_parts.data() + k * xi_block;
+        ws.disturbances[k]->values(t0, std::span<double>(part, len));
+        for (std::size_t i = 0; i < len; ++i) xi_sum[i] += part[i];
       }
-      current = &e.plant;
-      stage = "measuring the plant";
-      const double y = plant->measure(xi);
-      const double y_true = plant->true_output();
-      stage = "updating the predictor";
-      current = &e.predictor;
-      const Prediction& p = predictor->update(y);
-      const double yhat = p.yhat[static_cast<std::size_t>(d)];
-      double extra_sum = 0.0;
-      for (std::size_t k = 0; k < n_extra; ++k) extra_sum += p.extra[k];
-      // one test on the sum per sample; only a non-finite sum looks closer
-      if (!std::isfinite(xi + y + y_true + yhat + extra_sum)) {
-        if (find_non_finite(xi, y, y_true, p)) break;
-      }
-      stage = "computing the control";
-      current = &e.controller;
-      const double u = controller->compute(
-          ControlInput{t, y, std::span<const double>(setpoint_.data() + i, static_cast<std::size_t>(d) + 2), &p});
-      if (!std::isfinite(u)) {
-        non_finite("u", ctrl_who);
-        break;
-      }
-      stage = "advancing the predictor";
-      current = &e.predictor;
-      predictor->advance(u);
-      stage = "advancing the plant";
-      current = &e.plant;
-      plant->advance(u);
 
-      col[c_t][i] = static_cast<double>(t);
-      col[c_y][i] = y;
-      col[c_y_true][i] = y_true;
-      col[c_y_sp][i] = setpoint_[i];
-      col[c_u][i] = u;
-      col[c_xi][i] = xi;
-      col[c_yhat][i] = yhat;
-      for (std::size_t k = 0; k < n_extra; ++k) col[c_fixed + k][i] = p.extra[k];
+      for (t = t0; t < t1; ++t) {
+        const std::size_t i = static_cast<std::size_t>(t);
+        const double xi = xi_sum[t - t0];
+        phase = plant_measure;
+        const Measurement m = plant.measure(xi);
+        phase = predictor_update;
+        const Prediction& p = predictor.update(m.y);
+        const double yhat = p.yhat[static_cast<std::size_t>(d)];
+        double extra_sum = 0.0;
+        for (std::size_t k = 0; k < n_extra; ++k) extra_sum += p.extra[k];
+        // one test on the sum per sample; only a non-finite sum looks closer
+        if (!std::isfinite(xi + m.y + m.y_true + yhat + extra_sum) && find_non_finite(t0, xi, m, p)) {
+          stopped = true;
+          break;
+        }
+        phase = controller_compute;
+        const double u = controller.compute(
+            ControlInput{t, m.y, std::span<const double>(setpoint + i, static_cast<std::size_t>(d) + 2), &p});
+        if (!std::isfinite(u)) {
+          non_finite("u", who(e.controller));
+          stopped = true;
+          break;
+        }
+        phase = predictor_advance;
+        predictor.advance(u);
+        phase = plant_advance;
+        plant.advance(u);
+
+        col_t[i] = static_cast<double>(t);
+        col_y[i] = m.y;
+        col_y_true[i] = m.y_true;
+        col_y_sp[i] = setpoint[i];
+        col_u[i] = u;
+        col_xi[i] = xi;
+        col_yhat[i] = yhat;
+        for (std::size_t k = 0; k < n_extra; ++k) tr.columns[c_fixed + k][i] = p.extra[k];
+      }
     }
-    if (t > T) t = T;
+    if (!stopped) t = T;
   } catch (const std::exception& ex) {
+    const PluginSpec* spec = phase >= 0                                              ? &e.disturbances[std::size_t(phase)]
+                             : phase == plant_measure || phase == plant_advance       ? &e.plant
+                             : phase == predictor_update || phase == predictor_advance ? &e.predictor
+                             : phase == controller_compute                            ? &e.controller
+                                                                                      : nullptr;
+    const char* stage = phase >= 0                     ? "evaluating the disturbances"
+                        : phase == plant_measure       ? "measuring the plant"
+                        : phase == predictor_update    ? "updating the predictor"
+                        : phase == controller_compute  ? "computing the control"
+                        : phase == predictor_advance   ? "advancing the predictor"
+                        : phase == plant_advance       ? "advancing the plant"
+                                                       : "building the plugins";
     st.code = RunStatus::Code::failed;
     st.sample = t;
-    if (current) st.plugin = who(*current);
-    st.message = (t >= 0 ? "at sample " + std::to_string(t) + ", " : std::string()) + std::string(stage) +
-                 (current ? " (" + st.plugin + ")" : std::string()) + ": " + ex.what();
+    if (spec) st.plugin = who(*spec);
+    std::string at = t >= 0 ? "at sample " + std::to_string(t) + ", " : std::string();
+    if (phase >= 0)
+      at = "for samples " + std::to_string(t) + "…" + std::to_string(std::min(T, t + xi_block) - 1) + ", ";
+    st.message = at + stage + (spec ? " (" + st.plugin + ")" : std::string()) + ": " + ex.what();
   }
   tr.samples = std::max<long>(0, st.ok() ? T : t);
   for (auto& c : tr.columns) c.resize(static_cast<std::size_t>(tr.samples));
+  if (st.ok()) ws.engine_id = id_;
   return st;
 }
 

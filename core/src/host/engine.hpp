@@ -4,9 +4,8 @@
 // conventions 1 and 6). Exactly this, once per sample, in this order:
 //
 //   for t = 0 … T−1:
-//     ξ(t)      = Σ_k disturbance_k.value(t)                  // exogenous
-//     y(t)      = plant.measure(ξ(t))                         // with measurement noise
-//     y_true(t) = plant.true_output()
+//     ξ(t)      = Σ_k disturbance_k(t)                        // exogenous
+//     y(t), y_true(t) = plant.measure(ξ(t))                   // with and without measurement noise
 //     p         = predictor.update(y(t))                      // ŷ(t+i|t), i = 0 … d
 //     u(t)      = controller.compute({t, y(t), y*(t … t+d+1), p})
 //     predictor.advance(u(t))                                 // time update
@@ -14,8 +13,10 @@
 //     record t, y, y_true, y_sp = y*(t), u, xi, yhat = ŷ(t+d|t), predictor extras
 //
 // ξ(t) is evaluated before the plant is measured because it enters the output
-// without delay (y(t) = x_{n+d}(t) + D(t) + v(t), A D = c ξ). Plugins never
-// call each other. The engine owns all randomness: a run's key gives each
+// without delay (y(t) = x_{n+d}(t) + D(t) + v(t), A D = c ξ). Disturbances
+// depend on nothing in the loop, so each is asked for a block of samples
+// ahead (Disturbance::values); a disturbance that throws fails the run at the
+// first sample of its block. Plugins never call each other. The engine owns all randomness: a run's key gives each
 // plugin instance its own substream (slot 0 the plant, 1 the predictor, 2 the
 // controller, 3 + k disturbance k). A non-finite value, or an exception from a
 // plugin, ends the run with a status naming the sample, the signal and the
@@ -55,6 +56,27 @@ struct RunResult {
   Trace trace;
 };
 
+class Engine;
+
+// What one worker keeps from a run to the next: the trace's storage, and the
+// plugin instances of the last engine it ran, which the next run of that
+// engine restarts (PluginBase::restart) instead of building them again. A
+// plugin that does not restart, or a run that fails, means building afresh.
+class Workspace {
+ public:
+  Trace trace;
+
+ private:
+  friend class Engine;
+  std::uint64_t engine_id = 0;  // whose instances these are; 0: none
+  Instance<Plant> plant;
+  Instance<Predictor> predictor;
+  Instance<Controller> controller;
+  std::vector<Instance<Disturbance>> disturbances;
+  std::vector<double> xi_parts;  // one block of each disturbance's values
+  std::vector<double> xi;        // their sum
+};
+
 // Runs of one resolved experiment. Thread-safe: run() builds fresh instances.
 class Engine {
  public:
@@ -65,15 +87,16 @@ class Engine {
   std::uint64_t run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept;
 
   RunResult run(std::uint64_t key) const;
-  // The same, recording into `trace`, whose storage is reused from run to run
-  // (a grid worker keeps one per thread: no allocation per run).
-  RunStatus run_into(std::uint64_t key, Trace& trace) const;
+  // The same, recording into workspace.trace and reusing what the workspace
+  // kept from its last run (a grid worker keeps one per thread).
+  RunStatus run_into(std::uint64_t key, Workspace& workspace) const;
 
   const Experiment& experiment() const noexcept { return experiment_; }
 
  private:
   const Experiment& experiment_;
   std::vector<double> setpoint_;
+  std::uint64_t id_;  // tells a workspace's plugins of this engine from another's
 };
 
 // Writes a trace as CSV: a header row, then one row per sample.

@@ -62,9 +62,10 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
   std::atomic<std::size_t> done{0};
 
   auto work = [&] {
-    tbb::enumerable_thread_specific<Trace> traces;  // one reusable trace per worker
+    tbb::enumerable_thread_specific<Workspace> workspaces;  // one per worker, reused from run to run
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, total), [&](const tbb::blocked_range<std::size_t>& range) {
-      Trace& trace = traces.local();
+      Workspace& ws = workspaces.local();
+      const Trace& trace = ws.trace;
       for (std::size_t i = range.begin(); i != range.end(); ++i) {
         const std::size_t c = i / R;
         const long rep = static_cast<long>(i % R);
@@ -73,7 +74,7 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
         rec.replicate = rep;
         const Engine& engine = *cells[c].engine;
         rec.key = engine.run_key(c, static_cast<std::uint64_t>(rep));
-        rec.status = engine.run_into(rec.key, trace);
+        rec.status = engine.run_into(rec.key, ws);
         static const Trace no_trace;  // a failed run has no metrics (NaN), not those of the part that ran
         rec.metrics = compute_metrics(rec.status.ok() ? trace : no_trace, metrics_window(engine.experiment()));
         if (opt.keep_trace && opt.on_trace && opt.keep_trace(c, rep)) opt.on_trace(c, rep, trace);

@@ -46,6 +46,12 @@ class IncrementalPredictive final : public Controller {
     u_ += du;
     return u_;
   }
+  bool do_restart(const RandomStream&) override {
+    std::fill(du_past_.begin(), du_past_.end(), 0.0);
+    std::fill(p_past_.begin(), p_past_.end(), 0.0);
+    u_ = 0.0;
+    return true;
+  }
 
  private:
   std::vector<double> a_, b_;

@@ -64,6 +64,11 @@ class PidController final : public Controller {
     integral_ = integral;
     return u;
   }
+  bool do_restart(const RandomStream&) override {
+    integral_ = e_prev_ = deriv_ = 0.0;
+    first_ = true;
+    return true;
+  }
 
  private:
   double kp_, ti_, td_, tf_, u_min_, u_max_;

@@ -51,6 +51,11 @@ class Predictive final : public Controller {
     y_past_[0] = p.at(0);
     return u;
   }
+  bool do_restart(const RandomStream&) override {
+    std::fill(u_past_.begin(), u_past_.end(), 0.0);
+    std::fill(y_past_.begin(), y_past_.end(), 0.0);
+    return true;
+  }
 
  private:
   std::vector<double> a_, b_;

@@ -21,11 +21,14 @@ class RampDisturbance final : public Disturbance {
         slope_(ctx.params.number("slope")) {}
 
  protected:
-  double do_value(long t) override {
-    if (t < at_) return 0.0;
-    const long k = duration_ > 0 ? std::min(t - at_, duration_) : t - at_;
-    return slope_ * static_cast<double>(k);
+  void do_values(long t0, std::span<double> out) override {
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      const long t = t0 + static_cast<long>(i);
+      const long k = duration_ > 0 ? std::min(t - at_, duration_) : t - at_;
+      out[i] = t < at_ ? 0.0 : slope_ * static_cast<double>(k);
+    }
   }
+  bool do_restart(const RandomStream&) override { return true; }  // no state
 
  private:
   long at_, duration_;

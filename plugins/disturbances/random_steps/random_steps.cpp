@@ -24,9 +24,16 @@ class RandomSteps final : public Disturbance {
         at_(static_cast<long>(ctx.params.integer("at"))) {}
 
  protected:
-  double do_value(long t) override {
-    if (t >= at_ && rng_.uniform() < rate_) level_ += size_ * rng_.normal();
-    return level_;
+  void do_values(long t0, std::span<double> out) override {
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      if (t0 + static_cast<long>(i) >= at_ && rng_.uniform() < rate_) level_ += size_ * rng_.normal();
+      out[i] = level_;
+    }
+  }
+  bool do_restart(const RandomStream& rng) override {
+    rng_ = rng;
+    level_ = 0.0;
+    return true;
   }
 
  private:

@@ -23,9 +23,13 @@ class SineDisturbance final : public Disturbance {
         at_(static_cast<long>(ctx.params.integer("at"))) {}
 
  protected:
-  double do_value(long t) override {
-    return t < at_ ? 0.0 : amplitude_ * std::sin(omega_ * static_cast<double>(t - at_) + phase_);
+  void do_values(long t0, std::span<double> out) override {
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      const long t = t0 + static_cast<long>(i);
+      out[i] = t < at_ ? 0.0 : amplitude_ * std::sin(omega_ * static_cast<double>(t - at_) + phase_);
+    }
   }
+  bool do_restart(const RandomStream&) override { return true; }  // no state
 
  private:
   double amplitude_, omega_, phase_;

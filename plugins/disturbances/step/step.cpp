@@ -15,7 +15,10 @@ class StepDisturbance final : public Disturbance {
       : at_(static_cast<long>(ctx.params.integer("at"))), size_(ctx.params.number("size")) {}
 
  protected:
-  double do_value(long t) override { return t >= at_ ? size_ : 0.0; }
+  void do_values(long t0, std::span<double> out) override {
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = t0 + static_cast<long>(i) >= at_ ? size_ : 0.0;
+  }
+  bool do_restart(const RandomStream&) override { return true; }  // no state
 
  private:
   long at_;

@@ -17,7 +17,13 @@ class WhiteDisturbance final : public Disturbance {
       : rng_(ctx.rng), sd_(std::sqrt(ctx.params.number("variance"))), mean_(ctx.params.number("mean")) {}
 
  protected:
-  double do_value(long) override { return mean_ + sd_ * rng_.normal(); }
+  void do_values(long, std::span<double> out) override {
+    for (double& v : out) v = mean_ + sd_ * rng_.normal();
+  }
+  bool do_restart(const RandomStream& rng) override {
+    rng_ = rng;
+    return true;
+  }
 
  private:
   RandomStream rng_;

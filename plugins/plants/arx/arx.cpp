@@ -10,6 +10,7 @@
 // All states start at rest (convention 1).
 #include <delaylab/plugin.hpp>
 
+#include <algorithm>
 #include <cmath>
 
 namespace {
@@ -54,18 +55,27 @@ class ArxPlant final : public Plant {
   std::optional<ArxModel> model() const override { return model_; }
 
  protected:
-  double do_measure(double xi) override {
-    // D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n); dist_[k] holds D(t−1−k)
+  Measurement do_measure(double xi) override {
+    // D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n); dist_[k] holds D(t−1−k).
+    // One backward pass does the products and the shift.
     const std::size_t n = dist_.size();
     double dt = model_.disturbance_gain * xi;
-    for (std::size_t k = 0; k < n; ++k) dt -= a_[k] * dist_[k];
-    for (std::size_t k = n - 1; k > 0; --k) dist_[k] = dist_[k - 1];
+    for (std::size_t k = n - 1; k > 0; --k) {
+      dt -= a_[k] * dist_[k];
+      dist_[k] = dist_[k - 1];
+    }
+    dt -= a_[0] * dist_[0];
     dist_[0] = dt;
-    y_true_ = x_(last_) + dt;
-    return sv_ > 0.0 ? y_true_ + sv_ * rng_.normal() : y_true_;
+    const double y_true = x_(last_) + dt;
+    return {sv_ > 0.0 ? y_true + sv_ * rng_.normal() : y_true, y_true};
   }
-  double do_true_output() const override { return y_true_; }
   void do_advance(double u) override { propagate(ss_, x_, u, sw_ > 0.0 ? sw_ * rng_.normal() : 0.0); }
+  bool do_restart(const RandomStream& rng) override {  // at rest (convention 1)
+    rng_ = rng;
+    x_.setZero();
+    std::fill(dist_.begin(), dist_.end(), 0.0);
+    return true;
+  }
 
  private:
   RandomStream rng_;
@@ -75,7 +85,7 @@ class ArxPlant final : public Plant {
   std::vector<double> dist_;  // D(t−1) … D(t−n)
   const double* a_ = nullptr;
   Eigen::Index last_ = 0;
-  double sw_ = 0.0, sv_ = 0.0, y_true_ = 0.0;
+  double sw_ = 0.0, sv_ = 0.0;
 };
 
 }  // namespace

@@ -18,6 +18,10 @@ class Kfp final : public Predictor {
  protected:
   void do_update(double y, std::span<double> yhat, std::span<double>) override { kf_.update(y, yhat); }
   void do_advance(double u) override { kf_.advance(u); }
+  bool do_restart(const RandomStream&) override {
+    kf_.reset();
+    return true;
+  }
 
  private:
   plugins::KalmanPredictor kf_;

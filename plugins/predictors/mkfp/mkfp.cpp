@@ -23,6 +23,10 @@ class Mkfp final : public Predictor {
     extra[0] = kf_.update(y, yhat)(0);  // x̂_p: x_p is the first state of Eq. 28
   }
   void do_advance(double u) override { kf_.advance(u); }
+  bool do_restart(const RandomStream&) override {
+    kf_.reset();
+    return true;
+  }
 
  private:
   plugins::KalmanPredictor kf_;

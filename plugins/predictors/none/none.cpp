@@ -18,6 +18,7 @@ class NoPredictor final : public Predictor {
     std::fill(yhat.begin(), yhat.end(), y);
   }
   void do_advance(double) override {}
+  bool do_restart(const RandomStream&) override { return true; }  // no state
 };
 }  // namespace
 

@@ -35,6 +35,11 @@ class SmithPredictor final : public Predictor {
     y_f_ = extra[0] = y_f;
   }
   void do_advance(double u) override { propagate(ss_, x_, u, 0.0); }
+  bool do_restart(const RandomStream&) override {
+    x_.setZero();
+    y_f_ = 0.0;
+    return true;
+  }
 
  private:
   StateSpace ss_;

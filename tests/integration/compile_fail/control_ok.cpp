@@ -3,6 +3,8 @@
 // for an unrelated reason (a missing include path, a broken flag).
 #include <delaylab/plugin.hpp>
 
+#include <algorithm>
+
 namespace {
 using namespace delaylab;
 
@@ -13,7 +15,7 @@ class Fine final : public Disturbance {
   explicit Fine(const BuildContext&) {}
 
  protected:
-  double do_value(long) override { return 0.0; }
+  void do_values(long, std::span<double> out) override { std::fill(out.begin(), out.end(), 0.0); }
 };
 }  // namespace
 

@@ -17,7 +17,10 @@ class NanAt final : public Disturbance {
   explicit NanAt(const BuildContext& ctx) : at_(static_cast<long>(ctx.params.integer("at"))) {}
 
  protected:
-  double do_value(long t) override { return t == at_ ? std::numeric_limits<double>::quiet_NaN() : 0.0; }
+  void do_values(long t0, std::span<double> out) override {
+    for (std::size_t i = 0; i < out.size(); ++i)
+      out[i] = t0 + static_cast<long>(i) == at_ ? std::numeric_limits<double>::quiet_NaN() : 0.0;
+  }
 
  private:
   long at_;

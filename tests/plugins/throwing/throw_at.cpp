@@ -1,6 +1,8 @@
-// test_throw_at — a disturbance that throws std::runtime_error at sample `at`
-// (never when at < 0) and is ξ(t) = 0 otherwise. For the tests of the grid
-// runner: a plugin exception must fail its run, not the grid.
+// test_throw_at — a disturbance that throws std::runtime_error when asked for
+// the block of samples holding `at` (never when at < 0), and is ξ(t) = 0
+// otherwise. For the tests of the grid runner: a plugin exception must fail
+// its run, not the grid. It does not restart: the engine builds it anew for
+// every run.
 #include <delaylab/plugin.hpp>
 
 #include <stdexcept>
@@ -18,9 +20,10 @@ class ThrowAt final : public Disturbance {
   explicit ThrowAt(const BuildContext& ctx) : at_(static_cast<long>(ctx.params.integer("at"))) {}
 
  protected:
-  double do_value(long t) override {
-    if (t == at_) throw std::runtime_error("test_throw_at: deliberate failure at t = " + std::to_string(t));
-    return 0.0;
+  void do_values(long t0, std::span<double> out) override {
+    if (at_ >= t0 && at_ < t0 + static_cast<long>(out.size()))
+      throw std::runtime_error("test_throw_at: deliberate failure at t = " + std::to_string(at_));
+    for (double& v : out) v = 0.0;
   }
 
  private:

@@ -3,6 +3,8 @@
 // the message while the library is still loaded.
 #include <delaylab/plugin.hpp>
 
+#include <algorithm>
+
 #include <stdexcept>
 
 namespace {
@@ -17,7 +19,7 @@ class ThrowingParameters final : public Disturbance {
   explicit ThrowingParameters(const BuildContext&) {}
 
  protected:
-  double do_value(long) override { return 0.0; }
+  void do_values(long, std::span<double> out) override { std::fill(out.begin(), out.end(), 0.0); }
 };
 }  // namespace
 

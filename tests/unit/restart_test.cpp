@@ -1,0 +1,125 @@
+// Reusing plugin instances from one run to the next (PluginBase::restart,
+// Engine::run_into with a Workspace) must not change a single number: a run
+// in a reused workspace gives the same trace, bit for bit, as the same run in
+// a new one. Checked for every cell of every experiment file we ship, for
+// every plugin of ours (the test fails when a plugin is not covered), and for
+// a plugin that does not restart (built anew every run).
+#include "test_support.hpp"
+
+#include "grid.hpp"
+#include "runner.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <set>
+#include <string>
+#include <vector>
+
+using namespace delaylab;
+using namespace delaylab::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Bit-for-bit equality, NaN included.
+bool same_bits(const Trace& a, const Trace& b) {
+  if (a.names != b.names || a.samples != b.samples || a.columns.size() != b.columns.size()) return false;
+  for (std::size_t c = 0; c < a.columns.size(); ++c)
+    if (a.columns[c].size() != b.columns[c].size() ||
+        std::memcmp(a.columns[c].data(), b.columns[c].data(), a.columns[c].size() * sizeof(double)) != 0)
+      return false;
+  return true;
+}
+
+std::vector<fs::path> experiment_files() {
+  std::vector<fs::path> files;
+  for (const char* dir : {"/experiments/examples", "/experiments/walgama1989"})
+    for (const auto& f : fs::directory_iterator(fs::path(DELAYLAB_SOURCE_DIR) / fs::path(dir).relative_path()))
+      if (f.path().extension() == ".toml") files.push_back(f.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// Each cell's replicate 1 three ways: in a new workspace; after replicate 0 in
+// the same workspace (restarted plugins); after another cell's run (plugins
+// of another experiment in the workspace). Records the plugins seen.
+void check_cells(const std::vector<ResolvedCell>& cells, std::set<std::string>& seen, const std::string& what) {
+  Workspace reused;
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    const Engine& engine = *cells[c].engine;
+    const Experiment& e = engine.experiment();
+    for (const PluginSpec* s : {&e.plant, &e.predictor, &e.controller}) seen.insert(s->entry->name);
+    for (const auto& d : e.disturbances) seen.insert(d.entry->name);
+    INFO(what << ", cell " << c);
+
+    const RunResult fresh = engine.run(engine.run_key(c, 1));
+    REQUIRE(fresh.status.ok());
+    REQUIRE(engine.run_into(engine.run_key(c, 0), reused).ok());
+    REQUIRE(engine.run_into(engine.run_key(c, 1), reused).ok());
+    CHECK(same_bits(reused.trace, fresh.trace));
+  }
+  // and once more for the first cell, whose plugins are no longer in the workspace
+  if (cells.size() > 1) {
+    const Engine& engine = *cells.front().engine;
+    const RunResult fresh = engine.run(engine.run_key(0, 1));
+    REQUIRE(engine.run_into(engine.run_key(0, 1), reused).ok());
+    CHECK(same_bits(reused.trace, fresh.trace));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("a reused workspace gives the same runs as a new one, for every shipped experiment and plugin") {
+  std::set<std::string> seen;
+  for (const fs::path& file : experiment_files()) {
+    ExperimentDocument doc = ExperimentDocument::parse_file(file);
+    doc.apply_reduced();
+    const Grid grid = expand_grid(doc);
+    check_cells(resolve_cells(grid, registry()), seen, file.filename().string());
+  }
+
+  // the plugins no shipped experiment uses, on the paper's first-order plant
+  const std::string more = experiment(
+      std::string(first_order_plant) + "process_noise_variance = 0.001\nmeasurement_noise_variance = 0.1\n", "plugin = \"kfp\"\n",
+      pi_controller,
+      "[[disturbance]]\nplugin = \"white\"\nvariance = 0.01\n"
+      "[[disturbance]]\nplugin = \"sine\"\namplitude = 0.2\nperiod = 40\n"
+      "[[disturbance]]\nplugin = \"ramp\"\nat = 50\nslope = 0.01\nduration = 100\n"
+      "[[disturbance]]\nplugin = \"random_steps\"\nrate = 0.05\n"
+      "[grid]\n\"predictor.mode\" = [\"time-varying\", \"steady-state\"]\n"
+      "\"predictor.implementation\" = [\"dense\", \"structured\"]\n",
+      600);
+  const Grid grid = expand_grid(ExperimentDocument::parse_string(more, "more.toml"));
+  check_cells(resolve_cells(grid, registry()), seen, "more.toml");
+  const Grid none_grid = expand_grid(ExperimentDocument::parse_string(
+      experiment(first_order_plant, "plugin = \"none\"\n", pi_controller, setpoint_step), "none.toml"));
+  check_cells(resolve_cells(none_grid, registry()), seen, "none.toml");
+
+  for (const auto& entry : registry().entries()) {
+    INFO("plugin " << entry->name);
+    CHECK(seen.count(entry->name) == 1);
+  }
+}
+
+TEST_CASE("the engine builds afresh a plugin that does not restart, and after a failed run") {
+  const PluginRegistry reg = PluginRegistry::discover({DELAYLAB_PLUGIN_DIR, DELAYLAB_TEST_PLUGIN_DIR});
+  auto resolve_with = [&](long at) {
+    ExperimentDocument doc = ExperimentDocument::parse_string(
+        experiment(std::string(first_order_plant) + "measurement_noise_variance = 0.1\n", "plugin = \"smith\"\n", pi_controller,
+                   setpoint_step + "[[disturbance]]\nplugin = \"test_throw_at\"\nat = " + std::to_string(at) + "\n"),
+        "t.toml");
+    return doc.resolve(reg);
+  };
+  const Experiment fine = resolve_with(-1), failing = resolve_with(10);
+  const Engine ok(fine), bad(failing);
+  Workspace ws;
+  REQUIRE(ok.run_into(ok.run_key(0, 0), ws).ok());
+  REQUIRE(ok.run_into(ok.run_key(0, 1), ws).ok());  // test_throw_at has no do_restart: built again
+  CHECK(same_bits(ws.trace, ok.run(ok.run_key(0, 1)).trace));
+  CHECK_FALSE(bad.run_into(bad.run_key(0, 0), ws).ok());
+  REQUIRE(ok.run_into(ok.run_key(0, 2), ws).ok());  // after a failure: everything built again
+  CHECK(same_bits(ws.trace, ok.run(ok.run_key(0, 2)).trace));
+}
