@@ -103,19 +103,27 @@ TEST_CASE("the state space reproduces G_m = q^-(1+d) B'/A") {
   for (int t = 0; t < 40; ++t) CHECK(y_ss[static_cast<std::size_t>(t)] == Approx(y_de[static_cast<std::size_t>(t)]).margin(1e-12));
 }
 
-TEST_CASE("structured propagate equals the dense Φx + Λu + Γw") {
+TEST_CASE("StateSimulation equals the dense Φx + Λu + Γw, over many compactions of its history") {
   for (const ArxModel& m : {first, second, ArxModel{{-0.5, 0.1, 0.02}, {1.0, 0.3}, 7, 1.0},
-                            ArxModel{{-0.9}, {0.5}, 0, 1.0}}) {
+                            ArxModel{{-0.9}, {0.5}, 0, 1.0}, ArxModel{{-0.7, 0.1}, {0.2, 0.1}, 100, 1.0}}) {
     for (bool augmented : {false, true}) {
+      INFO("n = " << m.order() << ", d = " << m.delay << (augmented ? ", Eq. 28" : ", Eq. 7"));
       const StateSpace ss = augmented ? disturbance_augmented_state_space(m) : augmented_state_space(m);
-      Eigen::VectorXd x = Eigen::VectorXd::Random(ss.size());
-      Eigen::VectorXd dense = x;
-      for (int k = 0; k < 20; ++k) {
-        const double u = 0.1 * k - 0.7, w = 0.05 * (k % 3) - 0.02;
+      StateSimulation sim(ss);
+      Eigen::VectorXd dense = Eigen::VectorXd::Random(ss.size());
+      sim.set_state(dense);
+      REQUIRE((sim.state() - dense).norm() == 0.0);
+      for (int k = 0; k < 1000; ++k) {  // the history moves back every d + 64 steps
+        const double u = 0.1 * (k % 13) - 0.7, w = 0.05 * (k % 3) - 0.02;
         dense = ss.phi * dense + ss.lambda * u + ss.gamma * w;
-        propagate(ss, x, u, w);
+        sim.step(u, w);
+        // outputs()[i] = x_{n+d−i}: [0] is Θx
+        REQUIRE(sim.outputs()[0] == Approx((ss.theta * dense)(0)).margin(1e-12));
+        for (int i = 0; i <= m.delay; ++i) REQUIRE(sim.outputs()[i] == Approx(dense(ss.prediction_index(i))).margin(1e-12));
       }
-      CHECK((x - dense).norm() < 1e-12 * (1.0 + dense.norm()));
+      CHECK((sim.state() - dense).norm() < 1e-12 * (1.0 + dense.norm()));
+      sim.reset();
+      CHECK(sim.state().norm() == 0.0);
     }
   }
 }

@@ -55,44 +55,58 @@ struct StateSpace {
   int prediction_index(int i) const noexcept { return offset + n + d - i - 1; }
 };
 
-// x ← Φ x + Λ u + Γ w, in O(n + d) operations: the companion column, the
-// shift of the delay chain and (Eq. 28) the x_p column, never a dense product.
-// Plants and predictors call it once per sample. Its loops stay plain
-// scalar loops: GCC would otherwise make the shift a memmove call and
-// vectorize the rest, both of which cost more than the few moves and
-// products of a short model.
-#if defined(__GNUC__) && !defined(__clang__)
-__attribute__((optimize("no-tree-loop-distribute-patterns", "no-tree-vectorize")))
-#endif
-inline void propagate(const StateSpace& ss, Eigen::VectorXd& x, double u, double w);
-
 // Eqs. 6-7. `gamma1` (length n) defaults to ones.
 StateSpace augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1 = {});
 
 // Eqs. 28-29: x_p first, the process noise entering only through x_p.
 StateSpace disturbance_augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1 = {});
 
-#if defined(__GNUC__) && !defined(__clang__)
-__attribute__((optimize("no-tree-loop-distribute-patterns", "no-tree-vectorize")))
-#endif
-inline void propagate(const StateSpace& ss, Eigen::VectorXd& x, double u, double w) {
-  const int n = ss.n, off = ss.offset;
-  const int last = off + n - 1;  // x_n
-  double* v = x.data();
-  const double* companion = ss.phi.data() + static_cast<Eigen::Index>(last) * ss.phi.rows();
-  const double* lambda = ss.lambda.data();
-  const double* gamma = ss.gamma.data();
+// Runs x(t+1) = Φ x(t) + Λ u(t) + Γ w(t) for a state space from the builders
+// above, in O(n) operations per step whatever d is. The process states (x_p
+// first for Eq. 28) are a vector; the delay chain is kept as what it is, the
+// history of x_n (x_{n+k}(t) = x_n(t−k)), contiguous in a buffer that moves
+// back to its start once every d + 64 steps. Plants and predictors run their
+// model with it, never a dense product.
+class StateSimulation {
+ public:
+  explicit StateSimulation(const StateSpace& ss);
+
+  // x ← Φ x + Λ u + Γ w
+  void step(double u, double w);
+  // x = 0 (convention 1)
+  void reset();
+  // outputs()[i] = x_{n+d−i}(t), i = 0 … d: [0] = Θx, the noise-free y(t);
+  // [i] the noise-free y(t+i) the model predicts from u alone; [d] = x_n(t).
+  const double* outputs() const noexcept { return history_.data() + start_; }
+  // The full state vector x of Eqs. 6-7 (or 28), and setting it.
+  Eigen::VectorXd state() const;
+  void set_state(const Eigen::VectorXd& x);
+
+ private:
+  void compact() noexcept;  // moves the window back to the buffer's start
+  std::vector<double> companion_, lambda_, gamma_, xp_gain_;  // rows of x_p, x1 … xn
+  std::vector<double> x_;                                     // x_p, x1 … xn
+  std::vector<double> history_;                               // …, x_n(t−d), …, x_n(t)
+  std::size_t start_ = 0;                                     // of the window x_n(t−d) … x_n(t)
+  int n_ = 0, d_ = 0, offset_ = 0;
+};
+
+inline void StateSimulation::step(double u, double w) {
+  const int off = offset_, last = off + n_ - 1;  // x_n
+  double* v = x_.data();
   const double xn = v[last];
-  // delay chain, from its end: x_{n+k}(t+1) = x_{n+k−1}(t)
-  for (int k = off + n + ss.d - 1; k > last; --k) v[k] = v[k - 1];
   // companion block, from x_n down so x_{k−1} is still the old value
-  for (int k = last; k > off; --k) v[k] = v[k - 1] + companion[k] * xn + lambda[k] * u + gamma[k] * w;
-  v[off] = companion[off] * xn + lambda[off] * u + gamma[off] * w;
+  for (int k = last; k > off; --k) v[k] = v[k - 1] + companion_[k] * xn + lambda_[k] * u + gamma_[k] * w;
+  v[off] = companion_[off] * xn + lambda_[off] * u + gamma_[off] * w;
   if (off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
     const double xp = v[0];
-    for (int k = 1; k <= n; ++k) v[k] += ss.phi(k, 0) * xp;
-    v[0] = xp + gamma[0] * w;
+    for (int k = 1; k <= n_; ++k) v[k] += xp_gain_[k] * xp;
+    v[0] = xp + gamma_[0] * w;
   }
+  // the delay chain: x_{n+1}(t+1) = x_n(t), …, so the window moves by one
+  if (start_ + static_cast<std::size_t>(d_) + 1 == history_.size()) compact();
+  history_[start_ + static_cast<std::size_t>(d_) + 1] = v[last];
+  ++start_;
 }
 
 }  // namespace delaylab

@@ -1,6 +1,8 @@
-#include <delaylab/errors.hpp>
 #include <delaylab/model.hpp>
 
+#include <delaylab/errors.hpp>
+
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -84,6 +86,55 @@ StateSpace disturbance_augmented_state_space(const ArxModel& model, const Eigen:
   fill_augmented(model, 1, ss);
   ss.gamma(0) = 1.0;
   return ss;
+}
+
+StateSimulation::StateSimulation(const StateSpace& ss) : n_(ss.n), d_(ss.d), offset_(ss.offset) {
+  const int rows = ss.offset + ss.n;  // x_p (Eq. 28) and the process states
+  const Eigen::Index xn = ss.index(ss.n);
+  companion_.resize(static_cast<std::size_t>(rows));
+  lambda_.resize(companion_.size());
+  gamma_.resize(companion_.size());
+  xp_gain_.assign(companion_.size(), 0.0);
+  for (int r = 0; r < rows; ++r) {
+    const std::size_t i = static_cast<std::size_t>(r);
+    companion_[i] = r >= ss.offset ? ss.phi(r, xn) : 0.0;
+    lambda_[i] = ss.lambda(r);
+    gamma_[i] = ss.gamma(r);
+    if (ss.offset == 1 && r >= 1) xp_gain_[i] = ss.phi(r, 0);
+  }
+  x_.assign(companion_.size(), 0.0);
+  history_.assign(static_cast<std::size_t>(2 * d_ + 65), 0.0);  // window d + 1, then d + 64 steps of room
+}
+
+void StateSimulation::reset() {
+  std::fill(x_.begin(), x_.end(), 0.0);
+  std::fill(history_.begin(), history_.end(), 0.0);
+  start_ = 0;
+}
+
+void StateSimulation::compact() noexcept {
+  std::copy(history_.begin() + static_cast<std::ptrdiff_t>(start_),
+            history_.begin() + static_cast<std::ptrdiff_t>(start_) + d_ + 1, history_.begin());
+  start_ = 0;
+}
+
+Eigen::VectorXd StateSimulation::state() const {
+  Eigen::VectorXd x(offset_ + n_ + d_);
+  for (std::size_t r = 0; r < x_.size(); ++r) x(static_cast<Eigen::Index>(r)) = x_[r];
+  // x_{n+k} = x_n(t−k) = outputs()[d − k]
+  for (int k = 1; k <= d_; ++k) x(offset_ + n_ - 1 + k) = outputs()[d_ - k];
+  return x;
+}
+
+void StateSimulation::set_state(const Eigen::VectorXd& x) {
+  if (x.size() != offset_ + n_ + d_)
+    throw Error("StateSimulation::set_state: x has " + std::to_string(x.size()) + " elements, the model " +
+                std::to_string(offset_ + n_ + d_));
+  reset();
+  for (std::size_t r = 0; r < x_.size(); ++r) x_[r] = x(static_cast<Eigen::Index>(r));
+  double* window = history_.data();
+  window[d_] = x_[x_.size() - 1];
+  for (int k = 1; k <= d_; ++k) window[d_ - k] = x(offset_ + n_ - 1 + k);
 }
 
 }  // namespace delaylab

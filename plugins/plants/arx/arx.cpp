@@ -36,21 +36,14 @@ class ArxPlant final : public Plant {
     };
   }
 
-  explicit ArxPlant(const BuildContext& ctx) : rng_(ctx.rng) {
-    const Params& p = ctx.params;
-    model_.a = p.numbers("a");
-    model_.b = p.numbers("b");
-    model_.delay = static_cast<int>(p.integer("delay"));
-    model_.disturbance_gain = p.number("disturbance_gain");
-    const auto& g = p.numbers("gamma1");
-    ss_ = augmented_state_space(model_, Eigen::Map<const Eigen::VectorXd>(g.data(), static_cast<Eigen::Index>(g.size())));
-    x_ = Eigen::VectorXd::Zero(ss_.size());
-    dist_.assign(model_.a.size(), 0.0);
-    a_ = model_.a.data();
-    last_ = ss_.size() - 1;
-    sw_ = std::sqrt(p.number("process_noise_variance"));
-    sv_ = std::sqrt(p.number("measurement_noise_variance"));
-  }
+  explicit ArxPlant(const BuildContext& ctx)
+      : rng_(ctx.rng),
+        model_(model_of(ctx.params)),
+        sim_(augmented_state_space(model_, Eigen::Map<const Eigen::VectorXd>(gamma1(ctx).data(), static_cast<Eigen::Index>(gamma1(ctx).size())))),
+        dist_(model_.a.size(), 0.0),
+        a_(model_.a.data()),
+        sw_(std::sqrt(ctx.params.number("process_noise_variance"))),
+        sv_(std::sqrt(ctx.params.number("measurement_noise_variance"))) {}
 
   std::optional<ArxModel> model() const override { return model_; }
 
@@ -66,13 +59,13 @@ class ArxPlant final : public Plant {
     }
     dt -= a_[0] * dist_[0];
     dist_[0] = dt;
-    const double y_true = x_(last_) + dt;
+    const double y_true = sim_.outputs()[0] + dt;  // Θx(t) + D(t)
     return {sv_ > 0.0 ? y_true + sv_ * rng_.normal() : y_true, y_true};
   }
-  void do_advance(double u) override { propagate(ss_, x_, u, sw_ > 0.0 ? sw_ * rng_.normal() : 0.0); }
+  void do_advance(double u) override { sim_.step(u, sw_ > 0.0 ? sw_ * rng_.normal() : 0.0); }
   bool do_restart(const RandomStream& rng) override {  // at rest (convention 1)
     rng_ = rng;
-    x_.setZero();
+    sim_.reset();
     std::fill(dist_.begin(), dist_.end(), 0.0);
     return true;
   }
@@ -80,12 +73,20 @@ class ArxPlant final : public Plant {
  private:
   RandomStream rng_;
   ArxModel model_;
-  StateSpace ss_;
-  Eigen::VectorXd x_;
+  StateSimulation sim_;
   std::vector<double> dist_;  // D(t−1) … D(t−n)
-  const double* a_ = nullptr;
-  Eigen::Index last_ = 0;
-  double sw_ = 0.0, sv_ = 0.0;
+  const double* a_;
+  double sw_, sv_;
+
+  static const std::vector<double>& gamma1(const BuildContext& ctx) { return ctx.params.numbers("gamma1"); }
+  static ArxModel model_of(const Params& p) {
+    ArxModel m;
+    m.a = p.numbers("a");
+    m.b = p.numbers("b");
+    m.delay = static_cast<int>(p.integer("delay"));
+    m.disturbance_gain = p.number("disturbance_gain");
+    return m;
+  }
 };
 
 }  // namespace

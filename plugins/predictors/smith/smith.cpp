@@ -6,7 +6,8 @@
 //   ŷ(t+i|t) = y_p(t+i−d) + y_f(t),  i = 0 … d     y_p = G_p u, so ŷ(t+d|t) = G_p u(t) + y_f(t)
 //
 // G_p u and G_m u come from the design model's state space (Eqs. 6-7) run
-// open loop: x_n(t) = y_p(t) and x_{n+d}(t) = y_p(t−d) = G_m u(t).
+// open loop: x_n(t) = y_p(t) and x_{n+d−i}(t) = y_p(t+i−d), so
+// ŷ(t+i|t) = x_{n+d−i}(t) + y_f(t) and G_m u(t) = x_{n+d}(t).
 #include <delaylab/plugin.hpp>
 
 namespace {
@@ -21,29 +22,28 @@ class SmithPredictor final : public Predictor {
   }
   explicit SmithPredictor(const BuildContext& ctx)
       : Predictor(ctx.model->delay, {"y_f"}),
-        ss_(augmented_state_space(*ctx.model)),
-        x_(Eigen::VectorXd::Zero(ss_.size())),
+        sim_(augmented_state_space(*ctx.model)),
         alpha_(ctx.params.number("alpha")) {
     if (alpha_ <= 0.0) throw ParamError("alpha", "alpha = 0 never updates the filter (no feedback); use 0 < alpha ≤ 1");
   }
 
  protected:
   void do_update(double y, std::span<double> yhat, std::span<double> extra) override {
-    const double* y_p = x_.data() + ss_.prediction_index(0);  // y_p(t−d); y_p[−i] = y_p(t+i−d)
-    const double y_f = alpha_ * (y - y_p[0]) + (1.0 - alpha_) * y_f_;
-    for (std::size_t i = 0; i < yhat.size(); ++i) yhat[i] = y_p[-static_cast<std::ptrdiff_t>(i)] + y_f;
+    const double* y_p = sim_.outputs();  // y_p[i] = x_{n+d−i}(t) = y_p(t+i−d)
+    const double y_e = y - y_p[0];       // y(t) − G_m u(t)
+    const double y_f = alpha_ == 1.0 ? y_e : alpha_ * y_e + (1.0 - alpha_) * y_f_;  // α = 1: no filter
+    for (std::size_t i = 0; i < yhat.size(); ++i) yhat[i] = y_p[i] + y_f;
     y_f_ = extra[0] = y_f;
   }
-  void do_advance(double u) override { propagate(ss_, x_, u, 0.0); }
+  void do_advance(double u) override { sim_.step(u, 0.0); }
   bool do_restart(const RandomStream&) override {
-    x_.setZero();
+    sim_.reset();
     y_f_ = 0.0;
     return true;
   }
 
  private:
-  StateSpace ss_;
-  Eigen::VectorXd x_;
+  StateSimulation sim_;
   double alpha_, y_f_ = 0.0;
 };
 }  // namespace
