@@ -83,29 +83,43 @@ class StateSimulation {
   void set_state(const Eigen::VectorXd& x);
 
  private:
-  void compact() noexcept;  // moves the window back to the buffer's start
-  std::vector<double> companion_, lambda_, gamma_, xp_gain_;  // rows of x_p, x1 … xn
-  std::vector<double> x_;                                     // x_p, x1 … xn
-  std::vector<double> history_;                               // …, x_n(t−d), …, x_n(t)
-  std::size_t start_ = 0;                                     // of the window x_n(t−d) … x_n(t)
+  struct Row {  // of x_p, x1 … xn in Φ, Λ, Γ
+    double companion = 0.0;  // the column of x_n: [−an … −a1]
+    double lambda = 0.0, gamma = 0.0;
+    double xp_gain = 0.0;  // Eq. 28: Γ1, the column of x_p
+  };
+  void compact() noexcept;           // moves the window back to the buffer's start
+  std::vector<Row> rows_;
+  std::vector<double> x_;            // x_p, x1 … xn
+  std::vector<double> history_;      // …, x_n(t−d), …, x_n(t)
+  std::size_t start_ = 0;            // of the window x_n(t−d) … x_n(t)
+  std::size_t last_start_ = 0;       // where the window must move back
   int n_ = 0, d_ = 0, offset_ = 0;
 };
 
 inline void StateSimulation::step(double u, double w) {
-  const int off = offset_, last = off + n_ - 1;  // x_n
   double* v = x_.data();
-  const double xn = v[last];
-  // companion block, from x_n down so x_{k−1} is still the old value
-  for (int k = last; k > off; --k) v[k] = v[k - 1] + companion_[k] * xn + lambda_[k] * u + gamma_[k] * w;
-  v[off] = companion_[off] * xn + lambda_[off] * u + gamma_[off] * w;
+  const Row* row = rows_.data();
+  const int off = offset_, rows = off + n_;
+  const double xn = v[rows - 1];
+  // x_k(t+1) = x_{k−1}(t) + companion_k x_n(t) + γ_k w + λ_k u, upwards from x1,
+  // carrying the old x_{k−1} (a plain scalar loop: n is small). u is added
+  // last: in a closed loop it arrives last, so nothing waits on it but one
+  // product and one sum.
+  double below = 0.0;
+  for (int k = off; k < rows; ++k) {
+    const double old = v[k];
+    v[k] = (below + row[k].companion * xn + row[k].gamma * w) + row[k].lambda * u;
+    below = old;
+  }
   if (off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
     const double xp = v[0];
-    for (int k = 1; k <= n_; ++k) v[k] += xp_gain_[k] * xp;
-    v[0] = xp + gamma_[0] * w;
+    for (int k = 1; k < rows; ++k) v[k] += row[k].xp_gain * xp;
+    v[0] = xp + row[0].gamma * w;
   }
   // the delay chain: x_{n+1}(t+1) = x_n(t), …, so the window moves by one
-  if (start_ + static_cast<std::size_t>(d_) + 1 == history_.size()) compact();
-  history_[start_ + static_cast<std::size_t>(d_) + 1] = v[last];
+  if (start_ == last_start_) compact();
+  history_[start_ + static_cast<std::size_t>(d_) + 1] = v[rows - 1];
   ++start_;
 }
 

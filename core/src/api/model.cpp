@@ -91,19 +91,18 @@ StateSpace disturbance_augmented_state_space(const ArxModel& model, const Eigen:
 StateSimulation::StateSimulation(const StateSpace& ss) : n_(ss.n), d_(ss.d), offset_(ss.offset) {
   const int rows = ss.offset + ss.n;  // x_p (Eq. 28) and the process states
   const Eigen::Index xn = ss.index(ss.n);
-  companion_.resize(static_cast<std::size_t>(rows));
-  lambda_.resize(companion_.size());
-  gamma_.resize(companion_.size());
-  xp_gain_.assign(companion_.size(), 0.0);
+  rows_.resize(static_cast<std::size_t>(rows));
   for (int r = 0; r < rows; ++r) {
-    const std::size_t i = static_cast<std::size_t>(r);
-    companion_[i] = r >= ss.offset ? ss.phi(r, xn) : 0.0;
-    lambda_[i] = ss.lambda(r);
-    gamma_[i] = ss.gamma(r);
-    if (ss.offset == 1 && r >= 1) xp_gain_[i] = ss.phi(r, 0);
+    Row& row = rows_[static_cast<std::size_t>(r)];
+    row.companion = r >= ss.offset ? ss.phi(r, xn) : 0.0;
+    row.lambda = ss.lambda(r);
+    row.gamma = ss.gamma(r);
+    row.xp_gain = ss.offset == 1 && r >= 1 ? ss.phi(r, 0) : 0.0;
   }
-  x_.assign(companion_.size(), 0.0);
-  history_.assign(static_cast<std::size_t>(2 * d_ + 65), 0.0);  // window d + 1, then d + 64 steps of room
+  x_.assign(rows_.size(), 0.0);
+  // the window (d + 1 values), then room for d + 64 steps before it moves back
+  history_.assign(static_cast<std::size_t>(2 * d_ + 65), 0.0);
+  last_start_ = history_.size() - static_cast<std::size_t>(d_) - 1;
 }
 
 void StateSimulation::reset() {

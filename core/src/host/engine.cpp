@@ -114,6 +114,9 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
     double* const col_u = tr.columns[c_u].data();
     double* const col_xi = tr.columns[c_xi].data();
     double* const col_yhat = tr.columns[c_yhat].data();
+    ws.extra_columns.resize(n_extra);
+    for (std::size_t k = 0; k < n_extra; ++k) ws.extra_columns[k] = tr.columns[c_fixed + k].data();
+    double* const* const col_extra = ws.extra_columns.data();
     ws.xi_parts.resize(K * static_cast<std::size_t>(xi_block));
     ws.xi.resize(static_cast<std::size_t>(xi_block));
     const double* const setpoint = setpoint_.data();
@@ -190,7 +193,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         col_u[i] = u;
         col_xi[i] = xi;
         col_yhat[i] = yhat;
-        for (std::size_t k = 0; k < n_extra; ++k) tr.columns[c_fixed + k][i] = p.extra[k];
+        for (std::size_t k = 0; k < n_extra; ++k) col_extra[k][i] = p.extra[k];
       }
     }
     if (!stopped) t = T;

@@ -75,6 +75,7 @@ class Workspace {
   std::vector<Instance<Disturbance>> disturbances;
   std::vector<double> xi_parts;  // one block of each disturbance's values
   std::vector<double> xi;        // their sum
+  std::vector<double*> extra_columns;  // the trace's columns of the predictor's extra signals
 };
 
 // Runs of one resolved experiment. Thread-safe: run() builds fresh instances.

@@ -51,7 +51,9 @@ class PidController final : public Controller {
       e_prev_ = e;
     }
     const double integral = integral_ + e;
-    const double u = kp_ * (e + (ti_ > 0.0 ? integral / ti_ : 0.0) + deriv_);
+    double v = ti_ > 0.0 ? e + integral / ti_ : e;
+    if (td_ > 0.0) v += deriv_;
+    const double u = kp_ * v;
     // conditional integration: keep I(t) when saturated and e pushes outward
     if (u > u_max_) {
       if (kp_ * e <= 0.0) integral_ = integral;

@@ -32,7 +32,12 @@ class SmithPredictor final : public Predictor {
     const double* y_p = sim_.outputs();  // y_p[i] = x_{n+d−i}(t) = y_p(t+i−d)
     const double y_e = y - y_p[0];       // y(t) − G_m u(t)
     const double y_f = alpha_ == 1.0 ? y_e : alpha_ * y_e + (1.0 - alpha_) * y_f_;  // α = 1: no filter
-    for (std::size_t i = 0; i < yhat.size(); ++i) yhat[i] = y_p[i] + y_f;
+    // ŷ(t+d|t) on its own, first: the controller reads it next, and a value
+    // stored alone is forwarded to that read at once (one stored as half of
+    // a vector may not be)
+    const std::size_t d = yhat.size() - 1;
+    yhat[d] = y_p[d] + y_f;
+    for (std::size_t i = 0; i < d; ++i) yhat[i] = y_p[i] + y_f;
     y_f_ = extra[0] = y_f;
   }
   void do_advance(double u) override { sim_.step(u, 0.0); }
