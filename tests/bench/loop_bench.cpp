@@ -39,30 +39,45 @@ void BM_plugin_loop(benchmark::State& state) {
 }
 BENCHMARK(BM_plugin_loop)->Unit(benchmark::kMicrosecond);
 
-// y(t) − 0.9321 y(t−1) = −0.1717 u(t−4) + 0.9329 ξ(t), Smith predictor (α = 1), PI.
+// y(t) − 0.9321 y(t−1) = −0.1717 u(t−4) + 0.9329 ξ(t), Smith predictor (α = 1), PI:
+// the arithmetic of the plugins and the engine for this experiment, with no
+// generality left: the plant's noise draws in the same order, all d + 1
+// predictions ŷ(t+i|t) (the Smith predictor provides them), the PI's limit
+// tests (±∞ here), and the engine's per-sample tests for non-finite values.
 void fused(std::uint64_t key, std::vector<std::vector<double>>& cols) {
+  constexpr int d = 3;
   const RandomStream root(key);
   RandomStream plant_rng = root.substream(0);
   const double a = 0.9321, b = -0.1717, c = 0.9329, sw = std::sqrt(0.001), sv = std::sqrt(0.1);
-  const double kp = -1.36, ti = 14.2;
-  double x[4] = {0, 0, 0, 0}, m[4] = {0, 0, 0, 0}, dist = 0.0, integral = 0.0;
+  const double kp = -1.36, ti = 14.2, u_min = -HUGE_VAL, u_max = HUGE_VAL;
+  double x[d + 1] = {}, m[d + 1] = {}, yhat[d + 1] = {}, dist = 0.0, integral = 0.0;
   for (long t = 0; t < samples; ++t) {
     const std::size_t i = static_cast<std::size_t>(t);
     const double xi = t >= 100 ? 0.4 : 0.0;
     dist = c * xi + a * dist;
-    const double y_true = x[3] + dist;
+    const double y_true = x[d] + dist;
     const double y = y_true + sv * plant_rng.normal();
-    const double yf = y - m[3];
-    const double yhat = m[0] + yf;
+    const double yf = y - m[d];
+    for (int k = 0; k <= d; ++k) yhat[k] = m[d - k] + yf;
+    if (!std::isfinite(xi + y + y_true + yhat[d] + yf)) break;
     const double sp = t >= 10 ? 1.0 : 0.0;
-    const double e = sp - yhat;
-    integral += e;
-    const double u = kp * (e + integral / ti);
-    m[3] = m[2], m[2] = m[1], m[1] = m[0], m[0] = a * m[0] + b * u;
+    const double e = sp - yhat[d];
+    const double next_integral = integral + e;
+    double u = kp * (e + next_integral / ti);
+    if (u > u_max)
+      u = u_max;
+    else if (u < u_min)
+      u = u_min;
+    else
+      integral = next_integral;
+    if (!std::isfinite(u)) break;
+    for (int k = d; k > 0; --k) m[k] = m[k - 1];
+    m[0] = a * m[0] + b * u;
     const double w = sw * plant_rng.normal();
-    x[3] = x[2], x[2] = x[1], x[1] = x[0], x[0] = a * x[0] + b * u + w;
+    for (int k = d; k > 0; --k) x[k] = x[k - 1];
+    x[0] = a * x[0] + w + b * u;
     cols[0][i] = double(t), cols[1][i] = y, cols[2][i] = y_true, cols[3][i] = sp;
-    cols[4][i] = u, cols[5][i] = xi, cols[6][i] = yhat, cols[7][i] = yf;
+    cols[4][i] = u, cols[5][i] = xi, cols[6][i] = yhat[d], cols[7][i] = yf;
   }
 }
 

@@ -282,6 +282,39 @@ TEST_CASE("a plugin that returns NaN ends its runs as non_finite, naming the sig
   CHECK(failures_json(r->grid, res)[0]["status"] == "non_finite");
 }
 
+TEST_CASE("a predictor's extra signal that turns non-finite ends the run at its own sample") {
+  // 600 samples, three blocks of 256: the NaN in the second block is found
+  // when that block is recorded, and must win over a later failure
+  auto status = [](const std::string& predictor_keys) {
+    std::string text = noisy("", "", "plugin = \"step\"\nat = 100\nsize = 0.4\n");
+    text.replace(text.find("samples = 200"), 13, "samples = 600");
+    text.replace(text.find("plugin = \"smith\""), 16, "plugin = \"test_bad_extra\"\n" + predictor_keys);
+    const Experiment e = ExperimentDocument::parse_string(text, "t.toml").resolve(test_registry());
+    const Engine engine(e);
+    Workspace ws;
+    const RunStatus st = engine.run_into(engine.run_key(0, 0), ws);
+    CHECK(ws.trace.samples == (st.ok() ? 600 : st.sample));
+    return st;
+  };
+  CHECK(status("").ok());
+  const RunStatus one = status("first_at = 300");
+  CHECK(one.code == RunStatus::Code::non_finite);
+  CHECK(one.sample == 300);
+  CHECK(one.signal == "first");
+  CHECK(one.plugin == "predictor 'test_bad_extra'");
+  // the earlier of two signals, and at one sample the first listed
+  CHECK(status("first_at = 420\nsecond_at = 301").signal == "second");
+  CHECK(status("first_at = 301\nsecond_at = 301").signal == "first");
+  // a NaN before a throw in the same block ends the run at the NaN
+  const RunStatus before_throw = status("second_at = 270\nthrow_at = 290");
+  CHECK(before_throw.code == RunStatus::Code::non_finite);
+  CHECK(before_throw.sample == 270);
+  const RunStatus thrown = status("second_at = 295\nthrow_at = 290");
+  CHECK(thrown.code == RunStatus::Code::failed);
+  CHECK(thrown.sample == 290);
+  CHECK_THAT(thrown.message, Catch::Contains("deliberate failure at t = 290"));
+}
+
 TEST_CASE("aggregate: mean, sample std, Student-t 95% CI and n over a cell's finite, successful runs") {
   // A grid of 3 cells, results written by hand.
   const Grid grid = expand_grid(

@@ -122,7 +122,7 @@ class DELAYLAB_API Predictor : public PluginBase {
   explicit Predictor(int delay, std::vector<std::string> extra_signals = {});
 
   const Prediction& update(double y) {
-    do_update(y, yhat_, extra_);
+    do_update(y, yhat_out_, extra_out_);
     return prediction_;
   }
   void advance(double u) { do_advance(u); }
@@ -142,6 +142,7 @@ class DELAYLAB_API Predictor : public PluginBase {
   std::vector<double> extra_;
   std::vector<std::string> extra_names_;
   Prediction prediction_;
+  std::span<double> yhat_out_, extra_out_;  // yhat_ and extra_, as handed to do_update
 };
 
 // u(t) from the set point trajectory, y(t) and the prediction.

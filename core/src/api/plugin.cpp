@@ -18,7 +18,9 @@ Predictor::Predictor(int delay, std::vector<std::string> extra_signals)
     : yhat_(static_cast<std::size_t>(delay < 0 ? 0 : delay) + 1, std::numeric_limits<double>::quiet_NaN()),
       extra_(extra_signals.size(), 0.0),
       extra_names_(std::move(extra_signals)),
-      prediction_{yhat_, extra_} {
+      prediction_{yhat_, extra_},
+      yhat_out_(yhat_),
+      extra_out_(extra_) {
   if (delay < 0) throw ParamError("delay", "the delay d must be ≥ 0 samples");
 }
 

@@ -117,6 +117,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
     ws.extra_columns.resize(n_extra);
     for (std::size_t k = 0; k < n_extra; ++k) ws.extra_columns[k] = tr.columns[c_fixed + k].data();
     double* const* const col_extra = ws.extra_columns.data();
+    double* const col_extra0 = n_extra ? col_extra[0] : nullptr;
     ws.xi_parts.resize(K * static_cast<std::size_t>(xi_block));
     ws.xi.resize(static_cast<std::size_t>(xi_block));
     const double* const setpoint = setpoint_.data();
@@ -138,6 +139,26 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
       if (!std::isfinite(m.y)) return non_finite("y", who(e.plant)), true;
       if (!std::isfinite(m.y_true)) return non_finite("y_true", who(e.plant)), true;
       if (!std::isfinite(p.yhat[static_cast<std::size_t>(d)])) return non_finite("yhat", who(e.predictor)), true;
+      return false;
+    };
+    // The predictor's extra signals feed nothing in the loop, so they are
+    // tested once a block is recorded, not every sample: the first
+    // non-finite one before the sample where the block stopped ends the run
+    // there, as a test every sample would have.
+    auto extras_non_finite = [&](long from, long end) {
+      long first = end;  // the first bad sample of any extra signal
+      std::size_t which = 0;
+      for (std::size_t k = 0; k < n_extra; ++k)
+        for (long s = from; s < first; ++s)
+          if (!std::isfinite(col_extra[k][s])) {
+            first = s, which = k;
+            break;
+          }
+      if (first == end) return false;
+      t = first;
+      return non_finite(tr.names[c_fixed + which], who(e.predictor)), true;
+    };
+    auto extra_non_finite_now = [&](const Prediction& p) {
       for (std::size_t k = 0; k < n_extra; ++k)
         if (!std::isfinite(p.extra[k])) return non_finite(tr.names[c_fixed + k], who(e.predictor)), true;
       return false;
@@ -158,6 +179,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         for (std::size_t i = 0; i < len; ++i) xi_sum[i] += part[i];
       }
 
+      try {
       for (t = t0; t < t1; ++t) {
         const std::size_t i = static_cast<std::size_t>(t);
         const double xi = xi_sum[t - t0];
@@ -166,10 +188,8 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         phase = predictor_update;
         const Prediction& p = predictor.update(m.y);
         const double yhat = p.yhat[static_cast<std::size_t>(d)];
-        double extra_sum = 0.0;
-        for (std::size_t k = 0; k < n_extra; ++k) extra_sum += p.extra[k];
         // one test on the sum per sample; only a non-finite sum looks closer
-        if (!std::isfinite(xi + m.y + m.y_true + yhat + extra_sum) && find_non_finite(t0, xi, m, p)) {
+        if (!std::isfinite(xi + m.y + m.y_true + yhat) && find_non_finite(t0, xi, m, p)) {
           stopped = true;
           break;
         }
@@ -177,7 +197,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         const double u = controller.compute(
             ControlInput{t, m.y, std::span<const double>(setpoint + i, static_cast<std::size_t>(d) + 2), &p});
         if (!std::isfinite(u)) {
-          non_finite("u", who(e.controller));
+          if (!extra_non_finite_now(p)) non_finite("u", who(e.controller));
           stopped = true;
           break;
         }
@@ -193,8 +213,17 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         col_u[i] = u;
         col_xi[i] = xi;
         col_yhat[i] = yhat;
-        for (std::size_t k = 0; k < n_extra; ++k) col_extra[k][i] = p.extra[k];
+        if (n_extra) {  // most predictors have none or one
+          col_extra0[i] = p.extra[0];
+          for (std::size_t k = 1; k < n_extra; ++k) col_extra[k][i] = p.extra[k];
+        }
       }
+      } catch (...) {  // a plugin threw at sample t: unless an extra signal went bad before
+        if (!extras_non_finite(t0, t)) throw;
+        stopped = true;
+        break;
+      }
+      if (extras_non_finite(t0, t)) stopped = true;
     }
     if (!stopped) t = T;
   } catch (const std::exception& ex) {
