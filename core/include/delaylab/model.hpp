@@ -106,11 +106,15 @@ inline void StateSimulation::step(double u, double w) {
   // carrying the old x_{k−1} (a plain scalar loop: n is small). u is added
   // last: in a closed loop it arrives last, so nothing waits on it but one
   // product and one sum.
-  double below = 0.0;
-  for (int k = off; k < rows; ++k) {
-    const double old = v[k];
-    v[k] = (below + row[k].companion * xn + row[k].gamma * w) + row[k].lambda * u;
-    below = old;
+  if (rows == 1) {  // first order, Eq. 7: the common case needs no loop
+    v[0] = (row[0].companion * xn + row[0].gamma * w) + row[0].lambda * u;
+  } else {
+    double below = 0.0;
+    for (int k = off; k < rows; ++k) {
+      const double old = v[k];
+      v[k] = (below + row[k].companion * xn + row[k].gamma * w) + row[k].lambda * u;
+      below = old;
+    }
   }
   if (off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
     const double xp = v[0];
