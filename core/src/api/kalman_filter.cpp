@@ -266,6 +266,7 @@ void structured_measurement(const Structure& sys, FilterState<S>& st, S y) {
     const S hk = h[k];
     const S* mk = M + k * n;
     S* pk = P + k * n;
+#pragma GCC unroll 8
     for (int i = k; i < n; ++i) {
       pk[i] = mk[i] - L[i] * hk;
       P[k + i * n] = pk[i];
@@ -284,6 +285,7 @@ void structured_measurement(const Structure& sys, FilterState<S>& st, S y) {
     st.inv_next = S(1.0) / (next + S(sys.rv));
     st.next_ready = true;
   }
+#pragma GCC unroll 8
   for (int k = 0; k < n; ++k)
     if (k != first) column(k);
 }
@@ -310,18 +312,25 @@ void structured_time(const Structure& sys, FilterState<S>& st, S u) {
   // Eq. 12 with Φ = S + C, C nonzero only in the rows R of C:
   //   Φ P Φᵀ = S P Sᵀ + (terms in the rows and columns R only).
   // First S P Sᵀ, M(i, k) = P(i−1, k−1): a copy, exactly symmetric as P is.
-  for (int k = 0; k < n; ++k) {
-    S* mk = M + k * n;
-    if (!shift(k)) {
-      for (int i = 0; i < n; ++i) mk[i] = S(0.0);
-      continue;
-    }
-    const S* pk = P + (k - 1) * n;
-    mk[0] = S(0.0);  // row 0 never receives a shift
-    if (sys.all_shift)
+  if (sys.all_shift) {  // Eqs. 7 and 29: every row but the first shifts; no test per entry
+    for (int i = 0; i < n; ++i) M[i] = S(0.0);
+    for (int k = 1; k < n; ++k) {
+      S* mk = M + k * n;
+      const S* pk = P + (k - 1) * n;
+      mk[0] = S(0.0);
       for (int i = 1; i < n; ++i) mk[i] = pk[i - 1];
-    else
+    }
+  } else {
+    for (int k = 0; k < n; ++k) {
+      S* mk = M + k * n;
+      if (!shift(k)) {
+        for (int i = 0; i < n; ++i) mk[i] = S(0.0);
+        continue;
+      }
+      const S* pk = P + (k - 1) * n;
+      mk[0] = S(0.0);  // row 0 never receives a shift
       for (int i = 1; i < n; ++i) mk[i] = shift(i) ? pk[i - 1] : S(0.0);
+    }
   }
   // Then the rows r ∈ R exactly: g_r = Φ_r P (a shifted column of P plus one
   // scaled column of P per entry of C in row r; P is symmetric) and
