@@ -76,7 +76,9 @@ void BM_grid_smith_pi(benchmark::State& state) {
 BENCHMARK(BM_grid_smith_pi)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // (b) parallel efficiency: 1 and 2 threads alternately in each iteration, so
-// both see the same machine load; efficiency = t1 / (2 · t2) in wall time.
+// both see the same machine load; efficiency = t1 / (2 · t2) in wall time,
+// with the thread pool awake; efficiency_waking the same for the grid that
+// first wakes it.
 // On a shared machine that is bounded by the cores the process actually got,
 // so two load-independent figures come with it:
 //   cores_used_J = cpuJ / tJ      process CPU time over wall time (J when the
@@ -142,10 +144,14 @@ BENCHMARK(BM_one_run_setup)->Unit(benchmark::kMicrosecond);
 void BM_grid_parallel_efficiency(benchmark::State& state) {
   smith_pi();
   constexpr long control_work = 8'000'000;  // ≈ the duration of one grid on one thread
-  double t1 = 0, t2 = 0, cpu1 = 0, cpu2 = 0, c1 = 0, c2 = 0;
+  double t1 = 0, t2 = 0, t2_cold = 0, cpu1 = 0, cpu2 = 0, c1 = 0, c2 = 0;
   for (auto _ : state) {
     c1 += control(1, control_work);
     c2 += control(2, control_work);
+    // TBB's worker thread has gone to sleep during the control: the first
+    // grid wakes it (a cost once per process in `delaylab run`), the next
+    // ones find it awake
+    t2_cold += run_once(2);
     const double p0 = process_cpu_seconds();
     t1 += run_once(1);
     const double p1 = process_cpu_seconds();
@@ -158,6 +164,7 @@ void BM_grid_parallel_efficiency(benchmark::State& state) {
   state.counters["runs_per_s_1"] = double(runs) * n / t1;
   state.counters["runs_per_s_2"] = double(runs) * n / t2;
   state.counters["efficiency"] = efficiency;
+  state.counters["efficiency_waking"] = t1 / (2.0 * t2_cold);
   state.counters["control_efficiency"] = control_efficiency;
   state.counters["relative_efficiency"] = efficiency / control_efficiency;
   state.counters["cores_used_1"] = cpu1 / t1;

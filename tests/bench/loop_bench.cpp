@@ -44,6 +44,8 @@ BENCHMARK(BM_plugin_loop)->Unit(benchmark::kMicrosecond);
 // generality left: the plant's noise draws in the same order, all d + 1
 // predictions ŷ(t+i|t) (the Smith predictor provides them), the PI's limit
 // tests (±∞ here), and the engine's per-sample tests for non-finite values.
+// Noise = false leaves the noise out, to show what the generator costs here.
+template <bool Noise>
 void fused(std::uint64_t key, std::vector<std::vector<double>>& cols) {
   constexpr int d = 3;
   const RandomStream root(key);
@@ -56,7 +58,7 @@ void fused(std::uint64_t key, std::vector<std::vector<double>>& cols) {
     const double xi = t >= 100 ? 0.4 : 0.0;
     dist = c * xi + a * dist;
     const double y_true = x[d] + dist;
-    const double y = y_true + sv * plant_rng.normal();
+    const double y = Noise ? y_true + sv * plant_rng.normal() : y_true;
     const double yf = y - m[d];
     for (int k = 0; k <= d; ++k) yhat[k] = m[d - k] + yf;
     if (!std::isfinite(xi + y + y_true + yhat[d] + yf)) break;
@@ -73,7 +75,7 @@ void fused(std::uint64_t key, std::vector<std::vector<double>>& cols) {
     if (!std::isfinite(u)) break;
     for (int k = d; k > 0; --k) m[k] = m[k - 1];
     m[0] = a * m[0] + b * u;
-    const double w = sw * plant_rng.normal();
+    const double w = Noise ? sw * plant_rng.normal() : 0.0;
     for (int k = d; k > 0; --k) x[k] = x[k - 1];
     x[0] = a * x[0] + w + b * u;
     cols[0][i] = double(t), cols[1][i] = y, cols[2][i] = y_true, cols[3][i] = sp;
@@ -81,17 +83,19 @@ void fused(std::uint64_t key, std::vector<std::vector<double>>& cols) {
   }
 }
 
+template <bool Noise>
 void BM_hand_fused(benchmark::State& state) {
   std::uint64_t rep = 0;
   std::vector<std::vector<double>> cols(8, std::vector<double>(samples));
   for (auto _ : state) {
-    fused(RandomStream::derive_key(1, {0, rep++}), cols);
+    fused<Noise>(RandomStream::derive_key(1, {0, rep++}), cols);
     benchmark::DoNotOptimize(cols.data());
   }
   state.counters["samples_per_s"] = benchmark::Counter(double(samples) * double(state.iterations()),
                                                        benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_hand_fused)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_hand_fused<true>)->Name("BM_hand_fused")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_hand_fused<false>)->Name("BM_hand_fused_without_noise")->Unit(benchmark::kMicrosecond);
 }  // namespace
 
 BENCHMARK_MAIN();

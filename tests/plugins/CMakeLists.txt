@@ -1,10 +1,10 @@
-# Test plugins for the unit tests (runner_test): real plugin libraries that
+# Test plugins for the unit tests (runner_test, restart_test): real plugin libraries that
 # misbehave at run time. They are built into their own folder, never into the
 # build's plugin folder, so no other user of the build sees them; a test loads
 # them with PluginRegistry::discover({DELAYLAB_PLUGIN_DIR, DELAYLAB_TEST_PLUGIN_DIR})
 # or passes --plugin-path DELAYLAB_TEST_PLUGIN_DIR to the CLI.
 #
-#   throwing/throw_at.cpp   disturbance test_throw_at: throws at sample `at`
+#   throwing/throw_at.cpp   disturbance test_throw_at: throws for the block holding `at`
 #   throwing/nan_at.cpp     disturbance test_nan_at:   ξ(t) = NaN at sample `at`
 #   throwing/bad_extra.cpp  predictor test_bad_extra:  extra signals that turn NaN
 set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins/throwing)

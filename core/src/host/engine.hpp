@@ -14,13 +14,17 @@
 //
 // ξ(t) is evaluated before the plant is measured because it enters the output
 // without delay (y(t) = x_{n+d}(t) + D(t) + v(t), A D = c ξ). Disturbances
-// depend on nothing in the loop, so each is asked for a block of samples
+// depend on nothing in the loop, so each is asked for a block of 256 samples
 // ahead (Disturbance::values); a disturbance that throws fails the run at the
-// first sample of its block. Plugins never call each other. The engine owns all randomness: a run's key gives each
-// plugin instance its own substream (slot 0 the plant, 1 the predictor, 2 the
-// controller, 3 + k disturbance k). A non-finite value, or an exception from a
-// plugin, ends the run with a status naming the sample, the signal and the
-// plugin; it never ends the program.
+// first sample of its block. Plugins never call each other. The engine owns
+// all randomness: a run's key gives each plugin instance its own substream
+// (slot 0 the plant, 1 the predictor, 2 the controller, 3 + k disturbance k).
+// A non-finite value, or an exception from a plugin, ends the run with a
+// status naming the sample, the signal and the plugin; it never ends the
+// program. Values that feed the loop (ξ, y, ŷ, u) are tested every sample,
+// so no plugin is handed a non-finite input; the predictor's extra signals
+// feed nothing and are tested once their block is recorded, which ends the
+// run at the same sample.
 #pragma once
 
 #include "config.hpp"
