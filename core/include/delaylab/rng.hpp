@@ -58,28 +58,27 @@ class RandomStream {
   // Uniform on [0, 1), 53 bits.
   double uniform() noexcept { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
 
-  // Standard normal.
+  // Standard normal. The ~1% of draws outside the layer's rectangle go out of
+  // line (normal_rejected): what is inlined into a plugin is straight code.
   double normal() noexcept {
     const auto& z = *tables_;
-    for (;;) {
-      const std::uint64_t bits = next_u64();
-      const unsigned i = static_cast<unsigned>(bits & 0xffu);
-      // symmetric value in (−1, 1) from the top 52 bits
-      const double u = static_cast<double>(static_cast<std::int64_t>(bits >> 11) - (std::int64_t{1} << 52)) *
-                       0x1.0p-52;
-      const double x = u * z.x[i];
-      if (std::fabs(u) < z.inner[i]) return x;  // inside the rectangle: ~99% of draws
-      const double r = normal_slow(i, u, x);
-      if (!std::isnan(r)) return r;
-    }
+    const std::uint64_t bits = next_u64();
+    const unsigned i = static_cast<unsigned>(bits & 0xffu);
+    // symmetric value in (−1, 1) from the top 52 bits
+    const double u = static_cast<double>(static_cast<std::int64_t>(bits >> 11) - (std::int64_t{1} << 52)) *
+                     0x1.0p-52;
+    const double x = u * z.x[i];
+    if (std::fabs(u) < z.inner[i]) [[likely]] return x;  // inside the rectangle
+    return normal_rejected(i, u, x);
   }
 
   double normal(double mean, double stddev) noexcept { return mean + stddev * normal(); }
 
  private:
   static std::uint64_t rotl(std::uint64_t x, int k) noexcept { return (x << k) | (x >> (64 - k)); }
-  // The rare path: the tail (layer 0) or the wedge test. NaN means "reject, draw again".
-  double normal_slow(unsigned layer, double u, double x) noexcept;
+  // The rare path: the tail (layer 0) or the wedge test, and a new draw when
+  // that rejects x.
+  [[gnu::cold]] double normal_rejected(unsigned layer, double u, double x) noexcept;
 
   std::uint64_t s_[4];
   std::uint64_t key_;

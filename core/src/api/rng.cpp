@@ -53,7 +53,7 @@ RandomStream RandomStream::substream(std::uint64_t tag) const noexcept {
   return RandomStream(derive_key(key_, {tag}));
 }
 
-double RandomStream::normal_slow(unsigned layer, double u, double x) noexcept {
+double RandomStream::normal_rejected(unsigned layer, double u, double x) noexcept {
   const auto& z = *tables_;
   if (layer == 0) {
     // exact tail beyond R (Marsaglia 1964)
@@ -64,9 +64,9 @@ double RandomStream::normal_slow(unsigned layer, double u, double x) noexcept {
     } while (b + b < a * a);
     return u < 0 ? -(zig_r + a) : zig_r + a;
   }
-  // wedge between layer `layer` and `layer + 1`
+  // wedge between layer `layer` and `layer + 1`; rejected: draw again
   if (z.f[layer] + uniform() * (z.f[layer + 1] - z.f[layer]) < pdf(x)) return x;
-  return std::nan("");
+  return normal();
 }
 
 }  // namespace delaylab
