@@ -26,17 +26,20 @@ inline std::vector<ParamDecl> kalman_predictor_parameters() {
   };
 }
 
-class KalmanPredictor {
- public:
-  KalmanPredictor(StateSpace ss, const Params& p) : filter_(make(std::move(ss), p)) {}
+// The base of both plugins: the filter on `ss`, its time update and its
+// restart; a plugin adds do_update, reading the estimate with filter_update.
+class KalmanPredictor : public Predictor {
+ protected:
+  KalmanPredictor(const BuildContext& ctx, StateSpace ss, std::vector<std::string> extra_signals = {})
+      : Predictor(ctx.model->delay, std::move(extra_signals)), filter_(make(std::move(ss), ctx.params)) {}
 
   template <class F>
   decltype(auto) visit(F&& f) {
     return std::visit([&](auto& k) -> decltype(auto) { return f(k); }, filter_);
   }
 
-  // Measurement update; writes ŷ(t+i|t) for i = 0 … d.
-  const Eigen::VectorXd& update(double y, std::span<double> yhat) {
+  // Measurement update; writes ŷ(t+i|t) for i = 0 … d and returns x̂(t).
+  const Eigen::VectorXd& filter_update(double y, std::span<double> yhat) {
     return visit([&](auto& k) -> const Eigen::VectorXd& {
       k.measurement_update(y);
       const Eigen::VectorXd& x = k.x_hat();
@@ -44,12 +47,13 @@ class KalmanPredictor {
       return x;
     });
   }
-  void advance(double u) {
+  void do_advance(double u) override {
     visit([&](auto& k) { k.time_update(u); });
   }
   // x̄ = x̂ = 0 and, time-varying, M = M(0): the filter as built.
-  void reset() {
+  bool do_restart(const RandomStream&) override {
     visit([](auto& k) { k.reset(); });
+    return true;
   }
 
  private:
@@ -70,10 +74,5 @@ class KalmanPredictor {
   }
   Filter filter_;
 };
-
-inline Eigen::VectorXd gamma1_of(const Params& p) {
-  const auto& g = p.numbers("gamma1");
-  return Eigen::Map<const Eigen::VectorXd>(g.data(), static_cast<Eigen::Index>(g.size()));
-}
 
 }  // namespace delaylab::plugins

@@ -18,6 +18,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <span>
 #include <vector>
 
 namespace delaylab {
@@ -56,10 +57,10 @@ struct StateSpace {
 };
 
 // Eqs. 6-7. `gamma1` (length n) defaults to ones.
-StateSpace augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1 = {});
+StateSpace augmented_state_space(const ArxModel& model, std::span<const double> gamma1 = {});
 
 // Eqs. 28-29: x_p first, the process noise entering only through x_p.
-StateSpace disturbance_augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1 = {});
+StateSpace disturbance_augmented_state_space(const ArxModel& model, std::span<const double> gamma1 = {});
 
 // Runs x(t+1) = Φ x(t) + Λ u(t) + Γ w(t) for a state space from the builders
 // above, in O(n) operations per step whatever d is. The process states (x_p

@@ -43,12 +43,12 @@ void ArxModel::validate() const {
 }
 
 namespace {
-Eigen::VectorXd gamma_or_ones(const Eigen::VectorXd& gamma1, int n) {
-  if (gamma1.size() == 0) return Eigen::VectorXd::Ones(n);
-  if (gamma1.size() != n)
+Eigen::VectorXd gamma_or_ones(std::span<const double> gamma1, int n) {
+  if (gamma1.empty()) return Eigen::VectorXd::Ones(n);
+  if (gamma1.size() != static_cast<std::size_t>(n))
     throw ParamError("gamma1", "Γ1 has " + std::to_string(gamma1.size()) + " elements; the model order is n = " +
                                    std::to_string(n));
-  return gamma1;
+  return Eigen::Map<const Eigen::VectorXd>(gamma1.data(), n);
 }
 
 // Fills Φ, Λ, Γ, Θ of Eqs. 6-7 into the block starting at `off`.
@@ -64,7 +64,7 @@ void fill_augmented(const ArxModel& m, int off, StateSpace& ss) {
 }
 }  // namespace
 
-StateSpace augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1) {
+StateSpace augmented_state_space(const ArxModel& model, std::span<const double> gamma1) {
   model.validate();
   const int n = model.order(), d = model.delay, N = n + d;
   const Eigen::VectorXd g1 = gamma_or_ones(gamma1, n);
@@ -75,7 +75,7 @@ StateSpace augmented_state_space(const ArxModel& model, const Eigen::VectorXd& g
   return ss;
 }
 
-StateSpace disturbance_augmented_state_space(const ArxModel& model, const Eigen::VectorXd& gamma1) {
+StateSpace disturbance_augmented_state_space(const ArxModel& model, std::span<const double> gamma1) {
   model.validate();
   const int n = model.order(), d = model.delay, N = 1 + n + d;
   const Eigen::VectorXd g1 = gamma_or_ones(gamma1, n);

@@ -33,8 +33,7 @@ nlohmann::json analyze_predictor(const Experiment& e) {
     out["filter_eigenvalues"] = complex_list(gf.poles);
     out["multiplications"] = nullptr;
   } else if (name == "kfp" || name == "mkfp") {
-    const auto& g = p.numbers("gamma1");
-    const Eigen::VectorXd g1 = Eigen::Map<const Eigen::VectorXd>(g.data(), static_cast<Eigen::Index>(g.size()));
+    const std::vector<double>& g1 = p.numbers("gamma1");
     const StateSpace ss = name == "kfp" ? augmented_state_space(m, g1) : disturbance_augmented_state_space(m, g1);
     const KalmanNoise noise{p.number("rw_over_rv") * p.number("rv"), p.number("rv")};
     const SteadyStateSolution sol = solve_filter_riccati(ss, noise);

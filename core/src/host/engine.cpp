@@ -117,7 +117,6 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
     ws.extra_columns.resize(n_extra);
     for (std::size_t k = 0; k < n_extra; ++k) ws.extra_columns[k] = tr.columns[c_fixed + k].data();
     double* const* const col_extra = ws.extra_columns.data();
-    double* const col_extra0 = n_extra ? col_extra[0] : nullptr;
     ws.xi_parts.resize(K * static_cast<std::size_t>(xi_block));
     ws.xi.resize(static_cast<std::size_t>(xi_block));
     const double* const setpoint = setpoint_.data();
@@ -142,9 +141,9 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
       return false;
     };
     // The predictor's extra signals feed nothing in the loop, so they are
-    // tested once a block is recorded, not every sample: the first
-    // non-finite one before the sample where the block stopped ends the run
-    // there, as a test every sample would have.
+    // recorded as they come and tested once a block is done, not every
+    // sample: the first non-finite one before the sample `end` where the
+    // block stopped ends the run there, as a test every sample would have.
     auto extras_non_finite = [&](long from, long end) {
       long first = end;  // the first bad sample of any extra signal
       std::size_t which = 0;
@@ -157,11 +156,6 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
       if (first == end) return false;
       t = first;
       return non_finite(tr.names[c_fixed + which], who(e.predictor)), true;
-    };
-    auto extra_non_finite_now = [&](const Prediction& p) {
-      for (std::size_t k = 0; k < n_extra; ++k)
-        if (!std::isfinite(p.extra[k])) return non_finite(tr.names[c_fixed + k], who(e.predictor)), true;
-      return false;
     };
 
     bool stopped = false;
@@ -188,6 +182,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         phase = predictor_update;
         const Prediction& p = predictor.update(m.y);
         const double yhat = p.yhat[static_cast<std::size_t>(d)];
+        for (std::size_t k = 0; k < n_extra; ++k) col_extra[k][i] = p.extra[k];
         // one test on the sum per sample; only a non-finite sum looks closer
         if (!std::isfinite(xi + m.y + m.y_true + yhat) && find_non_finite(t0, xi, m, p)) {
           stopped = true;
@@ -197,7 +192,8 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         const double u = controller.compute(
             ControlInput{t, m.y, std::span<const double>(setpoint + i, static_cast<std::size_t>(d) + 2), &p});
         if (!std::isfinite(u)) {
-          if (!extra_non_finite_now(p)) non_finite("u", who(e.controller));
+          // the extra signals of this sample come before u in the order of tests
+          if (!extras_non_finite(t0, t + 1)) non_finite("u", who(e.controller));
           stopped = true;
           break;
         }
@@ -213,10 +209,6 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         col_u[i] = u;
         col_xi[i] = xi;
         col_yhat[i] = yhat;
-        if (n_extra) {  // most predictors have none or one
-          col_extra0[i] = p.extra[0];
-          for (std::size_t k = 1; k < n_extra; ++k) col_extra[k][i] = p.extra[k];
-        }
       }
       } catch (...) {  // a plugin threw at sample t: unless an extra signal went bad before
         if (!extras_non_finite(t0, t)) throw;

@@ -39,7 +39,7 @@ class ArxPlant final : public Plant {
   explicit ArxPlant(const BuildContext& ctx)
       : rng_(ctx.rng),
         model_(model_of(ctx.params)),
-        sim_(augmented_state_space(model_, Eigen::Map<const Eigen::VectorXd>(gamma1(ctx).data(), static_cast<Eigen::Index>(gamma1(ctx).size())))),
+        sim_(augmented_state_space(model_, ctx.params.numbers("gamma1"))),
         dist_(model_.a.size(), 0.0),
         a_(model_.a.data()),
         sw_(std::sqrt(ctx.params.number("process_noise_variance"))),
@@ -78,7 +78,6 @@ class ArxPlant final : public Plant {
   const double* a_;
   double sw_, sv_;
 
-  static const std::vector<double>& gamma1(const BuildContext& ctx) { return ctx.params.numbers("gamma1"); }
   static ArxModel model_of(const Params& p) {
     ArxModel m;
     m.a = p.numbers("a");

@@ -7,24 +7,15 @@
 namespace {
 using namespace delaylab;
 
-class Kfp final : public Predictor {
+class Kfp final : public plugins::KalmanPredictor {
  public:
   static constexpr PluginInfo info{"kfp", "1.0.0", "Kalman filter predictor (Eqs. 6-12), time-varying or steady-state"};
   static std::vector<ParamDecl> parameters() { return plugins::kalman_predictor_parameters(); }
   explicit Kfp(const BuildContext& ctx)
-      : Predictor(ctx.model->delay),
-        kf_(augmented_state_space(*ctx.model, plugins::gamma1_of(ctx.params)), ctx.params) {}
+      : KalmanPredictor(ctx, augmented_state_space(*ctx.model, ctx.params.numbers("gamma1"))) {}
 
  protected:
-  void do_update(double y, std::span<double> yhat, std::span<double>) override { kf_.update(y, yhat); }
-  void do_advance(double u) override { kf_.advance(u); }
-  bool do_restart(const RandomStream&) override {
-    kf_.reset();
-    return true;
-  }
-
- private:
-  plugins::KalmanPredictor kf_;
+  void do_update(double y, std::span<double> yhat, std::span<double>) override { filter_update(y, yhat); }
 };
 }  // namespace
 

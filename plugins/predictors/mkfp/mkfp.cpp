@@ -9,27 +9,19 @@
 namespace {
 using namespace delaylab;
 
-class Mkfp final : public Predictor {
+class Mkfp final : public plugins::KalmanPredictor {
  public:
   static constexpr PluginInfo info{"mkfp", "1.0.0",
                                    "modified KFP with an integrated-white-noise disturbance model (Eqs. 28-29)"};
   static std::vector<ParamDecl> parameters() { return plugins::kalman_predictor_parameters(); }
   explicit Mkfp(const BuildContext& ctx)
-      : Predictor(ctx.model->delay, {"disturbance"}),
-        kf_(disturbance_augmented_state_space(*ctx.model, plugins::gamma1_of(ctx.params)), ctx.params) {}
+      : KalmanPredictor(ctx, disturbance_augmented_state_space(*ctx.model, ctx.params.numbers("gamma1")),
+                        {"disturbance"}) {}
 
  protected:
   void do_update(double y, std::span<double> yhat, std::span<double> extra) override {
-    extra[0] = kf_.update(y, yhat)(0);  // x̂_p: x_p is the first state of Eq. 28
+    extra[0] = filter_update(y, yhat)(0);  // x̂_p: x_p is the first state of Eq. 28
   }
-  void do_advance(double u) override { kf_.advance(u); }
-  bool do_restart(const RandomStream&) override {
-    kf_.reset();
-    return true;
-  }
-
- private:
-  plugins::KalmanPredictor kf_;
 };
 }  // namespace
 
