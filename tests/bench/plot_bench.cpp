@@ -2,6 +2,8 @@
 // report: output with set point and a banded prediction, control signal as
 // steps, error on a log axis), and PNG encoding of it, measured separately.
 // Target: render < 100 ms.
+#include "response_figure.hpp"
+
 #include <delaylab/reports/plot.hpp>
 
 #include <benchmark/benchmark.h>
@@ -16,22 +18,8 @@ namespace {
 Figure response_figure(int n) {
   std::vector<double> t(n);
   for (int i = 0; i < n; ++i) t[i] = 0.1 * i;
-  Figure fig;
-  fig.name = "bench";
-  fig.title = "Step response, d = 7 samples: ŷ and y";
-  fig.share_x = true;
-  fig.subplots.resize(3);
-  Axes& y = fig.subplots[0];
-  y.title = "Process output";
-  y.y_label = "y [m]";
-  Axes& u = fig.subplots[1];
-  u.title = "Control signal";
-  u.y_label = "u [V]";
-  Axes& e = fig.subplots[2];
-  e.title = "Prediction error";
-  e.y_label = "|y − ŷ| [m]";
-  e.x_label = "time [s]";
-  e.log_y = true;
+  Figure fig = delaylab::test::response_layout("bench", "Step response, d = 7 samples: ŷ and y");
+  Axes &y = fig.subplots[0], &u = fig.subplots[1], &e = fig.subplots[2];
   Series r{.label = "set point", .x = t, .color = Color{0, 0, 0}, .style = LineStyle::dashed, .width = 1.5};
   Series out{.label = "y", .x = t};
   Series pred{.label = "ŷ ± 2σ", .x = t};

@@ -2,6 +2,8 @@
 // values, the data → pixel mapping against its formula, and rendered images by
 // structure (size, not blank, a known line through the expected pixels),
 // never byte for byte.
+#include "response_figure.hpp"
+
 #include <delaylab/reports/heatmap.hpp>
 #include <delaylab/reports/plot.hpp>
 
@@ -565,22 +567,9 @@ TEST_CASE("write sample PNGs to out/plot-samples", "[.samples]") {
   const fs::path dir = fs::path(DELAYLAB_SOURCE_DIR) / "out" / "plot-samples";
   const int n = 2000;
   const auto t = linspace(0, 200, n);
-  Figure fig;
-  fig.name = "sample_response";
-  fig.title = "Step response with a 7-sample delay: Kalman filter predictor vs Smith predictor";
-  fig.share_x = true;
-  fig.subplots.resize(3);
-  Axes& y = fig.subplots[0];
-  y.title = "Process output";
-  y.y_label = "y [m]";
-  Axes& u = fig.subplots[1];
-  u.title = "Control signal";
-  u.y_label = "u [V]";
-  Axes& e = fig.subplots[2];
-  e.title = "Prediction error";
-  e.y_label = "|y − ŷ| [m]";
-  e.x_label = "time [s]";
-  e.log_y = true;
+  Figure fig = delaylab::test::response_layout(
+      "sample_response", "Step response with a 7-sample delay: Kalman filter predictor vs Smith predictor");
+  Axes &y = fig.subplots[0], &u = fig.subplots[1], &e = fig.subplots[2];
   Series sp{.label = "set point r", .x = t, .y = {}, .color = Color{0, 0, 0}, .style = LineStyle::dashed, .width = 1.5};
   Series kfp{.label = "y (KFP)", .x = t, .y = {}};
   Series smith{.label = "y (Smith)", .x = t, .y = {}};
