@@ -8,7 +8,7 @@
 // y(t+d−k) read as p(t−k). The integration in u makes it offset-free with the
 // MKFP for steps; with a noise-free perfect model y(t+d+1) = y*(t+d+1).
 // Without look-ahead, y*(t+d+1) is read as y*(t).
-#include <delaylab/plugin.hpp>
+#include "../predictive_law.hpp"
 
 #include <algorithm>
 
@@ -19,28 +19,21 @@ class IncrementalPredictive final : public Controller {
  public:
   static constexpr PluginInfo info{"incremental_predictive", "1.0.0",
                                    "incremental predictive control law (Eq. 32, ARIMA form)"};
-  static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::boolean("lookahead", false).describe("use y*(t+d+1) (known ahead) instead of y*(t)")};
-  }
+  static std::vector<ParamDecl> parameters() { return plugins::predictive_law_parameters(); }
   explicit IncrementalPredictive(const BuildContext& ctx)
-      : a_(ctx.model->a),
-        b_(ctx.model->b_padded()),
-        d_(ctx.model->delay),
-        lookahead_(ctx.params.boolean("lookahead")),
-        du_past_(b_.size(), 0.0),
-        p_past_(a_.size() + 1, 0.0) {
-    if (b_[0] == 0.0) throw ParamError("b", "Eq. 32 divides by b1; the design model has b1 = 0");
-  }
+      : law_(ctx, "Eq. 32"), du_past_(law_.b.size(), 0.0), p_past_(law_.a.size() + 1, 0.0) {}
 
  protected:
   double do_compute(const ControlInput& in) override {
     // p_past_[k] = p(t−k) once p(t) is shifted in
     std::rotate(p_past_.rbegin(), p_past_.rbegin() + 1, p_past_.rend());
     p_past_[0] = in.prediction->delay_compensated();
-    double acc = in.setpoint[lookahead_ ? static_cast<std::size_t>(d_) + 1 : 0] - p_past_[0];
-    for (std::size_t i = 1; i <= a_.size(); ++i) acc += a_[i - 1] * (p_past_[i - 1] - p_past_[i]);
-    for (std::size_t j = 1; j < b_.size(); ++j) acc -= b_[j] * du_past_[j - 1];  // b_{j+1} Δu(t−j)
-    const double du = acc / b_[0];
+    const std::vector<double>& a = law_.a;
+    const std::vector<double>& b = law_.b;
+    double acc = law_.target(in) - p_past_[0];
+    for (std::size_t i = 1; i <= a.size(); ++i) acc += a[i - 1] * (p_past_[i - 1] - p_past_[i]);
+    for (std::size_t j = 1; j < b.size(); ++j) acc -= b[j] * du_past_[j - 1];  // b_{j+1} Δu(t−j)
+    const double du = acc / b[0];
     std::rotate(du_past_.rbegin(), du_past_.rbegin() + 1, du_past_.rend());
     du_past_[0] = du;
     u_ += du;
@@ -54,9 +47,7 @@ class IncrementalPredictive final : public Controller {
   }
 
  private:
-  std::vector<double> a_, b_;
-  int d_;
-  bool lookahead_;
+  plugins::PredictiveLaw law_;
   std::vector<double> du_past_, p_past_;
   double u_ = 0.0;
 };

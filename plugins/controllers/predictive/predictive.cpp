@@ -8,10 +8,9 @@
 // t+d+1−k < t use the past filtered outputs ŷ(s|s). A deadbeat law for a model
 // without disturbance: with a perfect model and no noise, y(t+d+1) = y*(t+d+1).
 // Without look-ahead, y*(t+d+1) is read as y*(t): y follows y* d+1 samples late.
-#include <delaylab/plugin.hpp>
+#include "../predictive_law.hpp"
 
 #include <algorithm>
-#include <deque>
 
 namespace {
 using namespace delaylab;
@@ -19,31 +18,26 @@ using namespace delaylab;
 class Predictive final : public Controller {
  public:
   static constexpr PluginInfo info{"predictive", "1.0.0", "predictive control law (Eq. 31) on the design model"};
-  static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::boolean("lookahead", false).describe("use y*(t+d+1) (known ahead) instead of y*(t)")};
-  }
+  static std::vector<ParamDecl> parameters() { return plugins::predictive_law_parameters(); }
   explicit Predictive(const BuildContext& ctx)
-      : a_(ctx.model->a),
-        b_(ctx.model->b_padded()),
-        d_(ctx.model->delay),
-        lookahead_(ctx.params.boolean("lookahead")),
-        u_past_(b_.size(), 0.0),
-        y_past_(a_.size(), 0.0) {
-    if (b_[0] == 0.0) throw ParamError("b", "Eq. 31 divides by b1; the design model has b1 = 0");
+      : law_(ctx, "Eq. 31"), u_past_(law_.b.size(), 0.0), y_past_(law_.a.size(), 0.0) {}
+  int needs_horizon_from(int delay) const override {
+    return std::max(0, delay + 1 - static_cast<int>(law_.a.size()));
   }
-  int needs_horizon_from(int delay) const override { return std::max(0, delay + 1 - static_cast<int>(a_.size())); }
 
  protected:
   double do_compute(const ControlInput& in) override {
     const Prediction& p = *in.prediction;
-    const int n = static_cast<int>(a_.size());
-    double acc = in.setpoint[lookahead_ ? static_cast<std::size_t>(d_) + 1 : 0];
+    const std::vector<double>& a = law_.a;
+    const std::vector<double>& b = law_.b;
+    const int n = static_cast<int>(a.size());
+    double acc = law_.target(in);
     for (int k = 1; k <= n; ++k) {
-      const int i = d_ + 1 - k;  // ŷ(t+i|t)
-      acc += a_[static_cast<std::size_t>(k - 1)] * (i >= 0 ? p.at(i) : y_past_[static_cast<std::size_t>(-i - 1)]);
+      const int i = law_.d + 1 - k;  // ŷ(t+i|t)
+      acc += a[static_cast<std::size_t>(k - 1)] * (i >= 0 ? p.at(i) : y_past_[static_cast<std::size_t>(-i - 1)]);
     }
-    for (std::size_t j = 1; j < b_.size(); ++j) acc -= b_[j] * u_past_[j - 1];  // b_{j+1} u(t−j)
-    const double u = acc / b_[0];
+    for (std::size_t j = 1; j < b.size(); ++j) acc -= b[j] * u_past_[j - 1];  // b_{j+1} u(t−j)
+    const double u = acc / b[0];
     // histories: u(t−1), u(t−2), …  and ŷ(t−1|t−1), ŷ(t−2|t−2), …
     std::rotate(u_past_.rbegin(), u_past_.rbegin() + 1, u_past_.rend());
     u_past_[0] = u;
@@ -58,9 +52,7 @@ class Predictive final : public Controller {
   }
 
  private:
-  std::vector<double> a_, b_;
-  int d_;
-  bool lookahead_;
+  plugins::PredictiveLaw law_;
   std::vector<double> u_past_, y_past_;
 };
 }  // namespace
