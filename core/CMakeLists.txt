@@ -37,3 +37,9 @@ install(TARGETS delaylab_plugin_api EXPORT delaylabTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS delaylab_core LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/delaylab DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# The structured Kalman kernels' long loops (large d) ran up to 20% slower
+# or faster with where the linker happened to put them (bench_kalman, same
+# instructions); aligned loops make the speed not depend on that.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(src/api/kalman_filter.cpp PROPERTIES COMPILE_OPTIONS "-falign-loops=32")
+endif()

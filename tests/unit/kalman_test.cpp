@@ -44,7 +44,12 @@ double rel(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
 }  // namespace
 
 TEST_CASE("dense and structured time-varying filters agree over 10⁴ noisy samples") {
-  for (const StateSpace& ss : paper_state_spaces()) {
+  // The paper's plants take the structured kernels' short paths (Eq. 7 with
+  // all aᵢ ≠ 0, N ≤ 8); a zero a1 and a long delay take the general ones.
+  std::vector<StateSpace> models = paper_state_spaces();
+  models.push_back(augmented_state_space(ArxModel{{0.0, -0.5}, {1.0, 0.3}, 3, 1.0}));
+  models.push_back(augmented_state_space(first_order(10)));
+  for (const StateSpace& ss : models) {
     for (double ratio : {1e-2, 1.0}) {
       const KalmanNoise noise{0.001, 0.001 / ratio};
       const Data data = simulate(ss, noise, 10000, 7);

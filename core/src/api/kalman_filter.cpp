@@ -179,6 +179,10 @@ struct Structure {
   // M(m, m) after the time update is P(m−1, m−1) (+ R1(m, m)) when row m is a
   // pure shift (true for Eqs. 7 and 29 with d ≥ 1).
   bool early_division = false;
+  // Φ = S + c e_jᵀ with every row but the first shifting and c nonzero in
+  // rows 0 … |c| − 1 (Eq. 7 when all aᵢ ≠ 0): the time update needs no
+  // lookups (structured_companion_time).
+  bool companion = false;
   bool r1_mm_present = false;
   double r1_mm = 0.0;
 };
@@ -227,6 +231,9 @@ Structure structure_of(const StateSpace& ss, const KalmanNoise& noise) {
   if (selected != 1)
     throw Error("structured Kalman filter: Θ must select one state (a single entry equal to 1, as in Eqs. 7 and 29); "
                 "use Implementation::dense for this model");
+  s.companion = s.all_shift && !s.c.empty();
+  for (std::size_t e = 0; e < s.c.size(); ++e)
+    s.companion = s.companion && s.c[e].col == s.c[0].col && s.c[e].row == static_cast<int>(e);
   const auto m = static_cast<std::size_t>(s.measured);
   s.early_division = s.measured >= 1 && s.shift[m] && s.slot[m] < 0;
   for (const Entry& q : s.r1)
@@ -277,14 +284,22 @@ void structured_measurement(const Structure& sys, FilterState<S>& st, S y) {
   // after a round trip through M; the loop-carried chain
   // M(m,m) → 1/s → L → P → M(m,m) sets the speed at small N. Same operations
   // in the same order as the time update, so the same bits.
-  const int first = sys.early_division ? m - 1 : -1;
-  if (sys.early_division) {
+  const auto divide_early = [&](int first) {
     column(first);
-    S next = P[(m - 1) * (n + 1)];
+    S next = P[first * (n + 1)];
     if (sys.r1_mm_present) next += S(sys.r1_mm);
     st.inv_next = S(1.0) / (next + S(sys.rv));
     st.next_ready = true;
+  };
+  const int first = sys.early_division ? m - 1 : -1;
+  if (NC > 0 && first == NC - 2) {  // the last state measured (Eqs. 7, 29): a constant column, unrolled
+    divide_early(NC - 2);
+#pragma GCC unroll 8
+    for (int k = 0; k < n; ++k)
+      if (k != NC - 2) column(k);
+    return;
   }
+  if (sys.early_division) divide_early(first);
 #pragma GCC unroll 8
   for (int k = 0; k < n; ++k)
     if (k != first) column(k);
@@ -363,6 +378,72 @@ void structured_time(const Structure& sys, FilterState<S>& st, S u) {
           val += S(sys.c[static_cast<std::size_t>(e)].value) * g[sys.c[static_cast<std::size_t>(e)].col];
       M[r + k * n] = val;
       M[k + r * n] = val;
+    }
+  }
+  for (const Entry& q : sys.r1) {
+    M[q.row + q.col * n] += S(q.value);
+    if (q.row != q.col) M[q.col + q.row * n] += S(q.value);
+  }
+  st.inv_s = st.next_ready ? st.inv_next : S(1.0) / (M[sys.measured * (n + 1)] + S(sys.rv));
+  st.next_ready = false;
+  st.inv_ready = true;
+}
+
+// structured_time for Φ = S + c e_jᵀ, c in rows 0 … R−1 (Structure::companion):
+// the same operations in the same order, without the general case's lookups,
+// which at N = 4 cost more than the arithmetic.
+template <class S, int NC = 0>
+void structured_companion_time(const Structure& sys, FilterState<S>& st, S u) {
+  const int n = NC > 0 ? NC : sys.n;
+  const int rows = static_cast<int>(sys.c.size()), j = sys.c[0].col;
+  // Loops to the static N with tests on `rows` rather than to `rows`: at
+  // small N they unroll completely.
+  const S* xh = st.x_hat.data();
+  S* xb = st.x_bar.data();
+  xb[0] = S(0.0);  // Eq. 11 as in structured_state_time
+  for (int i = 1; i < n; ++i) xb[i] = xh[i - 1];
+  const S xj = xh[j];
+#pragma GCC unroll 8
+  for (int r = 0; r < n; ++r) {
+    if (r >= rows) break;
+    xb[r] += S(sys.c[static_cast<std::size_t>(r)].value) * xj;
+  }
+  for (const Entry& e : sys.lambda) xb[e.row] += S(e.value) * u;
+
+  const S* P = st.P.data();
+  S* M = st.M.data();
+  S* g = st.W.data();
+  for (int i = 0; i < n; ++i) M[i] = S(0.0);  // M = S P Sᵀ, as in structured_time
+  for (int k = 1; k < n; ++k) {
+    S* mk = M + k * n;
+    const S* pk = P + (k - 1) * n;
+    mk[0] = S(0.0);
+    for (int i = 1; i < n; ++i) mk[i] = pk[i - 1];
+  }
+  const S* pj = P + j * n;
+#pragma GCC unroll 8
+  for (int r = 0; r < n; ++r) {
+    if (r >= rows) break;
+    // g = Φ_r P = P(r−1, ·) + c_r P(j, ·); M(r, k) = g Φ_kᵀ = g(k−1) + c_k g(j)
+    const S cr(sys.c[static_cast<std::size_t>(r)].value);
+    if (r > 0) {
+      const S* pr = P + (r - 1) * n;
+      for (int l = 0; l < n; ++l) g[l] = pr[l] + cr * pj[l];
+    } else {
+      for (int l = 0; l < n; ++l) g[l] = S(0.0) + cr * pj[l];
+    }
+    const S gj = g[j];
+#pragma GCC unroll 8
+    for (int k = 0; k < n; ++k) {
+      if (k <= r) {  // M(r, k), both in the companion rows
+        S val = k > 0 ? g[k - 1] : S(0.0);
+        val += S(sys.c[static_cast<std::size_t>(k)].value) * gj;
+        M[r + k * n] = val;
+        M[k + r * n] = val;
+      } else if (k >= rows) {  // a shifting row below
+        M[r + k * n] = g[k - 1];
+        M[k + r * n] = g[k - 1];
+      }
     }
   }
   for (const Entry& q : sys.r1) {
@@ -485,7 +566,13 @@ void KalmanFilter::measurement_update(double y) {
 void KalmanFilter::time_update(double u) {
   Impl& p = *impl_;
   if (p.impl == Implementation::structured)
-    with_static_size(p.structure.n, [&](auto nc) { structured_time<double, decltype(nc)::value>(p.structure, p.st, u); });
+    with_static_size(p.structure.n, [&](auto nc) {
+      constexpr int N = decltype(nc)::value;
+      if (N > 0 && p.structure.companion)  // measured: no gain for larger N
+        structured_companion_time<double, N>(p.structure, p.st, u);
+      else
+        structured_time<double, N>(p.structure, p.st, u);
+    });
   else
     dense_time(p.dense, p.st, u);
 }
@@ -598,7 +685,10 @@ MultiplicationCount count_multiplications(const StateSpace& ss, Implementation i
   if (impl == Implementation::structured) {
     if (mode == KalmanMode::time_varying) {
       structured_measurement(structure, st, y);
-      structured_time(structure, st, u);
+      if (structure.companion)
+        structured_companion_time(structure, st, u);
+      else
+        structured_time(structure, st, u);
     } else {
       structured_ss_measurement(structure, st, y);
       structured_state_time(structure, st, u);
