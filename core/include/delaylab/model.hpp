@@ -106,25 +106,30 @@ inline void StateSimulation::step(double u, double w) {
   // x_k(t+1) = x_{k−1}(t) + companion_k x_n(t) + γ_k w + λ_k u, upwards from x1,
   // carrying the old x_{k−1} (a plain scalar loop: n is small). u is added
   // last: in a closed loop it arrives last, so nothing waits on it but one
-  // product and one sum.
+  // product and one sum. The new x_n goes to the delay chain from a register,
+  // not read back from v: in a closed loop that round trip through memory
+  // would lengthen the path from u(t) to u(t+1).
+  double xn_next;
   if (rows == 1) {  // first order, Eq. 7: the common case needs no loop
-    v[0] = (row[0].companion * xn + row[0].gamma * w) + row[0].lambda * u;
+    xn_next = v[0] = (row[0].companion * xn + row[0].gamma * w) + row[0].lambda * u;
   } else {
-    double below = 0.0;
+    double below = 0.0, value = 0.0;
     for (int k = off; k < rows; ++k) {
       const double old = v[k];
-      v[k] = (below + row[k].companion * xn + row[k].gamma * w) + row[k].lambda * u;
+      value = v[k] = (below + row[k].companion * xn + row[k].gamma * w) + row[k].lambda * u;
       below = old;
     }
+    xn_next = value;
   }
   if (off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
     const double xp = v[0];
     for (int k = 1; k < rows; ++k) v[k] += row[k].xp_gain * xp;
     v[0] = xp + row[0].gamma * w;
+    xn_next = v[rows - 1];
   }
   // the delay chain: x_{n+1}(t+1) = x_n(t), …, so the window moves by one
   if (start_ == last_start_) compact();
-  history_[start_ + static_cast<std::size_t>(d_) + 1] = v[rows - 1];
+  history_[start_ + static_cast<std::size_t>(d_) + 1] = xn_next;
   ++start_;
 }
 
