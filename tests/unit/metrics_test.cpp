@@ -58,3 +58,56 @@ TEST_CASE("overshoot and settling time after a set-point step") {
   const Trace flat = make({0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0});
   CHECK(std::isnan(compute_metrics(flat, {0, 3, 1, 0}).at("overshoot")));
 }
+
+TEST_CASE("the one-pass moments match two-pass formulas for every window and delay") {
+  // Each series has its own range (du from max(start, 1), pred to end − d):
+  // windows at the trace's ends, shorter than d, and of one sample included.
+  constexpr int n = 40;
+  std::vector<double> y(n), sp(n), u(n), yhat(n);
+  for (int i = 0; i < n; ++i) {  // deterministic, irregular, with a large mean (no cancellation allowed)
+    y[i] = 1e3 + std::sin(1.7 * i) + 0.1 * i;
+    sp[i] = 1e3 + (i >= 5 ? 1.0 : 0.0);
+    u[i] = std::cos(0.9 * i * i);
+    yhat[i] = 1e3 + std::sin(1.7 * i + 0.3);
+  }
+  const Trace tr = make(y, sp, u, yhat);
+  const auto variance = [](const std::vector<double>& x) {
+    if (x.empty()) return std::nan("");
+    double mean = 0.0, ss = 0.0;
+    for (double v : x) mean += v;
+    mean /= double(x.size());
+    for (double v : x) ss += (v - mean) * (v - mean);
+    return ss / double(x.size());
+  };
+  for (int d : {0, 1, 3, 7})
+    for (long from : {0L, 1L, 2L, 17L, 39L})
+      for (long to : {from + 1, from + 3, from + 8, long(n)}) {
+        if (to > n) continue;
+        std::vector<double> e, du, pred, uu;
+        double iae = 0.0, ise = 0.0;
+        for (long t = from; t < to; ++t) {
+          e.push_back(y[std::size_t(t)] - sp[std::size_t(t)]);
+          iae += std::fabs(e.back());
+          ise += e.back() * e.back();
+          uu.push_back(u[std::size_t(t)]);
+          if (t >= 1) du.push_back(u[std::size_t(t)] - u[std::size_t(t) - 1]);
+          if (t + d < to) pred.push_back(y[std::size_t(t + d)] - yhat[std::size_t(t)]);
+        }
+        INFO("d = " << d << ", window [" << from << ", " << to << ")");
+        const Metrics m = compute_metrics(tr, {from, to, 5, d});
+        CHECK(m.at("var_e") == Approx(variance(e)).margin(1e-12));
+        CHECK(m.at("iae") == Approx(iae));
+        CHECK(m.at("ise") == Approx(ise));
+        CHECK(m.at("var_u") == Approx(variance(uu)).margin(1e-12));
+        if (du.empty()) CHECK(std::isnan(m.at("var_du")));
+        else CHECK(m.at("var_du") == Approx(variance(du)).margin(1e-12));
+        if (pred.empty()) {
+          CHECK(std::isnan(m.at("var_pred")));
+        } else {
+          double mean = 0.0;
+          for (double v : pred) mean += v;
+          CHECK(m.at("var_pred") == Approx(variance(pred)).margin(1e-12));
+          CHECK(m.at("mean_pred") == Approx(mean / double(pred.size())));
+        }
+      }
+}

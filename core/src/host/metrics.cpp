@@ -37,45 +37,27 @@ MetricsWindow metrics_window(const Experiment& e) {
 namespace {
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
-// Mean and population variance of f(t) over t in [a, b) in one pass:
-// Σ(x − k) and Σ(x − k)² with k = f(a), so that Σx² − (Σx)²/n does not
-// cancel (the shifted-data algorithm), and Σ|x|. The sums run in four
-// interleaved lanes, independent add chains that do not wait on each other:
-// a grid computes these for every run.
+// Mean and population variance of a series from Σ(x − k) and Σ(x − k)²
+// with k its first value, so that Σx² − (Σx)²/n does not cancel (the
+// shifted-data algorithm).
 struct Moments {
-  double shift = 0.0, s = 0.0, s2 = 0.0, abs_sum = 0.0;
+  double shift = 0.0, s = 0.0, s2 = 0.0;
   long n = 0;
+  // Over [from, to): the first value, and the count, known in advance.
+  void start(long from, long to, double first) noexcept {
+    if (to <= from) return;
+    shift = first;
+    n = to - from;
+  }
+  void add(double x) noexcept {
+    const double c = x - shift;
+    s += c;
+    s2 += c * c;
+  }
   double mean() const noexcept { return n ? shift + s / double(n) : nan; }
   double variance() const noexcept { return n ? std::max(0.0, (s2 - s * s / double(n)) / double(n)) : nan; }
   double sum_of_squares() const noexcept { return s2 + shift * (2.0 * s + double(n) * shift); }
 };
-
-template <class F>
-Moments moments(long a, long b, F f) {
-  Moments m;
-  if (b <= a) return m;
-  m.shift = f(a);
-  m.n = b - a;
-  double s[4] = {}, s2[4] = {}, sa[4] = {};
-  long t = a;
-  for (; t + 4 <= b; t += 4)
-    for (int j = 0; j < 4; ++j) {
-      const double x = f(t + j);
-      sa[j] += std::fabs(x);
-      s[j] += x - m.shift;
-      s2[j] += (x - m.shift) * (x - m.shift);
-    }
-  for (int j = 0; t < b; ++t, ++j) {
-    const double x = f(t);
-    sa[j] += std::fabs(x);
-    s[j] += x - m.shift;
-    s2[j] += (x - m.shift) * (x - m.shift);
-  }
-  m.s = (s[0] + s[1]) + (s[2] + s[3]);
-  m.s2 = (s2[0] + s2[1]) + (s2[2] + s2[3]);
-  m.abs_sum = (sa[0] + sa[1]) + (sa[2] + sa[3]);
-  return m;
-}
 }  // namespace
 
 // Indices below follow metric_names().
@@ -90,40 +72,66 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   const double* yhat = tr.column("yhat").data();
   const int d = w.delay;
 
-  const Moments e = moments(a, b, [&](long t) { return y[t] - sp[t]; });
+  // One pass for the five series, each over its own range: du needs
+  // u(t − 1), pred keeps t + d inside the window. A grid does this for every
+  // run, so one pass rather than five.
+  const long du_from = std::max<long>(a, 1), pred_to = b - d;
+  Moments e, et, uu, du, pred;
+  double abs_e = 0.0;
+  e.start(a, b, y[a] - sp[a]);
+  et.start(a, b, yt[a] - sp[a]);
+  uu.start(a, b, u[a]);
+  if (du_from < b) du.start(du_from, b, u[du_from] - u[du_from - 1]);
+  if (a < pred_to) pred.start(a, pred_to, y[a + d] - yhat[a]);
+  const auto common = [&](long t) {
+    const double err = y[t] - sp[t];
+    e.add(err);
+    abs_e += std::fabs(err);
+    et.add(yt[t] - sp[t]);
+    uu.add(u[t]);
+  };
+  // [a, b) = [a, lo) ∪ [lo, hi) ∪ [hi, b), with both du and pred defined on [lo, hi)
+  const long lo = std::min(du_from, b), hi = std::max(lo, std::min(pred_to, b));
+  for (long t = a; t < lo; ++t) {
+    common(t);
+    if (t < pred_to) pred.add(y[t + d] - yhat[t]);
+  }
+  for (long t = lo; t < hi; ++t) {
+    common(t);
+    du.add(u[t] - u[t - 1]);
+    pred.add(y[t + d] - yhat[t]);
+  }
+  for (long t = hi; t < b; ++t) {
+    common(t);
+    if (t >= du_from) du.add(u[t] - u[t - 1]);
+  }
   m[std::size_t{0}] = e.variance();
-  m[std::size_t{1}] = moments(a, b, [&](long t) { return yt[t] - sp[t]; }).variance();
-  m[std::size_t{2}] = e.abs_sum;
+  m[std::size_t{1}] = et.variance();
+  m[std::size_t{2}] = abs_e;
   m[std::size_t{3}] = e.sum_of_squares();
   const long n_off = std::min<long>(w.offset_samples, b - a);
   double off = 0.0;
   for (long t = b - n_off; t < b; ++t) off += sp[t] - y[t];
   m[std::size_t{4}] = off / static_cast<double>(n_off);
-  m[std::size_t{5}] = moments(a, b, [&](long t) { return u[t]; }).variance();
-  m[std::size_t{6}] = moments(std::max<long>(a, 1), b, [&](long t) { return u[t] - u[t - 1]; }).variance();
-  const Moments pred = moments(a, b - d, [&](long t) { return y[t + d] - yhat[t]; });  // t + d in the window
+  m[std::size_t{5}] = uu.variance();
+  m[std::size_t{6}] = du.variance();
   m[std::size_t{7}] = pred.variance();
   m[std::size_t{8}] = pred.mean();
 
-  // first set-point step inside the window
+  // first set-point step inside the window, followed until the next change
   for (long t = std::max<long>(a, 1); t < b; ++t) {
     const double step = sp[t] - sp[t - 1];
     if (step == 0.0) continue;
-    const double target = sp[t], dir = step > 0 ? 1.0 : -1.0;
-    long next = b;  // until the next set-point change
-    for (long k = t + 1; k < b; ++k)
-      if (sp[k] != target) {
-        next = k;
-        break;
-      }
+    const double target = sp[t], dir = step > 0 ? 1.0 : -1.0, band = 0.05 * std::fabs(step);
     double worst = 0.0;
-    long settled = t;
-    for (long k = t; k < next; ++k) {
-      worst = std::max(worst, (yt[k] - target) * dir);
-      if (std::fabs(yt[k] - target) > 0.05 * std::fabs(step)) settled = k + 1;
+    long settled = t, k = t;
+    for (; k < b && sp[k] == target; ++k) {
+      const double dev = yt[k] - target;
+      worst = std::max(worst, dev * dir);
+      if (std::fabs(dev) > band) settled = k + 1;
     }
     m[std::size_t{9}] = worst / std::fabs(step);
-    m[std::size_t{10}] = settled < next ? static_cast<double>(settled - t) : nan;
+    m[std::size_t{10}] = settled < k ? static_cast<double>(settled - t) : nan;
     break;
   }
   return m;
