@@ -316,6 +316,32 @@ template <class S, int NC = 0>
   for (const Entry& e : sys.lambda) xb[e.row] += S(e.value) * u;
 }
 
+// M = S P Sᵀ when every row but the first shifts: M(i, k) = P(i−1, k−1), a
+// copy, exactly symmetric as P is; row and column 0 are zero.
+template <class S>
+[[gnu::always_inline]] inline void shift_all(const S* P, S* M, int n) {
+  for (int i = 0; i < n; ++i) M[i] = S(0.0);
+  for (int k = 1; k < n; ++k) {
+    S* mk = M + k * n;
+    const S* pk = P + (k - 1) * n;
+    mk[0] = S(0.0);
+    for (int i = 1; i < n; ++i) mk[i] = pk[i - 1];
+  }
+}
+
+// The end of Eq. 12, + R1, and 1 / (Θ M Θᵀ + Rv) for the coming measurement
+// update unless it was formed early (structured_measurement).
+template <class S>
+[[gnu::always_inline]] inline void finish_time_update(const Structure& sys, FilterState<S>& st, S* M, int n) {
+  for (const Entry& q : sys.r1) {
+    M[q.row + q.col * n] += S(q.value);
+    if (q.row != q.col) M[q.col + q.row * n] += S(q.value);
+  }
+  st.inv_s = st.next_ready ? st.inv_next : S(1.0) / (M[sys.measured * (n + 1)] + S(sys.rv));
+  st.next_ready = false;
+  st.inv_ready = true;
+}
+
 template <class S, int NC = 0>
 void structured_time(const Structure& sys, FilterState<S>& st, S u) {
   structured_state_time<S, NC>(sys, st, u);
@@ -328,13 +354,7 @@ void structured_time(const Structure& sys, FilterState<S>& st, S u) {
   //   Φ P Φᵀ = S P Sᵀ + (terms in the rows and columns R only).
   // First S P Sᵀ, M(i, k) = P(i−1, k−1): a copy, exactly symmetric as P is.
   if (sys.all_shift) {  // Eqs. 7 and 29: every row but the first shifts; no test per entry
-    for (int i = 0; i < n; ++i) M[i] = S(0.0);
-    for (int k = 1; k < n; ++k) {
-      S* mk = M + k * n;
-      const S* pk = P + (k - 1) * n;
-      mk[0] = S(0.0);
-      for (int i = 1; i < n; ++i) mk[i] = pk[i - 1];
-    }
+    shift_all(P, M, n);
   } else {
     for (int k = 0; k < n; ++k) {
       S* mk = M + k * n;
@@ -380,13 +400,7 @@ void structured_time(const Structure& sys, FilterState<S>& st, S u) {
       M[k + r * n] = val;
     }
   }
-  for (const Entry& q : sys.r1) {
-    M[q.row + q.col * n] += S(q.value);
-    if (q.row != q.col) M[q.col + q.row * n] += S(q.value);
-  }
-  st.inv_s = st.next_ready ? st.inv_next : S(1.0) / (M[sys.measured * (n + 1)] + S(sys.rv));
-  st.next_ready = false;
-  st.inv_ready = true;
+  finish_time_update(sys, st, M, n);
 }
 
 // structured_time for Φ = S + c e_jᵀ, c in rows 0 … R−1 (Structure::companion):
@@ -413,13 +427,7 @@ void structured_companion_time(const Structure& sys, FilterState<S>& st, S u) {
   const S* P = st.P.data();
   S* M = st.M.data();
   S* g = st.W.data();
-  for (int i = 0; i < n; ++i) M[i] = S(0.0);  // M = S P Sᵀ, as in structured_time
-  for (int k = 1; k < n; ++k) {
-    S* mk = M + k * n;
-    const S* pk = P + (k - 1) * n;
-    mk[0] = S(0.0);
-    for (int i = 1; i < n; ++i) mk[i] = pk[i - 1];
-  }
+  shift_all(P, M, n);
   const S* pj = P + j * n;
 #pragma GCC unroll 8
   for (int r = 0; r < n; ++r) {
@@ -446,13 +454,7 @@ void structured_companion_time(const Structure& sys, FilterState<S>& st, S u) {
       }
     }
   }
-  for (const Entry& q : sys.r1) {
-    M[q.row + q.col * n] += S(q.value);
-    if (q.row != q.col) M[q.col + q.row * n] += S(q.value);
-  }
-  st.inv_s = st.next_ready ? st.inv_next : S(1.0) / (M[sys.measured * (n + 1)] + S(sys.rv));
-  st.next_ready = false;
-  st.inv_ready = true;
+  finish_time_update(sys, st, M, n);
 }
 
 template <class S, int NC = 0>
