@@ -113,13 +113,13 @@ inline void StateSimulation::step(double u, double w) {
   if (rows == 1) {  // first order, Eq. 7: the common case needs no loop
     xn_next = v[0] = (row[0].companion * xn + row[0].gamma * w) + row[0].lambda * u;
   } else {
-    double below = 0.0, value = 0.0;
+    double below = 0.0;
+    xn_next = 0.0;
     for (int k = off; k < rows; ++k) {
       const double old = v[k];
-      value = v[k] = (below + row[k].companion * xn + row[k].gamma * w) + row[k].lambda * u;
+      xn_next = v[k] = (below + row[k].companion * xn + row[k].gamma * w) + row[k].lambda * u;
       below = old;
     }
-    xn_next = value;
   }
   if (off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
     const double xp = v[0];

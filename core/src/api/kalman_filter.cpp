@@ -181,7 +181,7 @@ struct Structure {
   bool early_division = false;
   // Φ = S + c e_jᵀ with every row but the first shifting and c nonzero in
   // rows 0 … |c| − 1 (Eq. 7 when all aᵢ ≠ 0): the time update needs no
-  // lookups (structured_companion_time).
+  // lookups (structured_state_time, structured_companion_time).
   bool companion = false;
   bool r1_mm_present = false;
   double r1_mm = 0.0;
@@ -311,8 +311,21 @@ template <class S, int NC = 0>
   const S* xh = st.x_hat.data();
   S* xb = st.x_bar.data();
   // Eq. 11: S x̂ is a shift, C x̂ one product per entry of C, Λ u one per b_i.
-  for (int i = 0; i < n; ++i) xb[i] = sys.shift[static_cast<std::size_t>(i)] ? xh[i - 1] : S(0.0);
-  for (const Entry& e : sys.c) xb[e.row] += S(e.value) * xh[e.col];
+  if (sys.companion) {  // C is one column in rows 0 … |c| − 1: the same operations without lookups
+    const int rows = static_cast<int>(sys.c.size());
+    xb[0] = S(0.0);
+    for (int i = 1; i < n; ++i) xb[i] = xh[i - 1];
+    const S xj = xh[sys.c[0].col];
+    // to the static N with a test on `rows`, not to `rows`: at small N it unrolls
+#pragma GCC unroll 8
+    for (int r = 0; r < n; ++r) {
+      if (r >= rows) break;
+      xb[r] += S(sys.c[static_cast<std::size_t>(r)].value) * xj;
+    }
+  } else {
+    for (int i = 0; i < n; ++i) xb[i] = sys.shift[static_cast<std::size_t>(i)] ? xh[i - 1] : S(0.0);
+    for (const Entry& e : sys.c) xb[e.row] += S(e.value) * xh[e.col];
+  }
   for (const Entry& e : sys.lambda) xb[e.row] += S(e.value) * u;
 }
 
@@ -408,22 +421,11 @@ void structured_time(const Structure& sys, FilterState<S>& st, S u) {
 // which at N = 4 cost more than the arithmetic.
 template <class S, int NC = 0>
 void structured_companion_time(const Structure& sys, FilterState<S>& st, S u) {
+  structured_state_time<S, NC>(sys, st, u);
   const int n = NC > 0 ? NC : sys.n;
   const int rows = static_cast<int>(sys.c.size()), j = sys.c[0].col;
   // Loops to the static N with tests on `rows` rather than to `rows`: at
   // small N they unroll completely.
-  const S* xh = st.x_hat.data();
-  S* xb = st.x_bar.data();
-  xb[0] = S(0.0);  // Eq. 11 as in structured_state_time
-  for (int i = 1; i < n; ++i) xb[i] = xh[i - 1];
-  const S xj = xh[j];
-#pragma GCC unroll 8
-  for (int r = 0; r < n; ++r) {
-    if (r >= rows) break;
-    xb[r] += S(sys.c[static_cast<std::size_t>(r)].value) * xj;
-  }
-  for (const Entry& e : sys.lambda) xb[e.row] += S(e.value) * u;
-
   const S* P = st.P.data();
   S* M = st.M.data();
   S* g = st.W.data();

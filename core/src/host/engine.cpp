@@ -130,14 +130,14 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
     };
     // Which signal is non-finite, and from which plugin; false if none is
     // (a finite sum can overflow).
-    auto find_non_finite = [&](long t0, double xi, Measurement m, const Prediction& p) {
+    auto find_non_finite = [&](long t0, double xi, Measurement m, double yhat) {
       for (std::size_t k = 0; k < K; ++k)
         if (!std::isfinite(ws.xi_parts[k * xi_block + static_cast<std::size_t>(t - t0)]))
           return non_finite("xi", who(e.disturbances[k])), true;
       if (!std::isfinite(xi)) return non_finite("xi", "the sum of the disturbances"), true;
       if (!std::isfinite(m.y)) return non_finite("y", who(e.plant)), true;
       if (!std::isfinite(m.y_true)) return non_finite("y_true", who(e.plant)), true;
-      if (!std::isfinite(p.yhat[static_cast<std::size_t>(d)])) return non_finite("yhat", who(e.predictor)), true;
+      if (!std::isfinite(yhat)) return non_finite("yhat", who(e.predictor)), true;
       return false;
     };
     // The predictor's extra signals feed nothing in the loop, so they are
@@ -184,7 +184,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         const double yhat = p.yhat[static_cast<std::size_t>(d)];
         for (std::size_t k = 0; k < n_extra; ++k) col_extra[k][i] = p.extra[k];
         // one test on the sum per sample; only a non-finite sum looks closer
-        if (!std::isfinite(xi + m.y + m.y_true + yhat) && find_non_finite(t0, xi, m, p)) {
+        if (!std::isfinite(xi + m.y + m.y_true + yhat) && find_non_finite(t0, xi, m, yhat)) {
           stopped = true;
           break;
         }
@@ -219,18 +219,17 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
     }
     if (!stopped) t = T;
   } catch (const std::exception& ex) {
-    const PluginSpec* spec = phase >= 0                                              ? &e.disturbances[std::size_t(phase)]
-                             : phase == plant_measure || phase == plant_advance       ? &e.plant
-                             : phase == predictor_update || phase == predictor_advance ? &e.predictor
-                             : phase == controller_compute                            ? &e.controller
-                                                                                      : nullptr;
-    const char* stage = phase >= 0                     ? "evaluating the disturbances"
-                        : phase == plant_measure       ? "measuring the plant"
-                        : phase == predictor_update    ? "updating the predictor"
-                        : phase == controller_compute  ? "computing the control"
-                        : phase == predictor_advance   ? "advancing the predictor"
-                        : phase == plant_advance       ? "advancing the plant"
-                                                       : "building the plugins";
+    const PluginSpec* spec = nullptr;
+    const char* stage = "building the plugins";
+    switch (phase) {
+      case building: break;
+      case plant_measure: spec = &e.plant, stage = "measuring the plant"; break;
+      case predictor_update: spec = &e.predictor, stage = "updating the predictor"; break;
+      case controller_compute: spec = &e.controller, stage = "computing the control"; break;
+      case predictor_advance: spec = &e.predictor, stage = "advancing the predictor"; break;
+      case plant_advance: spec = &e.plant, stage = "advancing the plant"; break;
+      default: spec = &e.disturbances[std::size_t(phase)], stage = "evaluating the disturbances"; break;
+    }
     st.code = RunStatus::Code::failed;
     st.sample = t;
     if (spec) st.plugin = who(*spec);

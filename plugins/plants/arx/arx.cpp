@@ -41,7 +41,6 @@ class ArxPlant final : public Plant {
         model_(model_of(ctx.params)),
         sim_(augmented_state_space(model_, ctx.params.numbers("gamma1"))),
         dist_(model_.a.size(), 0.0),
-        a_(model_.a.data()),
         sw_(std::sqrt(ctx.params.number("process_noise_variance"))),
         sv_(std::sqrt(ctx.params.number("measurement_noise_variance"))) {}
 
@@ -51,13 +50,14 @@ class ArxPlant final : public Plant {
   Measurement do_measure(double xi) override {
     // D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n); dist_[k] holds D(t−1−k).
     // One backward pass does the products and the shift.
+    const double* a = model_.a.data();
     const std::size_t n = dist_.size();
     double dt = model_.disturbance_gain * xi;
     for (std::size_t k = n - 1; k > 0; --k) {
-      dt -= a_[k] * dist_[k];
+      dt -= a[k] * dist_[k];
       dist_[k] = dist_[k - 1];
     }
-    dt -= a_[0] * dist_[0];
+    dt -= a[0] * dist_[0];
     dist_[0] = dt;
     const double y_true = sim_.outputs()[0] + dt;  // Θx(t) + D(t)
     return {sv_ > 0.0 ? y_true + sv_ * rng_.normal() : y_true, y_true};
@@ -75,7 +75,6 @@ class ArxPlant final : public Plant {
   ArxModel model_;
   StateSimulation sim_;
   std::vector<double> dist_;  // D(t−1) … D(t−n)
-  const double* a_;
   double sw_, sv_;
 
   static ArxModel model_of(const Params& p) {
