@@ -8,7 +8,9 @@
 
 #include <benchmark/benchmark.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 using namespace delaylab;
@@ -39,11 +41,16 @@ void BM_plugin_loop(benchmark::State& state) {
 }
 BENCHMARK(BM_plugin_loop)->Unit(benchmark::kMicrosecond);
 
+// The engine's test for a non-finite value, on the bits (core/src/host/engine.cpp).
+inline bool non_finite_value(double x) noexcept { return (std::bit_cast<std::uint64_t>(x) << 1 >> 53) == 0x7ff; }
+
 // y(t) − 0.9321 y(t−1) = −0.1717 u(t−4) + 0.9329 ξ(t), Smith predictor (α = 1), PI:
 // the arithmetic of the plugins and the engine for this experiment, with no
 // generality left: the plant's noise draws in the same order, all d + 1
 // predictions ŷ(t+i|t) (the Smith predictor provides them), the PI's limit
-// tests (±∞ here), and the engine's per-sample tests for non-finite values.
+// tests (±∞ here), and the engine's tests for non-finite values: y, y_true,
+// ŷ and u as the engine does them, ξ and y_f (which it tests a block at a
+// time) here every sample, which costs the fused loop less.
 // Noise = false leaves the noise out, to show what the generator costs here.
 template <bool Noise>
 void fused(std::uint64_t key, std::vector<std::vector<double>>& cols) {
@@ -59,9 +66,10 @@ void fused(std::uint64_t key, std::vector<std::vector<double>>& cols) {
     dist = c * xi + a * dist;
     const double y_true = x[d] + dist;
     const double y = Noise ? y_true + sv * plant_rng.normal() : y_true;
+    if (non_finite_value(y) | non_finite_value(y_true)) break;
     const double yf = y - m[d];
     for (int k = 0; k <= d; ++k) yhat[k] = m[d - k] + yf;
-    if (!std::isfinite(xi + y + y_true + yhat[d] + yf)) break;
+    if (non_finite_value(yhat[d]) | non_finite_value(yf) | non_finite_value(xi)) break;
     const double sp = t >= 10 ? 1.0 : 0.0;
     const double e = sp - yhat[d];
     const double next_integral = integral + e;
@@ -72,7 +80,7 @@ void fused(std::uint64_t key, std::vector<std::vector<double>>& cols) {
       u = u_min;
     else
       integral = next_integral;
-    if (!std::isfinite(u)) break;
+    if (non_finite_value(u)) break;
     for (int k = d; k > 0; --k) m[k] = m[k - 1];
     m[0] = a * m[0] + b * u;
     const double w = Noise ? sw * plant_rng.normal() : 0.0;

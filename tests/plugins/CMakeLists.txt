@@ -6,10 +6,11 @@
 #
 #   throwing/throw_at.cpp   disturbance test_throw_at: throws for the block holding `at`
 #   throwing/nan_at.cpp     disturbance test_nan_at:   ξ(t) = NaN at sample `at`
-#   throwing/bad_extra.cpp  predictor test_bad_extra:  extra signals that turn NaN
+#   throwing/bad_extra.cpp  predictor test_bad_extra:  extra signals (and ŷ) that turn NaN
+#   throwing/nan_control.cpp controller test_nan_control: u(t) = NaN at sample `at`
 set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins/throwing)
 set(delaylab_test_plugin_targets "")
-foreach(case throw_at nan_at bad_extra)
+foreach(case throw_at nan_at bad_extra nan_control)
   set(target delaylab_test_plugin_${case})
   add_library(${target} MODULE throwing/${case}.cpp)
   target_link_libraries(${target} PRIVATE delaylab::plugin_api)

@@ -315,6 +315,67 @@ TEST_CASE("a predictor's extra signal that turns non-finite ends the run at its 
   CHECK_THAT(thrown.message, Catch::Contains("deliberate failure at t = 290"));
 }
 
+TEST_CASE("a non-finite ξ, ŷ or u ends the run at its own sample, with the trace before it intact") {
+  // 600 samples, three blocks of 256; the failures at sample 300, inside the
+  // second block. ξ = a load step plus test_nan_at; ŷ from test_bad_extra
+  // (ŷ(t+i|t) = y(t)); u from test_nan_control, a P controller.
+  auto text = [](const std::string& nan_at, const std::string& predictor_keys, const std::string& control_at,
+                 const std::string& other = "") {
+    std::string t = noisy("", "[[disturbance]]\nplugin = \"test_nan_at\"\nat = " + nan_at + "\n");
+    t.replace(t.find("samples = 200"), 13, other.empty() ? "samples = 600" : "samples = 280");
+    if (!other.empty()) {  // another set point, load and length
+      t.replace(t.find("value = 1.0"), 11, "value = 2.0");
+      t.replace(t.find("size = 0.4"), 10, "size = 0.9");
+    }
+    t.replace(t.find("plugin = \"smith\""), 16, "plugin = \"test_bad_extra\"\n" + predictor_keys);
+    t.replace(t.find("plugin = \"pid\"\nkp = -1.36\nti = 14.2"), 36, "plugin = \"test_nan_control\"\nat = " + control_at);
+    return ExperimentDocument::parse_string(t, "t.toml").resolve(test_registry());
+  };
+  const Experiment reference = text("-1", "", "-1");
+  const Engine reference_engine(reference);
+  const RunResult full = reference_engine.run(reference_engine.run_key(0, 0));
+  REQUIRE(full.status.ok());
+
+  auto stopped = [&](const Experiment& e, long at = 300) {
+    // The workspace last held another experiment's full run, so a column not
+    // recorded up to the stop would show that run's values.
+    const Experiment other = text("-1", "", "-1", "other");
+    Workspace ws;
+    const Engine other_engine(other);
+    REQUIRE(other_engine.run_into(other_engine.run_key(3, 9), ws).ok());
+    const Engine engine(e);
+    const RunStatus st = engine.run_into(engine.run_key(0, 0), ws);
+    CHECK(st.code == RunStatus::Code::non_finite);
+    CHECK(st.sample == at);
+    CHECK(ws.trace.samples == at);
+    REQUIRE(ws.trace.names == full.trace.names);
+    for (std::size_t c = 0; c < full.trace.names.size(); ++c) {
+      INFO("column " << full.trace.names[c]);
+      REQUIRE(ws.trace.columns[c].size() == static_cast<std::size_t>(at));
+      CHECK(std::equal(ws.trace.columns[c].begin(), ws.trace.columns[c].end(), full.trace.columns[c].begin()));
+    }
+    return st;
+  };
+  const RunStatus xi = stopped(text("300", "", "-1"));
+  CHECK(xi.signal == "xi");
+  CHECK(xi.plugin == "disturbance 'test_nan_at'");
+  const RunStatus yhat = stopped(text("-1", "yhat_at = 300", "-1"));
+  CHECK(yhat.signal == "yhat");
+  CHECK(yhat.plugin == "predictor 'test_bad_extra'");
+  const RunStatus u = stopped(text("-1", "", "300"));
+  CHECK(u.signal == "u");
+  CHECK(u.plugin == "controller 'test_nan_control'");
+  CHECK_THAT(u.message, Catch::Contains("non-finite u at sample 300"));
+  // at one sample the order of tests is ξ, y, ŷ, the extra signals, u
+  CHECK(stopped(text("300", "yhat_at = 300\nfirst_at = 300", "300")).signal == "xi");
+  CHECK(stopped(text("-1", "yhat_at = 300\nfirst_at = 300", "300")).signal == "yhat");
+  CHECK(stopped(text("-1", "first_at = 300", "300")).signal == "first");
+  // an earlier failure wins
+  CHECK(stopped(text("-1", "second_at = 300", "301")).signal == "second");
+  // a throw later in the block: the extra signal's NaN before it ends the run
+  CHECK(stopped(text("-1", "second_at = 290\nthrow_at = 300", "-1"), 290).signal == "second");
+}
+
 TEST_CASE("aggregate: mean, sample std, Student-t 95% CI and n over a cell's finite, successful runs") {
   // A grid of 3 cells, results written by hand.
   const Grid grid = expand_grid(

@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <iomanip>
 #include <optional>
@@ -41,6 +43,12 @@ enum Column : std::size_t { c_t, c_y, c_y_true, c_y_sp, c_u, c_xi, c_yhat, c_fix
 // Samples of ξ asked of each disturbance at a time.
 constexpr long xi_block = 256;
 
+// Not finite: the exponent's bits all ones. Tested on the bits, with the
+// constant in the instruction: std::isfinite loads two constants from memory
+// per test, and memory accesses are what bound this loop.
+inline bool non_finite_value(double x) noexcept {
+  return (std::bit_cast<std::uint64_t>(x) << 1 >> 53) == 0x7ff;
+}
 std::string who(const PluginSpec& s) { return std::string(to_string(s.entry->kind)) + " '" + s.entry->name + "'"; }
 
 // The instance in `slot` restarted with `rng`, or a new one when there is
@@ -117,6 +125,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
     ws.extra_columns.resize(n_extra);
     for (std::size_t k = 0; k < n_extra; ++k) ws.extra_columns[k] = tr.columns[c_fixed + k].data();
     double* const* const col_extra = ws.extra_columns.data();
+    double* const col_extra0 = n_extra > 0 ? col_extra[0] : nullptr;
     ws.xi_parts.resize(K * static_cast<std::size_t>(xi_block));
     ws.xi.resize(static_cast<std::size_t>(xi_block));
     const double* const setpoint = setpoint_.data();
@@ -127,18 +136,6 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
       st.signal = signal;
       st.plugin = plugin;
       st.message = "non-finite " + signal + " at sample " + std::to_string(t) + " from " + plugin;
-    };
-    // Which signal is non-finite, and from which plugin; false if none is
-    // (a finite sum can overflow).
-    auto find_non_finite = [&](long t0, double xi, Measurement m, double yhat) {
-      for (std::size_t k = 0; k < K; ++k)
-        if (!std::isfinite(ws.xi_parts[k * xi_block + static_cast<std::size_t>(t - t0)]))
-          return non_finite("xi", who(e.disturbances[k])), true;
-      if (!std::isfinite(xi)) return non_finite("xi", "the sum of the disturbances"), true;
-      if (!std::isfinite(m.y)) return non_finite("y", who(e.plant)), true;
-      if (!std::isfinite(m.y_true)) return non_finite("y_true", who(e.plant)), true;
-      if (!std::isfinite(yhat)) return non_finite("yhat", who(e.predictor)), true;
-      return false;
     };
     // The predictor's extra signals feed nothing in the loop, so they are
     // recorded as they come and tested once a block is done, not every
@@ -157,6 +154,13 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
       t = first;
       return non_finite(tr.names[c_fixed + which], who(e.predictor)), true;
     };
+    // t, y*(t) and ξ(t) depend on nothing in the loop: recorded for the
+    // samples [t0, end) of a block once they have run, not one by one.
+    auto record_exogenous = [&](long t0, long end, const double* xi_block_values) {
+      for (long s = t0; s < end; ++s) col_t[s] = static_cast<double>(s);
+      std::copy(setpoint + t0, setpoint + end, col_y_sp + t0);
+      std::copy(xi_block_values, xi_block_values + (end - t0), col_xi + t0);
+    };
 
     bool stopped = false;
     for (long t0 = 0; t0 < T && !stopped; t0 += xi_block) {
@@ -172,48 +176,80 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         ws.disturbances[k]->values(t0, std::span<double>(part, len));
         for (std::size_t i = 0; i < len; ++i) xi_sum[i] += part[i];
       }
+      // The block runs up to its first non-finite ξ, which the plant never sees.
+      long end = t0;
+      while (end < t1 && !non_finite_value(xi_sum[end - t0])) ++end;
 
+      // Each value is recorded as soon as it exists, and tested before it is
+      // handed on, from a register: nothing is kept across a plugin call but
+      // u. The loop only notes which test failed; the message is built after.
+      enum class Bad { none, y, y_true, yhat, u } bad = Bad::none;
       try {
-      for (t = t0; t < t1; ++t) {
-        const std::size_t i = static_cast<std::size_t>(t);
-        const double xi = xi_sum[t - t0];
-        phase = plant_measure;
-        const Measurement m = plant.measure(xi);
-        phase = predictor_update;
-        const Prediction& p = predictor.update(m.y);
-        const double yhat = p.yhat[static_cast<std::size_t>(d)];
-        for (std::size_t k = 0; k < n_extra; ++k) col_extra[k][i] = p.extra[k];
-        // one test on the sum per sample; only a non-finite sum looks closer
-        if (!std::isfinite(xi + m.y + m.y_true + yhat) && find_non_finite(t0, xi, m, yhat)) {
-          stopped = true;
-          break;
+        ControlInput in;
+        // the sample counter in a register; t, in memory for the handlers, follows it
+        for (long s = t0; s < end; ++s) {
+          t = s;
+          const std::size_t i = static_cast<std::size_t>(s);
+          phase = plant_measure;
+          const Measurement m = plant.measure(xi_sum[s - t0]);
+          col_y[i] = m.y;
+          col_y_true[i] = m.y_true;
+          if (non_finite_value(m.y) | non_finite_value(m.y_true)) {
+            bad = non_finite_value(m.y) ? Bad::y : Bad::y_true;
+            break;
+          }
+          in.t = s;
+          in.y = m.y;
+          in.setpoint = std::span<const double>(setpoint + i, static_cast<std::size_t>(d) + 2);
+          phase = predictor_update;
+          const Prediction& p = predictor.update(m.y);
+          in.prediction = &p;
+          const double yhat = p.yhat[static_cast<std::size_t>(d)];
+          col_yhat[i] = yhat;
+          if (non_finite_value(yhat)) {
+            bad = Bad::yhat;
+            break;
+          }
+          if (n_extra == 1)  // the common case: one load and one store, no loop
+            col_extra0[i] = p.extra[0];
+          else
+            for (std::size_t k = 0; k < n_extra; ++k) col_extra[k][i] = p.extra[k];
+          phase = controller_compute;
+          const double u = controller.compute(in);
+          col_u[i] = u;
+          if (non_finite_value(u)) {
+            bad = Bad::u;
+            break;
+          }
+          phase = predictor_advance;
+          predictor.advance(u);
+          phase = plant_advance;
+          plant.advance(col_u[i]);  // reloaded, not kept: no spill
         }
-        phase = controller_compute;
-        const double u = controller.compute(
-            ControlInput{t, m.y, std::span<const double>(setpoint + i, static_cast<std::size_t>(d) + 2), &p});
-        if (!std::isfinite(u)) {
-          // the extra signals of this sample come before u in the order of tests
-          if (!extras_non_finite(t0, t + 1)) non_finite("u", who(e.controller));
-          stopped = true;
-          break;
-        }
-        phase = predictor_advance;
-        predictor.advance(u);
-        phase = plant_advance;
-        plant.advance(u);
-
-        col_t[i] = static_cast<double>(t);
-        col_y[i] = m.y;
-        col_y_true[i] = m.y_true;
-        col_y_sp[i] = setpoint[i];
-        col_u[i] = u;
-        col_xi[i] = xi;
-        col_yhat[i] = yhat;
-      }
+        if (bad == Bad::none) t = end;
       } catch (...) {  // a plugin threw at sample t: unless an extra signal went bad before
+        record_exogenous(t0, t, xi_sum);
         if (!extras_non_finite(t0, t)) throw;
         stopped = true;
         break;
+      }
+      record_exogenous(t0, t, xi_sum);
+      switch (bad) {
+        case Bad::none:
+          if (end < t1) {  // t == end: the first non-finite ξ
+            std::size_t k = 0;
+            while (k < K && std::isfinite(ws.xi_parts[k * xi_block + static_cast<std::size_t>(end - t0)])) ++k;
+            non_finite("xi", k < K ? who(e.disturbances[k]) : std::string("the sum of the disturbances"));
+            stopped = true;
+          }
+          break;
+        case Bad::y: non_finite("y", who(e.plant)), stopped = true; break;
+        case Bad::y_true: non_finite("y_true", who(e.plant)), stopped = true; break;
+        case Bad::yhat: non_finite("yhat", who(e.predictor)), stopped = true; break;
+        case Bad::u:  // the extra signals of this sample come before u in the order of tests
+          if (!extras_non_finite(t0, t + 1)) non_finite("u", who(e.controller));
+          stopped = true;
+          break;
       }
       if (extras_non_finite(t0, t)) stopped = true;
     }

@@ -21,10 +21,15 @@
 // (slot 0 the plant, 1 the predictor, 2 the controller, 3 + k disturbance k).
 // A non-finite value, or an exception from a plugin, ends the run with a
 // status naming the sample, the signal and the plugin; it never ends the
-// program. Values that feed the loop (ξ, y, ŷ, u) are tested every sample,
-// so no plugin is handed a non-finite input; the predictor's extra signals
-// feed nothing and are tested once their block is recorded, which ends the
-// run at the same sample.
+// program. Values that feed the loop are tested before they are handed on
+// (ξ for its whole block before the block runs, y and y_true before the
+// predictor's update, ŷ before the controller, u before the advances), so no
+// plugin is handed a non-finite input; at one sample the order of tests is
+// ξ, y, y_true, ŷ, the extra signals, u. The predictor's extra signals feed
+// nothing and are tested once their block is recorded, which ends the run at
+// the same sample. Likewise t, y_sp and xi, which depend on nothing in the
+// loop, are recorded a block at a time: the per-sample loop touches memory
+// as little as it can, because memory accesses, not arithmetic, bound it.
 #pragma once
 
 #include "config.hpp"
