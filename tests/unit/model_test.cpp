@@ -103,6 +103,34 @@ TEST_CASE("the state space reproduces G_m = q^-(1+d) B'/A") {
   for (int t = 0; t < 40; ++t) CHECK(y_ss[static_cast<std::size_t>(t)] == Approx(y_de[static_cast<std::size_t>(t)]).margin(1e-12));
 }
 
+TEST_CASE("StateSimulation: a copy runs on its own history; step(u) is the step without noise") {
+  for (const ArxModel& m : {first, second}) {
+    for (bool augmented : {false, true}) {
+      INFO("n = " << m.order() << (augmented ? ", Eq. 28" : ", Eq. 7"));
+      const StateSpace ss = augmented ? disturbance_augmented_state_space(m) : augmented_state_space(m);
+      StateSimulation a(ss);
+      for (int k = 0; k < 150; ++k) a.step(0.1 * (k % 7) - 0.3, 0.01 * (k % 5));  // past a compaction
+      StateSimulation b(a), c(ss);
+      c = a;
+      const Eigen::VectorXd at_copy = a.state();
+      REQUIRE((b.state() - at_copy).norm() == 0.0);
+      REQUIRE((c.state() - at_copy).norm() == 0.0);
+      for (int k = 0; k < 200; ++k) {  // a steps alone: its copies keep the state they had
+        a.step(0.2, 0.0);
+        REQUIRE((b.state() - at_copy).norm() == 0.0);
+        REQUIRE((c.state() - at_copy).norm() == 0.0);
+      }
+      for (int k = 0; k < 200; ++k) {  // and a copy that steps follows the dense model
+        b.step(0.3);
+        c.step(0.3, 0.0);
+        for (int i = 0; i <= m.delay; ++i) REQUIRE(b.outputs()[i] == c.outputs()[i]);
+      }
+      const StateSimulation moved(std::move(b));
+      CHECK((moved.state() - c.state()).norm() == 0.0);
+    }
+  }
+}
+
 TEST_CASE("StateSimulation equals the dense Φx + Λu + Γw, over many compactions of its history") {
   for (const ArxModel& m : {first, second, ArxModel{{-0.5, 0.1, 0.02}, {1.0, 0.3}, 7, 1.0},
                             ArxModel{{-0.9}, {0.5}, 0, 1.0}, ArxModel{{-0.7, 0.1}, {0.2, 0.1}, 100, 1.0}}) {

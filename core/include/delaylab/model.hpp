@@ -71,14 +71,22 @@ StateSpace disturbance_augmented_state_space(const ArxModel& model, std::span<co
 class StateSimulation {
  public:
   explicit StateSimulation(const StateSpace& ss);
+  // A copy has its own history buffer and window into it; a move takes the
+  // buffer, and the window with it.
+  StateSimulation(const StateSimulation& other);
+  StateSimulation& operator=(const StateSimulation& other);
+  StateSimulation(StateSimulation&&) noexcept = default;
+  StateSimulation& operator=(StateSimulation&&) noexcept = default;
 
   // x ← Φ x + Λ u + Γ w
-  void step(double u, double w);
+  void step(double u, double w) { step<true>(u, w); }
+  // x ← Φ x + Λ u: the model run open loop, without noise
+  void step(double u) { step<false>(u, 0.0); }
   // x = 0 (convention 1)
   void reset();
   // outputs()[i] = x_{n+d−i}(t), i = 0 … d: [0] = Θx, the noise-free y(t);
   // [i] the noise-free y(t+i) the model predicts from u alone; [d] = x_n(t).
-  const double* outputs() const noexcept { return history_.data() + start_; }
+  const double* outputs() const noexcept { return window_; }
   // The full state vector x of Eqs. 6-7 (or 28), and setting it.
   Eigen::VectorXd state() const;
   void set_state(const Eigen::VectorXd& x);
@@ -89,20 +97,25 @@ class StateSimulation {
     double lambda = 0.0, gamma = 0.0;
     double xp_gain = 0.0;  // Eq. 28: Γ1, the column of x_p
   };
+  template <bool Noise>
+  void step(double u, double w);
   void compact() noexcept;           // moves the window back to the buffer's start
   std::vector<Row> rows_;
   std::vector<double> x_;            // x_p, x1 … xn
   std::vector<double> history_;      // …, x_n(t−d), …, x_n(t)
-  std::size_t start_ = 0;            // of the window x_n(t−d) … x_n(t)
-  std::size_t last_start_ = 0;       // where the window must move back
+  // The window x_n(t−d) … x_n(t) in history_, and where it must move back:
+  // pointers, not indices, so that a step and outputs() read one member each.
+  double* window_ = nullptr;
+  const double* last_window_ = nullptr;
   int n_ = 0, d_ = 0, offset_ = 0;
+  bool first_order_ = false;  // n = 1 without x_p
 };
 
+template <bool Noise>
 inline void StateSimulation::step(double u, double w) {
   double* v = x_.data();
   const Row* row = rows_.data();
   const int off = offset_, rows = off + n_;
-  const double xn = v[rows - 1];
   // x_k(t+1) = x_{k−1}(t) + companion_k x_n(t) + γ_k w + λ_k u, upwards from x1,
   // carrying the old x_{k−1} (a plain scalar loop: n is small). u is added
   // last: in a closed loop it arrives last, so nothing waits on it but one
@@ -110,27 +123,28 @@ inline void StateSimulation::step(double u, double w) {
   // not read back from v: in a closed loop that round trip through memory
   // would lengthen the path from u(t) to u(t+1).
   double xn_next;
-  if (rows == 1) {  // first order, Eq. 7: the common case needs no loop
-    xn_next = v[0] = (row[0].companion * xn + row[0].gamma * w) + row[0].lambda * u;
+  if (first_order_) {  // Eq. 7 with n = 1: the common case needs no loop
+    xn_next = v[0] = (Noise ? row[0].companion * v[0] + row[0].gamma * w : row[0].companion * v[0]) + row[0].lambda * u;
   } else {
+    const double xn = v[rows - 1];
     double below = 0.0;
     xn_next = 0.0;
     for (int k = off; k < rows; ++k) {
       const double old = v[k];
-      xn_next = v[k] = (below + row[k].companion * xn + row[k].gamma * w) + row[k].lambda * u;
+      xn_next = v[k] = (Noise ? below + row[k].companion * xn + row[k].gamma * w : below + row[k].companion * xn) + row[k].lambda * u;
       below = old;
     }
   }
-  if (off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
+  if (!first_order_ && off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
     const double xp = v[0];
     for (int k = 1; k < rows; ++k) v[k] += row[k].xp_gain * xp;
-    v[0] = xp + row[0].gamma * w;
+    v[0] = Noise ? xp + row[0].gamma * w : xp;
     xn_next = v[rows - 1];
   }
   // the delay chain: x_{n+1}(t+1) = x_n(t), …, so the window moves by one
-  if (start_ == last_start_) compact();
-  history_[start_ + static_cast<std::size_t>(d_) + 1] = xn_next;
-  ++start_;
+  if (window_ == last_window_) compact();
+  window_[d_ + 1] = xn_next;
+  ++window_;
 }
 
 }  // namespace delaylab

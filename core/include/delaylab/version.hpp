@@ -21,7 +21,9 @@ inline constexpr const char* version_string = "0.1.0";
 
 // Bump whenever a type in <delaylab/*.hpp> that crosses the plugin boundary
 // changes layout or meaning (descriptor, interfaces, BuildContext, Params).
-inline constexpr std::uint32_t plugin_abi_version = 2;
+// 3: StateSimulation keeps its window as pointers (its inline step and the
+// library's functions must agree on its layout).
+inline constexpr std::uint32_t plugin_abi_version = 3;
 
 #define DELAYLAB_STR2(x) #x
 #define DELAYLAB_STR(x) DELAYLAB_STR2(x)

@@ -102,19 +102,36 @@ StateSimulation::StateSimulation(const StateSpace& ss) : n_(ss.n), d_(ss.d), off
   x_.assign(rows_.size(), 0.0);
   // the window (d + 1 values), then room for d + 64 steps before it moves back
   history_.assign(static_cast<std::size_t>(2 * d_ + 65), 0.0);
-  last_start_ = history_.size() - static_cast<std::size_t>(d_) - 1;
+  window_ = history_.data();
+  last_window_ = history_.data() + history_.size() - static_cast<std::size_t>(d_) - 1;
+  first_order_ = rows == 1;
+}
+
+StateSimulation::StateSimulation(const StateSimulation& other)
+    : rows_(other.rows_),
+      x_(other.x_),
+      history_(other.history_),
+      window_(history_.data() + (other.window_ - other.history_.data())),
+      last_window_(history_.data() + (other.last_window_ - other.history_.data())),
+      n_(other.n_),
+      d_(other.d_),
+      offset_(other.offset_),
+      first_order_(other.first_order_) {}
+
+StateSimulation& StateSimulation::operator=(const StateSimulation& other) {
+  if (this != &other) *this = StateSimulation(other);
+  return *this;
 }
 
 void StateSimulation::reset() {
   std::fill(x_.begin(), x_.end(), 0.0);
   std::fill(history_.begin(), history_.end(), 0.0);
-  start_ = 0;
+  window_ = history_.data();
 }
 
 void StateSimulation::compact() noexcept {
-  std::copy(history_.begin() + static_cast<std::ptrdiff_t>(start_),
-            history_.begin() + static_cast<std::ptrdiff_t>(start_) + d_ + 1, history_.begin());
-  start_ = 0;
+  std::copy(window_, window_ + d_ + 1, history_.data());
+  window_ = history_.data();
 }
 
 Eigen::VectorXd StateSimulation::state() const {

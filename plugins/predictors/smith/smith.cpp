@@ -40,7 +40,7 @@ class SmithPredictor final : public Predictor {
     for (std::size_t i = 0; i < d; ++i) yhat[i] = y_p[i] + y_f;
     y_f_ = extra[0] = y_f;
   }
-  void do_advance(double u) override { sim_.step(u, 0.0); }
+  void do_advance(double u) override { sim_.step(u); }
   bool do_restart(const RandomStream&) override {
     sim_.reset();
     y_f_ = 0.0;
