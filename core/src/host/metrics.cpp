@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace delaylab {
@@ -37,11 +38,25 @@ MetricsWindow metrics_window(const Experiment& e) {
 namespace {
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
+// Two doubles in one register (a GCC and Clang vector extension): the main
+// loop below takes two samples at a time, one in each lane, so that each
+// running sum is one vector addition per two samples. Sums in strict order
+// would be two dependent scalar additions, and a grid computes metrics for
+// every run.
+using Pair = double __attribute__((vector_size(16)));
+
+Pair load_pair(const double* p) noexcept {
+  Pair v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
 // Mean and population variance of a series from Σ(x − k) and Σ(x − k)²
 // with k its first value, so that Σx² − (Σx)²/n does not cancel (the
-// shifted-data algorithm).
+// shifted-data algorithm); the sums in two lanes, added at the end.
 struct Moments {
-  double shift = 0.0, s = 0.0, s2 = 0.0;
+  double shift = 0.0;
+  Pair s = {0.0, 0.0}, s2 = {0.0, 0.0};
   long n = 0;
   // Over [from, to): the first value, and the count, known in advance.
   void start(long from, long to, double first) noexcept {
@@ -49,14 +64,24 @@ struct Moments {
     shift = first;
     n = to - from;
   }
-  void add(double x) noexcept {
+  void add(double x) noexcept {  // into lane 0
     const double c = x - shift;
+    s[0] += c;
+    s2[0] += c * c;
+  }
+  void add(Pair x) noexcept {  // one value into each lane
+    const Pair c = x - shift;
     s += c;
     s2 += c * c;
   }
-  double mean() const noexcept { return n ? shift + s / double(n) : nan; }
-  double variance() const noexcept { return n ? std::max(0.0, (s2 - s * s / double(n)) / double(n)) : nan; }
-  double sum_of_squares() const noexcept { return s2 + shift * (2.0 * s + double(n) * shift); }
+  double sum() const noexcept { return s[0] + s[1]; }
+  double sum2() const noexcept { return s2[0] + s2[1]; }
+  double mean() const noexcept { return n ? shift + sum() / double(n) : nan; }
+  double variance() const noexcept {
+    const double m = sum();
+    return n ? std::max(0.0, (sum2() - m * m / double(n)) / double(n)) : nan;
+  }
+  double sum_of_squares() const noexcept { return sum2() + shift * (2.0 * sum() + double(n) * shift); }
 };
 }  // namespace
 
@@ -77,7 +102,7 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   // run, so one pass rather than five.
   const long du_from = std::max<long>(a, 1), pred_to = b - d;
   Moments e, et, uu, du, pred;
-  double abs_e = 0.0;
+  Pair abs_e = {0.0, 0.0};
   e.start(a, b, y[a] - sp[a]);
   et.start(a, b, yt[a] - sp[a]);
   uu.start(a, b, u[a]);
@@ -86,7 +111,7 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   const auto common = [&](long t) {
     const double err = y[t] - sp[t];
     e.add(err);
-    abs_e += std::fabs(err);
+    abs_e[0] += std::fabs(err);
     et.add(yt[t] - sp[t]);
     uu.add(u[t]);
   };
@@ -96,10 +121,20 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
     common(t);
     if (t < pred_to) pred.add(y[t + d] - yhat[t]);
   }
-  for (long t = lo; t < hi; ++t) {
-    common(t);
-    du.add(u[t] - u[t - 1]);
-    pred.add(y[t + d] - yhat[t]);
+  long mid = lo;
+  for (; mid + 1 < hi; mid += 2) {  // samples mid and mid + 1, one in each lane
+    const Pair err = load_pair(y + mid) - load_pair(sp + mid);
+    e.add(err);
+    abs_e += err < 0.0 ? -err : err;
+    et.add(load_pair(yt + mid) - load_pair(sp + mid));
+    uu.add(load_pair(u + mid));
+    du.add(load_pair(u + mid) - load_pair(u + mid - 1));
+    pred.add(load_pair(y + mid + d) - load_pair(yhat + mid));
+  }
+  if (mid < hi) {
+    common(mid);
+    du.add(u[mid] - u[mid - 1]);
+    pred.add(y[mid + d] - yhat[mid]);
   }
   for (long t = hi; t < b; ++t) {
     common(t);
@@ -107,7 +142,7 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   }
   m[std::size_t{0}] = e.variance();
   m[std::size_t{1}] = et.variance();
-  m[std::size_t{2}] = abs_e;
+  m[std::size_t{2}] = abs_e[0] + abs_e[1];
   m[std::size_t{3}] = e.sum_of_squares();
   const long n_off = std::min<long>(w.offset_samples, b - a);
   double off = 0.0;
