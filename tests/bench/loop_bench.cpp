@@ -8,9 +8,7 @@
 
 #include <benchmark/benchmark.h>
 
-#include <bit>
 #include <cmath>
-#include <cstdint>
 #include <vector>
 
 using namespace delaylab;
@@ -40,9 +38,6 @@ void BM_plugin_loop(benchmark::State& state) {
                                                        benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_plugin_loop)->Unit(benchmark::kMicrosecond);
-
-// The engine's test for a non-finite value, on the bits (core/src/host/engine.cpp).
-inline bool non_finite_value(double x) noexcept { return (std::bit_cast<std::uint64_t>(x) << 1 >> 53) == 0x7ff; }
 
 // y(t) − 0.9321 y(t−1) = −0.1717 u(t−4) + 0.9329 ξ(t), Smith predictor (α = 1), PI:
 // the arithmetic of the plugins and the engine for this experiment, with no

@@ -4,9 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
-#include <bit>
 #include <cmath>
-#include <cstdint>
 #include <fstream>
 #include <iomanip>
 #include <optional>
@@ -43,12 +41,6 @@ enum Column : std::size_t { c_t, c_y, c_y_true, c_y_sp, c_u, c_xi, c_yhat, c_fix
 // Samples of ξ asked of each disturbance at a time.
 constexpr long xi_block = 256;
 
-// Not finite: the exponent's bits all ones. Tested on the bits, with the
-// constant in the instruction: std::isfinite loads two constants from memory
-// per test, and memory accesses are what bound this loop.
-inline bool non_finite_value(double x) noexcept {
-  return (std::bit_cast<std::uint64_t>(x) << 1 >> 53) == 0x7ff;
-}
 std::string who(const PluginSpec& s) { return std::string(to_string(s.entry->kind)) + " '" + s.entry->name + "'"; }
 
 // The instance in `slot` restarted with `rng`, or a new one when there is
@@ -210,7 +202,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
             bad = Bad::yhat;
             break;
           }
-          if (n_extra == 1)  // the common case: one load and one store, no loop
+          if (n_extra == 1)  // the common case (the Smith predictor's y_f): no loop
             col_extra0[i] = p.extra[0];
           else
             for (std::size_t k = 0; k < n_extra; ++k) col_extra[k][i] = p.extra[k];

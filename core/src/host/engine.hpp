@@ -34,11 +34,18 @@
 
 #include "config.hpp"
 
+#include <bit>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 namespace delaylab {
+
+// Not finite: the exponent's bits all ones. The engine tests every value
+// this way, on its bits, with the constant in the instruction: std::isfinite
+// loads two constants from memory per test, and memory accesses are what
+// bound the loop.
+inline bool non_finite_value(double x) noexcept { return (std::bit_cast<std::uint64_t>(x) << 1 >> 53) == 0x7ff; }
 
 struct RunStatus {
   enum class Code { ok, non_finite, failed };
