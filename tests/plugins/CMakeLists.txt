@@ -1,18 +1,22 @@
-# Test plugins for the unit tests (runner_test, restart_test): real plugin libraries that
-# misbehave at run time. They are built into their own folder, never into the
-# build's plugin folder, so no other user of the build sees them; a test loads
-# them with PluginRegistry::discover({DELAYLAB_PLUGIN_DIR, DELAYLAB_TEST_PLUGIN_DIR})
+# Test plugins for the unit tests (runner_test, restart_test): real plugin
+# libraries that misbehave at run time (throwing/), or check how the host
+# treats them (checking/). They are built into their own folder, never into
+# the build's plugin folder, so no other user of the build sees them; a test
+# loads them with PluginRegistry::discover({DELAYLAB_PLUGIN_DIR, DELAYLAB_TEST_PLUGIN_DIR})
 # or passes --plugin-path DELAYLAB_TEST_PLUGIN_DIR to the CLI.
 #
 #   throwing/throw_at.cpp   disturbance test_throw_at: throws for the block holding `at`
 #   throwing/nan_at.cpp     disturbance test_nan_at:   ξ(t) = NaN at sample `at`
 #   throwing/bad_extra.cpp  predictor test_bad_extra:  extra signals (and ŷ) that turn NaN
 #   throwing/nan_control.cpp controller test_nan_control: u(t) = NaN at sample `at`
-set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins/throwing)
+#   checking/owner_thread.cpp disturbance test_owner_thread: counts instances
+#                           destroyed on another thread than their builder's
+set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
 set(delaylab_test_plugin_targets "")
-foreach(case throw_at nan_at bad_extra nan_control)
+foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control checking/owner_thread)
+  get_filename_component(case ${source} NAME)
   set(target delaylab_test_plugin_${case})
-  add_library(${target} MODULE throwing/${case}.cpp)
+  add_library(${target} MODULE ${source}.cpp)
   target_link_libraries(${target} PRIVATE delaylab::plugin_api)
   set_target_properties(${target} PROPERTIES
     PREFIX "" OUTPUT_NAME "delaylab_test_${case}"

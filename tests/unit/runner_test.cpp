@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <dlfcn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -31,6 +32,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 using namespace delaylab;
@@ -109,11 +111,6 @@ double mean_abs_diff(const std::vector<double>& a, const std::vector<double>& b)
   for (std::size_t i = 0; i < a.size(); ++i) s += std::fabs(a[i] - b[i]);
   return s / double(a.size());
 }
-
-// A scratch folder in the build tree, removed afterwards.
-
-
-
 
 std::size_t lines(const std::string& text) { return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')); }
 
@@ -374,6 +371,37 @@ TEST_CASE("a non-finite ξ, ŷ or u ends the run at its own sample, with the tra
   CHECK(stopped(text("-1", "second_at = 300", "301")).signal == "second");
   // a throw later in the block: the extra signal's NaN before it ends the run
   CHECK(stopped(text("-1", "second_at = 290\nthrow_at = 300", "-1"), 290).signal == "second");
+}
+
+TEST_CASE("what a grid's worker builds, it destroys itself, grid after grid") {
+  // test_owner_thread counts its instances destroyed on a thread other than
+  // their builder's; it waits 300 µs a run, so both threads take runs.
+  auto grid = [](const std::string& seed) {
+    std::string t = noisy("replicates = 60", "", "plugin = \"test_owner_thread\"\nsleep_us = 300\n");
+    t.replace(t.find("seed = 7"), 8, "seed = " + seed);
+    return prepare(t);
+  };
+  const auto first = grid("1"), second = grid("2");  // two engines: the second grid rebuilds every plugin
+  void* lib = dlopen(DELAYLAB_TEST_PLUGIN_DIR "/delaylab_test_owner_thread.so", RTLD_NOW | RTLD_NOLOAD);
+  REQUIRE(lib != nullptr);  // loaded by the registry
+  using Count = long (*)();
+  const auto foreign = reinterpret_cast<Count>(dlsym(lib, "delaylab_test_foreign_destructions"));
+  REQUIRE(foreign != nullptr);
+  for (const auto* r : {first.get(), second.get(), first.get()}) {
+    std::mutex m;
+    std::set<std::thread::id> threads;  // that ran runs of this grid
+    RunnerOptions opt;
+    opt.keep_trace = [](std::size_t, long) { return true; };
+    opt.on_trace = [&](std::size_t, long, const Trace&) {
+      std::lock_guard<std::mutex> lock(m);
+      threads.insert(std::this_thread::get_id());
+    };
+    const GridResult result = run(*r, 2, opt);
+    CHECK(result.failures() == 0);
+    CHECK(threads.size() == 2);
+    CHECK(foreign() == 0);
+  }
+  dlclose(lib);
 }
 
 TEST_CASE("aggregate: mean, sample std, Student-t 95% CI and n over a cell's finite, successful runs") {

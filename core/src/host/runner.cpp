@@ -1,7 +1,6 @@
 #include "runner.hpp"
 
 #include <tbb/blocked_range.h>
-#include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -36,6 +35,18 @@ std::size_t GridResult::failures() const {
 }
 
 namespace {
+// The calling thread's workspace, kept from grid to grid and freed by that
+// thread alone: when a later run rebuilds its plugins, or at thread exit.
+// A workspace made per grid is freed by the thread that ends the grid, and
+// glibc keeps what it frees in that thread's cache: the worker's old
+// memory then holds the next grid's plugins of the other thread, beside the
+// worker's own, and two threads write one cache line every sample (on two
+// threads the grid did 0.80–0.87 of twice one thread's runs, 0.95 without).
+Workspace& thread_workspace() {
+  thread_local Workspace ws;
+  return ws;
+}
+
 void print_progress(Progress mode, std::size_t done, std::size_t total, double elapsed) {
   const double rate = elapsed > 0 ? double(done) / elapsed : 0.0;
   const double eta = rate > 0 ? double(total - done) / rate : 0.0;
@@ -62,9 +73,8 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
   std::atomic<std::size_t> done{0};
 
   auto work = [&] {
-    tbb::enumerable_thread_specific<Workspace> workspaces;  // one per worker, reused from run to run
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, total), [&](const tbb::blocked_range<std::size_t>& range) {
-      Workspace& ws = workspaces.local();
+      Workspace& ws = thread_workspace();  // reused from run to run
       const Trace& trace = ws.trace;
       // Runs done are counted here and added to `done` every 64 runs or
       // 50 ms: both workers writing the one counter after every
