@@ -13,12 +13,15 @@
 
 #include <benchmark/benchmark.h>
 
+#include <pthread.h>
+#include <sched.h>
 #include <time.h>
 
-#include <chrono>
+#include <algorithm>
 #include <memory>
 #include <stdexcept>
 #include <thread>
+#include <utility>
 #include <vector>
 
 using namespace delaylab;
@@ -78,37 +81,116 @@ BENCHMARK(BM_grid_smith_pi)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseR
 // (b) parallel efficiency: 1 and 2 threads alternately in each iteration, so
 // both see the same machine load; efficiency = t1 / (2 · t2) in wall time,
 // with the thread pool awake; efficiency_waking the same for the grid that
-// first wakes it.
+// first wakes it. Each figure is the median over the iterations.
 // On a shared machine that is bounded by the cores the process actually got,
-// so two load-independent figures come with it:
+// and a VM's two CPUs need not be equal: one whose physical core is busy
+// with another guest can run this memory-bound loop a third slower, alone or
+// beside ours, while plain arithmetic hardly notices (so arithmetic is no
+// control). The control is the grid itself: two one-thread grids at once,
+// on two std::threads pinned to the two CPUs, taking tA and tB:
+//   cpu_speed_ratio      min(tA, tB) / max(tA, tB): 1 when the CPUs are equal
+//   efficiency_bound     t1 · (1/tA + 1/tB) / 2: the most `efficiency` can be
+//                        on these CPUs now
+//   capacity_efficiency  (1/t2) / (1/tA + 1/tB): the share of that capacity
+//                        the two-thread grid gets; what the runner loses
+//                        (waking the worker, scheduling, the end of a grid)
+// and two figures from process CPU time:
 //   cores_used_J = cpuJ / tJ      process CPU time over wall time (J when the
 //                                 machine gave us J cores)
-//   cpu_ratio    = cpu1 / cpu2    1 when two threads cost no extra work (no
-//                                 contention, no false sharing)
-// and a control measured in the same iteration: independent arithmetic on
-// plain std::threads, whose efficiency is the most the machine allows right
-// now; relative_efficiency = efficiency / control_efficiency.
+//   cpu_ratio    = cpu1 / cpu2    1 when two threads cost no extra work
 double process_cpu_seconds() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
-// `total` units of independent work split over `threads` std::threads; seconds.
-double control(int threads, long total) {
-  const auto t0 = std::chrono::steady_clock::now();
-  std::vector<double> out(static_cast<std::size_t>(threads));
-  std::vector<std::thread> pool;
-  for (int j = 0; j < threads; ++j)
-    pool.emplace_back([&out, j, n = total / threads] {
-      double x = 1.0 + j;
-      for (long i = 0; i < n; ++i) x = x * 0.999999 + 1e-7 * double(i & 7);  // a dependent chain: no memory, no vector units
-      out[static_cast<std::size_t>(j)] = x;
-    });
-  for (auto& t : pool) t.join();
-  benchmark::DoNotOptimize(out.data());
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n == 0 ? 0.0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
+
+// The calling thread's CPUs, and pinning it to one of them.
+cpu_set_t current_affinity() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (pthread_getaffinity_np(pthread_self(), sizeof set, &set) != 0) throw std::runtime_error("pthread_getaffinity_np");
+  return set;
+}
+void set_affinity(const cpu_set_t& set) {
+  if (pthread_setaffinity_np(pthread_self(), sizeof set, &set) != 0) throw std::runtime_error("pthread_setaffinity_np");
+}
+std::vector<int> cpus_of(const cpu_set_t& set) {
+  std::vector<int> cpus;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &set)) cpus.push_back(c);
+  return cpus;
+}
+
+// The one-thread grid on each of two CPUs at once, one pinned std::thread
+// each; the seconds each took.
+std::pair<double, double> run_pinned_pair(int cpu_a, int cpu_b) {
+  double t[2] = {0, 0};
+  std::thread threads[2];
+  const int cpu[2] = {cpu_a, cpu_b};
+  for (int k = 0; k < 2; ++k)
+    threads[k] = std::thread([&t, k, c = cpu[k]] {
+      cpu_set_t one;
+      CPU_ZERO(&one);
+      CPU_SET(c, &one);
+      set_affinity(one);
+      t[k] = run_once(1);
+    });
+  for (auto& th : threads) th.join();
+  return {t[0], t[1]};
+}
+
+void BM_grid_parallel_efficiency(benchmark::State& state) {
+  smith_pi();
+  // TBB counts the CPUs (for its number of workers) on first use, from the
+  // affinity of the thread using it: that must not be a pinned one
+  run_once(2);
+  const cpu_set_t all = current_affinity();
+  const std::vector<int> cpus = cpus_of(all);
+  if (cpus.size() < 2) {
+    state.SkipWithError("needs two CPUs");
+    return;
+  }
+  std::vector<double> efficiency, waking, bound, capacity, speed_ratio;
+  double t1_sum = 0, t2_sum = 0, cpu1 = 0, cpu2 = 0;
+  for (auto _ : state) {
+    const auto [ta, tb] = run_pinned_pair(cpus[0], cpus[1]);
+    // TBB's worker has gone to sleep during the pinned grids: the first
+    // two-thread grid wakes it (a cost once per process in `delaylab run`),
+    // the next one finds it awake
+    const double t2_cold = run_once(2);
+    const double p0 = process_cpu_seconds();
+    const double t1 = run_once(1);
+    const double p1 = process_cpu_seconds();
+    const double t2 = run_once(2);
+    cpu1 += p1 - p0;
+    cpu2 += process_cpu_seconds() - p1;
+    t1_sum += t1, t2_sum += t2;
+    const double both = 1.0 / ta + 1.0 / tb;
+    efficiency.push_back(t1 / (2.0 * t2));
+    waking.push_back(t1 / (2.0 * t2_cold));
+    bound.push_back(t1 * both / 2.0);
+    capacity.push_back(1.0 / t2 / both);
+    speed_ratio.push_back(std::min(ta, tb) / std::max(ta, tb));
+  }
+  const double n = double(state.iterations());
+  state.counters["runs_per_s_1"] = double(runs) * n / t1_sum;
+  state.counters["runs_per_s_2"] = double(runs) * n / t2_sum;
+  state.counters["efficiency"] = median(efficiency);
+  state.counters["efficiency_waking"] = median(waking);
+  state.counters["efficiency_bound"] = median(bound);
+  state.counters["capacity_efficiency"] = median(capacity);
+  state.counters["cpu_speed_ratio"] = median(speed_ratio);
+  state.counters["cores_used_1"] = cpu1 / t1_sum;
+  state.counters["cores_used_2"] = cpu2 / t2_sum;
+  state.counters["cpu_ratio"] = cpu1 / cpu2;
+}
+BENCHMARK(BM_grid_parallel_efficiency)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // (c) the parts of one 300-sample run: the run alone (plugins built, loop,
 // trace recorded), the metrics of its trace, and the run with T = 1 (building
@@ -140,38 +222,6 @@ void BM_one_run_setup(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(engine.run_into(engine.run_key(0, rep++), ws));
 }
 BENCHMARK(BM_one_run_setup)->Unit(benchmark::kMicrosecond);
-
-void BM_grid_parallel_efficiency(benchmark::State& state) {
-  smith_pi();
-  constexpr long control_work = 8'000'000;  // ≈ the duration of one grid on one thread
-  double t1 = 0, t2 = 0, t2_cold = 0, cpu1 = 0, cpu2 = 0, c1 = 0, c2 = 0;
-  for (auto _ : state) {
-    c1 += control(1, control_work);
-    c2 += control(2, control_work);
-    // TBB's worker thread has gone to sleep during the control: the first
-    // grid wakes it (a cost once per process in `delaylab run`), the next
-    // ones find it awake
-    t2_cold += run_once(2);
-    const double p0 = process_cpu_seconds();
-    t1 += run_once(1);
-    const double p1 = process_cpu_seconds();
-    t2 += run_once(2);
-    cpu1 += p1 - p0;
-    cpu2 += process_cpu_seconds() - p1;
-  }
-  const double n = double(state.iterations());
-  const double efficiency = t1 / (2.0 * t2), control_efficiency = c1 / (2.0 * c2);
-  state.counters["runs_per_s_1"] = double(runs) * n / t1;
-  state.counters["runs_per_s_2"] = double(runs) * n / t2;
-  state.counters["efficiency"] = efficiency;
-  state.counters["efficiency_waking"] = t1 / (2.0 * t2_cold);
-  state.counters["control_efficiency"] = control_efficiency;
-  state.counters["relative_efficiency"] = efficiency / control_efficiency;
-  state.counters["cores_used_1"] = cpu1 / t1;
-  state.counters["cores_used_2"] = cpu2 / t2;
-  state.counters["cpu_ratio"] = cpu1 / cpu2;
-}
-BENCHMARK(BM_grid_parallel_efficiency)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
