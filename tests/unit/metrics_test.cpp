@@ -3,7 +3,10 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 using namespace delaylab;
 
@@ -57,6 +60,56 @@ TEST_CASE("overshoot and settling time after a set-point step") {
   // without a step both are undefined
   const Trace flat = make({0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0});
   CHECK(std::isnan(compute_metrics(flat, {0, 3, 1, 0}).at("overshoot")));
+}
+
+TEST_CASE("overshoot and settling time match a sample-by-sample reference for every step and window") {
+  // y_true: a damped oscillation towards each new set point; the steps (up
+  // and down) at every position, with the next change at every distance, so
+  // that each segment has either parity and ends inside a pair or not.
+  constexpr int n = 48;
+  const auto reference = [](const std::vector<double>& yt, const std::vector<double>& sp, long a, long b) {
+    for (long t = std::max<long>(a, 1); t < b; ++t) {
+      const double step = sp[std::size_t(t)] - sp[std::size_t(t) - 1];
+      if (step == 0.0) continue;
+      const double target = sp[std::size_t(t)], dir = step > 0 ? 1.0 : -1.0, band = 0.05 * std::fabs(step);
+      double worst = 0.0;
+      long settled = t, k = t;
+      for (; k < b && sp[std::size_t(k)] == target; ++k) {
+        const double dev = yt[std::size_t(k)] - target;
+        worst = std::max(worst, dev * dir);
+        if (std::fabs(dev) > band) settled = k + 1;
+      }
+      return std::pair{worst / std::fabs(step), settled < k ? double(settled - t) : std::nan("")};
+    }
+    return std::pair{std::nan(""), std::nan("")};
+  };
+  int checked = 0;
+  for (long at = 1; at < n; at += 3)
+    for (long next : {at + 1, at + 2, at + 5, at + 6, at + 17, long(n)})
+      for (double size : {1.0, -0.7}) {
+        std::vector<double> sp(n), yt(n), zero(n, 0.0);
+        for (int i = 0; i < n; ++i) {
+          sp[std::size_t(i)] = i < at ? 0.0 : i < next ? size : 0.25;
+          const double from = i < at ? 0.0 : i < next ? double(i - at) : double(i - next);
+          const double level = i < at ? 0.0 : i < next ? size : 0.25;
+          const double jump = i < at ? 0.0 : i < next ? size : 0.25 - size;
+          yt[std::size_t(i)] = level - jump * std::exp(-0.3 * from) * std::cos(0.9 * from);
+        }
+        const Trace tr = make(yt, sp, zero, zero);
+        for (long a : {0L, 1L, at - 1, at, at + 1})
+          for (long b : {long(n), next, next + 1, at + 4}) {
+            if (a < 0 || b > n || b <= a) continue;
+            INFO("step at " << at << " to " << next << ", size " << size << ", window [" << a << ", " << b << ")");
+            const auto [overshoot, settling] = reference(yt, sp, a, b);
+            const Metrics m = compute_metrics(tr, {a, b, 5, 0});
+            if (std::isnan(overshoot)) CHECK(std::isnan(m.at("overshoot")));
+            else CHECK(m.at("overshoot") == overshoot);
+            if (std::isnan(settling)) CHECK(std::isnan(m.at("settling_time")));
+            else CHECK(m.at("settling_time") == settling);
+            ++checked;
+          }
+      }
+  CHECK(checked > 500);
 }
 
 TEST_CASE("the one-pass moments match two-pass formulas for every window and delay") {

@@ -18,6 +18,13 @@ const std::vector<double>* Trace::find(const std::string& name) const noexcept {
   return nullptr;
 }
 
+bool Trace::has_engine_layout() const noexcept {
+  if (names.size() < c_fixed || columns.size() != names.size()) return false;
+  for (std::size_t i = 0; i < c_fixed; ++i)
+    if (names[i] != fixed_names[i]) return false;
+  return true;
+}
+
 const std::vector<double>& Trace::column(const std::string& name) const {
   if (const auto* c = find(name)) return *c;
   throw Error("trace has no column '" + name + "'");
@@ -36,7 +43,7 @@ std::uint64_t Engine::run_key(std::uint64_t cell, std::uint64_t replicate) const
 }
 
 namespace {
-enum Column : std::size_t { c_t, c_y, c_y_true, c_y_sp, c_u, c_xi, c_yhat, c_fixed };
+using enum Trace::Column;
 
 // Samples of ξ asked of each disturbance at a time.
 constexpr long xi_block = 256;
@@ -102,7 +109,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
 
     const std::size_t n_extra = predictor.extra_signals().size();
     if (!same_engine || tr.names.size() != c_fixed + n_extra) {
-      tr.names = {"t", "y", "y_true", "y_sp", "u", "xi", "yhat"};
+      tr.names.assign(Trace::fixed_names.begin(), Trace::fixed_names.end());
       for (const auto& name : predictor.extra_signals()) tr.names.push_back(name);
     }
     tr.columns.resize(tr.names.size());

@@ -34,6 +34,7 @@
 
 #include "config.hpp"
 
+#include <array>
 #include <bit>
 #include <cstdint>
 #include <string>
@@ -57,8 +58,17 @@ struct RunStatus {
   bool ok() const noexcept { return code == Code::ok; }
 };
 
-// Column-major record of one run; columns[i] has `samples` values.
+// Column-major record of one run; columns[i] has `samples` values. The
+// engine writes the columns in the order of Column, then the predictor's
+// extra signals; code that reads its own traces (the metrics of every run of
+// a grid) takes them by index, anything else by name.
 struct Trace {
+  enum Column : std::size_t { c_t, c_y, c_y_true, c_y_sp, c_u, c_xi, c_yhat, c_fixed };
+  static constexpr std::array<std::string_view, c_fixed> fixed_names = {"t",  "y",  "y_true", "y_sp",
+                                                                        "u",  "xi", "yhat"};
+  // Whether the first columns are those of Column.
+  bool has_engine_layout() const noexcept;
+
   std::vector<std::string> names;
   std::vector<std::vector<double>> columns;
   long samples = 0;  // rows actually recorded (less than T if the run stopped)

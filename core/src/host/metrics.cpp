@@ -3,9 +3,13 @@
 #include <delaylab/errors.hpp>
 
 #include <algorithm>
+#include <bit>
+#include <cassert>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <tuple>
+#include <utility>
 
 namespace delaylab {
 
@@ -38,12 +42,12 @@ MetricsWindow metrics_window(const Experiment& e) {
 namespace {
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
-// Two doubles in one register (a GCC and Clang vector extension): the main
-// loop below takes two samples at a time, one in each lane, so that each
-// running sum is one vector addition per two samples. Sums in strict order
-// would be two dependent scalar additions, and a grid computes metrics for
-// every run.
+// Two doubles in one register (a GCC and Clang vector extension): the loops
+// below take two samples at a time, one in each lane, so that each running
+// sum is one vector addition per two samples. Sums in strict order would be
+// two dependent scalar additions, and a grid computes metrics for every run.
 using Pair = double __attribute__((vector_size(16)));
+using PairBits = std::int64_t __attribute__((vector_size(16)));
 
 Pair load_pair(const double* p) noexcept {
   Pair v;
@@ -51,21 +55,29 @@ Pair load_pair(const double* p) noexcept {
   return v;
 }
 
+Pair splat(double x) noexcept { return Pair{x, x}; }
+
+// |x| in each lane: the sign bit cleared, one instruction and no compare
+Pair abs_pair(Pair x) noexcept {
+  constexpr std::int64_t magnitude = std::numeric_limits<std::int64_t>::max();
+  return std::bit_cast<Pair>(std::bit_cast<PairBits>(x) & PairBits{magnitude, magnitude});
+}
+
 // Mean and population variance of a series from Σ(x − k) and Σ(x − k)²
 // with k its first value, so that Σx² − (Σx)²/n does not cancel (the
 // shifted-data algorithm); the sums in two lanes, added at the end.
 struct Moments {
-  double shift = 0.0;
+  Pair shift = {0.0, 0.0};
   Pair s = {0.0, 0.0}, s2 = {0.0, 0.0};
   long n = 0;
   // Over [from, to): the first value, and the count, known in advance.
   void start(long from, long to, double first) noexcept {
     if (to <= from) return;
-    shift = first;
+    shift = splat(first);
     n = to - from;
   }
   void add(double x) noexcept {  // into lane 0
-    const double c = x - shift;
+    const double c = x - shift[0];
     s[0] += c;
     s2[0] += c * c;
   }
@@ -76,13 +88,56 @@ struct Moments {
   }
   double sum() const noexcept { return s[0] + s[1]; }
   double sum2() const noexcept { return s2[0] + s2[1]; }
-  double mean() const noexcept { return n ? shift + sum() / double(n) : nan; }
+  double mean() const noexcept { return n ? shift[0] + sum() / double(n) : nan; }
   double variance() const noexcept {
     const double m = sum();
     return n ? std::max(0.0, (sum2() - m * m / double(n)) / double(n)) : nan;
   }
-  double sum_of_squares() const noexcept { return sum2() + shift * (2.0 * sum() + double(n) * shift); }
+  double sum_of_squares() const noexcept {
+    const double k = shift[0];
+    return sum2() + k * (2.0 * sum() + double(n) * k);
+  }
 };
+
+// x(t) for t in [from, to) into m, two samples at a time (`pair(t)` gives
+// x(t) and x(t + 1)), the last one alone when the count is odd.
+template <class PairAt, class ValueAt>
+void accumulate(Moments& m, long from, long to, PairAt pair, ValueAt value) {
+  if (to <= from) return;
+  m.start(from, to, value(from));
+  long t = from;
+  for (; t + 1 < to; t += 2) m.add(pair(t));
+  if (t < to) m.add(value(t));
+}
+
+// After the set-point step at t (sp[t] ≠ sp[t − 1]), over the samples up
+// to the next change or the window's end b: the largest excursion of y_true
+// beyond the new set point, as a fraction of the step, and the samples until
+// y_true stays within 5% of the step (NaN if it never does).
+std::pair<double, double> step_response(const double* yt, const double* sp, long t, long b) {
+  const double target = sp[t], step = target - sp[t - 1];
+  const double dir = step > 0 ? 1.0 : -1.0, band = 0.05 * std::fabs(step);
+  // the largest excursion over the segment [t, k) where the set point holds:
+  // four samples at a time in two pairs of lanes (each maximum waits on the
+  // one before it), then one by one
+  const Pair target2 = splat(target), dir2 = splat(dir);
+  Pair worst01 = {0.0, 0.0}, worst23 = {0.0, 0.0};
+  long k = t;
+  for (; k + 3 < b; k += 4) {
+    const PairBits changed = (load_pair(sp + k) != target2) | (load_pair(sp + k + 2) != target2);
+    if (changed[0] | changed[1]) break;
+    const Pair x01 = (load_pair(yt + k) - target2) * dir2, x23 = (load_pair(yt + k + 2) - target2) * dir2;
+    worst01 = x01 > worst01 ? x01 : worst01;
+    worst23 = x23 > worst23 ? x23 : worst23;
+  }
+  double worst = std::max(std::max(worst01[0], worst01[1]), std::max(worst23[0], worst23[1]));
+  for (; k < b && sp[k] == target; ++k) worst = std::max(worst, (yt[k] - target) * dir);
+  // settled after the last sample outside the band: found from the end,
+  // where a settled response has few samples to look at
+  long settled = k;
+  while (settled > t && !(std::fabs(yt[settled - 1] - target) > band)) --settled;
+  return {worst / std::fabs(step), settled < k ? static_cast<double>(settled - t) : nan};
+}
 }  // namespace
 
 // Indices below follow metric_names().
@@ -90,85 +145,66 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   Metrics m;
   const long a = std::max<long>(0, w.start), b = std::min<long>(w.end, tr.samples);
   if (b <= a) return m;
-  const double* y = tr.column("y").data();
-  const double* yt = tr.column("y_true").data();
-  const double* sp = tr.column("y_sp").data();
-  const double* u = tr.column("u").data();
-  const double* yhat = tr.column("yhat").data();
+  // by index, not name: the lookups (or a check of the names) took 5–8% of
+  // the time of a run's metrics
+  assert(tr.has_engine_layout());
+  const double* y = tr.columns[Trace::c_y].data();
+  const double* yt = tr.columns[Trace::c_y_true].data();
+  const double* sp = tr.columns[Trace::c_y_sp].data();
+  const double* u = tr.columns[Trace::c_u].data();
+  const double* yhat = tr.columns[Trace::c_yhat].data();
   const int d = w.delay;
 
-  // One pass for the five series, each over its own range: du needs
-  // u(t − 1), pred keeps t + d inside the window. A grid does this for every
-  // run, so one pass rather than five.
-  const long du_from = std::max<long>(a, 1), pred_to = b - d;
+  // e, |e|, e_true and u share [a, b) and their loads: one loop. du needs
+  // u(t − 1) and pred keeps t + d inside the window: a loop each, over its
+  // own range. (One loop for all five needs more registers than there are,
+  // and its spills cost more than the second pass over u.)
   Moments e, et, uu, du, pred;
   Pair abs_e = {0.0, 0.0};
   e.start(a, b, y[a] - sp[a]);
   et.start(a, b, yt[a] - sp[a]);
   uu.start(a, b, u[a]);
-  if (du_from < b) du.start(du_from, b, u[du_from] - u[du_from - 1]);
-  if (a < pred_to) pred.start(a, pred_to, y[a + d] - yhat[a]);
-  const auto common = [&](long t) {
+  long t = a;
+  for (; t + 1 < b; t += 2) {
+    const Pair s = load_pair(sp + t), err = load_pair(y + t) - s;
+    e.add(err);
+    abs_e += abs_pair(err);
+    et.add(load_pair(yt + t) - s);
+    uu.add(load_pair(u + t));
+  }
+  if (t < b) {
     const double err = y[t] - sp[t];
     e.add(err);
     abs_e[0] += std::fabs(err);
     et.add(yt[t] - sp[t]);
     uu.add(u[t]);
-  };
-  // [a, b) = [a, lo) ∪ [lo, hi) ∪ [hi, b), with both du and pred defined on [lo, hi)
-  const long lo = std::min(du_from, b), hi = std::max(lo, std::min(pred_to, b));
-  for (long t = a; t < lo; ++t) {
-    common(t);
-    if (t < pred_to) pred.add(y[t + d] - yhat[t]);
   }
-  long mid = lo;
-  for (; mid + 1 < hi; mid += 2) {  // samples mid and mid + 1, one in each lane
-    const Pair err = load_pair(y + mid) - load_pair(sp + mid);
-    e.add(err);
-    abs_e += err < 0.0 ? -err : err;
-    et.add(load_pair(yt + mid) - load_pair(sp + mid));
-    uu.add(load_pair(u + mid));
-    du.add(load_pair(u + mid) - load_pair(u + mid - 1));
-    pred.add(load_pair(y + mid + d) - load_pair(yhat + mid));
-  }
-  if (mid < hi) {
-    common(mid);
-    du.add(u[mid] - u[mid - 1]);
-    pred.add(y[mid + d] - yhat[mid]);
-  }
-  for (long t = hi; t < b; ++t) {
-    common(t);
-    if (t >= du_from) du.add(u[t] - u[t - 1]);
-  }
+  accumulate(
+      du, std::max<long>(a, 1), b, [&](long i) { return load_pair(u + i) - load_pair(u + i - 1); },
+      [&](long i) { return u[i] - u[i - 1]; });
+  accumulate(
+      pred, a, b - d, [&](long i) { return load_pair(y + i + d) - load_pair(yhat + i); },
+      [&](long i) { return y[i + d] - yhat[i]; });
+
   m[std::size_t{0}] = e.variance();
   m[std::size_t{1}] = et.variance();
   m[std::size_t{2}] = abs_e[0] + abs_e[1];
   m[std::size_t{3}] = e.sum_of_squares();
   const long n_off = std::min<long>(w.offset_samples, b - a);
   double off = 0.0;
-  for (long t = b - n_off; t < b; ++t) off += sp[t] - y[t];
+  for (long i = b - n_off; i < b; ++i) off += sp[i] - y[i];
   m[std::size_t{4}] = off / static_cast<double>(n_off);
   m[std::size_t{5}] = uu.variance();
   m[std::size_t{6}] = du.variance();
   m[std::size_t{7}] = pred.variance();
   m[std::size_t{8}] = pred.mean();
 
-  // first set-point step inside the window, followed until the next change
-  for (long t = std::max<long>(a, 1); t < b; ++t) {
-    const double step = sp[t] - sp[t - 1];
-    if (step == 0.0) continue;
-    const double target = sp[t], dir = step > 0 ? 1.0 : -1.0, band = 0.05 * std::fabs(step);
-    double worst = 0.0;
-    long settled = t, k = t;
-    for (; k < b && sp[k] == target; ++k) {
-      const double dev = yt[k] - target;
-      worst = std::max(worst, dev * dir);
-      if (std::fabs(dev) > band) settled = k + 1;
+  // the first set-point step inside the window
+  for (long i = std::max<long>(a, 1); i < b; ++i)
+    if (sp[i] != sp[i - 1]) {
+      std::tie(m[std::size_t{9}], m[std::size_t{10}]) = step_response(yt, sp, i, b);
+      break;
     }
-    m[std::size_t{9}] = worst / std::fabs(step);
-    m[std::size_t{10}] = settled < k ? static_cast<double>(settled - t) : nan;
-    break;
-  }
   return m;
 }
 

@@ -48,6 +48,7 @@ class Metrics {
   std::array<double, count> values_;
 };
 
+// `trace` has the engine's layout (Trace::Column).
 Metrics compute_metrics(const Trace& trace, const MetricsWindow& window);
 MetricsWindow metrics_window(const Experiment& e);
 
