@@ -70,17 +70,26 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
   const std::size_t total = cells.size() * R;
   result.runs.resize(total);
   const auto t0 = std::chrono::steady_clock::now();
-  std::atomic<std::size_t> done{0};
+  const unsigned jobs = opt.jobs ? opt.jobs : static_cast<unsigned>(tbb::info::default_concurrency());
+  // Runs done, counted by each thread on a cache line of its own, summed by
+  // the progress display: both threads adding to one counter after every
+  // microseconds-long run cost the grid 2–3% of its parallel efficiency, and
+  // batching the additions needed a clock read per run.
+  struct alignas(64) Count {
+    std::atomic<std::size_t> runs{0};
+  };
+  std::vector<Count> done(jobs);
+  const auto runs_done = [&done] {
+    std::size_t n = 0;
+    for (const auto& c : done) n += c.runs.load(std::memory_order_relaxed);
+    return n;
+  };
 
   auto work = [&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, total), [&](const tbb::blocked_range<std::size_t>& range) {
       Workspace& ws = thread_workspace();  // reused from run to run
       const Trace& trace = ws.trace;
-      // Runs done are counted here and added to `done` every 64 runs or
-      // 50 ms: both workers writing the one counter after every
-      // microseconds-long run cost the grid 2–3% of its parallel efficiency.
-      std::size_t pending = 0;
-      auto last_flush = std::chrono::steady_clock::now();
+      std::atomic<std::size_t>& counted = done[static_cast<std::size_t>(tbb::this_task_arena::current_thread_index())].runs;
       for (std::size_t i = range.begin(); i != range.end(); ++i) {
         const std::size_t c = i / R;
         const long rep = static_cast<long>(i % R);
@@ -93,18 +102,11 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
         static const Trace no_trace;  // a failed run has no metrics (NaN), not those of the part that ran
         rec.metrics = compute_metrics(rec.status.ok() ? trace : no_trace, metrics_window(engine.experiment()));
         if (opt.keep_trace && opt.on_trace && opt.keep_trace(c, rep)) opt.on_trace(c, rep, trace);
-        const auto now = std::chrono::steady_clock::now();
-        if (++pending == 64 || now - last_flush > std::chrono::milliseconds(50)) {
-          done.fetch_add(pending, std::memory_order_relaxed);
-          pending = 0;
-          last_flush = now;
-        }
+        counted.store(counted.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer
       }
-      done.fetch_add(pending, std::memory_order_relaxed);
     });
   };
 
-  const unsigned jobs = opt.jobs ? opt.jobs : static_cast<unsigned>(tbb::info::default_concurrency());
   tbb::task_arena arena(static_cast<int>(jobs));
   if (opt.progress == Progress::none) {
     arena.execute(work);
@@ -127,13 +129,13 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
     std::unique_lock<std::mutex> lock(m);
     while (!cv.wait_for(lock, period, [&] { return finished; })) {
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      print_progress(opt.progress, done.load(), total, el);
+      print_progress(opt.progress, runs_done(), total, el);
     }
     lock.unlock();
     worker.join();
     if (error) std::rethrow_exception(error);
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    print_progress(opt.progress, done.load(), total, el);
+    print_progress(opt.progress, runs_done(), total, el);
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;
