@@ -73,6 +73,9 @@ class DELAYLAB_API PluginBase {
   // once per run. Optional. A plugin that does not override do_restart() is
   // built afresh for every run; one that does must behave exactly as a new
   // instance built with `rng` (the tests check every plugin of ours).
+  // An instance is destroyed on the thread that built it, when that thread
+  // next builds one or ends, not when its grid ends: keep no output for
+  // the destructor to write.
   bool restart(const RandomStream& rng) { return do_restart(rng); }
 
  protected:
