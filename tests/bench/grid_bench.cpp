@@ -208,7 +208,7 @@ void BM_one_run_metrics(benchmark::State& state) {
   Workspace ws;
   engine.run_into(engine.run_key(0, 0), ws);
   const MetricsWindow window = metrics_window(engine.experiment());
-  for (auto _ : state) benchmark::DoNotOptimize(compute_metrics(ws.trace, window));
+  for (auto _ : state) benchmark::DoNotOptimize(compute_metrics(ws.trace(), window));
 }
 BENCHMARK(BM_one_run_metrics)->Unit(benchmark::kMicrosecond);
 

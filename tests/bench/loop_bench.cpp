@@ -1,7 +1,9 @@
 // The Smith + PI loop of experiments/examples/smith-pi.toml through the loaded
 // plugins (Engine::run), against the same arithmetic hand-fused into one
 // function. Both draw the same two normals per sample and record the same
-// eight columns. Target (issue 2): the plugin loop within 1.5x of the fused one.
+// eight columns (t and y*(t) once: they are the same in every run, and the
+// engine keeps them from one run of an experiment to the next). Target
+// (issue 2): the plugin loop within 1.5x of the fused one.
 #include "test_support.hpp"
 
 #include <delaylab/rng.hpp>
@@ -32,7 +34,7 @@ void BM_plugin_loop(benchmark::State& state) {
   for (auto _ : state) {
     RunStatus st = engine.run_into(engine.run_key(0, rep++), ws);
     benchmark::DoNotOptimize(st);
-    benchmark::DoNotOptimize(ws.trace.columns.data());
+    benchmark::DoNotOptimize(ws.trace().columns.data());
   }
   state.counters["samples_per_s"] = benchmark::Counter(double(samples) * double(state.iterations()),
                                                        benchmark::Counter::kIsRate);
@@ -81,7 +83,7 @@ void fused(std::uint64_t key, std::vector<std::vector<double>>& cols) {
     const double w = Noise ? sw * plant_rng.normal() : 0.0;
     for (int k = d; k > 0; --k) x[k] = x[k - 1];
     x[0] = a * x[0] + w + b * u;
-    cols[0][i] = double(t), cols[1][i] = y, cols[2][i] = y_true, cols[3][i] = sp;
+    cols[1][i] = y, cols[2][i] = y_true;  // t and y*(t) are written once, as the engine keeps them
     cols[4][i] = u, cols[5][i] = xi, cols[6][i] = yhat[d], cols[7][i] = yf;
   }
 }
@@ -90,6 +92,10 @@ template <bool Noise>
 void BM_hand_fused(benchmark::State& state) {
   std::uint64_t rep = 0;
   std::vector<std::vector<double>> cols(8, std::vector<double>(samples));
+  for (long t = 0; t < samples; ++t) {  // the same in every run
+    cols[0][std::size_t(t)] = double(t);
+    cols[3][std::size_t(t)] = t >= 10 ? 1.0 : 0.0;
+  }
   for (auto _ : state) {
     fused<Noise>(RandomStream::derive_key(1, {0, rep++}), cols);
     benchmark::DoNotOptimize(cols.data());

@@ -59,14 +59,14 @@ void check_cells(const std::vector<ResolvedCell>& cells, std::set<std::string>& 
     REQUIRE(fresh.status.ok());
     REQUIRE(engine.run_into(engine.run_key(c, 0), reused).ok());
     REQUIRE(engine.run_into(engine.run_key(c, 1), reused).ok());
-    CHECK(same_bits(reused.trace, fresh.trace));
+    CHECK(same_bits(reused.trace(), fresh.trace));
   }
   // and once more for the first cell, whose plugins are no longer in the workspace
   if (cells.size() > 1) {
     const Engine& engine = *cells.front().engine;
     const RunResult fresh = engine.run(engine.run_key(0, 1));
     REQUIRE(engine.run_into(engine.run_key(0, 1), reused).ok());
-    CHECK(same_bits(reused.trace, fresh.trace));
+    CHECK(same_bits(reused.trace(), fresh.trace));
   }
 }
 
@@ -104,6 +104,34 @@ TEST_CASE("a reused workspace gives the same runs as a new one, for every shippe
   }
 }
 
+TEST_CASE("a reused workspace's t and y* columns are its last run's, whichever experiment ran before") {
+  // The engine writes t and y* only when the workspace's last run was not
+  // one of the same experiment's: here another experiment, with another
+  // horizon and set point, runs in between.
+  const Experiment a = resolve(experiment(first_order_plant, "plugin = \"smith\"\n", pi_controller, setpoint_step, 300));
+  std::string other_step = setpoint_step;
+  other_step.replace(other_step.find("at = 10, value = 1.0"), 20, "at = 40, value = -2.0");
+  const Experiment b = resolve(experiment(first_order_plant, "plugin = \"smith\"\n", pi_controller, other_step, 280));
+  const Engine ea(a), eb(b);
+  auto exogenous_hold = [](const Trace& tr, const Experiment& e) {
+    const std::vector<double> sp = e.setpoint_trajectory();
+    REQUIRE(tr.samples == e.samples);
+    for (long k = 0; k < e.samples; ++k) {
+      const std::size_t i = static_cast<std::size_t>(k);
+      if (tr.columns[Trace::c_t][i] != double(k) || tr.columns[Trace::c_y_sp][i] != sp[i]) return false;
+    }
+    return true;
+  };
+  Workspace ws;
+  for (const Engine* engine : {&ea, &ea, &eb, &eb, &ea}) {
+    const Experiment& e = engine->experiment();
+    INFO("horizon " << e.samples);
+    REQUIRE(engine->run_into(engine->run_key(0, 3), ws).ok());
+    CHECK(exogenous_hold(ws.trace(), e));
+    CHECK(same_bits(ws.trace(), engine->run(engine->run_key(0, 3)).trace));
+  }
+}
+
 TEST_CASE("the engine builds afresh a plugin that does not restart, and after a failed run") {
   const PluginRegistry reg = PluginRegistry::discover({DELAYLAB_PLUGIN_DIR, DELAYLAB_TEST_PLUGIN_DIR});
   auto resolve_with = [&](long at) {
@@ -118,8 +146,8 @@ TEST_CASE("the engine builds afresh a plugin that does not restart, and after a 
   Workspace ws;
   REQUIRE(ok.run_into(ok.run_key(0, 0), ws).ok());
   REQUIRE(ok.run_into(ok.run_key(0, 1), ws).ok());  // test_throw_at has no do_restart: built again
-  CHECK(same_bits(ws.trace, ok.run(ok.run_key(0, 1)).trace));
+  CHECK(same_bits(ws.trace(), ok.run(ok.run_key(0, 1)).trace));
   CHECK_FALSE(bad.run_into(bad.run_key(0, 0), ws).ok());
   REQUIRE(ok.run_into(ok.run_key(0, 2), ws).ok());  // after a failure: everything built again
-  CHECK(same_bits(ws.trace, ok.run(ok.run_key(0, 2)).trace));
+  CHECK(same_bits(ws.trace(), ok.run(ok.run_key(0, 2)).trace));
 }

@@ -290,7 +290,7 @@ TEST_CASE("a predictor's extra signal that turns non-finite ends the run at its 
     const Engine engine(e);
     Workspace ws;
     const RunStatus st = engine.run_into(engine.run_key(0, 0), ws);
-    CHECK(ws.trace.samples == (st.ok() ? 600 : st.sample));
+    CHECK(ws.trace().samples == (st.ok() ? 600 : st.sample));
     return st;
   };
   CHECK(status("").ok());
@@ -344,12 +344,12 @@ TEST_CASE("a non-finite ξ, ŷ or u ends the run at its own sample, with the tra
     const RunStatus st = engine.run_into(engine.run_key(0, 0), ws);
     CHECK(st.code == RunStatus::Code::non_finite);
     CHECK(st.sample == at);
-    CHECK(ws.trace.samples == at);
-    REQUIRE(ws.trace.names == full.trace.names);
+    CHECK(ws.trace().samples == at);
+    REQUIRE(ws.trace().names == full.trace.names);
     for (std::size_t c = 0; c < full.trace.names.size(); ++c) {
       INFO("column " << full.trace.names[c]);
-      REQUIRE(ws.trace.columns[c].size() == static_cast<std::size_t>(at));
-      CHECK(std::equal(ws.trace.columns[c].begin(), ws.trace.columns[c].end(), full.trace.columns[c].begin()));
+      REQUIRE(ws.trace().columns[c].size() == static_cast<std::size_t>(at));
+      CHECK(std::equal(ws.trace().columns[c].begin(), ws.trace().columns[c].end(), full.trace.columns[c].begin()));
     }
     return st;
   };

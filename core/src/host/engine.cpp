@@ -63,13 +63,13 @@ RunResult Engine::run(std::uint64_t key) const {
   Workspace ws;
   RunResult result;
   result.status = run_into(key, ws);
-  result.trace = std::move(ws.trace);
+  result.trace = std::move(ws.trace_);
   return result;
 }
 
 RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
   const Experiment& e = experiment_;
-  Trace& tr = ws.trace;
+  Trace& tr = ws.trace_;
   RunStatus st;
   const RandomStream stream(key);
   const long T = e.samples;
@@ -125,8 +125,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
     for (std::size_t k = 0; k < n_extra; ++k) ws.extra_columns[k] = tr.columns[c_fixed + k].data();
     double* const* const col_extra = ws.extra_columns.data();
     double* const col_extra0 = n_extra > 0 ? col_extra[0] : nullptr;
-    ws.xi_parts.resize(K * static_cast<std::size_t>(xi_block));
-    ws.xi.resize(static_cast<std::size_t>(xi_block));
+    ws.xi_parts.resize(K > 1 ? K * static_cast<std::size_t>(xi_block) : 0);
     const double* const setpoint = setpoint_.data();
 
     auto non_finite = [&](const std::string& signal, const std::string& plugin) {
@@ -153,31 +152,40 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
       t = first;
       return non_finite(tr.names[c_fixed + which], who(e.predictor)), true;
     };
-    // t, y*(t) and ξ(t) depend on nothing in the loop: recorded for the
-    // samples [t0, end) of a block once they have run, not one by one.
-    auto record_exogenous = [&](long t0, long end, const double* xi_block_values) {
+    // t and y*(t) depend on nothing in the loop: recorded for the samples
+    // [t0, end) of a block once they have run, not one by one. They are the
+    // same in every run of this experiment, so a workspace whose last run was
+    // one of them, and ran to the end, holds them already (writing them, and
+    // copying ξ to its column, took a grid 4% of its time).
+    auto record_exogenous = [&](long t0, long end) {
+      if (same_engine) return;
       for (long s = t0; s < end; ++s) col_t[s] = static_cast<double>(s);
       std::copy(setpoint + t0, setpoint + end, col_y_sp + t0);
-      std::copy(xi_block_values, xi_block_values + (end - t0), col_xi + t0);
     };
 
     bool stopped = false;
     for (long t0 = 0; t0 < T && !stopped; t0 += xi_block) {
-      // ξ for samples t0 … t1−1: each disturbance's block, then their sum
+      // ξ for samples t0 … t1−1, written to its column, where the loop reads
+      // it: the one disturbance's block in place, or the sum of their blocks
       const long t1 = std::min(T, t0 + xi_block);
       const std::size_t len = static_cast<std::size_t>(t1 - t0);
-      double* const xi_sum = ws.xi.data();
-      std::fill(xi_sum, xi_sum + len, 0.0);
+      double* const xi = col_xi + t0;
       t = t0;
-      for (std::size_t k = 0; k < K; ++k) {
-        phase = static_cast<long>(k);
-        double* part = ws.xi_parts.data() + k * xi_block;
-        ws.disturbances[k]->values(t0, std::span<double>(part, len));
-        for (std::size_t i = 0; i < len; ++i) xi_sum[i] += part[i];
+      if (K == 1) {
+        phase = 0;
+        ws.disturbances[0]->values(t0, std::span<double>(xi, len));
+      } else {
+        std::fill(xi, xi + len, 0.0);
+        for (std::size_t k = 0; k < K; ++k) {
+          phase = static_cast<long>(k);
+          double* part = ws.xi_parts.data() + k * xi_block;
+          ws.disturbances[k]->values(t0, std::span<double>(part, len));
+          for (std::size_t i = 0; i < len; ++i) xi[i] += part[i];
+        }
       }
       // The block runs up to its first non-finite ξ, which the plant never sees.
       long end = t0;
-      while (end < t1 && !non_finite_value(xi_sum[end - t0])) ++end;
+      while (end < t1 && !non_finite_value(xi[end - t0])) ++end;
 
       // Each value is recorded as soon as it exists, and tested before it is
       // handed on, from a register: nothing is kept across a plugin call but
@@ -190,7 +198,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
           t = s;
           const std::size_t i = static_cast<std::size_t>(s);
           phase = plant_measure;
-          const Measurement m = plant.measure(xi_sum[s - t0]);
+          const Measurement m = plant.measure(xi[s - t0]);
           col_y[i] = m.y;
           col_y_true[i] = m.y_true;
           if (non_finite_value(m.y) | non_finite_value(m.y_true)) {
@@ -227,17 +235,18 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
         }
         if (bad == Bad::none) t = end;
       } catch (...) {  // a plugin threw at sample t: unless an extra signal went bad before
-        record_exogenous(t0, t, xi_sum);
+        record_exogenous(t0, t);
         if (!extras_non_finite(t0, t)) throw;
         stopped = true;
         break;
       }
-      record_exogenous(t0, t, xi_sum);
+      record_exogenous(t0, t);
       switch (bad) {
         case Bad::none:
           if (end < t1) {  // t == end: the first non-finite ξ
             std::size_t k = 0;
-            while (k < K && std::isfinite(ws.xi_parts[k * xi_block + static_cast<std::size_t>(end - t0)])) ++k;
+            const std::size_t i = static_cast<std::size_t>(end - t0);
+            while (k < K && std::isfinite(K == 1 ? xi[i] : ws.xi_parts[k * xi_block + i])) ++k;
             non_finite("xi", k < K ? who(e.disturbances[k]) : std::string("the sum of the disturbances"));
             stopped = true;
           }

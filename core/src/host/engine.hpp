@@ -88,19 +88,21 @@ class Engine;
 // plugin instances of the last engine it ran, which the next run of that
 // engine restarts (PluginBase::restart) instead of building them again. A
 // plugin that does not restart, or a run that fails, means building afresh.
+// The trace is the engine's to write (its next run of the same experiment
+// keeps the columns that do not change from run to run): others read it.
 class Workspace {
  public:
-  Trace trace;
+  const Trace& trace() const noexcept { return trace_; }
 
  private:
   friend class Engine;
+  Trace trace_;
   std::uint64_t engine_id = 0;  // whose instances these are; 0: none
   Instance<Plant> plant;
   Instance<Predictor> predictor;
   Instance<Controller> controller;
   std::vector<Instance<Disturbance>> disturbances;
-  std::vector<double> xi_parts;  // one block of each disturbance's values
-  std::vector<double> xi;        // their sum
+  std::vector<double> xi_parts;  // one block of each disturbance's values, when there are several
   std::vector<double*> extra_columns;  // the trace's columns of the predictor's extra signals
 };
 
@@ -114,7 +116,7 @@ class Engine {
   std::uint64_t run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept;
 
   RunResult run(std::uint64_t key) const;
-  // The same, recording into workspace.trace and reusing what the workspace
+  // The same, recording into workspace.trace() and reusing what the workspace
   // kept from its last run (a grid worker keeps one per thread).
   RunStatus run_into(std::uint64_t key, Workspace& workspace) const;
 

@@ -88,7 +88,7 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
   auto work = [&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, total), [&](const tbb::blocked_range<std::size_t>& range) {
       Workspace& ws = thread_workspace();  // reused from run to run
-      const Trace& trace = ws.trace;
+      const Trace& trace = ws.trace();
       std::atomic<std::size_t>& counted = done[static_cast<std::size_t>(tbb::this_task_arena::current_thread_index())].runs;
       for (std::size_t i = range.begin(); i != range.end(); ++i) {
         const std::size_t c = i / R;
