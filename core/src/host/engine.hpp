@@ -27,9 +27,10 @@
 // plugin is handed a non-finite input; at one sample the order of tests is
 // ξ, y, y_true, ŷ, the extra signals, u. The predictor's extra signals feed
 // nothing and are tested once their block is recorded, which ends the run at
-// the same sample. Likewise t, y_sp and xi, which depend on nothing in the
-// loop, are recorded a block at a time: the per-sample loop touches memory
-// as little as it can, because memory accesses, not arithmetic, bound it.
+// the same sample. ξ is written to its column a block at a time, before the
+// block runs; t and y_sp, the same in every run of an experiment, only when
+// the workspace's last run was not one of them: the per-sample loop touches
+// memory as little as it can, because memory accesses, not arithmetic, bound it.
 #pragma once
 
 #include "config.hpp"
@@ -38,6 +39,7 @@
 #include <bit>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace delaylab {
