@@ -34,7 +34,8 @@ find_package(TBB REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs freetype)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc freetype)
+find_package(PNG 1.6 REQUIRED)
 
 # Warnings are errors in our own code, set per target.
 # -Wno-restrict: GCC 12 reports false positives inside libstdc++'s string

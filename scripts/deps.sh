@@ -10,7 +10,12 @@ packages=(
   libtomlplusplus-dev    # experiment files
   libcli11-dev           # command line
   nlohmann-json3-dev     # summary.json, --json outputs
-  libopencv-dev libopencv-contrib-dev  # off-screen plots (imgproc, imgcodecs, freetype)
+  # Off-screen plots link only OpenCV's core, imgproc and freetype modules.
+  # freetype ships only in libopencv-contrib-dev, which depends on every
+  # OpenCV -dev package, and OpenCVConfig.cmake only in libopencv-dev (which
+  # adds nothing else), so libopencv-core-dev and -imgproc-dev do not suffice.
+  libopencv-dev libopencv-contrib-dev
+  libpng-dev             # PNG encoding (reports), decoding in tests
   fonts-dejavu-core      # plot text
   catch2                 # unit and integration tests (v2)
   libbenchmark-dev       # tests/bench

@@ -39,8 +39,9 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()
 
+# The plot and report tests decode PNGs with libpng (tests/support/png_read.hpp).
 if(TARGET test_plot)
-  target_link_libraries(test_plot PRIVATE delaylab_reports)
+  target_link_libraries(test_plot PRIVATE delaylab_reports PNG::PNG)
 endif()
 
 # The Riccati test compares with SLICOT's SB02OD when libslicot is installed.
@@ -52,9 +53,9 @@ if(TARGET test_riccati)
   endif()
 endif()
 
-# The report tests decode the PNGs (OpenCV) and check plot declarations in process.
+# The report tests decode the PNGs and check plot declarations in process.
 if(TARGET test_report)
-  target_link_libraries(test_report PRIVATE delaylab_report)
+  target_link_libraries(test_report PRIVATE delaylab_report PNG::PNG)
 endif()
 
 # The paper's suite in reduced mode (fewer samples and replicates, the same

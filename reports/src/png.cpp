@@ -1,26 +1,101 @@
 #include "delaylab/reports/heatmap.hpp"
 #include "delaylab/reports/plot.hpp"
 
-#include <opencv2/imgcodecs.hpp>
-
+#include <png.h>
+#include <zlib.h>  // Z_BEST_SPEED, Z_RLE (libpng-dev depends on zlib1g-dev)
 #include <unistd.h>
 
 #include <atomic>
+#include <csetjmp>
+#include <cstring>
 #include <fstream>
 #include <functional>
+#include <new>
 #include <thread>
 
 namespace delaylab::reports {
 
+namespace {
+
+// Where libpng's callbacks write: the encoded bytes, and the message of the
+// first error.
+struct PngSink {
+  std::vector<unsigned char>* bytes = nullptr;
+  char error[200] = {};
+};
+
+void on_png_error(png_structp png, png_const_charp message) {
+  auto* sink = static_cast<PngSink*>(png_get_error_ptr(png));
+  std::strncpy(sink->error, message, sizeof sink->error - 1);
+  png_longjmp(png, 1);
+}
+
+void on_png_warning(png_structp, png_const_charp) {}  // nothing we write can warn; stderr stays ours
+
+void append_png_bytes(png_structp png, png_bytep data, png_size_t size) {
+  auto* sink = static_cast<PngSink*>(png_get_io_ptr(png));
+  bool out_of_memory = false;
+  try {
+    sink->bytes->insert(sink->bytes->end(), data, data + size);
+  } catch (const std::bad_alloc&) {
+    out_of_memory = true;  // png_error leaves by longjmp, which must not leave a catch block
+  }
+  if (out_of_memory) png_error(png, "out of memory");
+}
+
+// Encodes 8-bit rows of 1 (grey), 3 (BGR) or 4 (BGRA) channels into
+// sink.bytes; false with sink.error set on failure. libpng reports errors
+// by longjmp back into this frame, so nothing here has a destructor.
+// The settings are a fast encoder's (OpenCV's defaults): the SUB filter and
+// zlib's fastest level with run-length matching suit plots of flat colour.
+bool encode_rows(png_bytep* rows, png_uint_32 width, png_uint_32 height, int channels, PngSink& sink) {
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &sink, on_png_error, on_png_warning);
+  if (png == nullptr) {
+    std::strncpy(sink.error, "out of memory", sizeof sink.error - 1);
+    return false;
+  }
+  png_infop info = png_create_info_struct(png);
+  if (info == nullptr) {
+    png_destroy_write_struct(&png, nullptr);
+    std::strncpy(sink.error, "out of memory", sizeof sink.error - 1);
+    return false;
+  }
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    return false;
+  }
+  png_set_write_fn(png, &sink, append_png_bytes, nullptr);
+  const int color_type = channels == 1 ? PNG_COLOR_TYPE_GRAY
+                         : channels == 3 ? PNG_COLOR_TYPE_RGB
+                                         : PNG_COLOR_TYPE_RGB_ALPHA;
+  png_set_IHDR(png, info, width, height, 8, color_type, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+               PNG_FILTER_TYPE_DEFAULT);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
+  png_set_compression_level(png, Z_BEST_SPEED);
+  png_set_compression_strategy(png, Z_RLE);
+  png_write_info(png, info);
+  if (channels > 1) png_set_bgr(png);  // OpenCV keeps blue first
+  png_write_image(png, rows);
+  png_write_end(png, info);
+  png_destroy_write_struct(&png, &info);
+  return true;
+}
+
+}  // namespace
+
 std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& plot_name) {
   if (image.empty()) throw PlotError(plot_name, "cannot encode an empty image");
   if (image.depth() != CV_8U) throw PlotError(plot_name, "PNG output needs an 8-bit image");
+  const int channels = image.channels();
+  if (channels != 1 && channels != 3 && channels != 4)
+    throw PlotError(plot_name, "PNG output needs 1, 3 or 4 channels, not " + std::to_string(channels));
+  std::vector<png_bytep> rows(static_cast<std::size_t>(image.rows));
+  for (int y = 0; y < image.rows; ++y) rows[static_cast<std::size_t>(y)] = const_cast<png_bytep>(image.ptr(y));
   std::vector<unsigned char> bytes;
-  try {
-    if (!cv::imencode(".png", image, bytes)) throw PlotError(plot_name, "PNG encoding failed");
-  } catch (const cv::Exception& e) {
-    throw PlotError(plot_name, std::string("PNG encoding failed: ") + e.what());
-  }
+  PngSink sink{&bytes};
+  if (!encode_rows(rows.data(), static_cast<png_uint_32>(image.cols), static_cast<png_uint_32>(image.rows), channels,
+                   sink))
+    throw PlotError(plot_name, std::string("PNG encoding failed: ") + sink.error);
   return bytes;
 }
 

@@ -2,6 +2,7 @@
 // values, the data → pixel mapping against its formula, and rendered images by
 // structure (size, not blank, a known line through the expected pixels),
 // never byte for byte.
+#include "png_read.hpp"
 #include "response_figure.hpp"
 
 #include <delaylab/reports/heatmap.hpp>
@@ -9,7 +10,6 @@
 
 #include <catch2/catch.hpp>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <unistd.h>
@@ -242,12 +242,15 @@ TEST_CASE("rendered PNG decodes with the declared size and is not blank", "[plot
   const fs::path dir = scratch_dir();
   const fs::path file = dir / "three.png";
   write_png(fig, file);
-  const cv::Mat back = cv::imread(file.string(), cv::IMREAD_COLOR);
+  std::string why;
+  const cv::Mat back = delaylab::test::read_png(file, &why);
+  INFO(why);
   REQUIRE_FALSE(back.empty());
   CHECK(back.cols == 1200);
   CHECK(back.rows >= 3 * 320);
   const cv::Mat direct = render(fig);
   CHECK(back.size() == direct.size());
+  CHECK(cv::norm(back, direct, cv::NORM_INF) == 0);  // lossless, colours in the right order
   CHECK(distinct_colours(back) > 100);  // anti-aliased lines and text in several colours
 
   // Every plot area has drawn pixels, and shares the x range.
@@ -264,6 +267,42 @@ TEST_CASE("rendered PNG decodes with the declared size and is not blank", "[plot
     CHECK(a.rect.height == areas[0].rect.height);
   }
   CHECK(areas[0].rect.y + areas[0].rect.height < areas[1].rect.y);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("PNG encoding is lossless for grey, BGR and BGRA images, also of a region, and refuses others",
+          "[plot][png]") {
+  // Noise, so that every filter and match length of the encoder is exercised.
+  cv::Mat bgra(37, 53, CV_8UC4);
+  cv::randu(bgra, 0, 256);
+  bgra.forEach<cv::Vec4b>([](cv::Vec4b& p, const int*) { p[3] = 255; });  // opaque: decodes to itself
+  cv::Mat bgr, grey;
+  cv::cvtColor(bgra, bgr, cv::COLOR_BGRA2BGR);
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  const cv::Mat region = bgr(cv::Rect(5, 3, 31, 20));  // rows not contiguous
+  const fs::path dir = scratch_dir() / "lossless";
+  struct Case {
+    const char* name;
+    cv::Mat image, expected;
+  };
+  cv::Mat grey_as_bgr;
+  cv::cvtColor(grey, grey_as_bgr, cv::COLOR_GRAY2BGR);
+  for (const Case& c : {Case{"bgr", bgr, bgr}, Case{"grey", grey, grey_as_bgr}, Case{"bgra", bgra, bgr},
+                        Case{"region", region, region.clone()}}) {
+    INFO(c.name);
+    const fs::path file = dir / (std::string(c.name) + ".png");
+    write_png(c.image, file, c.name);
+    std::string why;
+    const cv::Mat back = delaylab::test::read_png(file, &why);
+    INFO(why);
+    REQUIRE(back.size() == c.expected.size());
+    CHECK(cv::norm(back, c.expected, cv::NORM_INF) == 0);
+  }
+  CHECK_THAT(error_of([&] { (void)encode_png(cv::Mat(4, 4, CV_16UC3, cv::Scalar::all(0)), "deep"); }),
+             Catch::Contains("plot 'deep': PNG output needs an 8-bit image"));
+  CHECK_THAT(error_of([&] { (void)encode_png(cv::Mat(4, 4, CV_8UC2, cv::Scalar::all(0)), "two"); }),
+             Catch::Contains("plot 'two': PNG output needs 1, 3 or 4 channels, not 2"));
+  CHECK_THAT(error_of([&] { (void)encode_png(cv::Mat(), "none"); }), Catch::Contains("cannot encode an empty image"));
   fs::remove_all(dir);
 }
 

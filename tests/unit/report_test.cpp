@@ -15,12 +15,11 @@
 #include <delaylab/reports/plot.hpp>
 
 #include "cli_support.hpp"
+#include "png_read.hpp"
 
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>
-
-#include <opencv2/imgcodecs.hpp>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -165,9 +164,9 @@ TEST_CASE("a report: index.html, PNGs that decode to the expected size, CSVs tha
   SECTION("the PNGs decode, have the expected size and are not blank") {
     const int band = title_band();
     REQUIRE(band > 0);
-    const cv::Mat ts = cv::imread((dir / "ts.png").string(), cv::IMREAD_COLOR);
-    const cv::Mat mvp = cv::imread((dir / "mvp.png").string(), cv::IMREAD_COLOR);
-    const cv::Mat heat = cv::imread((dir / "heat.png").string(), cv::IMREAD_COLOR);
+    const cv::Mat ts = test::read_png(dir / "ts.png");
+    const cv::Mat mvp = test::read_png(dir / "mvp.png");
+    const cv::Mat heat = test::read_png(dir / "heat.png");
     REQUIRE_FALSE(ts.empty());
     REQUIRE_FALSE(mvp.empty());
     REQUIRE_FALSE(heat.empty());
