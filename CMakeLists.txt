@@ -17,11 +17,16 @@ option(DELAYLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(DELAYLAB_BUILD_TESTS "Build the test suite and benchmarks" ON)
 
 include(GNUInstallDirs)
-set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
-set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
-# The one plugin folder of a build; the CLI finds it relative to itself (see core/src/plugin_path.cpp).
+if(IS_ABSOLUTE "${CMAKE_INSTALL_BINDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+  message(FATAL_ERROR "delaylab: CMAKE_INSTALL_BINDIR and CMAKE_INSTALL_LIBDIR must be relative to the prefix")
+endif()
+# The build tree has the install tree's layout (bin/, lib/, lib/delaylab/plugins/),
+# so that each target has one RUNPATH, relative to itself, in both (delaylab_runpath).
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_BINDIR})
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR})
+# The one plugin folder of a build; the CLI finds it relative to itself (core/src/host/loader.cpp).
 set(DELAYLAB_PLUGIN_SUBDIR ${CMAKE_INSTALL_LIBDIR}/delaylab/plugins)
-set(DELAYLAB_PLUGIN_OUTPUT_DIR ${PROJECT_BINARY_DIR}/lib/delaylab/plugins)
+set(DELAYLAB_PLUGIN_OUTPUT_DIR ${PROJECT_BINARY_DIR}/${DELAYLAB_PLUGIN_SUBDIR})
 
 if(DELAYLAB_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
@@ -44,8 +49,20 @@ function(delaylab_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror -Wno-restrict)
 endfunction()
 
+# delaylab_runpath(target [PATH]): what we install finds our libraries at PATH,
+# an $ORIGIN-based folder, and nowhere else; without PATH, it needs none of
+# ours. The RUNPATH is the same in the build tree (which has the install
+# tree's layout) and installed, so CMake neither rewrites it at install nor
+# pads the build tree's with ':' for that, and an empty entry, which the
+# dynamic linker reads as the working folder, cannot arise.
+# tests/integration/check_runpaths.sh checks both trees.
+function(delaylab_runpath target)
+  set_target_properties(${target} PROPERTIES BUILD_WITH_INSTALL_RPATH ON INSTALL_RPATH "${ARGN}")
+endfunction()
+file(RELATIVE_PATH DELAYLAB_BIN_TO_LIB /${CMAKE_INSTALL_BINDIR} /${CMAKE_INSTALL_LIBDIR})
+# Targets not installed (tests, benchmarks, test plugins) keep CMake's build
+# RUNPATH, relative to $ORIGIN too.
 set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
-set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 add_subdirectory(reports)   # off-screen plotting; independent of core
 add_subdirectory(core)      # the CLI links both

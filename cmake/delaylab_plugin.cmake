@@ -18,11 +18,11 @@ function(delaylab_add_plugin name)
     CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
   target_compile_options(${name} PRIVATE -Wall -Wextra -Wpedantic)
   if(TARGET delaylab_plugin_api AND DEFINED DELAYLAB_PLUGIN_OUTPUT_DIR)
-    # in-tree: our warnings are errors, and the library goes to the build's plugin folder
+    # in-tree: our warnings are errors, and the library goes to the build's
+    # plugin folder, <libdir>/delaylab/plugins, as when installed
     target_compile_options(${name} PRIVATE -Werror -Wno-restrict)
-    set_target_properties(${name} PROPERTIES
-      LIBRARY_OUTPUT_DIRECTORY ${DELAYLAB_PLUGIN_OUTPUT_DIR}
-      INSTALL_RPATH "$ORIGIN/../..")
+    set_target_properties(${name} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${DELAYLAB_PLUGIN_OUTPUT_DIR})
+    delaylab_runpath(${name} "$ORIGIN/../..")
     set_property(GLOBAL APPEND PROPERTY DELAYLAB_PLUGIN_TARGETS ${name})
     if(NOT ARG_NO_INSTALL)
       install(TARGETS ${name} LIBRARY DESTINATION ${DELAYLAB_PLUGIN_SUBDIR})

@@ -13,6 +13,7 @@ set_target_properties(delaylab_plugin_api PROPERTIES
   OUTPUT_NAME delaylab_plugin_api EXPORT_NAME plugin_api
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 delaylab_warnings(delaylab_plugin_api)
+delaylab_runpath(delaylab_plugin_api)
 
 # delaylab::core — the host: plugin loader, experiment files, engine loop,
 # grid runner, metrics. Its headers (core/src/host) are for in-tree users only.
@@ -30,6 +31,7 @@ target_compile_definitions(delaylab_core PRIVATE
 set_target_properties(delaylab_core PROPERTIES
   OUTPUT_NAME delaylab_core VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 delaylab_warnings(delaylab_core)
+delaylab_runpath(delaylab_core "$ORIGIN")
 
 add_subdirectory(cli)
 

@@ -21,6 +21,7 @@ set_target_properties(delaylab_reports PROPERTIES
   OUTPUT_NAME delaylab_reports EXPORT_NAME reports
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 delaylab_warnings(delaylab_reports)
+delaylab_runpath(delaylab_reports)
 
 install(TARGETS delaylab_reports LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/delaylab DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
@@ -35,4 +36,5 @@ target_include_directories(delaylab_report PUBLIC $<BUILD_INTERFACE:${CMAKE_CURR
 set_target_properties(delaylab_report PROPERTIES
   OUTPUT_NAME delaylab_report VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 delaylab_warnings(delaylab_report)
+delaylab_runpath(delaylab_report "$ORIGIN")
 install(TARGETS delaylab_report LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -39,6 +39,16 @@ delaylab_itest_plugin(duplicate_name SOURCES plugins/duplicate_name/duplicate_sm
 delaylab_itest_plugin(throwing_parameters SOURCES plugins/throwing_parameters/throwing_parameters.cpp)
 delaylab_itest_plugin(partial_horizon SOURCES plugins/partial_horizon/partial_horizon.cpp)
 
+# A library that is no plugin, whose constructor leaves a marker file: its
+# code must never run when it lies in a plugin folder or the working folder.
+# No dependencies of its own, so that it loads under any name.
+add_library(itest_plugin_constructor_marker MODULE plugins/constructor_marker/constructor_marker.cpp)
+set_target_properties(itest_plugin_constructor_marker PROPERTIES
+  PREFIX "" OUTPUT_NAME "delaylab_constructor_marker"
+  LIBRARY_OUTPUT_DIRECTORY ${DELAYLAB_ITEST_PLUGIN_CASES}/constructor_marker$<0:>)
+delaylab_warnings(itest_plugin_constructor_marker)
+list(APPEND itest_plugin_targets itest_plugin_constructor_marker)
+
 # A text file named like a library, copied into its own folder at build time.
 set(garbage_so ${DELAYLAB_ITEST_PLUGIN_CASES}/garbage/delaylab_garbage.so)
 add_custom_command(OUTPUT ${garbage_so}
@@ -73,6 +83,13 @@ endfunction()
 
 delaylab_itest_executable(loader)
 delaylab_itest_executable(experiment)
+delaylab_itest_executable(runpath)
+target_compile_definitions(itest_runpath PRIVATE
+  DELAYLAB_READELF="${CMAKE_READELF}"
+  DELAYLAB_BUILD_BIN_DIR="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_BINDIR}"
+  DELAYLAB_BUILD_LIB_DIR="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}")
+# it runs the CLI on an experiment with plots: the report library must exist
+add_dependencies(itest_runpath delaylab_report)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
 get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)
@@ -83,6 +100,23 @@ foreach(dir ${plugin_dirs})
     add_dependencies(itest_experiment ${targets})
   endif()
 endforeach()
+
+# --------------------------------------------------------------------------
+# No RUNPATH or RPATH that we build or install has an empty or relative entry
+# (both are read against the working folder): every ELF file of the build's
+# bin/ and lib/ and of the test plugins' folders, and of an installed tree.
+add_test(NAME "integration/runpath: the build tree's are \$ORIGIN-based"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_runpaths.sh
+    ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_BINDIR} ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}
+    ${DELAYLAB_ITEST_PLUGIN_CASES} ${DELAYLAB_TEST_PLUGIN_DIR})
+add_test(NAME "integration/runpath: an installed tree's are \$ORIGIN-based"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_runpaths.sh --install ${PROJECT_BINARY_DIR}
+    ${CMAKE_CURRENT_BINARY_DIR}/scratch/runpath_prefix .)
+set_tests_properties("integration/runpath: the build tree's are \$ORIGIN-based"
+  "integration/runpath: an installed tree's are \$ORIGIN-based" PROPERTIES LABELS integration)
+# the install reads the whole build tree: not while a test builds in it
+set_tests_properties("integration/runpath: an installed tree's are \$ORIGIN-based" PROPERTIES
+  RESOURCE_LOCK delaylab_build_tree)
 
 # --------------------------------------------------------------------------
 # DELAYLAB_PLUGIN on a wrong class must not compile. Each case is an object
