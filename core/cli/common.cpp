@@ -1,9 +1,13 @@
 #include "common.hpp"
 
+#include <iostream>
+
 namespace delaylab::cli {
 
 PluginRegistry load_registry(const CommonOptions& common) {
-  return PluginRegistry::discover(PluginRegistry::search_path(common.plugin_path));
+  PluginRegistry reg = PluginRegistry::discover(PluginRegistry::search_path(common.plugin_path));
+  for (const auto& w : reg.warnings()) std::cerr << "delaylab: warning: " << w << '\n';
+  return reg;
 }
 
 ExperimentDocument load_document(const RunOptions& opt) {

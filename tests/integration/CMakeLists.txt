@@ -82,6 +82,7 @@ function(delaylab_itest_executable name)
 endfunction()
 
 delaylab_itest_executable(loader)
+target_compile_definitions(itest_loader PRIVATE DELAYLAB_STRIP="${CMAKE_STRIP}")
 delaylab_itest_executable(experiment)
 delaylab_itest_executable(runpath)
 target_compile_definitions(itest_runpath PRIVATE

@@ -2,10 +2,13 @@
 // test/plugins/BadPlugin*): each test plugin is built by this test suite into
 // its own folder (tests/integration/CMakeLists.txt), so each test can point
 // the loader at exactly one of them. Tested twice: through the C++ API
-// (PluginRegistry), and through the CLI (exit code 2 and a message on stderr
-// that names the file and says what is wrong).
+// (PluginRegistry), and through the CLI: a library named on the plugin path
+// that is refused is an error (exit code 2 and a message on stderr that names
+// the file and says what is wrong); one found in a folder is skipped with a
+// warning naming it, and the rest load.
 #include "cli_runner.hpp"
 
+#include "elf_symbols.hpp"
 #include "loader.hpp"
 
 #include <delaylab/plugin.hpp>
@@ -13,10 +16,17 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include <dlfcn.h>
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <random>
 
 using namespace delaylab;
 using Catch::Matchers::Contains;
+using Catch::Matchers::EndsWith;
 using Catch::Matchers::StartsWith;
 namespace fs = std::filesystem;
 
@@ -45,6 +55,50 @@ std::vector<std::string> names_of_kind(const PluginRegistry& reg, PluginKind kin
 
 bool same_file(const fs::path& a, const fs::path& b) { return fs::weakly_canonical(a) == fs::weakly_canonical(b); }
 
+// How many times `needle` occurs in `text`.
+std::size_t count_of(const std::string& text, const std::string& needle) {
+  std::size_t n = 0;
+  for (auto at = text.find(needle); at != std::string::npos; at = text.find(needle, at + needle.size())) ++n;
+  return n;
+}
+
+// The warnings that name `file`.
+std::vector<std::string> warnings_naming(const PluginRegistry& reg, const fs::path& file) {
+  std::vector<std::string> out;
+  for (const auto& w : reg.warnings())
+    if (w.rfind(file.string() + ": ", 0) == 0) out.push_back(w);
+  return out;
+}
+
+// A folder holding what a stray plugin folder may hold: two good plugins
+// (symlinks to built-ins), broken libraries, a FIFO, a symlink loop, a
+// dangling symlink and a folder, all named *.so.
+struct StrayFolder {
+  fs::path dir;
+  std::vector<fs::path> bad;
+};
+StrayFolder stray_folder(const std::string& name) {
+  StrayFolder f{itest::fresh_dir(name), {}};
+  fs::create_symlink(itest::builtin_plugin_dir() / "delaylab_pid.so", f.dir / "a_pid.so");
+  fs::create_symlink(itest::builtin_plugin_dir() / "delaylab_step.so", f.dir / "b_step.so");
+  for (const char* c : {"garbage", "no_symbol", "bad_abi", "constructor_marker"}) {
+    f.bad.push_back(f.dir / ("c_" + std::string(c) + ".so"));
+    fs::copy_file(itest::plugin_case_file(c), f.bad.back());
+  }
+  f.bad.push_back(f.dir / "d_fifo.so");
+  REQUIRE(::mkfifo(f.bad.back().c_str(), 0644) == 0);
+  f.bad.push_back(f.dir / "e_loop.so");
+  fs::create_symlink(f.bad.back().filename(), f.bad.back());
+  f.bad.push_back(f.dir / "f_dangling.so");
+  fs::create_symlink("nowhere.so", f.bad.back());
+  f.bad.push_back(f.dir / "g_folder.so");
+  fs::create_directory(f.bad.back());
+  return f;
+}
+
+// The marker file the constructor_marker library leaves when its code runs.
+fs::path marker_file(const std::string& name) { return itest::fresh_dir(name) / "constructor_ran"; }
+
 }  // namespace
 
 // --------------------------------------------------------------------------
@@ -69,12 +123,129 @@ TEST_CASE("api: the default search path starts with the build's plugin folder, w
 
 TEST_CASE("api: a file named like a library that is not one is refused by name", "[loader][api]") {
   const fs::path file = itest::plugin_case_file("garbage");
-  const std::string msg = message_of<PluginLoadError>([&] { PluginRegistry::discover({file.parent_path()}); });
-  CHECK_THAT(msg, StartsWith(file.string() + ": not a loadable library"));
+  const std::string msg = message_of<PluginLoadError>([&] { PluginRegistry::discover({file}); });
+  CHECK_THAT(msg, StartsWith(file.string() + ": not a loadable library (not an ELF file)"));
   CHECK(message_of<PluginLoadError>([&] {
           PluginRegistry reg;
           reg.load_file(file);
         }) == msg);
+  // found in a folder, it is skipped with that message
+  const PluginRegistry reg = PluginRegistry::discover({file.parent_path()});
+  CHECK(reg.entries().empty());
+  CHECK(reg.warnings() == std::vector<std::string>{msg + "; skipped"});
+}
+
+TEST_CASE("api: a library that is no plugin is refused without running its code", "[loader][api]") {
+  const fs::path lib = itest::plugin_case_file("constructor_marker");
+  const fs::path marker = marker_file("api_marker");
+  REQUIRE(::setenv("DELAYLAB_ITEST_MARKER", marker.c_str(), 1) == 0);
+  PluginRegistry reg;
+  CHECK_THAT(message_of<PluginLoadError>([&] { reg.load_file(lib); }),
+             Contains("not a delaylab plugin: no 'delaylab_plugin_descriptor' symbol"));
+  const PluginRegistry found = PluginRegistry::discover({lib.parent_path()});
+  CHECK(warnings_naming(found, lib).size() == 1);
+  CHECK_FALSE(fs::exists(marker));
+  // Control: loaded, the library does leave its marker.
+  void* handle = ::dlopen(lib.c_str(), RTLD_NOW | RTLD_LOCAL);
+  REQUIRE(handle != nullptr);
+  CHECK(fs::exists(marker));
+  ::unsetenv("DELAYLAB_ITEST_MARKER");
+}
+
+TEST_CASE("api: in a folder, what is not a plugin is skipped with one warning each, and the rest load",
+          "[loader][api]") {
+  const StrayFolder f = stray_folder("api_stray");
+  const fs::path marker = marker_file("api_stray_marker");
+  REQUIRE(::setenv("DELAYLAB_ITEST_MARKER", marker.c_str(), 1) == 0);
+  const PluginRegistry reg = PluginRegistry::discover({f.dir, f.dir});  // given twice: still one warning each
+  ::unsetenv("DELAYLAB_ITEST_MARKER");
+  REQUIRE(reg.entries().size() == 2);
+  CHECK(reg.find(PluginKind::controller, "pid").file == f.dir / "a_pid.so");
+  CHECK(reg.find(PluginKind::disturbance, "step").file == f.dir / "b_step.so");
+  CHECK(reg.warnings().size() == f.bad.size());
+  for (const fs::path& bad : f.bad) {
+    INFO(bad.string());
+    const auto w = warnings_naming(reg, bad);
+    REQUIRE(w.size() == 1);
+    CHECK_THAT(w.front(), EndsWith("; skipped"));
+  }
+  CHECK_THAT(warnings_naming(reg, f.dir / "d_fifo.so").front(), Contains("a FIFO, not a library file"));
+  CHECK_THAT(warnings_naming(reg, f.dir / "e_loop.so").front(), Contains("a symbolic link that does not lead to a file"));
+  CHECK_THAT(warnings_naming(reg, f.dir / "f_dangling.so").front(), Contains("a symbolic link that does not lead to a file"));
+  CHECK_THAT(warnings_naming(reg, f.dir / "g_folder.so").front(), Contains("a folder, not a library file"));
+  CHECK_THAT(warnings_naming(reg, f.dir / "c_bad_abi.so").front(), Contains("built for plugin ABI version"));
+  CHECK_FALSE(fs::exists(marker));
+}
+
+TEST_CASE("api: a FIFO, a symlink loop or a folder named as the library to load is an error, and no wait",
+          "[loader][api]") {
+  const StrayFolder f = stray_folder("api_stray_named");
+  for (const char* name : {"d_fifo.so", "e_loop.so", "f_dangling.so", "g_folder.so"}) {
+    INFO(name);
+    const fs::path p = f.dir / name;
+    PluginRegistry reg;
+    CHECK_THAT(message_of<PluginLoadError>([&] { reg.load_file(p); }), StartsWith(p.string() + ": "));
+  }
+  // On the search path, the FIFO is a file that is no library; a link that
+  // leads nowhere is a path entry that does not exist (a warning, as for a
+  // folder of DELAYLAB_PLUGIN_PATH that does not exist).
+  const fs::path fifo = f.dir / "d_fifo.so";
+  CHECK(message_of<PluginLoadError>([&] { PluginRegistry::discover({fifo}); }) ==
+        fifo.string() + ": a FIFO, not a library file");
+  for (const char* name : {"e_loop.so", "f_dangling.so"}) {
+    const PluginRegistry reg = PluginRegistry::discover({f.dir / name});
+    CHECK(warnings_naming(reg, f.dir / name).size() == 1);
+  }
+  // The ELF reader itself opens a FIFO without waiting for a writer, and refuses it.
+  CHECK_THROWS_WITH(elf_exports_symbol(f.dir / "d_fifo.so", descriptor_symbol), "not a regular file");
+}
+
+TEST_CASE("api: the ELF reader finds the descriptor in a stripped plugin, and not in other libraries",
+          "[loader][api][elf]") {
+  const fs::path smith = itest::builtin_plugin_dir() / "delaylab_smith.so";
+  CHECK(elf_exports_symbol(smith, descriptor_symbol));
+  CHECK_FALSE(elf_exports_symbol(smith, "delaylab_plugin_descripto"));  // a prefix is no match
+  CHECK_FALSE(elf_exports_symbol(itest::plugin_case_file("no_symbol"), descriptor_symbol));
+  CHECK_FALSE(elf_exports_symbol(itest::plugin_case_file("constructor_marker"), descriptor_symbol));
+  // strip removes the static symbol table; the dynamic one, which dlsym reads, stays
+  const fs::path stripped = itest::fresh_dir("api_stripped") / "delaylab_smith.so";
+  const auto r = itest::run(DELAYLAB_STRIP, {"--strip-all", "-o", stripped.string(), smith.string()});
+  REQUIRE(r.exit_code == 0);
+  CHECK(elf_exports_symbol(stripped, descriptor_symbol));
+  const PluginRegistry reg = PluginRegistry::discover({stripped});
+  REQUIRE(reg.entries().size() == 1);
+  CHECK(reg.entries().front()->name == "smith");
+}
+
+TEST_CASE("api: the ELF reader neither crashes nor hangs on truncated or mutated libraries", "[loader][api][elf]") {
+  const std::string original = itest::read_text(itest::builtin_plugin_dir() / "delaylab_pid.so");
+  REQUIRE(original.size() > 4096);
+  const fs::path file = itest::fresh_dir("api_elf_mutations") / "mutated.so";
+  std::size_t refused = 0, read = 0;
+  auto check = [&](const std::string& bytes) {
+    std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+    try {
+      (void)elf_exports_symbol(file, descriptor_symbol);
+      ++read;
+    } catch (const std::runtime_error&) {
+      ++refused;
+    }
+  };
+  for (std::size_t n = 0; n < original.size(); n += 1 + n / 8) check(original.substr(0, n));  // truncated
+  std::mt19937_64 rng(20260101);
+  for (int i = 0; i < 400; ++i) {
+    std::string bytes = original;
+    // bytes of the ELF header and of the rest, garbled
+    for (int k = 0; k < 8; ++k) {
+      const std::size_t at = k < 2 ? rng() % 64 : rng() % bytes.size();
+      bytes[at] = static_cast<char>(rng());
+    }
+    check(bytes);
+  }
+  check(std::string(1 << 16, '\0'));
+  // Reaching here is the test (a crash ends it); both outcomes occurred.
+  CHECK(refused > 0);
+  CHECK(read > 0);
 }
 
 TEST_CASE("api: a shared library without the descriptor symbol is refused", "[loader][api]") {
@@ -169,7 +340,7 @@ TEST_CASE("api: a refused library leaves the registry as it was", "[loader][api]
   const std::size_t before = reg.entries().size();
   REQUIRE(before > 0);
   for (const char* c : {"garbage", "no_symbol", "bad_magic", "bad_abi", "bad_fingerprint", "bad_descriptor_size",
-                        "duplicate_name", "throwing_parameters"}) {
+                        "duplicate_name", "throwing_parameters", "constructor_marker"}) {
     INFO("test plugin " << c);
     CHECK_THROWS_AS(reg.load_file(itest::plugin_case_file(c)), PluginLoadError);
     CHECK(reg.entries().size() == before);
@@ -191,7 +362,10 @@ TEST_CASE("api: one library reached twice (same folder twice, a symlink) is load
 
 TEST_CASE("api: a folder that does not exist contributes nothing, a path may name one library", "[loader][api]") {
   const fs::path missing = itest::fresh_dir("api_missing") / "no_such_folder";
-  CHECK(PluginRegistry::discover({missing}).entries().empty());
+  const PluginRegistry none = PluginRegistry::discover({missing});
+  CHECK(none.entries().empty());
+  REQUIRE(none.warnings().size() == 1);
+  CHECK_THAT(none.warnings().front(), StartsWith(missing.string() + ": no such plugin folder or library"));
   const PluginRegistry one = PluginRegistry::discover({missing, itest::builtin_plugin_dir() / "delaylab_pid.so"});
   REQUIRE(one.entries().size() == 1);
   CHECK(one.entries().front()->name == "pid");
@@ -241,16 +415,28 @@ TEST_CASE("api: an instance keeps its library loaded after the registry is gone"
 
 namespace {
 
-// Runs `plugins --plugin-path <folder of case>` and checks the refusal.
+// Runs `plugins --plugin-path <the case's library>` and checks the refusal;
+// then `plugins --plugin-path <its folder>`, which skips it with a warning
+// saying the same, once, and lists the built-ins.
 void check_cli_refusal(const std::string& test_case, const std::vector<std::string>& expected) {
   const fs::path file = itest::plugin_case_file(test_case);
+  {
+    const auto r = itest::delaylab({"plugins", "--plugin-path", file.string()});
+    INFO("stderr: " << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, StartsWith("delaylab: error: "));
+    CHECK_THAT(r.err, Contains(file.string()));
+    for (const auto& e : expected) CHECK_THAT(r.err, Contains(e));
+    CHECK(r.out.empty());  // no partial listing
+  }
   const auto r = itest::delaylab({"plugins", "--plugin-path", file.parent_path().string()});
   INFO("stderr: " << r.err);
-  CHECK(r.exit_code == 2);
-  CHECK_THAT(r.err, StartsWith("delaylab: error: "));
-  CHECK_THAT(r.err, Contains(file.string()));
+  CHECK(r.exit_code == 0);
+  CHECK_THAT(r.err, StartsWith("delaylab: warning: " + file.string() + ": "));
+  CHECK(count_of(r.err, "\n") == 1);
+  CHECK_THAT(r.err, EndsWith("; skipped\n"));
   for (const auto& e : expected) CHECK_THAT(r.err, Contains(e));
-  CHECK(r.out.empty());  // no partial listing
+  CHECK_THAT(r.out, Contains("smith"));
 }
 
 }  // namespace
@@ -289,21 +475,71 @@ TEST_CASE("cli: a plugin with another descriptor size", "[loader][cli]") {
   check_cli_refusal("bad_descriptor_size", {"size", std::to_string(sizeof(PluginDescriptor) + 24)});
 }
 
-TEST_CASE("cli: a second predictor named smith clashes with the built-in one, both files named", "[loader][cli]") {
-  check_cli_refusal("duplicate_name",
-                    {"two plugins are named 'smith'", (itest::builtin_plugin_dir() / "delaylab_smith.so").string()});
+TEST_CASE("cli: a second predictor named smith clashes with the built-in one, both files named, found or named",
+          "[loader][cli]") {
+  const fs::path file = itest::plugin_case_file("duplicate_name");
+  for (const fs::path& p : {file, file.parent_path()}) {
+    const auto r = itest::delaylab({"plugins", "--plugin-path", p.string()});
+    INFO("stderr: " << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, StartsWith("delaylab: error: two plugins are named 'smith'"));
+    CHECK_THAT(r.err, Contains((itest::builtin_plugin_dir() / "delaylab_smith.so").string()));
+    CHECK_THAT(r.err, Contains(file.string()));
+    CHECK(r.out.empty());
+  }
+}
+
+TEST_CASE("cli: a library that is no plugin, in a folder or named, never runs its code", "[loader][cli]") {
+  const fs::path lib = itest::plugin_case_file("constructor_marker");
+  const fs::path marker = marker_file("cli_marker");
+  for (const fs::path& p : {lib.parent_path(), lib}) {
+    const auto r = itest::delaylab({"plugins", "--plugin-path", p.string()}, {{"DELAYLAB_ITEST_MARKER", marker.string()}});
+    INFO("stderr: " << r.err);
+    CHECK(r.exit_code == (p == lib ? 2 : 0));
+    CHECK_THAT(r.err, Contains(lib.string() + ": not a delaylab plugin: no 'delaylab_plugin_descriptor' symbol"));
+  }
+  CHECK_FALSE(fs::exists(marker));
+}
+
+TEST_CASE("cli: FIFOs, symlink loops, dangling links and folders named *.so are skipped with a warning",
+          "[loader][cli]") {
+  // Before: a symlink loop gave "internal error" (exit 1), and a FIFO made `plugins` wait forever.
+  const StrayFolder f = stray_folder("cli_stray");
+  for (const char* cmd : {"plugins", "validate"}) {
+    INFO("delaylab " << cmd);
+    std::vector<std::string> args{cmd};
+    if (std::string(cmd) == "validate") args.push_back(itest::experiment("good.toml").string());
+    args.insert(args.end(), {"--plugin-path", f.dir.string()});
+    const auto r = itest::delaylab(args);
+    INFO("stderr: " << r.err);
+    CHECK(r.exit_code == 0);
+    CHECK(count_of(r.err, "delaylab: warning: ") == f.bad.size());
+    for (const fs::path& bad : f.bad) CHECK(count_of(r.err, "delaylab: warning: " + bad.string() + ": ") == 1);
+    CHECK_THAT(r.err, !Contains("internal error"));
+    CHECK_FALSE(r.out.empty());
+  }
 }
 
 TEST_CASE("cli: an exception from parameters()", "[loader][cli]") {
   check_cli_refusal("throwing_parameters", {"parameters() threw: itest: parameters() refuses to declare anything"});
 }
 
-TEST_CASE("cli: DELAYLAB_PLUGIN_PATH is searched like --plugin-path", "[loader][cli]") {
+TEST_CASE("cli: DELAYLAB_PLUGIN_PATH is searched like --plugin-path, and a folder on it that does not exist is reported",
+          "[loader][cli]") {
   const fs::path file = itest::plugin_case_file("bad_abi");
-  const auto r = itest::delaylab({"plugins"}, {{"DELAYLAB_PLUGIN_PATH", "/nonexistent/itest:" + file.parent_path().string()}});
+  {
+    const auto r = itest::delaylab({"plugins"}, {{"DELAYLAB_PLUGIN_PATH", "/nonexistent/itest:" + file.string()}});
+    INFO("stderr: " << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains("delaylab: error: " + file.string() + ": built for plugin ABI version"));
+  }
+  const auto r =
+      itest::delaylab({"plugins"}, {{"DELAYLAB_PLUGIN_PATH", "/nonexistent/itest:" + file.parent_path().string()}});
   INFO("stderr: " << r.err);
-  CHECK(r.exit_code == 2);
-  CHECK_THAT(r.err, Contains(file.string() + ": built for plugin ABI version"));
+  CHECK(r.exit_code == 0);
+  CHECK_THAT(r.err, Contains("delaylab: warning: /nonexistent/itest: no such plugin folder or library"));
+  CHECK_THAT(r.err, Contains("delaylab: warning: " + file.string() + ": built for plugin ABI version"));
+  CHECK(count_of(r.err, "delaylab: warning: ") == 2);
 }
 
 TEST_CASE("cli: the built-in folder given again, or a symlink to a built-in, is no name clash", "[loader][cli]") {
@@ -316,13 +552,12 @@ TEST_CASE("cli: the built-in folder given again, or a symlink to a built-in, is 
   CHECK(r.exit_code == 0);
 }
 
-TEST_CASE("cli: run and validate refuse a broken plugin on the path before writing anything", "[loader][cli]") {
+TEST_CASE("cli: run and validate refuse a broken plugin named on the path before writing anything", "[loader][cli]") {
   const fs::path dir = itest::fresh_dir("cli_run_broken_plugin");
   const fs::path file = itest::plugin_case_file("bad_fingerprint");
   for (const char* cmd : {"validate", "run"}) {
     INFO("delaylab " << cmd);
-    std::vector<std::string> args{cmd, itest::experiment("good.toml").string(), "--plugin-path",
-                                  file.parent_path().string()};
+    std::vector<std::string> args{cmd, itest::experiment("good.toml").string(), "--plugin-path", file.string()};
     if (std::string(cmd) == "run") args.insert(args.end(), {"--out", (dir / "out").string()});
     const auto r = itest::delaylab(args, {}, dir);
     INFO("stderr: " << r.err);

@@ -1,5 +1,7 @@
 #include "loader.hpp"
 
+#include "elf_symbols.hpp"
+
 #include <boost/dll/runtime_symbol_info.hpp>
 #include <boost/dll/shared_library.hpp>
 
@@ -28,7 +30,7 @@ std::vector<fs::path> PluginRegistry::search_path(const std::vector<fs::path>& e
   std::error_code ec;
   const fs::path exe = boost::dll::program_location(ec);
   fs::path own = ec ? fs::path{} : exe.parent_path().parent_path() / DELAYLAB_PLUGIN_SUBDIR;
-  if (!own.empty() && fs::is_directory(own))
+  if (!own.empty() && fs::is_directory(own, ec))
     out.push_back(own);
   else
     out.emplace_back(DELAYLAB_INSTALL_PLUGIN_DIR);  // a host program outside our tree
@@ -50,28 +52,108 @@ std::vector<fs::path> PluginRegistry::search_path(const std::vector<fs::path>& e
   return out;
 }
 
+namespace {
+
+// What is wrong with a path that is not a regular file (after symlinks), or
+// empty if it is one.
+std::string not_a_regular_file(const fs::path& p) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(p, ec);
+  if (ec) {
+    std::error_code link_ec;
+    if (fs::is_symlink(fs::symlink_status(p, link_ec)))
+      return "a symbolic link that does not lead to a file (" + ec.message() + ")";  // dangling, or a loop
+    return "cannot be read (" + ec.message() + ")";
+  }
+  switch (st.type()) {
+    case fs::file_type::regular: return {};
+    case fs::file_type::directory: return "a folder, not a library file";
+    case fs::file_type::fifo: return "a FIFO, not a library file";
+    case fs::file_type::socket: return "a socket, not a library file";
+    default: return "not a regular file";
+  }
+}
+
+// The *.so entries of a folder, sorted; problems reading it go to `warnings`.
+std::vector<fs::path> libraries_in(const fs::path& dir, std::vector<std::string>& warnings) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+    if (it->path().extension() == ".so") files.push_back(it->path());
+  if (ec) warnings.push_back(dir.string() + ": cannot read the plugin folder (" + ec.message() + ")");
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
 PluginRegistry PluginRegistry::discover(const std::vector<fs::path>& path) {
   PluginRegistry reg;
   std::set<fs::path> seen;
+  auto warn = [&](const std::string& msg) {  // once, though a folder be given twice
+    if (std::find(reg.warnings_.begin(), reg.warnings_.end(), msg) == reg.warnings_.end())
+      reg.warnings_.push_back(msg);
+  };
+  // A library named on the path must load; one found in a folder that does
+  // not is skipped with a warning, so that one stray file does not stop
+  // every command. Two plugins of one name are an error either way.
+  auto consider = [&](const fs::path& file, bool named) {
+    const std::string problem = not_a_regular_file(file);
+    std::error_code ec;
+    const fs::path canonical = problem.empty() ? fs::canonical(file, ec) : fs::path{};
+    if (!problem.empty() || ec) {
+      const std::string msg = file.string() + ": " + (problem.empty() ? ec.message() : problem);
+      if (named) throw PluginLoadError(msg);
+      warn(msg + "; skipped");
+      return;
+    }
+    if (!seen.insert(canonical).second) return;  // reached before (folder given twice, a symlink)
+    std::unique_ptr<PluginEntry> entry;
+    try {
+      entry = read_plugin(file);
+    } catch (const PluginLoadError& e) {
+      if (named) throw;
+      warn(std::string(e.what()) + "; skipped");
+      return;
+    }
+    reg.add(std::move(entry));
+  };
   for (const auto& p : path) {
     std::error_code ec;
-    if (fs::is_directory(p, ec)) {
-      std::vector<fs::path> files;
-      for (const auto& e : fs::directory_iterator(p, ec))
-        if (e.path().extension() == ".so") files.push_back(e.path());
-      std::sort(files.begin(), files.end());
-      for (const auto& f : files)
-        if (seen.insert(fs::weakly_canonical(f)).second) reg.load_file(f);
-    } else if (fs::exists(p, ec)) {
-      if (seen.insert(fs::weakly_canonical(p)).second) reg.load_file(p);
+    const fs::file_status st = fs::status(p, ec);
+    if (fs::is_directory(st)) {
+      std::vector<std::string> unreadable;
+      for (const auto& f : libraries_in(p, unreadable)) consider(f, false);
+      for (const auto& w : unreadable) warn(w);
+    } else if (fs::exists(st)) {
+      consider(p, true);
+    } else {
+      // search_path() refuses a --plugin-path that does not exist
+      warn(p.string() + ": no such plugin folder or library (" + (ec ? ec.message() : "does not exist") + ")");
     }
-    // a default folder that does not exist contributes nothing; search_path()
-    // refuses a --plugin-path that does not exist
   }
   return reg;
 }
 
 void PluginRegistry::load_file(const fs::path& file) {
+  const std::string problem = not_a_regular_file(file);
+  if (!problem.empty()) throw PluginLoadError(file.string() + ": " + problem);
+  add(read_plugin(file));
+}
+
+std::unique_ptr<PluginEntry> PluginRegistry::read_plugin(const fs::path& file) {
+  // The descriptor symbol is looked for in the file before it is loaded:
+  // loading runs the library's constructors, which a library that is no
+  // plugin must not get to do.
+  bool has_descriptor = false;
+  try {
+    has_descriptor = elf_exports_symbol(file, descriptor_symbol);
+  } catch (const std::exception& e) {
+    throw PluginLoadError(file.string() + ": not a loadable library (" + e.what() + ")");
+  }
+  if (!has_descriptor)
+    throw PluginLoadError(file.string() + ": not a delaylab plugin: no '" + std::string(descriptor_symbol) +
+                          "' symbol (build it with delaylab_add_plugin and DELAYLAB_PLUGIN)");
   auto loaded = std::make_shared<LoadedLibrary>();
   try {
     loaded->lib.load(file, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local);
@@ -114,11 +196,15 @@ void PluginRegistry::load_file(const fs::path& file) {
   } catch (const std::exception& e) {
     throw PluginLoadError(file.string() + ": parameters() threw: " + e.what());
   }
+  entry->library = std::move(loaded);
+  return entry;
+}
+
+void PluginRegistry::add(std::unique_ptr<PluginEntry> entry) {
   for (const auto& other : entries_)
     if (other->name == entry->name)
       throw PluginLoadError("two plugins are named '" + entry->name + "': " + other->file.string() + " and " +
-                            file.string() + "; remove one from the plugin path");
-  entry->library = std::move(loaded);
+                            entry->file.string() + "; remove one from the plugin path");
   entries_.push_back(std::move(entry));
 }
 

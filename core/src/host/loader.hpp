@@ -5,8 +5,13 @@
 // DELAYLAB_PLUGIN_PATH (':'-separated), then each --plugin-path. A folder
 // contributes its *.so files; a path may also name one library.
 // Refused, each with a message naming the file: a file that is not a loadable
-// library, a library without the descriptor symbol, an ABI or build
-// fingerprint mismatch, two plugins of one name (both files named).
+// library, a library without the descriptor symbol (looked for in the file,
+// before it is loaded and can run any code), an ABI or build fingerprint
+// mismatch. A library named on the path that is refused is an error; one
+// found in a folder is skipped with a warning, and so is anything there that
+// is not a regular file (after symlinks: FIFOs, folders, dangling links,
+// loops) and a path entry that does not exist. Two plugins of one name are
+// an error (both files named).
 #pragma once
 
 #include <delaylab/plugin.hpp>
@@ -55,11 +60,16 @@ class PluginRegistry {
  public:
   // The default search path followed by `extra` (from --plugin-path).
   static std::vector<std::filesystem::path> search_path(const std::vector<std::filesystem::path>& extra = {});
-  // Loads every plugin on `path`; throws PluginLoadError / AbiMismatchError.
+  // Loads every plugin on `path`; throws PluginLoadError / AbiMismatchError
+  // for a library named on it, or two plugins of one name; what it skipped
+  // is in warnings().
   static PluginRegistry discover(const std::vector<std::filesystem::path>& path);
 
   // Loads one library file; throws as above.
   void load_file(const std::filesystem::path& file);
+
+  // What discover() skipped, one message a file or folder, each naming it.
+  const std::vector<std::string>& warnings() const noexcept { return warnings_; }
 
   // Throws UnknownPluginError listing the plugins of that kind.
   const PluginEntry& find(PluginKind kind, std::string_view name) const;
@@ -77,7 +87,12 @@ class PluginRegistry {
 
  private:
   static PluginBase* construct(const PluginEntry& entry, const BuildContext& ctx);
+  // Checks and loads one library; throws PluginLoadError / AbiMismatchError.
+  static std::unique_ptr<PluginEntry> read_plugin(const std::filesystem::path& file);
+  // Adds a loaded plugin; throws PluginLoadError on a name clash.
+  void add(std::unique_ptr<PluginEntry> entry);
   std::vector<std::unique_ptr<PluginEntry>> entries_;  // stable addresses
+  std::vector<std::string> warnings_;
 };
 
 // Runs `f`, copying any exception thrown inside a plugin into a core-owned
