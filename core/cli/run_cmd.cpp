@@ -12,7 +12,7 @@
 #include "grid.hpp"
 #include "outputs.hpp"
 #include "plots.hpp"
-#include "report.hpp"
+#include "report_library.hpp"
 #include "runner.hpp"
 
 #include <delaylab/version.hpp>
@@ -65,7 +65,7 @@ int command_validate(const RunOptions& opt, const CommonOptions& common) {
   const Grid grid = expand_grid(doc);
   const auto cells = resolve_cells(grid, reg);
   parse_expectations(doc, grid);
-  reports::check_plots(parse_plots(doc), grid);
+  report_library().check_plots(parse_plots(doc), grid);
   const Experiment& e = *cells.front().experiment;
   std::cout << opt.file.string() << ": ok (" << e.name << ": " << grid.cells.size() << " cell(s) × " << e.replicates
             << " replicate(s) of " << e.samples << " samples; plant '" << e.plant.entry->name << "', predictor '"
@@ -84,7 +84,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
   const std::vector<ResolvedCell> cells = resolve_cells(grid, reg);
   const std::vector<Expectation> expectations = parse_expectations(doc, grid);
   const std::vector<PlotSpec> plots = parse_plots(doc);
-  const auto plotted = reports::check_plots(plots, grid);
+  const auto plotted = report_library().check_plots(plots, grid);
   const Experiment& base = *cells.front().experiment;
   const std::filesystem::path dir = opt.out.empty() ? std::filesystem::path("out") / base.name : opt.out;
 
@@ -164,12 +164,12 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
                           summary, dir};
   std::vector<std::string> pngs;
   try {
-    pngs = reports::write_plots(in);
+    pngs = report_library().write_plots(in);
   } catch (const reports::PlotsFailed& e) {
-    reports::write_index_html(in, e.drawn());  // the report of what could be drawn
+    report_library().write_index_html(in, e.drawn());  // the report of what could be drawn
     throw;
   }
-  reports::write_index_html(in, pngs);
+  report_library().write_index_html(in, pngs);
 
   if (!opt.quiet) {
     std::cout << base.name << ": " << runs << " run(s) in " << result.seconds << " s -> " << dir.string() << "/\n";

@@ -6,7 +6,7 @@
 #include "common.hpp"
 
 #include "atomic_file.hpp"
-#include "report.hpp"
+#include "report_library.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -18,8 +18,7 @@ namespace delaylab::cli {
 
 namespace {
 
-using reports::html_escape;
-const auto& esc = html_escape;
+std::string esc(const std::string& s) { return report_library().html_escape(s); }
 
 struct Entry {
   std::filesystem::path file;

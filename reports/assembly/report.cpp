@@ -534,3 +534,9 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
 }
 
 }  // namespace delaylab::reports
+
+extern "C" const delaylab::reports::ReportFunctions* delaylab_report_functions() {
+  using namespace delaylab::reports;
+  static constexpr ReportFunctions functions{&check_plots, &write_plots, &write_index_html, &html_escape};
+  return &functions;
+}

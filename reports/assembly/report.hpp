@@ -67,4 +67,17 @@ std::string html_escape(const std::string& s);
 // their values, failures, the experiment file, provenance.
 void write_index_html(const ReportInput& in, const std::vector<std::string>& pngs);
 
+// The functions above, for a program that loads this library only when it
+// needs them (the CLI, core/cli/report_library.hpp): the library brings
+// OpenCV, FreeType and HarfBuzz with it.
+struct ReportFunctions {
+  decltype(&reports::check_plots) check_plots;
+  decltype(&reports::write_plots) write_plots;
+  decltype(&reports::write_index_html) write_index_html;
+  decltype(&reports::html_escape) html_escape;
+};
+
 }  // namespace delaylab::reports
+
+// The one symbol a loader looks up, in C linkage so that its name is plain.
+extern "C" const delaylab::reports::ReportFunctions* delaylab_report_functions();

@@ -6,6 +6,8 @@
 // every needed name, the CLI must work as usual and leave no marker (a
 // stand-in that is loaded leaves the marker, or, lacking the real library's
 // symbols, makes the dynamic linker end the process with 127).
+// And what the CLI loads at all: few libraries, and the report library (with
+// OpenCV) only for the commands that check or draw plots.
 #include "cli_runner.hpp"
 
 #include <catch2/catch.hpp>
@@ -84,4 +86,48 @@ TEST_CASE("runpath: a library in the working folder named like one delaylab need
     CHECK(fs::is_regular_file(dir / "out" / "ts.png"));
   }
   CHECK_FALSE(fs::exists(marker));
+}
+
+namespace {
+
+// The shared objects the dynamic linker loaded for `delaylab args...`, from
+// its own account (LD_DEBUG=files goes to stderr).
+std::set<std::string> loaded_by(const std::vector<std::string>& args, const fs::path& cwd) {
+  const auto r = itest::delaylab(args, {{"LD_DEBUG", "files"}}, cwd);
+  REQUIRE(r.exit_code == 0);
+  std::set<std::string> files;
+  std::istringstream in(r.err);
+  for (std::string line; std::getline(in, line);) {
+    const auto at = line.find("file=");
+    if (at == std::string::npos) continue;
+    const auto end = line.find_first_of(" \t[", at);
+    files.insert(line.substr(at + 5, end - at - 5));
+  }
+  return files;
+}
+
+bool any_contains(const std::set<std::string>& files, const std::string& part) {
+  for (const auto& f : files)
+    if (f.find(part) != std::string::npos) return true;
+  return false;
+}
+
+}  // namespace
+
+TEST_CASE("runpath: --version and plugins load few libraries and no OpenCV, a run that draws loads it",
+          "[runpath][cli]") {
+  const fs::path dir = itest::fresh_dir("loaded_libraries");
+  std::ofstream(dir / "plotted.toml") << itest::read_text(itest::experiment("good.toml"))
+                                      << "\n[[plot]]\nname = \"ts\"\nkind = \"timeseries\"\n";
+  const auto version = loaded_by({"--version"}, dir);
+  INFO("--version loaded " << version.size() << " files");
+  CHECK(version.size() < 40);
+  CHECK(any_contains(version, "libdelaylab_core"));
+  CHECK_FALSE(any_contains(version, "opencv"));
+  CHECK_FALSE(any_contains(version, "libdelaylab_report"));
+  CHECK_FALSE(any_contains(loaded_by({"plugins"}, dir), "opencv"));
+  const auto run = loaded_by({"run", "plotted.toml", "--out", "out", "-q"}, dir);
+  CHECK(any_contains(run, "libdelaylab_report.so"));
+  CHECK(any_contains(run, "libopencv_freetype"));
+  CHECK(fs::is_regular_file(dir / "out" / "ts.png"));
 }
