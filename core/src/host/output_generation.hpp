@@ -1,0 +1,95 @@
+// An output folder that holds one generation of outputs, complete or
+// untouched: `delaylab run` and `delaylab suite` build their outputs in a
+// staging folder beside the target and swap it in as a whole at the end.
+//
+// For a target folder PARENT/NAME, everything lives in PARENT:
+//
+//   NAME/           the current generation: the last run that finished. It
+//                   holds the marker file .delaylab-output, which says that
+//                   delaylab may replace the folder as a whole.
+//   .NAME.lock      the lock file: a process holds flock(LOCK_EX) on it from
+//                   before it touches anything below until it has committed
+//                   or discarded. A second process is refused; the kernel
+//                   drops the lock of a process that dies, so it never sticks.
+//                   The file itself stays (removing it would race with a
+//                   process that has just opened it).
+//   .NAME.partial/  the generation being built, and only ever an unfinished
+//                   one: a run writes every output here, traces during the
+//                   run included. A run killed before it committed leaves it
+//                   behind. A plain run removes it and starts afresh; this is
+//                   the place where a `--resume` (issue 13: the result store
+//                   of a grid, results.sqlite, lives in it) will find a
+//                   killed run's work and continue it instead.
+//   .NAME.swap/     a finished generation on its way in; after the swap it
+//                   holds the replaced one, which is then removed. Never
+//                   resumable: the next run removes it (or, if NAME is
+//                   missing, puts it in place as NAME: a commit that was
+//                   killed between its two renames, see below).
+//
+// commit(): write the marker into .NAME.partial, rename it to .NAME.swap,
+// then exchange .NAME.swap and NAME in one step (renameat2 RENAME_EXCHANGE),
+// or rename it to NAME when there is no NAME yet, and remove .NAME.swap. A
+// file system without RENAME_EXCHANGE gets two renames (NAME to .NAME.swap's
+// sibling .NAME.old, .NAME.swap to NAME): between them NAME is missing, never
+// mixed. A reader who wants files of one generation opens NAME once (a
+// folder descriptor) and reads relative to it: a swap never changes what an
+// open folder holds.
+//
+// Only a folder that delaylab wrote is ever replaced: one with the marker,
+// an empty one, or one that holds only what earlier versions of delaylab
+// wrote (before the marker existed: summary.json or index.html, CSV, JSON,
+// PNG, HTML and TOML files, traces/ and experiment folders of the same
+// kind). Anything else is refused, so that `--out ~/papers` cannot delete
+// a user's files.
+//
+// Kills at any moment (SIGKILL included) leave NAME with the previous or
+// the new generation; fsync is not called, so a power loss may not. Every
+// failure here is a ConfigError naming the folder and what to do (exit 2):
+// a target that is a file, lies under a file, lies on /proc or /sys, cannot
+// be written, or is being written by another process.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+namespace delaylab {
+
+class OutputGeneration {
+ public:
+  // Checks `target`, takes its lock, clears what killed runs left (see
+  // above) and makes an empty staging folder. `what` goes into the marker
+  // ("run smith-pi", "suite walgama1989").
+  OutputGeneration(const std::filesystem::path& target, const std::string& what);
+  // Without commit(): removes the staging folder; the target is untouched.
+  ~OutputGeneration();
+  OutputGeneration(const OutputGeneration&) = delete;
+  OutputGeneration& operator=(const OutputGeneration&) = delete;
+
+  // Where the new generation's files go (PARENT/.NAME.partial).
+  const std::filesystem::path& staging() const noexcept { return staging_; }
+  // The folder as the user named it.
+  const std::filesystem::path& target() const noexcept { return shown_; }
+
+  // Swaps the staging folder in as the target and removes the replaced
+  // generation; throws ConfigError when a rename fails.
+  void commit();
+
+ private:
+  std::filesystem::path shown_;    // as given, for messages
+  std::filesystem::path target_;   // absolute, symlinks of existing parts resolved
+  std::filesystem::path staging_, swap_, old_;
+  std::string what_;
+  int lock_fd_ = -1;
+  bool committed_ = false;
+};
+
+// The name of the marker file in every generation.
+inline constexpr const char* output_marker = ".delaylab-output";
+
+// Why `name` cannot be the name of an output folder (out/<name>), or "" if
+// it can: a name is empty, starts with '.' (., .., hidden), holds / or \ or
+// a control character, or is longer than 100 bytes.
+std::string output_name_problem(std::string_view name);
+
+}  // namespace delaylab

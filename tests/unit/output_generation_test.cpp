@@ -1,0 +1,257 @@
+// OutputGeneration (core/src/host/output_generation.hpp): a folder holds one
+// generation, complete or untouched, whatever moment a writer is killed at;
+// what killed writers leave is cleaned up by the next one; a second writer is
+// refused; folders that delaylab did not write, and places that are not
+// folders on a real file system, are refused before anything is written.
+#include "output_generation.hpp"
+
+#include "cli_support.hpp"
+
+#include <delaylab/errors.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <chrono>
+#include <csignal>
+#include <map>
+#include <random>
+#include <set>
+#include <sys/wait.h>
+#include <thread>
+#include <unistd.h>
+
+using delaylab::ConfigError;
+using delaylab::OutputGeneration;
+using delaylab::test::Scratch;
+using delaylab::test::slurp;
+namespace fs = std::filesystem;
+
+namespace {
+
+void write(const fs::path& file, const std::string& text) {
+  fs::create_directories(file.parent_path());
+  std::ofstream(file, std::ios::binary) << text;
+}
+
+// Every entry under `dir`, relative to it, folders with a trailing /.
+std::set<std::string> listing(const fs::path& dir) {
+  std::set<std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    out.insert(fs::relative(e.path(), dir).string() + (e.is_directory() ? "/" : ""));
+  return out;
+}
+
+// One generation of `files` files, each holding `id`, committed.
+void write_generation(const fs::path& target, int files, const std::string& id) {
+  OutputGeneration g(target, "test");
+  for (int i = 0; i < files; ++i) write(g.staging() / ("f" + std::to_string(i) + ".csv"), id + "\n" + std::string(4096, 'x'));
+  g.commit();
+}
+
+std::string message_of(const fs::path& target) {
+  try {
+    OutputGeneration g(target, "test");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("output generation: a commit replaces the folder as a whole", "[output]") {
+  Scratch s("outgen_commit");
+  const fs::path target = s.dir / "out" / "x";
+  {
+    OutputGeneration g(target, "run x");
+    CHECK(g.staging() == fs::weakly_canonical(s.dir) / "out" / ".x.partial");
+    write(g.staging() / "old-only.csv", "old");
+    write(g.staging() / "traces" / "a.csv", "old");
+    CHECK_FALSE(fs::exists(target));  // nothing is visible before the commit
+    g.commit();
+  }
+  CHECK(listing(target) == std::set<std::string>{".delaylab-output", "old-only.csv", "traces/", "traces/a.csv"});
+  CHECK_THAT(slurp(target / ".delaylab-output"), Catch::Contains("\"what\":\"run x\""));
+  {
+    OutputGeneration g(target, "run x");
+    write(g.staging() / "new.csv", "new");
+    CHECK(slurp(target / "old-only.csv") == "old");  // the previous generation until the commit
+    g.commit();
+  }
+  // no file of the earlier generation is left in, nothing beside the folder but its lock
+  CHECK(listing(target) == std::set<std::string>{".delaylab-output", "new.csv"});
+  CHECK(listing(s.dir / "out") == std::set<std::string>{".x.lock", "x/", "x/.delaylab-output", "x/new.csv"});
+}
+
+TEST_CASE("output generation: without a commit the folder is untouched and the staging gone", "[output]") {
+  Scratch s("outgen_discard");
+  const fs::path target = s.dir / "x";
+  write_generation(target, 3, "first");
+  const auto before = listing(target);
+  {
+    OutputGeneration g(target, "test");
+    write(g.staging() / "half.csv", "half");
+  }
+  CHECK(listing(target) == before);
+  CHECK(slurp(target / "f0.csv").rfind("first\n", 0) == 0);
+  CHECK_FALSE(fs::exists(s.dir / ".x.partial"));
+}
+
+TEST_CASE("output generation: a second writer of one folder is refused, and the lock never sticks", "[output]") {
+  Scratch s("outgen_lock");
+  const fs::path target = s.dir / "x";
+  {
+    OutputGeneration first(target, "test");
+    const std::string msg = message_of(target);
+    CHECK_THAT(msg, Catch::Contains("another delaylab process (pid " + std::to_string(::getpid()) + ")") &&
+                        Catch::Contains("is writing this output folder"));
+    CHECK(fs::is_directory(first.staging()));  // the refused writer did not touch the first one's work
+  }
+  // a writer killed while it holds the lock: the kernel releases it
+  const pid_t child = ::fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    try {
+      OutputGeneration g(target, "test");
+      write(g.staging() / "half.csv", "half");
+      ::kill(::getpid(), SIGKILL);
+    } catch (...) {
+    }
+    ::_exit(1);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(child, &status, 0) == child);
+  REQUIRE(WIFSIGNALED(status));
+  CHECK(fs::exists(s.dir / ".x.partial" / "half.csv"));  // what it left
+  write_generation(target, 2, "next");
+  CHECK_FALSE(fs::exists(s.dir / ".x.partial"));
+  CHECK(listing(target).size() == 3);
+}
+
+TEST_CASE("output generation: leftovers of killed writers are cleared, a half-done swap is finished", "[output]") {
+  Scratch s("outgen_leftovers");
+  const fs::path target = s.dir / "x";
+  write(s.dir / ".x.partial" / "a.csv", "unfinished");
+  write(s.dir / ".x.swap" / ".delaylab-output", "{}");
+  write(s.dir / ".x.swap" / "done.csv", "finished, not yet in place");
+  write(s.dir / ".x.old" / "b.csv", "replaced");
+  {
+    OutputGeneration g(target, "test");
+    // NAME was missing beside a finished .NAME.swap: a commit killed between its renames
+    CHECK(slurp(target / "done.csv") == "finished, not yet in place");
+    CHECK_FALSE(fs::exists(s.dir / ".x.swap"));
+    CHECK_FALSE(fs::exists(s.dir / ".x.old"));
+    CHECK(fs::is_empty(g.staging()));
+    g.commit();
+  }
+  // with NAME in place, a .NAME.swap is the replaced generation: removed
+  write(s.dir / ".x.swap" / "stale.csv", "replaced");
+  write_generation(target, 1, "last");
+  CHECK(listing(s.dir) == std::set<std::string>{".x.lock", "x/", "x/.delaylab-output", "x/f0.csv"});
+}
+
+TEST_CASE("output generation: what is not a delaylab folder is refused before anything is written", "[output]") {
+  Scratch s("outgen_refused");
+  write(s.dir / "file", "a file");
+  CHECK_THAT(message_of(s.dir / "file"), Catch::Contains("exists and is not a folder"));
+  CHECK_THAT(message_of(s.dir / "file" / "x"), Catch::Contains("lies under " + (s.dir / "file").string() + ", which is not a folder"));
+  CHECK_THAT(message_of("/proc/delaylab-test"), Catch::Contains("lies on a kernel interface file system"));
+  CHECK_THAT(message_of("/proc/self"), Catch::Contains("lies on a kernel interface file system"));
+  CHECK_THAT(message_of("/sys/kernel/x"), Catch::Contains("lies on a kernel interface file system"));
+  CHECK_THAT(message_of("/"), Catch::Contains("name a folder of its own"));
+  CHECK_THAT(message_of(s.dir / std::string(250, 'n')), Catch::Contains("longer than 245 bytes"));
+  // a user's folder: the outputs would replace it as a whole
+  write(s.dir / "papers" / "draft.tex", "precious");
+  write(s.dir / "papers" / "summary.json", "{}");
+  CHECK_THAT(message_of(s.dir / "papers"), Catch::Contains("a folder delaylab did not write") &&
+                                               Catch::Contains("no .delaylab-output"));
+  CHECK(listing(s.dir) == std::set<std::string>{"file", "papers/", "papers/draft.tex", "papers/summary.json"});
+}
+
+TEST_CASE("output generation: an empty folder, or one an earlier delaylab wrote, is replaced", "[output]") {
+  Scratch s("outgen_legacy");
+  fs::create_directories(s.dir / "empty");
+  write_generation(s.dir / "empty", 1, "g");
+  CHECK(fs::exists(s.dir / "empty" / ".delaylab-output"));
+  // a suite folder of an earlier version: front page, experiment folders, traces, a temporary
+  write(s.dir / "suite" / "index.html", "<html>");
+  write(s.dir / "suite" / "fig1" / "summary.json", "{}");
+  write(s.dir / "suite" / "fig1" / "fig1.toml", "");
+  write(s.dir / "suite" / "fig1" / "plot.png", "");
+  write(s.dir / "suite" / "fig1" / "traces" / "cell0_rep0.csv", "");
+  write(s.dir / "suite" / "fig1" / "cells.csv.tmp-123-0", "");
+  write_generation(s.dir / "suite", 1, "g");
+  CHECK(listing(s.dir / "suite") == std::set<std::string>{".delaylab-output", "f0.csv"});
+}
+
+TEST_CASE("output generation: a folder it cannot write in is refused", "[output]") {
+  Scratch s("outgen_unwritable");
+  fs::create_directories(s.dir / "ro");
+  fs::permissions(s.dir / "ro", fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
+                                    fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
+  // root writes anywhere: the check runs as nobody in a child
+  const pid_t child = ::fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) ::_exit(10);
+    const std::string msg = message_of(s.dir / "ro" / "x");
+    ::_exit(msg.find("cannot write in " + (s.dir / "ro").string()) != std::string::npos &&
+                    msg.find("Permission denied") != std::string::npos
+                ? 0
+                : 11);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(child, &status, 0) == child);
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  CHECK(fs::is_empty(s.dir / "ro"));
+}
+
+// Writers killed at random moments (a few hundred times, each mid-way through
+// a generation of 20 files): the folder always holds exactly one complete
+// generation, every file of it from the same writer's same generation.
+TEST_CASE("output generation: SIGKILL at any moment leaves one complete generation", "[output][signals]") {
+  Scratch s("outgen_kill");
+  const fs::path target = s.dir / "x";
+  constexpr int files = 20;
+  write_generation(target, files, "initial");
+  std::mt19937 rng(20240611);
+  std::uniform_int_distribution<int> delay_us(0, 12000);
+  std::map<std::string, int> seen;  // which generation the folder held after each kill
+  for (int round = 0; round < 250; ++round) {
+    const pid_t child = ::fork();
+    REQUIRE(child >= 0);
+    if (child == 0) {  // generations one after the other until killed
+      try {
+        for (int g = 0;; ++g) write_generation(target, files, std::to_string(round) + "." + std::to_string(g));
+      } catch (...) {
+      }
+      ::_exit(1);
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(delay_us(rng)));
+    ::kill(child, SIGKILL);
+    int status = 0;
+    REQUIRE(::waitpid(child, &status, 0) == child);
+    REQUIRE(WIFSIGNALED(status));  // it did not stop on an error of its own
+
+    std::set<std::string> ids;
+    std::size_t n = 0;
+    for (const auto& e : fs::directory_iterator(target)) {
+      const std::string name = e.path().filename().string();
+      if (name == ".delaylab-output") continue;
+      ++n;
+      const std::string text = slurp(e.path());
+      ids.insert(text.substr(0, text.find('\n')));
+    }
+    INFO("round " << round);
+    REQUIRE(fs::exists(target / ".delaylab-output"));
+    REQUIRE(n == files);
+    REQUIRE(ids.size() == 1);
+    ++seen[*ids.begin() == "initial" ? "initial" : "a later one"];
+  }
+  // the last writer's leftovers are cleared by the next
+  write_generation(target, 1, "final");
+  CHECK(listing(s.dir) == std::set<std::string>{".x.lock", "x/", "x/.delaylab-output", "x/f0.csv"});
+  // both sides of the race were hit
+  CHECK(seen["a later one"] > 0);
+}
