@@ -53,7 +53,10 @@ class PluginRegistry;
 }
 
 namespace delaylab::cli {
-// Runs one experiment file and writes its outputs (command_run's body).
-RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& registry);
+// Runs one experiment file and writes its outputs (command_run's body): as
+// a generation of its own in opt.out (default out/<name>), or, given `into`,
+// into that folder of a caller's generation (the suite's).
+RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& registry,
+                          const std::filesystem::path* into = nullptr);
 
 }  // namespace delaylab::cli

@@ -1,7 +1,8 @@
 // delaylab command line. Exit codes: 0 ok, 1 a run failed (diverged, non-finite,
-// plugin error), 2 bad input (experiment file, parameter, plugin), 3 an
-// expectation failed.
+// plugin error), 2 bad input (experiment file, parameter, plugin, output
+// folder), 3 an expectation failed, 130 / 143 stopped by SIGINT / SIGTERM.
 #include "commands.hpp"
+#include "interrupt.hpp"
 
 #include <delaylab/errors.hpp>
 #include <delaylab/version.hpp>
@@ -9,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include <iostream>
+#include <unistd.h>
 
 int main(int argc, char** argv) {
   using namespace delaylab::cli;
@@ -84,6 +86,8 @@ int main(int argc, char** argv) {
     return exit_bad_input;
   }
 
+  // run and suite stop cleanly on SIGINT / SIGTERM; the other commands just end
+  if (*run_cmd || *suite_cmd) install_interrupt_handlers();
   try {
     if (*run_cmd) return command_run(run, common);
     if (*validate_cmd) return command_validate(validate, common);
@@ -91,6 +95,10 @@ int main(int argc, char** argv) {
     if (*describe_cmd) return command_describe(describe_name, common);
     if (*analyze_cmd) return command_analyze(analyze, analyze_json, common);
     if (*suite_cmd) return command_suite(suite_dir, suite, common);
+  } catch (const Interrupted& e) {
+    if (::isatty(2)) std::cerr << '\n';  // below the progress bar
+    std::cerr << "delaylab: " << e.what() << '\n';
+    return e.exit_code();
   } catch (const delaylab::Error& e) {
     std::cerr << "delaylab: error: " << e.what() << '\n';
     return exit_bad_input;

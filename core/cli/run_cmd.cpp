@@ -1,15 +1,18 @@
 // `delaylab run` and `delaylab validate`.
 //
 // run: expand the grid, resolve and validate every cell, check the plots and
-// expectations, then run cells × replicates on TBB and write, atomically,
-// DIR/cells.csv, DIR/summary.json, DIR/trace.csv (one-cell experiments),
-// DIR/traces/*.csv (the runs plots show), the PNGs and DIR/index.html.
+// expectations, then run cells × replicates on TBB and write DIR/cells.csv,
+// DIR/summary.json, DIR/trace.csv (one-cell experiments), DIR/traces/*.csv
+// (the runs plots show), the PNGs and DIR/index.html, as one generation:
+// built beside DIR and swapped in at the end (output_generation.hpp).
 #include "common.hpp"
+#include "interrupt.hpp"
 
 #include "atomic_file.hpp"
 #include "engine.hpp"
 #include "expect.hpp"
 #include "grid.hpp"
+#include "output_generation.hpp"
 #include "outputs.hpp"
 #include "plots.hpp"
 #include "report.hpp"
@@ -24,6 +27,7 @@
 #include <cstdlib>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 #include <unistd.h>
@@ -77,7 +81,7 @@ int command_run(const RunOptions& opt, const CommonOptions& common) {
   return run_experiment(opt, load_registry(common)).exit_code;
 }
 
-RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
+RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, const std::filesystem::path* into) {
   ExperimentDocument doc = load_document(opt);
   if (opt.reduced) doc.apply_reduced();
   const Grid grid = expand_grid(doc);
@@ -86,7 +90,6 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
   const std::vector<PlotSpec> plots = parse_plots(doc);
   const auto plotted = reports::check_plots(plots, grid);
   const Experiment& base = *cells.front().experiment;
-  const std::filesystem::path dir = opt.out.empty() ? std::filesystem::path("out") / base.name : opt.out;
 
   // size and time estimate, from one timed run of the first cell
   const long R = base.replicates;
@@ -96,6 +99,12 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
                       std::to_string(R) + " replicates = " + std::to_string(runs) + " runs, more than --max-runs " +
                       std::to_string(opt.max_runs) + "; pass --max-runs " + std::to_string(runs) +
                       " to run it anyway");
+  throw_if_interrupted();  // before anything on disk is touched
+  // The outputs: a generation of the run's own, or a folder in the caller's (suite)
+  std::optional<OutputGeneration> generation;
+  if (!into) generation.emplace(opt.out.empty() ? std::filesystem::path("out") / base.name : opt.out, "run " + base.name);
+  const std::filesystem::path dir = into ? *into : generation->staging();
+  const std::filesystem::path shown = into ? *into : generation->target();
   if (!opt.quiet) {
     // the second of two runs: a worker builds its plugins once, then restarts them
     Workspace probe;
@@ -118,6 +127,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
   RunnerOptions ro;
   ro.jobs = opt.jobs;
   ro.progress = progress_mode(opt.quiet);
+  ro.stop = &interrupt_flag();
   ro.keep_trace = [&](std::size_t c, long r) { return wanted.count({c, r}) > 0; };
   ro.on_trace = [&](std::size_t c, long r, const Trace& t) {
     write_trace_csv(t, dir / "traces" / ("cell" + std::to_string(c) + "_rep" + std::to_string(r) + ".csv"));
@@ -126,6 +136,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
     traces[{c, r}] = t;
   };
   const GridResult result = run_grid(cells, R, ro);
+  throw_if_interrupted();
   const auto aggregates = aggregate(result, cells.size());
   const auto verdicts = evaluate_expectations(expectations, grid, aggregates, cells);
 
@@ -162,17 +173,14 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
   write_file_atomically(dir / "summary.json", summary.dump(2) + "\n");
   reports::ReportInput in{base.name, &doc, &grid, &cells, &result, &aggregates, &plots, &verdicts, &traces,
                           summary, dir};
-  std::vector<std::string> pngs;
-  try {
-    pngs = reports::write_plots(in);
-  } catch (const reports::PlotsFailed& e) {
-    reports::write_index_html(in, e.drawn());  // the report of what could be drawn
-    throw;
-  }
+  // a plot that cannot be drawn throws: the generation is discarded, the previous one stays
+  const std::vector<std::string> pngs = reports::write_plots(in);
   reports::write_index_html(in, pngs);
+  throw_if_interrupted();
+  if (generation) generation->commit();
 
   if (!opt.quiet) {
-    std::cout << base.name << ": " << runs << " run(s) in " << result.seconds << " s -> " << dir.string() << "/\n";
+    std::cout << base.name << ": " << runs << " run(s) in " << result.seconds << " s -> " << shown.string() << "/\n";
     if (one_cell)
       std::cout << "  var_e = " << aggregates[0].at("var_e").mean << ", offset = " << aggregates[0].at("offset").mean
                 << ", iae = " << aggregates[0].at("iae").mean << '\n';
@@ -180,7 +188,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
       std::cout << "  " << (v.pass ? "PASS " : (v.json.contains("deviation") ? "DEVIATION " : "FAIL ")) << v.json["name"].get<std::string>()
                 << ": " << v.detail << '\n';
   }
-  RunOutcome outcome{exit_ok, base.name, base.figure, base.caption, dir, pngs, exp, result.failures(), runs};
+  RunOutcome outcome{exit_ok, base.name, base.figure, base.caption, shown, pngs, exp, result.failures(), runs};
   if (result.failures() > 0) {
     std::cerr << "delaylab: " << result.failures() << " of " << runs << " run(s) failed; the first: "
               << summary["failures"][0]["message"].get<std::string>() << " (cell " << summary["failures"][0]["cell"]

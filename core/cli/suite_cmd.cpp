@@ -1,11 +1,16 @@
-// `delaylab suite FOLDER`: every experiment file of a folder, in file-name
-// order, each into OUT/<file stem>/, then OUT/index.html: a front page with
-// each figure's caption, status, plots and claims, and links to its own
-// report and experiment file. Exit code: the worst of the experiments'
-// (2 bad input, 1 failed runs, 3 failed claims).
+// `delaylab suite FOLDER`: every experiment file of a folder (hidden ones
+// skipped), in file-name order, each into OUT/<file stem>/, then
+// OUT/index.html: a front page with each figure's caption, status, plots and
+// claims, and links to its own report and experiment file. OUT is one
+// generation (output_generation.hpp): an experiment that is refused leaves no
+// folder in it, and a stopped suite leaves the previous OUT as it was.
+// Exit code: the worst of the experiments' (2 bad input, 1 failed runs, 3
+// failed claims).
 #include "common.hpp"
+#include "interrupt.hpp"
 
 #include "atomic_file.hpp"
+#include "output_generation.hpp"
 #include "report.hpp"
 
 #include <algorithm>
@@ -50,28 +55,33 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
   if (!std::filesystem::is_directory(folder)) throw ConfigError(folder.string() + ": not a folder of experiment files");
   std::vector<std::filesystem::path> files;
   for (const auto& e : std::filesystem::directory_iterator(folder))
-    if (e.path().extension() == ".toml") files.push_back(e.path());
+    if (e.path().extension() == ".toml" && e.path().filename().string().front() != '.') files.push_back(e.path());
   std::sort(files.begin(), files.end());
   if (files.empty()) throw ConfigError(folder.string() + ": no *.toml experiment files");
-  const std::filesystem::path out =
-      opt.out.empty() ? std::filesystem::path("out") / std::filesystem::absolute(folder).filename() : opt.out;
+  const std::string suite_name = std::filesystem::canonical(folder).filename().string();  // also of "dir/"
+  const std::filesystem::path out = opt.out.empty() ? std::filesystem::path("out") / suite_name : opt.out;
   const PluginRegistry reg = load_registry(common);
+  OutputGeneration generation(out, "suite " + suite_name);
 
   std::vector<Entry> entries;
   int worst = exit_ok;
   const auto t_all = std::chrono::steady_clock::now();
   for (const auto& f : files) {
+    throw_if_interrupted();
     Entry e;
     e.file = f;
     RunOptions ro = opt;
     ro.file = f;
-    ro.out = out / f.stem();
     ro.quiet = true;
+    const std::filesystem::path dir = generation.staging() / f.stem();
     const auto t0 = std::chrono::steady_clock::now();
     try {
-      e.outcome = run_experiment(ro, reg);
-      std::filesystem::copy_file(f, ro.out / f.filename(), std::filesystem::copy_options::overwrite_existing);
+      e.outcome = run_experiment(ro, reg, &dir);
+      e.outcome.dir = out / f.stem();
+      std::filesystem::copy_file(f, dir / f.filename(), std::filesystem::copy_options::overwrite_existing);
     } catch (const Error& err) {
+      std::error_code ec;
+      std::filesystem::remove_all(dir, ec);  // nothing half-written of a refused experiment
       e.error = err.what();
       e.outcome.exit_code = exit_bad_input;
       std::cerr << "delaylab: error: " << err.what() << '\n';
@@ -146,7 +156,9 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
       << esc(stem + "/" + e.file.filename().string()) << "\">" << esc(e.file.filename().string()) << "</a></p></section>\n";
   }
   h << "</body></html>\n";
-  write_file_atomically(out / "index.html", h.str());
+  write_file_atomically(generation.staging() / "index.html", h.str());
+  throw_if_interrupted();
+  generation.commit();
   if (!opt.quiet) std::printf("suite: %zu experiments in %.1f s -> %s\n", entries.size(), total, (out / "index.html").c_str());
   return worst;
 }

@@ -1,7 +1,8 @@
 # Integration tests: the plugin loader against real (broken) plugin libraries,
 # the compile-time checks of DELAYLAB_PLUGIN, the validation of experiment
-# files and --set overrides through the CLI, and the out-of-tree plugin round
-# trip through an installed delaylab.
+# files and --set overrides through the CLI, the output folder under real
+# signals and concurrent runs, and the out-of-tree plugin round trip through
+# an installed delaylab.
 #
 #   ctest -L integration     everything here
 #   ctest -L slow            the out-of-tree round trip only (install + configure + build)
@@ -73,6 +74,7 @@ endfunction()
 
 delaylab_itest_executable(loader)
 delaylab_itest_executable(experiment)
+delaylab_itest_executable(output)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
 get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)
@@ -81,6 +83,7 @@ foreach(dir ${plugin_dirs})
   if(targets)
     add_dependencies(itest_loader ${targets})
     add_dependencies(itest_experiment ${targets})
+    add_dependencies(itest_output ${targets})
   endif()
 endforeach()
 

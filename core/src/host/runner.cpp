@@ -91,6 +91,7 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
       const Trace& trace = ws.trace();
       std::atomic<std::size_t>& counted = done[static_cast<std::size_t>(tbb::this_task_arena::current_thread_index())].runs;
       for (std::size_t i = range.begin(); i != range.end(); ++i) {
+        if (opt.stop && opt.stop->load(std::memory_order_relaxed)) return;
         const std::size_t c = i / R;
         const long rep = static_cast<long>(i % R);
         RunRecord& rec = result.runs[i];

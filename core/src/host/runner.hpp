@@ -11,6 +11,7 @@
 #include "grid.hpp"
 #include "metrics.hpp"
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -43,6 +44,8 @@ struct RunnerOptions {
   Progress progress = Progress::none;
   std::function<bool(std::size_t cell, long replicate)> keep_trace;
   std::function<void(std::size_t cell, long replicate, const Trace&)> on_trace;  // called from workers
+  // Once set (SIGINT, SIGTERM), no new run starts; the grid's result is then incomplete.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct GridResult {

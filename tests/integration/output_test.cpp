@@ -1,0 +1,300 @@
+// The output folder through the CLI, with real signals: a run's outputs
+// appear as one generation or not at all (core/src/host/output_generation.hpp),
+// SIGINT and SIGTERM stop a grid and leave the previous outputs as they were
+// (exit 130, 143), a second run on one folder is refused, and an --out that
+// cannot hold the outputs is refused before anything runs.
+#include "cli_runner.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <chrono>
+#include <csignal>
+#include <fcntl.h>
+#include <fstream>
+#include <map>
+#include <random>
+#include <regex>
+#include <set>
+#include <sys/wait.h>
+#include <thread>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// A delaylab child that the test can signal: stdout and stderr go to files;
+// SIGINT and SIGTERM have their default actions in it (a background job's
+// ignored SIGINT is not inherited); `uid` >= 0 runs it as that user.
+struct Child {
+  pid_t pid = -1;
+  fs::path err_file;
+  int status = 0;
+
+  Child(const std::vector<std::string>& args, const fs::path& scratch, int uid = -1) {
+    static int counter = 0;
+    err_file = scratch / ("child-" + std::to_string(counter++) + ".err");
+    std::vector<std::string> argv_s{itest::cli_path().string()};
+    argv_s.insert(argv_s.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& a : argv_s) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    pid = ::fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) {
+      const int fo = ::open("/dev/null", O_WRONLY);
+      const int fe = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0666);
+      if (fo < 0 || fe < 0 || ::dup2(fo, 1) < 0 || ::dup2(fe, 2) < 0 || ::chdir(scratch.c_str()) != 0) ::_exit(127);
+      ::signal(SIGINT, SIG_DFL);
+      ::signal(SIGTERM, SIG_DFL);
+      sigset_t none;
+      sigemptyset(&none);
+      ::sigprocmask(SIG_SETMASK, &none, nullptr);
+      ::unsetenv("DELAYLAB_PLUGIN_PATH");
+      if (uid >= 0 && (::setgid(static_cast<gid_t>(uid)) != 0 || ::setuid(static_cast<uid_t>(uid)) != 0)) ::_exit(125);
+      ::execv(argv[0], argv.data());
+      ::_exit(126);
+    }
+  }
+  void signal(int s) const { ::kill(pid, s); }
+  // The raw wait status.
+  int wait() {
+    while (::waitpid(pid, &status, 0) < 0) REQUIRE(errno == EINTR);
+    return status;
+  }
+  int exit_code() const { return WIFEXITED(status) ? WEXITSTATUS(status) : -1; }
+  std::string err() const { return itest::read_text(err_file); }
+};
+
+// The folder's files, relative to it (folders as "name/"), with what differs
+// from one run of an experiment to the next taken out: the timings.
+std::map<std::string, std::string> generation_of(const fs::path& dir) {
+  std::map<std::string, std::string> out;
+  if (!fs::exists(dir)) return out;
+  static const std::regex seconds(R"(; [0-9.e+-]+ s\.</p>)");
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    const std::string rel = fs::relative(e.path(), dir).string();
+    if (e.is_directory()) {
+      out[rel + "/"] = "";
+      continue;
+    }
+    std::string text = itest::read_text(e.path());
+    if (rel == "summary.json" || rel.ends_with("/summary.json")) {
+      nlohmann::json j = nlohmann::json::parse(text);  // a torn file would throw here
+      j.erase("timings");
+      text = j.dump();
+    } else if (rel == "index.html" || rel.ends_with("/index.html")) {
+      text = std::regex_replace(text, seconds, "; T s.</p>");
+    }
+    out[rel] = text;
+  }
+  return out;
+}
+
+// Entries of `dir` itself (not recursive).
+std::set<std::string> entries(const fs::path& dir) {
+  std::set<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out.insert(e.path().filename().string());
+  return out;
+}
+
+std::string exp_file(const std::string& name) { return itest::experiment(name).string(); }
+
+// Waits until `p` exists (the run has taken its lock and started its staging folder).
+bool appears(const fs::path& p, std::chrono::seconds limit = std::chrono::seconds(60)) {
+  const auto until = std::chrono::steady_clock::now() + limit;
+  while (!fs::exists(p)) {
+    if (std::chrono::steady_clock::now() > until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
+
+void write_text(const fs::path& file, const std::string& text) {
+  fs::create_directories(file.parent_path());
+  std::ofstream(file, std::ios::binary) << text;
+}
+
+}  // namespace
+
+TEST_CASE("output: an --out that cannot hold the outputs is refused before anything runs", "[output]") {
+  const fs::path root = itest::fresh_dir("output_bad_out");
+  const std::string good = exp_file("good.toml");
+  write_text(root / "file", "a file");
+  write_text(root / "papers" / "draft.tex", "precious");
+  auto refused = [&](const std::string& out, const std::string& message) {
+    const auto r = itest::delaylab({"run", good, "--out", out, "--quiet"});
+    INFO("--out " << out << "\n" << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Catch::StartsWith("delaylab: error: " + out + ": ") && Catch::Contains(message));
+  };
+  refused((root / "file").string(), "exists and is not a folder");
+  refused((root / "file" / "x").string(), "lies under " + (root / "file").string() + ", which is not a folder");
+  refused("/proc/delaylab-out", "lies on a kernel interface file system (/proc)");
+  refused("/proc/self", "lies on a kernel interface file system");
+  refused("/sys/kernel/delaylab-out", "lies on a kernel interface file system");
+  refused((root / "papers").string(), "a folder delaylab did not write");
+  CHECK(entries(root) == std::set<std::string>{"file", "papers"});
+  CHECK(entries(root / "papers") == std::set<std::string>{"draft.tex"});
+
+  // a folder it may not write in (root may write anywhere: then the run is nobody's)
+  fs::create_directories(root / "ro");
+  fs::permissions(root / "ro", fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec |
+                                   fs::perms::others_read | fs::perms::others_exec);
+  const int uid = ::geteuid() == 0 ? 65534 : -1;
+  if (uid < 0) fs::permissions(root / "ro", fs::perms::owner_write, fs::perm_options::remove);
+  Child c({"run", good, "--out", (root / "ro" / "x").string(), "--quiet"}, root, uid);
+  c.wait();
+  INFO(c.err());
+  CHECK(c.exit_code() == 2);
+  CHECK_THAT(c.err(), Catch::Contains("cannot write in " + (root / "ro").string()) &&
+                          Catch::Contains("Permission denied"));
+  CHECK(fs::is_empty(root / "ro"));
+}
+
+TEST_CASE("output: a second run on one folder is refused, and a killed run's lock does not stick", "[output][signals]") {
+  const fs::path root = itest::fresh_dir("output_lock");
+  const fs::path out = root / "out" / "x";
+  Child first({"run", exp_file("long_grid.toml"), "--out", out.string(), "--quiet", "--jobs", "1"}, root);
+  REQUIRE(appears(root / "out" / ".x.partial"));
+  const auto second = itest::delaylab({"run", exp_file("good.toml"), "--out", out.string(), "--quiet"});
+  CHECK(second.exit_code == 2);
+  CHECK_THAT(second.err, Catch::Contains(out.string() + ": another delaylab process (pid " + std::to_string(first.pid) +
+                                         ") is writing this output folder"));
+  first.signal(SIGKILL);
+  first.wait();
+  REQUIRE(WIFSIGNALED(first.status));
+  CHECK(fs::exists(root / "out" / ".x.partial"));  // what the killed run left
+  const auto third = itest::delaylab({"run", exp_file("good.toml"), "--out", out.string(), "--quiet"});
+  INFO(third.err);
+  CHECK(third.exit_code == 0);
+  CHECK(entries(root / "out") == std::set<std::string>{".x.lock", "x"});  // the leftovers are gone
+  CHECK(fs::is_regular_file(out / "trace.csv"));
+}
+
+TEST_CASE("output: SIGINT and SIGTERM stop the grid and leave the previous outputs as they were", "[output][signals]") {
+  const fs::path root = itest::fresh_dir("output_stop");
+  const fs::path out = root / "out" / "x";
+  const auto earlier = itest::delaylab({"run", exp_file("good.toml"), "--out", out.string(), "--quiet"});
+  REQUIRE(earlier.exit_code == 0);
+  const auto before = generation_of(out);
+  for (const int sig : {SIGINT, SIGTERM}) {
+    const std::string name = sig == SIGINT ? "SIGINT" : "SIGTERM";
+    INFO(name);
+    Child c({"run", exp_file("long_grid.toml"), "--out", out.string(), "--quiet", "--jobs", "1"}, root);
+    REQUIRE(appears(root / "out" / ".x.partial"));
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // into the grid's runs
+    c.signal(sig);
+    const auto t0 = std::chrono::steady_clock::now();
+    c.wait();
+    const double stopping = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    INFO(c.err());
+    // no new run started: the grid stops within a run (a millisecond here), not after its seconds of runs
+    CHECK(stopping < 3.0);
+    REQUIRE(WIFEXITED(c.status));
+    CHECK(c.exit_code() == 128 + sig);
+    CHECK_THAT(c.err(), Catch::Contains("delaylab: stopped by " + name + ": no new runs were started") &&
+                            Catch::Contains("the output folder is as it was"));
+    CHECK(generation_of(out) == before);
+    CHECK(entries(root / "out") == std::set<std::string>{".x.lock", "x"});  // its staging folder removed
+  }
+}
+
+// Two experiments of one name in turn into one folder, each run stopped at a
+// random moment by SIGKILL, SIGTERM or SIGINT (from before its start-up to
+// after its end): the folder always holds exactly the previous generation or
+// the new one, complete, and a run that reports the signal left the previous.
+TEST_CASE("output: killed at random moments, the folder holds one complete generation", "[output][signals]") {
+  const fs::path root = itest::fresh_dir("output_random_kills");
+  const fs::path out = root / "out" / "generation";
+  const std::string files[2] = {exp_file("generation_a.toml"), exp_file("generation_b.toml")};
+  auto args = [&](int which) { return std::vector<std::string>{"run", files[which], "--out", out.string(), "--quiet", "--jobs", "1"}; };
+
+  // each generation as a complete run writes it, and how long that takes
+  std::map<std::string, std::string> generation[2];
+  double longest = 0;
+  for (const int which : {1, 0}) {  // B first: A's run must remove B's files
+    const auto t0 = std::chrono::steady_clock::now();
+    Child c(args(which), root);
+    c.wait();
+    longest = std::max(longest, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    INFO(c.err());
+    REQUIRE(c.exit_code() == 0);
+    generation[which] = generation_of(out);
+  }
+  REQUIRE(generation[0] != generation[1]);
+  REQUIRE(generation[0].count("a-variance.png") == 1);
+  REQUIRE(generation[0].count("b-variance.png") == 0);  // no file of the other experiment mixed in
+  REQUIRE(generation[0].count("traces/cell4_rep0.csv") == 1);
+
+  std::mt19937 rng(16);
+  std::uniform_real_distribution<double> when(0.0, 1.2 * longest);
+  int current = 0, kept = 0, replaced = 0, reported = 0;
+  const int signals[3] = {SIGKILL, SIGTERM, SIGINT};
+  for (int round = 0; round < 30; ++round) {
+    const int next = 1 - current, sig = signals[round % 3];
+    const double delay = when(rng);
+    const auto beside = entries(root / "out");  // with what an earlier killed run left
+    Child c(args(next), root);
+    std::this_thread::sleep_for(std::chrono::duration<double>(delay));
+    c.signal(sig);
+    c.wait();
+    INFO("round " << round << ": signal " << sig << " after " << delay << " s; stderr: " << c.err());
+    // finished before the signal, stopped by it cleanly, or killed by it
+    const bool finished = c.exit_code() == 0, stopped = c.exit_code() == 128 + sig;
+    REQUIRE((finished || (stopped && sig != SIGKILL) || (WIFSIGNALED(c.status) && WTERMSIG(c.status) == sig)));
+    const auto now = generation_of(out);
+    const bool is_previous = now == generation[current], is_next = now == generation[next];
+    REQUIRE((is_previous || is_next));
+    if (stopped) {
+      ++reported;
+      CHECK(is_previous);
+      CHECK_THAT(c.err(), Catch::Contains("stopped by SIG"));
+      // it left nothing new (its staging folder is removed; a stop before the run took its lock
+      // leaves an earlier run's leftovers to the next)
+      for (const auto& e : entries(root / "out")) CHECK((beside.count(e) == 1 || e == ".generation.lock"));
+    }
+    if (finished) CHECK(is_next);
+    if (is_next) {
+      ++replaced;
+      current = next;
+    } else {
+      ++kept;
+    }
+  }
+  // what killed runs left, the next complete run removes
+  Child last(args(1 - current), root);
+  last.wait();
+  REQUIRE(last.exit_code() == 0);
+  CHECK(generation_of(out) == generation[1 - current]);
+  CHECK(entries(root / "out") == std::set<std::string>{".generation.lock", "generation"});
+  // the kills fell on both sides of the swap, and some were reported
+  CHECK(kept > 0);
+  CHECK(replaced > 0);
+  CHECK(reported > 0);
+}
+
+TEST_CASE("output: a suite's folder is one generation; a refused experiment leaves no folder in it", "[output]") {
+  const fs::path root = itest::fresh_dir("output_suite");
+  const fs::path suite = root / "suite", out = root / "out" / "s";
+  fs::create_directories(suite);
+  fs::copy_file(itest::experiment("good.toml"), suite / "a-good.toml");
+  fs::copy_file(itest::experiment("good.toml"), suite / "b-old.toml");
+  write_text(suite / ".hidden.toml", "not an experiment");  // skipped
+  const auto first = itest::delaylab({"suite", suite.string(), "--out", out.string(), "--quiet"});
+  INFO(first.err);
+  REQUIRE(first.exit_code == 0);
+  CHECK(entries(out) == std::set<std::string>{".delaylab-output", "a-good", "b-old", "index.html"});
+
+  // the next generation: b-old is gone; c-bad fails when it draws its plot, after its runs
+  fs::remove(suite / "b-old.toml");
+  write_text(suite / "c-bad.toml", itest::read_text(itest::experiment("good.toml")) +
+                                       "\n[[plot]]\nname = \"late\"\nkind = \"timeseries\"\nreplicate = 99\n");
+  const auto second = itest::delaylab({"suite", suite.string(), "--out", out.string(), "--quiet"});
+  INFO(second.err);
+  CHECK(second.exit_code == 2);
+  CHECK(entries(out) == std::set<std::string>{".delaylab-output", "a-good", "index.html"});
+  CHECK(entries(root / "out") == std::set<std::string>{".s.lock", "s"});
+}
