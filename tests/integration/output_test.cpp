@@ -1,8 +1,9 @@
 // The output folder through the CLI, with real signals: a run's outputs
 // appear as one generation or not at all (core/src/host/output_generation.hpp),
 // SIGINT and SIGTERM stop a grid and leave the previous outputs as they were
-// (exit 130, 143), a second run on one folder is refused, and an --out that
-// cannot hold the outputs is refused before anything runs.
+// (exit 130, 143), a second run on one folder is refused, an experiment's
+// name is never a path, and an --out that cannot hold the outputs is refused
+// before anything runs.
 #include "cli_runner.hpp"
 
 #include <nlohmann/json.hpp>
@@ -117,7 +118,60 @@ void write_text(const fs::path& file, const std::string& text) {
   std::ofstream(file, std::ios::binary) << text;
 }
 
+const char* const minimal_experiment =
+    "[plant]\nplugin = \"arx\"\na = [-0.9321]\nb = [-0.1717]\ndelay = 3\n"
+    "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = -1.36\nti = 14.2\n";
+
 }  // namespace
+
+TEST_CASE("output: an experiment's name is a name, never a path", "[output]") {
+  const fs::path root = itest::fresh_dir("output_names");
+  const fs::path work = root / "work";
+  const std::string abs = (root / "absolute").string();
+  for (const std::string& name : {std::string("../../x"), abs, std::string("a/b"), std::string(".."),
+                                  std::string("."), std::string(""), std::string("a\\\\b"), std::string("tab\\there"),
+                                  std::string(".hidden"), std::string(101, 'n')}) {
+    fs::remove_all(work);
+    const fs::path file = work / "x.toml";
+    write_text(file, "[experiment]\nsamples = 20\nname = \"" + name + "\"\n" + minimal_experiment);
+    const auto r = itest::delaylab({"run", file.string(), "--quiet"}, {}, work);  // default: out/<name>
+    INFO("name = \"" << name << "\"\n" << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Catch::Contains(file.string() + ":3:") && Catch::Contains("experiment.name") &&
+                          Catch::Contains("is not a name") && Catch::Contains("not starting with '.'"));
+    // nothing written anywhere: the scratch holds only the experiment file
+    std::set<std::string> all;
+    for (const auto& e : fs::recursive_directory_iterator(root)) all.insert(fs::relative(e.path(), root).string());
+    CHECK(all == std::set<std::string>{"work", "work/x.toml"});
+  }
+  // from --set too, named as the origin
+  const fs::path file = work / "x.toml";
+  write_text(file, std::string("[experiment]\nsamples = 20\n") + minimal_experiment);
+  const auto set = itest::delaylab({"run", file.string(), "--quiet", "--set", "experiment.name=../y"}, {}, work);
+  CHECK(set.exit_code == 2);
+  CHECK_THAT(set.err, Catch::Contains("--set experiment.name=../y: experiment.name: \"../y\" is not a name: it "
+                                      "contains a path separator"));
+  // a name with spaces and non-ASCII letters is a name
+  const auto ok = itest::delaylab({"run", file.string(), "--quiet", "--set", "experiment.name=\"smith pi (α = 0.5)\""},
+                                  {}, work);
+  INFO(ok.err);
+  CHECK(ok.exit_code == 0);
+  CHECK(fs::is_regular_file(work / "out" / "smith pi (α = 0.5)" / "summary.json"));
+}
+
+TEST_CASE("output: a plot may not be named like one of the run's own files", "[output]") {
+  const fs::path root = itest::fresh_dir("output_plot_names");
+  for (const std::string name : {"cells", "trace"}) {
+    const fs::path file = root / "p.toml";
+    write_text(file, std::string("[experiment]\nsamples = 20\n") + minimal_experiment +
+                         "[[plot]]\nname = \"" + name + "\"\nkind = \"timeseries\"\n");
+    const auto r = itest::delaylab({"run", file.string(), "--out", (root / "out").string(), "--quiet"});
+    INFO(r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Catch::Contains("plot[0].name: '" + name + "' is taken: " + name + ".csv is the run's own file"));
+    CHECK_FALSE(fs::exists(root / "out"));
+  }
+}
 
 TEST_CASE("output: an --out that cannot hold the outputs is refused before anything runs", "[output]") {
   const fs::path root = itest::fresh_dir("output_bad_out");

@@ -3,6 +3,7 @@
 #include "document.hpp"
 
 #include "engine.hpp"
+#include "output_generation.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -434,9 +435,19 @@ Experiment Resolver::resolve() const {
   Experiment e;
   e.file = doc_.file;
   {
-    const Params p = params(section("experiment", true), "experiment", experiment_decls(), "[experiment]", {}, nullptr);
+    const toml::table& ex = section("experiment", true);
+    const Params p = params(ex, "experiment", experiment_decls(), "[experiment]", {}, nullptr);
     e.name = p.string("name");
-    if (e.name.empty()) e.name = doc_.file.empty() ? std::string("experiment") : doc_.file.stem().string();
+    const toml::node* given = ex.get("name");
+    if (!given) e.name = doc_.file.empty() ? std::string("experiment") : doc_.file.stem().string();
+    // the name becomes the output folder out/<name>: a name, never a path
+    if (const std::string why = output_name_problem(e.name); !why.empty())
+      fail(given ? loc("experiment.name", given) : SourceLocation{doc_.display}, "experiment.name",
+           (given ? "" : "(the file's name, as [experiment] has none) ") +
+               nlohmann::json(e.name).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) +
+               " is not a name: " + why + "; the name becomes the output folder out/<name>, so use letters, digits, "
+               "spaces and punctuation other than / and \\, not starting with '.', at most 100 bytes (e.g. name = "
+               "\"smith-pi\")");
     e.samples = p.integer("samples");
     e.seed = static_cast<std::uint64_t>(p.integer("seed"));
     e.replicates = p.integer("replicates");
