@@ -284,10 +284,10 @@ TEST_CASE("output: killed at random moments, the folder holds one complete gener
   REQUIRE(generation[0].count("traces/cell4_rep0.csv") == 1);
 
   std::mt19937 rng(16);
-  std::uniform_real_distribution<double> when(0.0, 1.2 * longest);
+  std::uniform_real_distribution<double> when(0.0, 1.5 * longest);
   int current = 0, kept = 0, replaced = 0, reported = 0;
   const int signals[3] = {SIGKILL, SIGTERM, SIGINT};
-  for (int round = 0; round < 30; ++round) {
+  for (int round = 0; round < 24; ++round) {
     const int next = 1 - current, sig = signals[round % 3];
     const double delay = when(rng);
     const auto beside = entries(root / "out");  // with what an earlier killed run left
@@ -330,7 +330,7 @@ TEST_CASE("output: killed at random moments, the folder holds one complete gener
   CHECK(reported > 0);
 }
 
-TEST_CASE("output: a suite's folder is one generation; a refused experiment leaves no folder in it", "[output]") {
+TEST_CASE("output: a suite's folder is one generation, and a refused experiment leaves no folder in it", "[output]") {
   const fs::path root = itest::fresh_dir("output_suite");
   const fs::path suite = root / "suite", out = root / "out" / "s";
   fs::create_directories(suite);

@@ -59,7 +59,7 @@ std::string message_of(const fs::path& target) {
 
 }  // namespace
 
-TEST_CASE("output generation: a commit replaces the folder as a whole", "[output]") {
+TEST_CASE("a commit replaces the folder as a whole", "[output]") {
   Scratch s("outgen_commit");
   const fs::path target = s.dir / "out" / "x";
   {
@@ -83,7 +83,7 @@ TEST_CASE("output generation: a commit replaces the folder as a whole", "[output
   CHECK(listing(s.dir / "out") == std::set<std::string>{".x.lock", "x/", "x/.delaylab-output", "x/new.csv"});
 }
 
-TEST_CASE("output generation: without a commit the folder is untouched and the staging gone", "[output]") {
+TEST_CASE("without a commit the folder is untouched and the staging gone", "[output]") {
   Scratch s("outgen_discard");
   const fs::path target = s.dir / "x";
   write_generation(target, 3, "first");
@@ -97,7 +97,7 @@ TEST_CASE("output generation: without a commit the folder is untouched and the s
   CHECK_FALSE(fs::exists(s.dir / ".x.partial"));
 }
 
-TEST_CASE("output generation: a second writer of one folder is refused, and the lock never sticks", "[output]") {
+TEST_CASE("a second writer of one folder is refused, and the lock never sticks", "[output]") {
   Scratch s("outgen_lock");
   const fs::path target = s.dir / "x";
   {
@@ -128,7 +128,7 @@ TEST_CASE("output generation: a second writer of one folder is refused, and the 
   CHECK(listing(target).size() == 3);
 }
 
-TEST_CASE("output generation: leftovers of killed writers are cleared, a half-done swap is finished", "[output]") {
+TEST_CASE("leftovers of killed writers are cleared, a half-done swap is finished", "[output]") {
   Scratch s("outgen_leftovers");
   const fs::path target = s.dir / "x";
   write(s.dir / ".x.partial" / "a.csv", "unfinished");
@@ -150,7 +150,7 @@ TEST_CASE("output generation: leftovers of killed writers are cleared, a half-do
   CHECK(listing(s.dir) == std::set<std::string>{".x.lock", "x/", "x/.delaylab-output", "x/f0.csv"});
 }
 
-TEST_CASE("output generation: what is not a delaylab folder is refused before anything is written", "[output]") {
+TEST_CASE("what is not a delaylab folder is refused before anything is written", "[output]") {
   Scratch s("outgen_refused");
   write(s.dir / "file", "a file");
   CHECK_THAT(message_of(s.dir / "file"), Catch::Contains("exists and is not a folder"));
@@ -168,7 +168,7 @@ TEST_CASE("output generation: what is not a delaylab folder is refused before an
   CHECK(listing(s.dir) == std::set<std::string>{"file", "papers/", "papers/draft.tex", "papers/summary.json"});
 }
 
-TEST_CASE("output generation: an empty folder, or one an earlier delaylab wrote, is replaced", "[output]") {
+TEST_CASE("an empty folder, or one an earlier delaylab wrote, is replaced", "[output]") {
   Scratch s("outgen_legacy");
   fs::create_directories(s.dir / "empty");
   write_generation(s.dir / "empty", 1, "g");
@@ -184,7 +184,7 @@ TEST_CASE("output generation: an empty folder, or one an earlier delaylab wrote,
   CHECK(listing(s.dir / "suite") == std::set<std::string>{".delaylab-output", "f0.csv"});
 }
 
-TEST_CASE("output generation: a folder it cannot write in is refused", "[output]") {
+TEST_CASE("a folder it cannot write in is refused", "[output]") {
   Scratch s("outgen_unwritable");
   fs::create_directories(s.dir / "ro");
   fs::permissions(s.dir / "ro", fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
@@ -210,7 +210,7 @@ TEST_CASE("output generation: a folder it cannot write in is refused", "[output]
 // Writers killed at random moments (a few hundred times, each mid-way through
 // a generation of 20 files): the folder always holds exactly one complete
 // generation, every file of it from the same writer's same generation.
-TEST_CASE("output generation: SIGKILL at any moment leaves one complete generation", "[output][signals]") {
+TEST_CASE("SIGKILL at any moment leaves one complete generation", "[output][signals]") {
   Scratch s("outgen_kill");
   const fs::path target = s.dir / "x";
   constexpr int files = 20;
