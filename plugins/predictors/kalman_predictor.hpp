@@ -13,9 +13,9 @@ namespace delaylab::plugins {
 // The parameters both predictors declare.
 inline std::vector<ParamDecl> kalman_predictor_parameters() {
   return {
-      ParamDecl::number("rw_over_rv", 0.01).at_least(0.0).describe(
+      ParamDecl::number("rw_over_rv", 0.01).at_least(0.0).written("Rw/Rv").describe(
           "Rw/Rv, the tuning knob (convention 9): process over measurement noise covariance"),
-      ParamDecl::number("rv", 1.0).above(0.0).describe("Rv; only the covariances scale with it, not the gains"),
+      ParamDecl::number("rv", 1.0).above(0.0).written("Rv").describe("Rv; only the covariances scale with it, not the gains"),
       ParamDecl::string("mode", "steady-state", {"steady-state", "time-varying"})
           .describe("steady-state gain from the Riccati equation, or the time-varying filter of Eqs. 8-12"),
       ParamDecl::string("implementation", "structured", {"structured", "dense"})
@@ -30,8 +30,10 @@ inline std::vector<ParamDecl> kalman_predictor_parameters() {
 // restart; a plugin adds do_update, reading the estimate with filter_update.
 class KalmanPredictor : public Predictor {
  protected:
-  KalmanPredictor(const BuildContext& ctx, StateSpace ss, std::vector<std::string> extra_signals = {})
-      : Predictor(ctx.model->delay, std::move(extra_signals)), filter_(make(std::move(ss), ctx.params)) {}
+  KalmanPredictor(const BuildContext& ctx, StateSpace ss, std::vector<std::string> extra_signals = {},
+                  std::vector<std::string> extra_labels = {})
+      : Predictor(ctx.model->delay, std::move(extra_signals), std::move(extra_labels)),
+        filter_(make(std::move(ss), ctx.params)) {}
 
   template <class F>
   decltype(auto) visit(F&& f) {
@@ -49,6 +51,20 @@ class KalmanPredictor : public Predictor {
   }
   void do_advance(double u) override {
     visit([&](auto& k) { k.time_update(u); });
+  }
+  // The steady-state filter is linear and time-invariant; its outputs are
+  // ŷ(t+i|t) = x̂[prediction_index(i)], then the states `extra_states` reads
+  // out as extra signals. The time-varying filter's gain L(t) changes with t.
+  Linearity linearity_of(const std::vector<int>& extra_states) const {
+    if (const auto* k = std::get_if<SteadyStateKalmanFilter>(&filter_)) {
+      std::vector<int> out;
+      for (int i = 0; i <= k->model().d; ++i) out.push_back(k->model().prediction_index(i));
+      out.insert(out.end(), extra_states.begin(), extra_states.end());
+      return Linearity::of(k->realization(out));
+    }
+    return Linearity::none(
+        "mode = \"time-varying\": the Kalman gain L(t) of Eqs. 8-12 changes from sample to sample (not "
+        "time-invariant); mode = \"steady-state\" is the linear time-invariant limit");
   }
   // x̄ = x̂ = 0 and, time-varying, M = M(0): the filter as built.
   bool do_restart(const RandomStream&) override {

@@ -45,6 +45,12 @@ FilterTransferFunction innovation_filter(const StateSpace& ss, const Eigen::Vect
 // The same with the gain from solve_filter_riccati(ss, noise).
 FilterTransferFunction innovation_filter(const StateSpace& ss, const KalmanNoise& noise);
 
+// The transfer function num(q⁻¹)/den(q⁻¹) of x(t+1) = A x(t) + b u(t),
+// y(t) = c x(t) + d u(t): den = det(I − A q⁻¹), and num = den × the impulse
+// response (d, cb, cAb, …) truncated to degree N, exact by Cayley-Hamilton.
+FilterTransferFunction transfer_function(const Eigen::MatrixXd& a, const Eigen::VectorXd& b,
+                                         const Eigen::RowVectorXd& c, double d);
+
 // The Smith predictor's exponential filter (convention 8): α / (1 − (1−α) q⁻¹),
 // 0 < α ≤ 1; α = 1 gives G_F = 1.
 FilterTransferFunction exponential_filter(double alpha);

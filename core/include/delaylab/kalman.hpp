@@ -45,6 +45,7 @@
 #pragma once
 
 #include <delaylab/errors.hpp>
+#include <delaylab/linear.hpp>
 #include <delaylab/model.hpp>
 
 #include <Eigen/Core>
@@ -139,6 +140,11 @@ class SteadyStateKalmanFilter {
   const Eigen::VectorXd& gain() const noexcept;
   const StateSpace& model() const noexcept;
   Implementation implementation() const noexcept;
+
+  // The filter as a predictor's linear realization (<delaylab/linear.hpp>):
+  // state x̄, inputs y(t), u(t), outputs x̂(t)[k] for each k of `outputs`:
+  //   x̂ = (I − LΘ) x̄ + L y,   x̄⁺ = Φ x̂ + Λ u = Φ(I − LΘ) x̄ + ΦL y + Λ u   (Eqs. 9, 11)
+  LinearRealization realization(const std::vector<int>& outputs) const;
 
  private:
   struct Impl;

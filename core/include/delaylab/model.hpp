@@ -28,6 +28,7 @@ struct ArxModel {
   std::vector<double> b;          // b1 … bn; shorter lists are padded with zeros
   int delay = 0;                  // d ≥ 0, excluding the hold's one sample
   double disturbance_gain = 1.0;  // c: ξ enters the output as c/A(q⁻¹) ξ(t)
+  double ts = 0.0;                // sample time in seconds, when known (a sampled continuous model); 0: samples only
 
   int order() const noexcept { return static_cast<int>(a.size()); }
   // b padded to n coefficients.

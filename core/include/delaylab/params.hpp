@@ -35,6 +35,7 @@ struct ParamDecl {
   std::vector<std::string> choices;         // strings: the allowed values, if any
   std::string unit;
   std::string doc;
+  std::string symbol;  // as a person writes it in a plot or table: "α", "Rw/Rv", "K_p" (default: the name)
 
   // Fluent builders: ParamDecl::number("alpha", 1.0).range(0, 1).describe("...").
   static ParamDecl number(std::string name, std::optional<double> def = std::nullopt);
@@ -50,6 +51,10 @@ struct ParamDecl {
   ParamDecl&& at_most(double hi) &&;
   ParamDecl&& in_unit(std::string u) &&;
   ParamDecl&& describe(std::string d) &&;
+  ParamDecl&& written(std::string symbol) &&;  // ParamDecl::number("alpha", 1.0).written("α")
+
+  // The symbol, or the name when none is declared.
+  const std::string& display() const noexcept { return symbol.empty() ? name : symbol; }
 
   bool required() const noexcept { return !default_value.has_value(); }
   // "a number in [0, 1]", "one of \"dense\", \"structured\"", ...

@@ -25,6 +25,7 @@
 #pragma once
 
 #include <delaylab/errors.hpp>
+#include <delaylab/linear.hpp>
 #include <delaylab/model.hpp>
 #include <delaylab/params.hpp>
 #include <delaylab/rng.hpp>
@@ -78,9 +79,32 @@ class DELAYLAB_API PluginBase {
   // the destructor to write.
   bool restart(const RandomStream& rng) { return do_restart(rng); }
 
+  // Whether the instance, as built, is linear and time-invariant, with its
+  // realization (<delaylab/linear.hpp>) or the reason it has none. Optional:
+  // the default says "no linear realization", and such a plugin is analysed
+  // by Monte Carlo only. A plugin that is linear should say so, exactly: the
+  // host composes the closed loop from the realizations (stability, exact
+  // variances, margins), and the tests compare each realization with the
+  // plugin's own run. For example, a predictor ŷ(t+i|t) = g·y(t):
+  //
+  //   Linearity do_linearity() const override {
+  //     const int d = delay();
+  //     LinearRealization r;                                 // no state
+  //     r.A = Eigen::MatrixXd::Zero(0, 0);
+  //     r.B = Eigen::MatrixXd::Zero(0, 2);                   // inputs y(t), u(t)
+  //     r.C = Eigen::MatrixXd::Zero(d + 1, 0);
+  //     r.D = Eigen::MatrixXd::Zero(d + 1, 2);
+  //     r.D.col(0).setConstant(gain_);                       // ŷ(t+i|t) = g y(t)
+  //     return Linearity::of(std::move(r));
+  //   }
+  //
+  // and one that is not: `return Linearity::none("the gain adapts to y");`.
+  Linearity linearity() const { return do_linearity(); }
+
  protected:
   // Returns true when restarted; the default, false, means "build me again".
   virtual bool do_restart(const RandomStream& rng);
+  virtual Linearity do_linearity() const;
 };
 
 // The process. Per sample: measure(ξ(t)), then advance(u(t)).
@@ -121,8 +145,11 @@ class DELAYLAB_API Predictor : public PluginBase {
   static constexpr PluginKind plugin_kind = PluginKind::predictor;
 
   // `delay` is d of the design model; `extra_signals` names further outputs
-  // the engine records (a disturbance estimate, say), one column each.
-  explicit Predictor(int delay, std::vector<std::string> extra_signals = {});
+  // the engine records (a disturbance estimate, say), one column each;
+  // `extra_labels` says how plots write each of them ("x̂_p(t)"; default:
+  // the name).
+  explicit Predictor(int delay, std::vector<std::string> extra_signals = {},
+                     std::vector<std::string> extra_labels = {});
 
   const Prediction& update(double y) {
     do_update(y, yhat_out_, extra_out_);
@@ -132,6 +159,7 @@ class DELAYLAB_API Predictor : public PluginBase {
 
   int delay() const noexcept { return static_cast<int>(yhat_.size()) - 1; }
   const std::vector<std::string>& extra_signals() const noexcept { return extra_names_; }
+  const std::vector<std::string>& extra_labels() const noexcept { return extra_labels_; }
   // Smallest i for which ŷ(t+i|t) is provided; d when only ŷ(t+d|t) is.
   virtual int first_horizon() const { return 0; }
 
@@ -143,7 +171,7 @@ class DELAYLAB_API Predictor : public PluginBase {
  private:
   std::vector<double> yhat_;
   std::vector<double> extra_;
-  std::vector<std::string> extra_names_;
+  std::vector<std::string> extra_names_, extra_labels_;
   Prediction prediction_;
   std::span<double> yhat_out_, extra_out_;  // yhat_ and extra_, as handed to do_update
 };

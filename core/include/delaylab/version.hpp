@@ -23,7 +23,9 @@ inline constexpr const char* version_string = "0.1.0";
 // changes layout or meaning (descriptor, interfaces, BuildContext, Params).
 // 3: StateSimulation keeps its window as pointers (its inline step and the
 // library's functions must agree on its layout).
-inline constexpr std::uint32_t plugin_abi_version = 3;
+// 4: PluginBase::do_linearity (linear realizations), Predictor's extra-signal
+// labels, ParamDecl::symbol, ArxModel::ts.
+inline constexpr std::uint32_t plugin_abi_version = 4;
 
 #define DELAYLAB_STR2(x) #x
 #define DELAYLAB_STR(x) DELAYLAB_STR2(x)

@@ -96,6 +96,29 @@ FilterTransferFunction innovation_filter(const StateSpace& ss, const Eigen::Vect
   return tf;
 }
 
+FilterTransferFunction transfer_function(const Eigen::MatrixXd& a, const Eigen::VectorXd& b,
+                                         const Eigen::RowVectorXd& c, double d) {
+  const Eigen::Index n = a.rows();
+  if (a.cols() != n || b.size() != n || c.size() != n)
+    throw Error("transfer function: A must be square and b, c of its size N = " + std::to_string(n));
+  FilterTransferFunction tf;
+  tf.den = n > 0 ? characteristic_polynomial(a) : std::vector<double>{1.0};
+  std::vector<double> impulse(static_cast<std::size_t>(n + 1));
+  impulse[0] = d;
+  Eigen::VectorXd v = b;
+  for (Eigen::Index j = 1; j <= n; ++j) {
+    impulse[static_cast<std::size_t>(j)] = c.dot(v);
+    v = (a * v).eval();
+  }
+  tf.num.assign(static_cast<std::size_t>(n + 1), 0.0);
+  for (std::size_t j = 0; j < tf.num.size(); ++j)
+    for (std::size_t i = 0; i <= j && i < tf.den.size(); ++i) tf.num[j] += tf.den[i] * impulse[j - i];
+  trim(tf.num);
+  trim(tf.den);
+  tf.poles = roots(tf.den);
+  return tf;
+}
+
 FilterTransferFunction innovation_filter(const StateSpace& ss, const KalmanNoise& noise) {
   return innovation_filter(ss, solve_filter_riccati(ss, noise).L);
 }

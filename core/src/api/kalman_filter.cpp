@@ -607,6 +607,25 @@ SteadyStateKalmanFilter::SteadyStateKalmanFilter(StateSpace ss, KalmanNoise nois
 
 SteadyStateKalmanFilter::SteadyStateKalmanFilter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) { reset(); }
 
+LinearRealization SteadyStateKalmanFilter::realization(const std::vector<int>& outputs) const {
+  const StateSpace& ss = impl_->ss;
+  const Eigen::VectorXd& L = impl_->gain;
+  const int N = ss.size(), P = static_cast<int>(outputs.size());
+  const Eigen::MatrixXd update = Eigen::MatrixXd::Identity(N, N) - L * ss.theta;  // x̂ = update·x̄ + L y
+  LinearRealization r;
+  r.A = ss.phi * update;
+  r.B.resize(N, 2);
+  r.B.col(0) = ss.phi * L;
+  r.B.col(1) = ss.lambda;
+  r.C.resize(P, N);
+  r.D = Eigen::MatrixXd::Zero(P, 2);
+  for (int i = 0; i < P; ++i) {
+    r.C.row(i) = update.row(outputs[static_cast<std::size_t>(i)]);
+    r.D(i, 0) = L(outputs[static_cast<std::size_t>(i)]);
+  }
+  return r;
+}
+
 SteadyStateKalmanFilter SteadyStateKalmanFilter::from_gain(StateSpace ss, Eigen::VectorXd gain, Implementation impl) {
   check_model(ss);
   if (gain.size() != ss.phi.rows() || !gain.allFinite())

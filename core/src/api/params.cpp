@@ -117,6 +117,10 @@ ParamDecl&& ParamDecl::describe(std::string d) && {
   doc = std::move(d);
   return std::move(*this);
 }
+ParamDecl&& ParamDecl::written(std::string s) && {
+  symbol = std::move(s);
+  return std::move(*this);
+}
 
 std::string ParamDecl::valid_description() const {
   std::string what;

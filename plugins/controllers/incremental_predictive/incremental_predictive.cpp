@@ -45,6 +45,43 @@ class IncrementalPredictive final : public Controller {
     u_ = 0.0;
     return true;
   }
+  // Linear: state [u(t−1); p(t−1) … p(t−n); Δu(t−1) … Δu(t−n)]; inputs
+  // y*(t … t+d+1), ŷ(t … t+d|t), y; p(t) = ŷ(t+d|t).
+  Linearity do_linearity() const override {
+    const std::vector<double>& a = law_.a;
+    const std::vector<double>& b = law_.b;
+    const int n = static_cast<int>(a.size()), nb = static_cast<int>(b.size()), d = law_.d;
+    const int S = 1 + n + nb, m = 2 * d + 4, p_now = d + 2 + d, ip = 1, idu = 1 + n;
+    // b1 Δu = y*(…) − p(t) + Σ a_i [p(t+1−i) − p(t−i)] − Σ_{j≥2} b_j Δu(t+1−j)
+    Eigen::RowVectorXd cx = Eigen::RowVectorXd::Zero(S), cs = Eigen::RowVectorXd::Zero(m);
+    cs(law_.lookahead ? d + 1 : 0) = 1.0;
+    cs(p_now) -= 1.0;
+    for (int i = 1; i <= n; ++i) {
+      const double ai = a[static_cast<std::size_t>(i - 1)];
+      if (i == 1)
+        cs(p_now) += ai;  // p(t)
+      else
+        cx(ip + i - 2) += ai;  // p(t+1−i)
+      cx(ip + i - 1) -= ai;    // p(t−i)
+    }
+    for (int j = 1; j < nb; ++j) cx(idu + j - 1) -= b[static_cast<std::size_t>(j)];
+    cx /= b[0];
+    cs /= b[0];
+    LinearRealization r;
+    r.A = Eigen::MatrixXd::Zero(S, S);
+    r.B = Eigen::MatrixXd::Zero(S, m);
+    r.C = cx;  // u = u(t−1) + Δu
+    r.C(0) += 1.0;
+    r.D = cs;
+    r.A.row(0) = r.C;  // u(t−1)⁺ = u(t)
+    r.B.row(0) = cs;
+    r.B(ip, p_now) = 1.0;  // p(t−1)⁺ = p(t)
+    for (int k = 1; k < n; ++k) r.A(ip + k, ip + k - 1) = 1.0;
+    r.A.row(idu) = cx;  // Δu(t−1)⁺ = Δu(t)
+    r.B.row(idu) = cs;
+    for (int k = 1; k < nb; ++k) r.A(idu + k, idu + k - 1) = 1.0;
+    return Linearity::of(std::move(r));
+  }
 
  private:
   plugins::PredictiveLaw law_;

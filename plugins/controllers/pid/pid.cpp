@@ -3,7 +3,8 @@
 //   e(t) = y*(t) − ŷ(t+d|t)        (lookahead: y*(t+d) − ŷ(t+d|t))
 //   I(t) = I(t−1) + e(t)           the rectangle (backward) sum Σ_{k≤t} e(k)
 //   D(t) = Tf/(Tf+1) · D(t−1) + Td/(Tf+1) · (e(t) − e(t−1)),   Tf = Td/N
-//          the backward-difference derivative through a first-order filter
+//          the backward-difference derivative through a first-order filter,
+//          from rest: e(−1) = D(−1) = 0 (convention 1)
 //   u(t) = Kp [e(t) + I(t)/Ti + D(t)],  clamped to [u_min, u_max]
 //
 // Times Ti, Td are in samples; ti = 0 means no integral action. Anti-windup
@@ -12,6 +13,7 @@
 // unit) is the first-order plant's time constant, −1/ln 0.9321 ≈ 14.2 samples.
 #include <delaylab/plugin.hpp>
 
+#include <cmath>
 #include <limits>
 
 namespace {
@@ -22,14 +24,15 @@ class PidController final : public Controller {
   static constexpr PluginInfo info{"pid", "1.0.0", "PI/PID on the predicted output (Eq. 13), with anti-windup"};
   static std::vector<ParamDecl> parameters() {
     constexpr double inf = std::numeric_limits<double>::infinity();
-    return {ParamDecl::number("kp").describe("proportional gain Kp (the paper: −1.36)"),
-            ParamDecl::number("ti", 0.0).at_least(0.0).in_unit("samples").describe(
+    return {ParamDecl::number("kp").written("K_p").describe("proportional gain Kp (the paper: −1.36)"),
+            ParamDecl::number("ti", 0.0).at_least(0.0).in_unit("samples").written("T_i").describe(
                 "integral time Ti; 0 = no integral action"),
-            ParamDecl::number("td", 0.0).at_least(0.0).in_unit("samples").describe("derivative time Td"),
-            ParamDecl::number("derivative_filter", 10.0).above(0.0).describe("N: the derivative filter's Tf = Td/N"),
+            ParamDecl::number("td", 0.0).at_least(0.0).in_unit("samples").written("T_d").describe("derivative time Td"),
+            ParamDecl::number("derivative_filter", 10.0).above(0.0).written("N").describe(
+                "N: the derivative filter's Tf = Td/N"),
             ParamDecl::boolean("lookahead", false).describe("use y*(t+d) in e(t) instead of y*(t)"),
-            ParamDecl::number("u_min", -inf).describe("lower output limit"),
-            ParamDecl::number("u_max", inf).describe("upper output limit")};
+            ParamDecl::number("u_min", -inf).written("u_min").describe("lower output limit"),
+            ParamDecl::number("u_max", inf).written("u_max").describe("upper output limit")};
   }
   explicit PidController(const BuildContext& ctx)
       : kp_(ctx.params.number("kp")),
@@ -38,7 +41,8 @@ class PidController final : public Controller {
         tf_(td_ / ctx.params.number("derivative_filter")),
         u_min_(ctx.params.number("u_min")),
         u_max_(ctx.params.number("u_max")),
-        setpoint_index_(ctx.params.boolean("lookahead") ? static_cast<std::size_t>(ctx.model->delay) : 0) {
+        setpoint_index_(ctx.params.boolean("lookahead") ? static_cast<std::size_t>(ctx.model->delay) : 0),
+        delay_(ctx.model->delay) {
     if (u_min_ >= u_max_) throw ParamError("u_max", "u_max must be greater than u_min");
   }
 
@@ -46,7 +50,6 @@ class PidController final : public Controller {
   double do_compute(const ControlInput& in) override {
     const double e = in.setpoint[setpoint_index_] - in.prediction->delay_compensated();
     if (td_ > 0.0) {
-      if (first_) e_prev_ = e, first_ = false;  // no derivative kick at t = 0
       deriv_ = (tf_ * deriv_ + td_ * (e - e_prev_)) / (tf_ + 1.0);
       e_prev_ = e;
     }
@@ -68,15 +71,50 @@ class PidController final : public Controller {
   }
   bool do_restart(const RandomStream&) override {
     integral_ = e_prev_ = deriv_ = 0.0;
-    first_ = true;
     return true;
+  }
+  // Without limits the law is linear: state [I(t−1), D(t−1), e(t−1)] (the
+  // parts in use), inputs y*(t … t+d+1), ŷ(t … t+d|t), y, and
+  //   e = y*(t or t+d) − ŷ(t+d|t),  u = Kp [e + (I(t−1) + e)/Ti + (Tf D(t−1) + Td (e − e(t−1)))/(Tf + 1)].
+  Linearity do_linearity() const override {
+    if (std::isfinite(u_min_) || std::isfinite(u_max_))
+      return Linearity::none("the output is limited to [u_min, u_max], with conditional integration (anti-windup)");
+    const int m = 2 * delay_ + 4;  // y*(t … t+d+1), ŷ(t … t+d|t), y
+    Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(m);
+    e(static_cast<Eigen::Index>(setpoint_index_)) = 1.0;
+    e(delay_ + 2 + delay_) = -1.0;  // ŷ(t+d|t)
+    const bool integral = ti_ > 0.0, derivative = td_ > 0.0;
+    const int S = (integral ? 1 : 0) + (derivative ? 2 : 0);
+    const int iI = 0, iD = integral ? 1 : 0, iE = iD + 1;
+    LinearRealization r;
+    r.A = Eigen::MatrixXd::Zero(S, S);
+    r.B = Eigen::MatrixXd::Zero(S, m);
+    r.C = Eigen::MatrixXd::Zero(1, S);
+    r.D = kp_ * e;
+    if (integral) {  // I(t) = I(t−1) + e
+      r.A(iI, iI) = 1.0;
+      r.B.row(iI) = e;
+      r.C(0, iI) = kp_ / ti_;
+      r.D += kp_ / ti_ * e;
+    }
+    if (derivative) {  // D(t) = (Tf D(t−1) + Td (e − e(t−1)))/(Tf + 1), e(t) kept
+      const double g = 1.0 / (tf_ + 1.0);
+      r.A(iD, iD) = tf_ * g;
+      r.A(iD, iE) = -td_ * g;
+      r.B.row(iD) = td_ * g * e;
+      r.B.row(iE) = e;
+      r.C(0, iD) = kp_ * tf_ * g;
+      r.C(0, iE) = -kp_ * td_ * g;
+      r.D += kp_ * td_ * g * e;
+    }
+    return Linearity::of(std::move(r));
   }
 
  private:
   double kp_, ti_, td_, tf_, u_min_, u_max_;
   std::size_t setpoint_index_;  // 0: y*(t); d: y*(t+d) (lookahead)
+  int delay_;
   double integral_ = 0.0, e_prev_ = 0.0, deriv_ = 0.0;
-  bool first_ = true;
 };
 }  // namespace
 

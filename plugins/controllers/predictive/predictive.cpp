@@ -50,6 +50,37 @@ class Predictive final : public Controller {
     std::fill(y_past_.begin(), y_past_.end(), 0.0);
     return true;
   }
+  // Linear: state [u(t−1) … u(t−n); ŷ(t−1|t−1) … ŷ(t−n|t−n)], the histories
+  // above; inputs y*(t … t+d+1), ŷ(t … t+d|t), y.
+  Linearity do_linearity() const override {
+    const std::vector<double>& a = law_.a;
+    const std::vector<double>& b = law_.b;
+    const int n = static_cast<int>(a.size()), nu = static_cast<int>(b.size()), d = law_.d, S = nu + n;
+    const int m = 2 * d + 4, yhat0 = d + 2;
+    Eigen::RowVectorXd cx = Eigen::RowVectorXd::Zero(S), du = Eigen::RowVectorXd::Zero(m);  // b1 u = cx·x + du·s
+    du(law_.lookahead ? d + 1 : 0) = 1.0;
+    for (int k = 1; k <= n; ++k) {
+      const int i = d + 1 - k;  // ŷ(t+i|t), or a past ŷ(s|s) for i < 0
+      if (i >= 0)
+        du(yhat0 + i) += a[static_cast<std::size_t>(k - 1)];
+      else
+        cx(nu + (-i - 1)) += a[static_cast<std::size_t>(k - 1)];
+    }
+    for (int j = 1; j < nu; ++j) cx(j - 1) -= b[static_cast<std::size_t>(j)];
+    cx /= b[0];
+    du /= b[0];
+    LinearRealization r;
+    r.A = Eigen::MatrixXd::Zero(S, S);
+    r.B = Eigen::MatrixXd::Zero(S, m);
+    r.A.row(0) = cx;  // u(t−1)⁺ = u(t)
+    r.B.row(0) = du;
+    for (int k = 1; k < nu; ++k) r.A(k, k - 1) = 1.0;
+    r.B(nu, yhat0) = 1.0;  // ŷ(t|t)
+    for (int k = 1; k < n; ++k) r.A(nu + k, nu + k - 1) = 1.0;
+    r.C = cx;
+    r.D = du;
+    return Linearity::of(std::move(r));
+  }
 
  private:
   plugins::PredictiveLaw law_;

@@ -29,6 +29,18 @@ class RampDisturbance final : public Disturbance {
     }
   }
   bool do_restart(const RandomStream&) override { return true; }  // no state
+  // x = [level, slope], level⁺ = level + slope, ξ = level: the slope jumps
+  // in at `at`, and out again after `duration` samples
+  Linearity do_linearity() const override {
+    LinearRealization r;
+    r.A = (Eigen::MatrixXd(2, 2) << 1.0, 1.0, 0.0, 1.0).finished();
+    r.B = Eigen::MatrixXd::Zero(2, 0);
+    r.C = (Eigen::MatrixXd(1, 2) << 1.0, 0.0).finished();
+    r.D = Eigen::MatrixXd::Zero(1, 0);
+    r.jumps.push_back({at_, Eigen::Vector2d(0.0, slope_)});
+    if (duration_ > 0) r.jumps.push_back({at_ + duration_, Eigen::Vector2d(0.0, -slope_)});
+    return Linearity::of(std::move(r));
+  }
 
  private:
   long at_, duration_;

@@ -30,6 +30,11 @@ class RandomSteps final : public Disturbance {
       out[i] = level_;
     }
   }
+  Linearity do_linearity() const override {
+    return Linearity::none(
+        "steps come at random times (each sample with probability `rate`): the increments are not Gaussian "
+        "white noise, so the second moments of a random walk would not describe the runs' distribution");
+  }
   bool do_restart(const RandomStream& rng) override {
     rng_ = rng;
     level_ = 0.0;

@@ -30,6 +30,18 @@ class SineDisturbance final : public Disturbance {
     }
   }
   bool do_restart(const RandomStream&) override { return true; }  // no state
+  // x = amplitude · [sin θ, cos θ], θ = ω (t − at) + phase, turned by ω each
+  // sample; ξ = x[0]; x jumps to its value at θ = phase at sample `at`
+  Linearity do_linearity() const override {
+    const double c = std::cos(omega_), s = std::sin(omega_);
+    LinearRealization r;
+    r.A = (Eigen::MatrixXd(2, 2) << c, s, -s, c).finished();
+    r.B = Eigen::MatrixXd::Zero(2, 0);
+    r.C = (Eigen::MatrixXd(1, 2) << 1.0, 0.0).finished();
+    r.D = Eigen::MatrixXd::Zero(1, 0);
+    r.jumps.push_back({at_, amplitude_ * Eigen::Vector2d(std::sin(phase_), std::cos(phase_))});
+    return Linearity::of(std::move(r));
+  }
 
  private:
   double amplitude_, omega_, phase_;

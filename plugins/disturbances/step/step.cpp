@@ -19,6 +19,16 @@ class StepDisturbance final : public Disturbance {
     for (std::size_t i = 0; i < out.size(); ++i) out[i] = t0 + static_cast<long>(i) >= at_ ? size_ : 0.0;
   }
   bool do_restart(const RandomStream&) override { return true; }  // no state
+  // ξ = x, x(t+1) = x(t), with a jump of `size` at sample `at`
+  Linearity do_linearity() const override {
+    LinearRealization r;
+    r.A = Eigen::MatrixXd::Ones(1, 1);
+    r.B = Eigen::MatrixXd::Zero(1, 0);
+    r.C = Eigen::MatrixXd::Ones(1, 1);
+    r.D = Eigen::MatrixXd::Zero(1, 0);
+    r.jumps.push_back({at_, Eigen::VectorXd::Constant(1, size_)});
+    return Linearity::of(std::move(r));
+  }
 
  private:
   long at_;

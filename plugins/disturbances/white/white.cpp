@@ -24,6 +24,18 @@ class WhiteDisturbance final : public Disturbance {
     rng_ = rng;
     return true;
   }
+  // ξ = mean + σ e, e the unit-variance noise; the mean is a constant state
+  // set at sample 0
+  Linearity do_linearity() const override {
+    LinearRealization r;
+    r.noises = {"e"};
+    r.A = Eigen::MatrixXd::Ones(1, 1);
+    r.B = Eigen::MatrixXd::Zero(1, 1);
+    r.C = Eigen::MatrixXd::Ones(1, 1);
+    r.D = Eigen::MatrixXd::Constant(1, 1, sd_);
+    r.jumps.push_back({0, Eigen::VectorXd::Constant(1, mean_)});
+    return Linearity::of(std::move(r));
+  }
 
  private:
   RandomStream rng_;

@@ -39,7 +39,8 @@ class ArxPlant final : public Plant {
   explicit ArxPlant(const BuildContext& ctx)
       : rng_(ctx.rng),
         model_(model_of(ctx.params)),
-        sim_(augmented_state_space(model_, ctx.params.numbers("gamma1"))),
+        gamma1_(ctx.params.numbers("gamma1")),
+        sim_(augmented_state_space(model_, gamma1_)),
         dist_(model_.a.size(), 0.0),
         sw_(std::sqrt(ctx.params.number("process_noise_variance"))),
         sv_(std::sqrt(ctx.params.number("measurement_noise_variance"))) {}
@@ -47,6 +48,36 @@ class ArxPlant final : public Plant {
   std::optional<ArxModel> model() const override { return model_; }
 
  protected:
+  // State [x (Eqs. 6-7, n + d); D(t−1) … D(t−n)]; inputs u, ξ, then the
+  // unit-variance noises w (scaled by the process noise's deviation, through
+  // Γ) and v (scaled by the measurement noise's).
+  Linearity do_linearity() const override {
+    const StateSpace ss = augmented_state_space(model_, gamma1_);
+    const int N = ss.size(), n = model_.order(), S = N + n;
+    LinearRealization r;
+    r.noises = {"w", "v"};
+    r.A = Eigen::MatrixXd::Zero(S, S);
+    r.B = Eigen::MatrixXd::Zero(S, 4);
+    r.C = Eigen::MatrixXd::Zero(2, S);
+    r.D = Eigen::MatrixXd::Zero(2, 4);
+    r.A.topLeftCorner(N, N) = ss.phi;
+    // D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n), the new first entry of the history
+    for (int k = 0; k < n; ++k) r.A(N, N + k) = -model_.a[static_cast<std::size_t>(k)];
+    for (int k = 1; k < n; ++k) r.A(N + k, N + k - 1) = 1.0;
+    r.B.block(0, 0, N, 1) = ss.lambda;   // u
+    r.B(N, 1) = model_.disturbance_gain;  // ξ
+    r.B.block(0, 2, N, 1) = sw_ * ss.gamma;  // w
+    // y_true = Θx + D(t), y = y_true + σ_v v
+    for (int row = 0; row < 2; ++row) {
+      r.C.block(row, 0, 1, N) = ss.theta;
+      r.C.block(row, N, 1, n) = r.A.block(N, N, 1, n);
+      r.D(row, 1) = model_.disturbance_gain;
+    }
+    r.D(0, 3) = sv_;
+    return Linearity::of(std::move(r));
+  }
+
+
   Measurement do_measure(double xi) override {
     // D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n); dist_[k] holds D(t−1−k).
     // One backward pass does the products and the shift.
@@ -73,6 +104,7 @@ class ArxPlant final : public Plant {
  private:
   RandomStream rng_;
   ArxModel model_;
+  std::vector<double> gamma1_;
   StateSimulation sim_;
   std::vector<double> dist_;  // D(t−1) … D(t−n)
   double sw_, sv_;

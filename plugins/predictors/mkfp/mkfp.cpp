@@ -16,12 +16,13 @@ class Mkfp final : public plugins::KalmanPredictor {
   static std::vector<ParamDecl> parameters() { return plugins::kalman_predictor_parameters(); }
   explicit Mkfp(const BuildContext& ctx)
       : KalmanPredictor(ctx, disturbance_augmented_state_space(*ctx.model, ctx.params.numbers("gamma1")),
-                        {"disturbance"}) {}
+                        {"disturbance"}, {"x̂_p(t)"}) {}
 
  protected:
   void do_update(double y, std::span<double> yhat, std::span<double> extra) override {
     extra[0] = filter_update(y, yhat)(0);  // x̂_p: x_p is the first state of Eq. 28
   }
+  Linearity do_linearity() const override { return linearity_of({0}); }
 };
 }  // namespace
 

@@ -19,6 +19,16 @@ class NoPredictor final : public Predictor {
   }
   void do_advance(double) override {}
   bool do_restart(const RandomStream&) override { return true; }  // no state
+  Linearity do_linearity() const override {  // no state: ŷ(t+i|t) = y(t)
+    const int P = delay() + 1;
+    LinearRealization r;
+    r.A = Eigen::MatrixXd::Zero(0, 0);
+    r.B = Eigen::MatrixXd::Zero(0, 2);
+    r.C = Eigen::MatrixXd::Zero(P, 0);
+    r.D = Eigen::MatrixXd::Zero(P, 2);
+    r.D.col(0).setOnes();
+    return Linearity::of(std::move(r));
+  }
 };
 }  // namespace
 

@@ -17,12 +17,13 @@ class SmithPredictor final : public Predictor {
  public:
   static constexpr PluginInfo info{"smith", "1.0.0", "Smith predictor (Eq. 16) with an exponential filter (Fig. 4)"};
   static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::number("alpha", 1.0).range(0.0, 1.0).describe(
+    return {ParamDecl::number("alpha", 1.0).range(0.0, 1.0).written("α").describe(
         "exponential filter constant on the model error; 1 = no filter")};
   }
   explicit SmithPredictor(const BuildContext& ctx)
-      : Predictor(ctx.model->delay, {"y_f"}),
-        sim_(augmented_state_space(*ctx.model)),
+      : Predictor(ctx.model->delay, {"y_f"}, {"y_f(t)"}),
+        model_ss_(augmented_state_space(*ctx.model)),
+        sim_(model_ss_),
         alpha_(ctx.params.number("alpha")) {
     if (alpha_ <= 0.0) throw ParamError("alpha", "alpha = 0 never updates the filter (no feedback); use 0 < alpha ≤ 1");
   }
@@ -41,6 +42,32 @@ class SmithPredictor final : public Predictor {
     y_f_ = extra[0] = y_f;
   }
   void do_advance(double u) override { sim_.step(u); }
+  // State [x_m (the design model's Eqs. 6-7, run open loop); y_f(t−1)];
+  // inputs y, u. With y_e = y − Θx_m and y_f = α y_e + (1 − α) y_f(t−1):
+  // ŷ(t+i|t) = x_m[k_i] + y_f (k_i = prediction_index(i)), extra y_f.
+  Linearity do_linearity() const override {
+    const StateSpace& ss = model_ss_;
+    const int N = ss.size(), d = ss.d, S = N + 1, P = d + 2;
+    LinearRealization r;
+    r.A = Eigen::MatrixXd::Zero(S, S);
+    r.B = Eigen::MatrixXd::Zero(S, 2);
+    r.C = Eigen::MatrixXd::Zero(P, S);
+    r.D = Eigen::MatrixXd::Zero(P, 2);
+    Eigen::RowVectorXd yf_state(S);  // y_f as a function of the state (its y column is α)
+    yf_state << -alpha_ * ss.theta, 1.0 - alpha_;
+    r.A.topLeftCorner(N, N) = ss.phi;
+    r.B.block(0, 1, N, 1) = ss.lambda;
+    r.A.row(N) = yf_state;
+    r.B(N, 0) = alpha_;
+    for (int i = 0; i <= d; ++i) {
+      r.C.row(i) = yf_state;
+      r.C(i, ss.prediction_index(i)) += 1.0;
+      r.D(i, 0) = alpha_;
+    }
+    r.C.row(d + 1) = yf_state;
+    r.D(d + 1, 0) = alpha_;
+    return Linearity::of(std::move(r));
+  }
   bool do_restart(const RandomStream&) override {
     sim_.reset();
     y_f_ = 0.0;
@@ -48,6 +75,7 @@ class SmithPredictor final : public Predictor {
   }
 
  private:
+  StateSpace model_ss_;
   StateSimulation sim_;
   double alpha_, y_f_ = 0.0;
 };

@@ -1,0 +1,242 @@
+#include "closed_loop.hpp"
+
+#include <delaylab/plugin.hpp>
+
+#include <algorithm>
+
+namespace delaylab {
+
+const std::vector<std::string>& ClosedLoop::output_names() {
+  static const std::vector<std::string> names = {"y",  "y_true", "u", "du",     "yhat",
+                                                 "xi", "y_sp",   "e", "e_true", "pred"};
+  return names;
+}
+
+namespace {
+
+std::string who(const PluginSpec& s) { return std::string(to_string(s.entry->kind)) + " '" + s.entry->name + "'"; }
+
+// A plugin's realization, checked against its kind; nullopt (with the
+// reason appended to `not_linear`) when it has none.
+template <class Interface>
+std::optional<LinearRealization> realization_of(const PluginSpec& spec, const BuildContext& ctx, int delay,
+                                                const std::vector<std::string>& extras,
+                                                std::vector<std::string>& not_linear,
+                                                std::vector<std::string>* extras_out = nullptr) {
+  const Instance<Interface> inst = PluginRegistry::create<Interface>(*spec.entry, ctx);
+  if constexpr (std::is_same_v<Interface, Predictor>) {
+    if (extras_out) *extras_out = inst->extra_signals();
+  }
+  const std::vector<std::string>& names = extras_out ? *extras_out : extras;
+  const Linearity lin = guard_plugin_call(who(spec), [&] { return inst->linearity(); });
+  if (!lin.is_linear()) {
+    not_linear.push_back(who(spec) + ": " + lin.reason());
+    return std::nullopt;
+  }
+  const std::string bad = check_realization(lin.realization(), spec.entry->kind, delay, names);
+  if (!bad.empty()) throw PluginError(who(spec) + ": its linear realization does not fit a " +
+                                      std::string(to_string(spec.entry->kind)) + ": " + bad);
+  return lin.realization();
+}
+
+// Signals of one sample as rows over the basis [X; r; n; v; ξ]: X the state,
+// r the set point window, n the noises, v the plant input of the broken
+// loop and ξ a load of its own (columns that are zero in the closed loop).
+struct Basis {
+  int states = 0, setpoints = 0, noises = 0;
+  int width() const noexcept { return states + setpoints + noises + 2; }
+  int r(int i) const noexcept { return states + i; }
+  int n(int i) const noexcept { return states + setpoints + i; }
+  int v() const noexcept { return states + setpoints + noises; }
+  int load() const noexcept { return states + setpoints + noises + 1; }
+  Eigen::RowVectorXd unit(int column) const {
+    Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(width());
+    row(column) = 1.0;
+    return row;
+  }
+};
+
+// rows = Σ_j M.col(j) ⊗ signal_j, i.e. M applied to the signals' rows
+Eigen::MatrixXd apply(const Eigen::MatrixXd& m, const Eigen::MatrixXd& signal_rows) { return m * signal_rows; }
+
+}  // namespace
+
+Composition compose_closed_loop(const Experiment& e, int extra_delay) {
+  Composition out;
+  const int d = e.design_model.delay;
+  const long T = e.samples;
+  const RandomStream rng(0);
+  std::vector<std::string> extras;
+  auto plant = realization_of<Plant>(e.plant, BuildContext{e.plant.params, nullptr, rng, T}, d, {}, out.not_linear);
+  auto pred = realization_of<Predictor>(e.predictor, BuildContext{e.predictor.params, &e.design_model, rng, T}, d,
+                                        {}, out.not_linear, &extras);
+  auto ctrl = realization_of<Controller>(e.controller, BuildContext{e.controller.params, &e.design_model, rng, T},
+                                         d, {}, out.not_linear);
+  std::vector<LinearRealization> dist;
+  for (const auto& spec : e.disturbances) {
+    auto r = realization_of<Disturbance>(spec, BuildContext{spec.params, nullptr, rng, T}, d, {}, out.not_linear);
+    if (r) dist.push_back(std::move(*r));
+  }
+  if (!out.not_linear.empty()) return out;
+
+  ClosedLoop cl;
+  cl.delay = d;
+  // state layout
+  int offset = 0;
+  auto block = [&](std::string name, int size) {
+    cl.blocks.push_back({std::move(name), offset, size});
+    offset += size;
+    return cl.blocks.back().offset;
+  };
+  const int xp = block(who(e.plant), plant->states());
+  const int xf = block(who(e.predictor), pred->states());
+  const int xc = block(who(e.controller), ctrl->states());
+  const int xu = block("u(t−1)", 1);
+  const int xq = block("ŷ(t−k+d|t−k), k = 1 … d", d);
+  const int xw = block("extra plant delay", extra_delay);
+  cl.loop_states = offset;
+  std::vector<int> xd;
+  for (std::size_t k = 0; k < dist.size(); ++k) xd.push_back(block(who(e.disturbances[k]), dist[k].states()));
+  const int Ns = offset;
+
+  // noises, in order: the plant's, the predictor's, the controller's, each disturbance's
+  std::vector<int> np;
+  auto add_noises = [&](const LinearRealization& r, const std::string& owner) {
+    np.push_back(static_cast<int>(cl.noises.size()));
+    for (const auto& n : r.noises) cl.noises.push_back(owner + " " + n);
+  };
+  add_noises(*plant, who(e.plant));
+  add_noises(*pred, who(e.predictor));
+  add_noises(*ctrl, who(e.controller));
+  for (std::size_t k = 0; k < dist.size(); ++k) add_noises(dist[k], who(e.disturbances[k]));
+
+  const Basis B{Ns, d + 2, static_cast<int>(cl.noises.size())};
+  const int W = B.width();
+  // a realization's state, and its noises, as rows over the basis
+  auto state_rows = [&](int at, int size) {
+    Eigen::MatrixXd m = Eigen::MatrixXd::Zero(size, W);
+    m.block(0, at, size, size).setIdentity();
+    return m;
+  };
+  auto noise_rows = [&](const LinearRealization& r, int first) {
+    const int k = static_cast<int>(r.noises.size());
+    Eigen::MatrixXd m = Eigen::MatrixXd::Zero(k, W);
+    for (int i = 0; i < k; ++i) m(i, B.n(first + i)) = 1.0;
+    return m;
+  };
+  // [C D] applied to (state rows; input rows)
+  auto output = [&](const LinearRealization& r, int at, const Eigen::MatrixXd& inputs, int first_noise) {
+    const int sig = static_cast<int>(inputs.rows()), k = static_cast<int>(r.noises.size());
+    Eigen::MatrixXd all(sig + k, W);
+    all << inputs, noise_rows(r, first_noise);
+    return Eigen::MatrixXd(apply(r.C, state_rows(at, r.states())) + apply(r.D, all));
+  };
+  auto next = [&](const LinearRealization& r, int at, const Eigen::MatrixXd& inputs, int first_noise) {
+    const int sig = static_cast<int>(inputs.rows()), k = static_cast<int>(r.noises.size());
+    Eigen::MatrixXd all(sig + k, W);
+    all << inputs, noise_rows(r, first_noise);
+    return Eigen::MatrixXd(apply(r.A, state_rows(at, r.states())) + apply(r.B, all));
+  };
+  const Eigen::RowVectorXd none = Eigen::RowVectorXd::Zero(W);
+
+  // 1. ξ(t)
+  Eigen::RowVectorXd xi = B.unit(B.load());
+  for (std::size_t k = 0; k < dist.size(); ++k)
+    xi += output(dist[k], xd[k], Eigen::MatrixXd(0, W), np[3 + k]).row(0);
+  // 2. y(t), y_true(t): the plant is measured before u(t) exists (its D's u column is zero)
+  Eigen::MatrixXd plant_in(2, W);
+  plant_in << none, xi;
+  const Eigen::MatrixXd Y = output(*plant, xp, plant_in, np[0]);
+  // 3. ŷ(t+i|t) and the extra signals, from y(t)
+  Eigen::MatrixXd pred_in(2, W);
+  pred_in << Y.row(0), none;
+  const Eigen::MatrixXd P = output(*pred, xf, pred_in, np[1]);
+  // 4. u(t) from y*(t … t+d+1), ŷ(t … t+d|t), y(t)
+  Eigen::MatrixXd ctrl_in(2 * d + 4, W);
+  for (int i = 0; i <= d + 1; ++i) ctrl_in.row(i) = B.unit(B.r(i));
+  ctrl_in.middleRows(d + 2, d + 1) = P.topRows(d + 1);
+  ctrl_in.row(2 * d + 3) = Y.row(0);
+  const Eigen::RowVectorXd U = output(*ctrl, xc, ctrl_in, np[2]).row(0);
+
+  // 5. every state advances with u(t); the plant's input is u(t), or u(t − k)
+  // through the extra delay, or v in the broken loop
+  auto step = [&](const Eigen::RowVectorXd& plant_u) {
+    Eigen::MatrixXd X(Ns, W);
+    Eigen::MatrixXd pin(2, W);
+    pin << plant_u, xi;
+    X.middleRows(xp, plant->states()) = next(*plant, xp, pin, np[0]);
+    Eigen::MatrixXd fin(2, W);
+    fin << Y.row(0), U;
+    X.middleRows(xf, pred->states()) = next(*pred, xf, fin, np[1]);
+    X.middleRows(xc, ctrl->states()) = next(*ctrl, xc, ctrl_in, np[2]);
+    X.row(xu) = U;
+    for (int k = 0; k < d; ++k) X.row(xq + k) = k == 0 ? Eigen::RowVectorXd(P.row(d)) : B.unit(xq + k - 1);
+    for (int k = 0; k < extra_delay; ++k) X.row(xw + k) = k == 0 ? U : B.unit(xw + k - 1);
+    for (std::size_t k = 0; k < dist.size(); ++k)
+      X.middleRows(xd[k], dist[k].states()) = next(dist[k], xd[k], Eigen::MatrixXd(0, W), np[3 + k]);
+    return X;
+  };
+  const Eigen::RowVectorXd plant_u = extra_delay > 0 ? B.unit(xw + extra_delay - 1) : U;
+  const Eigen::MatrixXd X = step(plant_u);
+
+  // 6. the outputs
+  Eigen::MatrixXd Z(ClosedLoop::output_count, W);
+  Z.row(ClosedLoop::y) = Y.row(0);
+  Z.row(ClosedLoop::y_true) = Y.row(1);
+  Z.row(ClosedLoop::u) = U;
+  Z.row(ClosedLoop::du) = U - B.unit(xu);
+  Z.row(ClosedLoop::yhat) = P.row(d);
+  Z.row(ClosedLoop::xi) = xi;
+  Z.row(ClosedLoop::y_sp) = B.unit(B.r(0));
+  Z.row(ClosedLoop::e) = B.unit(B.r(0)) - Y.row(0);
+  Z.row(ClosedLoop::e_true) = B.unit(B.r(0)) - Y.row(1);
+  Z.row(ClosedLoop::pred) = Y.row(0) - (d > 0 ? B.unit(xq + d - 1) : Eigen::RowVectorXd(P.row(d)));
+
+  cl.A = X.leftCols(Ns);
+  cl.Br = X.middleCols(Ns, d + 2);
+  cl.Bn = X.middleCols(Ns + d + 2, B.noises);
+  cl.C = Z.leftCols(Ns);
+  cl.Dr = Z.middleCols(Ns, d + 2);
+  cl.Dn = Z.middleCols(Ns + d + 2, B.noises);
+  cl.Bxi = X.col(B.load());
+  cl.Dxi = Z.col(B.load());
+  for (std::size_t k = 0; k < dist.size(); ++k)
+    for (const auto& j : dist[k].jumps) {
+      Eigen::VectorXd dx = Eigen::VectorXd::Zero(Ns);
+      dx.segment(xd[k], dist[k].states()) = j.dx;
+      cl.jumps.push_back({j.at, std::move(dx)});
+    }
+  std::stable_sort(cl.jumps.begin(), cl.jumps.end(), [](const auto& a, const auto& b) { return a.at < b.at; });
+
+  // the loop broken at the plant input: the plant driven by v
+  const Eigen::MatrixXd Xo = step(B.unit(B.v()));
+  const int Nl = cl.loop_states;
+  OpenLoop ol;
+  ol.A = Xo.topLeftCorner(Nl, Nl);
+  ol.B = Xo.col(B.v()).head(Nl);
+  ol.C = U.head(Nl);
+  ol.D = U(B.v());
+  out.open = std::move(ol);
+  out.loop = std::move(cl);
+  return out;
+}
+
+Eigen::MatrixXd deterministic_response(const ClosedLoop& loop, const Experiment& e) {
+  const std::vector<double> sp = e.setpoint_trajectory();
+  const long T = e.samples;
+  const int R = loop.delay + 2;
+  Eigen::MatrixXd z(T, ClosedLoop::output_count);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(loop.states()), next(loop.states());
+  std::size_t j = 0;
+  for (long t = 0; t < T; ++t) {
+    for (; j < loop.jumps.size() && loop.jumps[j].at <= t; ++j)
+      if (loop.jumps[j].at == t) x += loop.jumps[j].dx;
+    const Eigen::Map<const Eigen::VectorXd> r(sp.data() + t, R);
+    z.row(t) = (loop.C * x + loop.Dr * r).transpose();
+    next.noalias() = loop.A * x + loop.Br * r;
+    x.swap(next);
+  }
+  return z;
+}
+
+}  // namespace delaylab
