@@ -58,9 +58,13 @@ TEST_CASE("open-loop steady states for the paper's disturbance steps: 5.49 and 3
   CHECK(r2.trace.column("y").back() == Approx(37.0).margin(0.1));
 }
 
+// The paper's PI suits the first-order plant only: on the second-order plant
+// the loop diverges, which the identities below must not stop.
+const std::vector<std::string> no_divergence_bound = {"experiment.divergence_bound=1e300"};
+
 TEST_CASE("noise-free perfect-model Smith predictor: ŷ(t+d|t) = y(t+d) exactly") {
   for (const char* plant : {first_order_plant, second_order_plant}) {
-    const RunResult r = run(resolve(experiment(plant, smith, pi, setpoint)));
+    const RunResult r = run(resolve(experiment(plant, smith, pi, setpoint), no_divergence_bound));
     REQUIRE(r.status.ok());
     const auto& y = r.trace.column("y");
     const auto& yhat = r.trace.column("yhat");
@@ -71,9 +75,10 @@ TEST_CASE("noise-free perfect-model Smith predictor: ŷ(t+d|t) = y(t+d) exactly"
 TEST_CASE("noise-free Smith + PI equals the delay-free loop shifted by d (Eq. 21)") {
   for (int which = 0; which < 2; ++which) {
     const std::string plant = which == 0 ? first_order_plant : second_order_plant;
-    const RunResult delayed = run(resolve(experiment(plant, smith, pi, setpoint)));
+    const RunResult delayed = run(resolve(experiment(plant, smith, pi, setpoint), no_divergence_bound));
     // the controller on G_p alone: the same plant with d = 0, acting on y itself
-    const RunResult free = run(resolve(experiment(plant, no_pred, pi, setpoint), {"plant.delay=0"}));
+    const RunResult free =
+        run(resolve(experiment(plant, no_pred, pi, setpoint), {"plant.delay=0", no_divergence_bound[0]}));
     REQUIRE(delayed.status.ok());
     REQUIRE(free.status.ok());
     const auto& yd = delayed.trace.column("y");
@@ -120,7 +125,9 @@ TEST_CASE("a non-finite value stops the run with sample, signal and plugin") {
   const std::string unstable =
       "[plant]\nplugin = \"arx\"\na = [-10.0]\nb = [1.0]\ndelay = 1\n"
       "[[disturbance]]\nplugin = \"step\"\nat = 0\nsize = 1.0\n";
-  const RunResult r = run(resolve(experiment(unstable, no_pred, open_loop, "", 2000)));
+  // the largest double as the bound: only an infinite |y| passes it
+  const RunResult r = run(resolve(experiment(unstable, no_pred, open_loop, "", 2000),
+                                  {"experiment.divergence_bound=1.7976931348623157e308"}));
   REQUIRE(r.status.code == RunStatus::Code::non_finite);
   CHECK(r.status.signal == "y");
   CHECK(r.status.plugin == "plant 'arx'");

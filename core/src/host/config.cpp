@@ -402,7 +402,13 @@ std::vector<ParamDecl> experiment_decls() {
           ParamDecl::string("figure", "").describe("the paper's figure this reproduces, e.g. \"Fig. 4\""),
           ParamDecl::string("caption", "").describe("the paper's caption, shown beside the plots"),
           ParamDecl::boolean("common_random_numbers", false)
-              .describe("give every grid cell the same noise for a replicate (sharper comparisons)")};
+              .describe("give every grid cell the same noise for a replicate (sharper comparisons)"),
+          ParamDecl::string("method", "monte-carlo", {"monte-carlo", "exact", "both"})
+              .describe("monte-carlo: simulate every cell; exact: analyse linear cells exactly and simulate none of "
+                        "them; both: simulate and analyse, and check one against the other"),
+          ParamDecl::number("divergence_bound", 0.0)
+              .at_least(0.0)
+              .describe("a run whose |y| or |u| passes this has diverged (0: 10^6 × max(1, |y*|, |ξ|) over the run)")};
 }
 
 std::vector<ParamDecl> model_decls() {
@@ -444,6 +450,11 @@ Experiment Resolver::resolve() const {
     e.common_random_numbers = p.boolean("common_random_numbers");
     e.figure = p.string("figure");
     e.caption = p.string("caption");
+    const std::string method = p.string("method");
+    e.method = method == "exact" ? Experiment::Method::exact
+             : method == "both"  ? Experiment::Method::both
+                                 : Experiment::Method::monte_carlo;
+    e.divergence_bound = p.number("divergence_bound");
   }
   e.plant = plugin_section(section("plant", true), "plant", PluginKind::plant);
   e.predictor = plugin_section(section("predictor", true), "predictor", PluginKind::predictor);
@@ -603,7 +614,9 @@ nlohmann::json plugin_json(const PluginSpec& s) {
 nlohmann::json Experiment::to_json() const {
   nlohmann::json j;
   j["experiment"] = {{"name", name},         {"samples", samples},        {"seed", seed},
-                     {"replicates", replicates}, {"description", description}, {"file", file.string()}};
+                     {"replicates", replicates}, {"description", description}, {"file", file.string()},
+                     {"method", method == Method::exact ? "exact" : method == Method::both ? "both" : "monte-carlo"},
+                     {"divergence_bound", divergence_bound}};
   j["plant"] = plugin_json(plant);
   j["model"] = {{"a", design_model.a},
                 {"b", design_model.b},

@@ -59,6 +59,9 @@ struct Experiment {
   long replicates = 1;
   std::string description;
   bool common_random_numbers = false;  // run keys from (seed, replicate) only
+  enum class Method { monte_carlo, exact, both };
+  Method method = Method::monte_carlo;  // how cells are evaluated (exact.hpp)
+  double divergence_bound = 0.0;        // |y|, |u| beyond it: diverged (0: derived, engine.hpp)
   std::string figure, caption;         // for the paper's suite
   PluginSpec plant, predictor, controller;
   std::vector<PluginSpec> disturbances;

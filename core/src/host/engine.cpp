@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iomanip>
 #include <optional>
@@ -35,7 +36,9 @@ std::atomic<std::uint64_t> next_engine_id{1};
 }
 
 Engine::Engine(const Experiment& experiment)
-    : experiment_(experiment), setpoint_(experiment.setpoint_trajectory()), id_(next_engine_id++) {}
+    : experiment_(experiment), setpoint_(experiment.setpoint_trajectory()), setpoint_scale_(1.0), id_(next_engine_id++) {
+  for (double v : setpoint_) setpoint_scale_ = std::max(setpoint_scale_, std::fabs(v));
+}
 
 std::uint64_t Engine::run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept {
   if (experiment_.common_random_numbers) return RandomStream::derive_key(experiment_.seed, {replicate});
@@ -163,6 +166,38 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
       std::copy(setpoint + t0, setpoint + end, col_y_sp + t0);
     };
 
+    // The divergence bound: given, or 10^6 × max(1, |y*|, |ξ|) over the samples so far.
+    double scale = setpoint_scale_;
+    const double given_bound = e.divergence_bound;
+    // The first sample in [from, to) where |y| or |u| passes the bound, or
+    // `to` when y(to) alone is known and passes it; −1 when none. y comes
+    // before u within a sample.
+    auto first_diverging = [&](long from, long to, bool y_at_to, double bound) -> long {
+      for (long s = from; s < to; ++s)
+        if (std::fabs(col_y[s]) > bound || std::fabs(col_u[s]) > bound) return s;
+      return y_at_to && std::fabs(col_y[to]) > bound ? to : -1;
+    };
+    auto report_divergence = [&](long s, double bound) {
+      t = s;
+      const bool y_out = std::fabs(col_y[s]) > bound;
+      st.code = RunStatus::Code::diverged;
+      st.sample = s;
+      st.signal = y_out ? "y" : "u";
+      st.plugin = y_out ? who(e.plant) : who(e.controller);
+      char text[160];
+      std::snprintf(text, sizeof text, "diverged at sample %ld: |%s| = %.3g passed the divergence bound %.3g", s,
+                    st.signal.c_str(), std::fabs(y_out ? col_y[s] : col_u[s]), bound);
+      st.message = std::string(text) + " (" + st.plugin + "; [experiment] divergence_bound)";
+    };
+    // Ends the run if it diverged in [from, to) (and at `to` by y): unless an
+    // extra signal went non-finite before, which is reported instead.
+    auto diverged = [&](long from, long to, bool y_at_to, double bound) {
+      const long s = first_diverging(from, to, y_at_to, bound);
+      if (s < 0) return false;
+      if (!extras_non_finite(from, s)) report_divergence(s, bound);
+      return true;
+    };
+
     bool stopped = false;
     for (long t0 = 0; t0 < T && !stopped; t0 += xi_block) {
       // ξ for samples t0 … t1−1, written to its column, where the loop reads
@@ -186,6 +221,8 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
       // The block runs up to its first non-finite ξ, which the plant never sees.
       long end = t0;
       while (end < t1 && !non_finite_value(xi[end - t0])) ++end;
+      for (long s = t0; s < end; ++s) scale = std::max(scale, std::fabs(xi[s - t0]));
+      const double bound = given_bound > 0.0 ? given_bound : 1e6 * scale;
 
       // Each value is recorded as soon as it exists, and tested before it is
       // handed on, from a register: nothing is kept across a plugin call but
@@ -234,13 +271,18 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
           plant.advance(col_u[i]);  // reloaded, not kept: no spill
         }
         if (bad == Bad::none) t = end;
-      } catch (...) {  // a plugin threw at sample t: unless an extra signal went bad before
+      } catch (...) {  // a plugin threw at sample t: unless the loop diverged or an extra signal went bad before
         record_exogenous(t0, t);
-        if (!extras_non_finite(t0, t)) throw;
+        if (!diverged(t0, t, false, bound) && !extras_non_finite(t0, t)) throw;
         stopped = true;
         break;
       }
       record_exogenous(t0, t);
+      // a loop that grew past the bound before (or as) it went non-finite diverged
+      if (diverged(t0, t, bad == Bad::yhat || bad == Bad::u, bound)) {
+        stopped = true;
+        break;
+      }
       switch (bad) {
         case Bad::none:
           if (end < t1) {  // t == end: the first non-finite ξ

@@ -25,7 +25,11 @@
 // (ξ for its whole block before the block runs, y and y_true before the
 // predictor's update, ŷ before the controller, u before the advances), so no
 // plugin is handed a non-finite input; at one sample the order of tests is
-// ξ, y, y_true, ŷ, the extra signals, u. The predictor's extra signals feed
+// ξ, y, y_true, ŷ, the extra signals, u. A run diverges when |y| or |u|
+// passes the divergence bound ([experiment] divergence_bound, or
+// 10^6 × max(1, |y*|, |ξ|) over the run so far): tested for each block once
+// it has run (a loop that grows stays finite for long, and its metrics would
+// overflow), it ends the run at the first such sample, like a non-finite value. The predictor's extra signals feed
 // nothing and are tested once their block is recorded, which ends the run at
 // the same sample. ξ is written to its column a block at a time, before the
 // block runs; t and y_sp, the same in every run of an experiment, only when
@@ -51,10 +55,10 @@ namespace delaylab {
 inline bool non_finite_value(double x) noexcept { return (std::bit_cast<std::uint64_t>(x) << 1 >> 53) == 0x7ff; }
 
 struct RunStatus {
-  enum class Code { ok, non_finite, failed };
+  enum class Code { ok, non_finite, diverged, failed };
   Code code = Code::ok;
   long sample = -1;     // where it stopped (-1: before the loop)
-  std::string signal;   // the non-finite signal
+  std::string signal;   // the non-finite or diverging signal
   std::string plugin;   // "predictor 'kfp'"
   std::string message;  // human-readable, complete
   bool ok() const noexcept { return code == Code::ok; }
@@ -127,6 +131,7 @@ class Engine {
  private:
   const Experiment& experiment_;
   std::vector<double> setpoint_;
+  double setpoint_scale_;  // max(1, |y*|) over the horizon, for the derived divergence bound
   std::uint64_t id_;  // tells a workspace's plugins of this engine from another's
 };
 

@@ -89,9 +89,13 @@ struct Moments {
   double sum() const noexcept { return s[0] + s[1]; }
   double sum2() const noexcept { return s2[0] + s2[1]; }
   double mean() const noexcept { return n ? shift[0] + sum() / double(n) : nan; }
+  // +∞ when the sums overflowed: a run whose values grew past what a double
+  // holds has no finite variance (std::max(0, NaN) would say 0)
   double variance() const noexcept {
-    const double m = sum();
-    return n ? std::max(0.0, (sum2() - m * m / double(n)) / double(n)) : nan;
+    const double m = sum(), m2 = sum2();
+    if (!n) return nan;
+    if (!std::isfinite(m) || !std::isfinite(m2)) return std::numeric_limits<double>::infinity();
+    return std::max(0.0, (m2 - m * m / double(n)) / double(n));
   }
   double sum_of_squares() const noexcept {
     const double k = shift[0];

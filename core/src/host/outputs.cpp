@@ -24,6 +24,7 @@ const char* status_name(RunStatus::Code c) {
   switch (c) {
     case RunStatus::Code::ok: return "ok";
     case RunStatus::Code::non_finite: return "non_finite";
+    case RunStatus::Code::diverged: return "diverged";
     case RunStatus::Code::failed: return "failed";
   }
   return "?";
