@@ -43,14 +43,15 @@ if(TARGET test_plot)
   target_link_libraries(test_plot PRIVATE delaylab_reports)
 endif()
 
-# The Riccati test compares with SLICOT's SB02OD when libslicot is installed.
-if(TARGET test_riccati)
-  find_library(DELAYLAB_SLICOT_LIBRARY NAMES slicot)
-  if(DELAYLAB_SLICOT_LIBRARY)
-    target_link_libraries(test_riccati PRIVATE ${DELAYLAB_SLICOT_LIBRARY})
-    target_compile_definitions(test_riccati PRIVATE DELAYLAB_HAVE_SLICOT=1)
+# The Riccati and Lyapunov tests compare with SLICOT (SB02OD, SB03MD) when
+# libslicot is installed (scripts/deps.sh installs it).
+find_library(DELAYLAB_SLICOT_LIBRARY NAMES slicot)
+foreach(t test_riccati test_exact)
+  if(TARGET ${t} AND DELAYLAB_SLICOT_LIBRARY)
+    target_link_libraries(${t} PRIVATE ${DELAYLAB_SLICOT_LIBRARY})
+    target_compile_definitions(${t} PRIVATE DELAYLAB_HAVE_SLICOT=1)
   endif()
-endif()
+endforeach()
 
 # The report tests decode the PNGs (OpenCV) and check plot declarations in process.
 if(TARGET test_report)

@@ -1,9 +1,14 @@
 #include "analysis.hpp"
 
+#include "closed_loop.hpp"
+#include "exact.hpp"
+
 #include <delaylab/innovation.hpp>
 #include <delaylab/kalman.hpp>
 
 #include <Eigen/Eigenvalues>
+
+#include <cmath>
 
 namespace delaylab {
 
@@ -39,6 +44,7 @@ nlohmann::json analyze_predictor(const Experiment& e) {
     const SteadyStateSolution sol = solve_filter_riccati(ss, noise);
     gf = innovation_filter(ss, sol.L);
     out["rw_over_rv"] = p.number("rw_over_rv");
+    out["rv"] = p.number("rv");
     out["kalman_gain"] = std::vector<double>(sol.L.data(), sol.L.data() + sol.L.size());
     nlohmann::json ric = nlohmann::json::array();
     for (Eigen::Index r = 0; r < sol.M.rows(); ++r)
@@ -70,6 +76,69 @@ nlohmann::json analyze_predictor(const Experiment& e) {
   out["gf"] = {{"num", gf.num}, {"den", gf.den}, {"dc_gain", gf.dc_gain()}};
 
   return out;
+}
+
+}  // namespace delaylab
+
+namespace delaylab {
+
+namespace {
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+// Whether the loop with k extra samples of plant delay is stable: the
+// eigenvalues of the composed loop, independent of the frequency response.
+bool stable_with_extra_delay(const Experiment& e, int k) {
+  const Composition c = compose_closed_loop(e, k);
+  const Eigen::MatrixXd a = c.loop->loop_matrix();
+  return a.size() == 0 || Eigen::EigenSolver<Eigen::MatrixXd>(a, false).eigenvalues().cwiseAbs().maxCoeff() < 1.0;
+}
+}  // namespace
+
+nlohmann::json closed_loop_json(const Experiment& e, const ExactAnalysis& a) {
+  using Out = ClosedLoop::Output;
+  nlohmann::json j;
+  j["linear"] = a.linear();
+  j["not_linear"] = a.not_linear;
+  if (!a.linear()) return j;
+  j["states"] = a.loop->loop_states;
+  j["poles"] = complex_list(a.poles);
+  j["spectral_radius"] = a.spectral_radius;
+  j["stable"] = a.stable;
+  j["stationary_variance"] = {{"e", finite_or_null(a.variance[Out::e])},
+                              {"e_true", finite_or_null(a.variance[Out::e_true])},
+                              {"u", finite_or_null(a.variance[Out::u])},
+                              {"du", finite_or_null(a.variance[Out::du])},
+                              {"pred", finite_or_null(a.variance[Out::pred])}};
+  if (!a.not_stationary.empty()) j["not_stationary"] = a.not_stationary;
+  j["offsets"] = {{"setpoint_step", finite_or_null(a.offset_setpoint)}, {"load_step", finite_or_null(a.offset_load)}};
+  if (a.stable && a.margins_note.empty()) {
+    const Margins& m = a.margins;
+    nlohmann::json mj = {{"gain_margin", finite_or_null(m.gain_margin)},
+                         {"gain_margin_db", finite_or_null(20.0 * std::log10(m.gain_margin))},
+                         {"phase_crossover", finite_or_null(m.phase_crossover)},
+                         {"phase_margin_deg", finite_or_null(m.phase_margin_deg)},
+                         {"gain_crossover", finite_or_null(m.gain_crossover)},
+                         {"delay_margin", finite_or_null(m.delay_margin)},
+                         {"delay_margin_samples", finite_or_null(m.delay_margin_samples)}};
+    // the whole-sample delay margin checked on the loop's eigenvalues
+    if (std::isfinite(m.delay_margin_samples) && m.delay_margin_samples <= 200) {
+      const int k = static_cast<int>(m.delay_margin_samples);
+      mj["delay_margin_verified"] = stable_with_extra_delay(e, k) && !stable_with_extra_delay(e, k + 1);
+    }
+    j["margins"] = mj;
+  } else {
+    j["margins"] = nullptr;
+    j["margins_note"] = a.margins_note;
+  }
+  if (a.expected) {
+    nlohmann::json x = nlohmann::json::object();
+    for (const auto& name : metric_names()) {
+      const double v = a.expected->at(name);
+      if (std::isfinite(v)) x[name] = v;
+    }
+    j["expected"] = x;
+  }
+  return j;
 }
 
 }  // namespace delaylab

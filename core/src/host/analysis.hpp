@@ -30,3 +30,20 @@ namespace delaylab {
 nlohmann::json analyze_predictor(const Experiment& e);
 
 }  // namespace delaylab
+
+namespace delaylab {
+
+struct ExactAnalysis;
+
+// The exact closed-loop analysis (exact.hpp) as JSON: {linear, not_linear
+// (one line a plugin without a realization), states, poles ([re, im]),
+// spectral_radius, stable, stationary_variance: {e, e_true, u, du, pred}
+// (null where none exists, with not_stationary saying why), offsets:
+// {setpoint_step, load_step} (e(∞) per unit step), margins: {gain_margin,
+// gain_margin_db, phase_crossover, phase_margin_deg, gain_crossover,
+// delay_margin, delay_margin_samples, delay_margin_verified} (ω in
+// rad/sample, delays in samples), expected: {metric: value} over the
+// experiment's window}.
+nlohmann::json closed_loop_json(const Experiment& e, const ExactAnalysis& a);
+
+}  // namespace delaylab

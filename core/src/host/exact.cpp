@@ -1,0 +1,254 @@
+#include "exact.hpp"
+
+#include "lyapunov.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace delaylab {
+
+namespace {
+using Out = ClosedLoop::Output;
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+// The states the noises reach: the loop, and the disturbances whose state
+// receives a noise (an autonomous step or sine is deterministic).
+std::vector<int> stochastic_states(const ClosedLoop& cl) {
+  std::vector<int> keep;
+  for (int i = 0; i < cl.loop_states; ++i) keep.push_back(i);
+  for (const auto& b : cl.blocks)
+    if (b.offset >= cl.loop_states && b.size > 0 && !cl.Bn.middleRows(b.offset, b.size).isZero(0.0))
+      for (int i = 0; i < b.size; ++i) keep.push_back(b.offset + i);
+  return keep;
+}
+
+Eigen::MatrixXd rows_cols(const Eigen::MatrixXd& m, const std::vector<int>& rows, const std::vector<int>& cols) {
+  Eigen::MatrixXd out(rows.size(), cols.size());
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    for (std::size_t j = 0; j < cols.size(); ++j) out(Eigen::Index(i), Eigen::Index(j)) = m(rows[i], cols[j]);
+  return out;
+}
+Eigen::MatrixXd select_rows(const Eigen::MatrixXd& m, const std::vector<int>& rows) {
+  Eigen::MatrixXd out(rows.size(), m.cols());
+  for (std::size_t i = 0; i < rows.size(); ++i) out.row(Eigen::Index(i)) = m.row(rows[i]);
+  return out;
+}
+Eigen::MatrixXd select_cols(const Eigen::MatrixXd& m, const std::vector<int>& cols) {
+  Eigen::MatrixXd out(m.rows(), cols.size());
+  for (std::size_t j = 0; j < cols.size(); ++j) out.col(Eigen::Index(j)) = m.col(cols[j]);
+  return out;
+}
+
+double spectral_radius_of(const std::vector<std::complex<double>>& ev) {
+  double r = 0.0;
+  for (const auto& z : ev) r = std::max(r, std::abs(z));
+  return r;
+}
+
+// E|X| for X ~ N(m, s²)
+double mean_abs_normal(double m, double var) {
+  if (!(var > 0.0)) return std::fabs(m);
+  const double s = std::sqrt(var);
+  return s * std::sqrt(2.0 / std::numbers::pi) * std::exp(-m * m / (2.0 * var)) + m * std::erf(m / (s * std::sqrt(2.0)));
+}
+
+// The expected values of the Monte Carlo metrics over the experiment's window.
+Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
+  const MetricsWindow w = metrics_window(e);
+  const long a = std::max<long>(0, w.start), b = std::min<long>(w.end, e.samples);
+  Metrics m;
+  if (b <= a) return m;
+  const Eigen::MatrixXd mean = deterministic_response(cl, e);  // T × outputs
+
+  // The noises' response: z(t) = Σ_{s<t} h_{t−1−s} n(s) + Dn n(t), h_k = C Aᵏ Bn.
+  // Store h_k for k < b (rows: outputs), stopping once Aᵏ Bn is negligible.
+  const int M = static_cast<int>(cl.Bn.cols());
+  std::vector<Eigen::MatrixXd> h;  // h[k]: outputs × M
+  if (M > 0) {
+    Eigen::MatrixXd v = cl.Bn, next(v.rows(), v.cols());
+    double total = 0.0;
+    for (long k = 0; k < b; ++k) {
+      const double size = v.squaredNorm();
+      total += size;
+      if (size <= 1e-34 * total) break;  // the rest is below rounding
+      h.push_back(cl.C * v);
+      next.noalias() = cl.A * v;
+      v.swap(next);
+    }
+  }
+  const long K = static_cast<long>(h.size());
+
+  // For output j over [lo, b): the expected windowed variance, and the
+  // per-sample variances var z_t (t < b).
+  struct Moments {
+    double expected_variance = nan;
+    std::vector<double> var_t;
+  };
+  auto moments = [&](int j, long lo) {
+    Moments r;
+    r.var_t.assign(static_cast<std::size_t>(b), 0.0);
+    if (lo >= b) return r;
+    const double dn2 = M > 0 ? cl.Dn.row(j).squaredNorm() : 0.0;
+    double acc = 0.0;  // Σ_{k<t} |h_k[j]|²
+    for (long t = 0; t < b; ++t) {
+      r.var_t[static_cast<std::size_t>(t)] = acc + dn2;
+      if (t < K) acc += h[static_cast<std::size_t>(t)].row(j).squaredNorm();
+    }
+    const long n = b - lo;
+    double s1 = 0.0, m1 = 0.0, m2 = 0.0;
+    for (long t = lo; t < b; ++t) {
+      s1 += r.var_t[static_cast<std::size_t>(t)];
+      const double mt = mean(t, j);
+      m1 += mt;
+      m2 += mt * mt;
+    }
+    // var Σ_{t∈W} z_t = Σ_s |g_s|², g_s = H_{b−1−s} − H_{max(lo−1−s, 0)} + [s ≥ lo] Dn,
+    // H_m = Σ_{k<m} h_k (rows of output j)
+    double s2 = 0.0;
+    if (M > 0) {
+      std::vector<Eigen::RowVectorXd> H(static_cast<std::size_t>(b + 1), Eigen::RowVectorXd::Zero(M));
+      for (long k = 0; k < b; ++k)
+        H[static_cast<std::size_t>(k + 1)] = H[static_cast<std::size_t>(k)] + (k < K ? Eigen::RowVectorXd(h[static_cast<std::size_t>(k)].row(j)) : Eigen::RowVectorXd::Zero(M));
+      for (long s = 0; s < b; ++s) {
+        Eigen::RowVectorXd g = H[static_cast<std::size_t>(b - 1 - s)] - H[static_cast<std::size_t>(std::max<long>(lo - 1 - s, 0))];
+        if (s >= lo) g += cl.Dn.row(j);
+        s2 += g.squaredNorm();
+      }
+    }
+    const double dn = static_cast<double>(n), mbar = m1 / dn;
+    r.expected_variance = std::max(0.0, (m2 / dn - mbar * mbar) + s1 / dn - s2 / (dn * dn));
+    return r;
+  };
+
+  const Moments me = moments(Out::e, a), met = moments(Out::e_true, a), mu = moments(Out::u, a);
+  const Moments mdu = moments(Out::du, std::max<long>(a, 1)), mp = moments(Out::pred, a + w.delay);
+  m["var_e"] = me.expected_variance;
+  m["var_e_true"] = met.expected_variance;
+  m["var_u"] = mu.expected_variance;
+  m["var_du"] = mdu.expected_variance;
+  m["var_pred"] = mp.expected_variance;
+  double iae = 0.0, ise = 0.0;
+  for (long t = a; t < b; ++t) {
+    const double mt = mean(t, Out::e), vt = me.var_t[static_cast<std::size_t>(t)];
+    iae += mean_abs_normal(mt, vt);
+    ise += mt * mt + vt;
+  }
+  m["iae"] = iae;
+  m["ise"] = ise;
+  const long n_off = std::min<long>(w.offset_samples, b - a);
+  double off = 0.0;
+  for (long t = b - n_off; t < b; ++t) off += mean(t, Out::e);
+  m["offset"] = off / static_cast<double>(n_off);
+  if (a + w.delay < b) {
+    double mp_sum = 0.0;
+    for (long t = a + w.delay; t < b; ++t) mp_sum += mean(t, Out::pred);
+    m["mean_pred"] = mp_sum / static_cast<double>(b - a - w.delay);
+  }
+  return m;
+}
+}  // namespace
+
+ExactAnalysis analyze_exactly(const Experiment& e, bool with_expected) {
+  ExactAnalysis out;
+  Composition comp = compose_closed_loop(e);
+  out.not_linear = comp.not_linear;
+  if (!comp.loop) return out;
+  const ClosedLoop& cl = out.loop.emplace(std::move(*comp.loop));
+  const int Nl = cl.loop_states;
+
+  // poles and stability of the loop
+  const Eigen::MatrixXd Al = cl.loop_matrix();
+  if (Nl > 0) {
+    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(Al, false).eigenvalues();
+    out.poles.assign(ev.data(), ev.data() + ev.size());
+  }
+  out.spectral_radius = spectral_radius_of(out.poles);
+  out.stable = out.spectral_radius < 1.0;
+  if (!out.stable) {
+    out.not_stationary = "the loop is unstable (spectral radius " + std::to_string(out.spectral_radius) + " ≥ 1)";
+    out.margins_note = "margins are given for a stable loop";
+    return out;
+  }
+
+  // stationary variances of the noises' response
+  const std::vector<int> keep = stochastic_states(cl);
+  const Eigen::MatrixXd As = rows_cols(cl.A, keep, keep);
+  const Eigen::MatrixXd Bs = select_rows(cl.Bn, keep);
+  const Eigen::MatrixXd Cs = select_cols(cl.C, keep);
+  std::vector<std::complex<double>> sev;
+  if (!keep.empty()) {
+    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(As, false).eigenvalues();
+    sev.assign(ev.data(), ev.data() + ev.size());
+  }
+  if (spectral_radius_of(sev) >= 1.0) {
+    out.not_stationary = "a noise-driven disturbance is not stationary (its own state has a mode on or outside the unit circle)";
+  } else {
+    const Eigen::MatrixXd P = solve_discrete_lyapunov(As, Bs * Bs.transpose());
+    const Eigen::MatrixXd cov = Cs * P * Cs.transpose() + cl.Dn * cl.Dn.transpose();
+    for (int i = 0; i < ClosedLoop::output_count; ++i) out.variance[static_cast<std::size_t>(i)] = cov(i, i);
+    out.variance[Out::y_sp] = 0.0;
+  }
+
+  // offsets: the loop's steady state under a unit step of y* and of ξ
+  const Eigen::PartialPivLU<Eigen::MatrixXd> lu(Eigen::MatrixXd::Identity(Nl, Nl) - Al);
+  const Eigen::VectorXd r1 = Eigen::VectorXd::Ones(cl.delay + 2);
+  const Eigen::VectorXd xs = lu.solve(cl.Br.topRows(Nl) * r1);
+  out.offset_setpoint = cl.C.row(Out::e).head(Nl).dot(xs) + cl.Dr.row(Out::e).dot(r1);
+  const Eigen::VectorXd xl = lu.solve(cl.Bxi.head(Nl));
+  out.offset_load = cl.C.row(Out::e).head(Nl).dot(xl) + cl.Dxi(Out::e);
+
+  try {
+    out.margins = loop_margins(*comp.open);
+  } catch (const Error& ex) {
+    out.margins_note = ex.what();
+  }
+  if (with_expected) out.expected = expected_metrics(cl, e);
+  return out;
+}
+
+namespace {
+const std::vector<std::string>& expected_of() {
+  static const std::vector<std::string> names = {"var_e",  "var_e_true", "iae",      "ise",      "offset",
+                                                 "var_u",  "var_du",     "var_pred", "mean_pred"};
+  return names;
+}
+}  // namespace
+
+const std::vector<std::string>& exact_metric_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n = {"exact_stable",          "exact_spectral_radius", "exact_var_e",
+                                  "exact_var_e_true",      "exact_var_u",           "exact_var_du",
+                                  "exact_var_pred",        "exact_offset_setpoint", "exact_offset_load",
+                                  "exact_gain_margin",     "exact_phase_margin",    "exact_delay_margin",
+                                  "exact_delay_margin_samples"};
+    for (const auto& m : expected_of()) n.push_back("expected_" + m);
+    return n;
+  }();
+  return names;
+}
+
+std::vector<double> exact_metric_values(const ExactAnalysis& a) {
+  std::vector<double> v;
+  if (!a.linear()) return std::vector<double>(exact_metric_names().size(), nan);
+  v = {a.stable ? 1.0 : 0.0,
+       a.spectral_radius,
+       a.variance[Out::e],
+       a.variance[Out::e_true],
+       a.variance[Out::u],
+       a.variance[Out::du],
+       a.variance[Out::pred],
+       a.offset_setpoint,
+       a.offset_load,
+       a.stable ? a.margins.gain_margin : nan,
+       a.stable ? a.margins.phase_margin_deg : nan,
+       a.stable ? a.margins.delay_margin : nan,
+       a.stable ? a.margins.delay_margin_samples : nan};
+  for (const auto& m : expected_of()) v.push_back(a.expected ? a.expected->at(m) : nan);
+  return v;
+}
+
+}  // namespace delaylab

@@ -1,0 +1,74 @@
+// Exact analysis of an experiment's closed loop, where every plugin is
+// linear (closed_loop.hpp): what `delaylab analyze` prints and what a grid
+// reports with `[experiment] method = "exact"` or `"both"`.
+//
+//   poles, spectral radius, stable      eigenvalues of the loop (the
+//                                       disturbances' own modes excluded)
+//   stationary variances                of e = y* − y, e_true, u, Δu and the
+//                                       d-step prediction error under the
+//                                       noises: P = A P Aᵀ + Bn Bnᵀ
+//                                       (lyapunov.hpp), var z = C P Cᵀ + Dn Dnᵀ
+//   offsets                             e(∞) after a unit step of y* and after
+//                                       a unit step of ξ (Eqs. 26 and 30 at
+//                                       work: the KFP's G_F(1) ≠ 1 leaves an
+//                                       offset after a load, the MKFP's none)
+//   margins                             margins.hpp
+//   expected metrics                    the expected value of each Monte Carlo
+//                                       metric (metrics.hpp) over the
+//                                       experiment's own window, set point and
+//                                       disturbances, from rest: what the
+//                                       Monte Carlo mean estimates, so that a
+//                                       Monte Carlo cell can be checked
+//                                       against it (docs/exact-analysis.md)
+//
+// The expected values are exact for Gaussian noises (every plugin of ours):
+// the output of a linear loop at each sample is normal with the mean of the
+// noise-free response and the variance of the noises' response, which gives
+// E|e| and E e² per sample, and the windowed variance estimator
+// V = (1/n) Σ (z − z̄)² has E V = (1/n) Σ (m_t − m̄)² + (1/n) Σ var z_t − var z̄.
+// Overshoot and settling time are not linear in the data and have none.
+#pragma once
+
+#include "closed_loop.hpp"
+#include "margins.hpp"
+#include "metrics.hpp"
+
+#include <array>
+#include <complex>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace delaylab {
+
+struct ExactAnalysis {
+  static constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::string> not_linear;  // one line a plugin without a realization
+  bool linear() const noexcept { return not_linear.empty(); }
+  std::optional<ClosedLoop> loop;
+
+  std::vector<std::complex<double>> poles;
+  double spectral_radius = nan;
+  bool stable = false;
+  // indexed by ClosedLoop::Output; NaN where no stationary variance exists
+  std::array<double, ClosedLoop::output_count> variance;
+  std::string not_stationary;  // why, when there is none
+  double offset_setpoint = nan, offset_load = nan;
+  Margins margins;
+  std::string margins_note;     // why margins are missing
+  std::optional<Metrics> expected;  // with_expected and a stable loop
+
+  ExactAnalysis() { variance.fill(nan); }
+};
+
+// `with_expected`: also the expected values of the windowed metrics (they
+// take a pass over the horizon; the rest does not).
+ExactAnalysis analyze_exactly(const Experiment& e, bool with_expected);
+
+// The exact metrics a grid reports, as columns: "exact_var_e", …, then the
+// expected values "expected_var_e", … (docs/exact-analysis.md).
+const std::vector<std::string>& exact_metric_names();
+std::vector<double> exact_metric_values(const ExactAnalysis& a);
+
+}  // namespace delaylab

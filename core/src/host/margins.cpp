@@ -1,0 +1,82 @@
+#include "margins.hpp"
+
+#include <delaylab/errors.hpp>
+#include <delaylab/innovation.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <numbers>
+#include <vector>
+
+namespace delaylab {
+
+namespace {
+constexpr double pi = std::numbers::pi;
+
+// The crossover of f's sign in [lo, hi] (f(lo), f(hi) of opposite signs), by bisection.
+template <class F>
+double bisect(F f, double lo, double hi) {
+  double flo = f(lo);
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi), fm = f(mid);
+    if ((fm < 0) == (flo < 0))
+      lo = mid, flo = fm;
+    else
+      hi = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// ω from 1e-6 to π: log-spaced for slow loops, linear for the rest, sorted
+std::vector<double> frequency_grid() {
+  std::vector<double> w;
+  constexpr int count = 512;  // 1024 points: crossovers closer than the spacing are not resolved
+  for (int k = 0; k < count; ++k) w.push_back(std::pow(10.0, -6.0 + 6.0 * k / (count - 1)) * pi);
+  for (int k = 1; k <= count; ++k) w.push_back(pi * k / count);
+  std::sort(w.begin(), w.end());
+  w.erase(std::unique(w.begin(), w.end()), w.end());
+  return w;
+}
+}  // namespace
+
+Margins loop_margins(const OpenLoop& open) {
+  const FilterTransferFunction g = transfer_function(open.A, open.B, open.C, open.D);
+  const auto loop = [&](double w) { return -g.frequency_response(w); };  // L(e^{jω})
+  static const std::vector<double> grid = frequency_grid();
+  Margins m;
+  std::complex<double> prev = loop(grid.front());
+  for (std::size_t k = 1; k < grid.size(); ++k) {
+    const double w0 = grid[k - 1], w1 = grid[k];
+    const std::complex<double> cur = loop(w1);
+    if (!std::isfinite(cur.real()) || !std::isfinite(cur.imag()))
+      throw Error("margins: the loop broken at the plant input has a pole on the unit circle at ω ≈ " +
+                  std::to_string(w1) + " rad/sample");
+    // gain crossover: |L| passes 1
+    if ((std::abs(prev) - 1.0 < 0) != (std::abs(cur) - 1.0 < 0)) {
+      const double wc = bisect([&](double w) { return std::abs(loop(w)) - 1.0; }, w0, w1);
+      double pm = 180.0 + std::arg(loop(wc)) * 180.0 / pi;  // (0, 360]
+      if (pm > 180.0) pm -= 360.0;                           // (−180, 180]
+      if (pm < m.phase_margin_deg) m.phase_margin_deg = pm, m.gain_crossover = wc;
+      // a pole reaches the unit circle at ω = wc after an extra delay τ with ωτ = PM (mod 2π)
+      const double tau = (pm > 0 ? pm : pm + 360.0) * pi / 180.0 / wc;
+      m.delay_margin = std::min(m.delay_margin, tau);
+    }
+    // phase crossover: L crosses the negative real axis
+    if ((prev.imag() < 0) != (cur.imag() < 0)) {
+      const double wp = bisect([&](double w) { return loop(w).imag(); }, w0, w1);
+      const std::complex<double> l = loop(wp);
+      if (l.real() < 0 && std::abs(l) < 1.0 && 1.0 / std::abs(l) < m.gain_margin)
+        m.gain_margin = 1.0 / std::abs(l), m.phase_crossover = wp;
+    }
+    prev = cur;
+  }
+  // ω = π: L is real there
+  const std::complex<double> at_pi = loop(pi);
+  if (at_pi.real() < 0 && std::abs(at_pi) < 1.0 && 1.0 / std::abs(at_pi) < m.gain_margin)
+    m.gain_margin = 1.0 / std::abs(at_pi), m.phase_crossover = pi;
+  if (std::isfinite(m.delay_margin)) m.delay_margin_samples = std::max(0.0, std::ceil(m.delay_margin) - 1.0);
+  return m;
+}
+
+}  // namespace delaylab
