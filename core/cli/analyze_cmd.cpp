@@ -168,7 +168,7 @@ int command_analyze(const RunOptions& opt, bool json, const CommonOptions& commo
     no_innovation = ex.what();
     out["innovation_note"] = no_innovation;
   }
-  const ExactAnalysis exact = analyze_exactly(e, true);
+  const ExactAnalysis exact = analyze_exactly(e, ExactDepth::expected);
   out["closed_loop"] = closed_loop_json(e, exact);
   if (json) {
     std::cout << out.dump(2) << '\n';

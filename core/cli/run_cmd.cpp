@@ -8,6 +8,7 @@
 
 #include "atomic_file.hpp"
 #include "engine.hpp"
+#include "exact.hpp"
 #include "expect.hpp"
 #include "grid.hpp"
 #include "outputs.hpp"
@@ -81,28 +82,59 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
   ExperimentDocument doc = load_document(opt);
   if (opt.reduced) doc.apply_reduced();
   const Grid grid = expand_grid(doc);
-  const std::vector<ResolvedCell> cells = resolve_cells(grid, reg);
+  std::vector<ResolvedCell> cells = resolve_cells(grid, reg);
   const std::vector<Expectation> expectations = parse_expectations(doc, grid);
   const std::vector<PlotSpec> plots = parse_plots(doc);
   const auto plotted = reports::check_plots(plots, grid);
   const Experiment& base = *cells.front().experiment;
   const std::filesystem::path dir = opt.out.empty() ? std::filesystem::path("out") / base.name : opt.out;
 
+  // the exact analysis first: which cells are linear, stable, and analysed instead of simulated
+  const auto exact_t0 = std::chrono::steady_clock::now();
+  analyze_cells(cells, opt.jobs);
+  const double exact_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - exact_t0).count();
+  std::vector<char> skip(cells.size(), 0);
+  std::size_t exact_cells = 0, unstable = 0, not_linear = 0;
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    const ExactAnalysis& x = *cells[c].exact;
+    skip[c] = exact_only(cells[c]);
+    exact_cells += skip[c] != 0;
+    not_linear += !x.linear();
+    unstable += x.linear() && !x.stable;
+  }
+  if (unstable > 0) {
+    std::size_t first = 0;
+    while (!(cells[first].exact->linear() && !cells[first].exact->stable)) ++first;
+    std::cerr << "delaylab: " << unstable << " of " << cells.size()
+              << " cell(s) are unstable (exact analysis: a closed-loop pole on or outside the unit circle); the first: cell "
+              << first << " " << grid.cells[first].coords.dump() << ", spectral radius "
+              << cells[first].exact->spectral_radius
+              << (skip[first] ? "" : "; their runs are not averaged") << '\n';
+  }
+  if (base.method != Experiment::Method::monte_carlo && not_linear > 0) {
+    std::size_t first = 0;
+    while (cells[first].exact->linear()) ++first;
+    std::cerr << "delaylab: " << not_linear << " cell(s) are not linear and are simulated only; the first: cell "
+              << first << ": " << cells[first].exact->not_linear.front() << '\n';
+  }
+
   // size and time estimate, from one timed run of the first cell
   const long R = base.replicates;
-  const std::size_t runs = cells.size() * static_cast<std::size_t>(R);
+  const std::size_t runs = (cells.size() - exact_cells) * static_cast<std::size_t>(R);
   if (static_cast<long>(runs) > opt.max_runs)
     throw ConfigError(opt.file.string() + ": the grid has " + std::to_string(cells.size()) + " cells × " +
                       std::to_string(R) + " replicates = " + std::to_string(runs) + " runs, more than --max-runs " +
                       std::to_string(opt.max_runs) + "; pass --max-runs " + std::to_string(runs) +
                       " to run it anyway");
-  if (!opt.quiet) {
+  if (!opt.quiet && runs > 0) {
     // the second of two runs: a worker builds its plugins once, then restarts them
     Workspace probe;
-    const Engine& first = *cells.front().engine;
-    first.run_into(first.run_key(0, 0), probe);
+    std::size_t simulated = 0;
+    while (skip[simulated]) ++simulated;
+    const Engine& first = *cells[simulated].engine;
+    first.run_into(first.run_key(simulated, 0), probe);
     const auto t0 = std::chrono::steady_clock::now();
-    first.run_into(first.run_key(0, 1), probe);
+    first.run_into(first.run_key(simulated, 1), probe);
     const double one = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const unsigned jobs = opt.jobs ? opt.jobs : std::max(1u, std::thread::hardware_concurrency());
     std::cerr << base.name << ": " << cells.size() << " cell(s) × " << R << " replicate(s) = " << runs
@@ -119,6 +151,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
   ro.jobs = opt.jobs;
   ro.progress = progress_mode(opt.quiet);
   ro.keep_trace = [&](std::size_t c, long r) { return wanted.count({c, r}) > 0; };
+  ro.skip_cells = skip;
   ro.on_trace = [&](std::size_t c, long r, const Trace& t) {
     write_trace_csv(t, dir / "traces" / ("cell" + std::to_string(c) + "_rep" + std::to_string(r) + ".csv"));
     if (one_cell && c == 0 && r == 0) write_trace_csv(t, dir / "trace.csv");
@@ -126,7 +159,8 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
     traces[{c, r}] = t;
   };
   const GridResult result = run_grid(cells, R, ro);
-  const auto aggregates = aggregate(result, cells.size());
+  auto aggregates = aggregate(result, cells.size());
+  merge_exact(aggregates, cells);
   const auto verdicts = evaluate_expectations(expectations, grid, aggregates, cells);
 
   nlohmann::json summary;
@@ -140,6 +174,19 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
   summary["plugins"] = plugins_json(base);
   summary["axes"] = grid.axes;
   summary["cells"] = cells_json(grid, result, aggregates);
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    const ExactAnalysis& x = *cells[c].exact;
+    nlohmann::json ex = {{"linear", x.linear()}, {"analysed_instead_of_simulated", skip[c] != 0}};
+    if (!x.linear()) ex["not_linear"] = x.not_linear;
+    else ex["stable"] = x.stable, ex["spectral_radius"] = x.spectral_radius;
+    summary["cells"][c]["exact"] = ex;
+  }
+  nlohmann::json exact_json = {{"method", base.method == Experiment::Method::exact ? "exact"
+                                          : base.method == Experiment::Method::both ? "both" : "monte-carlo"},
+                               {"analysed_cells", exact_cells}, {"unstable_cells", unstable}, {"not_linear_cells", not_linear},
+                               {"seconds", exact_seconds}};
+  if (base.method == Experiment::Method::both) exact_json["check"] = exact_check(aggregates, cells);
+  summary["exact"] = exact_json;
   // the first cell's means: for a one-cell experiment, *the* metrics
   nlohmann::json metrics = nlohmann::json::object();
   for (const auto& [name, a] : aggregates.front()) metrics[name] = number_or_null(a.mean);
@@ -158,7 +205,10 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
                         {"runs_per_second", double(runs) / std::max(result.seconds, 1e-9)},
                         {"samples_per_second", samples / std::max(result.seconds, 1e-9)}};
 
-  write_file_atomically(dir / "cells.csv", cells_csv(grid, result));
+  write_file_atomically(dir / "cells.csv",
+                        cells_csv(grid, result, aggregates,
+                                  base.method == Experiment::Method::monte_carlo ? std::vector<std::string>{}
+                                                                                 : exact_metric_names()));
   write_file_atomically(dir / "summary.json", summary.dump(2) + "\n");
   reports::ReportInput in{base.name, &doc, &grid, &cells, &result, &aggregates, &plots, &verdicts, &traces,
                           summary, dir};
@@ -176,6 +226,13 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
     if (one_cell)
       std::cout << "  var_e = " << aggregates[0].at("var_e").mean << ", offset = " << aggregates[0].at("offset").mean
                 << ", iae = " << aggregates[0].at("iae").mean << '\n';
+    if (exact_json.contains("check")) {
+      const auto& ck = exact_json["check"];
+      std::cout << "  exact: " << ck["outside"] << " of " << ck["compared"]
+                << " Monte Carlo means outside their 95% interval around the exact expected value (about 5% by chance)\n";
+    }
+    if (exact_cells > 0)
+      std::cout << "  exact: " << exact_cells << " linear cell(s) analysed in " << exact_seconds << " s, not simulated\n";
     for (const auto& v : verdicts)
       std::cout << "  " << (v.pass ? "PASS " : (v.json.contains("deviation") ? "DEVIATION " : "FAIL ")) << v.json["name"].get<std::string>()
                 << ": " << v.detail << '\n';

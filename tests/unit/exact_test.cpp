@@ -117,7 +117,7 @@ TEST_CASE("exact stationary variances agree with long Monte Carlo runs (2 × 10^
   for (const auto& loop : noisy_loops()) {
     const Experiment e = resolve("[experiment]\nname = \"t\"\nsamples = 200000\nseed = 11\n" + loop.toml +
                                  "[metrics]\nstart = 1000\n");
-    const ExactAnalysis x = analyze_exactly(e, false);
+    const ExactAnalysis x = analyze_exactly(e, ExactDepth::exact);
     REQUIRE(x.linear());
     REQUIRE(x.stable);
     const auto mc = monte_carlo(e, 16);

@@ -16,26 +16,20 @@ namespace {
 
 std::string who(const PluginSpec& s) { return std::string(to_string(s.entry->kind)) + " '" + s.entry->name + "'"; }
 
-// A plugin's realization, checked against its kind; nullopt (with the
-// reason appended to `not_linear`) when it has none.
-template <class Interface>
-std::optional<LinearRealization> realization_of(const PluginSpec& spec, const BuildContext& ctx, int delay,
-                                                const std::vector<std::string>& extras,
-                                                std::vector<std::string>& not_linear,
-                                                std::vector<std::string>* extras_out = nullptr) {
-  const Instance<Interface> inst = PluginRegistry::create<Interface>(*spec.entry, ctx);
-  if constexpr (std::is_same_v<Interface, Predictor>) {
-    if (extras_out) *extras_out = inst->extra_signals();
-  }
-  const std::vector<std::string>& names = extras_out ? *extras_out : extras;
-  const Linearity lin = guard_plugin_call(who(spec), [&] { return inst->linearity(); });
+// A plugin's realization (asked when the experiment was resolved), checked
+// against its kind; nullopt, with the reason appended to `not_linear`, when
+// it has none.
+std::optional<LinearRealization> realization_of(const PluginSpec& spec, int delay, std::vector<std::string>& not_linear) {
+  if (!spec.linearity) throw Error(who(spec) + ": the experiment was not resolved (no linearity recorded)");
+  const Linearity& lin = *spec.linearity;
   if (!lin.is_linear()) {
     not_linear.push_back(who(spec) + ": " + lin.reason());
     return std::nullopt;
   }
-  const std::string bad = check_realization(lin.realization(), spec.entry->kind, delay, names);
-  if (!bad.empty()) throw PluginError(who(spec) + ": its linear realization does not fit a " +
-                                      std::string(to_string(spec.entry->kind)) + ": " + bad);
+  const std::string bad = check_realization(lin.realization(), spec.entry->kind, delay, spec.extra_signals);
+  if (!bad.empty())
+    throw PluginError(who(spec) + ": its linear realization does not fit a " +
+                      std::string(to_string(spec.entry->kind)) + ": " + bad);
   return lin.realization();
 }
 
@@ -64,19 +58,12 @@ Eigen::MatrixXd apply(const Eigen::MatrixXd& m, const Eigen::MatrixXd& signal_ro
 Composition compose_closed_loop(const Experiment& e, int extra_delay) {
   Composition out;
   const int d = e.design_model.delay;
-  const long T = e.samples;
-  const RandomStream rng(0);
-  std::vector<std::string> extras;
-  auto plant = realization_of<Plant>(e.plant, BuildContext{e.plant.params, nullptr, rng, T}, d, {}, out.not_linear);
-  auto pred = realization_of<Predictor>(e.predictor, BuildContext{e.predictor.params, &e.design_model, rng, T}, d,
-                                        {}, out.not_linear, &extras);
-  auto ctrl = realization_of<Controller>(e.controller, BuildContext{e.controller.params, &e.design_model, rng, T},
-                                         d, {}, out.not_linear);
+  auto plant = realization_of(e.plant, d, out.not_linear);
+  auto pred = realization_of(e.predictor, d, out.not_linear);
+  auto ctrl = realization_of(e.controller, d, out.not_linear);
   std::vector<LinearRealization> dist;
-  for (const auto& spec : e.disturbances) {
-    auto r = realization_of<Disturbance>(spec, BuildContext{spec.params, nullptr, rng, T}, d, {}, out.not_linear);
-    if (r) dist.push_back(std::move(*r));
-  }
+  for (const auto& spec : e.disturbances)
+    if (auto r = realization_of(spec, d, out.not_linear)) dist.push_back(std::move(*r));
   if (!out.not_linear.empty()) return out;
 
   ClosedLoop cl;

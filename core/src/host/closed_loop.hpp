@@ -77,9 +77,10 @@ struct Composition {
   std::vector<std::string> not_linear; // otherwise one line a plugin: "controller 'pid': the output is limited …"
 };
 
-// Builds one instance of each plugin (at rest) and composes their
-// realizations. A realization that does not fit its kind is an Error naming
-// the plugin. `extra_delay` adds that many samples of delay between the
+// Composes the realizations the plugins gave when the experiment was
+// resolved (PluginSpec::linearity: the instances built to check the
+// parameters, at rest). A realization that does not fit its kind is an
+// Error naming the plugin. `extra_delay` adds that many samples of delay between the
 // controller and the plant (the delay margin's question).
 Composition compose_closed_loop(const Experiment& e, int extra_delay = 0);
 

@@ -426,6 +426,13 @@ std::vector<ParamDecl> metrics_decls() {
               "N: offset = mean of y* − y over the window's last N samples")};
 }
 
+// An instance's answer to "are you linear?", asked once, where the
+// instance is built to check its parameters.
+std::shared_ptr<const Linearity> linearity_of(const PluginSpec& spec, const PluginBase& instance) {
+  const std::string who = std::string(to_string(spec.entry->kind)) + " '" + spec.entry->name + "'";
+  return std::make_shared<const Linearity>(guard_plugin_call(who, [&] { return instance.linearity(); }));
+}
+
 Experiment Resolver::resolve() const {
   for (auto&& [k, v] : doc_.root) {
     const std::string key(k.str());
@@ -522,6 +529,7 @@ Experiment Resolver::resolve() const {
   try {
     auto plant = PluginRegistry::create<Plant>(*e.plant.entry, BuildContext{e.plant.params, nullptr, probe, e.samples});
     plant_model = plant->model();
+    e.plant.linearity = linearity_of(e.plant, *plant);
   } catch (const ParamError& err) {
     fail(e.plant.where(err.param()), "plant." + err.param(), err.what());
   } catch (const Error& err) {
@@ -551,13 +559,16 @@ Experiment Resolver::resolve() const {
   }
 
   // Every other plugin, built once, so its own checks run before anything does.
-  auto probe_build = [&](const PluginSpec& spec, auto tag) {
+  auto probe_build = [&](PluginSpec& spec, auto tag) {
     using Interface = typename decltype(tag)::type;
     try {
       const ArxModel* model = (spec.entry->kind == PluginKind::predictor || spec.entry->kind == PluginKind::controller)
                                   ? &e.design_model
                                   : nullptr;
-      return PluginRegistry::create<Interface>(*spec.entry, BuildContext{spec.params, model, probe, e.samples});
+      auto inst = PluginRegistry::create<Interface>(*spec.entry, BuildContext{spec.params, model, probe, e.samples});
+      spec.linearity = linearity_of(spec, *inst);
+      if constexpr (std::is_same_v<Interface, Predictor>) spec.extra_signals = inst->extra_signals();
+      return inst;
     } catch (const ParamError& err) {
       fail(spec.where(err.param()), spec.section + "." + err.param(), err.what());
     } catch (const Error& err) {
@@ -567,7 +578,7 @@ Experiment Resolver::resolve() const {
   struct P { using type = Predictor; };
   struct C { using type = Controller; };
   struct D { using type = Disturbance; };
-  for (const auto& d : e.disturbances) probe_build(d, D{});
+  for (auto& d : e.disturbances) probe_build(d, D{});
   auto pred = probe_build(e.predictor, P{});
   auto ctrl = probe_build(e.controller, C{});
   const int need = ctrl->needs_horizon_from(e.design_model.delay);

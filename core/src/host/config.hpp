@@ -37,6 +37,11 @@ struct PluginSpec {
   Params params;
   SourceLocation at;                              // the section
   std::map<std::string, SourceLocation> key_at;   // each given key
+  // What the instance built to check the parameters said of its linearity
+  // (kept, so that the exact analysis builds nothing again), and a
+  // predictor's extra signals.
+  std::shared_ptr<const Linearity> linearity;
+  std::vector<std::string> extra_signals;
   const SourceLocation& where(const std::string& key) const;
 };
 

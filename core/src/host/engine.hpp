@@ -55,13 +55,15 @@ namespace delaylab {
 inline bool non_finite_value(double x) noexcept { return (std::bit_cast<std::uint64_t>(x) << 1 >> 53) == 0x7ff; }
 
 struct RunStatus {
-  enum class Code { ok, non_finite, diverged, failed };
+  // not_run: a cell analysed exactly and not simulated (method = "exact")
+  enum class Code { ok, non_finite, diverged, failed, not_run };
   Code code = Code::ok;
   long sample = -1;     // where it stopped (-1: before the loop)
   std::string signal;   // the non-finite or diverging signal
   std::string plugin;   // "predictor 'kfp'"
   std::string message;  // human-readable, complete
   bool ok() const noexcept { return code == Code::ok; }
+  bool failed() const noexcept { return code != Code::ok && code != Code::not_run; }
 };
 
 // Column-major record of one run; columns[i] has `samples` values. The

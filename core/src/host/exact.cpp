@@ -5,6 +5,10 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -152,7 +156,7 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
 }
 }  // namespace
 
-ExactAnalysis analyze_exactly(const Experiment& e, bool with_expected) {
+ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth) {
   ExactAnalysis out;
   Composition comp = compose_closed_loop(e);
   out.not_linear = comp.not_linear;
@@ -168,6 +172,7 @@ ExactAnalysis analyze_exactly(const Experiment& e, bool with_expected) {
   }
   out.spectral_radius = spectral_radius_of(out.poles);
   out.stable = out.spectral_radius < 1.0;
+  if (depth == ExactDepth::stability) return out;
   if (!out.stable) {
     out.not_stationary = "the loop is unstable (spectral radius " + std::to_string(out.spectral_radius) + " ≥ 1)";
     out.margins_note = "margins are given for a stable loop";
@@ -179,12 +184,14 @@ ExactAnalysis analyze_exactly(const Experiment& e, bool with_expected) {
   const Eigen::MatrixXd As = rows_cols(cl.A, keep, keep);
   const Eigen::MatrixXd Bs = select_rows(cl.Bn, keep);
   const Eigen::MatrixXd Cs = select_cols(cl.C, keep);
-  std::vector<std::complex<double>> sev;
-  if (!keep.empty()) {
-    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(As, false).eigenvalues();
-    sev.assign(ev.data(), ev.data() + ev.size());
+  // the noise-driven disturbances' own modes (the loop's are known stable)
+  double noise_radius = 0.0;
+  if (static_cast<int>(keep.size()) > Nl) {
+    const Eigen::MatrixXd Ad = rows_cols(cl.A, std::vector<int>(keep.begin() + Nl, keep.end()),
+                                         std::vector<int>(keep.begin() + Nl, keep.end()));
+    noise_radius = Eigen::EigenSolver<Eigen::MatrixXd>(Ad, false).eigenvalues().cwiseAbs().maxCoeff();
   }
-  if (spectral_radius_of(sev) >= 1.0) {
+  if (noise_radius >= 1.0) {
     out.not_stationary = "a noise-driven disturbance is not stationary (its own state has a mode on or outside the unit circle)";
   } else {
     const Eigen::MatrixXd P = solve_discrete_lyapunov(As, Bs * Bs.transpose());
@@ -206,7 +213,7 @@ ExactAnalysis analyze_exactly(const Experiment& e, bool with_expected) {
   } catch (const Error& ex) {
     out.margins_note = ex.what();
   }
-  if (with_expected) out.expected = expected_metrics(cl, e);
+  if (depth == ExactDepth::expected) out.expected = expected_metrics(cl, e);
   return out;
 }
 
@@ -234,6 +241,7 @@ const std::vector<std::string>& exact_metric_names() {
 std::vector<double> exact_metric_values(const ExactAnalysis& a) {
   std::vector<double> v;
   if (!a.linear()) return std::vector<double>(exact_metric_names().size(), nan);
+  const bool m = a.stable && a.margins_note.empty();
   v = {a.stable ? 1.0 : 0.0,
        a.spectral_radius,
        a.variance[Out::e],
@@ -243,12 +251,71 @@ std::vector<double> exact_metric_values(const ExactAnalysis& a) {
        a.variance[Out::pred],
        a.offset_setpoint,
        a.offset_load,
-       a.stable ? a.margins.gain_margin : nan,
-       a.stable ? a.margins.phase_margin_deg : nan,
-       a.stable ? a.margins.delay_margin : nan,
-       a.stable ? a.margins.delay_margin_samples : nan};
+       m ? a.margins.gain_margin : nan,
+       m ? a.margins.phase_margin_deg : nan,
+       m ? a.margins.delay_margin : nan,
+       m ? a.margins.delay_margin_samples : nan};
   for (const auto& m : expected_of()) v.push_back(a.expected ? a.expected->at(m) : nan);
   return v;
+}
+
+bool exact_only(const ResolvedCell& cell) {
+  return cell.experiment->method == Experiment::Method::exact && cell.exact && cell.exact->linear();
+}
+
+void analyze_cells(std::vector<ResolvedCell>& cells, unsigned jobs) {
+  tbb::task_arena arena(jobs ? static_cast<int>(jobs) : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t c) {
+      const Experiment& e = *cells[c].experiment;
+      const ExactDepth depth = e.method == Experiment::Method::both    ? ExactDepth::expected
+                               : e.method == Experiment::Method::exact ? ExactDepth::exact
+                                                                       : ExactDepth::stability;
+      cells[c].exact = std::make_shared<const ExactAnalysis>(analyze_exactly(e, depth));
+    });
+  });
+}
+
+void merge_exact(std::vector<std::map<std::string, Aggregate>>& aggregates, const std::vector<ResolvedCell>& cells) {
+  for (std::size_t c = 0; c < cells.size() && c < aggregates.size(); ++c) {
+    const ExactAnalysis* a = cells[c].exact.get();
+    if (!a) continue;
+    if (a->linear() && !a->stable)  // unstable: its runs are not averaged
+      for (auto& [name, agg] : aggregates[c]) agg = Aggregate{nan, nan, nan, 0};
+    if (cells[c].experiment->method == Experiment::Method::monte_carlo) continue;
+    const std::vector<double> values = exact_metric_values(*a);
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      const bool has = std::isfinite(values[i]) || (std::isinf(values[i]) && a->linear());  // an infinite margin is a value
+      aggregates[c][exact_metric_names()[i]] = Aggregate{values[i], 0.0, 0.0, has ? std::size_t{1} : std::size_t{0}};
+    }
+  }
+}
+
+nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& aggregates,
+                           const std::vector<ResolvedCell>& cells) {
+  nlohmann::json out = {{"compared", 0}, {"outside", 0}, {"cells", nlohmann::json::array()}};
+  int compared = 0, outside = 0;
+  for (std::size_t c = 0; c < cells.size() && c < aggregates.size(); ++c) {
+    const ExactAnalysis* a = cells[c].exact.get();
+    if (!a || !a->expected || cells[c].experiment->method != Experiment::Method::both) continue;
+    for (const auto& m : expected_of()) {
+      const auto it = aggregates[c].find(m);
+      const double x = a->expected->at(m);
+      if (it == aggregates[c].end() || it->second.n < 2 || !std::isfinite(x)) continue;
+      const Aggregate& g = it->second;
+      ++compared;
+      // a noise-free cell has no spread: its runs must equal the expected value to rounding
+      const double tol = g.ci95 > 0 ? g.ci95 : 1e-9 * std::max(1.0, std::fabs(x));
+      const bool covered = std::fabs(g.mean - x) <= tol;
+      if (covered) continue;
+      ++outside;
+      out["cells"].push_back({{"cell", c}, {"metric", m}, {"monte_carlo", g.mean}, {"ci95", g.ci95}, {"expected", x},
+                              {"covered", false}});
+    }
+  }
+  out["compared"] = compared;
+  out["outside"] = outside;
+  return out;
 }
 
 }  // namespace delaylab

@@ -32,6 +32,9 @@
 #include "closed_loop.hpp"
 #include "margins.hpp"
 #include "metrics.hpp"
+#include "runner.hpp"
+
+#include <nlohmann/json.hpp>
 
 #include <array>
 #include <complex>
@@ -62,9 +65,35 @@ struct ExactAnalysis {
   ExactAnalysis() { variance.fill(nan); }
 };
 
-// `with_expected`: also the expected values of the windowed metrics (they
-// take a pass over the horizon; the rest does not).
-ExactAnalysis analyze_exactly(const Experiment& e, bool with_expected);
+// How far to go: stability only (poles), the exact metrics too, or also the
+// expected values of the windowed metrics (a pass over the horizon; the rest
+// does not depend on it).
+enum class ExactDepth { stability, exact, expected };
+ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth = ExactDepth::expected);
+
+// Analyses every cell, on `jobs` threads (0: all): each linear cell's
+// stability always, so that an unstable cell is known before it runs; its
+// exact metrics with method = "exact" or "both"; the expected metrics with
+// "both". Sets ResolvedCell::exact.
+void analyze_cells(std::vector<ResolvedCell>& cells, unsigned jobs);
+
+// Whether a cell is analysed exactly instead of simulated: method "exact"
+// and every plugin linear.
+bool exact_only(const ResolvedCell& cell);
+
+// With method "exact" or "both": adds each cell's exact metrics to its
+// aggregates (value as the mean, n = 1; NaN and n = 0 where there is none).
+// In every mode: a cell the analysis found unstable has its Monte Carlo
+// means removed (NaN, n = 0): its runs are not averaged into a mean that
+// looks normal.
+void merge_exact(std::vector<std::map<std::string, Aggregate>>& aggregates, const std::vector<ResolvedCell>& cells);
+
+// With method "both": for each cell and each metric with an expected value,
+// whether the Monte Carlo mean's 95% interval covers it. JSON: {compared,
+// outside, cells: [{cell, metric, monte_carlo, ci95, expected, covered}]
+// (the ones outside only)}.
+nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& aggregates,
+                           const std::vector<ResolvedCell>& cells);
 
 // The exact metrics a grid reports, as columns: "exact_var_e", …, then the
 // expected values "expected_var_e", … (docs/exact-analysis.md).

@@ -18,7 +18,7 @@ constexpr double pi = std::numbers::pi;
 template <class F>
 double bisect(F f, double lo, double hi) {
   double flo = f(lo);
-  for (int i = 0; i < 60; ++i) {
+  for (int i = 0; i < 48; ++i) {  // 2^-48 of a grid step
     const double mid = 0.5 * (lo + hi), fm = f(mid);
     if ((fm < 0) == (flo < 0))
       lo = mid, flo = fm;
@@ -31,18 +31,36 @@ double bisect(F f, double lo, double hi) {
 // ω from 1e-6 to π: log-spaced for slow loops, linear for the rest, sorted
 std::vector<double> frequency_grid() {
   std::vector<double> w;
-  constexpr int count = 512;  // 1024 points: crossovers closer than the spacing are not resolved
+  constexpr int count = 384;  // 768 points: crossovers closer than the spacing are not resolved
   for (int k = 0; k < count; ++k) w.push_back(std::pow(10.0, -6.0 + 6.0 * k / (count - 1)) * pi);
   for (int k = 1; k <= count; ++k) w.push_back(pi * k / count);
   std::sort(w.begin(), w.end());
   w.erase(std::unique(w.begin(), w.end()), w.end());
   return w;
 }
+
+// p(e^{−jω}) by Horner in real arithmetic (std::complex's product guards
+// against NaN and infinity, which costs here, where a scan evaluates 2000 times)
+std::complex<double> at_unit_circle(const std::vector<double>& p, double w) {
+  const double c = std::cos(w), s = -std::sin(w);  // q⁻¹ = e^{−jω}
+  double re = 0.0, im = 0.0;
+  for (auto it = p.rbegin(); it != p.rend(); ++it) {
+    const double r = re * c - im * s + *it;
+    im = re * s + im * c;
+    re = r;
+  }
+  return {re, im};
+}
 }  // namespace
 
 Margins loop_margins(const OpenLoop& open) {
   const FilterTransferFunction g = transfer_function(open.A, open.B, open.C, open.D);
-  const auto loop = [&](double w) { return -g.frequency_response(w); };  // L(e^{jω})
+  const auto loop = [&](double w) {  // L(e^{jω}) = −num/den
+    const std::complex<double> n = at_unit_circle(g.num, w), d = at_unit_circle(g.den, w);
+    const double dd = d.real() * d.real() + d.imag() * d.imag();
+    return std::complex<double>(-(n.real() * d.real() + n.imag() * d.imag()) / dd,
+                                -(n.imag() * d.real() - n.real() * d.imag()) / dd);
+  };
   static const std::vector<double> grid = frequency_grid();
   Margins m;
   std::complex<double> prev = loop(grid.front());

@@ -25,24 +25,36 @@ const char* status_name(RunStatus::Code c) {
     case RunStatus::Code::ok: return "ok";
     case RunStatus::Code::non_finite: return "non_finite";
     case RunStatus::Code::diverged: return "diverged";
+    case RunStatus::Code::not_run: return "exact";
     case RunStatus::Code::failed: return "failed";
   }
   return "?";
 }
 }  // namespace
 
-std::string cells_csv(const Grid& grid, const GridResult& result) {
+std::string cells_csv(const Grid& grid, const GridResult& result,
+                      const std::vector<std::map<std::string, Aggregate>>& aggregates,
+                      const std::vector<std::string>& cell_metrics) {
   std::string out = "cell,replicate";
   for (const auto& a : grid.axes) out += "," + a;
   out += ",seed,status";
   for (const auto& m : metric_names()) out += "," + m;
+  for (const auto& m : cell_metrics) out += "," + m;
   out += '\n';
   for (const RunRecord& r : result.runs) {
+    if (r.status.code == RunStatus::Code::not_run && r.replicate > 0) continue;  // one row for the cell
     out += std::to_string(r.cell) + "," + std::to_string(r.replicate);
     const auto& coords = grid.cells[r.cell].coords;
     for (const auto& a : grid.axes) out += "," + (coords.contains(a) ? coord(coords[a]) : std::string());
     out += "," + std::to_string(r.key) + "," + status_name(r.status.code);
-    for (std::size_t m = 0; m < Metrics::count; ++m) out += "," + num(r.metrics[m]);
+    for (std::size_t m = 0; m < Metrics::count; ++m)
+      out += "," + (r.status.code == RunStatus::Code::not_run ? std::string() : num(r.metrics[m]));
+    for (const auto& m : cell_metrics) {
+      const Aggregate* a = nullptr;
+      if (r.cell < aggregates.size())
+        if (const auto it = aggregates[r.cell].find(m); it != aggregates[r.cell].end() && it->second.n > 0) a = &it->second;
+      out += "," + (a ? num(a->mean) : std::string());
+    }
     out += '\n';
   }
   return out;
@@ -58,7 +70,7 @@ nlohmann::json cells_json(const Grid& grid, const GridResult& result,
       metrics[name] = {{"mean", number_or_null(a.mean)}, {"std", number_or_null(a.std)},
                        {"ci95", number_or_null(a.ci95)}, {"n", a.n}};
     std::size_t failed = 0;
-    for (std::size_t r = 0; r < R; ++r) failed += !result.runs[c.index * R + r].status.ok();
+    for (std::size_t r = 0; r < R; ++r) failed += result.runs[c.index * R + r].status.failed();
     out.push_back({{"index", c.index}, {"axes", c.coords}, {"metrics", metrics}, {"runs", R}, {"failed", failed}});
   }
   return out;
@@ -67,7 +79,7 @@ nlohmann::json cells_json(const Grid& grid, const GridResult& result,
 nlohmann::json failures_json(const Grid& grid, const GridResult& result) {
   nlohmann::json out = nlohmann::json::array();
   for (const RunRecord& r : result.runs)
-    if (!r.status.ok())
+    if (r.status.failed())
       out.push_back({{"cell", r.cell},
                      {"axes", grid.cells[r.cell].coords},
                      {"replicate", r.replicate},

@@ -13,7 +13,12 @@ namespace delaylab {
 
 // One row per cell × replicate: cell, replicate, axis values, seed (the run's
 // key), status, metrics. Byte-identical for any --jobs.
-std::string cells_csv(const Grid& grid, const GridResult& result);
+// One row per cell × replicate (one row for a cell analysed instead of
+// simulated, status "exact"), then the per-cell `cell_metrics` of
+// `aggregates` (the exact metrics) as further columns.
+std::string cells_csv(const Grid& grid, const GridResult& result,
+                      const std::vector<std::map<std::string, Aggregate>>& aggregates = {},
+                      const std::vector<std::string>& cell_metrics = {});
 
 // Per-cell aggregates: [{index, axes, metrics: {name: {mean, std, ci95, n}}, runs, failed}].
 nlohmann::json cells_json(const Grid& grid, const GridResult& result,

@@ -16,21 +16,28 @@
 namespace delaylab {
 
 std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& registry) {
-  std::vector<ResolvedCell> out;
-  out.reserve(grid.cells.size());
-  for (const auto& c : grid.cells) {
-    ResolvedCell r;
-    r.cell = &c;
-    r.experiment = std::make_unique<Experiment>(c.document.resolve(registry));
-    r.engine = std::make_unique<Engine>(*r.experiment);
-    out.push_back(std::move(r));
-  }
+  // in parallel (each cell builds its plugins once to check them); the
+  // error reported is the first cell's, whatever the scheduling
+  std::vector<ResolvedCell> out(grid.cells.size());
+  std::vector<std::exception_ptr> errors(grid.cells.size());
+  tbb::parallel_for(std::size_t{0}, grid.cells.size(), [&](std::size_t i) {
+    try {
+      ResolvedCell& r = out[i];
+      r.cell = &grid.cells[i];
+      r.experiment = std::make_unique<Experiment>(grid.cells[i].document.resolve(registry));
+      r.engine = std::make_unique<Engine>(*r.experiment);
+    } catch (...) {
+      errors[i] = std::current_exception();
+    }
+  });
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
   return out;
 }
 
 std::size_t GridResult::failures() const {
   std::size_t n = 0;
-  for (const auto& r : runs) n += !r.status.ok();
+  for (const auto& r : runs) n += r.status.failed();
   return n;
 }
 
@@ -98,6 +105,11 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
         rec.replicate = rep;
         const Engine& engine = *cells[c].engine;
         rec.key = engine.run_key(c, static_cast<std::uint64_t>(rep));
+        if (!opt.skip_cells.empty() && opt.skip_cells[c]) {  // analysed exactly instead
+          rec.status.code = RunStatus::Code::not_run;
+          counted.store(counted.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+          continue;
+        }
         rec.status = engine.run_into(rec.key, ws);
         static const Trace no_trace;  // a failed run has no metrics (NaN), not those of the part that ran
         rec.metrics = compute_metrics(rec.status.ok() ? trace : no_trace, metrics_window(engine.experiment()));

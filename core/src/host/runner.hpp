@@ -19,10 +19,13 @@
 
 namespace delaylab {
 
+struct ExactAnalysis;
+
 struct ResolvedCell {
   const GridCell* cell = nullptr;
   std::unique_ptr<Experiment> experiment;  // stable address for the engine
   std::unique_ptr<Engine> engine;
+  std::shared_ptr<const ExactAnalysis> exact;  // exact.hpp: analyse_cells(); null until then
 };
 
 // Resolves every cell before anything runs; errors name the grid axis.
@@ -43,6 +46,7 @@ struct RunnerOptions {
   Progress progress = Progress::none;
   std::function<bool(std::size_t cell, long replicate)> keep_trace;
   std::function<void(std::size_t cell, long replicate, const Trace&)> on_trace;  // called from workers
+  std::vector<char> skip_cells;  // non-zero: the cell is not simulated (its runs are 'not_run')
 };
 
 struct GridResult {
