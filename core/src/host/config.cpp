@@ -403,7 +403,13 @@ std::vector<ParamDecl> experiment_decls() {
           ParamDecl::string("figure", "").describe("the paper's figure this reproduces, e.g. \"Fig. 4\""),
           ParamDecl::string("caption", "").describe("the paper's caption, shown beside the plots"),
           ParamDecl::boolean("common_random_numbers", false)
-              .describe("give every grid cell the same noise for a replicate (sharper comparisons)")};
+              .describe("give every grid cell the same noise for a replicate (sharper comparisons)"),
+          ParamDecl::string("method", "monte-carlo", {"monte-carlo", "exact", "both"})
+              .describe("monte-carlo: simulate every cell; exact: analyse linear cells exactly and simulate none of "
+                        "them; both: simulate and analyse, and check one against the other"),
+          ParamDecl::number("divergence_bound", 0.0)
+              .at_least(0.0)
+              .describe("a run whose |y| or |u| passes this has diverged (0: 10^6 × max(1, |y*|, |ξ|) over the run)")};
 }
 
 std::vector<ParamDecl> model_decls() {
@@ -419,6 +425,13 @@ std::vector<ParamDecl> metrics_decls() {
           ParamDecl::integer("end", -1).at_least(-1).in_unit("samples").describe("one past the last (-1: horizon)"),
           ParamDecl::integer("offset_samples", 50).at_least(1).in_unit("samples").describe(
               "N: offset = mean of y* − y over the window's last N samples")};
+}
+
+// An instance's answer to "are you linear?", asked once, where the
+// instance is built to check its parameters.
+std::shared_ptr<const Linearity> linearity_of(const PluginSpec& spec, const PluginBase& instance) {
+  const std::string who = std::string(to_string(spec.entry->kind)) + " '" + spec.entry->name + "'";
+  return std::make_shared<const Linearity>(guard_plugin_call(who, [&] { return instance.linearity(); }));
 }
 
 Experiment Resolver::resolve() const {
@@ -455,6 +468,11 @@ Experiment Resolver::resolve() const {
     e.common_random_numbers = p.boolean("common_random_numbers");
     e.figure = p.string("figure");
     e.caption = p.string("caption");
+    const std::string method = p.string("method");
+    e.method = method == "exact" ? Experiment::Method::exact
+             : method == "both"  ? Experiment::Method::both
+                                 : Experiment::Method::monte_carlo;
+    e.divergence_bound = p.number("divergence_bound");
   }
   e.plant = plugin_section(section("plant", true), "plant", PluginKind::plant);
   e.predictor = plugin_section(section("predictor", true), "predictor", PluginKind::predictor);
@@ -522,6 +540,7 @@ Experiment Resolver::resolve() const {
   try {
     auto plant = PluginRegistry::create<Plant>(*e.plant.entry, BuildContext{e.plant.params, nullptr, probe, e.samples});
     plant_model = plant->model();
+    e.plant.linearity = linearity_of(e.plant, *plant);
   } catch (const ParamError& err) {
     fail(e.plant.where(err.param()), "plant." + err.param(), err.what());
   } catch (const Error& err) {
@@ -551,13 +570,16 @@ Experiment Resolver::resolve() const {
   }
 
   // Every other plugin, built once, so its own checks run before anything does.
-  auto probe_build = [&](const PluginSpec& spec, auto tag) {
+  auto probe_build = [&](PluginSpec& spec, auto tag) {
     using Interface = typename decltype(tag)::type;
     try {
       const ArxModel* model = (spec.entry->kind == PluginKind::predictor || spec.entry->kind == PluginKind::controller)
                                   ? &e.design_model
                                   : nullptr;
-      return PluginRegistry::create<Interface>(*spec.entry, BuildContext{spec.params, model, probe, e.samples});
+      auto inst = PluginRegistry::create<Interface>(*spec.entry, BuildContext{spec.params, model, probe, e.samples});
+      spec.linearity = linearity_of(spec, *inst);
+      if constexpr (std::is_same_v<Interface, Predictor>) spec.extra_signals = inst->extra_signals();
+      return inst;
     } catch (const ParamError& err) {
       fail(spec.where(err.param()), spec.section + "." + err.param(), err.what());
     } catch (const Error& err) {
@@ -567,7 +589,7 @@ Experiment Resolver::resolve() const {
   struct P { using type = Predictor; };
   struct C { using type = Controller; };
   struct D { using type = Disturbance; };
-  for (const auto& d : e.disturbances) probe_build(d, D{});
+  for (auto& d : e.disturbances) probe_build(d, D{});
   auto pred = probe_build(e.predictor, P{});
   auto ctrl = probe_build(e.controller, C{});
   const int need = ctrl->needs_horizon_from(e.design_model.delay);
@@ -614,7 +636,9 @@ nlohmann::json plugin_json(const PluginSpec& s) {
 nlohmann::json Experiment::to_json() const {
   nlohmann::json j;
   j["experiment"] = {{"name", name},         {"samples", samples},        {"seed", seed},
-                     {"replicates", replicates}, {"description", description}, {"file", file.string()}};
+                     {"replicates", replicates}, {"description", description}, {"file", file.string()},
+                     {"method", method == Method::exact ? "exact" : method == Method::both ? "both" : "monte-carlo"},
+                     {"divergence_bound", divergence_bound}};
   j["plant"] = plugin_json(plant);
   j["model"] = {{"a", design_model.a},
                 {"b", design_model.b},

@@ -37,6 +37,11 @@ struct PluginSpec {
   Params params;
   SourceLocation at;                              // the section
   std::map<std::string, SourceLocation> key_at;   // each given key
+  // What the instance built to check the parameters said of its linearity
+  // (kept, so that the exact analysis builds nothing again), and a
+  // predictor's extra signals.
+  std::shared_ptr<const Linearity> linearity;
+  std::vector<std::string> extra_signals;
   const SourceLocation& where(const std::string& key) const;
 };
 
@@ -59,6 +64,9 @@ struct Experiment {
   long replicates = 1;
   std::string description;
   bool common_random_numbers = false;  // run keys from (seed, replicate) only
+  enum class Method { monte_carlo, exact, both };
+  Method method = Method::monte_carlo;  // how cells are evaluated (exact.hpp)
+  double divergence_bound = 0.0;        // |y|, |u| beyond it: diverged (0: derived, engine.hpp)
   std::string figure, caption;         // for the paper's suite
   PluginSpec plant, predictor, controller;
   std::vector<PluginSpec> disturbances;

@@ -20,10 +20,13 @@
 
 namespace delaylab {
 
+struct ExactAnalysis;
+
 struct ResolvedCell {
   const GridCell* cell = nullptr;
   std::unique_ptr<Experiment> experiment;  // stable address for the engine
   std::unique_ptr<Engine> engine;
+  std::shared_ptr<const ExactAnalysis> exact;  // exact.hpp: analyse_cells(); null until then
 };
 
 // Resolves every cell before anything runs; errors name the grid axis.
@@ -46,6 +49,7 @@ struct RunnerOptions {
   std::function<void(std::size_t cell, long replicate, const Trace&)> on_trace;  // called from workers
   // Once set (SIGINT, SIGTERM), no new run starts; the grid's result is then incomplete.
   const std::atomic<bool>* stop = nullptr;
+  std::vector<char> skip_cells;  // non-zero: the cell is not simulated (its runs are 'not_run')
 };
 
 struct GridResult {
