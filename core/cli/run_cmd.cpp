@@ -194,8 +194,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   }
   nlohmann::json exact_json = {{"method", base.method == Experiment::Method::exact ? "exact"
                                           : base.method == Experiment::Method::both ? "both" : "monte-carlo"},
-                               {"analysed_cells", exact_cells}, {"unstable_cells", unstable}, {"not_linear_cells", not_linear},
-                               {"seconds", exact_seconds}};
+                               {"analysed_cells", exact_cells}, {"unstable_cells", unstable}, {"not_linear_cells", not_linear}};
   if (base.method == Experiment::Method::both) exact_json["check"] = exact_check(aggregates, cells);
   summary["exact"] = exact_json;
   // the first cell's means: for a one-cell experiment, *the* metrics
@@ -213,6 +212,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   summary["expectations"] = exp;
   const double samples = double(runs) * double(base.samples);
   summary["timings"] = {{"seconds", result.seconds},
+                        {"exact_seconds", exact_seconds},
                         {"runs_per_second", double(runs) / std::max(result.seconds, 1e-9)},
                         {"samples_per_second", samples / std::max(result.seconds, 1e-9)}};
 
