@@ -11,6 +11,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -59,8 +61,9 @@ void need_axis(const PlotSpec& p, const Grid& g, const std::string& key, const s
 }
 void need_metric(const PlotSpec& p) {
   const std::string m = str(p, "metric");
-  if (std::find(metric_names().begin(), metric_names().end(), m) == metric_names().end()) {
-    const std::string near = did_you_mean(m, metric_names());
+  const auto& names = expectation_metrics();  // the Monte Carlo metrics and the exact ones
+  if (std::find(names.begin(), names.end(), m) == names.end()) {
+    const std::string near = did_you_mean(m, names);
     bad(p, "metric", "unknown metric '" + m + "'" + (near.empty() ? "" : "; did you mean '" + near + "'?"));
   }
 }
@@ -253,13 +256,38 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
   }
 }
 
+// The aggregate of `metric` in cell c, or none (an exact metric of a cell the
+// exact analysis did not cover).
+const Aggregate* find_metric(const ReportInput& in, std::size_t c, const std::string& metric) {
+  const auto& m = (*in.aggregates)[c];
+  const auto it = m.find(metric);
+  return it == m.end() || it->second.n == 0 ? nullptr : &it->second;
+}
+
+// The exact counterpart drawn beside a Monte Carlo metric: the expected value
+// of its estimator over the window (method = "both"), or, where there are no
+// Monte Carlo values (method = "exact"), the stationary value.
+struct ExactCurve {
+  std::string metric, label;
+};
+std::optional<ExactCurve> exact_curve(const ReportInput& in, const std::vector<std::size_t>& cells, const std::string& metric) {
+  auto any = [&](const std::string& m) {
+    return std::any_of(cells.begin(), cells.end(), [&](std::size_t c) { return find_metric(in, c, m) != nullptr; });
+  };
+  if (any("expected_" + metric)) return ExactCurve{"expected_" + metric, "exact (expected over the window)"};
+  if (!any(metric) && any("exact_" + metric)) return ExactCurve{"exact_" + metric, "exact (stationary)"};
+  return std::nullopt;
+}
+
 void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv) {
   const Grid& g = *in.grid;
   const std::string metric = str(p, "metric"), by = str(p, "series_by");
   const auto xs = x_axes(p);
   const bool band = flag(p, "band", true);
-  // series label → points (x, mean, ci95), and the x axis each series uses
-  std::map<std::string, std::vector<std::array<double, 3>>> pts;
+  const auto exact = exact_curve(in, select_cells(g, where(p)), metric);
+  constexpr double none = std::numeric_limits<double>::quiet_NaN();
+  // series label → points (x, mean, ci95, exact), and the x axis each series uses
+  std::map<std::string, std::vector<std::array<double, 4>>> pts;
   std::vector<std::string> order;
   std::map<std::string, std::string> axis_of;
   for (auto c : select_cells(g, where(p))) {
@@ -268,12 +296,18 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
     const auto it = xs.count(label) ? xs.find(label) : xs.find("");
     if (it == xs.end()) continue;  // this series has no x axis declared
     if (!co.contains(it->second) || !co[it->second].is_number()) continue;
-    const Aggregate& a = (*in.aggregates)[c].at(metric);
+    const Aggregate* a = find_metric(in, c, metric);
+    const Aggregate* x = exact ? find_metric(in, c, exact->metric) : nullptr;
+    if (!a && !x) continue;
     if (!pts.count(label)) order.push_back(label);
-    pts[label].push_back({co[it->second].get<double>(), a.mean, a.ci95});
+    pts[label].push_back({co[it->second].get<double>(), a ? a->mean : none, a ? a->ci95 : none, x ? x->mean : none});
     axis_of[label] = it->second;
   }
-  if (pts.empty()) throw PlotError(p.name, "no cell has a numeric value on the x axis");
+  if (pts.empty())
+    throw PlotError(p.name, "no cell has a value of '" + metric + "' and a numeric value on the x axis" +
+                                (metric.starts_with("exact_") || metric.starts_with("expected_")
+                                     ? " (exact metrics need [experiment] method = \"exact\" or \"both\")"
+                                     : ""));
   // one subplot per distinct x axis
   std::vector<std::string> axes_used;
   for (const auto& l : order)
@@ -282,7 +316,7 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
   fig.name = p.name;
   fig.title = str(p, "title", metric);
   fig.subplot_height_px = axes_used.size() > 1 ? 360 : 480;
-  csv = "series,x_axis,x," + metric + "_mean," + metric + "_ci95\n";
+  csv = "series,x_axis,x," + metric + "_mean," + metric + "_ci95" + (exact ? "," + exact->metric : std::string()) + "\n";
   std::size_t colour = 0;
   for (const auto& axis : axes_used) {
     Axes ax;
@@ -309,16 +343,28 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
       s.label = l;
       s.markers = true;
       s.color = palette(colour++);
+      Series ex;  // the exact curve, in the series' colour, dashed
+      ex.label = l + ": " + (exact ? exact->label : std::string());
+      ex.color = s.color;
+      ex.style = LineStyle::dashed;
+      ex.width = 1.5;
+      bool has_mc = false;
       for (const auto& q : v) {
         s.x.push_back(q[0]);
         s.y.push_back(q[1]);
+        has_mc = has_mc || std::isfinite(q[1]);
         if (band) {
           s.band_lo.push_back(q[1] - q[2]);
           s.band_hi.push_back(q[1] + q[2]);
         }
-        csv += "\"" + l + "\"," + axis + "," + num(q[0]) + "," + num(q[1]) + "," + num(q[2]) + "\n";
+        ex.x.push_back(q[0]);
+        ex.y.push_back(q[3]);
+        csv += "\"" + l + "\"," + axis + "," + num(q[0]) + "," + num(q[1]) + "," + num(q[2]) +
+               (exact ? "," + num(q[3]) : std::string()) + "\n";
       }
-      ax.series.push_back(std::move(s));
+      if (has_mc) ax.series.push_back(std::move(s));
+      if (exact && std::any_of(ex.y.begin(), ex.y.end(), [](double y) { return std::isfinite(y); }))
+        ax.series.push_back(std::move(ex));
     }
     fig.subplots.push_back(std::move(ax));
   }
@@ -354,7 +400,8 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
     if (!(co.contains(xa) && co[xa].is_number() && co.contains(ya) && co[ya].is_number())) continue;
     const auto ix = std::distance(h.x.begin(), std::find(h.x.begin(), h.x.end(), co[xa].get<double>()));
     const auto iy = std::distance(h.y.begin(), std::find(h.y.begin(), h.y.end(), co[ya].get<double>()));
-    const double v = (*in.aggregates)[c].at(metric).mean;
+    const Aggregate* a = find_metric(in, c, metric);
+    const double v = a ? a->mean : std::numeric_limits<double>::quiet_NaN();
     h.values[static_cast<std::size_t>(iy)][static_cast<std::size_t>(ix)] = v;
     csv += num(co[xa].get<double>()) + "," + num(co[ya].get<double>()) + "," + num(v) + "\n";
   }
@@ -495,22 +542,60 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
   }
   h << "<h2>Metrics (mean ± 95% CI over replicates)</h2>\n<table><tr><th>cell</th>";
   for (const auto& a : g.axes) h << "<th class=l>" << html_escape(a) << "</th>";
-  const std::vector<std::string> shown = {"var_e", "var_e_true", "offset", "var_u", "var_du", "var_pred", "iae"};
+  std::vector<std::string> shown = {"var_e", "var_e_true", "offset", "var_u", "var_du", "var_pred", "iae"};
+  if (prov.contains("exact") && prov["exact"]["method"] != "monte-carlo")
+    for (const char* m : {"exact_stable", "exact_var_e", "exact_var_u", "exact_offset_load", "exact_gain_margin",
+                          "exact_phase_margin", "exact_delay_margin"})
+      shown.push_back(m);
   for (const auto& m : shown) h << "<th>" << m << "</th>";
   h << "</tr>\n";
   for (const auto& c : g.cells) {
     h << "<tr><td>" << c.index << "</td>";
     for (const auto& a : g.axes) h << "<td class=l>" << (c.coords.contains(a) ? html_escape(coord_text(c.coords[a])) : "") << "</td>";
     for (const auto& m : shown) {
-      const Aggregate& ag = (*in.aggregates)[c.index].at(m);
-      char b[64];
-      std::snprintf(b, sizeof b, ag.n > 1 ? "%.4g ± %.2g" : "%.4g", ag.mean, ag.ci95);
+      const Aggregate* ag = find_metric(in, c.index, m);
+      char b[64] = "";
+      if (ag) std::snprintf(b, sizeof b, ag->n > 1 ? "%.4g ± %.2g" : "%.4g", ag->mean, ag->ci95);
       h << "<td>" << b << "</td>";
     }
     h << "</tr>\n";
   }
   h << "</table>\n<p>All runs: <a href=\"cells.csv\">cells.csv</a>; machine-readable summary: <a "
        "href=\"summary.json\">summary.json</a>.</p>\n";
+  if (prov.contains("exact")) {  // what the exact analysis found (exact.hpp)
+    const auto& x = prov["exact"];
+    h << "<h2>Exact analysis</h2>\n<p>method = " << html_escape(x["method"].get<std::string>()) << ": "
+      << x["analysed_cells"] << " cell(s) analysed instead of simulated, " << x["unstable_cells"]
+      << " unstable, " << x["not_linear_cells"] << " not linear (simulated only).</p>\n";
+    std::ostringstream rows;
+    for (std::size_t c = 0; c < prov["cells"].size(); ++c) {
+      const auto& ce = prov["cells"][c]["exact"];
+      if (ce["linear"].get<bool>() && ce["stable"].get<bool>()) continue;
+      rows << "<tr><td>" << c << "</td><td class=l>" << html_escape(g.cells[c].coords.dump()) << "</td><td class=l>"
+           << (ce["linear"].get<bool>() ? "unstable (spectral radius " + num(ce["spectral_radius"].get<double>()) + ")"
+                                        : html_escape(ce["not_linear"][0].get<std::string>()))
+           << "</td></tr>\n";
+    }
+    if (!rows.str().empty())
+      h << "<table><tr><th>cell</th><th class=l>axes</th><th class=l>not analysed, or unstable</th></tr>\n"
+        << rows.str() << "</table>\n";
+    if (x.contains("check")) {
+      const auto& ck = x["check"];
+      h << "<p>Monte Carlo against exact: " << ck["outside"] << " of " << ck["compared"]
+        << " cell means lie outside their 95% interval around the exact expected value of the same estimator "
+           "(about 5% would by chance).</p>\n";
+      if (!ck["cells"].empty()) {
+        h << "<table><tr><th>cell</th><th class=l>axes</th><th class=l>metric</th><th>Monte Carlo</th><th>±95%</th>"
+             "<th>exact</th></tr>\n";
+        for (const auto& f : ck["cells"])
+          h << "<tr><td>" << f["cell"] << "</td><td class=l>" << html_escape(g.cells[f["cell"].get<std::size_t>()].coords.dump())
+            << "</td><td class=l>" << html_escape(f["metric"].get<std::string>()) << "</td><td>"
+            << num(f["monte_carlo"].get<double>()) << "</td><td>" << num(f["ci95"].get<double>()) << "</td><td>"
+            << num(f["expected"].get<double>()) << "</td></tr>\n";
+        h << "</table>\n";
+      }
+    }
+  }
   if (!prov["failures"].empty()) {
     h << "<h2>Failed runs</h2>\n<ul>\n";
     for (const auto& f : prov["failures"])

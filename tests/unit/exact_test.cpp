@@ -16,6 +16,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <cmath>
+#include <numbers>
 #include <random>
 
 using namespace delaylab;
@@ -134,4 +135,106 @@ TEST_CASE("exact stationary variances agree with long Monte Carlo runs (2 × 10^
   }
   INFO(covered << " of " << compared << " within their 95% interval");
   CHECK(covered >= compared * 85 / 100);  // about 95% of them, by chance
+}
+
+namespace {
+bool stable_loop(const Experiment& e, int extra_delay = 0) {
+  const Composition c = compose_closed_loop(e, extra_delay);
+  REQUIRE(c.loop);
+  const Eigen::MatrixXd a = c.loop->loop_matrix();
+  return Eigen::EigenSolver<Eigen::MatrixXd>(a, false).eigenvalues().cwiseAbs().maxCoeff() < 1.0;
+}
+
+// The loop with the plant's gain times g and the design model as it was.
+Experiment with_plant_gain(const std::string& toml, const Experiment& e, double g) {
+  std::string b = "[", m = "[";
+  for (std::size_t i = 0; i < e.design_model.b.size(); ++i) {
+    b += (i ? ", " : "") + std::to_string(g * e.design_model.b[i]);
+    m += (i ? ", " : "") + std::to_string(e.design_model.b[i]);
+  }
+  return resolve(toml, {"plant.b=" + b + "]", "model.b=" + m + "]"});
+}
+}  // namespace
+
+TEST_CASE("margins: the loop survives delay_margin_samples extra samples of delay and not one more; the gain margin is where it goes unstable") {
+  int with_delay_margin = 0, with_gain_margin = 0;
+  for (const auto& loop : noisy_loops()) {
+    const std::string toml = "[experiment]\nname = \"t\"\nsamples = 300\n" + loop.toml;
+    const Experiment e = resolve(toml);
+    const ExactAnalysis x = analyze_exactly(e, ExactDepth::exact);
+    INFO(loop.name << ": GM " << x.margins.gain_margin << ", PM " << x.margins.phase_margin_deg << "°, DM "
+                   << x.margins.delay_margin);
+    REQUIRE(x.stable);
+    REQUIRE(x.margins_note.empty());
+    const Margins& m = x.margins;
+    if (std::isfinite(m.delay_margin)) {
+      ++with_delay_margin;
+      const int k = static_cast<int>(m.delay_margin_samples);
+      CHECK(stable_loop(e, k));
+      CHECK_FALSE(stable_loop(e, k + 1));
+      // |L| = 1 and ∠L = PM − 180° at the gain crossover, from (e^{jω} I − A)⁻¹ directly
+      const OpenLoop ol = *compose_closed_loop(e).open;
+      const std::complex<double> z = std::polar(1.0, m.gain_crossover);
+      const Eigen::MatrixXcd zi = z * Eigen::MatrixXcd::Identity(ol.A.rows(), ol.A.cols()) - ol.A.cast<std::complex<double>>();
+      const std::complex<double> L = -((ol.C.cast<std::complex<double>>() * zi.partialPivLu().solve(ol.B.cast<std::complex<double>>()))(0) + ol.D);
+      CHECK(std::abs(L) == Approx(1.0).epsilon(1e-6));
+      const double turn = std::remainder(std::arg(L) * 180.0 / std::numbers::pi - (m.phase_margin_deg - 180.0), 360.0);
+      CHECK(turn == Approx(0.0).margin(1e-4));  // ∠L = PM − 180°, modulo a turn
+    }
+    if (std::isfinite(m.gain_margin)) {
+      ++with_gain_margin;
+      CHECK(stable_loop(with_plant_gain(toml, e, m.gain_margin * 0.999)));
+      CHECK_FALSE(stable_loop(with_plant_gain(toml, e, m.gain_margin * 1.001)));
+    }
+  }
+  CHECK(with_delay_margin >= 5);
+  CHECK(with_gain_margin >= 5);
+}
+
+TEST_CASE("offsets after a unit set-point and load step agree with long noise-free runs (Eqs. 26, 30)") {
+  const std::string plant = first_order_plant;
+  const std::string pi = "[controller]\n" + pi_controller;
+  struct Case {
+    std::string name, predictor;
+    bool load_offset;  // the KFP's G_F(1) ≠ 1 leaves one (Eq. 26), the MKFP's and SP's do not (Eq. 30)
+  };
+  for (const Case& c : {Case{"KFP", "plugin = \"kfp\"\nrw_over_rv = 0.01\n", true},
+                        Case{"MKFP", "plugin = \"mkfp\"\nrw_over_rv = 0.01\n", false},
+                        Case{"SP", "plugin = \"smith\"\n", false}}) {
+    INFO(c.name);
+    const std::string base = "[experiment]\nname = \"t\"\nsamples = 4000\n" + plant + "[predictor]\n" + c.predictor + pi;
+    const Experiment sp = resolve(base + "[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n");
+    const Experiment load = resolve(base + "[[disturbance]]\nplugin = \"step\"\nat = 10\nsize = 1.0\n");
+    const ExactAnalysis x = analyze_exactly(sp, ExactDepth::exact);
+    const RunResult rs = run(sp), rl = run(load);
+    REQUIRE(rs.status.ok());
+    REQUIRE(rl.status.ok());
+    const double e_sp = 1.0 - rs.trace.column("y").back(), e_load = -rl.trace.column("y").back();
+    CHECK(x.offset_setpoint == Approx(e_sp).margin(1e-9));
+    CHECK(x.offset_load == Approx(e_load).margin(1e-9));
+    CHECK((std::fabs(x.offset_load) > 0.1) == c.load_offset);
+  }
+}
+
+TEST_CASE("expected windowed metrics agree with the Monte Carlo means of the same estimators") {
+  // short windows with transients in them: a set-point step and a load step inside the window
+  int compared = 0, covered = 0;
+  for (const auto& loop : noisy_loops()) {
+    const Experiment e = resolve("[experiment]\nname = \"t\"\nsamples = 300\nseed = 5\n" + loop.toml +
+                                 "[setpoint]\nsteps = [{ at = 20, value = 1.0 }]\n"
+                                 "[[disturbance]]\nplugin = \"step\"\nat = 150\nsize = 0.1\n[metrics]\nstart = 10\n");
+    const ExactAnalysis x = analyze_exactly(e, ExactDepth::expected);
+    REQUIRE(x.expected);
+    const auto mc = monte_carlo(e, 2000);
+    for (const char* metric : {"var_e", "var_e_true", "iae", "ise", "offset", "var_u", "var_du", "var_pred", "mean_pred"}) {
+      const Aggregate& a = mc.at(metric);
+      const double v = x.expected->at(metric);
+      INFO(loop.name << ": " << metric << " expected " << v << ", Monte Carlo " << a.mean << " ± " << a.ci95);
+      ++compared;
+      covered += std::fabs(a.mean - v) <= a.ci95;
+      CHECK(std::fabs(a.mean - v) <= 1.7 * a.ci95);
+    }
+  }
+  INFO(covered << " of " << compared << " within their 95% interval");
+  CHECK(covered >= compared * 85 / 100);
 }

@@ -3,6 +3,7 @@
 #include <delaylab/plugin.hpp>
 
 #include <algorithm>
+#include <cmath>
 
 namespace delaylab {
 
@@ -211,17 +212,47 @@ Composition compose_closed_loop(const Experiment& e, int extra_delay) {
 Eigen::MatrixXd deterministic_response(const ClosedLoop& loop, const Experiment& e) {
   const std::vector<double> sp = e.setpoint_trajectory();
   const long T = e.samples;
-  const int R = loop.delay + 2;
-  Eigen::MatrixXd z(T, ClosedLoop::output_count);
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(loop.states()), next(loop.states());
+  const int R = loop.delay + 2, N = loop.states(), P = ClosedLoop::output_count;
+  // Row-major copies and plain loops: the matrices are small (N ≈ 15) and
+  // Eigen's general products cost more in their set-up than in their sums.
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A = loop.A, Br = loop.Br, C = loop.C,
+                                                                               Dr = loop.Dr;
+  // after the last change of the exogenous inputs (the set point window
+  // r(t) = y*(t … t+d+1), the jumps), a converged state stays where it is
+  long last_event = 0;
+  for (long t = 1; t < T + R - 1 && t < static_cast<long>(sp.size()); ++t)
+    if (sp[static_cast<std::size_t>(t)] != sp[static_cast<std::size_t>(t - 1)]) last_event = t;
+  for (const auto& j : loop.jumps) last_event = std::max(last_event, j.at);
+  Eigen::MatrixXd z(T, P);
+  std::vector<double> x(static_cast<std::size_t>(N), 0.0), next(static_cast<std::size_t>(N));
   std::size_t j = 0;
+  int still = 0;  // samples in a row with x unchanged to rounding
   for (long t = 0; t < T; ++t) {
     for (; j < loop.jumps.size() && loop.jumps[j].at <= t; ++j)
-      if (loop.jumps[j].at == t) x += loop.jumps[j].dx;
-    const Eigen::Map<const Eigen::VectorXd> r(sp.data() + t, R);
-    z.row(t) = (loop.C * x + loop.Dr * r).transpose();
-    next.noalias() = loop.A * x + loop.Br * r;
+      if (loop.jumps[j].at == t)
+        for (int i = 0; i < N; ++i) x[static_cast<std::size_t>(i)] += loop.jumps[j].dx(i);
+    const double* r = sp.data() + t;
+    for (int o = 0; o < P; ++o) {
+      double acc = 0.0;
+      for (int i = 0; i < N; ++i) acc += C(o, i) * x[static_cast<std::size_t>(i)];
+      for (int i = 0; i < R; ++i) acc += Dr(o, i) * r[i];
+      z(t, o) = acc;
+    }
+    double change = 0.0, size = 0.0;
+    for (int o = 0; o < N; ++o) {
+      double acc = 0.0;
+      for (int i = 0; i < N; ++i) acc += A(o, i) * x[static_cast<std::size_t>(i)];
+      for (int i = 0; i < R; ++i) acc += Br(o, i) * r[i];
+      next[static_cast<std::size_t>(o)] = acc;
+      change = std::max(change, std::fabs(acc - x[static_cast<std::size_t>(o)]));
+      size = std::max(size, std::fabs(acc));
+    }
     x.swap(next);
+    still = t > last_event && change <= 1e-16 * size ? still + 1 : 0;
+    if (still >= 3) {  // the rest of the horizon is this sample again
+      for (long u = t + 1; u < T; ++u) z.row(u) = z.row(t);
+      break;
+    }
   }
   return z;
 }

@@ -69,22 +69,41 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
   const Eigen::MatrixXd mean = deterministic_response(cl, e);  // T × outputs
 
   // The noises' response: z(t) = Σ_{s<t} h_{t−1−s} n(s) + Dn n(t), h_k = C Aᵏ Bn.
-  // Store h_k for k < b (rows: outputs), stopping once Aᵏ Bn is negligible.
-  const int M = static_cast<int>(cl.Bn.cols());
-  std::vector<Eigen::MatrixXd> h;  // h[k]: outputs × M
+  // h_k for k < b, row-major by k: h[(k·P + j)·M + i] for output j and noise i,
+  // stopping once Aᵏ Bn is negligible (the rest stays zero).
+  const int M = static_cast<int>(cl.Bn.cols()), P = ClosedLoop::output_count;
+  std::vector<double> h;
+  long K = 0;
   if (M > 0) {
-    Eigen::MatrixXd v = cl.Bn, next(v.rows(), v.cols());
+    // plain loops on row-major copies: N ≈ 15 and M ≈ 2, too small for Eigen's general products
+    const int N = cl.states();
+    const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A = cl.A, C = cl.C;
+    std::vector<double> v(static_cast<std::size_t>(N) * M), next(v.size());  // Aᵏ Bn, row-major
+    for (int r = 0; r < N; ++r)
+      for (int i = 0; i < M; ++i) v[static_cast<std::size_t>(r) * M + i] = cl.Bn(r, i);
     double total = 0.0;
-    for (long k = 0; k < b; ++k) {
-      const double size = v.squaredNorm();
+    h.reserve(static_cast<std::size_t>(std::min<long>(b, 4096)) * P * M);
+    for (; K < b; ++K) {
+      double size = 0.0;
+      for (double x : v) size += x * x;
       total += size;
       if (size <= 1e-34 * total) break;  // the rest is below rounding
-      h.push_back(cl.C * v);
-      next.noalias() = cl.A * v;
+      for (int o = 0; o < P; ++o)
+        for (int i = 0; i < M; ++i) {
+          double acc = 0.0;
+          for (int r = 0; r < N; ++r) acc += C(o, r) * v[static_cast<std::size_t>(r) * M + i];
+          h.push_back(acc);
+        }
+      for (int o = 0; o < N; ++o)
+        for (int i = 0; i < M; ++i) {
+          double acc = 0.0;
+          for (int r = 0; r < N; ++r) acc += A(o, r) * v[static_cast<std::size_t>(r) * M + i];
+          next[static_cast<std::size_t>(o) * M + i] = acc;
+        }
       v.swap(next);
     }
   }
-  const long K = static_cast<long>(h.size());
+  auto hkj = [&](long k, int j) { return h.data() + (static_cast<std::size_t>(k) * P + j) * M; };
 
   // For output j over [lo, b): the expected windowed variance, and the
   // per-sample variances var z_t (t < b).
@@ -92,6 +111,7 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
     double expected_variance = nan;
     std::vector<double> var_t;
   };
+  std::vector<double> H;  // prefix sums H_m = Σ_{k<m} h_k of one output, (b + 1) × M
   auto moments = [&](int j, long lo) {
     Moments r;
     r.var_t.assign(static_cast<std::size_t>(b), 0.0);
@@ -100,7 +120,8 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
     double acc = 0.0;  // Σ_{k<t} |h_k[j]|²
     for (long t = 0; t < b; ++t) {
       r.var_t[static_cast<std::size_t>(t)] = acc + dn2;
-      if (t < K) acc += h[static_cast<std::size_t>(t)].row(j).squaredNorm();
+      if (t < K)
+        for (int i = 0; i < M; ++i) acc += hkj(t, j)[i] * hkj(t, j)[i];
     }
     const long n = b - lo;
     double s1 = 0.0, m1 = 0.0, m2 = 0.0;
@@ -110,17 +131,20 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
       m1 += mt;
       m2 += mt * mt;
     }
-    // var Σ_{t∈W} z_t = Σ_s |g_s|², g_s = H_{b−1−s} − H_{max(lo−1−s, 0)} + [s ≥ lo] Dn,
-    // H_m = Σ_{k<m} h_k (rows of output j)
+    // var Σ_{t∈W} z_t = Σ_s |g_s|², g_s = H_{b−1−s} − H_{max(lo−1−s, 0)} + [s ≥ lo] Dn
     double s2 = 0.0;
     if (M > 0) {
-      std::vector<Eigen::RowVectorXd> H(static_cast<std::size_t>(b + 1), Eigen::RowVectorXd::Zero(M));
+      H.assign(static_cast<std::size_t>(b + 1) * M, 0.0);
       for (long k = 0; k < b; ++k)
-        H[static_cast<std::size_t>(k + 1)] = H[static_cast<std::size_t>(k)] + (k < K ? Eigen::RowVectorXd(h[static_cast<std::size_t>(k)].row(j)) : Eigen::RowVectorXd::Zero(M));
+        for (int i = 0; i < M; ++i)
+          H[static_cast<std::size_t>(k + 1) * M + i] = H[static_cast<std::size_t>(k) * M + i] + (k < K ? hkj(k, j)[i] : 0.0);
       for (long s = 0; s < b; ++s) {
-        Eigen::RowVectorXd g = H[static_cast<std::size_t>(b - 1 - s)] - H[static_cast<std::size_t>(std::max<long>(lo - 1 - s, 0))];
-        if (s >= lo) g += cl.Dn.row(j);
-        s2 += g.squaredNorm();
+        const double* hi = &H[static_cast<std::size_t>(b - 1 - s) * M];
+        const double* lo_h = &H[static_cast<std::size_t>(std::max<long>(lo - 1 - s, 0)) * M];
+        for (int i = 0; i < M; ++i) {
+          const double g = hi[i] - lo_h[i] + (s >= lo ? cl.Dn(j, i) : 0.0);
+          s2 += g * g;
+        }
       }
     }
     const double dn = static_cast<double>(n), mbar = m1 / dn;

@@ -2,6 +2,7 @@
 
 #include "analysis.hpp"
 #include "document.hpp"
+#include "exact.hpp"
 
 #include "outputs.hpp"
 
@@ -29,7 +30,21 @@ std::string fmt(double v) {
   return os.str();
 }
 
+// The method the document declares ("monte-carlo" when it does not).
+std::string method_of(const ExperimentDocument::Impl& doc) {
+  return doc.root["experiment"]["method"].value<std::string>().value_or("monte-carlo");
+}
+
 }  // namespace
+
+const std::vector<std::string>& expectation_metrics() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n = metric_names();
+    n.insert(n.end(), exact_metric_names().begin(), exact_metric_names().end());
+    return n;
+  }();
+  return names;
+}
 
 std::vector<std::size_t> select_cells(const Grid& grid, const nlohmann::json& where) {
   std::vector<std::size_t> out;
@@ -90,13 +105,19 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
           fail(key + "." + sk, "unknown key (valid: where, metric, reduce, abs, factor)");
       }
       s.metric = (*st)["metric"].value<std::string>().value_or("");
-      if (std::find(metric_names().begin(), metric_names().end(), s.metric) == metric_names().end()) {
+      const auto& names = expectation_metrics();
+      if (std::find(names.begin(), names.end(), s.metric) == names.end()) {
         std::string valid;
-        for (const auto& m : metric_names()) valid += (valid.empty() ? "" : ", ") + m;
-        const std::string near = did_you_mean(s.metric, metric_names());
+        for (const auto& m : names) valid += (valid.empty() ? "" : ", ") + m;
+        const std::string near = did_you_mean(s.metric, names);
         fail(key + ".metric", "unknown metric '" + s.metric + "'" + (near.empty() ? "" : "; did you mean '" + near + "'?") +
                                   " (valid: " + valid + ")");
       }
+      const bool exact = s.metric.starts_with("exact_"), expected = s.metric.starts_with("expected_");
+      const std::string method = method_of(doc);
+      if ((exact && method == "monte-carlo") || (expected && method != "both"))
+        fail(key + ".metric", "'" + s.metric + "' comes from the exact analysis: it needs [experiment] method = " +
+                                  (expected ? "\"both\"" : "\"exact\" or \"both\"") + " (the file has \"" + method + "\")");
       s.reduce = (*st)["reduce"].value<std::string>().value_or(default_reduce);
       if (s.reduce != "single" && s.reduce != "min" && s.reduce != "max" && s.reduce != "mean" && s.reduce != "each")
         fail(key + ".reduce", "'" + s.reduce + "' is not one of single, min, max, mean, each");
@@ -121,6 +142,17 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
       static const std::vector<std::string> ops = {"<", "<=", ">", ">=", "==", "!="};
       if (std::find(ops.begin(), ops.end(), e.op) == ops.end()) fail("op", "expected one of <, <=, >, >=, ==, !=");
     };
+    if (e.kind == "stable" || e.kind == "unstable") {  // the exact analysis's verdict on each cell
+      for (const char* k : {"left", "right", "op", "value", "along", "trend", "quantity", "tolerance"})
+        if (t.contains(k)) fail(k, "not a key of kind = \"" + e.kind + "\" (valid: name, claim, kind, where, deviation)");
+      if (const toml::node* w = t.get("where")) {
+        if (!w->is_table()) fail("where", "expected a table of axis = value");
+        e.where = toml_to_json(*w);
+      }
+      if (select_cells(grid, e.where).empty()) fail("where", "matches no grid cell: " + e.where.dump());
+      out.push_back(std::move(e));
+      continue;
+    }
     if (e.kind == "analysis") {
       if (const toml::node* w = t.get("where")) {
         if (!w->is_table()) fail("where", "expected a table of axis = value");
@@ -154,7 +186,7 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
         fail("along", "'" + e.along + "' is not a grid axis");
       if (e.trend != "increasing" && e.trend != "decreasing") fail("trend", "expected \"increasing\" or \"decreasing\"");
     } else {
-      fail("kind", "expected \"compare\", \"monotonic\" or \"analysis\"");
+      fail("kind", "expected \"compare\", \"monotonic\", \"analysis\", \"stable\" or \"unstable\"");
     }
     out.push_back(std::move(e));
   }
@@ -173,7 +205,8 @@ Values side(const Selector& s, const Grid& grid, const std::vector<std::map<std:
   const auto cells = select_cells(grid, s.where);
   std::vector<double> vals;
   for (auto c : cells) {
-    const double m = agg[c].at(s.metric).mean;
+    const auto it = agg[c].find(s.metric);  // an exact metric of a cell without an analysis: none
+    const double m = it == agg[c].end() ? std::nan("") : it->second.mean;
     vals.push_back(s.factor * (s.abs ? std::fabs(m) : m));
   }
   if (s.reduce == "each" || s.reduce == "single") {
@@ -221,6 +254,31 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
     r.pass = true;
     nlohmann::json checks = nlohmann::json::array();
     std::ostringstream detail;
+    if (e.kind == "stable" || e.kind == "unstable") {
+      const bool want = e.kind == "stable";
+      for (std::size_t c : select_cells(grid, e.where)) {
+        const ExactAnalysis* x = c < cells.size() ? cells[c].exact.get() : nullptr;
+        std::string verdict;
+        bool ok = false;
+        if (!x) {
+          verdict = "not analysed";
+        } else if (!x->linear()) {
+          verdict = "not linear (" + x->not_linear.front() + ")";
+        } else {
+          ok = x->stable == want;
+          verdict = std::string(x->stable ? "stable" : "unstable") + ", spectral radius " + fmt(x->spectral_radius);
+        }
+        r.pass = r.pass && ok;
+        checks.push_back({{"cell", grid.cells[c].coords}, {"verdict", verdict}, {"holds", ok}});
+        detail << (checks.size() > 1 ? "; " : "") << label(grid, c) << ": " << verdict << (ok ? "" : " ✗");
+      }
+      r.detail = detail.str();
+      r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
+                {"detail", r.detail}, {"checks", checks}, {"at", e.at}};
+      if (!e.deviation.empty()) r.json["deviation"] = e.deviation;
+      out.push_back(std::move(r));
+      continue;
+    }
     if (e.kind == "analysis") {
       for (std::size_t c : select_cells(grid, e.where)) {
         double v = std::nan("");

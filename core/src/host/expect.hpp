@@ -26,6 +26,14 @@
 //   quantity = "/multiplications_all/time-varying/dense/multiplications"   a JSON pointer
 //   op = "==" value = 208
 //
+//   [[expect]]                                   the exact analysis's verdict (exact.hpp)
+//   kind = "stable"                              or "unstable": every matching cell's loop;
+//   where = { "predictor.rw_over_rv" = 0.01 }    a cell that is not linear fails it
+//
+// Metrics: those of metrics.hpp, and with [experiment] method = "exact" or
+// "both" the exact ones (exact_var_e, …, exact.hpp), with "both" also the
+// expected values (expected_var_e, …).
+//
 // `deviation = "why"` marks a claim of the paper that our faithful reading
 // does not reproduce: it is checked and reported, but does not fail the run.
 #pragma once
@@ -73,6 +81,9 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& doc, const
 std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectation>& expectations, const Grid& grid,
                                                      const std::vector<std::map<std::string, Aggregate>>& aggregates,
                                                      const std::vector<ResolvedCell>& cells);
+
+// The metric names an expectation may use: metric_names(), then exact_metric_names().
+const std::vector<std::string>& expectation_metrics();
 
 // Cells whose coordinates match `where` (numbers compared to 1e-12 relative;
 // a list matches any of its elements).

@@ -31,7 +31,7 @@ double bisect(F f, double lo, double hi) {
 // ω from 1e-6 to π: log-spaced for slow loops, linear for the rest, sorted
 std::vector<double> frequency_grid() {
   std::vector<double> w;
-  constexpr int count = 384;  // 768 points: crossovers closer than the spacing are not resolved
+  constexpr int count = 192;  // 384 points: crossovers closer than the spacing are not resolved
   for (int k = 0; k < count; ++k) w.push_back(std::pow(10.0, -6.0 + 6.0 * k / (count - 1)) * pi);
   for (int k = 1; k <= count; ++k) w.push_back(pi * k / count);
   std::sort(w.begin(), w.end());
@@ -41,8 +41,8 @@ std::vector<double> frequency_grid() {
 
 // p(e^{−jω}) by Horner in real arithmetic (std::complex's product guards
 // against NaN and infinity, which costs here, where a scan evaluates 2000 times)
-std::complex<double> at_unit_circle(const std::vector<double>& p, double w) {
-  const double c = std::cos(w), s = -std::sin(w);  // q⁻¹ = e^{−jω}
+std::complex<double> at_unit_circle(const std::vector<double>& p, double c, double s) {
+  // q⁻¹ = e^{−jω} = c + j s
   double re = 0.0, im = 0.0;
   for (auto it = p.rbegin(); it != p.rend(); ++it) {
     const double r = re * c - im * s + *it;
@@ -55,18 +55,24 @@ std::complex<double> at_unit_circle(const std::vector<double>& p, double w) {
 
 Margins loop_margins(const OpenLoop& open) {
   const FilterTransferFunction g = transfer_function(open.A, open.B, open.C, open.D);
-  const auto loop = [&](double w) {  // L(e^{jω}) = −num/den
-    const std::complex<double> n = at_unit_circle(g.num, w), d = at_unit_circle(g.den, w);
+  const auto at = [&](double c, double s) {  // L at q⁻¹ = c + j s: −num/den
+    const std::complex<double> n = at_unit_circle(g.num, c, s), d = at_unit_circle(g.den, c, s);
     const double dd = d.real() * d.real() + d.imag() * d.imag();
     return std::complex<double>(-(n.real() * d.real() + n.imag() * d.imag()) / dd,
                                 -(n.imag() * d.real() - n.real() * d.imag()) / dd);
   };
+  const auto loop = [&](double w) { return at(std::cos(w), -std::sin(w)); };  // L(e^{jω})
   static const std::vector<double> grid = frequency_grid();
+  static const std::vector<std::pair<double, double>> unit = [] {  // e^{−jω} on the grid
+    std::vector<std::pair<double, double>> u;
+    for (double w : frequency_grid()) u.emplace_back(std::cos(w), -std::sin(w));
+    return u;
+  }();
   Margins m;
-  std::complex<double> prev = loop(grid.front());
+  std::complex<double> prev = at(unit.front().first, unit.front().second);
   for (std::size_t k = 1; k < grid.size(); ++k) {
     const double w0 = grid[k - 1], w1 = grid[k];
-    const std::complex<double> cur = loop(w1);
+    const std::complex<double> cur = at(unit[k].first, unit[k].second);
     if (!std::isfinite(cur.real()) || !std::isfinite(cur.imag()))
       throw Error("margins: the loop broken at the plant input has a pole on the unit circle at ω ≈ " +
                   std::to_string(w1) + " rad/sample");
@@ -80,8 +86,11 @@ Margins loop_margins(const OpenLoop& open) {
       const double tau = (pm > 0 ? pm : pm + 360.0) * pi / 180.0 / wc;
       m.delay_margin = std::min(m.delay_margin, tau);
     }
-    // phase crossover: L crosses the negative real axis
-    if ((prev.imag() < 0) != (cur.imag() < 0)) {
+    // phase crossover: L crosses the negative real axis, inside the unit
+    // circle (the only crossings a gain margin is made of; where |L| is tiny
+    // Im L may change sign many times by rounding, and those are not looked at)
+    if ((prev.imag() < 0) != (cur.imag() < 0) && (prev.real() < 0 || cur.real() < 0) &&
+        std::min(std::abs(prev), std::abs(cur)) < 1.0 && std::max(std::abs(prev), std::abs(cur)) > 1e-9) {
       const double wp = bisect([&](double w) { return loop(w).imag(); }, w0, w1);
       const std::complex<double> l = loop(wp);
       if (l.real() < 0 && std::abs(l) < 1.0 && 1.0 / std::abs(l) < m.gain_margin)
