@@ -114,7 +114,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
               << cells[first].exact->spectral_radius
               << (skip[first] ? "" : "; their runs are not averaged") << '\n';
   }
-  if (base.method != Experiment::Method::monte_carlo && not_linear > 0) {
+  if (!opt.quiet && base.method != Experiment::Method::monte_carlo && not_linear > 0) {
     std::size_t first = 0;
     while (cells[first].exact->linear()) ++first;
     std::cerr << "delaylab: " << not_linear << " cell(s) are not linear and are simulated only; the first: cell "
@@ -196,6 +196,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
                                           : base.method == Experiment::Method::both ? "both" : "monte-carlo"},
                                {"analysed_cells", exact_cells}, {"unstable_cells", unstable}, {"not_linear_cells", not_linear}};
   if (base.method == Experiment::Method::both) exact_json["check"] = exact_check(aggregates, cells);
+  if (unstable > 0 && unstable < cells.size() - not_linear) exact_json["boundaries"] = stability_boundaries(grid, cells, reg);
   summary["exact"] = exact_json;
   // the first cell's means: for a one-cell experiment, *the* metrics
   nlohmann::json metrics = nlohmann::json::object();
@@ -239,6 +240,17 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
       std::cout << "  exact: " << ck["outside"] << " of " << ck["compared"]
                 << " Monte Carlo means outside their 95% interval around the exact expected value (about 5% by chance)\n";
     }
+    if (exact_json.contains("boundaries"))
+      for (std::size_t i = 0; i < exact_json["boundaries"].size(); ++i) {
+        const auto& b = exact_json["boundaries"][i];
+        if (i == 3) {
+          std::cout << "  exact: … " << exact_json["boundaries"].size() - 3 << " more stability boundaries in summary.json\n";
+          break;
+        }
+        std::cout << "  exact: stability changes along " << b["axis"].get<std::string>() << " " << b["where"].dump()
+                  << " at " << (b.contains("boundary") ? b["boundary"].dump() : std::string("(not settable alone)"))
+                  << " (stable at " << b["stable"] << ", unstable at " << b["unstable"] << ")\n";
+      }
     if (exact_cells > 0)
       std::cout << "  exact: " << exact_cells << " linear cell(s) analysed in " << exact_seconds << " s, not simulated\n";
     for (const auto& v : verdicts)

@@ -579,6 +579,17 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
     if (!rows.str().empty())
       h << "<table><tr><th>cell</th><th class=l>axes</th><th class=l>not analysed, or unstable</th></tr>\n"
         << rows.str() << "</table>\n";
+    if (x.contains("boundaries") && !x["boundaries"].empty()) {
+      h << "<p>Where stability changes along a grid axis (bisected on the exact spectral radius):</p>\n"
+           "<table><tr><th class=l>axis</th><th class=l>other coordinates</th><th>stable at</th><th>unstable at</th>"
+           "<th>boundary</th></tr>\n";
+      for (const auto& b : x["boundaries"])
+        h << "<tr><td class=l>" << html_escape(b["axis"].get<std::string>()) << "</td><td class=l>"
+          << html_escape(b["where"].dump()) << "</td><td>" << num(b["stable"].get<double>()) << "</td><td>"
+          << num(b["unstable"].get<double>()) << "</td><td>"
+          << (b.contains("boundary") ? num(b["boundary"].get<double>()) : std::string("—")) << "</td></tr>\n";
+      h << "</table>\n";
+    }
     if (x.contains("check")) {
       const auto& ck = x["check"];
       h << "<p>Monte Carlo against exact: " << ck["outside"] << " of " << ck["compared"]

@@ -46,7 +46,7 @@ Experiment linear_noise_free(const GridCell& cell) {
   return doc.resolve(registry());
 }
 
-// Largest |a − b| / max(1, |b|) over the samples.
+// Largest |a − b| / max(1, |b|) over the samples the engine recorded.
 double worst(const std::vector<double>& engine, const Eigen::MatrixXd& z, int col) {
   double w = 0.0;
   for (std::size_t t = 0; t < engine.size(); ++t) {
@@ -72,7 +72,8 @@ TEST_CASE("the composed closed loop reproduces every linear configuration of the
       for (const auto& d : e.disturbances) linear_plugins.insert(d.entry->name);
       INFO(file.filename().string() << ", cell " << cell.index << " " << cell.coords.dump());
       const RunResult run = test::run(e);
-      REQUIRE(run.status.ok());
+      // an unstable cell (a stability study's) diverges: compared up to where it stopped
+      REQUIRE((run.status.ok() || run.status.code == RunStatus::Code::diverged));
       const Eigen::MatrixXd z = deterministic_response(*comp.loop, e);
       CHECK(worst(run.trace.column("y"), z, ClosedLoop::y) < 1e-9);
       CHECK(worst(run.trace.column("y_true"), z, ClosedLoop::y_true) < 1e-9);

@@ -55,10 +55,13 @@ void check_cells(const std::vector<ResolvedCell>& cells, std::set<std::string>& 
     for (const auto& d : e.disturbances) seen.insert(d.entry->name);
     INFO(what << ", cell " << c);
 
+    // a shipped cell either runs to the end or diverges (the unstable cells of a
+    // stability study); a diverged run rebuilds its plugins, and must be the same too
     const RunResult fresh = engine.run(engine.run_key(c, 1));
-    REQUIRE(fresh.status.ok());
-    REQUIRE(engine.run_into(engine.run_key(c, 0), reused).ok());
-    REQUIRE(engine.run_into(engine.run_key(c, 1), reused).ok());
+    REQUIRE((fresh.status.ok() || fresh.status.code == RunStatus::Code::diverged));
+    const RunStatus first = engine.run_into(engine.run_key(c, 0), reused);
+    REQUIRE((first.ok() || first.code == RunStatus::Code::diverged));
+    CHECK(engine.run_into(engine.run_key(c, 1), reused).code == fresh.status.code);
     CHECK(same_bits(reused.trace(), fresh.trace));
   }
   // and once more for the first cell, whose plugins are no longer in the workspace

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <set>
 
 namespace delaylab {
 
@@ -325,11 +326,12 @@ nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& 
     for (const auto& m : expected_of()) {
       const auto it = aggregates[c].find(m);
       const double x = a->expected->at(m);
-      if (it == aggregates[c].end() || it->second.n < 2 || !std::isfinite(x)) continue;
+      // a noise-free cell has no spread: its runs must equal the expected value to rounding
+      const bool noise_free = !a->loop || a->loop->Bn.isZero(0.0);
+      if (it == aggregates[c].end() || it->second.n < (noise_free ? 1u : 2u) || !std::isfinite(x)) continue;
       const Aggregate& g = it->second;
       ++compared;
-      // a noise-free cell has no spread: its runs must equal the expected value to rounding
-      const double tol = g.ci95 > 0 ? g.ci95 : 1e-9 * std::max(1.0, std::fabs(x));
+      const double tol = noise_free ? 1e-9 * std::max(1.0, std::fabs(x)) : g.ci95;
       const bool covered = std::fabs(g.mean - x) <= tol;
       if (covered) continue;
       ++outside;
@@ -339,6 +341,81 @@ nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& 
   }
   out["compared"] = compared;
   out["outside"] = outside;
+  return out;
+}
+
+namespace {
+// Stability of the cell's experiment with `axis` set to `value` (nullopt: not
+// linear, or not a parameter that can be set alone).
+std::optional<std::pair<bool, double>> stable_at(const GridCell& cell, const std::string& axis, double value,
+                                                 const PluginRegistry& registry) {
+  try {
+    ExperimentDocument doc = cell.document;
+    doc.set_value(axis, ParamValue(value), "the stability-boundary search");
+    const Experiment e = doc.resolve(registry);
+    const ExactAnalysis a = analyze_exactly(e, ExactDepth::stability);
+    if (!a.linear()) return std::nullopt;
+    return std::make_pair(a.stable, a.spectral_radius);
+  } catch (const Error&) {
+    return std::nullopt;
+  }
+}
+}  // namespace
+
+nlohmann::json stability_boundaries(const Grid& grid, const std::vector<ResolvedCell>& cells,
+                                    const PluginRegistry& registry, std::size_t limit) {
+  nlohmann::json out = nlohmann::json::array();
+  // the finest axes first: a sweep of 33 values says more than a pair of them
+  std::vector<std::pair<std::size_t, std::string>> axes;
+  for (const std::string& axis : grid.axes) {
+    std::set<double> values;
+    for (const auto& c : grid.cells)
+      if (c.coords.contains(axis) && c.coords[axis].is_number()) values.insert(c.coords[axis].get<double>());
+    axes.emplace_back(values.size(), axis);
+  }
+  std::stable_sort(axes.begin(), axes.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  for (const auto& [count, axis] : axes) {
+    // lines: the cells with a numeric value on the axis, grouped by their other coordinates
+    std::map<std::string, std::vector<std::pair<double, std::size_t>>> lines;
+    for (std::size_t c = 0; c < cells.size(); ++c) {
+      const auto& co = grid.cells[c].coords;
+      if (!co.contains(axis) || !co[axis].is_number() || !cells[c].exact || !cells[c].exact->linear()) continue;
+      nlohmann::json rest = co;
+      rest.erase(axis);
+      lines[rest.dump()].emplace_back(co[axis].get<double>(), c);
+    }
+    for (auto& [rest, line] : lines) {
+      std::sort(line.begin(), line.end());
+      for (std::size_t i = 0; i + 1 < line.size(); ++i) {
+        const ExactAnalysis &lo = *cells[line[i].second].exact, &hi = *cells[line[i + 1].second].exact;
+        if (lo.stable == hi.stable) continue;
+        if (out.size() >= limit) return out;
+        double s = lo.stable ? line[i].first : line[i + 1].first, u = lo.stable ? line[i + 1].first : line[i].first;
+        const bool log = s > 0 && u > 0;
+        const GridCell& cell = grid.cells[line[i].second];
+        double radius = std::numeric_limits<double>::quiet_NaN();
+        bool settable = true;
+        for (int k = 0; k < 60 && std::fabs(u - s) > 1e-6 * std::max(std::fabs(s), std::fabs(u)); ++k) {
+          const double mid = log ? std::sqrt(s * u) : 0.5 * (s + u);
+          const auto r = stable_at(cell, axis, mid, registry);
+          if (!r) {
+            settable = false;
+            break;
+          }
+          (r->first ? s : u) = mid;
+          radius = r->second;
+        }
+        nlohmann::json b = {{"axis", axis}, {"where", nlohmann::json::parse(rest)},
+                            {"stable", lo.stable ? line[i].first : line[i + 1].first},
+                            {"unstable", lo.stable ? line[i + 1].first : line[i].first}};
+        if (settable) {
+          b["boundary"] = log ? std::sqrt(s * u) : 0.5 * (s + u);
+          b["spectral_radius_at_boundary"] = radius;
+        }
+        out.push_back(std::move(b));
+      }
+    }
+  }
   return out;
 }
 

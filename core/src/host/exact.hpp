@@ -30,6 +30,7 @@
 #pragma once
 
 #include "closed_loop.hpp"
+#include "grid.hpp"
 #include "margins.hpp"
 #include "metrics.hpp"
 #include "runner.hpp"
@@ -87,6 +88,17 @@ bool exact_only(const ResolvedCell& cell);
 // means removed (NaN, n = 0): its runs are not averaged into a mean that
 // looks normal.
 void merge_exact(std::vector<std::map<std::string, Aggregate>>& aggregates, const std::vector<ResolvedCell>& cells);
+
+// Where the loop's stability changes along a numeric grid axis: for every
+// line of cells that differ only in that axis, each pair of neighbours one
+// stable and one unstable is narrowed by bisection on the exact spectral
+// radius (in log space when the axis is positive; the cell's experiment with
+// the axis set to each midpoint, resolved and analysed), to 1e-6 relative.
+// JSON: [{axis, where (the line's other coordinates), stable, unstable (the
+// grid's neighbours), boundary, spectral_radius_at_boundary}]; at most
+// `limit` boundaries, the axes with the most values first.
+nlohmann::json stability_boundaries(const Grid& grid, const std::vector<ResolvedCell>& cells,
+                                    const PluginRegistry& registry, std::size_t limit = 32);
 
 // With method "both": for each cell and each metric with an expected value,
 // whether the Monte Carlo mean's 95% interval covers it. JSON: {compared,

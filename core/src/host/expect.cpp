@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace delaylab {
@@ -256,6 +257,8 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
     std::ostringstream detail;
     if (e.kind == "stable" || e.kind == "unstable") {
       const bool want = e.kind == "stable";
+      std::size_t holding = 0;
+      double widest = 0.0;  // the largest spectral radius among the cells that hold
       for (std::size_t c : select_cells(grid, e.where)) {
         const ExactAnalysis* x = c < cells.size() ? cells[c].exact.get() : nullptr;
         std::string verdict;
@@ -270,7 +273,27 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
         }
         r.pass = r.pass && ok;
         checks.push_back({{"cell", grid.cells[c].coords}, {"verdict", verdict}, {"holds", ok}});
-        detail << (checks.size() > 1 ? "; " : "") << label(grid, c) << ": " << verdict << (ok ? "" : " ✗");
+        if (ok) {
+          ++holding;
+          widest = std::max(widest, x->spectral_radius);
+        } else if (checks.size() - holding <= 5) {  // the first few that do not hold, by name
+          detail << label(grid, c) << ": " << verdict << " ✗; ";
+        }
+      }
+      const std::size_t failing = checks.size() - holding;
+      if (failing > 5) detail << "and " << failing - 5 << " more ✗; ";
+      detail << holding << " of " << checks.size() << " cell(s) " << e.kind;
+      if (holding > 0) detail << (want ? ", spectral radius ≤ " : ", spectral radius ≥ ") << fmt(widest);
+      if (!want && holding > 0) {  // for "unstable" the smallest radius is the telling one
+        double least = std::numeric_limits<double>::infinity();
+        for (const auto& ch : checks)
+          if (ch["holds"].get<bool>()) {
+            const auto* cx = cells[select_cells(grid, ch["cell"]).front()].exact.get();
+            least = std::min(least, cx->spectral_radius);
+          }
+        detail.str("");
+        if (failing > 0) detail << "(" << failing << " ✗) ";
+        detail << holding << " of " << checks.size() << " cell(s) unstable, spectral radius ≥ " << fmt(least);
       }
       r.detail = detail.str();
       r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
