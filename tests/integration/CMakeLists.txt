@@ -93,6 +93,7 @@ target_compile_definitions(itest_runpath PRIVATE
 # it runs the CLI on an experiment with plots: the report library must exist
 add_dependencies(itest_runpath delaylab_report)
 delaylab_itest_executable(output)
+delaylab_itest_executable(exact_cli)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
 get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)

@@ -1,0 +1,84 @@
+// The exact analysis and divergence as a user meets them, through the CLI:
+// the issue's own reproducers (a diverging Smith + PI loop was "ok" with
+// var_e = 0), `analyze`'s closed-loop section, and a grid with method =
+// "exact" that simulates nothing and reports its stability boundary.
+#include "cli_runner.hpp"
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include <fstream>
+
+using Catch::Matchers::Contains;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path example(const std::string& name) { return itest::source_dir() / "../../experiments/examples" / name; }
+fs::path paper(const std::string& name) { return itest::source_dir() / "../../experiments/walgama1989" / name; }
+nlohmann::json summary(const fs::path& dir) { return nlohmann::json::parse(itest::read_text(dir / "summary.json")); }
+}  // namespace
+
+TEST_CASE("exact cli: a diverging loop is a failed run, exit 1, never a finite variance", "[exact]") {
+  for (const char* kp : {"-40", "30"}) {
+    INFO("Kp = " << kp);
+    const fs::path out = itest::fresh_dir(std::string("exact_diverge_") + kp) / "out";
+    const auto r = itest::delaylab({"run", example("smith-pi.toml").string(), "--set", std::string("controller.kp=") + kp,
+                                    "--out", out.string(), "--quiet"});
+    INFO(r.err);
+    CHECK(r.exit_code == 1);
+    CHECK_THAT(r.err, Contains("diverged at sample") && Contains("divergence bound"));
+    const auto s = summary(out);
+    CHECK(s["status"]["failed"] == 1);
+    CHECK(s["failures"][0]["status"] == "diverged");
+    CHECK(s["metrics"]["var_e"].is_null());
+    // the analysis knew before it ran
+    CHECK_THAT(r.err, Contains("unstable (exact analysis"));
+    CHECK(s["cells"][0]["exact"]["stable"] == false);
+  }
+}
+
+TEST_CASE("exact cli: analyze prints the closed loop, its variances, offsets and margins", "[exact]") {
+  const auto r = itest::delaylab({"analyze", example("smith-pi.toml").string()});
+  INFO(r.out << r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Contains("the closed loop") && Contains("spectral radius") && Contains("stationary variances") &&
+                        Contains("gain margin") && Contains("phase margin") &&
+                        Contains("checked on the eigenvalues"));
+  const auto j = itest::delaylab({"analyze", example("kfp-pi.toml").string(), "--json"});
+  REQUIRE(j.exit_code == 0);
+  const auto a = nlohmann::json::parse(j.out);
+  CHECK(a["closed_loop"]["stable"] == true);
+  CHECK(a["closed_loop"]["stationary_variance"]["e"].get<double>() > 0.1);
+  CHECK(a["closed_loop"]["offsets"]["load_step"].get<double>() < -1.0);  // the KFP's G_F(1) ≠ 1 (Eq. 26)
+  CHECK(a["riccati_size"] == 4);
+  CHECK_THAT(itest::delaylab({"analyze", example("kfp-pi.toml").string()}).out, Contains("Riccati solution M"));
+  // a plugin that is not linear is named, with why
+  const auto tv = itest::delaylab({"analyze", example("kfp-pi.toml").string(), "--set", "predictor.mode=time-varying"});
+  REQUIRE(tv.exit_code == 0);
+  CHECK_THAT(tv.out, Contains("not analysed exactly") && Contains("predictor 'kfp'") && Contains("time-varying"));
+}
+
+TEST_CASE("exact cli: method = exact simulates no linear cell and finds the stability boundary", "[exact]") {
+  const fs::path out = itest::fresh_dir("exact_boundary") / "out";
+  const auto r = itest::delaylab({"run", paper("fig17-stability-boundary.toml").string(), "--out", out.string()});
+  INFO(r.out << r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto s = summary(out);
+  CHECK(s["status"]["runs"] == 0);
+  CHECK(s["exact"]["analysed_cells"] == s["cells"].size());
+  bool found = false;
+  for (const auto& b : s["exact"]["boundaries"])
+    if (b["axis"] == "predictor.rw_over_rv" && b["where"]["predictor"] == "MKFP" && b["where"]["controller"] == "Eq32" &&
+        b["where"]["model.gain_factor"] == 0.8) {
+      found = true;
+      CHECK(b["boundary"].get<double>() == Approx(0.545).epsilon(0.01));
+    }
+  CHECK(found);
+  // cells.csv: one row a cell, status exact, the exact columns filled
+  std::ifstream csv(out / "cells.csv");
+  std::string header, row;
+  std::getline(csv, header);
+  std::getline(csv, row);
+  CHECK_THAT(header, Contains("exact_spectral_radius") && Contains("exact_delay_margin"));
+  CHECK_THAT(row, Contains(",exact,"));
+}
