@@ -82,3 +82,27 @@ TEST_CASE("exact cli: method = exact simulates no linear cell and finds the stab
   CHECK_THAT(header, Contains("exact_spectral_radius") && Contains("exact_delay_margin"));
   CHECK_THAT(row, Contains(",exact,"));
 }
+
+TEST_CASE("exact cli: an exact metric or a stability claim that cannot be evaluated is refused before anything runs", "[exact]") {
+  const fs::path dir = itest::fresh_dir("exact_refusals");
+  const std::string base = itest::read_text(example("smith-pi.toml"));
+  struct Case {
+    std::string append, says;
+  };
+  const std::vector<Case> cases = {
+      {"[[expect]]\nname = \"x\"\nleft = { metric = \"exact_var_e\" }\nop = \"<\"\nvalue = 1.0\n",
+       "needs [experiment] method = \"exact\" or \"both\""},
+      {"[[expect]]\nname = \"x\"\nleft = { metric = \"expected_var_e\" }\nop = \"<\"\nvalue = 1.0\n",
+       "needs [experiment] method = \"both\""},
+      {"[[expect]]\nname = \"x\"\nkind = \"stable\"\nop = \"<\"\n", "not a key of kind = \"stable\""},
+      {"[[expect]]\nname = \"x\"\nkind = \"steady\"\n", "\"stable\" or \"unstable\""},
+  };
+  for (const auto& c : cases) {
+    const fs::path file = dir / "x.toml";
+    { std::ofstream(file) << base << "\n" << c.append; }
+    const auto r = itest::delaylab({"validate", file.string()});
+    INFO(c.append << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains("x.toml:") && Contains(c.says));
+  }
+}

@@ -95,6 +95,9 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
     e.deviation = t["deviation"].value<std::string>().value_or("");
     e.tolerance = t["tolerance"].value<double>().value_or(0.0);
     e.kind = t["kind"].value<std::string>().value_or("compare");
+    static const std::vector<std::string> kinds = {"compare", "monotonic", "analysis", "stable", "unstable"};
+    if (std::find(kinds.begin(), kinds.end(), e.kind) == kinds.end())
+      fail("kind", "'" + e.kind + "' is not a kind: expected \"compare\", \"monotonic\", \"analysis\", \"stable\" or \"unstable\"");
     const std::string default_reduce = e.kind == "monotonic" ? "each" : "single";
     auto selector = [&](const std::string& key) {
       Selector s;
@@ -255,10 +258,17 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
     r.pass = true;
     nlohmann::json checks = nlohmann::json::array();
     std::ostringstream detail;
+    auto finish = [&] {  // the verdict with its values, in words and as JSON
+      r.detail = detail.str();
+      r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
+                {"detail", r.detail}, {"checks", checks}, {"at", e.at}};
+      if (!e.deviation.empty()) r.json["deviation"] = e.deviation;
+      out.push_back(std::move(r));
+    };
     if (e.kind == "stable" || e.kind == "unstable") {
       const bool want = e.kind == "stable";
       std::size_t holding = 0;
-      double widest = 0.0;  // the largest spectral radius among the cells that hold
+      double widest = 0.0, least = std::numeric_limits<double>::infinity();  // spectral radii of the cells that hold
       for (std::size_t c : select_cells(grid, e.where)) {
         const ExactAnalysis* x = c < cells.size() ? cells[c].exact.get() : nullptr;
         std::string verdict;
@@ -276,30 +286,17 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
         if (ok) {
           ++holding;
           widest = std::max(widest, x->spectral_radius);
+          least = std::min(least, x->spectral_radius);
         } else if (checks.size() - holding <= 5) {  // the first few that do not hold, by name
           detail << label(grid, c) << ": " << verdict << " ✗; ";
         }
       }
       const std::size_t failing = checks.size() - holding;
       if (failing > 5) detail << "and " << failing - 5 << " more ✗; ";
+      // the telling radius: the largest of the stable cells, the smallest of the unstable ones
       detail << holding << " of " << checks.size() << " cell(s) " << e.kind;
-      if (holding > 0) detail << (want ? ", spectral radius ≤ " : ", spectral radius ≥ ") << fmt(widest);
-      if (!want && holding > 0) {  // for "unstable" the smallest radius is the telling one
-        double least = std::numeric_limits<double>::infinity();
-        for (const auto& ch : checks)
-          if (ch["holds"].get<bool>()) {
-            const auto* cx = cells[select_cells(grid, ch["cell"]).front()].exact.get();
-            least = std::min(least, cx->spectral_radius);
-          }
-        detail.str("");
-        if (failing > 0) detail << "(" << failing << " ✗) ";
-        detail << holding << " of " << checks.size() << " cell(s) unstable, spectral radius ≥ " << fmt(least);
-      }
-      r.detail = detail.str();
-      r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
-                {"detail", r.detail}, {"checks", checks}, {"at", e.at}};
-      if (!e.deviation.empty()) r.json["deviation"] = e.deviation;
-      out.push_back(std::move(r));
+      if (holding > 0) detail << (want ? ", spectral radius ≤ " : ", spectral radius ≥ ") << fmt(want ? widest : least);
+      finish();
       continue;
     }
     if (e.kind == "analysis") {
@@ -320,11 +317,7 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
         detail << (checks.size() > 1 ? "; " : "") << e.quantity << " = " << fmt(v) << " " << e.op << " "
                << fmt(*e.value) << note << (ok ? "" : " ✗");
       }
-      r.detail = detail.str();
-      r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
-                {"detail", r.detail}, {"checks", checks}, {"at", e.at}};
-      if (!e.deviation.empty()) r.json["deviation"] = e.deviation;
-      out.push_back(std::move(r));
+      finish();
       continue;
     }
     const Values L = side(e.left, grid, agg);
@@ -385,11 +378,7 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
         }
       }
     }
-    r.detail = detail.str();
-    r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
-              {"detail", r.detail}, {"checks", checks}, {"at", e.at}};
-    if (!e.deviation.empty()) r.json["deviation"] = e.deviation;
-    out.push_back(std::move(r));
+    finish();
   }
   return out;
 }
