@@ -97,6 +97,19 @@ TEST_CASE("a reused workspace gives the same runs as a new one, for every shippe
   const Grid none_grid = expand_grid(ExperimentDocument::parse_string(
       experiment(first_order_plant, "plugin = \"none\"\n", pi_controller, setpoint_step), "none.toml"));
   check_cells(resolve_cells(none_grid, registry()), seen, "none.toml");
+  // the continuous plants, noisy, with ξ at the input and at the output
+  const std::string noise = "process_noise_variance = 0.001\nmeasurement_noise_variance = 0.01\nts = 1.0\ntheta = 2.5\n";
+  const Grid continuous_grid = expand_grid(ExperimentDocument::parse_string(
+      experiment("[plant]\nplugin = \"fopdt\"\ngain = 2.0\ntau = 10.0\n" + noise, "plugin = \"kfp\"\n",
+                 "plugin = \"pid\"\nkp = 0.3\nti = 10.0\n",
+                 setpoint_step + "[[disturbance]]\nplugin = \"step\"\nat = 50\nsize = 0.1\n"
+                 "[[grid.plant]]\nplugin = \"fopdt\"\ngain = 2.0\ntau = 10.0\n" + noise +
+                 "[[grid.plant]]\nplugin = \"sopdt\"\ngain = 1.0\ntau1 = 5.0\ntau2 = 2.0\n" + noise +
+                 "[[grid.plant]]\nplugin = \"ipdt\"\ngain = 0.05\ntau = 2.0\n" + noise +
+                 "[[grid.plant]]\nplugin = \"tf\"\nnum = [1.0, 1.0]\nden = [4.0, 4.0, 1.0]\n" + noise +
+                 "[grid]\n\"plant.disturbance_entry\" = [\"input\", \"output\"]\n"),
+      "continuous.toml"));
+  check_cells(resolve_cells(continuous_grid, registry()), seen, "continuous.toml");
 
   for (const auto& entry : registry().entries()) {
     INFO("plugin " << entry->name);

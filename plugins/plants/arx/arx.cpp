@@ -7,15 +7,16 @@
 //
 // Equivalently A y_true(t) = q⁻⁽¹⁺ᵈ⁾ B' u(t) + c ξ(t) + (noise): the paper's
 // difference equations, e.g. y(t) − 0.9321 y(t−1) = −0.1717 u(t−4) + 0.9329 ξ(t).
-// All states start at rest (convention 1).
+// All states start at rest (convention 1). The simulation is the one every
+// plant of ours runs (../arx_process.hpp).
 #include <delaylab/plugin.hpp>
 
-#include <algorithm>
-#include <cmath>
+#include "../arx_process.hpp"
 
 namespace {
 
 using namespace delaylab;
+using plants::ArxProcess;
 
 class ArxPlant final : public Plant {
  public:
@@ -38,76 +39,24 @@ class ArxPlant final : public Plant {
 
   explicit ArxPlant(const BuildContext& ctx)
       : rng_(ctx.rng),
-        model_(model_of(ctx.params)),
-        gamma1_(ctx.params.numbers("gamma1")),
-        sim_(augmented_state_space(model_, gamma1_)),
-        dist_(model_.a.size(), 0.0),
-        sw_(std::sqrt(ctx.params.number("process_noise_variance"))),
-        sv_(std::sqrt(ctx.params.number("measurement_noise_variance"))) {}
+        process_(model_of(ctx.params), ctx.params.numbers("gamma1"), ctx.params.number("process_noise_variance"),
+                 ctx.params.number("measurement_noise_variance"), ArxProcess::Entry::output) {}
 
-  std::optional<ArxModel> model() const override { return model_; }
+  std::optional<ArxModel> model() const override { return process_.model(); }
 
  protected:
-  // State [x (Eqs. 6-7, n + d); D(t−1) … D(t−n)]; inputs u, ξ, then the
-  // unit-variance noises w (scaled by the process noise's deviation, through
-  // Γ) and v (scaled by the measurement noise's).
-  Linearity do_linearity() const override {
-    const StateSpace ss = augmented_state_space(model_, gamma1_);
-    const int N = ss.size(), n = model_.order(), S = N + n;
-    LinearRealization r;
-    r.noises = {"w", "v"};
-    r.A = Eigen::MatrixXd::Zero(S, S);
-    r.B = Eigen::MatrixXd::Zero(S, 4);
-    r.C = Eigen::MatrixXd::Zero(2, S);
-    r.D = Eigen::MatrixXd::Zero(2, 4);
-    r.A.topLeftCorner(N, N) = ss.phi;
-    // D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n), the new first entry of the history
-    for (int k = 0; k < n; ++k) r.A(N, N + k) = -model_.a[static_cast<std::size_t>(k)];
-    for (int k = 1; k < n; ++k) r.A(N + k, N + k - 1) = 1.0;
-    r.B.block(0, 0, N, 1) = ss.lambda;   // u
-    r.B(N, 1) = model_.disturbance_gain;  // ξ
-    r.B.block(0, 2, N, 1) = sw_ * ss.gamma;  // w
-    // y_true = Θx + D(t), y = y_true + σ_v v
-    for (int row = 0; row < 2; ++row) {
-      r.C.block(row, 0, 1, N) = ss.theta;
-      r.C.block(row, N, 1, n) = r.A.block(N, N, 1, n);
-      r.D(row, 1) = model_.disturbance_gain;
-    }
-    r.D(0, 3) = sv_;
-    return Linearity::of(std::move(r));
-  }
-
-
-  Measurement do_measure(double xi) override {
-    // D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n); dist_[k] holds D(t−1−k).
-    // One backward pass does the products and the shift.
-    const double* a = model_.a.data();
-    const std::size_t n = dist_.size();
-    double dt = model_.disturbance_gain * xi;
-    for (std::size_t k = n - 1; k > 0; --k) {
-      dt -= a[k] * dist_[k];
-      dist_[k] = dist_[k - 1];
-    }
-    dt -= a[0] * dist_[0];
-    dist_[0] = dt;
-    const double y_true = sim_.outputs()[0] + dt;  // Θx(t) + D(t)
-    return {sv_ > 0.0 ? y_true + sv_ * rng_.normal() : y_true, y_true};
-  }
-  void do_advance(double u) override { sim_.step(u, sw_ > 0.0 ? sw_ * rng_.normal() : 0.0); }
-  bool do_restart(const RandomStream& rng) override {  // at rest (convention 1)
+  Linearity do_linearity() const override { return Linearity::of(process_.realization()); }
+  Measurement do_measure(double xi) override { return process_.measure_output(xi, rng_); }
+  void do_advance(double u) override { process_.advance(u, rng_); }
+  bool do_restart(const RandomStream& rng) override {
     rng_ = rng;
-    sim_.reset();
-    std::fill(dist_.begin(), dist_.end(), 0.0);
+    process_.restart();
     return true;
   }
 
  private:
   RandomStream rng_;
-  ArxModel model_;
-  std::vector<double> gamma1_;
-  StateSimulation sim_;
-  std::vector<double> dist_;  // D(t−1) … D(t−n)
-  double sw_, sv_;
+  ArxProcess process_;
 
   static ArxModel model_of(const Params& p) {
     ArxModel m;

@@ -1,0 +1,266 @@
+#include <delaylab/continuous.hpp>
+
+#include <delaylab/errors.hpp>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include <algorithm>
+#include <cmath>
+
+namespace delaylab {
+
+namespace {
+
+std::string num_text(double v) { return format_value(ParamValue(v)); }
+
+std::vector<double> without_leading_zeros(const std::vector<double>& p) {
+  auto first = std::find_if(p.begin(), p.end(), [](double c) { return c != 0.0; });
+  return {first, p.end()};
+}
+
+// A realization of K N(s)/D(s) in controllable canonical form: D made monic,
+// s^n + d1 s^(n−1) + … + dn; D0 = K n0 / d0 when deg N = n, and C from the
+// strictly proper rest.
+struct Realization {
+  Eigen::MatrixXd A;
+  Eigen::VectorXd B;
+  Eigen::RowVectorXd C;
+  double D0 = 0.0;
+};
+
+Realization realize(const ContinuousModel& m) {
+  const std::vector<double> den = m.den;
+  const int n = static_cast<int>(den.size()) - 1;
+  std::vector<double> num(static_cast<std::size_t>(n + 1), 0.0);  // N padded to degree n, over d0
+  const std::vector<double> given = without_leading_zeros(m.num);
+  std::copy(given.begin(), given.end(), num.end() - static_cast<std::ptrdiff_t>(given.size()));
+  for (double& c : num) c *= m.gain / den[0];
+  Realization r;
+  r.A = Eigen::MatrixXd::Zero(n, n);
+  r.B = Eigen::VectorXd::Zero(n);
+  r.C = Eigen::RowVectorXd::Zero(n);
+  r.D0 = num[0];
+  for (int i = 0; i < n; ++i) {
+    const double di = den[static_cast<std::size_t>(i + 1)] / den[0];
+    r.A(0, i) = -di;
+    r.C(i) = num[static_cast<std::size_t>(i + 1)] - num[0] * di;
+    if (i + 1 < n) r.A(i + 1, i) = 1.0;
+  }
+  if (n > 0) r.B(0) = 1.0;
+  return r;
+}
+
+// exp([A B; 0 0]·τ) = [e^{Aτ}  Γ(τ); 0 1]
+struct Hold {
+  Eigen::MatrixXd phi;
+  Eigen::VectorXd gamma;
+};
+Hold hold(const Realization& r, double tau) {
+  const Eigen::Index n = r.A.rows();
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(n + 1, n + 1);
+  m.topLeftCorner(n, n) = r.A * tau;
+  m.topRightCorner(n, 1) = r.B * tau;
+  const Eigen::MatrixXd e = m.exp();
+  return {e.topLeftCorner(n, n), e.topRightCorner(n, 1)};
+}
+
+// det(zI − M) = z^n + c1 z^(n−1) + … + cn: returns [c1 … cn]. La Budde's
+// recurrence on the Hessenberg form of M (stable, and exact for the
+// companion-like matrices of low order we have).
+std::vector<double> characteristic_polynomial(const Eigen::MatrixXd& m) {
+  const Eigen::Index n = m.rows();
+  if (n == 0) return {};
+  const Eigen::MatrixXd h = n == 1 ? m : Eigen::MatrixXd(Eigen::HessenbergDecomposition<Eigen::MatrixXd>(m).matrixH());
+  // p[k]: det(zI − H[0:k, 0:k]) as descending coefficients, p[k][0] = 1
+  std::vector<std::vector<double>> p(static_cast<std::size_t>(n + 1));
+  p[0] = {1.0};
+  for (Eigen::Index k = 1; k <= n; ++k) {
+    const auto& prev = p[static_cast<std::size_t>(k - 1)];
+    std::vector<double> cur(static_cast<std::size_t>(k + 1), 0.0);
+    for (std::size_t j = 0; j < prev.size(); ++j) {  // (z − h_kk) p_{k−1}
+      cur[j] += prev[j];
+      cur[j + 1] -= h(k - 1, k - 1) * prev[j];
+    }
+    double beta = 1.0;  // Π_{j=i+1}^{k} h_{j,j−1} (1-based)
+    for (Eigen::Index i = k - 1; i >= 1; --i) {
+      beta *= h(i, i - 1);
+      const double c = h(i - 1, k - 1) * beta;
+      const auto& q = p[static_cast<std::size_t>(i - 1)];  // degree i − 1, right-aligned
+      for (std::size_t j = 0; j < q.size(); ++j) cur[cur.size() - q.size() + j] -= c * q[j];
+    }
+    p[static_cast<std::size_t>(k)] = std::move(cur);
+  }
+  const auto& top = p[static_cast<std::size_t>(n)];
+  return {top.begin() + 1, top.end()};
+}
+
+}  // namespace
+
+void ContinuousModel::validate() const {
+  if (!std::isfinite(gain) || gain == 0.0)
+    throw ParamError("gain", "the gain K must be finite and not 0 (it is " + num_text(gain) + ")");
+  if (den.empty()) throw ParamError("den", "D(s) needs at least one coefficient");
+  if (den.front() == 0.0)
+    throw ParamError("den", "the leading coefficient of D(s) is 0: write D(s) from its highest power of s that is not 0");
+  for (double c : den)
+    if (!std::isfinite(c)) throw ParamError("den", "coefficients must be finite");
+  for (double c : num)
+    if (!std::isfinite(c)) throw ParamError("num", "coefficients must be finite");
+  const std::vector<double> n = without_leading_zeros(num);
+  if (n.empty()) throw ParamError("num", "N(s) is 0: the process would not respond to u");
+  if (n.size() > den.size())
+    throw ParamError("num", "N(s) has degree " + std::to_string(n.size() - 1) + " but D(s) degree " +
+                                std::to_string(den.size() - 1) +
+                                ": the model must be proper (deg N ≤ deg D), or it differentiates the input");
+  if (!std::isfinite(dead_time) || dead_time < 0.0)
+    throw ParamError("theta", "the dead time θ must be ≥ 0 seconds (it is " + num_text(dead_time) + ")");
+}
+
+DeadTimeSplit split_dead_time(double theta, double ts) {
+  const double x = theta / ts;
+  const double whole = std::round(x);
+  if (std::fabs(x - whole) <= 1e-9 * std::max(1.0, x)) return {static_cast<long>(whole), 0.0};
+  const double d = std::floor(x);
+  return {static_cast<long>(d), x - d};
+}
+
+ArxModel sample_zoh(const ContinuousModel& model, double ts) {
+  model.validate();
+  if (!std::isfinite(ts) || !(ts > 0.0))
+    throw ParamError("ts", "the sample time Ts must be > 0 seconds (it is " + num_text(ts) + ")");
+  if (model.dead_time / ts > static_cast<double>(max_dead_time_samples))
+    throw ParamError("theta", "the dead time θ = " + num_text(model.dead_time) + " s is " +
+                                  num_text(model.dead_time / ts) + " samples of Ts = " + num_text(ts) +
+                                  " s; at most " + std::to_string(max_dead_time_samples) + " are simulated");
+  const Realization r = realize(model);
+  const DeadTimeSplit split = split_dead_time(model.dead_time, ts);
+  const double f = split.fraction;
+  const Eigen::Index n = r.A.rows();
+
+  // Φ, Γa = Γ((1 − f)Ts), Γb = e^{A(1−f)Ts} Γ(f Ts)
+  Eigen::MatrixXd phi = Eigen::MatrixXd::Identity(n, n);
+  Eigen::VectorXd ga = Eigen::VectorXd::Zero(n), gb = Eigen::VectorXd::Zero(n);
+  if (n > 0) {
+    phi = hold(r, ts).phi;
+    const Hold late = hold(r, (1.0 - f) * ts);
+    ga = late.gamma;
+    if (f > 0.0) gb = late.phi * hold(r, f * ts).gamma;
+  }
+
+  // A(q⁻¹) = det(I − Φq⁻¹); B' has n coefficients, or n + 1 when the
+  // fraction or D0 reaches one sample further back (then A is padded)
+  const std::vector<double> a_phi = characteristic_polynomial(phi);
+  const std::size_t nb = static_cast<std::size_t>(n) + ((f > 0.0 && n > 0) || r.D0 != 0.0 ? 1 : 0);
+  std::vector<double> a(std::max<std::size_t>(nb, 1), 0.0);
+  std::copy(a_phi.begin(), a_phi.end(), a.begin());
+
+  // Markov parameters: h1 = CΓa + D0, hk = CΦ^(k−1)Γa + CΦ^(k−2)Γb
+  std::vector<double> h(nb + 1, 0.0);
+  Eigen::VectorXd pa = ga, pb = gb;
+  if (nb >= 1) h[1] = (n > 0 ? r.C.dot(pa) : 0.0) + r.D0;
+  for (std::size_t k = 2; k <= nb; ++k) {
+    pa = phi * pa;  // Φ^(k−1) Γa
+    h[k] = r.C.dot(pa) + r.C.dot(pb);
+    pb = phi * pb;  // Φ^(k−1) Γb, for the next k
+  }
+  // q⁻¹ B' = A · Σ hk q⁻ᵏ: bj = Σ_{i<j} a_i h_{j−i}, a0 = 1
+  std::vector<double> b(nb, 0.0);
+  for (std::size_t j = 1; j <= nb; ++j) {
+    double s = h[j];
+    for (std::size_t i = 1; i < j && i <= a.size(); ++i) s += a[i - 1] * h[j - i];
+    b[j - 1] = s;
+  }
+
+  ArxModel out;
+  out.a = std::move(a);
+  out.b = std::move(b);
+  out.delay = static_cast<int>(split.samples);
+  out.ts = ts;
+  return out;
+}
+
+const std::vector<std::string>& continuous_forms() {
+  static const std::vector<std::string> forms = {"fopdt", "sopdt", "ipdt", "tf"};
+  return forms;
+}
+
+namespace {
+ParamDecl gain_decl(std::optional<double> def) {
+  return ParamDecl::number("gain", def).written("K").describe("steady-state gain K (for ipdt: the integrator's gain, per second)");
+}
+ParamDecl theta_decl() {
+  return ParamDecl::number("theta", 0.0).at_least(0.0).in_unit("s").written("θ").describe(
+      "dead time θ; need not be a whole number of samples");
+}
+ParamDecl time_constant(std::string name, std::string symbol, std::optional<double> def, std::string doc) {
+  return ParamDecl::number(std::move(name), def).in_unit("s").written(std::move(symbol)).describe(std::move(doc));
+}
+}  // namespace
+
+std::vector<ParamDecl> continuous_form_parameters(std::string_view form) {
+  if (form == "fopdt")
+    return {gain_decl(std::nullopt), time_constant("tau", "τ", std::nullopt, "time constant τ ≠ 0 (τ < 0: unstable)"),
+            theta_decl()};
+  if (form == "sopdt")
+    return {gain_decl(std::nullopt),
+            time_constant("tau1", "τ1", 0.0, "first time constant (0: use zeta and omega_n)"),
+            time_constant("tau2", "τ2", 0.0, "second time constant"),
+            ParamDecl::number("zeta", 0.0).at_least(0.0).written("ζ").describe(
+                "damping ratio ζ of the form K ωn² / (s² + 2ζωn s + ωn²)"),
+            ParamDecl::number("omega_n", 0.0).at_least(0.0).in_unit("rad/s").written("ω_n").describe(
+                "natural frequency ωn (0: use tau1 and tau2)"),
+            theta_decl()};
+  if (form == "ipdt")
+    return {gain_decl(std::nullopt),
+            time_constant("tau", "τ", 0.0, "lag τ ≥ 0 of K e^(−θs)/(s(τs + 1)); 0: K e^(−θs)/s").at_least(0.0),
+            theta_decl()};
+  if (form == "tf")
+    return {gain_decl(1.0),
+            ParamDecl::number_list("num", std::vector<double>{1.0}, 1)
+                .written("N")
+                .describe("N(s) by its coefficients, highest power of s first: [n0, …, nm]"),
+            ParamDecl::number_list("den", std::nullopt, 1)
+                .written("D")
+                .describe("D(s) by its coefficients, highest power of s first: [d0, …, dn], deg N ≤ deg D"),
+            theta_decl()};
+  throw Error("unknown continuous model form '" + std::string(form) + "' (valid: fopdt, sopdt, ipdt, tf)");
+}
+
+ContinuousModel continuous_form_model(std::string_view form, const Params& p) {
+  ContinuousModel m;
+  m.gain = p.number("gain");
+  m.dead_time = p.number("theta");
+  if (form == "fopdt") {
+    const double tau = p.number("tau");
+    if (tau == 0.0) throw ParamError("tau", "the time constant τ must not be 0 (a process without lag is tf with den = [1])");
+    m.den = {tau, 1.0};
+  } else if (form == "sopdt") {
+    const double t1 = p.number("tau1"), t2 = p.number("tau2"), zeta = p.number("zeta"), wn = p.number("omega_n");
+    if (wn > 0.0) {
+      if (t1 != 0.0 || t2 != 0.0)
+        throw ParamError(t1 != 0.0 ? "tau1" : "tau2",
+                         "give either tau1 and tau2, or zeta and omega_n (the underdamped form), not both");
+      m.den = {1.0 / (wn * wn), 2.0 * zeta / wn, 1.0};
+    } else {
+      if (zeta != 0.0) throw ParamError("omega_n", "zeta is given: the form K ωn²/(s² + 2ζωn s + ωn²) needs omega_n > 0");
+      if (t1 == 0.0 || t2 == 0.0)
+        throw ParamError(t1 == 0.0 ? "tau1" : "tau2",
+                         "a second-order model needs two time constants τ1, τ2 ≠ 0, or zeta and omega_n > 0");
+      m.den = {t1 * t2, t1 + t2, 1.0};
+    }
+  } else if (form == "ipdt") {
+    const double tau = p.number("tau");
+    m.den = tau > 0.0 ? std::vector<double>{tau, 1.0, 0.0} : std::vector<double>{1.0, 0.0};
+  } else if (form == "tf") {
+    m.num = p.numbers("num");
+    m.den = p.numbers("den");
+  } else {
+    throw Error("unknown continuous model form '" + std::string(form) + "' (valid: fopdt, sopdt, ipdt, tf)");
+  }
+  m.validate();
+  return m;
+}
+
+}  // namespace delaylab

@@ -1,0 +1,1 @@
+delaylab_add_plugin(tf SOURCES tf.cpp)
