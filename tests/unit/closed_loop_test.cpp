@@ -90,7 +90,7 @@ TEST_CASE("the composed closed loop reproduces every linear configuration of the
 
 TEST_CASE("each linear plugin's realization reproduces its own run, signal by signal") {
   // the plugins the suite does not exercise: ramp, sine, white (noise-free), a PID with a filtered derivative,
-  // look-ahead set points, second-order models
+  // look-ahead set points, second-order models, the continuous plants
   const std::string plant2 = second_order_plant;
   const std::vector<std::pair<std::string, std::string>> cases = {
       {first_order_plant + std::string("[predictor]\nplugin = \"none\"\n"),
@@ -101,6 +101,17 @@ TEST_CASE("each linear plugin's realization reproduces its own run, signal by si
        "[controller]\nplugin = \"incremental_predictive\"\nlookahead = true\n"},
       {first_order_plant + std::string("[predictor]\nplugin = \"kfp\"\nrw_over_rv = 1.0\ngamma1 = [0.5]\n"),
        "[controller]\nplugin = \"pid\"\nkp = -1.0\ntd = 1.0\n"},
+      // the continuous plants, ξ at the input and at the output, dead times off the sampling grid
+      {"[plant]\nplugin = \"fopdt\"\ngain = 2.0\ntau = 10.0\ntheta = 7.5\nts = 1.0\n[predictor]\nplugin = \"smith\"\n",
+       "[controller]\nplugin = \"pid\"\nkp = 0.5\nti = 10.0\n"},
+      {"[plant]\nplugin = \"ipdt\"\ngain = 0.05\ntau = 2.0\ntheta = 4.2\nts = 1.0\n[predictor]\nplugin = \"mkfp\"\n",
+       "[controller]\nplugin = \"pid\"\nkp = 2.0\nti = 20.0\n"},
+      {"[plant]\nplugin = \"sopdt\"\ngain = 1.0\nzeta = 0.5\nomega_n = 0.3\ntheta = 2.5\nts = 1.0\n"
+       "disturbance_entry = \"output\"\ndisturbance_gain = 0.5\n[predictor]\nplugin = \"kfp\"\n",
+       "[controller]\nplugin = \"pid\"\nkp = 0.4\nti = 8.0\n"},
+      {"[plant]\nplugin = \"tf\"\ngain = 0.5\nnum = [2.0, 1.0]\nden = [6.0, 5.0, 1.0]\ntheta = 1.3\nts = 0.5\n"
+       "[predictor]\nplugin = \"none\"\n",
+       "[controller]\nplugin = \"pid\"\nkp = 0.5\nti = 10.0\n"},
   };
   const std::string rest = "[setpoint]\ninitial = 0.5\nsteps = [{ at = 10, value = 1.0 }, { at = 200, value = -1.0 }]\n"
                            "[[disturbance]]\nplugin = \"ramp\"\nat = 50\nslope = 0.01\nduration = 40\n"
@@ -125,7 +136,7 @@ TEST_CASE("each linear plugin's realization reproduces its own run, signal by si
     CHECK(worst(run.trace.column("xi"), z, ClosedLoop::xi) < 1e-9);
   }
   for (const char* name : {"none", "smith", "kfp", "mkfp", "pid", "predictive", "incremental_predictive", "ramp", "sine",
-                           "white", "step"})
+                           "white", "step", "fopdt", "sopdt", "ipdt", "tf"})
     CHECK(covered.count(name) == 1);
 }
 

@@ -94,6 +94,15 @@ std::vector<Loop> noisy_loops() {
       {"2nd: MKFP + Eq. 32", p2 + "[predictor]\nplugin = \"mkfp\"\nrw_over_rv = 1.0\n" + eq32},
       {"1st: SP + PID, white ξ", p1 + "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = -1.0\n"
                                       "ti = 14.2\ntd = 1.0\n[[disturbance]]\nplugin = \"white\"\nvariance = 0.01\n"},
+      // a sampled continuous plant with a fractional dead time, and coloured loads at its input
+      {"FOPDT (θ = 7.5 Ts): KFP + PI, AR(1) load",
+       "[plant]\nplugin = \"fopdt\"\ngain = 2.0\ntau = 10.0\ntheta = 7.5\nts = 1.0\n" + noise2 +
+           "[predictor]\nplugin = \"kfp\"\nrw_over_rv = 0.1\n[controller]\nplugin = \"pid\"\nkp = 0.5\nti = 10.0\n"
+           "[[disturbance]]\nplugin = \"ar1\"\nphi = 0.95\nvariance = 0.05\n"},
+      {"SOPDT (ζ = 0.5, θ = 2.5 Ts): SP + PI, ARMA(2,1) load",
+       "[plant]\nplugin = \"sopdt\"\ngain = 1.0\nzeta = 0.5\nomega_n = 0.3\ntheta = 2.5\nts = 1.0\n" + noise1 +
+           "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = 0.4\nti = 8.0\n"
+           "[[disturbance]]\nplugin = \"arma\"\na = [-1.2, 0.5]\nc = [0.3]\nnoise_variance = 0.001\n"},
   };
 }
 

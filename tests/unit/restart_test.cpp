@@ -89,6 +89,10 @@ TEST_CASE("a reused workspace gives the same runs as a new one, for every shippe
       "[[disturbance]]\nplugin = \"sine\"\namplitude = 0.2\nperiod = 40\n"
       "[[disturbance]]\nplugin = \"ramp\"\nat = 50\nslope = 0.01\nduration = 100\n"
       "[[disturbance]]\nplugin = \"random_steps\"\nrate = 0.05\n"
+      "[[disturbance]]\nplugin = \"random_walk\"\nvariance = 0.0001\n"
+      "[[disturbance]]\nplugin = \"ar1\"\nphi = 0.9\nvariance = 0.01\n"
+      "[[disturbance]]\nplugin = \"arma\"\na = [-1.2, 0.5]\nc = [0.3]\nnoise_variance = 0.001\n"
+      "[[disturbance]]\nplugin = \"drift\"\nslope = 0.001\nearliest = 100\nlatest = 400\n"
       "[grid]\n\"predictor.mode\" = [\"time-varying\", \"steady-state\"]\n"
       "\"predictor.implementation\" = [\"dense\", \"structured\"]\n",
       600);

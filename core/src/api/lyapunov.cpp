@@ -1,4 +1,4 @@
-#include "lyapunov.hpp"
+#include <delaylab/lyapunov.hpp>
 
 #include <delaylab/errors.hpp>
 

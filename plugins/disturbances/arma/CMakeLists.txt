@@ -1,0 +1,1 @@
+delaylab_add_plugin(arma SOURCES arma.cpp)

@@ -1,0 +1,126 @@
+// Coloured noise from white noise through a rational filter, shared by the
+// ar1 and arma disturbances:
+//
+//   A(q⁻¹) ξ(t) = C(q⁻¹) σ e(t),   A = 1 + a1 q⁻¹ + … + an q⁻ⁿ,  C = 1 + c1 q⁻¹ + … + cm q⁻ᵐ
+//
+// e white, normal, unit variance, drawn from the disturbance's stream. In
+// observable canonical form, N = max(n, m) states (a, c padded with zeros):
+//
+//   x(t+1) = F x(t) + g e(t),   ξ(t) = x1(t) + σ e(t)
+//   F: first column −[a1 … aN]ᵀ, ones above the diagonal;  g = σ [c1 − a1, …, cN − aN]ᵀ
+//
+// Stationary start (the default): x(0) is drawn from the stationary
+// distribution N(0, P), P = F P Fᵀ + g gᵀ (<delaylab/lyapunov.hpp>), so that
+// ξ(t) is stationary from t = 0, with N draws before the first sample; A
+// must then be stable. Start at rest: x(0) = 0 (convention 1).
+//
+// The linear realization is (F, g, e1ᵀ, σ) from rest: LinearRealization has
+// no initial covariance, so for the stationary start the exact analysis's
+// stationary variances, poles, offsets and margins are exact, and its
+// expected windowed metrics (method = "both") are those of a start from rest,
+// which differ from the runs' by the start's transient, F^t P F^tᵀ.
+#pragma once
+
+#include <delaylab/errors.hpp>
+#include <delaylab/linear.hpp>
+#include <delaylab/lyapunov.hpp>
+#include <delaylab/params.hpp>
+#include <delaylab/rng.hpp>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace delaylab::disturbances {
+
+class ArmaProcess {
+ public:
+  // `a`, `c`: the coefficients after the leading 1; `deviation` σ. `a_name`
+  // is the parameter a stability problem is reported against.
+  ArmaProcess(std::vector<double> a, std::vector<double> c, double deviation, bool stationary_start,
+              const std::string& a_name)
+      : N_(std::max(a.size(), c.size())), sd_(deviation), stationary_(stationary_start) {
+    a.resize(N_, 0.0);
+    c.resize(N_, 0.0);
+    F_ = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(N_), static_cast<Eigen::Index>(N_));
+    g_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(N_));
+    for (std::size_t k = 0; k < N_; ++k) {
+      const auto i = static_cast<Eigen::Index>(k);
+      F_(i, 0) = -a[k];
+      if (i + 1 < F_.cols()) F_(i, i + 1) = 1.0;
+      g_(i) = sd_ * (c[k] - a[k]);
+    }
+    neg_a_ = a;
+    for (double& v : neg_a_) v = -v;
+    x_.assign(N_, 0.0);
+    if (stationary_ && N_ > 0) {
+      const double radius = Eigen::EigenSolver<Eigen::MatrixXd>(F_, false).eigenvalues().cwiseAbs().maxCoeff();
+      if (!(radius < 1.0))
+        throw ParamError(a_name, "A(q⁻¹) has a root of modulus " + std::to_string(radius) +
+                                     " ≥ 1: a process that is not stationary has no stationary start "
+                                     "(start = \"rest\" starts it from rest)");
+      const Eigen::MatrixXd P = solve_discrete_lyapunov(F_, g_ * g_.transpose());
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(P);
+      start_factor_ = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
+    }
+  }
+
+  // Back to the start, drawing the stationary initial state from `rng`.
+  void restart(RandomStream& rng) {
+    std::fill(x_.begin(), x_.end(), 0.0);
+    if (!stationary_ || N_ == 0) return;
+    Eigen::VectorXd z(static_cast<Eigen::Index>(N_));
+    for (Eigen::Index i = 0; i < z.size(); ++i) z(i) = rng.normal();
+    const Eigen::VectorXd x0 = start_factor_ * z;
+    for (std::size_t k = 0; k < N_; ++k) x_[k] = x0(static_cast<Eigen::Index>(k));
+  }
+
+  void values(std::span<double> out, RandomStream& rng) {
+    for (double& v : out) {
+      const double e = rng.normal();
+      if (N_ == 0) {
+        v = sd_ * e;
+        continue;
+      }
+      const double x1 = x_[0];
+      v = x1 + sd_ * e;
+      // x_k(t+1) = −a_k x1(t) + x_{k+1}(t) + g_k e(t)
+      for (std::size_t k = 0; k + 1 < N_; ++k) x_[k] = neg_a_[k] * x1 + x_[k + 1] + g_(static_cast<Eigen::Index>(k)) * e;
+      x_[N_ - 1] = neg_a_[N_ - 1] * x1 + g_(static_cast<Eigen::Index>(N_ - 1)) * e;
+    }
+  }
+
+  LinearRealization realization() const {
+    LinearRealization r;
+    const auto N = static_cast<Eigen::Index>(N_);
+    r.noises = {"e"};
+    r.A = F_;
+    r.B = g_;
+    r.C = Eigen::MatrixXd::Zero(1, N);
+    if (N > 0) r.C(0, 0) = 1.0;
+    r.D = Eigen::MatrixXd::Constant(1, 1, sd_);
+    return r;
+  }
+
+ private:
+  std::size_t N_;
+  double sd_;
+  bool stationary_;
+  Eigen::MatrixXd F_;
+  Eigen::VectorXd g_;
+  Eigen::MatrixXd start_factor_;  // x(0) = start_factor_ z, z ~ N(0, I): its covariance is P
+  std::vector<double> neg_a_;     // −a1 … −aN
+  std::vector<double> x_;
+};
+
+inline ParamDecl start_decl() {
+  return ParamDecl::string("start", "stationary", {"stationary", "rest"})
+      .describe("stationary: ξ is stationary from the first sample (the state drawn from its stationary "
+                "distribution); rest: the filter starts at rest");
+}
+
+}  // namespace delaylab::disturbances

@@ -1,0 +1,1 @@
+delaylab_add_plugin(random_walk SOURCES random_walk.cpp)
