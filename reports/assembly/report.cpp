@@ -181,10 +181,14 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
   Axes top, bottom;
   top.y_label = str(p, "y_label", "output");
   bottom.y_label = str(p, "lower_label", "u");
-  bottom.x_label = "t [samples]";
-  if (lower.empty()) top.x_label = "t [samples]";
+  // a plant with a sample time Ts: the time axis in seconds, t·Ts
+  const double ts = cells.empty() || !in.cells ? 0.0 : (*in.cells)[cells.front()].experiment->sample_time_s;
+  const std::string t_label = ts > 0.0 ? "t [s]" : "t [samples]";
+  bottom.x_label = t_label;
+  if (lower.empty()) top.x_label = t_label;
   std::vector<std::pair<std::string, const std::vector<double>*>> columns;
   const std::vector<double>* t_col = nullptr;
+  std::vector<double> t_seconds;
   // Several cells: one colour per cell, the signals told apart by line style;
   // one cell: one colour per signal. Black is the set point's alone.
   std::size_t colour = 0;
@@ -203,6 +207,11 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
                                   " (replicate beyond the experiment's replicates?)");
     const Trace& tr = it->second;
     t_col = &tr.column("t");
+    if (ts > 0.0) {
+      t_seconds.assign(t_col->begin(), t_col->end());
+      for (double& t : t_seconds) t *= ts;
+      t_col = &t_seconds;
+    }
     const std::string suffix = cells.size() > 1 ? " (" + cell_label(g, cells[ci], by) + ")" : "";
     auto add = [&](Axes& ax, const std::string& sig) {
       const auto* col = tr.find(sig);
@@ -243,7 +252,7 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
     for (auto& ax : fig.subplots) ax.x_range = Range{r[0].get<double>(), r[1].get<double>()};
   }
   write_png(fig, png);
-  csv = "t";
+  csv = ts > 0.0 ? "t_s" : "t";
   for (const auto& c : columns) csv += ",\"" + c.first + "\"";
   csv += '\n';
   for (std::size_t i = 0; t_col && i < t_col->size(); ++i) {

@@ -4,7 +4,8 @@
 // Plot kinds ([[plot]] in the experiment file; `where` selects cells by their
 // coordinates, as [[expect]] does; a list value matches any of its elements):
 //   timeseries       where, replicate = 0, signals = ["y", "y_sp", "yhat"], lower = ["u"],
-//                    range = [t0, t1], label_by = "<axis>"  (one series per matched cell)
+//                    range = [t0, t1], label_by = "<axis>"  (one series per matched cell);
+//                    t in seconds (t·Ts, CSV column t_s) when the plant gives its sample time Ts
 //   metric_vs_param  metric, x = "<axis>" or { <label> = "<axis>", … } per series,
 //                    series_by = "<axis>", where, log_x, log_y (true, or { <axis> = true }
 //                    for the subplot of that x axis), band = true (95% CI),

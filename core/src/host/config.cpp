@@ -4,6 +4,9 @@
 
 #include "engine.hpp"
 #include "output_generation.hpp"
+#include "seconds.hpp"
+
+#include <delaylab/continuous.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -384,6 +387,11 @@ class Resolver {
   }
 
   Experiment resolve() const;
+  // The plant's sample time in seconds (0: none), from an instance built to ask it.
+  double plant_sample_time() const;
+  // [model] from = "<form>": the design model sampled from a continuous model of its own
+  ArxModel continuous_design_model(const toml::table& mt, const PluginSpec& plant,
+                                   const std::optional<ArxModel>& plant_model) const;
 
  private:
   const ExperimentDocument::Impl& doc_;
@@ -541,12 +549,15 @@ Experiment Resolver::resolve() const {
     auto plant = PluginRegistry::create<Plant>(*e.plant.entry, BuildContext{e.plant.params, nullptr, probe, e.samples});
     plant_model = plant->model();
     e.plant.linearity = linearity_of(e.plant, *plant);
+    e.sample_time_s = plant_model ? plant_model->ts : 0.0;
   } catch (const ParamError& err) {
     fail(e.plant.where(err.param()), "plant." + err.param(), err.what());
   } catch (const Error& err) {
     fail(e.plant.at, "plant", err.what());
   }
-  {
+  if (const toml::table& model_section = section("model", false); model_section.contains("from")) {
+    e.design_model = continuous_design_model(model_section, e.plant, plant_model);
+  } else {
     const toml::table& mt = section("model", false);
     std::map<std::string, SourceLocation> at;
     const Params p = params(mt, "model", model_decls(), "[model]", {}, &at);
@@ -602,9 +613,83 @@ Experiment Resolver::resolve() const {
   return e;
 }
 
+double Resolver::plant_sample_time() const {
+  const PluginSpec plant = plugin_section(section("plant", true), "plant", PluginKind::plant);
+  const RandomStream probe(0);
+  const long samples = static_cast<long>(section("experiment", false)["samples"].value<std::int64_t>().value_or(0));
+  try {
+    const auto instance = PluginRegistry::create<Plant>(*plant.entry, BuildContext{plant.params, nullptr, probe, samples});
+    const std::optional<ArxModel> m = instance->model();
+    return m ? m->ts : 0.0;
+  } catch (const ParamError& err) {
+    fail(plant.where(err.param()), "plant." + err.param(), err.what());
+  } catch (const Error& err) {
+    fail(plant.at, "plant", err.what());
+  }
+}
+
+// The form's parameters default to the plant's when the plant is of the
+// same form, so that `[model] from = "fopdt"` with `theta = 6.0` is the
+// plant with another dead time. The model is sampled at the plant's Ts.
+ArxModel Resolver::continuous_design_model(const toml::table& mt, const PluginSpec& plant,
+                                           const std::optional<ArxModel>& plant_model) const {
+  const toml::node* fn = mt.get("from");
+  const ParamDecl from_decl = ParamDecl::string("from", std::nullopt, continuous_forms())
+                                  .describe("a continuous model of the design's own, sampled like the plant");
+  const std::optional<ParamValue> given = toml_to_value(*fn);
+  if (const std::string problem = given ? from_decl.check(*given) : "expected " + from_decl.valid_description();
+      !problem.empty())
+    fail(loc("model.from", fn), "model.from", problem);
+  const std::string form = std::get<std::string>(*given);
+  std::vector<ParamDecl> decls = {
+      from_decl,
+      ParamDecl::number("gain_factor", 1.0).above(0.0).describe("design-model gain ÷ the form's gain K"),
+      ParamDecl::number("disturbance_gain", 0.0).describe("override c (0: the plant's)"),
+      ParamDecl::number("ts", 0.0).at_least(0.0).in_unit("s").describe(
+          "sample time (0: the plant's; needed when the plant has none)")};
+  for (ParamDecl d : continuous_form_parameters(form)) {
+    if (plant.entry->name == form && plant.params.has(d.name)) d.default_value = plant.params.value(d.name);
+    decls.push_back(std::move(d));
+  }
+  std::map<std::string, SourceLocation> at;
+  const Params p = params(mt, "model", decls, "[model] from = \"" + form + "\"", {}, &at);
+  auto model_loc = [&](const std::string& key) { return at.count(key) ? at[key] : loc("model", &mt); };
+  const double plant_ts = plant_model ? plant_model->ts : 0.0;
+  double ts = p.number("ts");
+  if (ts > 0.0 && plant_ts > 0.0 && ts != plant_ts)
+    fail(model_loc("ts"), "model.ts",
+         format_value(ts) + " s: the design model is sampled at the loop's sample time, the plant's Ts = " +
+             format_value(plant_ts) + " s; leave model.ts out");
+  if (ts == 0.0) ts = plant_ts;
+  if (ts == 0.0)
+    fail(model_loc("ts"), "model.ts",
+         "plant '" + plant.entry->name + "' has no sample time: give ts, the loop's sample time in seconds");
+  ArxModel m;
+  try {
+    m = sample_zoh(continuous_form_model(form, p), ts);
+  } catch (const ParamError& err) {
+    fail(model_loc(err.param()), "model." + err.param(), err.what());
+  }
+  m.disturbance_gain = p.number("disturbance_gain") != 0.0 ? p.number("disturbance_gain")
+                       : plant_model                       ? plant_model->disturbance_gain
+                                                           : 1.0;
+  m = m.with_gain_factor(p.number("gain_factor"));
+  try {
+    m.validate();
+  } catch (const ParamError& err) {
+    fail(model_loc(err.param()), "model." + err.param(), err.what());
+  }
+  return m;
+}
+
 }  // namespace
 
+double plant_sample_time(const ExperimentDocument::Impl& doc, const PluginRegistry& registry) {
+  return Resolver(doc, registry).plant_sample_time();
+}
+
 Experiment ExperimentDocument::resolve(const PluginRegistry& registry) const {
+  if (const auto in_samples = with_times_in_samples(*impl_, registry)) return Resolver(*in_samples, registry).resolve();
   return Resolver(*impl_, registry).resolve();
 }
 
@@ -644,6 +729,7 @@ nlohmann::json Experiment::to_json() const {
                 {"b", design_model.b},
                 {"delay", design_model.delay},
                 {"disturbance_gain", design_model.disturbance_gain}};
+  j["experiment"]["sample_time_s"] = sample_time_s > 0.0 ? nlohmann::json(sample_time_s) : nlohmann::json(nullptr);
   j["predictor"] = plugin_json(predictor);
   j["controller"] = plugin_json(controller);
   j["disturbance"] = nlohmann::json::array();

@@ -71,6 +71,7 @@ struct Experiment {
   PluginSpec plant, predictor, controller;
   std::vector<PluginSpec> disturbances;
   ArxModel design_model;  // the model predictor and controller see
+  double sample_time_s = 0.0;  // Ts, when the plant gives one (a sampled continuous model); 0: samples only
   double setpoint_initial = 0.0;
   std::vector<SetpointStep> setpoint_steps;
   MetricsSpec metrics;

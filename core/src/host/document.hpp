@@ -29,5 +29,8 @@ std::string origin_of(const ExperimentDocument::Impl& doc, const std::string& pa
 std::optional<ParamValue> toml_to_value(const toml::node& n);
 // Any TOML node as JSON (tables, arrays and values), for [[plot]] and [[expect]].
 nlohmann::json toml_to_json(const toml::node& n);
+// The sample time in seconds the document's plant gives (0: none), from an
+// instance of it; throws ConfigError as resolution does for a bad [plant].
+double plant_sample_time(const ExperimentDocument::Impl& doc, const PluginRegistry& registry);
 
 }  // namespace delaylab

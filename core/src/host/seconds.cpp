@@ -1,0 +1,124 @@
+#include "seconds.hpp"
+
+#include <delaylab/errors.hpp>
+
+#include <cmath>
+#include <sstream>
+
+namespace delaylab {
+
+namespace {
+
+// One key in seconds and the parameter it stands for.
+struct TimeKey {
+  std::string section_path;  // "disturbance[0]", "setpoint.steps[1]", …
+  std::string seconds_key;   // "at_s"
+  std::string key;           // "at"
+  bool per_second = false;   // X_per_s: multiplied by Ts, not divided
+  bool integer = false;      // must be a whole number of samples
+};
+
+std::string seconds_name(const std::string& name) {
+  const std::string suffix = "_samples";
+  if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
+    return name.substr(0, name.size() - suffix.size()) + "_s";
+  return name + "_s";
+}
+
+std::string number_text(double v) {
+  std::ostringstream os;
+  os.precision(12);
+  os << v;
+  return os.str();
+}
+
+// A table of the document by path ("experiment", "disturbance[2]", "setpoint.steps[0]").
+toml::table* table_at(toml::table& root, const std::string& path) {
+  toml::node_view<toml::node> v = root.at_path(path);
+  return v ? v.as_table() : nullptr;
+}
+
+// The time keys a table may hold, given what it is.
+void plugin_keys(const PluginRegistry& reg, PluginKind kind, const std::string& path, const toml::table& t,
+                 std::vector<TimeKey>& out) {
+  const auto name = t["plugin"].value<std::string>();
+  if (!name) return;
+  const PluginEntry* entry = nullptr;
+  try {
+    entry = &reg.find(kind, *name);
+  } catch (const Error&) {
+    return;  // resolution reports the unknown plugin
+  }
+  for (const ParamDecl& d : entry->params) {
+    const bool integer = d.type == ParamType::integer;
+    if (d.unit == "samples" && (integer || d.type == ParamType::number))
+      out.push_back({path, seconds_name(d.name), d.name, false, integer});
+    else if (d.unit == "per sample" && d.type == ParamType::number)
+      out.push_back({path, d.name + "_per_s", d.name, true, false});
+  }
+}
+
+std::vector<TimeKey> time_keys(const toml::table& root, const PluginRegistry& reg) {
+  std::vector<TimeKey> keys = {{"experiment", "horizon_s", "samples", false, true},
+                               {"metrics", "start_s", "start", false, true},
+                               {"metrics", "end_s", "end", false, true},
+                               {"metrics", "offset_s", "offset_samples", false, true}};
+  if (const toml::array* steps = root.at_path("setpoint.steps").as_array())
+    for (std::size_t i = 0; i < steps->size(); ++i)
+      keys.push_back({"setpoint.steps[" + std::to_string(i) + "]", "at_s", "at", false, true});
+  for (const auto& [section, kind] : {std::pair{"predictor", PluginKind::predictor}, {"controller", PluginKind::controller}})
+    if (const toml::table* t = root[section].as_table()) plugin_keys(reg, kind, section, *t, keys);
+  if (const toml::array* ds = root["disturbance"].as_array())
+    for (std::size_t i = 0; i < ds->size(); ++i)
+      if (const toml::table* t = (*ds)[i].as_table())
+        plugin_keys(reg, PluginKind::disturbance, "disturbance[" + std::to_string(i) + "]", *t, keys);
+  return keys;
+}
+
+}  // namespace
+
+std::optional<ExperimentDocument::Impl> with_times_in_samples(const ExperimentDocument::Impl& doc,
+                                                             const PluginRegistry& registry) {
+  const std::vector<TimeKey> keys = time_keys(doc.root, registry);
+  auto given = [&](const TimeKey& k) {
+    const toml::node_view<const toml::node> t = doc.root.at_path(k.section_path);
+    return t && t.as_table() && t.as_table()->contains(k.seconds_key);
+  };
+  if (std::none_of(keys.begin(), keys.end(), given)) return std::nullopt;
+
+  const double ts = plant_sample_time(doc, registry);
+  ExperimentDocument::Impl out = doc;
+  for (const TimeKey& k : keys) {
+    if (!given(k)) continue;
+    toml::table& t = *table_at(out.root, k.section_path);
+    const std::string path = k.section_path + "." + k.seconds_key, target = k.section_path + "." + k.key;
+    const toml::node* n = doc.root.at_path(k.section_path).as_table()->get(k.seconds_key);
+    const std::string at = origin_of(doc, path, n);
+    auto fail = [&](const std::string& msg) { throw ConfigError(at + ": " + path + ": " + msg); };
+    if (ts <= 0.0)
+      fail("a time in seconds needs the plant's sample time, and plant '" +
+           doc.root["plant"]["plugin"].value<std::string>().value_or("?") + "' gives none; give " + k.key +
+           (k.per_second ? " per sample" : " in samples"));
+    if (t.contains(k.key)) fail("give " + k.key + " or " + k.seconds_key + ", not both");
+    if (!n->is_number()) fail("expected a number of seconds");
+    const double x = n->value<double>().value_or(0.0);
+    double v = k.per_second ? x * ts : x / ts;
+    if (k.integer) {
+      const double whole = std::round(v);
+      if (!std::isfinite(v) || std::fabs(v - whole) > 1e-9 * std::max(1.0, std::fabs(v))) {
+        const double lo = std::floor(v), hi = lo + 1.0;
+        fail(number_text(x) + " s is not a whole number of samples of Ts = " + number_text(ts) +
+             " s (it is " + number_text(v) + " samples); the nearest valid times are " + number_text(lo * ts) +
+             " s and " + number_text(hi * ts) + " s (samples " + number_text(lo) + " and " + number_text(hi) + ")");
+      }
+      t.insert_or_assign(k.key, static_cast<std::int64_t>(whole));
+    } else {
+      t.insert_or_assign(k.key, v);
+    }
+    t.erase(k.seconds_key);
+    out.overrides[target] = at;
+  }
+  return out;
+}
+
+}  // namespace delaylab
