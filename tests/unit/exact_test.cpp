@@ -144,3 +144,24 @@ TEST_CASE("exact stationary variances agree with long Monte Carlo runs (2 × 10^
   INFO(covered << " of " << compared << " within their 95% interval");
   CHECK(covered >= compared * 85 / 100);  // about 95% of them, by chance
 }
+
+TEST_CASE("method = both: the replicates of a noise-free cell match their expected values to rounding") {
+  // 40 identical runs: their mean differs from each by rounding, and so
+  // their 95% interval is not 0 but ~1e-17: the check allows 1e-9 relative
+  const Experiment e = resolve("[experiment]\nname = \"t\"\nsamples = 300\nmethod = \"both\"\n" +
+                               std::string(first_order_plant) + "[predictor]\nplugin = \"smith\"\n[controller]\n" +
+                               pi_controller + setpoint_step + "[[disturbance]]\nplugin = \"step\"\nat = 100\nsize = 0.4\n");
+  Grid grid;
+  grid.cells.push_back(GridCell{0, nlohmann::json::object(), ExperimentDocument::parse_string("", "unused")});
+  std::vector<ResolvedCell> cells(1);
+  cells[0].cell = &grid.cells[0];
+  cells[0].experiment = std::make_unique<Experiment>(e);
+  cells[0].engine = std::make_unique<Engine>(*cells[0].experiment);
+  analyze_cells(cells, 1);
+  auto aggregates = aggregate(run_grid(cells, 40, RunnerOptions{}), 1);
+  merge_exact(aggregates, cells);
+  const nlohmann::json check = exact_check(aggregates, cells);
+  INFO(check.dump(2));
+  CHECK(check["compared"].get<int>() >= 8);
+  CHECK(check["outside"].get<int>() == 0);
+}

@@ -304,8 +304,9 @@ nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& 
       if (it == aggregates[c].end() || it->second.n < 2 || !std::isfinite(x)) continue;
       const Aggregate& g = it->second;
       ++compared;
-      // a noise-free cell has no spread: its runs must equal the expected value to rounding
-      const double tol = g.ci95 > 0 ? g.ci95 : 1e-9 * std::max(1.0, std::fabs(x));
+      // a noise-free cell has no spread (but the rounding of its mean, ~1e-17):
+      // its runs must equal the expected value to rounding
+      const double tol = std::max(g.ci95, 1e-9 * std::max(1.0, std::fabs(x)));
       const bool covered = std::fabs(g.mean - x) <= tol;
       if (covered) continue;
       ++outside;
