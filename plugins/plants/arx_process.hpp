@@ -44,33 +44,25 @@ class ArxProcess {
         dist_(model_.a.size(), 0.0),
         sw_(std::sqrt(process_noise_variance)),
         sv_(std::sqrt(measurement_noise_variance)),
-        entry_(entry) {}
+        entry_(entry),
+        input_gain_(entry == Entry::input ? model_.disturbance_gain : 0.0),
+        output_gain_(entry == Entry::output ? model_.disturbance_gain : 0.0) {}
 
   const ArxModel& model() const noexcept { return model_; }
   Entry entry() const noexcept { return entry_; }
 
-  // ξ at the output: D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n); dist_[k]
-  // holds D(t−1−k). One backward pass does the products and the shift.
+  // ξ at the output only (arx): D(t) = c ξ(t) − a1 D(t−1) − … − an D(t−n)
   Measurement measure_output(double xi, RandomStream& rng) {
-    const double* a = model_.a.data();
-    const std::size_t n = dist_.size();
-    double dt = model_.disturbance_gain * xi;
-    for (std::size_t k = n - 1; k > 0; --k) {
-      dt -= a[k] * dist_[k];
-      dist_[k] = dist_[k - 1];
-    }
-    dt -= a[0] * dist_[0];
-    dist_[0] = dt;
-    const double y_true = sim_.outputs()[0] + dt;  // Θx(t) + D(t)
-    return {sv_ > 0.0 ? y_true + sv_ * rng.normal() : y_true, y_true};
+    return measured(output_disturbance(model_.disturbance_gain * xi), rng);
   }
   void advance(double u, RandomStream& rng) { sim_.step(u, sw_ > 0.0 ? sw_ * rng.normal() : 0.0); }
 
-  // ξ at the input: kept for the state update with u(t)
-  Measurement measure_input(double xi, RandomStream& rng) {
-    load_ = model_.disturbance_gain * xi;
-    const double y_true = sim_.outputs()[0];
-    return {sv_ > 0.0 ? y_true + sv_ * rng.normal() : y_true, y_true};
+  // ξ at the entry the process was built with (the continuous plants, whose
+  // entry is a parameter): both paths run, the one not taken with gain 0, so
+  // that a sample costs what arx's does plus a product, and no branch.
+  Measurement measure(double xi, RandomStream& rng) {
+    load_ = input_gain_ * xi;
+    return measured(output_disturbance(output_gain_ * xi), rng);
   }
   void advance_loaded(double u, RandomStream& rng) { advance(u + load_, rng); }
 
@@ -116,6 +108,25 @@ class ArxProcess {
   }
 
  private:
+  // D(t) from c ξ(t); dist_[k] holds D(t−1−k). One backward pass does the
+  // products and the shift.
+  double output_disturbance(double c_xi) {
+    const double* a = model_.a.data();
+    const std::size_t n = dist_.size();
+    double dt = c_xi;
+    for (std::size_t k = n - 1; k > 0; --k) {
+      dt -= a[k] * dist_[k];
+      dist_[k] = dist_[k - 1];
+    }
+    dt -= a[0] * dist_[0];
+    dist_[0] = dt;
+    return dt;
+  }
+  Measurement measured(double dt, RandomStream& rng) {
+    const double y_true = sim_.outputs()[0] + dt;  // Θx(t) + D(t)
+    return {sv_ > 0.0 ? y_true + sv_ * rng.normal() : y_true, y_true};
+  }
+
   ArxModel model_;
   std::vector<double> gamma1_;
   StateSimulation sim_;
@@ -123,6 +134,7 @@ class ArxProcess {
   double sw_, sv_;
   double load_ = 0.0;  // c ξ(t), with the input entry
   Entry entry_;
+  double input_gain_, output_gain_;  // c at the entry, 0 at the other
 };
 
 }  // namespace delaylab::plants

@@ -53,22 +53,14 @@ class ContinuousPlant : public Plant {
         process_(sampled(ctx.params, form), {}, ctx.params.number("process_noise_variance"),
                  ctx.params.number("measurement_noise_variance"),
                  ctx.params.string("disturbance_entry") == "input" ? ArxProcess::Entry::input
-                                                                    : ArxProcess::Entry::output),
-        input_(process_.entry() == ArxProcess::Entry::input) {}
+                                                                    : ArxProcess::Entry::output) {}
 
   std::optional<ArxModel> model() const override { return process_.model(); }
 
  protected:
   Linearity do_linearity() const override { return Linearity::of(process_.realization()); }
-  Measurement do_measure(double xi) override {
-    return input_ ? process_.measure_input(xi, rng_) : process_.measure_output(xi, rng_);
-  }
-  void do_advance(double u) override {
-    if (input_)
-      process_.advance_loaded(u, rng_);
-    else
-      process_.advance(u, rng_);
-  }
+  Measurement do_measure(double xi) override { return process_.measure(xi, rng_); }
+  void do_advance(double u) override { process_.advance_loaded(u, rng_); }
   bool do_restart(const RandomStream& rng) override {
     rng_ = rng;
     process_.restart();
@@ -78,7 +70,6 @@ class ContinuousPlant : public Plant {
  private:
   RandomStream rng_;
   ArxProcess process_;
-  bool input_;
 
   static ArxModel sampled(const Params& p, std::string_view form) {
     ArxModel m = sample_zoh(continuous_form_model(form, p), p.number("ts"));
