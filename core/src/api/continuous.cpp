@@ -187,8 +187,8 @@ const std::vector<std::string>& continuous_forms() {
 }
 
 namespace {
-ParamDecl gain_decl(std::optional<double> def) {
-  return ParamDecl::number("gain", def).written("K").describe("steady-state gain K (for ipdt: the integrator's gain, per second)");
+ParamDecl gain_decl(std::optional<double> def, std::string doc = "steady-state gain K ≠ 0") {
+  return ParamDecl::number("gain", def).written("K").describe(std::move(doc));
 }
 ParamDecl theta_decl() {
   return ParamDecl::number("theta", 0.0).at_least(0.0).in_unit("s").written("θ").describe(
@@ -213,11 +213,11 @@ std::vector<ParamDecl> continuous_form_parameters(std::string_view form) {
                 "natural frequency ωn (0: use tau1 and tau2)"),
             theta_decl()};
   if (form == "ipdt")
-    return {gain_decl(std::nullopt),
+    return {gain_decl(std::nullopt, "gain K ≠ 0 of the integrator: the rate of change of y per unit of u, per second"),
             time_constant("tau", "τ", 0.0, "lag τ ≥ 0 of K e^(−θs)/(s(τs + 1)); 0: K e^(−θs)/s").at_least(0.0),
             theta_decl()};
   if (form == "tf")
-    return {gain_decl(1.0),
+    return {gain_decl(1.0, "K ≠ 0, multiplying N(s)/D(s)"),
             ParamDecl::number_list("num", std::vector<double>{1.0}, 1)
                 .written("N")
                 .describe("N(s) by its coefficients, highest power of s first: [n0, …, nm]"),
