@@ -6,6 +6,8 @@
 // named form gives the form's coefficients.
 #include "test_support.hpp"
 
+#include "exact.hpp"
+
 #include <delaylab/continuous.hpp>
 #include <delaylab/errors.hpp>
 
@@ -250,4 +252,22 @@ TEST_CASE("the plant plugins simulate the sampled model, with ξ at the input or
         CHECK(worst_output < 1e-12);
     }
   }
+}
+
+TEST_CASE("an unstable process: a loop rejects a load at its input; ξ at its output is a mode no loop reaches") {
+  // K/(τs + 1) with τ = −20 s: K is the static gain, the high-frequency gain
+  // has the other sign, so a stabilizing PI has K·Kp < −1
+  const std::string loop = experiment("[plant]\nplugin = \"fopdt\"\ngain = 1.0\ntau = -20.0\ntheta = 2.5\nts = 1.0\n",
+                                      "plugin = \"none\"\n", "plugin = \"pid\"\nkp = -3.0\nti = 20.0\n",
+                                      setpoint_step + "[[disturbance]]\nplugin = \"step\"\nat = 200\nsize = 0.1\n", 400);
+  const ExactAnalysis input = analyze_exactly(resolve(loop), ExactDepth::exact);
+  REQUIRE(input.linear());
+  CHECK(input.stable);
+  CHECK(std::fabs(input.offset_load) < 1e-12);
+  const RunResult run = test::run(resolve(loop));
+  REQUIRE(run.status.ok());
+  CHECK(std::fabs(run.trace.column("y").back() - 1.0) < 1e-6);  // back at the set point after the load
+  const ExactAnalysis output = analyze_exactly(resolve(loop, {"plant.disturbance_entry=output"}), ExactDepth::exact);
+  CHECK_FALSE(output.stable);
+  CHECK(output.spectral_radius == Approx(std::exp(1.0 / 20.0)).epsilon(1e-9));  // the plant's own pole, e^{Ts/|τ|}
 }
