@@ -331,7 +331,10 @@ nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& 
       if (it == aggregates[c].end() || it->second.n < (noise_free ? 1u : 2u) || !std::isfinite(x)) continue;
       const Aggregate& g = it->second;
       ++compared;
-      const double tol = noise_free ? 1e-9 * std::max(1.0, std::fabs(x)) : g.ci95;
+      // a noise-free cell has no spread (only the rounding of its mean, ~1e-17):
+      // its runs must equal the expected value to rounding
+      const double rounding = 1e-9 * std::max(1.0, std::fabs(x));
+      const double tol = noise_free ? rounding : std::max(g.ci95, rounding);
       const bool covered = std::fabs(g.mean - x) <= tol;
       if (covered) continue;
       ++outside;
