@@ -396,8 +396,12 @@ TEST_CASE("what a grid's worker builds, it destroys itself, grid after grid") {
       std::lock_guard<std::mutex> lock(m);
       threads.insert(std::this_thread::get_id());
     };
-    const GridResult result = run(*r, 2, opt);
-    CHECK(result.failures() == 0);
+    // On a loaded machine one thread can take every run; the check means
+    // something only once both took part, so run the grid until they have.
+    for (int attempt = 0; attempt < 50 && threads.size() < 2; ++attempt) {
+      const GridResult result = run(*r, 2, opt);
+      CHECK(result.failures() == 0);
+    }
     CHECK(threads.size() == 2);
     CHECK(foreign() == 0);
   }
