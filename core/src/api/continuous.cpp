@@ -1,6 +1,7 @@
 #include <delaylab/continuous.hpp>
 
 #include <delaylab/errors.hpp>
+#include <delaylab/innovation.hpp>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
@@ -66,36 +67,6 @@ Hold hold(const Realization& r, double tau) {
   return {e.topLeftCorner(n, n), e.topRightCorner(n, 1)};
 }
 
-// det(zI − M) = z^n + c1 z^(n−1) + … + cn: returns [c1 … cn]. La Budde's
-// recurrence on the Hessenberg form of M (stable, and exact for the
-// companion-like matrices of low order we have).
-std::vector<double> characteristic_polynomial(const Eigen::MatrixXd& m) {
-  const Eigen::Index n = m.rows();
-  if (n == 0) return {};
-  const Eigen::MatrixXd h = n == 1 ? m : Eigen::MatrixXd(Eigen::HessenbergDecomposition<Eigen::MatrixXd>(m).matrixH());
-  // p[k]: det(zI − H[0:k, 0:k]) as descending coefficients, p[k][0] = 1
-  std::vector<std::vector<double>> p(static_cast<std::size_t>(n + 1));
-  p[0] = {1.0};
-  for (Eigen::Index k = 1; k <= n; ++k) {
-    const auto& prev = p[static_cast<std::size_t>(k - 1)];
-    std::vector<double> cur(static_cast<std::size_t>(k + 1), 0.0);
-    for (std::size_t j = 0; j < prev.size(); ++j) {  // (z − h_kk) p_{k−1}
-      cur[j] += prev[j];
-      cur[j + 1] -= h(k - 1, k - 1) * prev[j];
-    }
-    double beta = 1.0;  // Π_{j=i+1}^{k} h_{j,j−1} (1-based)
-    for (Eigen::Index i = k - 1; i >= 1; --i) {
-      beta *= h(i, i - 1);
-      const double c = h(i - 1, k - 1) * beta;
-      const auto& q = p[static_cast<std::size_t>(i - 1)];  // degree i − 1, right-aligned
-      for (std::size_t j = 0; j < q.size(); ++j) cur[cur.size() - q.size() + j] -= c * q[j];
-    }
-    p[static_cast<std::size_t>(k)] = std::move(cur);
-  }
-  const auto& top = p[static_cast<std::size_t>(n)];
-  return {top.begin() + 1, top.end()};
-}
-
 }  // namespace
 
 void ContinuousModel::validate() const {
@@ -151,7 +122,8 @@ ArxModel sample_zoh(const ContinuousModel& model, double ts) {
 
   // A(q⁻¹) = det(I − Φq⁻¹); B' has n coefficients, or n + 1 when the
   // fraction or D0 reaches one sample further back (then A is padded)
-  const std::vector<double> a_phi = characteristic_polynomial(phi);
+  const std::vector<double> monic = characteristic_polynomial(phi);  // innovation.hpp: 1, c1 … cn
+  const std::vector<double> a_phi(monic.begin() + 1, monic.end());
   const std::size_t nb = static_cast<std::size_t>(n) + ((f > 0.0 && n > 0) || r.D0 != 0.0 ? 1 : 0);
   std::vector<double> a(std::max<std::size_t>(nb, 1), 0.0);
   std::copy(a_phi.begin(), a_phi.end(), a.begin());
