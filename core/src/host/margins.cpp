@@ -76,9 +76,9 @@ Margins loop_margins(const OpenLoop& open) {
     if (!std::isfinite(cur.real()) || !std::isfinite(cur.imag()))
       throw Error("margins: the loop broken at the plant input has a pole on the unit circle at ω ≈ " +
                   std::to_string(w1) + " rad/sample");
-    // gain crossover: |L| passes 1
-    if ((std::abs(prev) - 1.0 < 0) != (std::abs(cur) - 1.0 < 0)) {
-      const double wc = bisect([&](double w) { return std::abs(loop(w)) - 1.0; }, w0, w1);
+    // gain crossover: |L| passes 1 (|L|² against 1: no hypot on the scan)
+    if ((std::norm(prev) < 1.0) != (std::norm(cur) < 1.0)) {
+      const double wc = bisect([&](double w) { return std::norm(loop(w)) - 1.0; }, w0, w1);
       double pm = 180.0 + std::arg(loop(wc)) * 180.0 / pi;  // (0, 360]
       if (pm > 180.0) pm -= 360.0;                           // (−180, 180]
       if (pm < m.phase_margin_deg) m.phase_margin_deg = pm, m.gain_crossover = wc;
@@ -90,7 +90,7 @@ Margins loop_margins(const OpenLoop& open) {
     // circle (the only crossings a gain margin is made of; where |L| is tiny
     // Im L may change sign many times by rounding, and those are not looked at)
     if ((prev.imag() < 0) != (cur.imag() < 0) && (prev.real() < 0 || cur.real() < 0) &&
-        std::min(std::abs(prev), std::abs(cur)) < 1.0 && std::max(std::abs(prev), std::abs(cur)) > 1e-9) {
+        std::min(std::norm(prev), std::norm(cur)) < 1.0 && std::max(std::norm(prev), std::norm(cur)) > 1e-18) {
       const double wp = bisect([&](double w) { return loop(w).imag(); }, w0, w1);
       const std::complex<double> l = loop(wp);
       if (l.real() < 0 && std::abs(l) < 1.0 && 1.0 / std::abs(l) < m.gain_margin)
