@@ -113,8 +113,15 @@ void print_closed_loop(const Experiment& e, const nlohmann::json& j) {
   row("states", std::to_string(j["states"].get<int>()));
   row("poles (nonzero)", poles.empty() ? "none" : poles);
   const double rho = j["spectral_radius"].get<double>();
-  row("spectral radius", g(rho) + (j["stable"].get<bool>() ? "  (stable)" : "  (UNSTABLE: the loop diverges)"));
-  if (!j["stable"].get<bool>()) return;
+  const bool bounded = j.value("outputs_bounded", false);
+  row("spectral radius", g(rho) + (j["stable"].get<bool>() ? "  (stable)"
+                                   : bounded ? "  (NOT internally stable: a state no output sees drifts)"
+                                             : "  (UNSTABLE: the loop diverges)"));
+  if (bounded)
+    row("as the outputs see it", std::to_string(j["observed_states"].get<int>()) + " states, spectral radius " +
+                                     g(j["observed_spectral_radius"].get<double>()) +
+                                     ": e, u, ŷ stay bounded; the figures below are theirs");
+  if (!j["stable"].get<bool>() && !bounded) return;
   const auto& v = j["stationary_variance"];
   auto var = [&](const char* k) { return v[k].is_null() ? std::string("none") : g(v[k].get<double>()); };
   if (j.contains("not_stationary")) row("stationary variances", "none: " + j["not_stationary"].get<std::string>());

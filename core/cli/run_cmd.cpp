@@ -97,22 +97,36 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   analyze_cells(cells, opt.jobs);
   const double exact_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - exact_t0).count();
   std::vector<char> skip(cells.size(), 0);
-  std::size_t exact_cells = 0, unstable = 0, not_linear = 0;
+  std::size_t exact_cells = 0, unstable = 0, hidden = 0, not_linear = 0;
+  const auto is_unstable = [&](std::size_t c) {
+    const ExactAnalysis& x = *cells[c].exact;
+    return x.linear() && !x.stable && !x.outputs_bounded;
+  };
   for (std::size_t c = 0; c < cells.size(); ++c) {
     const ExactAnalysis& x = *cells[c].exact;
     skip[c] = exact_only(cells[c]);
     exact_cells += skip[c] != 0;
     not_linear += !x.linear();
-    unstable += x.linear() && !x.stable;
+    unstable += is_unstable(c);
+    hidden += x.outputs_bounded;
   }
   if (unstable > 0) {
     std::size_t first = 0;
-    while (!(cells[first].exact->linear() && !cells[first].exact->stable)) ++first;
+    while (!is_unstable(first)) ++first;
     std::cerr << "delaylab: " << unstable << " of " << cells.size()
               << " cell(s) are unstable (exact analysis: a closed-loop pole on or outside the unit circle); the first: cell "
               << first << " " << grid.cells[first].coords.dump() << ", spectral radius "
               << cells[first].exact->spectral_radius
               << (skip[first] ? "" : "; their runs are not averaged") << '\n';
+  }
+  if (hidden > 0) {
+    std::size_t first = 0;
+    while (!cells[first].exact->outputs_bounded) ++first;
+    std::cerr << "delaylab: " << hidden << " of " << cells.size()
+              << " cell(s) are not internally stable, but no output sees their unstable modes (spectral radius "
+              << cells[first].exact->spectral_radius << ", as the outputs see it "
+              << cells[first].exact->observed_spectral_radius << "); the first: cell " << first << " "
+              << grid.cells[first].coords.dump() << "; their outputs are bounded and their runs averaged\n";
   }
   if (!opt.quiet && base.method != Experiment::Method::monte_carlo && not_linear > 0) {
     std::size_t first = 0;
@@ -190,11 +204,12 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
     nlohmann::json ex = {{"linear", x.linear()}, {"analysed_instead_of_simulated", skip[c] != 0}};
     if (!x.linear()) ex["not_linear"] = x.not_linear;
     else ex["stable"] = x.stable, ex["spectral_radius"] = x.spectral_radius;
+    if (x.outputs_bounded) ex["outputs_bounded"] = true, ex["observed_spectral_radius"] = x.observed_spectral_radius;
     summary["cells"][c]["exact"] = ex;
   }
   nlohmann::json exact_json = {{"method", base.method == Experiment::Method::exact ? "exact"
                                           : base.method == Experiment::Method::both ? "both" : "monte-carlo"},
-                               {"analysed_cells", exact_cells}, {"unstable_cells", unstable}, {"not_linear_cells", not_linear}};
+                               {"analysed_cells", exact_cells}, {"unstable_cells", unstable}, {"hidden_unstable_cells", hidden}, {"not_linear_cells", not_linear}};
   if (base.method == Experiment::Method::both) exact_json["check"] = exact_check(aggregates, cells);
   if (unstable > 0 && unstable < cells.size() - not_linear) exact_json["boundaries"] = stability_boundaries(grid, cells, reg);
   summary["exact"] = exact_json;

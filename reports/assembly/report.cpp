@@ -575,14 +575,19 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
     const auto& x = prov["exact"];
     h << "<h2>Exact analysis</h2>\n<p>method = " << html_escape(x["method"].get<std::string>()) << ": "
       << x["analysed_cells"] << " cell(s) analysed instead of simulated, " << x["unstable_cells"]
-      << " unstable, " << x["not_linear_cells"] << " not linear (simulated only).</p>\n";
+      << " unstable, " << x.value("hidden_unstable_cells", 0)
+      << " not internally stable with bounded outputs, " << x["not_linear_cells"] << " not linear (simulated only).</p>\n";
     std::ostringstream rows;
     for (std::size_t c = 0; c < prov["cells"].size(); ++c) {
       const auto& ce = prov["cells"][c]["exact"];
       if (ce["linear"].get<bool>() && ce["stable"].get<bool>()) continue;
       rows << "<tr><td>" << c << "</td><td class=l>" << html_escape(g.cells[c].coords.dump()) << "</td><td class=l>"
-           << (ce["linear"].get<bool>() ? "unstable (spectral radius " + num(ce["spectral_radius"].get<double>()) + ")"
-                                        : html_escape(ce["not_linear"][0].get<std::string>()))
+           << (!ce["linear"].get<bool>() ? html_escape(ce["not_linear"][0].get<std::string>())
+               : ce.value("outputs_bounded", false)
+                   ? "not internally stable (spectral radius " + num(ce["spectral_radius"].get<double>()) +
+                         "), but no output sees the unstable modes: as the outputs see it " +
+                         num(ce["observed_spectral_radius"].get<double>()) + "; its runs are averaged"
+                   : "unstable (spectral radius " + num(ce["spectral_radius"].get<double>()) + ")")
            << "</td></tr>\n";
     }
     if (!rows.str().empty())

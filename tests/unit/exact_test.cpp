@@ -268,3 +268,52 @@ TEST_CASE("method = both: the replicates of a noise-free cell match their expect
   CHECK(check["compared"].get<int>() >= 8);
   CHECK(check["outside"].get<int>() == 0);
 }
+
+TEST_CASE("the Smith predictor on an integrating plant: not internally stable, its outputs bounded and analysed as they are seen") {
+  // The SP's model integrates u with no feedback: a closed-loop pole at z = 1
+  // that no output sees. A load step at the process input leaves the
+  // classical offset K θ |load| (in samples: K d for a unit load).
+  const std::string base =
+      "[experiment]\nname = \"t\"\nsamples = 3000\n[plant]\nplugin = \"ipdt\"\ngain = 0.02\ntheta = 10.0\nts = 1.0\n"
+      "disturbance_entry = \"input\"\n[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = 5.0\n"
+      "ti = 40.0\n";
+  const Experiment load = resolve(base + "[[disturbance]]\nplugin = \"step\"\nat = 50\nsize = -0.2\n");
+  const ExactAnalysis x = analyze_exactly(load, ExactDepth::expected);
+  REQUIRE(x.linear());
+  CHECK_FALSE(x.stable);
+  CHECK(x.spectral_radius == Approx(1.0).margin(1e-9));
+  REQUIRE(x.outputs_bounded);
+  REQUIRE(x.observed);
+  CHECK(x.observed->loop_states < x.loop->loop_states);
+  CHECK(x.observed_spectral_radius < 0.999);
+  // every output of the reduced loop is the whole loop's, sample by sample
+  const Eigen::MatrixXd whole = deterministic_response(*x.loop, load), seen = deterministic_response(*x.observed, load);
+  REQUIRE(whole.rows() == seen.rows());
+  for (const int o : {ClosedLoop::y, ClosedLoop::u, ClosedLoop::yhat, ClosedLoop::e, ClosedLoop::pred})
+    CHECK((whole.col(o) - seen.col(o)).cwiseAbs().maxCoeff() < 1e-9);
+  // and the simulation's: y settles 0.04 off, the offset the analysis gives per unit load
+  const RunResult r = run(load);
+  REQUIRE(r.status.ok());
+  const double e_end = -r.trace.column("y").back();
+  CHECK(e_end == Approx(-0.2 * x.offset_load).margin(1e-9));
+  CHECK(x.offset_load == Approx(-0.02 * 10.0).margin(1e-9));
+  CHECK_FALSE(x.margins_note.empty());  // margins describe a stable loop
+  // its runs are averaged, not dropped as an unstable cell's are
+  std::vector<ResolvedCell> cells(1);
+  cells[0].experiment = std::make_unique<Experiment>(load);
+  cells[0].exact = std::make_shared<const ExactAnalysis>(x);
+  std::vector<std::map<std::string, Aggregate>> agg(1);
+  agg[0]["iae"] = Aggregate{1.5, 0.0, 0.0, 2};
+  merge_exact(agg, cells);
+  CHECK(agg[0]["iae"].mean == 1.5);
+}
+
+TEST_CASE("a loop whose outputs see the unstable mode is not called bounded") {
+  const Experiment e = resolve(std::string("[experiment]\nname = \"t\"\nsamples = 500\n") + first_order_plant +
+                               "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = -40.0\nti = 14.2\n" +
+                               setpoint_step);
+  const ExactAnalysis x = analyze_exactly(e, ExactDepth::exact);
+  CHECK_FALSE(x.stable);
+  CHECK_FALSE(x.outputs_bounded);
+  CHECK(std::isnan(x.variance[ClosedLoop::e]));
+}

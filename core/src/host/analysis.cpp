@@ -104,6 +104,11 @@ nlohmann::json closed_loop_json(const Experiment& e, const ExactAnalysis& a) {
   j["poles"] = complex_list(a.poles);
   j["spectral_radius"] = a.spectral_radius;
   j["stable"] = a.stable;
+  if (a.outputs_bounded) {
+    j["outputs_bounded"] = true;
+    j["observed_states"] = a.observed->loop_states;
+    j["observed_spectral_radius"] = a.observed_spectral_radius;
+  }
   j["stationary_variance"] = {{"e", finite_or_null(a.variance[Out::e])},
                               {"e_true", finite_or_null(a.variance[Out::e_true])},
                               {"u", finite_or_null(a.variance[Out::u])},

@@ -2,6 +2,8 @@
 
 #include <delaylab/plugin.hpp>
 
+#include <Eigen/SVD>
+
 #include <algorithm>
 #include <cmath>
 
@@ -207,6 +209,63 @@ Composition compose_closed_loop(const Experiment& e, int extra_delay) {
   out.open = std::move(ol);
   out.loop = std::move(cl);
   return out;
+}
+
+std::optional<ClosedLoop> observed_part(const ClosedLoop& cl) {
+  const int Nl = cl.loop_states, N = cl.states(), Nd = N - Nl;
+  if (Nl == 0 || (Nd > 0 && !cl.A.bottomLeftCorner(Nd, Nl).isZero(0.0))) return std::nullopt;
+  const Eigen::MatrixXd All = cl.A.topLeftCorner(Nl, Nl);
+  // An orthonormal basis of the observable subspace, span{Cᵀ, AᵀCᵀ, (Aᵀ)²Cᵀ, …}
+  // grown one power at a time until it stops growing (at most Nl steps).
+  const double tol = 1e-9 * std::max(1.0, All.cwiseAbs().rowwise().sum().maxCoeff());
+  Eigen::MatrixXd basis(Nl, 0);
+  Eigen::MatrixXd grow = cl.C.leftCols(Nl).transpose();
+  grow /= std::max(1.0, grow.cwiseAbs().maxCoeff());
+  for (int k = 0; k <= Nl && basis.cols() < Nl && grow.cols() > 0; ++k) {
+    for (int pass = 0; pass < 2 && basis.cols() > 0; ++pass) grow -= basis * (basis.transpose() * grow);
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(grow, Eigen::ComputeThinU);
+    Eigen::Index r = 0;
+    while (r < svd.singularValues().size() && svd.singularValues()(r) > tol) ++r;
+    if (r == 0) break;
+    const Eigen::MatrixXd fresh = svd.matrixU().leftCols(r);
+    Eigen::MatrixXd wider(Nl, basis.cols() + r);
+    wider << basis, fresh;
+    basis = std::move(wider);
+    grow = All.transpose() * fresh;
+  }
+  const int r = static_cast<int>(basis.cols());
+  if (r == Nl) return std::nullopt;
+
+  // x_o = Vᵀ x_loop; the disturbances' states as they are
+  const int M = r + Nd;
+  const auto on_states = [&](const Eigen::MatrixXd& m) {  // rows: [Vᵀ m_loop; m_dist]
+    Eigen::MatrixXd out(M, m.cols());
+    out.topRows(r) = basis.transpose() * m.topRows(Nl);
+    out.bottomRows(Nd) = m.bottomRows(Nd);
+    return out;
+  };
+  ClosedLoop o;
+  o.A = Eigen::MatrixXd::Zero(M, M);
+  o.A.topLeftCorner(r, r) = basis.transpose() * All * basis;
+  o.A.topRightCorner(r, Nd) = basis.transpose() * cl.A.topRightCorner(Nl, Nd);
+  o.A.bottomRightCorner(Nd, Nd) = cl.A.bottomRightCorner(Nd, Nd);
+  o.Br = on_states(cl.Br);
+  o.Bn = on_states(cl.Bn);
+  o.Bxi = on_states(cl.Bxi);
+  o.C.resize(cl.C.rows(), M);
+  o.C.leftCols(r) = cl.C.leftCols(Nl) * basis;
+  o.C.rightCols(Nd) = cl.C.rightCols(Nd);
+  o.Dr = cl.Dr;
+  o.Dn = cl.Dn;
+  o.Dxi = cl.Dxi;
+  o.noises = cl.noises;
+  for (const auto& j : cl.jumps) o.jumps.push_back({j.at, on_states(j.dx)});
+  o.loop_states = r;
+  o.delay = cl.delay;
+  o.blocks.push_back({"the loop as its outputs see it", 0, r});
+  for (const auto& b : cl.blocks)
+    if (b.offset >= Nl) o.blocks.push_back({b.name, b.offset - Nl + r, b.size});
+  return o;
 }
 
 Eigen::MatrixXd deterministic_response(const ClosedLoop& loop, const Experiment& e) {

@@ -84,6 +84,16 @@ struct Composition {
 // controller and the plant (the delay margin's question).
 Composition compose_closed_loop(const Experiment& e, int extra_delay = 0);
 
+// The loop as its outputs see it. The states no output observes (z = C x
+// for every output of ClosedLoop::Output) form an A-invariant subspace, so
+// the loop restricted to its orthogonal complement gives every output
+// exactly, from any input. A mode on or outside the unit circle that lives
+// there makes the loop internally unstable while every output stays bounded:
+// the Smith predictor on an integrating plant, whose model integrates u with
+// no feedback, is the classical case. nullopt when the outputs observe every
+// loop state, or when a disturbance's state depends on the loop's.
+std::optional<ClosedLoop> observed_part(const ClosedLoop& loop);
+
 // The noise-free response from rest to the experiment's set point and
 // disturbances over [0, samples): z(t) for each t, one row per sample.
 Eigen::MatrixXd deterministic_response(const ClosedLoop& loop, const Experiment& e);

@@ -181,29 +181,13 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
 }
 }  // namespace
 
-ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth) {
-  ExactAnalysis out;
-  Composition comp = compose_closed_loop(e);
-  out.not_linear = comp.not_linear;
-  if (!comp.loop) return out;
-  const ClosedLoop& cl = out.loop.emplace(std::move(*comp.loop));
+namespace {
+// The stationary variances, offsets, margins and expected metrics of a loop
+// whose outputs are stable (`cl`: the whole loop, or the part its outputs see).
+void analyze_stable(ExactAnalysis& out, const ClosedLoop& cl, const Composition& comp, const Experiment& e,
+                    ExactDepth depth) {
   const int Nl = cl.loop_states;
-
-  // poles and stability of the loop
   const Eigen::MatrixXd Al = cl.loop_matrix();
-  if (Nl > 0) {
-    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(Al, false).eigenvalues();
-    out.poles.assign(ev.data(), ev.data() + ev.size());
-  }
-  out.spectral_radius = spectral_radius_of(out.poles);
-  out.stable = out.spectral_radius < 1.0;
-  if (depth == ExactDepth::stability) return out;
-  if (!out.stable) {
-    out.not_stationary = "the loop is unstable (spectral radius " + std::to_string(out.spectral_radius) + " ≥ 1)";
-    out.margins_note = "margins are given for a stable loop";
-    return out;
-  }
-
   // stationary variances of the noises' response
   const std::vector<int> keep = stochastic_states(cl);
   const Eigen::MatrixXd As = rows_cols(cl.A, keep, keep);
@@ -233,12 +217,48 @@ ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth) {
   const Eigen::VectorXd xl = lu.solve(cl.Bxi.head(Nl));
   out.offset_load = cl.C.row(Out::e).head(Nl).dot(xl) + cl.Dxi(Out::e);
 
-  try {
-    out.margins = loop_margins(*comp.open);
-  } catch (const Error& ex) {
-    out.margins_note = ex.what();
-  }
+  if (out.stable) try {
+      out.margins = loop_margins(*comp.open);
+    } catch (const Error& ex) {
+      out.margins_note = ex.what();
+    }
   if (depth == ExactDepth::expected) out.expected = expected_metrics(cl, e);
+}
+}  // namespace
+
+ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth) {
+  ExactAnalysis out;
+  Composition comp = compose_closed_loop(e);
+  out.not_linear = comp.not_linear;
+  if (!comp.loop) return out;
+  const ClosedLoop& cl = out.loop.emplace(std::move(*comp.loop));
+  const int Nl = cl.loop_states;
+
+  // poles and stability of the loop
+  const Eigen::MatrixXd Al = cl.loop_matrix();
+  if (Nl > 0) {
+    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(Al, false).eigenvalues();
+    out.poles.assign(ev.data(), ev.data() + ev.size());
+  }
+  out.spectral_radius = spectral_radius_of(out.poles);
+  out.stable = out.spectral_radius < 1.0;
+  if (!out.stable && (out.observed = observed_part(cl))) {
+    const Eigen::MatrixXd Ao = out.observed->loop_matrix();
+    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(Ao, false).eigenvalues();
+    out.observed_spectral_radius = spectral_radius_of({ev.data(), ev.data() + ev.size()});
+    out.outputs_bounded = out.observed_spectral_radius < 1.0;
+  }
+  if (depth == ExactDepth::stability) return out;
+  if (!out.stable) {
+    out.margins_note = "margins are given for a stable loop";
+    if (!out.outputs_bounded) {
+      out.not_stationary = "the loop is unstable (spectral radius " + std::to_string(out.spectral_radius) + " ≥ 1)";
+      return out;
+    }
+  }
+  // from here on, the loop as its outputs see it
+  const ClosedLoop& seen = out.outputs_bounded ? *out.observed : cl;
+  analyze_stable(out, seen, comp, e, depth);
   return out;
 }
 
@@ -305,7 +325,7 @@ void merge_exact(std::vector<std::map<std::string, Aggregate>>& aggregates, cons
   for (std::size_t c = 0; c < cells.size() && c < aggregates.size(); ++c) {
     const ExactAnalysis* a = cells[c].exact.get();
     if (!a) continue;
-    if (a->linear() && !a->stable)  // unstable: its runs are not averaged
+    if (a->linear() && !a->stable && !a->outputs_bounded)  // unstable: its runs are not averaged
       for (auto& [name, agg] : aggregates[c]) agg = Aggregate{nan, nan, nan, 0};
     if (cells[c].experiment->method == Experiment::Method::monte_carlo) continue;
     const std::vector<double> values = exact_metric_values(*a);
@@ -326,7 +346,6 @@ nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& 
     for (const auto& m : expected_of()) {
       const auto it = aggregates[c].find(m);
       const double x = a->expected->at(m);
-      // a noise-free cell has no spread: its runs must equal the expected value to rounding
       const bool noise_free = !a->loop || a->loop->Bn.isZero(0.0);
       if (it == aggregates[c].end() || it->second.n < (noise_free ? 1u : 2u) || !std::isfinite(x)) continue;
       const Aggregate& g = it->second;

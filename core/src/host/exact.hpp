@@ -55,6 +55,14 @@ struct ExactAnalysis {
   std::vector<std::complex<double>> poles;
   double spectral_radius = nan;
   bool stable = false;
+  // Not stable, but no output sees the modes on or outside the unit circle
+  // (closed_loop.hpp: observed_part): e, u, ŷ stay bounded, the cell's runs
+  // are averaged, and the variances, offsets and expected metrics below are
+  // those of `observed`, the loop as its outputs see it. No margins: they
+  // describe a loop that is stable to begin with.
+  bool outputs_bounded = false;
+  std::optional<ClosedLoop> observed;
+  double observed_spectral_radius = nan;
   // indexed by ClosedLoop::Output; NaN where no stationary variance exists
   std::array<double, ClosedLoop::output_count> variance;
   std::string not_stationary;  // why, when there is none
