@@ -17,8 +17,8 @@ option(DELAYLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(DELAYLAB_BUILD_TESTS "Build the test suite and benchmarks" ON)
 
 include(GNUInstallDirs)
-if(IS_ABSOLUTE "${CMAKE_INSTALL_BINDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
-  message(FATAL_ERROR "delaylab: CMAKE_INSTALL_BINDIR and CMAKE_INSTALL_LIBDIR must be relative to the prefix")
+if(IS_ABSOLUTE "${CMAKE_INSTALL_BINDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_DATADIR}")
+  message(FATAL_ERROR "delaylab: CMAKE_INSTALL_BINDIR, CMAKE_INSTALL_LIBDIR and CMAKE_INSTALL_DATADIR must be relative to the prefix")
 endif()
 # The build tree has the install tree's layout (bin/, lib/, lib/delaylab/plugins/),
 # so that each target has one RUNPATH, relative to itself, in both (delaylab_runpath).

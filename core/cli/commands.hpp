@@ -29,6 +29,13 @@ struct RunOptions {
   std::string title;     // suite: the front page's heading
 };
 
+struct DescribeOptions {
+  std::string name;       // a plugin, or empty with `all`
+  bool all = false;       // every plugin on the path
+  bool sections = false;  // the declared sections of an experiment file ([experiment], [model], [metrics])
+  bool json = false, markdown = false;
+};
+
 // What one experiment run produced (for the suite's front page).
 struct RunOutcome {
   int exit_code = 0;
@@ -42,7 +49,8 @@ struct RunOutcome {
 int command_run(const RunOptions& opt, const CommonOptions& common);
 int command_validate(const RunOptions& opt, const CommonOptions& common);
 int command_plugins(bool json, const CommonOptions& common);
-int command_describe(const std::string& name, const CommonOptions& common);
+int command_describe(const DescribeOptions& opt, const CommonOptions& common);
+int command_examples(const CommonOptions& common);
 int command_analyze(const RunOptions& opt, bool json, const CommonOptions& common);
 int command_suite(const std::filesystem::path& dir, const RunOptions& opt, const CommonOptions& common);
 

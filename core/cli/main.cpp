@@ -2,6 +2,7 @@
 // plugin error), 2 bad input (experiment file, parameter, plugin, output
 // folder), 3 an expectation failed, 130 / 143 stopped by SIGINT / SIGTERM.
 #include "commands.hpp"
+#include "config.hpp"
 #include "interrupt.hpp"
 
 #include <delaylab/errors.hpp>
@@ -9,15 +10,46 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <iostream>
 #include <unistd.h>
 
+namespace {
+
+// What --help ends with: what a script and a shell need to know.
+constexpr const char* help_footer =
+    "Exit codes: 0 ok, 1 a run failed (diverged, non-finite value, plugin error), 2 bad input (experiment file,\n"
+    "--set, plugin, parameter, output folder), 3 an expectation failed, 130 / 143 stopped by SIGINT / SIGTERM.\n"
+    "Plugins are searched in this delaylab's own plugin folder, then in DELAYLAB_PLUGIN_PATH (folders or\n"
+    "libraries, ':'-separated), then in each --plugin-path. `delaylab help COMMAND` shows a command's options.";
+
+// The subcommands, one line each, for `delaylab` alone and an unknown word.
+std::string subcommand_list(const CLI::App& app) {
+  std::string s = "commands:\n";
+  for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+    std::string name = sub->get_name();
+    name.resize(std::max<std::size_t>(name.size(), 10), ' ');
+    s += "  " + name + "  " + sub->get_description() + "\n";
+  }
+  return s;
+}
+
+const CLI::App* find_subcommand(const CLI::App& app, const std::string& name) {
+  const auto found = app.get_subcommands([&](const CLI::App* sub) { return sub->get_name() == name; });
+  return found.empty() ? nullptr : found.front();
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace delaylab::cli;
-  CLI::App app{"delaylab: simulate, compare and report on feedback control of processes with noise and time delays"};
+  // named, so that the usage line says `delaylab`, not the path it was started by
+  CLI::App app{"delaylab: simulate, compare and report on feedback control of processes with noise and time delays",
+               "delaylab"};
   app.set_version_flag("--version", std::string("delaylab ") + delaylab::version_string + " (plugin ABI " +
                                         std::to_string(delaylab::plugin_abi_version) + ")");
   app.require_subcommand(1);
+  app.footer(help_footer);
 
   CommonOptions common;
   auto add_common = [&](CLI::App* sub) {
@@ -47,10 +79,18 @@ int main(int argc, char** argv) {
   plugins_cmd->add_flag("--json", plugins_json, "machine-readable output");
   add_common(plugins_cmd);
 
-  std::string describe_name;
+  DescribeOptions describe;
   auto* describe_cmd = app.add_subcommand("describe", "print a plugin's help: summary and parameters");
-  describe_cmd->add_option("name", describe_name, "plugin name")->required();
+  describe_cmd->add_option("name", describe.name, "plugin name");
+  describe_cmd->add_flag("--all", describe.all, "every plugin on the plugin path");
+  describe_cmd->add_flag("--sections", describe.sections,
+                         "the declared keys of [experiment], [model] and [metrics] (with --markdown)");
+  auto* describe_json = describe_cmd->add_flag("--json", describe.json, "machine-readable output");
+  describe_cmd->add_flag("--markdown", describe.markdown, "a Markdown reference (docs/plugins.md)")->excludes(describe_json);
   add_common(describe_cmd);
+
+  auto* examples_cmd = app.add_subcommand("examples", "list the example experiments that come with delaylab");
+  add_common(examples_cmd);
 
   RunOptions suite;
   std::filesystem::path suite_dir;
@@ -73,6 +113,28 @@ int main(int argc, char** argv) {
   analyze_cmd->add_flag("--json", analyze_json, "machine-readable output");
   add_common(analyze_cmd);
 
+  auto* help_cmd = app.add_subcommand("help", "show this help, or a command's: delaylab help run");
+  std::string help_topic;
+  help_cmd->add_option("command", help_topic, "the command to explain");
+  app.add_subcommand("version", "print the version and the plugin ABI");
+
+  // A word that is no subcommand is named, with the subcommands (CLI11 alone
+  // says only "A subcommand is required").
+  if (argc < 2) {
+    std::cerr << "delaylab: a command is needed, e.g. `delaylab run experiments/examples/smith-pi.toml`\n\n"
+              << subcommand_list(app) << "\n`delaylab --help` says more.\n";
+    return exit_bad_input;
+  }
+  if (argv[1][0] != '-' && find_subcommand(app, argv[1]) == nullptr) {
+    std::vector<std::string> names;
+    for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) names.push_back(sub->get_name());
+    const std::string near = delaylab::did_you_mean(argv[1], names);
+    std::cerr << "delaylab: error: unknown command '" << argv[1] << "'"
+              << (near.empty() ? "" : "; did you mean '" + near + "'?") << "\n\n"
+              << subcommand_list(app);
+    return exit_bad_input;
+  }
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -86,13 +148,33 @@ int main(int argc, char** argv) {
     return exit_bad_input;
   }
 
+  if (*help_cmd) {
+    if (help_topic.empty()) {
+      // app.help() would show the parsed `help` subcommand's
+      std::cout << app.get_formatter()->make_help(&app, "delaylab", CLI::AppFormatMode::Normal);
+      return exit_ok;
+    }
+    const CLI::App* sub = find_subcommand(app, help_topic);
+    if (sub == nullptr || sub == help_cmd) {
+      std::cerr << "delaylab: error: no command '" << help_topic << "'\n\n" << subcommand_list(app);
+      return exit_bad_input;
+    }
+    std::cout << sub->help("delaylab");
+    return exit_ok;
+  }
+  if (app.got_subcommand("version")) {
+    std::cout << app.version() << '\n';
+    return exit_ok;
+  }
+
   // run and suite stop cleanly on SIGINT / SIGTERM; the other commands just end
   if (*run_cmd || *suite_cmd) install_interrupt_handlers();
   try {
     if (*run_cmd) return command_run(run, common);
     if (*validate_cmd) return command_validate(validate, common);
     if (*plugins_cmd) return command_plugins(plugins_json, common);
-    if (*describe_cmd) return command_describe(describe_name, common);
+    if (*describe_cmd) return command_describe(describe, common);
+    if (*examples_cmd) return command_examples(common);
     if (*analyze_cmd) return command_analyze(analyze, analyze_json, common);
     if (*suite_cmd) return command_suite(suite_dir, suite, common);
   } catch (const Interrupted& e) {

@@ -93,6 +93,9 @@ target_compile_definitions(itest_runpath PRIVATE
 # it runs the CLI on an experiment with plots: the report library must exist
 add_dependencies(itest_runpath delaylab_report)
 delaylab_itest_executable(output)
+delaylab_itest_executable(cli)
+# `delaylab examples` reads the copy beside the program
+add_dependencies(itest_cli delaylab_share)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
 get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)
@@ -102,6 +105,7 @@ foreach(dir ${plugin_dirs})
     add_dependencies(itest_loader ${targets})
     add_dependencies(itest_experiment ${targets})
     add_dependencies(itest_output ${targets})
+    add_dependencies(itest_cli ${targets})
   endif()
 endforeach()
 

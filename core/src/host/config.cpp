@@ -101,7 +101,7 @@ struct PathStep {
   std::optional<std::size_t> index;
 };
 
-std::vector<PathStep> split_path(const std::string& path, const std::string& origin) {
+std::vector<PathStep> split_path(const std::string& path, const std::string& origin, std::size_t min_steps = 2) {
   std::vector<PathStep> steps;
   std::stringstream ss(path);
   std::string part;
@@ -123,7 +123,7 @@ std::vector<PathStep> split_path(const std::string& path, const std::string& ori
     s.key = part;
     steps.push_back(std::move(s));
   }
-  if (steps.size() < 2)
+  if (steps.size() < min_steps)
     throw ConfigError(origin + ": parameter path '" + path +
                       "' needs a section and a key, e.g. predictor.alpha or disturbance[0].size");
   return steps;
@@ -148,9 +148,11 @@ void insert_value(toml::table& t, const std::string& key, const ParamValue& v) {
 
 }  // namespace
 
-void ExperimentDocument::set_value(const std::string& path, const ParamValue& value, const std::string& origin) {
-  const auto steps = split_path(path, origin);
-  toml::table* t = &impl_->root;
+namespace {
+
+// The table that holds the last step of `steps` (sections are made as needed).
+toml::table& parent_table(toml::table& root, const std::vector<PathStep>& steps, const std::string& origin) {
+  toml::table* t = &root;
   for (std::size_t i = 0; i + 1 < steps.size(); ++i) {
     const auto& s = steps[i];
     toml::node* n = t->get(s.key);
@@ -168,15 +170,59 @@ void ExperimentDocument::set_value(const std::string& path, const ParamValue& va
       t = n->as_table();
     }
   }
-  insert_value(*t, steps.back().key, value);
+  return *t;
+}
+
+std::string canonical_path(const std::vector<PathStep>& steps) {
   std::string canonical;
   for (const auto& s : steps) {
     if (!canonical.empty()) canonical += '.';
     canonical += s.key;
     if (s.index) canonical += "[" + std::to_string(*s.index) + "]";
   }
-  impl_->overrides[canonical] = origin;
+  return canonical;
 }
+
+}  // namespace
+
+void ExperimentDocument::set_value(const std::string& path, const ParamValue& value, const std::string& origin) {
+  const auto steps = split_path(path, origin);
+  insert_value(parent_table(impl_->root, steps, origin), steps.back().key, value);
+  impl_->overrides[canonical_path(steps)] = origin;
+}
+
+namespace {
+
+// Replaces the table at `path` (a section, or disturbance[i]) with `section`.
+void set_section(ExperimentDocument::Impl& doc, const std::string& path, const toml::table& section,
+                 const std::string& origin) {
+  const auto steps = split_path(path, origin, 1);
+  toml::table& parent = parent_table(doc.root, steps, origin);
+  const PathStep& last = steps.back();
+  toml::node* existing = parent.get(last.key);
+  if (last.index) {  // one [[disturbance]] entry
+    toml::array* arr = existing ? existing->as_array() : nullptr;
+    if (!arr || *last.index >= arr->size() || !(*arr)[*last.index].is_table())
+      throw ConfigError(origin + ": '" + last.key + "[" + std::to_string(*last.index) + "]' does not exist (the file has " +
+                        std::to_string(arr ? arr->size() : 0) + " [[" + last.key + "]] entries)");
+    *(*arr)[*last.index].as_table() = section;
+  } else {
+    if (existing && existing->is_array())
+      throw ConfigError(origin + ": '" + last.key + "' holds [[" + last.key + "]] entries; replace one of them, e.g. " +
+                        last.key + "[0]={…}");
+    parent.insert_or_assign(last.key, section);
+  }
+  const std::string canonical = canonical_path(steps);
+  // what the file said inside the section no longer applies
+  for (auto it = doc.overrides.begin(); it != doc.overrides.end();)
+    it = it->first.size() > canonical.size() && it->first.compare(0, canonical.size(), canonical) == 0 &&
+                 (it->first[canonical.size()] == '.' || it->first[canonical.size()] == '[')
+             ? doc.overrides.erase(it)
+             : std::next(it);
+  doc.overrides[canonical] = origin;
+}
+
+}  // namespace
 
 std::optional<ParamValue> toml_to_value(const toml::node& n) {
   if (n.is_floating_point()) return ParamValue(n.as_floating_point()->get());
@@ -252,8 +298,13 @@ void ExperimentDocument::set(const std::string& assignment) {
   try {
     const toml::table t = toml::parse("v = " + text);
     if (const toml::node* n = t.get("v")) {
+      // an inline table replaces the whole section: --set 'predictor={plugin = "kfp", rw_over_rv = 0.01}'
+      if (const toml::table* section = n->as_table()) return set_section(*impl_, path, *section, origin);
       auto v = toml_to_value(*n);
-      if (!v) throw ConfigError(origin + ": the value must be a number, integer, bool, string or list of numbers");
+      if (!v)
+        throw ConfigError(origin + ": the value must be a number, integer, bool, string or list of numbers, or an "
+                                   "inline table that replaces a whole section, e.g. --set 'predictor={plugin = "
+                                   "\"kfp\", rw_over_rv = 0.01}'");
       value = *v;
     }
   } catch (const toml::parse_error&) {
@@ -289,7 +340,9 @@ class Resolver {
   SourceLocation loc(const std::string& path, const toml::node* n) const { return {origin_of(doc_, path, n)}; }
   // An unknown key is reported at the key itself, where its position survived.
   SourceLocation loc(const std::string& path, const toml::key& k, const toml::node* n) const {
-    if (!doc_.overrides.count(path) && k.source().begin.line > 0) return {where_text(doc_.display, k.source())};
+    const bool overridden = std::any_of(doc_.overrides.begin(), doc_.overrides.end(),
+                                        [&](const auto& o) { return within(path, o.first); });
+    if (!overridden && k.source().begin.line > 0) return {where_text(doc_.display, k.source())};
     return loc(path, n);
   }
 
@@ -312,6 +365,11 @@ class Resolver {
       std::string valid;
       for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
       msg += " (valid: " + (valid.empty() ? std::string("none") : valid) + ")";
+      // the plugin was switched by --set, and the file's keys were for the one it had
+      if (const auto it = doc_.overrides.find(path + ".plugin");
+          it != doc_.overrides.end() && it->second.rfind("--set ", 0) == 0 && !doc_.overrides.count(path + "." + key))
+        msg += "; to switch plugins, replace the whole section: --set '" + path + "={plugin = \"" +
+               tbl["plugin"].value<std::string>().value_or("...") + "\", …}'";
       fail(loc(path + "." + key, k, &v), path + "." + key, msg);
     }
     std::vector<std::pair<std::string, ParamValue>> values;
@@ -395,10 +453,10 @@ const std::vector<std::string> known_sections = {"experiment", "plant",       "m
                                                  "expect",     "reduced"};
 
 std::vector<ParamDecl> experiment_decls() {
-  return {ParamDecl::string("name", "").describe("experiment name; outputs go to out/<name> (default: the file name)"),
-          ParamDecl::integer("samples").at_least(1).in_unit("samples").describe("horizon T"),
-          ParamDecl::integer("seed", 1).at_least(0).describe("experiment seed; every run's stream derives from it"),
-          ParamDecl::integer("replicates", 1).at_least(1).describe("Monte Carlo runs per grid cell"),
+  return {ParamDecl::string("name", "").written("name").describe("experiment name; outputs go to out/<name> (default: the file name)"),
+          ParamDecl::integer("samples").written("horizon T").at_least(1).in_unit("samples").describe("horizon T"),
+          ParamDecl::integer("seed", 1).written("seed").at_least(0).describe("experiment seed; every run's stream derives from it"),
+          ParamDecl::integer("replicates", 1).written("replicates").at_least(1).describe("Monte Carlo runs per grid cell"),
           ParamDecl::string("description", "").describe("free text for reports"),
           ParamDecl::string("figure", "").describe("the paper's figure this reproduces, e.g. \"Fig. 4\""),
           ParamDecl::string("caption", "").describe("the paper's caption, shown beside the plots"),
@@ -413,19 +471,31 @@ std::vector<ParamDecl> experiment_decls() {
 }
 
 std::vector<ParamDecl> model_decls() {
-  return {ParamDecl::number("gain_factor", 1.0).above(0.0).describe("design-model gain ÷ plant gain (Figs. 16-17: 0.8)"),
-          ParamDecl::number_list("a", std::vector<double>{}).describe("override A(q⁻¹) coefficients a1 … an"),
-          ParamDecl::number_list("b", std::vector<double>{}).describe("override B'(q⁻¹) coefficients b1 … bn"),
-          ParamDecl::integer("delay", -1).at_least(-1).in_unit("samples").describe("override d (-1: the plant's)"),
-          ParamDecl::number("disturbance_gain", 0.0).describe("override c (0: the plant's)")};
+  return {ParamDecl::number("gain_factor", 1.0).written("model gain factor").above(0.0).describe("design-model gain ÷ plant gain (Figs. 16-17: 0.8)"),
+          ParamDecl::number_list("a", std::vector<double>{}).written("model a₁ … a_n").describe("override A(q⁻¹) coefficients a1 … an"),
+          ParamDecl::number_list("b", std::vector<double>{}).written("model b₁ … b_n").describe("override B'(q⁻¹) coefficients b1 … bn"),
+          ParamDecl::integer("delay", -1).written("model delay d").at_least(-1).in_unit("samples").describe("override d (-1: the plant's)"),
+          ParamDecl::number("disturbance_gain", 0.0).written("model disturbance gain c").describe("override c (0: the plant's)")};
 }
 
 std::vector<ParamDecl> metrics_decls() {
-  return {ParamDecl::integer("start", 0).at_least(0).in_unit("samples").describe("first sample of the metrics window"),
-          ParamDecl::integer("end", -1).at_least(-1).in_unit("samples").describe("one past the last (-1: horizon)"),
-          ParamDecl::integer("offset_samples", 50).at_least(1).in_unit("samples").describe(
+  return {ParamDecl::integer("start", 0).written("window start").at_least(0).in_unit("samples").describe("first sample of the metrics window"),
+          ParamDecl::integer("end", -1).written("window end").at_least(-1).in_unit("samples").describe("one past the last (-1: horizon)"),
+          ParamDecl::integer("offset_samples", 50).written("offset window N").at_least(1).in_unit("samples").describe(
               "N: offset = mean of y* − y over the window's last N samples")};
 }
+
+}  // namespace
+
+std::vector<SectionDecl> section_declarations() {
+  return {{"experiment", "What to run: the horizon, the seed, the replicates, and how cells are evaluated",
+           experiment_decls()},
+          {"model", "The design model the predictor and controller see: the plant's, unless a mismatch is declared",
+           model_decls()},
+          {"metrics", "The window over which every run's metrics are computed", metrics_decls()}};
+}
+
+namespace {
 
 // An instance's answer to "are you linear?", asked once, where the
 // instance is built to check its parameters.
@@ -578,7 +648,10 @@ Experiment Resolver::resolve() const {
                                   : nullptr;
       auto inst = PluginRegistry::create<Interface>(*spec.entry, BuildContext{spec.params, model, probe, e.samples});
       spec.linearity = linearity_of(spec, *inst);
-      if constexpr (std::is_same_v<Interface, Predictor>) spec.extra_signals = inst->extra_signals();
+      if constexpr (std::is_same_v<Interface, Predictor>) {
+        spec.extra_signals = inst->extra_signals();
+        spec.extra_labels = inst->extra_labels();
+      }
       return inst;
     } catch (const ParamError& err) {
       fail(spec.where(err.param()), spec.section + "." + err.param(), err.what());
@@ -616,18 +689,19 @@ std::vector<double> Experiment::setpoint_trajectory() const {
   return sp;
 }
 
-namespace {
-nlohmann::json param_json(const ParamValue& v) {
+nlohmann::json param_value_json(const ParamValue& v) {
   // JSON has no infinity: write non-finite numbers as TOML writes them
   if (const double* x = std::get_if<double>(&v); x && !std::isfinite(*x)) return format_value(v);
   return std::visit([](const auto& x) { return nlohmann::json(x); }, v);
 }
+
+namespace {
 nlohmann::json plugin_json(const PluginSpec& s) {
   nlohmann::json j;
   j["plugin"] = s.entry->name;
   j["version"] = s.entry->version;
   nlohmann::json p = nlohmann::json::object();
-  for (const auto& [k, v] : s.params.entries()) p[k] = param_json(v);
+  for (const auto& [k, v] : s.params.entries()) p[k] = param_value_json(v);
   j["params"] = p;
   return j;
 }

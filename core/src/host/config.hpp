@@ -1,6 +1,6 @@
 // Experiment files (TOML): parsing, --set overrides, validation, resolution.
 //
-// Sections (DESIGN.md, "Experiments and grids"): [experiment], [plant],
+// Sections (docs/experiment-file.md): [experiment], [plant],
 // [model], [predictor], [controller], [setpoint], [[disturbance]], [metrics].
 // A plugin section's keys are `plugin` and the parameters its plugin
 // declares. Everything is validated before anything runs; each error names
@@ -41,7 +41,7 @@ struct PluginSpec {
   // (kept, so that the exact analysis builds nothing again), and a
   // predictor's extra signals.
   std::shared_ptr<const Linearity> linearity;
-  std::vector<std::string> extra_signals;
+  std::vector<std::string> extra_signals, extra_labels;  // extra_labels: as plots write them (labels.hpp)
   const SourceLocation& where(const std::string& key) const;
 };
 
@@ -93,7 +93,9 @@ class ExperimentDocument {
   ~ExperimentDocument();
 
   // "--set path=value": value is TOML (0.5, true, [1, 2], "text"); a bare
-  // word is a string. Paths: section.key, disturbance[i].key.
+  // word is a string. Paths: section.key, disturbance[i].key. An inline
+  // table replaces a whole section, keys the file gave it included:
+  // predictor={plugin = "kfp", rw_over_rv = 0.01}, disturbance[0]={…}.
   void set(const std::string& assignment);
   // Sets one value at `path`; `origin` names where it came from in errors.
   void set_value(const std::string& path, const ParamValue& value, const std::string& origin);
@@ -118,6 +120,19 @@ class ExperimentDocument {
   friend std::vector<struct Expectation> parse_expectations(const ExperimentDocument&, const struct Grid&);
   friend std::vector<struct PlotSpec> parse_plots(const ExperimentDocument&);
 };
+
+// The sections whose keys are declared like a plugin's parameters
+// ([experiment], [model], [metrics]), for validation and for the
+// experiment-file reference (`delaylab describe --sections`).
+struct SectionDecl {
+  std::string name, doc;
+  std::vector<ParamDecl> keys;
+};
+std::vector<SectionDecl> section_declarations();
+
+// A parameter's value as JSON of its own type (1.5, 3, true, "text", [1, 2]);
+// a non-finite number, which JSON cannot hold, as TOML writes it ("-inf").
+nlohmann::json param_value_json(const ParamValue& value);
 
 // Levenshtein-nearest candidate within a small distance, or empty.
 std::string did_you_mean(std::string_view word, const std::vector<std::string>& candidates);

@@ -1,0 +1,61 @@
+// `delaylab examples`: the example experiments of this delaylab's own tree
+// (<prefix>/share/delaylab/examples, installed by `make install`, and
+// copied into the build tree the same way), one line each, so an installed
+// delaylab can be tried without the source tree.
+#include "common.hpp"
+
+#include <algorithm>
+#include <fstream>
+#include <iostream>
+
+namespace delaylab::cli {
+
+namespace {
+
+// <prefix>/share/delaylab of the running program: its bin/ sits in <prefix>.
+std::filesystem::path data_folder() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) throw Error("cannot find the examples: the running program's location is unknown");
+  return exe.parent_path().parent_path() / DELAYLAB_DATA_SUBDIR;
+}
+
+// The file's first comment line, which says what it shows.
+std::string first_comment(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind('#', 0) != 0) continue;
+    line.erase(0, line.find_first_not_of("# "));
+    return line;
+  }
+  return "";
+}
+
+}  // namespace
+
+int command_examples(const CommonOptions&) {
+  const std::filesystem::path data = data_folder();
+  const std::filesystem::path dir = data / "examples";
+  std::vector<std::filesystem::path> files;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (e.path().extension() == ".toml") files.push_back(e.path());
+  if (ec || files.empty())
+    throw Error("no example experiments in " + dir.string() + " (this delaylab was installed without them?)");
+  std::sort(files.begin(), files.end());
+  std::size_t width = 0;
+  for (const auto& f : files) width = std::max(width, f.stem().string().size());
+  std::cout << "Example experiments in " << dir.string() << ":\n";
+  for (const auto& f : files) {
+    std::string stem = f.stem().string();
+    stem.resize(width, ' ');
+    std::cout << "  " << stem << "  " << first_comment(f) << '\n';
+  }
+  std::cout << "\nRun one: delaylab run " << (dir / (files.front().filename())).string()
+            << "\n  (outputs go to out/<name>/ in the working folder; open out/<name>/index.html)\n";
+  if (std::filesystem::exists(data / "docs" / "README.md", ec))
+    std::cout << "Documentation: " << (data / "docs" / "README.md").string() << '\n';
+  return exit_ok;
+}
+
+}  // namespace delaylab::cli
