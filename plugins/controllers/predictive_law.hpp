@@ -11,7 +11,7 @@
 namespace delaylab::plugins {
 
 inline std::vector<ParamDecl> predictive_law_parameters() {
-  return {ParamDecl::boolean("lookahead", false).describe("use y*(t+d+1) (known ahead) instead of y*(t)")};
+  return {ParamDecl::boolean("lookahead", false).written("look-ahead").describe("use y*(t+d+1) (known ahead) instead of y*(t)")};
 }
 
 struct PredictiveLaw {

@@ -16,12 +16,12 @@ inline std::vector<ParamDecl> kalman_predictor_parameters() {
       ParamDecl::number("rw_over_rv", 0.01).at_least(0.0).written("Rw/Rv").describe(
           "Rw/Rv, the tuning knob (convention 9): process over measurement noise covariance"),
       ParamDecl::number("rv", 1.0).above(0.0).written("Rv").describe("Rv; only the covariances scale with it, not the gains"),
-      ParamDecl::string("mode", "steady-state", {"steady-state", "time-varying"})
+      ParamDecl::string("mode", "steady-state", {"steady-state", "time-varying"}).written("filter mode")
           .describe("steady-state gain from the Riccati equation, or the time-varying filter of Eqs. 8-12"),
-      ParamDecl::string("implementation", "structured", {"structured", "dense"})
+      ParamDecl::string("implementation", "structured", {"structured", "dense"}).written("implementation")
           .describe("exploit the shift structure of Φ, or plain matrix products (same numbers)"),
-      ParamDecl::number_list("gamma1", std::vector<double>{}).describe("Γ1 (length n); empty: ones"),
-      ParamDecl::number("initial_covariance", 1.0).at_least(0.0).describe(
+      ParamDecl::number_list("gamma1", std::vector<double>{}).written("Γ₁").describe("Γ1 (length n); empty: ones"),
+      ParamDecl::number("initial_covariance", 1.0).written("M(0) scale").at_least(0.0).describe(
           "time-varying mode: M(0) = this × I"),
   };
 }

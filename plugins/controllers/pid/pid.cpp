@@ -30,7 +30,7 @@ class PidController final : public Controller {
             ParamDecl::number("td", 0.0).at_least(0.0).in_unit("samples").written("T_d").describe("derivative time Td"),
             ParamDecl::number("derivative_filter", 10.0).above(0.0).written("N").describe(
                 "N: the derivative filter's Tf = Td/N"),
-            ParamDecl::boolean("lookahead", false).describe("use y*(t+d) in e(t) instead of y*(t)"),
+            ParamDecl::boolean("lookahead", false).written("look-ahead").describe("use y*(t+d) in e(t) instead of y*(t)"),
             ParamDecl::number("u_min", -inf).written("u_min").describe("lower output limit"),
             ParamDecl::number("u_max", inf).written("u_max").describe("upper output limit")};
   }

@@ -10,9 +10,9 @@ class RampDisturbance final : public Disturbance {
  public:
   static constexpr PluginInfo info{"ramp", "1.0.0", "ramp disturbance: ξ rises by `slope` per sample from `at`"};
   static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::integer("at", 0).at_least(0).in_unit("samples").describe("sample where the ramp starts"),
-            ParamDecl::number("slope", 0.01).in_unit("per sample").describe("rise of ξ per sample"),
-            ParamDecl::integer("duration", 0).at_least(0).in_unit("samples").describe(
+    return {ParamDecl::integer("at", 0).written("ramp start").at_least(0).in_unit("samples").describe("sample where the ramp starts"),
+            ParamDecl::number("slope", 0.01).written("ramp slope").in_unit("per sample").describe("rise of ξ per sample"),
+            ParamDecl::integer("duration", 0).written("ramp duration").at_least(0).in_unit("samples").describe(
                 "samples the ramp lasts before ξ is held (0: forever)")};
   }
   explicit RampDisturbance(const BuildContext& ctx)

@@ -12,10 +12,10 @@ class RandomSteps final : public Disturbance {
   static constexpr PluginInfo info{"random_steps", "1.0.0",
                                    "steps of random height at random times (integrated white noise, Eq. 27)"};
   static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::number("rate", 0.02).range(0.0, 1.0).in_unit("per sample").describe(
+    return {ParamDecl::number("rate", 0.02).written("step rate").range(0.0, 1.0).in_unit("per sample").describe(
                 "probability of a step at each sample"),
-            ParamDecl::number("size", 0.1).at_least(0.0).describe("standard deviation of a step's height"),
-            ParamDecl::integer("at", 0).at_least(0).in_unit("samples").describe("first sample a step may occur")};
+            ParamDecl::number("size", 0.1).written("step size σ").at_least(0.0).describe("standard deviation of a step's height"),
+            ParamDecl::integer("at", 0).written("first step").at_least(0).in_unit("samples").describe("first sample a step may occur")};
   }
   explicit RandomSteps(const BuildContext& ctx)
       : rng_(ctx.rng),

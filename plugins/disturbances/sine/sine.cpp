@@ -11,10 +11,10 @@ class SineDisturbance final : public Disturbance {
  public:
   static constexpr PluginInfo info{"sine", "1.0.0", "sinusoidal disturbance"};
   static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::number("amplitude", 1.0).describe("peak value of ξ"),
-            ParamDecl::number("period", 50.0).above(0.0).in_unit("samples").describe("period of the sine"),
-            ParamDecl::number("phase", 0.0).in_unit("rad").describe("phase at t = at"),
-            ParamDecl::integer("at", 0).at_least(0).in_unit("samples").describe("first sample with ξ ≠ 0")};
+    return {ParamDecl::number("amplitude", 1.0).written("amplitude").describe("peak value of ξ"),
+            ParamDecl::number("period", 50.0).written("period").above(0.0).in_unit("samples").describe("period of the sine"),
+            ParamDecl::number("phase", 0.0).written("phase").in_unit("rad").describe("phase at t = at"),
+            ParamDecl::integer("at", 0).written("start").at_least(0).in_unit("samples").describe("first sample with ξ ≠ 0")};
   }
   explicit SineDisturbance(const BuildContext& ctx)
       : amplitude_(ctx.params.number("amplitude")),

@@ -8,8 +8,8 @@ class StepDisturbance final : public Disturbance {
  public:
   static constexpr PluginInfo info{"step", "1.0.0", "step disturbance: ξ(t) = size for t ≥ at"};
   static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::integer("at", 0).at_least(0).in_unit("samples").describe("sample of the step"),
-            ParamDecl::number("size", 1.0).describe("height of the step")};
+    return {ParamDecl::integer("at", 0).written("step time").at_least(0).in_unit("samples").describe("sample of the step"),
+            ParamDecl::number("size", 1.0).written("step size").describe("height of the step")};
   }
   explicit StepDisturbance(const BuildContext& ctx)
       : at_(static_cast<long>(ctx.params.integer("at"))), size_(ctx.params.number("size")) {}

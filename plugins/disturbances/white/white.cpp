@@ -10,8 +10,8 @@ class WhiteDisturbance final : public Disturbance {
  public:
   static constexpr PluginInfo info{"white", "1.0.0", "white normal noise disturbance"};
   static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::number("variance", 1.0).at_least(0.0).describe("variance of ξ"),
-            ParamDecl::number("mean", 0.0).describe("mean of ξ")};
+    return {ParamDecl::number("variance", 1.0).written("variance of ξ").at_least(0.0).describe("variance of ξ"),
+            ParamDecl::number("mean", 0.0).written("mean of ξ").describe("mean of ξ")};
   }
   explicit WhiteDisturbance(const BuildContext& ctx)
       : rng_(ctx.rng), sd_(std::sqrt(ctx.params.number("variance"))), mean_(ctx.params.number("mean")) {}

@@ -23,16 +23,16 @@ class ArxPlant final : public Plant {
 
   static std::vector<ParamDecl> parameters() {
     return {
-        ParamDecl::number_list("a", std::nullopt, 1).describe("A(q⁻¹) = 1 + a1 q⁻¹ + … + an q⁻ⁿ: [a1, …, an] (Eq. 2)"),
-        ParamDecl::number_list("b", std::nullopt, 1).describe("B'(q⁻¹) = b1 + b2 q⁻¹ + …: [b1, …, bn] (Eq. 5)"),
-        ParamDecl::integer("delay").at_least(0).in_unit("samples").describe(
+        ParamDecl::number_list("a", std::nullopt, 1).written("a₁ … a_n").describe("A(q⁻¹) = 1 + a1 q⁻¹ + … + an q⁻ⁿ: [a1, …, an] (Eq. 2)"),
+        ParamDecl::number_list("b", std::nullopt, 1).written("b₁ … b_n").describe("B'(q⁻¹) = b1 + b2 q⁻¹ + …: [b1, …, bn] (Eq. 5)"),
+        ParamDecl::integer("delay").written("delay d").at_least(0).in_unit("samples").describe(
             "d, the delay excluding the hold's one sample (Eq. 3)"),
-        ParamDecl::number("disturbance_gain", 1.0).describe("c: ξ enters the output as c/A(q⁻¹) ξ(t)"),
-        ParamDecl::number("process_noise_variance", 0.0).at_least(0.0).describe(
+        ParamDecl::number("disturbance_gain", 1.0).written("disturbance gain c").describe("c: ξ enters the output as c/A(q⁻¹) ξ(t)"),
+        ParamDecl::number("process_noise_variance", 0.0).written("process noise variance").at_least(0.0).describe(
             "variance of the white noise w added to each process state through Γ1"),
-        ParamDecl::number("measurement_noise_variance", 0.0).at_least(0.0).describe(
+        ParamDecl::number("measurement_noise_variance", 0.0).written("measurement noise variance").at_least(0.0).describe(
             "variance of the white noise v at the output"),
-        ParamDecl::number_list("gamma1", std::vector<double>{}).describe("Γ1 (length n); empty: ones"),
+        ParamDecl::number_list("gamma1", std::vector<double>{}).written("Γ₁").describe("Γ1 (length n); empty: ones"),
     };
   }
 
