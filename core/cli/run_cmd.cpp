@@ -13,6 +13,7 @@
 #include "exact.hpp"
 #include "expect.hpp"
 #include "grid.hpp"
+#include "human.hpp"
 #include "output_generation.hpp"
 #include "outputs.hpp"
 #include "plots.hpp"
@@ -136,19 +137,41 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   const std::filesystem::path dir = into ? *into : generation->staging();
   const std::filesystem::path shown = into ? *into : generation->target();
   if (!opt.quiet && runs > 0) {
-    // the second of two runs: a worker builds its plugins once, then restarts them
+    // The estimate, from what the grid's time is made of, each timed once on
+    // the first simulated cell: a worker builds a cell's plugins when it
+    // comes to the cell (the first run's extra time over the second), then
+    // restarts them for each run (a run and its metrics: the second run);
+    // every trace a plot or trace.csv keeps is written as CSV. For a small
+    // experiment the builds and the CSV dominate, not the runs.
     Workspace probe;
     std::size_t simulated = 0;
     while (skip[simulated]) ++simulated;
     const Engine& first = *cells[simulated].engine;
+    using clock = std::chrono::steady_clock;
+    auto seconds_since = [](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
+    auto t = clock::now();
     first.run_into(first.run_key(simulated, 0), probe);
-    const auto t0 = std::chrono::steady_clock::now();
+    const double built_and_run = seconds_since(t);
+    t = clock::now();
     first.run_into(first.run_key(simulated, 1), probe);
-    const double one = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    (void)compute_metrics(probe.trace(), metrics_window(first.experiment()));
+    const double one = seconds_since(t);
+    t = clock::now();
+    const std::filesystem::path scratch = dir / ".estimate-trace.csv";
+    write_trace_csv(probe.trace(), scratch);
+    const double trace_csv = seconds_since(t);
+    std::filesystem::remove(scratch);
     const unsigned jobs = opt.jobs ? opt.jobs : std::max(1u, std::thread::hardware_concurrency());
+    const std::size_t workers = std::min<std::size_t>(jobs, runs);
+    const std::size_t builds = std::min(runs, cells.size() - exact_cells + workers - 1);
+    std::set<std::pair<std::size_t, long>> kept(plotted.begin(), plotted.end());  // traces/*.csv
+    if (cells.size() == 1) kept.insert({0, 0});
+    const std::size_t written = kept.size() + (cells.size() == 1 ? 1 : 0);  // and trace.csv
+    const double estimate = (double(runs) * one + double(builds) * std::max(0.0, built_and_run - one)) / double(workers) +
+                            double(written) * trace_csv;
     std::cerr << base.name << ": " << cells.size() << " cell(s) × " << R << " replicate(s) = " << runs
-              << " run(s) of " << base.samples << " samples; estimated " << one * double(runs) / double(jobs)
-              << " s on " << jobs << " thread(s)\n";
+              << " run(s) of " << base.samples << " samples; estimated " << format_duration(estimate) << " on "
+              << workers << " thread(s)\n";
   }
 
   std::set<std::pair<std::size_t, long>> wanted(plotted.begin(), plotted.end());
@@ -230,17 +253,20 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   if (generation) generation->commit();
 
   if (!opt.quiet) {
-    std::cout << base.name << ": " << runs << " run(s) in " << result.seconds << " s -> " << shown.string() << "/\n";
+    std::cout << base.name << ": " << runs << " run(s) in " << format_duration(result.seconds) << " ("
+              << format_duration(seconds_since_start()) << " in all, with the report) -> " << shown.string() << "/\n";
     if (one_cell)
-      std::cout << "  var_e = " << aggregates[0].at("var_e").mean << ", offset = " << aggregates[0].at("offset").mean
-                << ", iae = " << aggregates[0].at("iae").mean << '\n';
+      std::cout << "  var_e = " << format_number(aggregates[0].at("var_e").mean)
+                << ", offset = " << format_number(aggregates[0].at("offset").mean)
+                << ", iae = " << format_number(aggregates[0].at("iae").mean) << '\n';
     if (exact_json.contains("check")) {
       const auto& ck = exact_json["check"];
       std::cout << "  exact: " << ck["outside"] << " of " << ck["compared"]
                 << " Monte Carlo means outside their 95% interval around the exact expected value (about 5% by chance)\n";
     }
     if (exact_cells > 0)
-      std::cout << "  exact: " << exact_cells << " linear cell(s) analysed in " << exact_seconds << " s, not simulated\n";
+      std::cout << "  exact: " << exact_cells << " linear cell(s) analysed in " << format_duration(exact_seconds)
+                << ", not simulated\n";
     for (const auto& v : verdicts)
       std::cout << "  " << (v.pass ? "PASS " : (v.json.contains("deviation") ? "DEVIATION " : "FAIL ")) << v.json["name"].get<std::string>()
                 << ": " << v.detail << '\n';

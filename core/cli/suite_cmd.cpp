@@ -10,6 +10,7 @@
 #include "interrupt.hpp"
 
 #include "atomic_file.hpp"
+#include "human.hpp"
 #include "output_generation.hpp"
 #include "report_library.hpp"
 
@@ -88,7 +89,7 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
     e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (severity(e.outcome.exit_code) > severity(worst)) worst = e.outcome.exit_code;
     if (!opt.quiet) {
-      std::printf("  %-34s %-12s %6.2f s", f.stem().string().c_str(), status_of(e).c_str(), e.seconds);
+      std::printf("  %-34s %-12s %8s", f.stem().string().c_str(), status_of(e).c_str(), format_duration(e.seconds).c_str());
       std::size_t pass = 0;
       for (const auto& v : e.outcome.expectations) pass += v["pass"].get<bool>();
       std::printf("  %zu/%zu claims hold\n", pass, e.outcome.expectations.size());
@@ -121,8 +122,7 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
     const std::string stem = e.file.stem().string(), st = status_of(e);
     std::size_t pass = 0;
     for (const auto& v : e.outcome.expectations) pass += v["pass"].get<bool>();
-    char t[32];
-    std::snprintf(t, sizeof t, "%.2f s", e.seconds);
+    const std::string t = format_duration(e.seconds);
     h << "<tr><td><a href=\"#" << esc(stem) << "\">" << esc(e.outcome.figure.empty() ? stem : e.outcome.figure)
       << "</a></td><td>" << esc(stem) << "</td><td class=\"" << st.substr(0, st.find(' ')) << "\">" << st
       << "</td><td>" << pass << "/" << e.outcome.expectations.size() << "</td><td>" << t << "</td></tr>\n";
@@ -158,7 +158,9 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
   write_file_atomically(generation.staging() / "index.html", h.str());
   throw_if_interrupted();
   generation.commit();
-  if (!opt.quiet) std::printf("suite: %zu experiments in %.1f s -> %s\n", entries.size(), total, (out / "index.html").c_str());
+  if (!opt.quiet)
+    std::printf("suite: %zu experiments in %s -> %s\n", entries.size(), format_duration(total).c_str(),
+                (out / "index.html").c_str());
   return worst;
 }
 

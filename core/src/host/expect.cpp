@@ -1,5 +1,7 @@
 #include "expect.hpp"
 
+#include "human.hpp"
+
 #include "analysis.hpp"
 #include "document.hpp"
 #include "exact.hpp"
@@ -23,11 +25,14 @@ bool same(const nlohmann::json& a, const nlohmann::json& b) {
   return a == b;
 }
 
-std::string fmt(double v) {
-  std::ostringstream os;
-  os.precision(4);
-  os << v;
-  return os.str();
+std::string fmt(double v) { return format_number(v); }
+
+// "0.1181 ≈ 0.1058 within ±0.02", "0.1 < 0.12": the comparison as checked,
+// its tolerance included.
+std::string comparison(double l, const std::string& op, double r, double tol) {
+  const std::string sign = op == "==" ? (tol > 0 ? "≈" : "=") : op == "!=" ? "≠" : op == "<=" ? "≤" : op == ">=" ? "≥" : op;
+  const std::string within = tol <= 0 ? "" : op == "==" ? " within ±" + fmt(tol) : op == "!=" ? " by more than " + fmt(tol) : "";
+  return fmt(l) + " " + sign + " " + fmt(r) + within;
 }
 
 // The method the document declares ("monte-carlo" when it does not).
@@ -294,8 +299,8 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
         const bool ok = holds(v, e.op, *e.value, e.tolerance);
         r.pass = r.pass && ok;
         checks.push_back({{"cell", grid.cells[c].coords}, {"value", number_or_null(v)}, {"holds", ok}});
-        detail << (checks.size() > 1 ? "; " : "") << e.quantity << " = " << fmt(v) << " " << e.op << " "
-               << fmt(*e.value) << note << (ok ? "" : " ✗");
+        detail << (checks.size() > 1 ? "; " : "") << e.quantity << ": " << comparison(v, e.op, *e.value, e.tolerance)
+               << note << (ok ? "" : " ✗");
       }
       r.detail = detail.str();
       r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
@@ -323,7 +328,8 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
         detail << " " << fmt(x) << "→" << fmt(y);
         checks.push_back({{"x", x}, {"value", y}});
       }
-      detail << " (" << e.trend << (r.pass ? ")" : ": does not hold)");
+      detail << " (" << e.trend << (e.tolerance > 0 ? ", to within " + fmt(e.tolerance) : std::string())
+             << (r.pass ? ")" : ": does not hold)");
     } else {
       auto one = [&](std::size_t lc, double lv, std::optional<std::size_t> rc, double rv) {
         const bool ok = holds(lv, e.op, rv, e.tolerance);
@@ -331,7 +337,7 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
         nlohmann::json c{{"left", lv}, {"right", rv}, {"holds", ok}, {"left_cell", grid.cells[lc].coords}};
         if (rc) c["right_cell"] = grid.cells[*rc].coords;
         checks.push_back(c);
-        detail << (checks.size() > 1 ? "; " : "") << e.left.metric << " " << fmt(lv) << " " << e.op << " " << fmt(rv)
+        detail << (checks.size() > 1 ? "; " : "") << e.left.metric << " " << comparison(lv, e.op, rv, e.tolerance)
                << (ok ? "" : " ✗");
       };
       if (e.value) {

@@ -1,5 +1,7 @@
 #include "runner.hpp"
 
+#include "human.hpp"
+
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
@@ -60,11 +62,12 @@ void print_progress(Progress mode, std::size_t done, std::size_t total, double e
   if (mode == Progress::bar) {
     const int width = 30;
     const int filled = total ? int(double(width) * double(done) / double(total)) : width;
-    std::fprintf(stderr, "\r  [%.*s%*s] %zu/%zu runs  %.0f runs/s  ETA %.1fs ", filled,
-                 "##############################", width - filled, "", done, total, rate, eta);
+    std::fprintf(stderr, "\r  [%.*s%*s] %zu/%zu runs  %.0f runs/s  ETA %s ", filled,
+                 "##############################", width - filled, "", done, total, rate, format_duration(eta).c_str());
     if (done == total) std::fputc('\n', stderr);
   } else {
-    std::fprintf(stderr, "  %zu/%zu runs done (%.0f runs/s, ETA %.1fs)\n", done, total, rate, eta);
+    std::fprintf(stderr, "  %zu/%zu runs done (%.0f runs/s, %s left)\n", done, total, rate,
+                 done == total ? "nothing" : format_duration(eta).c_str());
   }
   std::fflush(stderr);
 }
