@@ -84,12 +84,16 @@ int command_run(const RunOptions& opt, const CommonOptions& common) {
 }
 
 RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, const std::filesystem::path* into) {
+  const auto started = std::chrono::steady_clock::now();
+  auto seconds_since_start = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count(); };
   ExperimentDocument doc = load_document(opt);
   if (opt.reduced) doc.apply_reduced();
   const Grid grid = expand_grid(doc);
   std::vector<ResolvedCell> cells = resolve_cells(grid, reg);
   const std::vector<Expectation> expectations = parse_expectations(doc, grid);
-  const std::vector<PlotSpec> plots = parse_plots(doc);
+  std::vector<PlotSpec> plots = parse_plots(doc);
+  // every first run draws a picture: one cell and no [[plot]] gets the response figure
+  if (plots.empty() && cells.size() == 1) plots.push_back(default_response_plot(*cells.front().experiment));
   const auto plotted = report_library().check_plots(plots, grid);
   const Experiment& base = *cells.front().experiment;
 

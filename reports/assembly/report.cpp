@@ -2,6 +2,8 @@
 
 #include "analysis.hpp"
 #include "atomic_file.hpp"
+#include "human.hpp"
+#include "labels.hpp"
 #include "outputs.hpp"
 
 #include <delaylab/reports/heatmap.hpp>
@@ -13,6 +15,7 @@
 #include <cstdio>
 #include <limits>
 #include <optional>
+#include <regex>
 #include <set>
 #include <sstream>
 
@@ -109,27 +112,45 @@ std::map<std::string, std::string> x_axes(const PlotSpec& p) {
   return out;
 }
 
-std::string coord_text(const nlohmann::json& v) {
-  if (v.is_string()) return v.get<std::string>();
-  if (v.is_number()) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.4g", v.get<double>());
-    return b;
-  }
-  return v.dump();
-}
-std::string cell_label(const Grid& g, std::size_t c, const std::string& by) {
-  const auto& co = g.cells[c].coords;
-  if (!by.empty() && co.contains(by)) return coord_text(co[by]);
-  std::string s;
-  for (auto it = co.begin(); it != co.end(); ++it) s += (s.empty() ? "" : ", ") + it.key() + " = " + coord_text(it.value());
-  return s;
-}
+// A coordinate as a person writes it (labels.hpp); also the key of x = { <label> = … }.
+std::string coord_text(const nlohmann::json& v) { return coordinate_text(v); }
+
+// A coordinate in a CSV cell: text quoted, numbers to full precision.
+std::string csv_coord(const nlohmann::json& v);
 
 std::string num(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.10g", v);
   return b;
+}
+
+std::string csv_coord(const nlohmann::json& v) {
+  if (v.is_string()) return "\"" + v.get<std::string>() + "\"";
+  if (v.is_number()) return num(v.get<double>());
+  return "\"" + v.dump() + "\"";
+}
+
+// { <signal> = "…" } and { <signal> = <number> } tables of a timeseries plot.
+std::map<std::string, std::string> signal_texts(const PlotSpec& p, const std::string& key) {
+  std::map<std::string, std::string> out;
+  if (!p.options.contains(key)) return out;
+  if (!p.options[key].is_object()) bad(p, key, "expected a table of <signal> = \"legend text\"");
+  for (auto it = p.options[key].begin(); it != p.options[key].end(); ++it) {
+    if (!it.value().is_string()) bad(p, key + "." + it.key(), "expected a string");
+    out[it.key()] = it.value().get<std::string>();
+  }
+  return out;
+}
+std::map<std::string, double> signal_scales(const PlotSpec& p) {
+  std::map<std::string, double> out;
+  if (!p.options.contains("scale")) return out;
+  if (!p.options["scale"].is_object()) bad(p, "scale", "expected a table of <signal> = <factor>");
+  for (auto it = p.options["scale"].begin(); it != p.options["scale"].end(); ++it) {
+    if (!it.value().is_number() || !std::isfinite(it.value().get<double>()) || it.value().get<double>() == 0)
+      bad(p, "scale." + it.key(), "expected a finite number other than 0");
+    out[it.key()] = it.value().get<double>();
+  }
+  return out;
 }
 
 }  // namespace
@@ -138,7 +159,10 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
   std::vector<std::pair<std::size_t, long>> traces;
   for (const auto& p : plots) {
     if (p.kind == "timeseries") {
-      check_keys(p, {"where", "replicate", "signals", "lower", "range", "label_by", "y_label", "lower_label"});
+      check_keys(p, {"where", "replicate", "signals", "lower", "range", "label_by", "y_label", "lower_label", "labels",
+                     "scale"});
+      signal_texts(p, "labels");
+      signal_scales(p);
       const auto cells = select_cells(grid, where(p));
       if (cells.empty()) bad(p, "where", "matches no grid cell: " + where(p).dump());
       const long rep = replicate_of(p);
@@ -147,7 +171,9 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
       strings(p, "signals", {});
       strings(p, "lower", {});
     } else if (p.kind == "metric_vs_param") {
-      check_keys(p, {"metric", "x", "series_by", "where", "log_x", "log_y", "band", "x_label", "y_label", "y_range"});
+      check_keys(p, {"metric", "x", "series_by", "where", "log_x", "log_y", "band", "x_label", "y_label", "y_range",
+                     "share_y"});
+      flag(p, "share_y");
       need_metric(p);
       for (const auto& [label, axis] : x_axes(p)) need_axis(p, grid, "x", axis);
       if (p.options.contains("series_by")) need_axis(p, grid, "series_by", str(p, "series_by"));
@@ -170,6 +196,28 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
 
 namespace {
 
+const Experiment& experiment_of(const ReportInput& in, std::size_t c) { return *(*in.cells)[c].experiment; }
+
+// The axes whose values differ among `cells`: what a legend must say.
+std::vector<std::string> varying_axes(const Grid& g, const std::vector<std::size_t>& cells) {
+  std::vector<std::string> out;
+  for (const auto& axis : g.axes) {
+    std::set<std::string> values;
+    for (auto c : cells) values.insert(g.cells[c].coords.contains(axis) ? g.cells[c].coords[axis].dump() : "");
+    if (values.size() > 1) out.push_back(axis);
+  }
+  return out;
+}
+
+// "Rw/Rv = 0.01, K_p = −1" for cell c over `axes` (those it has).
+std::string cell_text(const ReportInput& in, std::size_t c, const std::vector<std::string>& axes) {
+  const auto& co = in.grid->cells[c].coords;
+  std::string s;
+  for (const auto& a : axes)
+    if (co.contains(a)) s += (s.empty() ? "" : ", ") + coordinate_label(experiment_of(in, c), a, co[a]);
+  return s.empty() ? "cell " + std::to_string(c) : s;
+}
+
 void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv) {
   const Grid& g = *in.grid;
   const auto cells = select_cells(g, where(p));
@@ -177,65 +225,88 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
   const auto upper = strings(p, "signals", {"y_sp", "y", "yhat"});
   const auto lower = strings(p, "lower", {"u"});
   const std::string by = str(p, "label_by");
+  const auto texts = signal_texts(p, "labels");
+  const auto scales = signal_scales(p);
+  const bool several = cells.size() > 1;
+  // what tells the cells apart in the legend: the label_by axis, or every axis that differs among them
+  const std::vector<std::string> told_by = by.empty() ? varying_axes(g, cells) : std::vector<std::string>{by};
+  const Experiment& first = experiment_of(in, cells.front());
+  auto quantity = [&](const std::string& sig) {  // "ŷ(t+d|t)", "2·x̂_p(t)", or the plot's own text
+    if (texts.count(sig)) return texts.at(sig);
+    const std::string label = signal_label(first, sig);
+    return scales.count(sig) ? format_number(scales.at(sig)) + "·" + label : label;
+  };
+  auto axis_text = [&](const std::vector<std::string>& sigs) {
+    std::string s;
+    for (const auto& sig : sigs) s += (s.empty() ? "" : ", ") + (scales.count(sig) ? format_number(scales.at(sig)) + "·" + signal_label(first, sig) : signal_label(first, sig));
+    return s;
+  };
   Figure fig;
   fig.name = p.name;
   fig.title = str(p, "title", p.name);
   fig.share_x = true;
   Axes top, bottom;
-  top.y_label = str(p, "y_label", "output");
-  bottom.y_label = str(p, "lower_label", "u");
+  top.y_label = str(p, "y_label", axis_text(upper));
+  bottom.y_label = str(p, "lower_label", axis_text(lower));
   bottom.x_label = "t [samples]";
   if (lower.empty()) top.x_label = "t [samples]";
-  std::vector<std::pair<std::string, const std::vector<double>*>> columns;
+  std::vector<std::pair<std::string, std::vector<double>>> columns;
   const std::vector<double>* t_col = nullptr;
-  // Several cells: one colour per cell, the signals told apart by line style;
-  // one cell: one colour per signal. Black is the set point's alone.
+  // One cell: a colour per signal. Several: a colour per cell, and the
+  // cells drawn from wide to narrow, so that a line drawn over another
+  // leaves its edges in view; a dash pattern only where it means something
+  // (the set point, a prediction). Black is the set point's alone.
   std::size_t colour = 0;
   auto next_colour = [&] {
     Color c = palette(colour++);
     if (c.r == 0 && c.g == 0 && c.b == 0) c = palette(colour++);
     return c;
   };
-  const LineStyle styles[] = {LineStyle::solid, LineStyle::dashed, LineStyle::dotted};
   for (std::size_t ci = 0; ci < cells.size(); ++ci) {
-    const Color cell_colour = cells.size() > 1 ? next_colour() : Color{};
-    std::size_t signal_index = 0;
+    const Color cell_colour = several ? next_colour() : Color{};
+    const double cell_width = several ? 3.2 - 1.8 * double(ci) / double(cells.size() - 1) : 2.0;
     const auto it = in.traces->find({cells[ci], rep});
     if (it == in.traces->end())
       throw PlotError(p.name, "no trace of cell " + std::to_string(cells[ci]) + " replicate " + std::to_string(rep) +
                                   " (replicate beyond the experiment's replicates?)");
     const Trace& tr = it->second;
     t_col = &tr.column("t");
-    const std::string suffix = cells.size() > 1 ? " (" + cell_label(g, cells[ci], by) + ")" : "";
-    auto add = [&](Axes& ax, const std::string& sig) {
+    const std::string who = several ? cell_text(in, cells[ci], told_by) : "";
+    auto add = [&](Axes& ax, const std::string& sig, const std::vector<std::string>& shown) {
       const auto* col = tr.find(sig);
       if (!col) {
         std::string have;
         for (const auto& n : tr.names) have += (have.empty() ? "" : ", ") + n;
         throw PlotError(p.name, "signal '" + sig + "' is not in the trace (signals: " + have + ")");
       }
+      const std::size_t others = std::count_if(shown.begin(), shown.end(), [](const auto& s) { return s != "y_sp"; });
       Series s;
-      s.label = sig + suffix;
+      s.label = !several ? quantity(sig) : others > 1 ? quantity(sig) + ", " + who : who;
       s.x = *t_col;
       s.y = *col;
+      if (scales.count(sig))
+        for (double& v : s.y) v *= scales.at(sig);
       s.step = sig == "u";
       if (sig == "y_sp") {
         if (ci > 0) return;  // one set point is enough
         s.style = LineStyle::dashed;
         s.color = Color{0, 0, 0};
-        s.label = "y* (set point)";
-      } else if (cells.size() > 1) {
+        s.label = texts.count(sig) ? texts.at(sig) : "y*(t), set point";
+      } else if (several) {
         s.color = cell_colour;
-        s.style = styles[signal_index++ % 3];
+        s.width = cell_width;
+        const auto lead = std::find_if(shown.begin(), shown.end(), [](const auto& x) { return x != "y_sp"; });
+        if (sig == "yhat") s.style = LineStyle::dashed;  // a prediction
+        else if (sig != *lead) s.style = LineStyle::dotted;
       } else {
         s.color = next_colour();
+        if (sig == "y") s.width = 1.5;
       }
-      if (sig == "y" && cells.size() == 1) s.width = 1.5;
+      columns.emplace_back(sig + (several ? " (" + who + ")" : ""), s.y);
       ax.series.push_back(std::move(s));
-      columns.emplace_back(sig + suffix, col);
     };
-    for (const auto& sig : upper) add(top, sig);
-    for (const auto& sig : lower) add(bottom, sig);
+    for (const auto& sig : upper) add(top, sig, upper);
+    for (const auto& sig : lower) add(bottom, sig, lower);
   }
   fig.subplots.push_back(std::move(top));
   if (!lower.empty()) fig.subplots.push_back(std::move(bottom));
@@ -251,7 +322,7 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
   csv += '\n';
   for (std::size_t i = 0; t_col && i < t_col->size(); ++i) {
     csv += num((*t_col)[i]);
-    for (const auto& c : columns) csv += "," + (i < c.second->size() ? num((*c.second)[i]) : std::string());
+    for (const auto& c : columns) csv += "," + (i < c.second.size() ? num(c.second[i]) : std::string());
     csv += '\n';
   }
 }
@@ -283,51 +354,115 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
   const Grid& g = *in.grid;
   const std::string metric = str(p, "metric"), by = str(p, "series_by");
   const auto xs = x_axes(p);
-  const bool band = flag(p, "band", true);
-  const auto exact = exact_curve(in, select_cells(g, where(p)), metric);
+  const auto selected = select_cells(g, where(p));
+  const auto exact = exact_curve(in, selected, metric);
   constexpr double none = std::numeric_limits<double>::quiet_NaN();
-  // series label → points (x, mean, ci95, exact), and the x axis each series uses
-  std::map<std::string, std::vector<std::array<double, 4>>> pts;
-  std::vector<std::string> order;
-  std::map<std::string, std::string> axis_of;
-  for (auto c : select_cells(g, where(p))) {
+  // A line joins the cells of one series that agree on every axis but its
+  // x axis: a line never runs across another axis (five gain factors drawn
+  // as one saw-tooth). Points are (x, mean, ci95, exact).
+  struct Line {
+    std::string series, axis;
+    nlohmann::json fixed;  // the cells' other coordinates
+    std::size_t first_cell = 0;
+    std::vector<std::array<double, 4>> pts;
+  };
+  std::vector<Line> lines;
+  for (auto c : selected) {
     const auto& co = g.cells[c].coords;
-    const std::string label = by.empty() ? metric : (co.contains(by) ? coord_text(co[by]) : "");
-    const auto it = xs.count(label) ? xs.find(label) : xs.find("");
+    const std::string series = by.empty() ? "" : (co.contains(by) ? coord_text(co[by]) : "");
+    const auto it = xs.count(series) ? xs.find(series) : xs.find("");
     if (it == xs.end()) continue;  // this series has no x axis declared
     if (!co.contains(it->second) || !co[it->second].is_number()) continue;
     const Aggregate* a = find_metric(in, c, metric);
     const Aggregate* x = exact ? find_metric(in, c, exact->metric) : nullptr;
     if (!a && !x) continue;
-    if (!pts.count(label)) order.push_back(label);
-    pts[label].push_back({co[it->second].get<double>(), a ? a->mean : none, a ? a->ci95 : none, x ? x->mean : none});
-    axis_of[label] = it->second;
+    nlohmann::json fixed = co;
+    fixed.erase(it->second);
+    if (!by.empty()) fixed.erase(by);
+    auto line = std::find_if(lines.begin(), lines.end(), [&](const Line& l) {
+      return l.series == series && l.axis == it->second && l.fixed == fixed;
+    });
+    if (line == lines.end()) line = lines.insert(lines.end(), Line{series, it->second, fixed, c, {}});
+    line->pts.push_back({co[it->second].get<double>(), a ? a->mean : none, a ? a->ci95 : none, x ? x->mean : none});
   }
-  if (pts.empty())
+  if (lines.empty())
     throw PlotError(p.name, "no cell has a value of '" + metric + "' and a numeric value on the x axis" +
                                 (metric.starts_with("exact_") || metric.starts_with("expected_")
                                      ? " (exact metrics need [experiment] method = \"exact\" or \"both\")"
                                      : ""));
+  // the other axes that vary among the lines of one series: each line's label says its values
+  std::vector<std::string> others;
+  for (const auto& axis : g.axes) {
+    std::map<std::string, std::set<std::string>> values;  // series → values
+    for (const auto& l : lines) values[l.series].insert(l.fixed.contains(axis) ? l.fixed[axis].dump() : "");
+    if (std::any_of(values.begin(), values.end(), [](const auto& v) { return v.second.size() > 1; }))
+      others.push_back(axis);
+  }
   // one subplot per distinct x axis
   std::vector<std::string> axes_used;
-  for (const auto& l : order)
-    if (std::find(axes_used.begin(), axes_used.end(), axis_of[l]) == axes_used.end()) axes_used.push_back(axis_of[l]);
+  for (const auto& l : lines)
+    if (std::find(axes_used.begin(), axes_used.end(), l.axis) == axes_used.end()) axes_used.push_back(l.axis);
+  constexpr std::size_t most_lines = palette_size;  // beyond it, colours repeat and the legend cannot tell lines apart
+  for (const auto& axis : axes_used) {
+    const auto n = std::count_if(lines.begin(), lines.end(), [&](const Line& l) { return l.axis == axis; });
+    if (static_cast<std::size_t>(n) > most_lines) {
+      std::string which;
+      for (const auto& o : others) which += (which.empty() ? "" : ", ") + o;
+      throw PlotError(p.name, std::to_string(n) + " lines over x = " + axis + ", one for each combination of " +
+                                  (which.empty() ? std::string("the other axes") : which) + " (at most " +
+                                  std::to_string(most_lines) + " are told apart); fix " +
+                                  (others.empty() ? std::string("an axis") : others.front()) +
+                                  " with where = { \"" + (others.empty() ? std::string("axis") : others.front()) +
+                                  "\" = … }, or draw one plot per value of it");
+    }
+  }
+  // 95% bands by default while they stay apart: over more than two lines of a subplot they overlap into one
+  std::size_t most_in_a_subplot = 0;
+  for (const auto& axis : axes_used)
+    most_in_a_subplot = std::max<std::size_t>(
+        most_in_a_subplot, std::count_if(lines.begin(), lines.end(), [&](const Line& l) { return l.axis == axis; }));
+  const bool band = flag(p, "band", most_in_a_subplot <= 2);
+  // a line's colour follows the values of the other axes, so that "gain factor = 0.8" has one colour in every subplot
+  std::map<std::string, std::size_t> colour_of;
+  auto colour_key = [&](const Line& l) {
+    if (others.empty()) return l.series;
+    nlohmann::json k = nlohmann::json::object();
+    for (const auto& o : others)
+      if (l.fixed.contains(o)) k[o] = l.fixed[o];
+    return k.dump();
+  };
+  for (const auto& l : lines) colour_of.emplace(colour_key(l), colour_of.size());
+  auto label_of = [&](const Line& l) {
+    const Experiment& e = experiment_of(in, l.first_cell);
+    std::string s;
+    if (!by.empty()) s = coordinate_label(e, by, g.cells[l.first_cell].coords.contains(by) ? g.cells[l.first_cell].coords[by] : nlohmann::json(""));
+    for (const auto& o : others)
+      if (l.fixed.contains(o)) s += (s.empty() ? "" : ", ") + coordinate_label(e, o, l.fixed[o]);
+    return s.empty() ? metric_label(metric) : s;
+  };
   Figure fig;
   fig.name = p.name;
-  fig.title = str(p, "title", metric);
+  fig.title = str(p, "title", metric_label(metric));
   fig.subplot_height_px = axes_used.size() > 1 ? 360 : 480;
-  csv = "series,x_axis,x," + metric + "_mean," + metric + "_ci95" + (exact ? "," + exact->metric : std::string()) + "\n";
+  // panels of one metric are there to be compared: one y range, unless told otherwise
+  bool same_log = true;
+  for (const auto& axis : axes_used) same_log = same_log && log_for(p, "log_y", axis) == log_for(p, "log_y", axes_used.front());
+  fig.share_y = axes_used.size() > 1 && same_log && flag(p, "share_y", true);
+  csv = "series,x_axis,x";
+  for (const auto& o : others) csv += "," + o;
+  csv += "," + metric + "_mean," + metric + "_ci95" + (exact ? "," + exact->metric : std::string()) + "\n";
   std::size_t colour = 0;
   for (const auto& axis : axes_used) {
+    const Line& lead = *std::find_if(lines.begin(), lines.end(), [&](const Line& l) { return l.axis == axis; });
     Axes ax;
     ax.log_x = log_for(p, "log_x", axis);
-    ax.x_label = axis;
+    ax.x_label = axis_label(experiment_of(in, lead.first_cell), axis, true);
     if (p.options.contains("x_label")) {  // a string, or { <axis> = "label" } per subplot
       const auto& xl = p.options["x_label"];
       if (xl.is_string() && axes_used.size() == 1) ax.x_label = xl.get<std::string>();
       if (xl.is_object() && xl.contains(axis) && xl[axis].is_string()) ax.x_label = xl[axis].get<std::string>();
     }
-    ax.y_label = str(p, "y_label", metric + " (mean, 95% CI)");
+    ax.y_label = str(p, "y_label", metric_label(metric) + (band ? " (mean, 95% CI)" : " (mean)"));
     ax.log_y = log_for(p, "log_y", axis);
     if (p.options.contains("y_range")) {  // one y range for every subplot, to compare across x axes
       const auto& r = p.options["y_range"];
@@ -335,20 +470,24 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
         throw PlotError(p.name, "y_range must be [lo, hi]");
       ax.y_range = Range{r[0].get<double>(), r[1].get<double>()};
     }
-    for (const auto& l : order) {
-      if (axis_of[l] != axis) continue;
-      auto v = pts[l];
+    for (const auto& l : lines) {
+      if (l.axis != axis) continue;
+      auto v = l.pts;
       std::sort(v.begin(), v.end());
+      const std::string label = label_of(l);
       Series s;
-      s.label = l;
+      s.label = label;
       s.markers = true;
-      s.color = palette(colour++);
+      s.color = palette(others.empty() ? colour++ : colour_of.at(colour_key(l)));
       Series ex;  // the exact curve, in the series' colour, dashed
-      ex.label = l + ": " + (exact ? exact->label : std::string());
+      ex.label = label + ": " + (exact ? exact->label : std::string());
       ex.color = s.color;
       ex.style = LineStyle::dashed;
       ex.width = 1.5;
       bool has_mc = false;
+      std::string fixed_csv;
+      for (const auto& o : others)
+        fixed_csv += "," + (l.fixed.contains(o) ? csv_coord(l.fixed[o]) : std::string());
       for (const auto& q : v) {
         s.x.push_back(q[0]);
         s.y.push_back(q[1]);
@@ -359,7 +498,7 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
         }
         ex.x.push_back(q[0]);
         ex.y.push_back(q[3]);
-        csv += "\"" + l + "\"," + axis + "," + num(q[0]) + "," + num(q[1]) + "," + num(q[2]) +
+        csv += "\"" + l.series + "\"," + axis + "," + num(q[0]) + fixed_csv + "," + num(q[1]) + "," + num(q[2]) +
                (exact ? "," + num(q[3]) : std::string()) + "\n";
       }
       if (has_mc) ax.series.push_back(std::move(s));
@@ -386,9 +525,10 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
   Heatmap h;
   h.name = p.name;
   h.title = str(p, "title", metric);
-  h.x_label = str(p, "x_label", xa);
-  h.y_label = str(p, "y_label", ya);
-  h.value_label = metric;
+  const Experiment& e = experiment_of(in, cells.front());
+  h.x_label = str(p, "x_label", axis_label(e, xa, true));
+  h.y_label = str(p, "y_label", axis_label(e, ya, true));
+  h.value_label = metric_label(metric);
   h.log_x = flag(p, "log_x");
   h.log_y = flag(p, "log_y");
   h.x.assign(xs.begin(), xs.end());
@@ -427,7 +567,9 @@ void frequency_response(const ReportInput& in, const PlotSpec& p, const std::fil
   phase.x_label = "ω [rad/sample]";
   csv = "cell,label,omega,magnitude,phase_deg\n";
   std::size_t colour = 0;
-  for (auto c : select_cells(g, where(p))) {
+  const auto cells = select_cells(g, where(p));
+  const std::vector<std::string> told_by = by.empty() ? varying_axes(g, cells) : std::vector<std::string>{by};
+  for (auto c : cells) {
     nlohmann::json a;
     try {
       a = analyze_predictor(*(*in.cells)[c].experiment);
@@ -438,7 +580,8 @@ void frequency_response(const ReportInput& in, const PlotSpec& p, const std::fil
     tf.num = a["gf"]["num"].get<std::vector<double>>();
     tf.den = a["gf"]["den"].get<std::vector<double>>();
     Series sm, sp;
-    sm.label = sp.label = cell_label(g, c, by);
+    sm.label = sp.label = cells.size() == 1 ? "G_F of predictor '" + experiment_of(in, c).predictor.entry->name + "'"
+                                            : cell_text(in, c, told_by);
     sm.color = sp.color = palette(colour++);
     for (double w : omega) {
       const auto z = tf.frequency_response(w);
@@ -473,6 +616,20 @@ std::string html_escape(const std::string& s) {
     }
   }
   return o;
+}
+
+std::string html_numbers(const std::string& s) {
+  // a number: digits with an optional sign, decimal point and exponent
+  static const std::regex number(R"((?:[-+]|\xE2\x88\x92|±)?\d+(?:\.\d+)?(?:e[-+]?\d+)?)");
+  std::string out;
+  auto begin = std::sregex_iterator(s.begin(), s.end(), number);
+  std::size_t at = 0;
+  for (auto it = begin; it != std::sregex_iterator(); ++it) {
+    const auto pos = static_cast<std::size_t>(it->position());
+    out += html_escape(s.substr(at, pos - at)) + "<span class=n>" + html_escape(it->str()) + "</span>";
+    at = pos + static_cast<std::size_t>(it->length());
+  }
+  return out + html_escape(s.substr(at));
 }
 
 std::vector<std::string> write_plots(const ReportInput& in) {
@@ -510,13 +667,13 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
        "#ccc}table{border-collapse:collapse;font-size:.9em}td,th{border:1px solid #ccc;padding:.25em .5em;"
        "text-align:right}th{background:#f3f3f3}td.l,th.l{text-align:left}.pass{color:#0a6b2e;font-weight:bold}"
        ".fail{color:#b00020;font-weight:bold}.dev{color:#a05a00;font-weight:bold}img{max-width:100%;border:1px "
-       "solid #ddd;margin:.5em 0}pre{background:#f7f7f7;padding:1em;overflow:auto;font-size:.85em}</style></head>"
+       "solid #ddd;margin:.5em 0}.n{white-space:nowrap}pre{background:#f7f7f7;padding:1em;overflow:auto;font-size:.85em}</style></head>"
        "<body>\n";
   h << "<h1>" << html_escape(in.title) << "</h1>\n";
   const auto& prov = in.provenance;
   h << "<p>" << g.cells.size() << " cell(s) × " << prov.value("replicates", 1) << " replicate(s); "
-    << prov["status"]["failed"].get<std::size_t>() << " failed run(s); " << prov["timings"]["seconds"].get<double>()
-    << " s.</p>\n";
+    << prov["status"]["failed"].get<std::size_t>() << " failed run(s); the runs took "
+    << format_duration(prov["timings"]["seconds"].get<double>()) << ".</p>\n";
   if (!in.expectations->empty()) {
     h << "<h2>Expectations</h2>\n<table><tr><th class=l>claim</th><th>verdict</th><th class=l>values</th></tr>\n";
     for (const auto& v : *in.expectations) {
@@ -525,7 +682,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
       const std::string word = v.pass ? "PASS" : (dev ? "DEVIATION" : "FAIL");
       h << "<tr><td class=l><b>" << html_escape(v.json["name"].get<std::string>()) << "</b><br>"
         << html_escape(v.json["claim"].get<std::string>()) << "</td><td class=" << cls << ">" << word
-        << "</td><td class=l>" << html_escape(v.detail);
+        << "</td><td class=l>" << html_numbers(v.detail);
       if (dev) h << "<br><i>Deviation: " << html_escape(v.json["deviation"].get<std::string>()) << "</i>";
       h << "</td></tr>\n";
     }
@@ -541,7 +698,12 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
     }
   }
   h << "<h2>Metrics (mean ± 95% CI over replicates)</h2>\n<table><tr><th>cell</th>";
-  for (const auto& a : g.axes) h << "<th class=l>" << html_escape(a) << "</th>";
+  for (const auto& a : g.axes) {  // as plots write it, and the path [[expect]] and `where` use
+    std::size_t c = 0;  // a cell that has the axis (a choice's sub-axis is in its cells only)
+    while (c + 1 < g.cells.size() && !g.cells[c].coords.contains(a)) ++c;
+    const std::string label = axis_label(*(*in.cells)[c].experiment, a);
+    h << "<th class=l>" << html_escape(label) << (label == a ? "" : "<br><small>" + html_escape(a) + "</small>") << "</th>";
+  }
   std::vector<std::string> shown = {"var_e", "var_e_true", "offset", "var_u", "var_du", "var_pred", "iae"};
   if (prov.contains("exact") && prov["exact"]["method"] != "monte-carlo")
     for (const char* m : {"exact_stable", "exact_var_e", "exact_var_u", "exact_offset_load", "exact_gain_margin",
@@ -622,6 +784,6 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
 
 extern "C" const delaylab::reports::ReportFunctions* delaylab_report_functions() {
   using namespace delaylab::reports;
-  static constexpr ReportFunctions functions{&check_plots, &write_plots, &write_index_html, &html_escape};
+  static constexpr ReportFunctions functions{&check_plots, &write_plots, &write_index_html, &html_escape, &html_numbers};
   return &functions;
 }

@@ -4,14 +4,25 @@
 // Plot kinds ([[plot]] in the experiment file; `where` selects cells by their
 // coordinates, as [[expect]] does; a list value matches any of its elements):
 //   timeseries       where, replicate = 0, signals = ["y", "y_sp", "yhat"], lower = ["u"],
-//                    range = [t0, t1], label_by = "<axis>"  (one series per matched cell)
+//                    range = [t0, t1], label_by = "<axis>"  (one series per matched cell),
+//                    labels = { <signal> = "legend text" }, scale = { <signal> = factor }
 //   metric_vs_param  metric, x = "<axis>" or { <label> = "<axis>", … } per series,
 //                    series_by = "<axis>", where, log_x, log_y (true, or { <axis> = true }
 //                    for the subplot of that x axis), band = true (95% CI),
-//                    y_range = [lo, hi], x_label = "…" or { <axis> = "…" }
+//                    y_range = [lo, hi], share_y = true, x_label = "…" or { <axis> = "…" }
 //   heatmap          metric, x = "<axis>", y = "<axis>", where, log_x, log_y
 //   frequency_response  where: the predictor's G_F(e^{jω}) magnitude and phase
 // A plot that cannot be drawn is an error naming the plot.
+//
+// Figures read without the experiment file: axes and legends write
+// parameters by their declared symbols and signals as quantities
+// (core/src/host/labels.hpp); a legend names what differs between its lines
+// ("Rw/Rv = 0.01"). A metric_vs_param line joins only cells that agree on
+// every axis but its x axis (one line per combination of the others, which
+// its label names; more than the palette can tell apart is an error saying
+// which axis to fix), and its subplots share one y range unless share_y =
+// false. Over several cells, timeseries lines differ by colour and width
+// (wide under narrow); dashes mark the set point and predictions only.
 #pragma once
 
 #include "expect.hpp"
@@ -62,6 +73,9 @@ std::vector<std::string> write_plots(const ReportInput& in);
 
 // Text for HTML: &, <, > and " escaped.
 std::string html_escape(const std::string& s);
+// The same, each number kept on one line (a browser breaks "1e-5" after its
+// "-" and "0.1181 ≈ 0.1058" anywhere): for the claim tables' values.
+std::string html_numbers(const std::string& s);
 
 // Writes DIR/index.html: every plot, the metrics table, expectations with
 // their values, failures, the experiment file, provenance.
@@ -75,6 +89,7 @@ struct ReportFunctions {
   decltype(&reports::write_plots) write_plots;
   decltype(&reports::write_index_html) write_index_html;
   decltype(&reports::html_escape) html_escape;
+  decltype(&reports::html_numbers) html_numbers;
 };
 
 }  // namespace delaylab::reports

@@ -96,6 +96,8 @@ void validate(const Figure& fig) {
     if (ax.y_range) check_range(name, where, "y", *ax.y_range, ax.log_y);
     if (fig.share_x && ax.log_x != fig.subplots.front().log_x)
       throw PlotError(name, where + ": share_x needs every subplot to have the same log_x");
+    if (fig.share_y && ax.log_y != fig.subplots.front().log_y)
+      throw PlotError(name, where + ": share_y needs every subplot to have the same log_y");
     for (std::size_t k = 0; k < ax.series.size(); ++k) {
       const Series& s = ax.series[k];
       const std::string who = series_name(k, s) + " in " + where;
@@ -151,12 +153,16 @@ Extent y_extent(const Axes& ax, const Range& xr) {
 }
 
 // Limits from a data extent: padded by pad × span each side (in log10 units on
-// a log axis); a zero span is widened.
+// a log axis); a zero span is widened. Unpadded, the limits are the extent's
+// own values: 10^log10(0.2) is 0.20000000000000004, which would leave the
+// point at 0.2 outside its own axis (and out of the y range taken in view).
 Range limits(Extent e, bool log, double pad) {
   if (e.empty()) return log ? Range{1.0, 10.0} : Range{0.0, 1.0};
   double lo = log ? std::log10(e.lo) : e.lo;
   double hi = log ? std::log10(e.hi) : e.hi;
-  if (hi - lo <= 1e-12 * std::max(1.0, std::abs(hi))) {
+  const bool zero_span = hi - lo <= 1e-12 * std::max(1.0, std::abs(hi));
+  if (pad == 0.0 && !zero_span) return Range{e.lo, e.hi};
+  if (zero_span) {
     const double w = log ? 0.5 : std::max(std::abs(lo) * 0.1, 0.5);
     lo -= w;
     hi += w;
@@ -241,6 +247,14 @@ Geometry compute(const Figure& fig, const Text& text) {
   for (std::size_t i = 0; i < n; ++i) {
     const Axes& ax = fig.subplots[i];
     yr[i] = ax.y_range ? *ax.y_range : limits(y_extent(ax, xr[i]), ax.log_y, 0.05);
+  }
+  if (fig.share_y) {  // the union of what every subplot without a fixed range shows
+    Extent all;
+    for (std::size_t i = 0; i < n; ++i)
+      if (!fig.subplots[i].y_range) all.add(y_extent(fig.subplots[i], xr[i]));
+    const Range shared = limits(all, fig.subplots.front().log_y, 0.05);
+    for (std::size_t i = 0; i < n; ++i)
+      if (!fig.subplots[i].y_range) yr[i] = shared;
   }
 
   // Vertical: equal plot heights; each subplot has its title above and its

@@ -145,28 +145,45 @@ std::vector<std::string> format_ticks(const std::vector<double>& ticks) {
   return labels;
 }
 
-std::vector<std::string> format_decades(const std::vector<double>& decades) {
+namespace {
+std::string power_of_ten(int k) {
   static const char* const superscript[] = {"\u2070", "\u00B9", "\u00B2", "\u00B3", "\u2074",
                                             "\u2075", "\u2076", "\u2077", "\u2078", "\u2079"};
+  std::string s = "10";
+  if (k < 0) s += "\u207B";
+  for (char c : std::to_string(std::abs(k))) s += superscript[c - '0'];
+  return s;
+}
+}  // namespace
+
+std::vector<std::string> format_decades(const std::vector<double>& ticks) {
+  // each tick as m · 10^k, m in [1, 10): decades have m = 1, a log axis's ends any m
   std::vector<int> exps;
+  std::vector<double> mantissas;
   bool plain = true;
-  for (double d : decades) {
-    const int k = static_cast<int>(std::lround(std::log10(d)));
+  for (double d : ticks) {
+    int k = static_cast<int>(std::floor(std::log10(d) + eps));
+    double m = d / pow10(k);
+    if (std::abs(m - std::round(m)) < 1e-6) m = std::round(m);
     exps.push_back(k);
-    plain = plain && k >= -3 && k <= 4;
+    mantissas.push_back(m);
+    // plain decimals while they stay short: 0.001 … 10000, an end down to 0.00048
+    plain = plain && k >= (m == 1.0 ? -3 : -4) && k <= 4;
   }
   std::vector<std::string> labels;
-  for (int k : exps) {
+  for (std::size_t i = 0; i < exps.size(); ++i) {
+    const int k = exps[i];
+    const double m = mantissas[i];
     if (plain) {
-      char buf[32];
-      std::snprintf(buf, sizeof buf, "%.*f", std::max(0, -k), pow10(k));
-      labels.emplace_back(buf);
+      labels.push_back(m == 1.0 ? [&] {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.*f", std::max(0, -k), pow10(k));
+        return std::string(buf);
+      }()
+                                : format_value(ticks[i], 2));
       continue;
     }
-    std::string s = "10";
-    if (k < 0) s += "\u207B";
-    for (char c : std::to_string(std::abs(k))) s += superscript[c - '0'];
-    labels.push_back(std::move(s));
+    labels.push_back(m == 1.0 ? power_of_ten(k) : format_value(m, 2) + "\u00D7" + power_of_ten(k));
   }
   return labels;
 }
@@ -174,10 +191,23 @@ std::vector<std::string> format_decades(const std::vector<double>& decades) {
 AxisTicks axis_ticks(double lo, double hi, bool log, int target_count) {
   AxisTicks t;
   if (log) {
+    // The ends are labelled too, unless a tick is near: a log axis's range
+    // is otherwise read by counting decades from the nearest label.
+    auto with_ends = [lo, hi](std::vector<double> major) {
+      const double span = std::log10(hi / lo);
+      for (double end : {lo, hi}) {
+        double nearest = std::numeric_limits<double>::infinity();
+        for (double m : major) nearest = std::min(nearest, std::abs(std::log10(m / end)));
+        if (nearest >= 0.08 * span) major.push_back(end);
+      }
+      std::sort(major.begin(), major.end());
+      return major;
+    };
     t.major = log_ticks(lo, hi);
     if (t.major.size() >= 2) {
-      t.labels = format_decades(t.major);
       if (std::log10(hi / lo) <= 8.0 && t.major.size() <= 8) t.minor = log_minor_ticks(lo, hi);
+      t.major = with_ends(t.major);
+      t.labels = format_decades(t.major);
       return t;
     }
     // Less than two decades in view: 1, 2, 5 × 10^k, else every m × 10^k,
@@ -195,11 +225,11 @@ AxisTicks axis_ticks(double lo, double hi, bool log, int target_count) {
       major = nice_ticks(lo, hi, target_count);
       std::erase_if(major, [](double v) { return v <= 0.0; });
     }
-    t.major = major;
-    t.labels.clear();
-    for (double v : t.major) t.labels.push_back(format_value(v, 6));
     for (double m : candidates)
-      if (!std::binary_search(t.major.begin(), t.major.end(), m)) t.minor.push_back(m);
+      if (!std::binary_search(major.begin(), major.end(), m)) t.minor.push_back(m);
+    t.major = with_ends(major);
+    t.labels.clear();
+    for (double v : t.major) t.labels.push_back(format_value(v, std::binary_search(major.begin(), major.end(), v) ? 6 : 3));
     return t;
   }
   t.major = nice_ticks(lo, hi, target_count);

@@ -74,7 +74,7 @@ struct Child {
 std::map<std::string, std::string> generation_of(const fs::path& dir) {
   std::map<std::string, std::string> out;
   if (!fs::exists(dir)) return out;
-  static const std::regex seconds(R"(; [0-9.e+-]+ s\.</p>)");
+  static const std::regex seconds(R"(; the runs took [^<]+\.</p>)");
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     const std::string rel = fs::relative(e.path(), dir).string();
     if (e.is_directory()) {

@@ -2,6 +2,7 @@
 // values, the data → pixel mapping against its formula, and rendered images by
 // structure (size, not blank, a known line through the expected pixels),
 // never byte for byte.
+#include "detail.hpp"  // reports/src: the tick labels
 #include "png_read.hpp"
 #include "response_figure.hpp"
 
@@ -14,6 +15,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -676,4 +678,81 @@ TEST_CASE("write sample PNGs to out/plot-samples", "[.samples]") {
   bode.subplot_height_px = 450;
   write_png(bode, dir / "bode.png");
   CHECK(fs::exists(dir / "bode.png"));
+}
+
+TEST_CASE("a log x axis ends at its data: the points at its lower end stay in the y range", "[plot][layout]") {
+  // 10^log10(0.2) is 0.20000000000000004: limits computed through log10 left
+  // x = 0.2 outside the axis, and its point out of the y range taken in view
+  Figure fig;
+  fig.name = "log_ends";
+  Axes& ax = fig.subplots.emplace_back();
+  ax.log_x = true;
+  Series& s = ax.series.emplace_back();
+  s.x = {0.2, 0.4, 0.6, 0.8, 1.0};
+  s.y = {5.0, 1.0, 1.1, 1.2, 1.3};  // the largest value at the lower end
+  const PlotArea a = layout(fig)[0];
+  CHECK(a.x0 == 0.2);
+  CHECK(a.x1 == 1.0);
+  CHECK(a.y1 > 5.0);
+  ax.log_y = true;  // the same on a log y axis
+  CHECK(layout(fig)[0].y1 > 5.0);
+}
+
+TEST_CASE("share_y gives subplots one y range, the union of what each shows", "[plot][layout]") {
+  Figure fig;
+  fig.name = "shared";
+  for (double top : {1.0, 3.0}) {
+    Axes& ax = fig.subplots.emplace_back();
+    Series& s = ax.series.emplace_back();
+    s.x = {0.0, 1.0};
+    s.y = {0.5, top};
+  }
+  auto areas = layout(fig);
+  CHECK(areas[0].y1 < areas[1].y1);  // each its own
+  fig.share_y = true;
+  areas = layout(fig);
+  CHECK(areas[0].y0 == areas[1].y0);
+  CHECK(areas[0].y1 == areas[1].y1);
+  CHECK(areas[0].y1 > 3.0);
+  CHECK(areas[0].y0 < 0.5);
+  fig.subplots[1].y_range = Range{0.0, 10.0};  // a fixed range stays its own
+  areas = layout(fig);
+  CHECK(areas[1].y1 == 10.0);
+  CHECK(areas[0].y1 < 3.5);
+  fig.subplots[1].y_range.reset();
+  fig.subplots[1].log_y = true;
+  CHECK_THAT(error_of([&] { (void)layout(fig); }), Catch::Contains("share_y needs every subplot to have the same log_y"));
+}
+
+TEST_CASE("log axes label their ends as well as the decades", "[plot][ticks]") {
+  using delaylab::reports::detail::axis_ticks;
+  auto has = [](const detail::AxisTicks& t, double v, const std::string& label) {
+    for (std::size_t i = 0; i < t.major.size(); ++i)
+      if (std::abs(t.major[i] / v - 1) < 1e-9) return t.labels[i] == label;
+    return false;
+  };
+  // 0.00048 … 0.62: the decades 0.001, 0.01, 0.1, and both ends
+  const auto t = axis_ticks(0.00048, 0.62, true, 6);
+  CHECK(has(t, 0.001, "0.001"));
+  CHECK(has(t, 0.1, "0.1"));
+  CHECK(has(t, 0.00048, "0.00048"));
+  CHECK(has(t, 0.62, "0.62"));
+  // ends on a decade, or close to one, add nothing
+  const auto d = axis_ticks(1e-4, 100.0, true, 6);
+  CHECK(d.major.size() == 7);
+  CHECK(d.labels.front() == "10\u207B\u2074");
+  const auto near = axis_ticks(0.0095, 95.0, true, 6);  // 0.0095 is next to 0.01
+  CHECK(std::none_of(near.major.begin(), near.major.end(), [](double v) { return std::abs(v - 0.0095) < 1e-12; }));
+  CHECK(has(near, 95.0, "95"));
+  // far from 1: written m × 10^k
+  const auto small = axis_ticks(3.2e-7, 0.05, true, 6);
+  CHECK(has(small, 3.2e-7, "3.2\u00D710\u207B\u2077"));
+  // under two decades, the 1-2-5 ticks and the ends
+  const auto narrow = axis_ticks(0.13, 0.93, true, 6);
+  CHECK(has(narrow, 0.13, "0.13"));
+  CHECK(has(narrow, 0.2, "0.2"));
+  CHECK(has(narrow, 0.5, "0.5"));
+  CHECK(has(narrow, 0.93, "0.93"));
+  // a linear axis is untouched
+  CHECK(axis_ticks(0.37, 0.93, false, 6).major.front() == Approx(0.4));
 }

@@ -386,3 +386,66 @@ TEST_CASE("check_plots in process: every refusal names the plot and its line") {
   const auto traces = reports::check_plots(parse_plots(ok), expand_grid(ok));
   CHECK(traces == std::vector<std::pair<std::size_t, long>>{{0, 0}});
 }
+
+TEST_CASE("a metric_vs_param line joins only cells that agree on every other axis, and says which") {
+  const Scratch s("lines");
+  // x = α, series by nothing: the gain factor is another axis, so two lines, not one saw-tooth
+  const std::string plot = "\n[[plot]]\nname = \"mvp\"\nkind = \"metric_vs_param\"\nmetric = \"var_e\"\nx = \"predictor.alpha\"\n";
+  const ExperimentRun r = run_experiment_text(s, "lines", base + grid + plot);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const auto rows = read_csv(r.out / "mvp.csv");
+  REQUIRE(rows.size() == 7);
+  CHECK(join(rows[0]) == "series,x_axis,x,model.gain_factor,var_e_mean,var_e_ci95");
+  // each line is one gain factor, its α in order
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    CHECK(rows[i][3] == (i <= 3 ? "0.9" : "1.1"));
+    CHECK(std::stod(rows[i][2]) == std::vector<double>{0.3, 0.6, 1.0}[(i - 1) % 3]);
+  }
+  // two lines, two colours
+  const cv::Mat img = test::read_png(r.out / "mvp.png");
+  std::size_t colours = 0;
+  for (std::size_t i = 0; i < reports::palette_size; ++i)
+    if (reports::palette(i).r + reports::palette(i).g + reports::palette(i).b >= 60)
+      colours += count_colour(img, reports::palette(i)) > 300;
+  CHECK(colours == 2);
+
+  // more lines than the palette tells apart: refused, saying which axis to fix
+  const std::string many = "\n[grid]\n\"model.gain_factor\" = { linspace = [0.8, 1.2, 9] }\n\"predictor.alpha\" = [1.0, 0.5]\n";
+  const ExperimentRun m = run_experiment_text(s, "many", base + many + plot);
+  CHECK(m.code == 2);
+  CHECK_THAT(m.err, Catch::Contains("plot 'mvp': 9 lines over x = predictor.alpha, one for each combination of model.gain_factor"));
+  CHECK_THAT(m.err, Catch::Contains("fix model.gain_factor with where = { \"model.gain_factor\" = … }"));
+}
+
+TEST_CASE("a timeseries over several cells names each by what differs, as a person writes it") {
+  const Scratch s("legends");
+  const std::string plot =
+      "\n[[plot]]\nname = \"ts\"\nkind = \"timeseries\"\nwhere = { \"model.gain_factor\" = 0.9 }\nsignals = [\"y\"]\n"
+      "\n[[plot]]\nname = \"two\"\nkind = \"timeseries\"\nwhere = { \"predictor.alpha\" = 0.6 }\nsignals = [\"y\", \"yhat\"]\n"
+      "lower = []\n";
+  const ExperimentRun r = run_experiment_text(s, "legends", base + grid + plot);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  // the column names are the legend entries: α by its symbol, the gain factor in words
+  CHECK(join(read_csv(r.out / "ts.csv")[0]) == "t,y (α = 1),u (α = 1),y (α = 0.6),u (α = 0.6),y (α = 0.3),u (α = 0.3)");
+  CHECK(join(read_csv(r.out / "two.csv")[0]) ==
+        "t,y (model gain factor = 0.9),yhat (model gain factor = 0.9),y (model gain factor = 1.1),"
+        "yhat (model gain factor = 1.1)");
+}
+
+TEST_CASE("a one-cell experiment without [[plot]] draws the response figure") {
+  const Scratch s("default_plot");
+  const ExperimentRun r = run_experiment_text(s, "one", base);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  REQUIRE(fs::is_regular_file(r.out / "response.png"));
+  CHECK(join(read_csv(r.out / "response.csv")[0]) == "t,y_sp,y,yhat,u");
+  CHECK_THAT(slurp(r.out / "index.html"), Catch::Contains("<img src=\"response.png\""));
+  const cv::Mat img = test::read_png(r.out / "response.png");
+  CHECK(img.rows == title_band() + 2 * 320);
+  // with a [[plot]] of its own, or over several cells, there is none
+  const ExperimentRun g = run_experiment_text(s, "grid", base + grid);
+  REQUIRE(g.code == 0);
+  CHECK_FALSE(fs::exists(g.out / "response.png"));
+}

@@ -43,4 +43,16 @@ std::vector<PlotSpec> parse_plots(const ExperimentDocument& document) {
   return out;
 }
 
+PlotSpec default_response_plot(const Experiment& e) {
+  PlotSpec p;
+  p.name = "response";
+  p.kind = "timeseries";
+  p.at = (e.file.empty() ? e.name : e.file.string()) + " (no [[plot]]: the default response figure)";
+  const std::string title = e.name + ": predictor '" + e.predictor.entry->name + "', controller '" +
+                            e.controller.entry->name + "'" + (e.replicates > 1 ? ", replicate 0" : "");
+  p.options = {{"name", p.name}, {"kind", p.kind}, {"title", title},
+               {"signals", {"y_sp", "y", "yhat"}}, {"lower", {"u"}}};
+  return p;
+}
+
 }  // namespace delaylab

@@ -24,4 +24,9 @@ struct PlotSpec {
 
 std::vector<PlotSpec> parse_plots(const ExperimentDocument& doc);
 
+// The figure a one-cell experiment without [[plot]] gets, so that every
+// first run draws a picture: y(t), y*(t) and ŷ(t+d|t) over u(t), replicate 0,
+// named "response" (response.png beside trace.csv).
+PlotSpec default_response_plot(const Experiment& e);
+
 }  // namespace delaylab

@@ -21,8 +21,10 @@
 //
 // Axis limits, when not fixed by Axes::x_range / y_range, are the extent of
 // the finite data (bands included); y gets 5 % padding each side (in log10
-// units on a log axis), x none. Ticks are "nice" numbers (1, 2, 5 × 10^k) on
-// linear axes and decades on log axes (with minor ticks at 2..9 × 10^k).
+// units on a log axis), x none: an x axis ends at its first and last data
+// point exactly. Ticks are "nice" numbers (1, 2, 5 × 10^k) on linear axes and
+// decades on log axes (with minor ticks at 2..9 × 10^k); a log axis also
+// labels its two ends, so that its range reads without counting decades.
 //
 // Errors: anything that makes a plot impossible to draw (no subplots, a
 // series without data or without a single finite point, x and y of different
@@ -101,6 +103,10 @@ struct Figure {
   /// of the data); x tick labels and x label only under the bottom subplot
   /// (whose x_label is used, or the first non-empty one).
   bool share_x = false;
+  /// One y range for every subplot whose y_range is not fixed (the union of
+  /// their data in view), for panels that exist to be compared; every
+  /// subplot must then have the same log_y.
+  bool share_y = false;
   std::vector<Axes> subplots{};  ///< top to bottom
 };
 
