@@ -69,6 +69,12 @@ add_subdirectory(core)      # the CLI links both
 include(cmake/delaylab_plugin.cmake)
 add_subdirectory(plugins)
 
+# What running experiments needs (`make demo`, `make install`): the CLI
+# (which brings the report library and the examples and docs beside it) and
+# every plugin; not the tests or the benchmarks.
+get_property(delaylab_plugin_targets GLOBAL PROPERTY DELAYLAB_PLUGIN_TARGETS)
+add_custom_target(delaylab_tools DEPENDS delaylab delaylab_report ${delaylab_plugin_targets})
+
 if(DELAYLAB_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

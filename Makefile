@@ -4,24 +4,33 @@ BUILD_DIR ?= build
 PREFIX ?= /usr/local
 JOBS ?= $(shell nproc)
 
-.PHONY: all build deps demo test install clean
+.PHONY: all build deps configure tools demo test install clean
 
 all: build
 
 deps:
 	@scripts/deps.sh
 
-build: deps
+configure: deps
 	@cmake --preset $(PRESET) >/dev/null
+
+# Everything, the tests and benchmarks included.
+build: configure
 	@cmake --build --preset $(PRESET) -j $(JOBS)
 
-demo: build
+# What running experiments needs, and nothing more: the CLI, the report
+# library and the plugins (target delaylab_tools).
+tools: configure
+	@echo "delaylab: building the CLI, the report library and the plugins (the tests are built by make test)"
+	@cmake --build --preset $(PRESET) -j $(JOBS) --target delaylab_tools
+
+demo: tools
 	@scripts/demo.sh
 
 test: build
 	@ctest --preset $(PRESET) -j $(JOBS)
 
-install: build
+install: tools
 	@cmake --install $(BUILD_DIR) --prefix $(PREFIX)
 
 clean:
