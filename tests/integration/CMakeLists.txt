@@ -96,6 +96,7 @@ delaylab_itest_executable(output)
 delaylab_itest_executable(cli)
 # `delaylab examples` reads the copy beside the program
 add_dependencies(itest_cli delaylab_share)
+delaylab_itest_executable(exact_cli)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
 get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)
