@@ -1,6 +1,6 @@
 // The Kalman filter predictor shared by the kfp and mkfp plugins: the filter
 // of <delaylab/kalman.hpp> on a given augmented state space, read out as
-// ŷ(t+i|t) = x̂_{n+d−i}(t), i = 0 … d (DESIGN.md convention 4).
+// ŷ(t+i|t) = x̂_{n+d−i}(t), i = 0 … d (docs/conventions.md, convention 4).
 #pragma once
 
 #include <delaylab/kalman.hpp>

@@ -39,6 +39,8 @@ delaylab_itest_plugin(bad_descriptor_size SOURCES plugins/bad_descriptor_size/ba
 delaylab_itest_plugin(duplicate_name SOURCES plugins/duplicate_name/duplicate_smith.cpp)
 delaylab_itest_plugin(throwing_parameters SOURCES plugins/throwing_parameters/throwing_parameters.cpp)
 delaylab_itest_plugin(partial_horizon SOURCES plugins/partial_horizon/partial_horizon.cpp)
+# the worked example of docs/plugin-guide.md, built as the guide tells
+delaylab_itest_plugin(smoothed SOURCES ${PROJECT_SOURCE_DIR}/docs/examples/smoothed/smoothed.cpp)
 
 # A library that is no plugin, whose constructor leaves a marker file: its
 # code must never run when it lies in a plugin folder or the working folder.
@@ -165,3 +167,19 @@ add_test(NAME "integration/out_of_tree: plugin round trip"
 set_tests_properties("integration/out_of_tree: plugin round trip" PROPERTIES
   LABELS "integration;slow" TIMEOUT 300 RESOURCE_LOCK delaylab_build_tree
   ENVIRONMENT_MODIFICATION "DELAYLAB_PLUGIN_PATH=unset:;CMAKE_PREFIX_PATH=unset:")
+
+# --------------------------------------------------------------------------
+# The documentation stays true: generated pages current, shown sources
+# verbatim, links resolve, no citation of a document outside the repository.
+add_test(NAME "docs: plugins.md and the experiment-file tables are current"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh generated $<TARGET_FILE:delaylab> ${PROJECT_SOURCE_DIR})
+add_test(NAME "docs: a source shown in a page is the file"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh sources ${PROJECT_SOURCE_DIR})
+add_test(NAME "docs: links resolve and docs/README.md lists every page"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh links ${PROJECT_SOURCE_DIR})
+add_test(NAME "docs: nothing cites a document outside the repository"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh references ${PROJECT_SOURCE_DIR})
+set_tests_properties("docs: plugins.md and the experiment-file tables are current"
+  "docs: a source shown in a page is the file" "docs: links resolve and docs/README.md lists every page"
+  "docs: nothing cites a document outside the repository" PROPERTIES LABELS "docs;integration")
+

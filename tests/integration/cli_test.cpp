@@ -153,3 +153,30 @@ TEST_CASE("cli: --set section={…} replaces the whole section, so plugins switc
   INFO(one.err);
   CHECK(one.exit_code == 0);
 }
+
+TEST_CASE("cli: the plugin guide's worked example loads, runs, and its realization agrees with its runs", "[cli][docs]") {
+  const fs::path dir = itest::plugin_case_dir("smoothed");
+  const fs::path example_dir = itest::source_dir() / ".." / ".." / "docs" / "examples" / "smoothed";
+  const auto d = itest::delaylab({"describe", "smoothed", "--plugin-path", dir.string()});
+  INFO(d.err);
+  REQUIRE(d.exit_code == 0);
+  CHECK_THAT(d.out, Contains("lambda [λ] (number) = 0.5"));
+
+  const fs::path work = itest::fresh_dir("guide_example");
+  const fs::path out = work / "out";
+  const auto r = itest::delaylab(
+      {"run", (example_dir / "smoothed.toml").string(), "--plugin-path", dir.string(), "--out", out.string(), "-q"}, {}, work);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto s = nlohmann::json::parse(itest::read_text(out / "summary.json"));
+  const auto& exact = s.at("cells").at(0).at("exact");
+  CHECK(exact.at("linear") == true);  // the host accepted the realization
+  CHECK(exact.at("stable") == true);
+  // a wrong realization puts the Monte Carlo means outside their intervals around the exact values
+  const auto& check = s.at("exact").at("check");
+  CHECK(check.at("compared").get<int>() >= 5);
+  CHECK(check.at("outside").get<int>() <= 1);
+  // the extra signal is recorded, and drawn under its label
+  CHECK_THAT(itest::read_text(out / "trace.csv"), StartsWith("t,y,y_true,y_sp,u,xi,yhat,y_s\n"));
+  CHECK(fs::is_regular_file(out / "response.png"));
+}

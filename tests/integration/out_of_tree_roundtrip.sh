@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The out-of-tree plugin round trip (DESIGN.md, "Plugins"):
+# The out-of-tree plugin round trip (docs/plugin-guide.md):
 #   1. install the build under test into a scratch prefix,
 #   2. configure and build tests/integration/out_of_tree/ against it
 #      (find_package(delaylab CONFIG REQUIRED) + delaylab_add_plugin),

@@ -7,7 +7,7 @@
 //   x̄(t+1) = Φ x̂(t) + Λ u(t)                             (11) time update
 //   M(t+1) = Φ P(t) Φᵀ + R1                              (12)
 // The engine calls measurement_update(y(t)), reads x̂ (ŷ(t+i|t) is
-// x̂[ss.prediction_index(i)], DESIGN convention 4), then time_update(u(t)).
+// x̂[ss.prediction_index(i)], docs/conventions.md, convention 4), then time_update(u(t)).
 // M(0) = I unless given (convention 9); x̄(0) = 0 (convention 1).
 //
 // Steady state: M solves the filter-form discrete algebraic Riccati equation

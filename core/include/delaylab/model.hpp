@@ -1,6 +1,6 @@
 // The process model and the paper's augmented state space.
 //
-// ARX/ARMAX model with delay (Eqs. 1-5, DESIGN.md convention 2):
+// ARX/ARMAX model with delay (Eqs. 1-5, docs/conventions.md, convention 2):
 //   A(q⁻¹) y(t) = q⁻⁽¹⁺ᵈ⁾ B'(q⁻¹) u(t) + c ξ(t)
 //   A(q⁻¹)  = 1 + a1 q⁻¹ + … + an q⁻ⁿ                         (Eq. 2)
 //   B'(q⁻¹) = b1 + b2 q⁻¹ + … + bn q⁻⁽ⁿ⁻¹⁾                    (Eq. 5)

@@ -18,7 +18,7 @@
 // The public methods of each interface are non-virtual and call the protected
 // do_* half (Drake's NVI), so the host's checks apply to every plugin. The
 // engine calls each method at most once per sample, in the order documented
-// in the engine (DESIGN.md, "The loop"); disturbances, which do not depend on
+// in the engine (docs/architecture.md, "The loop"); disturbances, which do not depend on
 // the loop, a block of samples at a time. All times are integer samples.
 // Overriding do_restart() (see PluginBase) lets a grid reuse an instance
 // from one replicate to the next.
@@ -52,7 +52,7 @@ std::string_view to_string(PluginKind kind) noexcept;
 // the instance needs.
 struct BuildContext {
   const Params& params;
-  // The design model (DESIGN.md, "Models"): the plant's model unless the
+  // The design model (docs/architecture.md, "The plugin kinds"): the plant's model unless the
   // experiment declares a mismatch. Null for plants and disturbances.
   const ArxModel* model = nullptr;
   // The instance's own stream; copy it. Plants and disturbances use it.

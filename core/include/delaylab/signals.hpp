@@ -1,5 +1,5 @@
 // What flows between plugins within one sample (the loop in <delaylab/engine.hpp>
-// and DESIGN.md): the predictor's output and the controller's input.
+// and docs/conventions.md): the predictor's output and the controller's input.
 #pragma once
 
 #include <span>

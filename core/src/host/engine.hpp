@@ -1,7 +1,7 @@
 // The loop engine: one run of an experiment.
 //
-// One run is T samples of a discrete-time SISO loop (DESIGN.md, "The loop";
-// conventions 1 and 6). Exactly this, once per sample, in this order:
+// One run is T samples of a discrete-time SISO loop (docs/architecture.md, "The loop";
+// docs/conventions.md, conventions 1 and 6). Exactly this, once per sample, in this order:
 //
 //   for t = 0 … T−1:
 //     ξ(t)      = Σ_k disturbance_k(t)                        // exogenous

@@ -1,5 +1,5 @@
 // incremental_predictive — the incremental (ARIMA) predictive law of Eq. 32,
-// aligned like Eq. 31 (DESIGN.md convention 11). With p(t) = ŷ(t+d|t):
+// aligned like Eq. 31 (docs/conventions.md, convention 11). With p(t) = ŷ(t+d|t):
 //
 //   b1 Δu(t) = y*(t+d+1) − p(t) + Σ_{i=1..n} a_i [p(t+1−i) − p(t−i)] − Σ_{j=2..n} b_j Δu(t+1−j)
 //   u(t) = u(t−1) + Δu(t)

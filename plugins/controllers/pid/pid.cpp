@@ -1,4 +1,4 @@
-// pid — PI/PID on the predicted output (Eq. 13, DESIGN.md convention 7).
+// pid — PI/PID on the predicted output (Eq. 13, docs/conventions.md, convention 7).
 //
 //   e(t) = y*(t) − ŷ(t+d|t)        (lookahead: y*(t+d) − ŷ(t+d|t))
 //   I(t) = I(t−1) + e(t)           the rectangle (backward) sum Σ_{k≤t} e(k)

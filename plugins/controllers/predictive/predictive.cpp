@@ -1,5 +1,5 @@
 // predictive — the predictive control law of Eq. 31 on the design model
-// (DESIGN.md convention 10):
+// (docs/conventions.md, convention 10):
 //
 //   u(t) = (1/b1) { y*(t+d+1) − [1 − A(q⁻¹)] ŷ(t+d+1) + [b1 − B'(q⁻¹)] u(t) }
 //        = (1/b1) [ y*(t+d+1) + Σ_{k=1..n} a_k ŷ(t+d+1−k|t) − Σ_{j=2..n} b_j u(t+1−j) ]

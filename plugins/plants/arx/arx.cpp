@@ -1,4 +1,4 @@
-// arx — the ARX/ARMAX process with delay of Eqs. 1-7 (DESIGN.md conventions 2, 3, 5, 6).
+// arx — the ARX/ARMAX process with delay of Eqs. 1-7 (docs/conventions.md, conventions 2, 3, 5, 6).
 //
 //   x(t+1) = Φ x(t) + Λ u(t) + Γ w(t)          w white, variance process_noise_variance,
 //                                               added to each of the n process states via Γ1

@@ -1,5 +1,5 @@
 // smith — the Smith predictor (Eq. 16) with the exponential filter of Fig. 4
-// on the model error (DESIGN.md conventions 8 and 10):
+// on the model error (docs/conventions.md, conventions 8 and 10):
 //
 //   y_e(t) = y(t) − G_m u(t)                       model error
 //   y_f(t) = α y_e(t) + (1 − α) y_f(t−1)           α = 1: no filter (G_F = 1)

@@ -1,4 +1,4 @@
-# An out-of-tree delaylab plugin, exactly as DESIGN.md tells a plugin author
+# An out-of-tree delaylab plugin, exactly as docs/plugin-guide.md tells a plugin author
 # to write it: find the installed package, call delaylab_add_plugin().
 cmake_minimum_required(VERSION 3.25)
 project(my_gain_predictor LANGUAGES CXX)

@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# The documentation stays true to the code (docs/README.md):
+#   docs_check.sh generated CLI ROOT  docs/plugins.md and the generated tables of
+#                                     docs/experiment-file.md are what `delaylab describe` prints now
+#   docs_check.sh sources ROOT        a block marked <!-- source: FILE --> is FILE, verbatim
+#   docs_check.sh links ROOT          every relative link of README.md and docs/*.md names a file,
+#                                     and docs/README.md lists every page
+#   docs_check.sh references ROOT     no file cites a document outside the repository (DESIGN.md)
+set -euo pipefail
+mode=$1
+shift
+fail() { printf 'FAIL: %s\n' "$*" >&2; exit 1; }
+
+case $mode in
+generated)
+  cli=$1 root=$2
+  unset DELAYLAB_PLUGIN_PATH || true
+  diff -u "$root/docs/plugins.md" <("$cli" describe --all --markdown) \
+    || fail "docs/plugins.md is stale: regenerate it with 'build/bin/delaylab describe --all --markdown > docs/plugins.md'"
+  # the part of experiment-file.md between the markers
+  awk '/^<!-- end generated -->/ { inside = 0 } inside { print } /^<!-- generated: delaylab describe --sections --markdown -->/ { inside = 1 }' \
+    "$root/docs/experiment-file.md" >"${TMPDIR:-/tmp}/delaylab-sections.$$"
+  trap 'rm -f "${TMPDIR:-/tmp}/delaylab-sections.$$"' EXIT
+  [[ -s ${TMPDIR:-/tmp}/delaylab-sections.$$ ]] || fail "docs/experiment-file.md has no generated block"
+  diff -u "${TMPDIR:-/tmp}/delaylab-sections.$$" <("$cli" describe --sections --markdown) \
+    || fail "the tables of docs/experiment-file.md are stale: replace the generated block with 'delaylab describe --sections --markdown'"
+  ;;
+sources)
+  root=$1
+  found=0
+  for page in "$root"/docs/*.md; do
+    while IFS= read -r file; do
+      found=$((found + 1))
+      [[ -f $root/$file ]] || fail "$page shows $file, which does not exist"
+      block=$(awk -v marker="<!-- source: $file -->" '
+        $0 == marker { want = 1; next }
+        want == 1 && /^```/ { want = 2; next }
+        want == 2 && /^```/ { exit }
+        want == 2 { print }' "$page")
+      [[ $block == "$(cat "$root/$file")" ]] || { diff -u "$root/$file" <(printf '%s\n' "$block") || true
+        fail "$page shows a copy of $file that differs from it"; }
+    done < <(sed -n 's/^<!-- source: \(.*\) -->$/\1/p' "$page")
+  done
+  [[ $found -gt 0 ]] || fail "no <!-- source: --> blocks found"
+  ;;
+links)
+  root=$1
+  for page in "$root"/README.md "$root"/docs/*.md; do
+    dir=$(dirname "$page")
+    # [text](target): relative targets only, without their #anchor
+    while IFS= read -r target; do
+      path=${target%%#*}
+      [[ -z $path ]] && continue
+      [[ -e $dir/$path ]] || fail "$page links to $target, which does not exist"
+    done < <(grep -o '](\([^)]*\))' "$page" | sed 's/^](\(.*\))$/\1/' | grep -vE '^(https?:|mailto:)' || true)
+  done
+  for page in "$root"/docs/*.md; do
+    name=$(basename "$page")
+    [[ $name == README.md ]] && continue
+    grep -qF "($name)" "$root/docs/README.md" || fail "docs/README.md does not list $name"
+  done
+  ;;
+references)
+  root=$1
+  hits=$(grep -rnE 'DESIGN(\.md| convention)|/work/shared|\.\./shared' "$root/README.md" "$root/docs" "$root/core" \
+    "$root/plugins" "$root/reports" "$root/experiments" "$root/tests" "$root/cmake" "$root/scripts" \
+    "$root/CMakeLists.txt" "$root/Makefile" --exclude=docs_check.sh || true)
+  [[ -z $hits ]] || { printf '%s\n' "$hits"; fail "files cite documents outside the repository; cite docs/ instead"; }
+  ;;
+*)
+  fail "unknown mode $mode"
+  ;;
+esac
+echo "docs $mode: ok"
