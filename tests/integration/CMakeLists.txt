@@ -183,3 +183,12 @@ set_tests_properties("docs: plugins.md and the experiment-file tables are curren
   "docs: a source shown in a page is the file" "docs: links resolve and docs/README.md lists every page"
   "docs: nothing cites a document outside the repository" PROPERTIES LABELS "docs;integration")
 
+# The README's code blocks, run in a scratch folder as a reader would (the
+# tour, the grid, the out-of-tree plugin, which installs this build with
+# `make install` into the scratch folder's $HOME/delaylab).
+add_test(NAME "docs: the README's command blocks work and say what they do"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/readme_blocks.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}
+    ${CMAKE_CURRENT_BINARY_DIR}/scratch/readme)
+set_tests_properties("docs: the README's command blocks work and say what they do" PROPERTIES
+  LABELS "docs;integration;slow" TIMEOUT 600 RESOURCE_LOCK delaylab_build_tree SKIP_RETURN_CODE 77
+  ENVIRONMENT_MODIFICATION "DELAYLAB_PLUGIN_PATH=unset:;CMAKE_PREFIX_PATH=unset:")
