@@ -248,10 +248,14 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
   Axes top, bottom;
   top.y_label = str(p, "y_label", axis_text(upper));
   bottom.y_label = str(p, "lower_label", axis_text(lower));
-  bottom.x_label = "t [samples]";
-  if (lower.empty()) top.x_label = "t [samples]";
+  // a plant with a sample time Ts: the time axis in seconds, t·Ts
+  const double ts = first.sample_time_s;
+  const std::string t_label = ts > 0.0 ? "t [s]" : "t [samples]";
+  bottom.x_label = t_label;
+  if (lower.empty()) top.x_label = t_label;
   std::vector<std::pair<std::string, std::vector<double>>> columns;
   const std::vector<double>* t_col = nullptr;
+  std::vector<double> t_seconds;
   // One cell: a colour per signal. Several: a colour per cell, and the
   // cells drawn from wide to narrow, so that a line drawn over another
   // leaves its edges in view; a dash pattern only where it means something
@@ -271,6 +275,11 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
                                   " (replicate beyond the experiment's replicates?)");
     const Trace& tr = it->second;
     t_col = &tr.column("t");
+    if (ts > 0.0) {
+      t_seconds.assign(t_col->begin(), t_col->end());
+      for (double& t : t_seconds) t *= ts;
+      t_col = &t_seconds;
+    }
     const std::string who = several ? cell_text(in, cells[ci], told_by) : "";
     auto add = [&](Axes& ax, const std::string& sig, const std::vector<std::string>& shown) {
       const auto* col = tr.find(sig);
@@ -317,7 +326,7 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
     for (auto& ax : fig.subplots) ax.x_range = Range{r[0].get<double>(), r[1].get<double>()};
   }
   write_png(fig, png);
-  csv = "t";
+  csv = ts > 0.0 ? "t_s" : "t";
   for (const auto& c : columns) csv += ",\"" + c.first + "\"";
   csv += '\n';
   for (std::size_t i = 0; t_col && i < t_col->size(); ++i) {

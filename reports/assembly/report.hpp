@@ -5,7 +5,8 @@
 // coordinates, as [[expect]] does; a list value matches any of its elements):
 //   timeseries       where, replicate = 0, signals = ["y", "y_sp", "yhat"], lower = ["u"],
 //                    range = [t0, t1], label_by = "<axis>"  (one series per matched cell),
-//                    labels = { <signal> = "legend text" }, scale = { <signal> = factor }
+//                    labels = { <signal> = "legend text" }, scale = { <signal> = factor };
+//                    t in seconds (t·Ts, CSV column t_s) when the plant gives its sample time Ts
 //   metric_vs_param  metric, x = "<axis>" or { <label> = "<axis>", … } per series,
 //                    series_by = "<axis>", where, log_x, log_y (true, or { <axis> = true }
 //                    for the subplot of that x axis), band = true (95% CI),

@@ -5,7 +5,7 @@
 #   docs_check.sh sources ROOT        a block marked <!-- source: FILE --> is FILE, verbatim
 #   docs_check.sh links ROOT          every relative link of README.md and docs/*.md names a file,
 #                                     and docs/README.md lists every page
-#   docs_check.sh references ROOT     no file cites a document outside the repository (DESIGN.md)
+#   docs_check.sh references ROOT     no file cites a document outside the repository (a design note of the workshop)
 set -euo pipefail
 mode=$1
 shift
@@ -62,7 +62,7 @@ links)
   ;;
 references)
   root=$1
-  hits=$(grep -rnE 'DESIGN(\.md| convention)|/work/shared|\.\./shared' "$root/README.md" "$root/docs" "$root/core" \
+  hits=$(grep -rnE 'DESIG[N](\.md| convention)|/work/shared|\.\./shared' "$root/README.md" "$root/docs" "$root/core" \
     "$root/plugins" "$root/reports" "$root/experiments" "$root/tests" "$root/cmake" "$root/scripts" \
     "$root/CMakeLists.txt" "$root/Makefile" --exclude=docs_check.sh || true)
   [[ -z $hits ]] || { printf '%s\n' "$hits"; fail "files cite documents outside the repository; cite docs/ instead"; }

@@ -95,6 +95,15 @@ std::vector<Loop> noisy_loops() {
       {"2nd: MKFP + Eq. 32", p2 + "[predictor]\nplugin = \"mkfp\"\nrw_over_rv = 1.0\n" + eq32},
       {"1st: SP + PID, white ξ", p1 + "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = -1.0\n"
                                       "ti = 14.2\ntd = 1.0\n[[disturbance]]\nplugin = \"white\"\nvariance = 0.01\n"},
+      // a sampled continuous plant with a fractional dead time, and coloured loads at its input
+      {"FOPDT (θ = 7.5 Ts): KFP + PI, AR(1) load",
+       "[plant]\nplugin = \"fopdt\"\ngain = 2.0\ntau = 10.0\ntheta = 7.5\nts = 1.0\n" + noise2 +
+           "[predictor]\nplugin = \"kfp\"\nrw_over_rv = 0.1\n[controller]\nplugin = \"pid\"\nkp = 0.5\nti = 10.0\n"
+           "[[disturbance]]\nplugin = \"ar1\"\nphi = 0.95\nvariance = 0.05\n"},
+      {"SOPDT (ζ = 0.5, θ = 2.5 Ts): SP + PI, ARMA(2,1) load",
+       "[plant]\nplugin = \"sopdt\"\ngain = 1.0\nzeta = 0.5\nomega_n = 0.3\ntheta = 2.5\nts = 1.0\n" + noise1 +
+           "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = 0.4\nti = 8.0\n"
+           "[[disturbance]]\nplugin = \"arma\"\na = [-1.2, 0.5]\nc = [0.3]\nnoise_variance = 0.001\n"},
   };
 }
 
@@ -237,4 +246,25 @@ TEST_CASE("expected windowed metrics agree with the Monte Carlo means of the sam
   }
   INFO(covered << " of " << compared << " within their 95% interval");
   CHECK(covered >= compared * 85 / 100);
+}
+
+TEST_CASE("method = both: the replicates of a noise-free cell match their expected values to rounding") {
+  // 40 identical runs: their mean differs from each by rounding, and so
+  // their 95% interval is not 0 but ~1e-17: the check allows 1e-9 relative
+  const Experiment e = resolve("[experiment]\nname = \"t\"\nsamples = 300\nmethod = \"both\"\n" +
+                               std::string(first_order_plant) + "[predictor]\nplugin = \"smith\"\n[controller]\n" +
+                               pi_controller + setpoint_step + "[[disturbance]]\nplugin = \"step\"\nat = 100\nsize = 0.4\n");
+  Grid grid;
+  grid.cells.push_back(GridCell{0, nlohmann::json::object(), ExperimentDocument::parse_string("", "unused")});
+  std::vector<ResolvedCell> cells(1);
+  cells[0].cell = &grid.cells[0];
+  cells[0].experiment = std::make_unique<Experiment>(e);
+  cells[0].engine = std::make_unique<Engine>(*cells[0].experiment);
+  analyze_cells(cells, 1);
+  auto aggregates = aggregate(run_grid(cells, 40, RunnerOptions{}), 1);
+  merge_exact(aggregates, cells);
+  const nlohmann::json check = exact_check(aggregates, cells);
+  INFO(check.dump(2));
+  CHECK(check["compared"].get<int>() >= 8);
+  CHECK(check["outside"].get<int>() == 0);
 }
