@@ -167,6 +167,11 @@ TEST_CASE("reductions: min, max and mean pick the right value and cell") {
     CHECK(r.pass);
     CHECK(r.json["checks"][0]["left"].get<double>() == Approx(2.0));
   }
+  SECTION("a tolerance is shown with the comparison it widens") {
+    const auto r = check_one(sp + "mean\" }\nop = \"==\"\nvalue = 2.1\ntolerance = 0.2\n");
+    CHECK(r.pass);
+    CHECK_THAT(r.detail, Catch::Contains("2 ≈ 2.1 within ±0.2"));
+  }
   SECTION("min of one side against max of the other") {
     // none's max var_e 3.5 > SP's min 1.0
     const auto r = check_one(sp + "min\" }\nop = \"<\"\n"

@@ -449,3 +449,10 @@ TEST_CASE("a one-cell experiment without [[plot]] draws the response figure") {
   REQUIRE(g.code == 0);
   CHECK_FALSE(fs::exists(g.out / "response.png"));
 }
+
+TEST_CASE("a claim's numbers do not wrap in index.html: each is one unbreakable span, its sign included") {
+  const std::string html = reports::html_numbers("var_e 0.1181 ≈ 0.1058 within ±0.02; offset −1e-5 < 3");
+  CHECK_THAT(html, Catch::Contains("<span class=n>0.1181</span> ≈ <span class=n>0.1058</span>"));
+  CHECK_THAT(html, Catch::Contains("within <span class=n>±0.02</span>"));
+  CHECK_THAT(html, Catch::Contains("<span class=n>−1e-5</span>"));  // a browser broke "1e-5" after its "-"
+}
