@@ -456,3 +456,20 @@ TEST_CASE("a claim's numbers do not wrap in index.html: each is one unbreakable 
   CHECK_THAT(html, Catch::Contains("within <span class=n>±0.02</span>"));
   CHECK_THAT(html, Catch::Contains("<span class=n>−1e-5</span>"));  // a browser broke "1e-5" after its "-"
 }
+
+TEST_CASE("an axis over a key of [model] from = \"<form>\" is written as the model's") {
+  const Scratch s("model_form_axis");
+  const std::string text =
+      "[experiment]\nname = \"mf\"\nsamples = 60\n"
+      "\n[plant]\nplugin = \"fopdt\"\ngain = 2.0\ntau = 10.0\ntheta = 3.0\nts = 1.0\n"
+      "\n[model]\nfrom = \"fopdt\"\n"
+      "\n[predictor]\nplugin = \"smith\"\n\n[controller]\nplugin = \"pid\"\nkp = 1.0\nti = 10.0\n"
+      "\n[setpoint]\nsteps = [{ at = 5, value = 1.0 }]\n"
+      "\n[grid]\n\"model.theta\" = [2.0, 3.0, 4.0]\n"
+      "\n[[plot]]\nname = \"mvp\"\nkind = \"metric_vs_param\"\nmetric = \"iae\"\nx = \"model.theta\"\n";
+  const ExperimentRun r = run_experiment_text(s, "mf", text);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  // the metrics table heads the axis by its label: the model's θ, not the plant's, nor "model.theta"
+  CHECK_THAT(slurp(r.out / "index.html"), Catch::Contains("<th class=l>model θ<br><small>model.theta</small>"));
+}

@@ -2,6 +2,8 @@
 
 #include "human.hpp"
 
+#include <delaylab/continuous.hpp>
+
 #include <algorithm>
 
 namespace delaylab {
@@ -18,6 +20,22 @@ const PluginSpec* plugin_section(const Experiment& e, const std::string& section
   return nullptr;
 }
 
+// The keys of `[model] from = "<form>"` (gain, tau, theta, …), written as the
+// model's: "model θ", so that a mismatch axis is not read as the plant's.
+const std::vector<ParamDecl>& model_form_declarations() {
+  static const std::vector<ParamDecl> decls = [] {
+    std::vector<ParamDecl> all;
+    for (const auto& form : continuous_forms())
+      for (ParamDecl d : continuous_form_parameters(form)) {
+        if (std::any_of(all.begin(), all.end(), [&](const ParamDecl& x) { return x.name == d.name; })) continue;
+        d.symbol = "model " + d.display();
+        all.push_back(std::move(d));
+      }
+    return all;
+  }();
+  return decls;
+}
+
 }  // namespace
 
 const ParamDecl* declaration_of(const Experiment& e, const std::string& path) {
@@ -30,6 +48,9 @@ const ParamDecl* declaration_of(const Experiment& e, const std::string& path) {
     if (s.name == section)
       for (const auto& d : s.keys)
         if (d.name == key) return &d;
+  if (section == "model")
+    for (const auto& d : model_form_declarations())
+      if (d.name == key) return &d;
   return nullptr;
 }
 
