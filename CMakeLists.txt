@@ -17,8 +17,8 @@ option(DELAYLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(DELAYLAB_BUILD_TESTS "Build the test suite and benchmarks" ON)
 
 include(GNUInstallDirs)
-if(IS_ABSOLUTE "${CMAKE_INSTALL_BINDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
-  message(FATAL_ERROR "delaylab: CMAKE_INSTALL_BINDIR and CMAKE_INSTALL_LIBDIR must be relative to the prefix")
+if(IS_ABSOLUTE "${CMAKE_INSTALL_BINDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_DATADIR}")
+  message(FATAL_ERROR "delaylab: CMAKE_INSTALL_BINDIR, CMAKE_INSTALL_LIBDIR and CMAKE_INSTALL_DATADIR must be relative to the prefix")
 endif()
 # The build tree has the install tree's layout (bin/, lib/, lib/delaylab/plugins/),
 # so that each target has one RUNPATH, relative to itself, in both (delaylab_runpath).
@@ -68,6 +68,12 @@ add_subdirectory(reports)   # off-screen plotting; independent of core
 add_subdirectory(core)      # the CLI links both
 include(cmake/delaylab_plugin.cmake)
 add_subdirectory(plugins)
+
+# What running experiments needs (`make demo`, `make install`): the CLI
+# (which brings the report library and the examples and docs beside it) and
+# every plugin; not the tests or the benchmarks.
+get_property(delaylab_plugin_targets GLOBAL PROPERTY DELAYLAB_PLUGIN_TARGETS)
+add_custom_target(delaylab_tools DEPENDS delaylab delaylab_report ${delaylab_plugin_targets})
 
 if(DELAYLAB_BUILD_TESTS)
   enable_testing()

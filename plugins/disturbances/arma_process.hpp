@@ -119,6 +119,7 @@ class ArmaProcess {
 
 inline ParamDecl start_decl() {
   return ParamDecl::string("start", "stationary", {"stationary", "rest"})
+      .written("start")
       .describe("stationary: ξ is stationary from the first sample (the state drawn from its stationary "
                 "distribution); rest: the filter starts at rest");
 }

@@ -1,5 +1,5 @@
 // The process every plant of ours simulates: an ARX model with delay in the
-// augmented state space of Eqs. 6-7 (DESIGN.md conventions 2, 3, 5, 6), its
+// augmented state space of Eqs. 6-7 (docs/conventions.md, conventions 2, 3, 5, 6), its
 // noises, and one of two entries for the disturbance ξ.
 //
 //   x(t+1) = Φ x(t) + Λ (u(t) + l(t)) + Γ w(t)   w white, variance process_noise_variance,

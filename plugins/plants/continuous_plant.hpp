@@ -38,12 +38,13 @@ class ContinuousPlant : public Plant {
     p.push_back(ParamDecl::number("ts").above(0.0).in_unit("s").written("T_s").describe(
         "sample time Ts: u is held over each sample; times may then be given in seconds (at_s, …)"));
     p.push_back(ParamDecl::string("disturbance_entry", "input", {"input", "output"})
+                    .written("disturbance entry")
                     .describe("input: ξ is a load at the process input, y = G(s)(u + cξ); output: c/A(q⁻¹) ξ(t) at "
                               "the output without delay (the paper's form)"));
-    p.push_back(ParamDecl::number("disturbance_gain", 1.0).written("c").describe("c: the gain of ξ at its entry"));
-    p.push_back(ParamDecl::number("process_noise_variance", 0.0).at_least(0.0).describe(
+    p.push_back(ParamDecl::number("disturbance_gain", 1.0).written("disturbance gain c").describe("c: the gain of ξ at its entry"));
+    p.push_back(ParamDecl::number("process_noise_variance", 0.0).written("process noise variance").at_least(0.0).describe(
         "variance of the white noise w added to each state of the sampled model (Eqs. 6-7, Γ1 = ones)"));
-    p.push_back(ParamDecl::number("measurement_noise_variance", 0.0).at_least(0.0).describe(
+    p.push_back(ParamDecl::number("measurement_noise_variance", 0.0).written("measurement noise variance").at_least(0.0).describe(
         "variance of the white noise v at the output"));
     return p;
   }

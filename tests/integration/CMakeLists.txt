@@ -39,6 +39,8 @@ delaylab_itest_plugin(bad_descriptor_size SOURCES plugins/bad_descriptor_size/ba
 delaylab_itest_plugin(duplicate_name SOURCES plugins/duplicate_name/duplicate_smith.cpp)
 delaylab_itest_plugin(throwing_parameters SOURCES plugins/throwing_parameters/throwing_parameters.cpp)
 delaylab_itest_plugin(partial_horizon SOURCES plugins/partial_horizon/partial_horizon.cpp)
+# the worked example of docs/plugin-guide.md, built as the guide tells
+delaylab_itest_plugin(smoothed SOURCES ${PROJECT_SOURCE_DIR}/docs/examples/smoothed/smoothed.cpp)
 
 # A library that is no plugin, whose constructor leaves a marker file: its
 # code must never run when it lies in a plugin folder or the working folder.
@@ -93,6 +95,9 @@ target_compile_definitions(itest_runpath PRIVATE
 # it runs the CLI on an experiment with plots: the report library must exist
 add_dependencies(itest_runpath delaylab_report)
 delaylab_itest_executable(output)
+delaylab_itest_executable(cli)
+# `delaylab examples` reads the copy beside the program
+add_dependencies(itest_cli delaylab_share)
 delaylab_itest_executable(exact_cli)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
@@ -103,6 +108,7 @@ foreach(dir ${plugin_dirs})
     add_dependencies(itest_loader ${targets})
     add_dependencies(itest_experiment ${targets})
     add_dependencies(itest_output ${targets})
+    add_dependencies(itest_cli ${targets})
   endif()
 endforeach()
 
@@ -160,4 +166,29 @@ add_test(NAME "integration/out_of_tree: plugin round trip"
     ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scratch/out_of_tree)
 set_tests_properties("integration/out_of_tree: plugin round trip" PROPERTIES
   LABELS "integration;slow" TIMEOUT 300 RESOURCE_LOCK delaylab_build_tree
+  ENVIRONMENT_MODIFICATION "DELAYLAB_PLUGIN_PATH=unset:;CMAKE_PREFIX_PATH=unset:")
+
+# --------------------------------------------------------------------------
+# The documentation stays true: generated pages current, shown sources
+# verbatim, links resolve, no citation of a document outside the repository.
+add_test(NAME "docs: plugins.md and the experiment-file tables are current"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh generated $<TARGET_FILE:delaylab> ${PROJECT_SOURCE_DIR})
+add_test(NAME "docs: a source shown in a page is the file"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh sources ${PROJECT_SOURCE_DIR})
+add_test(NAME "docs: links resolve and docs/README.md lists every page"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh links ${PROJECT_SOURCE_DIR})
+add_test(NAME "docs: nothing cites a document outside the repository"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh references ${PROJECT_SOURCE_DIR})
+set_tests_properties("docs: plugins.md and the experiment-file tables are current"
+  "docs: a source shown in a page is the file" "docs: links resolve and docs/README.md lists every page"
+  "docs: nothing cites a document outside the repository" PROPERTIES LABELS "docs;integration")
+
+# The README's code blocks, run in a scratch folder as a reader would (the
+# tour, the grid, the out-of-tree plugin, which installs this build with
+# `make install` into the scratch folder's $HOME/delaylab).
+add_test(NAME "docs: the README's command blocks work and say what they do"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/readme_blocks.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}
+    ${CMAKE_CURRENT_BINARY_DIR}/scratch/readme)
+set_tests_properties("docs: the README's command blocks work and say what they do" PROPERTIES
+  LABELS "docs;integration;slow" TIMEOUT 600 RESOURCE_LOCK delaylab_build_tree SKIP_RETURN_CODE 77
   ENVIRONMENT_MODIFICATION "DELAYLAB_PLUGIN_PATH=unset:;CMAKE_PREFIX_PATH=unset:")

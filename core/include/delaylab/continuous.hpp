@@ -2,7 +2,7 @@
 //
 //   G(s) = K e^(−θs) N(s)/D(s),   N, D in descending powers of s, deg N ≤ deg D = n
 //
-// The loop's hold (DESIGN.md convention 1): u(t) is applied from the instant
+// The loop's hold (docs/conventions.md, convention 1): u(t) is applied from the instant
 // t·Ts, just after y(t) is measured, and held until (t+1)·Ts; y(t) is the
 // output at t·Ts, before u(t) acts. The dead time θ = (d + f)·Ts, d whole
 // samples and 0 ≤ f < 1, is exact. With a realization

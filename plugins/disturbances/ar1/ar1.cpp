@@ -15,7 +15,7 @@ class Ar1Disturbance final : public Disturbance {
   static std::vector<ParamDecl> parameters() {
     return {ParamDecl::number("phi", 0.9).range(-1.0, 1.0).written("φ").describe(
                 "the pole φ, |φ| < 1: ξ(t) = φ ξ(t−1) + σ e(t)"),
-            ParamDecl::number("variance", 0.01).at_least(0.0).describe("the variance of ξ (stationary)"),
+            ParamDecl::number("variance", 0.01).at_least(0.0).written("var ξ").describe("the variance of ξ (stationary)"),
             disturbances::start_decl()};
   }
   explicit Ar1Disturbance(const BuildContext& ctx)

@@ -14,11 +14,11 @@ class DriftDisturbance final : public Disturbance {
  public:
   static constexpr PluginInfo info{"drift", "1.0.0", "a ramp from a random sample (valve, fouling), then held"};
   static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::number("slope", 0.001).in_unit("per sample").describe("rise of ξ per sample once it drifts"),
-            ParamDecl::integer("earliest", 0).at_least(0).in_unit("samples").describe("first sample the drift may start"),
-            ParamDecl::integer("latest", -1).at_least(-1).in_unit("samples").describe(
+    return {ParamDecl::number("slope", 0.001).written("drift slope").in_unit("per sample").describe("rise of ξ per sample once it drifts"),
+            ParamDecl::integer("earliest", 0).written("earliest drift start").at_least(0).in_unit("samples").describe("first sample the drift may start"),
+            ParamDecl::integer("latest", -1).written("latest drift start").at_least(-1).in_unit("samples").describe(
                 "last sample the drift may start (-1: the horizon's last)"),
-            ParamDecl::integer("duration", 0).at_least(0).in_unit("samples").describe(
+            ParamDecl::integer("duration", 0).written("drift duration").at_least(0).in_unit("samples").describe(
                 "samples the drift lasts before ξ is held (0: forever)")};
   }
   explicit DriftDisturbance(const BuildContext& ctx)
