@@ -4,11 +4,13 @@
 // (bad values, bad key forms), each naming the grid key and its file:line.
 #include "test_support.hpp"
 
+#include "expect.hpp"
 #include "grid.hpp"
 #include "runner.hpp"
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <set>
@@ -318,4 +320,91 @@ TEST_CASE("axes keep the order the file writes them, and the first varies slowes
   CHECK(g.cells[2].coords["predictor.alpha"] == 1.0);
   CHECK(g.cells[3].coords["predictor.alpha"] == 0.5);
   CHECK(g.cells[1].coords["controller.kp"] == -1.2);
+}
+
+TEST_CASE("two choices with one label are refused naming both lines") {
+  const std::string t = with_grid(
+      "[[grid.predictor]]\nlabel = \"SP\"\nplugin = \"smith\"\nalpha = 1.0\n"
+      "[[grid.predictor]]\nlabel = \"SP\"\nplugin = \"smith\"\nalpha = 0.5\n");
+  // each choice is reported at its [[grid.predictor]] header
+  const auto first_pos = t.find("[[grid.predictor]]");
+  const auto second_pos = t.find("[[grid.predictor]]", first_pos + 1);
+  const std::string first = "test.toml:" + std::to_string(line_of(t, "[[grid.predictor]]")) + ":";
+  const std::string second = "test.toml:" + std::to_string(1 + std::count(t.begin(), t.begin() + long(second_pos), '\n')) + ":";
+  const std::string msg = config_error([&] { expand(t); });
+  CHECK_THAT(msg, Catch::Contains("grid.predictor[1].label: a second choice labelled \"SP\""));
+  CHECK_THAT(msg, Catch::StartsWith(second));
+  CHECK_THAT(msg, Catch::Contains("the first is at " + first));
+  // a label defaults to the plugin name: two unlabelled smith choices collide too
+  const std::string u = with_grid("[[grid.predictor]]\nplugin = \"smith\"\n[[grid.predictor]]\nplugin = \"smith\"\n");
+  CHECK_THAT(config_error([&] { expand(u); }), Catch::Contains("a second choice labelled \"smith\""));
+}
+
+TEST_CASE("an axis value that comes twice is refused: its cells could not be told apart") {
+  CHECK_THAT(config_error([] { expand(with_grid("[grid]\n\"predictor.alpha\" = [0.5, 1.0, 0.5]\n")); }),
+             Catch::Contains("grid.predictor.alpha: the value {\"predictor.alpha\":0.5} comes twice"));
+  CHECK_THAT(config_error([] { expand(with_grid("[grid]\n\"predictor.alpha\" = { linspace = [0.5, 0.5, 3] }\n")); }),
+             Catch::Contains("comes twice"));
+  // zipped: the pair repeats, not one value
+  CHECK_NOTHROW(expand(with_grid("[grid.zip.t]\n\"controller.kp\" = [-1.0, -1.0]\n\"controller.ti\" = [10.0, 14.0]\n")));
+  CHECK_THAT(config_error([] {
+               expand(with_grid("[grid.zip.t]\n\"controller.kp\" = [-1.0, -1.0]\n\"controller.ti\" = [10.0, 10.0]\n"));
+             }),
+             Catch::Contains("grid.zip.t: the value"));
+}
+
+TEST_CASE("one coordinate on two axes is refused") {
+  const std::string t = with_grid(
+      "[grid]\n\"predictor.alpha\" = [1.0, 0.5]\n[grid.zip.z]\n\"predictor.alpha\" = [0.2, 0.3]\n"
+      "\"controller.kp\" = [-1.0, -1.2]\n");
+  CHECK_THAT(config_error([&] { expand(t); }),
+             Catch::Contains("'predictor.alpha' is an axis of grid key \"predictor.alpha\" too"));
+}
+
+TEST_CASE("replicates and name are the grid's, not a cell's: refused as axes") {
+  CHECK_THAT(config_error([] { expand(with_grid("[grid]\n\"experiment.replicates\" = [1, 2]\n")); }),
+             Catch::Contains("grid.experiment.replicates: 'experiment.replicates' is one for the whole grid"));
+  CHECK_THAT(config_error([] { expand(with_grid("[grid]\n\"experiment.name\" = [\"a\", \"b\"]\n")); }),
+             Catch::Contains("is one for the whole grid"));
+}
+
+TEST_CASE("non-finite generated values are refused at the key's line") {
+  const std::string t = with_grid("[grid]\n\"predictor.alpha\" = { logspace = [300, 400, 3] }\n");
+  const std::string msg = config_error([&] { expand(t); });
+  CHECK_THAT(msg, Catch::StartsWith(at_line(t, "logspace")));
+  CHECK_THAT(msg, Catch::Contains("overflows a double"));
+  CHECK_THAT(config_error([] { expand(with_grid("[grid]\n\"predictor.alpha\" = { linspace = [0, inf, 3] }\n")); }),
+             Catch::Contains("linspace needs finite ends"));
+  CHECK_THAT(config_error([] { expand(with_grid("[grid]\n\"predictor.alpha\" = [0.5, nan]\n")); }),
+             Catch::Contains("nan is no value of any parameter"));
+}
+
+TEST_CASE("count_cells: the grid's size from its axes' lengths before anything is built") {
+  auto count = [](const std::string& grid) { return count_cells(ExperimentDocument::parse_string(with_grid(grid), "t")); };
+  CHECK(count("") == std::optional<std::size_t>(1));
+  CHECK(count("[grid]\n\"predictor.alpha\" = [1.0, 0.8, 0.25]\n\"controller.kp\" = { linspace = [-1, -2, 4] }\n") ==
+        std::optional<std::size_t>(12));
+  CHECK(count("[grid.zip.t]\n\"controller.kp\" = [-1.0, -1.2]\n\"controller.ti\" = [10.0, 14.2]\n") ==
+        std::optional<std::size_t>(2));
+  // choices: the sum of their sub-grids, times the other axes
+  const std::string choices =
+      "[grid]\n\"controller.kp\" = [-1.0, -1.2]\n[[grid.predictor]]\nplugin = \"smith\"\ngrid = { alpha = [1.0, 0.5, 0.2] }\n"
+      "[[grid.predictor]]\nplugin = \"kfp\"\n";
+  CHECK(count(choices) == std::optional<std::size_t>(8));
+  CHECK(count(choices) == expand(with_grid(choices)).cells.size());
+  // a 10^6 × 10^6 grid is counted, not built; 10^10 × 10^10 overflows 2^64
+  CHECK(count("[grid]\n\"controller.kp\" = { linspace = [-1, -2, 1000000] }\n"
+              "\"controller.ti\" = { linspace = [1, 20, 1000000] }\n") == std::optional<std::size_t>(1000000000000));
+  CHECK_FALSE(count("[grid]\n\"controller.kp\" = { linspace = [-1, -2, 10000000000] }\n"
+                    "\"controller.ti\" = { linspace = [1, 20, 10000000000] }\n")
+                  .has_value());
+}
+
+TEST_CASE("a list-valued axis: its coordinate is the list and `where` matches it whole") {
+  const Grid g = expand(with_grid("[grid]\n\"model.a\" = [[-0.9321], [-0.9, 0.01]]\n"));
+  REQUIRE(g.cells.size() == 2);
+  CHECK(g.cells[1].coords["model.a"] == nlohmann::json::array({-0.9, 0.01}));
+  CHECK(select_cells(g, nlohmann::json::parse(R"({"model.a": [-0.9, 0.01]})")) == std::vector<std::size_t>{1});
+  CHECK(select_cells(g, nlohmann::json::parse(R"({"model.a": [[-0.9321], [-0.9, 0.01]]})")) ==
+        std::vector<std::size_t>{0, 1});
 }

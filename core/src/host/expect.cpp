@@ -14,14 +14,6 @@ namespace delaylab {
 namespace {
 
 
-bool same(const nlohmann::json& a, const nlohmann::json& b) {
-  if (a.is_number() && b.is_number()) {
-    const double x = a.get<double>(), y = b.get<double>();
-    return x == y || std::fabs(x - y) <= 1e-12 * std::max(std::fabs(x), std::fabs(y));
-  }
-  return a == b;
-}
-
 std::string fmt(double v) {
   std::ostringstream os;
   os.precision(4);
@@ -37,10 +29,16 @@ std::vector<std::size_t> select_cells(const Grid& grid, const nlohmann::json& wh
     bool ok = true;
     for (auto it = where.begin(); it != where.end() && ok; ++it) {
       ok = c.coords.contains(it.key());
-      if (ok && it.value().is_array())  // any of a list: { predictor = ["SP", "KFP"] }
-        ok = std::any_of(it.value().begin(), it.value().end(), [&](const auto& v) { return same(c.coords[it.key()], v); });
-      else if (ok)
-        ok = same(c.coords[it.key()], it.value());
+      if (!ok) break;
+      const nlohmann::json& coord = c.coords[it.key()];
+      const nlohmann::json& want = it.value();
+      // any of a list: { predictor = ["SP", "KFP"] }; a list-valued axis
+      // ("model.a") matches a list as a whole, or any of a list of lists
+      const bool any_of = want.is_array() && !(coord.is_array() && !(want.size() > 0 && want[0].is_array()));
+      if (any_of)
+        ok = std::any_of(want.begin(), want.end(), [&](const auto& v) { return same_coordinate(coord, v); });
+      else
+        ok = same_coordinate(coord, want);
     }
     if (ok) out.push_back(c.index);
   }

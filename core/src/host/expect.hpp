@@ -15,7 +15,8 @@
 //   trend = "increasing"                         or "decreasing"
 //
 // A side selects the cells whose coordinates match `where` (a list value
-// matches any of its elements: { predictor = ["SP", "KFP"] }), takes each one's
+// matches any of its elements: { predictor = ["SP", "KFP"] }; a list-valued
+// axis matches a list whole: { "model.a" = [-0.9] }), takes each one's
 // mean of `metric` (|mean| with abs = true, times `factor`) and reduces them: "single" (the
 // default: exactly one cell), "min", "max", "mean", or "each" (the claim must
 // hold for every one; two "each" sides pair cells by their other coordinates).

@@ -5,8 +5,19 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
+#include <map>
+#include <set>
 
 namespace delaylab {
+
+bool same_coordinate(const nlohmann::json& a, const nlohmann::json& b) {
+  if (a.is_number() && b.is_number()) {
+    const double x = a.get<double>(), y = b.get<double>();
+    return x == y || std::fabs(x - y) <= 1e-12 * std::max(std::fabs(x), std::fabs(y));
+  }
+  return a == b;
+}
 
 namespace {
 
@@ -16,6 +27,13 @@ struct Option {
   std::vector<std::function<void(ExperimentDocument::Impl&, ExperimentDocument&)>> apply;
 };
 using Axis = std::vector<Option>;
+
+bool has_nan(const ParamValue& v) {
+  if (const double* x = std::get_if<double>(&v)) return std::isnan(*x);
+  if (const auto* l = std::get_if<std::vector<double>>(&v))
+    return std::any_of(l->begin(), l->end(), [](double x) { return std::isnan(x); });
+  return false;
+}
 
 nlohmann::json to_json(const ParamValue& v) {
   return std::visit([](const auto& x) { return nlohmann::json(x); }, v);
@@ -37,6 +55,7 @@ class Expander {
       for (const auto& e : *a) {
         auto v = toml_to_value(e);
         if (!v) fail(&e, key, "axis values must be numbers, integers, bools, strings or lists of numbers");
+        if (has_nan(*v)) fail(&e, key, "nan is no value of any parameter");
         out.push_back(*v);
       }
       return out;
@@ -50,18 +69,30 @@ class Expander {
           (*a)[2].value<std::int64_t>().value_or(0) < 1)
         fail(&n, key, std::string(lin ? "linspace" : "logspace") + " takes [from, to, count] with count an integer ≥ 1");
       const double lo = (*a)[0].value<double>().value_or(0), hi = (*a)[1].value<double>().value_or(0);
+      if (!std::isfinite(lo) || !std::isfinite(hi))
+        fail(&n, key, std::string(lin ? "linspace" : "logspace") + " needs finite ends, got [" +
+                          format_value(lo) + ", " + format_value(hi) + "]");
+      // count_cells() has bounded the product of every axis's count before this allocates
       const auto count = static_cast<std::size_t>((*a)[2].value<std::int64_t>().value_or(1));
       for (std::size_t i = 0; i < count; ++i) {
         const double f = count == 1 ? 0.0 : double(i) / double(count - 1);
         const double x = i + 1 == count && count > 1 ? hi : lo + (hi - lo) * f;  // both ends exact
-        out.emplace_back(lin ? x : std::pow(10.0, x));
+        const double v = lin ? x : std::pow(10.0, x);
+        if (!std::isfinite(v))
+          fail(&n, key, "10^" + format_value(x) + " overflows a double: logspace exponents must be at most 308");
+        out.emplace_back(v);
       }
       return out;
     }
     fail(&n, key, "expected a list of values, { linspace = [...] } or { logspace = [...] }");
   }
 
-  Axis path_axis(const std::string& path, const toml::node& n, const std::string& key) const {
+  // `alone`: not part of a zip, whose tuples, not values, must differ.
+  Axis path_axis(const std::string& path, const toml::node& n, const std::string& key, bool alone = true) const {
+    static const std::set<std::string> per_experiment = {"experiment.replicates", "experiment.name"};
+    if (per_experiment.count(path))
+      fail(&n, key, "'" + path + "' is one for the whole grid (every cell runs the same replicates into one "
+                    "folder): set it in [experiment], not as an axis");
     Axis axis;
     const std::string origin = "grid key \"" + key + "\" at " + origin_of(doc_, "grid." + key, &n);
     for (const auto& v : values(n, key)) {
@@ -70,7 +101,36 @@ class Expander {
       o.apply.push_back([path, v, origin](ExperimentDocument::Impl&, ExperimentDocument& d) { d.set_value(path, v, origin); });
       axis.push_back(std::move(o));
     }
+    if (alone) refuse_repeats(axis, &n, key);
     return axis;
+  }
+
+  // Two values of one axis that select_cells() cannot tell apart would make
+  // cells that no output, plot or claim can tell apart.
+  void refuse_repeats(const Axis& axis, const toml::node* n, const std::string& key) const {
+    auto before = [](const nlohmann::json& a, const nlohmann::json& b) {  // numbers by value, then the rest
+      for (auto it = a.begin(); it != a.end(); ++it) {
+        const auto& x = it.value();
+        const auto& y = b.at(it.key());
+        if (x.is_number() && y.is_number()) {
+          if (x.get<double>() != y.get<double>()) return x.get<double>() < y.get<double>();
+        } else if (x != y) {
+          return x.is_number() || (!y.is_number() && x.dump() < y.dump());
+        }
+      }
+      return false;
+    };
+    std::vector<const nlohmann::json*> sorted;
+    for (const auto& o : axis) sorted.push_back(&o.coords);
+    std::sort(sorted.begin(), sorted.end(), [&](const auto* a, const auto* b) { return before(*a, *b); });
+    for (std::size_t i = 0; i + 1 < sorted.size(); ++i) {
+      const auto& a = *sorted[i];
+      const auto& b = *sorted[i + 1];
+      bool same = true;
+      for (auto it = a.begin(); it != a.end() && same; ++it) same = same_coordinate(it.value(), b.at(it.key()));
+      if (same) fail(n, key, "the value " + a.dump() + " comes twice (or two values equal to 1e-12): each cell must "
+                             "have coordinates of its own");
+    }
   }
 
   Axis zip_axis(const std::string& name, const toml::table& t) const {
@@ -79,7 +139,7 @@ class Expander {
     bool first = true;
     for (auto&& [k, v] : t) {
       const std::string key = "zip." + name + "." + std::string(k.str());
-      Axis part = path_axis(std::string(k.str()), v, key);
+      Axis part = path_axis(std::string(k.str()), v, key, false);
       if (first) {
         axis = std::move(part);
         len = axis.size();
@@ -95,6 +155,7 @@ class Expander {
       }
     }
     if (axis.empty()) fail(&t, "zip." + name, "a zip group needs at least one axis");
+    refuse_repeats(axis, &t, "zip." + name);
     return axis;
   }
 
@@ -103,12 +164,20 @@ class Expander {
     if (std::find(sections.begin(), sections.end(), section) == sections.end())
       fail(&entries, section, "plugin-choice axes are for plant, predictor or controller");
     Axis axis;
+    std::map<std::string, std::string> labelled;  // label → where its choice is
     for (std::size_t i = 0; i < entries.size(); ++i) {
       const std::string key = section + "[" + std::to_string(i) + "]";
       const toml::table* entry = entries[i].as_table();
       if (!entry || !entry->contains("plugin"))
         fail(&entries[i], key, "each choice needs plugin = \"...\" (and optional label, parameters, grid)");
+      if (!(*entry)["plugin"].is_string()) fail(entry->get("plugin"), key + ".plugin", "expected a plugin name (a string)");
+      if (entry->contains("label") && !(*entry)["label"].is_string())
+        fail(entry->get("label"), key + ".label", "expected a string");
       std::string label = (*entry)["label"].value<std::string>().value_or((*entry)["plugin"].value<std::string>().value_or(""));
+      const std::string here = origin_of(doc_, "grid." + key, entry);
+      if (const auto [it, fresh] = labelled.emplace(label, here); !fresh)
+        fail(entry, key + ".label", "a second choice labelled \"" + label + "\" (the first is at " + it->second +
+                                         "): each choice needs a label of its own (label = \"...\")");
       toml::table replacement;
       for (auto&& [k, v] : *entry)
         if (k.str() != "label" && k.str() != "grid") replacement.insert(k, v);
@@ -154,6 +223,66 @@ class Expander {
 
 }  // namespace
 
+namespace {
+
+std::optional<std::size_t> times(std::optional<std::size_t> a, std::optional<std::size_t> b) {
+  std::size_t r = 0;
+  if (!a || !b || __builtin_mul_overflow(*a, *b, &r)) return std::nullopt;
+  return r;
+}
+
+// The number of values of a list / linspace / logspace axis; 1 when malformed.
+std::optional<std::size_t> count_values(const toml::node& n) {
+  if (const toml::array* a = n.as_array()) return std::max<std::size_t>(a->size(), 1);
+  if (const toml::table* t = n.as_table(); t && t->size() == 1) {
+    const toml::array* a = (*t)[t->contains("linspace") ? "linspace" : "logspace"].as_array();
+    if (a && a->size() == 3 && (*a)[2].is_integer()) {
+      const std::int64_t c = (*a)[2].value<std::int64_t>().value_or(1);
+      if (c > 1 && static_cast<std::uint64_t>(c) > std::numeric_limits<std::size_t>::max()) return std::nullopt;
+      return c > 1 ? static_cast<std::size_t>(c) : 1;
+    }
+  }
+  return 1;
+}
+
+}  // namespace
+
+std::optional<std::size_t> count_cells(const ExperimentDocument& document) {
+  const toml::node* g = document.impl_->root.get("grid");
+  const toml::table* grid = g ? g->as_table() : nullptr;
+  std::optional<std::size_t> cells = 1;
+  if (!grid) return cells;
+  for (auto&& [k, v] : *grid) {
+    if (k.str() == "zip") {  // a zip group is as long as its axes (the longest, until their lengths are checked)
+      if (const toml::table* zt = v.as_table())
+        for (auto&& [zk, zv] : *zt)
+          if (const toml::table* axes = zv.as_table()) {
+            std::optional<std::size_t> longest = 1;
+            for (auto&& [ak, av] : *axes) {
+              const auto n = count_values(av);
+              longest = n && longest ? std::max(*n, *longest) : std::optional<std::size_t>();
+            }
+            cells = times(cells, longest);
+          }
+    } else if (const toml::array* arr = v.as_array(); arr && arr->is_array_of_tables() && !arr->empty()) {
+      std::optional<std::size_t> choices = 0;  // the sum over choices of their sub-grids' sizes
+      for (const auto& entry : *arr) {
+        std::optional<std::size_t> sub = 1;
+        if (const toml::table* sg = (*entry.as_table())["grid"].as_table())
+          for (auto&& [sk, sv] : *sg) sub = times(sub, count_values(sv));
+        std::size_t sum = 0;
+        if (!choices || !sub || __builtin_add_overflow(*choices, *sub, &sum)) return std::nullopt;
+        choices = sum;
+      }
+      cells = times(cells, choices);
+    } else {
+      cells = times(cells, count_values(v));
+    }
+    if (!cells) return cells;
+  }
+  return cells;
+}
+
 Grid expand_grid(const ExperimentDocument& document) {
   const ExperimentDocument::Impl& doc = *document.impl_;
   Expander ex(doc);
@@ -172,8 +301,17 @@ Grid expand_grid(const ExperimentDocument& document) {
     std::stable_sort(entries.begin(), entries.end(),
                      [&](const auto& x, const auto& y) { return position(x.second) < position(y.second); });
     std::vector<Axis> paths, zips, choices;
-    auto note_axes = [&](const Axis& axis) {
+    std::map<std::string, std::string> axis_of;  // coordinate → the grid key whose axis sets it
+    auto note_axes = [&](const Axis& axis, const std::string& key, const toml::node& n) {
+      std::set<std::string> names;
       for (const auto& o : axis)
+        for (auto it = o.coords.begin(); it != o.coords.end(); ++it) names.insert(it.key());
+      for (const auto& name : names) {
+        if (const auto [it, fresh] = axis_of.emplace(name, key); !fresh)
+          ex.fail(&n, key, "'" + name + "' is an axis of grid key \"" + it->second +
+                               "\" too: one coordinate, one axis (zip them to vary them together)");
+      }
+      for (const auto& o : axis)  // in the order the file writes them
         for (auto it = o.coords.begin(); it != o.coords.end(); ++it)
           if (std::find(axis_order.begin(), axis_order.end(), it.key()) == axis_order.end())
             axis_order.push_back(it.key());
@@ -186,14 +324,14 @@ Grid expand_grid(const ExperimentDocument& document) {
         for (auto&& [zk, zv] : *zt) {
           if (!zv.is_table()) ex.fail(&zv, "zip." + std::string(zk.str()), "expected a table of axes");
           zips.push_back(ex.zip_axis(std::string(zk.str()), *zv.as_table()));
-          note_axes(zips.back());
+          note_axes(zips.back(), "zip." + std::string(zk.str()), zv);
         }
       } else if (key.find('.') != std::string::npos) {
         paths.push_back(ex.path_axis(key, v, key));
-        note_axes(paths.back());
+        note_axes(paths.back(), key, v);
       } else if (const toml::array* arr = v.as_array(); arr && arr->is_array_of_tables() && !arr->empty()) {
         choices.push_back(ex.choice_axis(key, *arr));
-        note_axes(choices.back());
+        note_axes(choices.back(), key, v);
       } else {
         ex.fail(&v, key,
                 "a grid key is a parameter path (\"predictor.alpha\"), [grid.zip.NAME], or [[grid.<section>]] "

@@ -8,7 +8,7 @@
 //   "controller.kp" = [-1.0, -1.36]
 //   "controller.ti" = [10.0, 14.2]
 //   [[grid.predictor]]                                    an axis over plugin choices
-//   label = "SP"                                          (default: the plugin name)
+//   label = "SP"                                          (default: the plugin name; unique)
 //   plugin = "smith"                                      the section is replaced by
 //   grid = { alpha = [1.0, 0.6, 0.2] }                    these keys; sub-axes per choice
 //
@@ -22,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,18 @@ struct Grid {
 };
 
 // Throws ConfigError naming the [grid] key, its line, and what is valid.
+// Two choices with one label, two values of an axis that select_cells()
+// cannot tell apart, and two axes over one coordinate are refused: each
+// cell's coordinates name it alone.
 Grid expand_grid(const ExperimentDocument& doc);
+
+// The number of cells expand_grid() would make, from the axes' lengths alone
+// (nothing is built or allocated), or nullopt when it does not fit in a
+// std::size_t. A malformed axis counts as one value (expand_grid reports it).
+std::optional<std::size_t> count_cells(const ExperimentDocument& doc);
+
+// Two coordinate values are the same: numbers to 1e-12 relative, anything
+// else exactly. select_cells() matches `where` with it.
+bool same_coordinate(const nlohmann::json& a, const nlohmann::json& b);
 
 }  // namespace delaylab
