@@ -63,7 +63,7 @@ add_test(NAME "paper: reduced suite of experiments/walgama1989"
   COMMAND delaylab suite ${PROJECT_SOURCE_DIR}/experiments/walgama1989 --reduced
           --out ${CMAKE_BINARY_DIR}/paper-reduced -q)
 set_tests_properties("paper: reduced suite of experiments/walgama1989" PROPERTIES
-  LABELS paper TIMEOUT 600 ENVIRONMENT "DELAYLAB_PLUGIN_PATH=")
+  LABELS paper TIMEOUT 600 ENVIRONMENT "DELAYLAB_PLUGIN_PATH=" FIXTURES_SETUP paper_reduced)
 # Every example experiment validates and runs.
 file(GLOB example_experiments CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/experiments/examples/*.toml)
 foreach(file ${example_experiments})

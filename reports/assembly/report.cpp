@@ -2,6 +2,7 @@
 
 #include "analysis.hpp"
 #include "atomic_file.hpp"
+#include "csv.hpp"
 #include "outputs.hpp"
 
 #include <delaylab/reports/heatmap.hpp>
@@ -243,13 +244,13 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
     for (auto& ax : fig.subplots) ax.x_range = Range{r[0].get<double>(), r[1].get<double>()};
   }
   write_png(fig, png);
-  csv = "t";
-  for (const auto& c : columns) csv += ",\"" + c.first + "\"";
-  csv += '\n';
+  std::vector<std::string> fields = {"t"};
+  for (const auto& c : columns) fields.push_back(c.first);
+  csv = csv_line(fields);
   for (std::size_t i = 0; t_col && i < t_col->size(); ++i) {
-    csv += num((*t_col)[i]);
-    for (const auto& c : columns) csv += "," + (i < c.second->size() ? num((*c.second)[i]) : std::string());
-    csv += '\n';
+    fields = {num((*t_col)[i])};
+    for (const auto& c : columns) fields.push_back(i < c.second->size() ? num((*c.second)[i]) : std::string());
+    csv += csv_line(fields);
   }
 }
 
@@ -282,7 +283,7 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
   fig.name = p.name;
   fig.title = str(p, "title", metric);
   fig.subplot_height_px = axes_used.size() > 1 ? 360 : 480;
-  csv = "series,x_axis,x," + metric + "_mean," + metric + "_ci95\n";
+  csv = csv_line({"series", "x_axis", "x", metric + "_mean", metric + "_ci95"});
   std::size_t colour = 0;
   for (const auto& axis : axes_used) {
     Axes ax;
@@ -316,7 +317,7 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
           s.band_lo.push_back(q[1] - q[2]);
           s.band_hi.push_back(q[1] + q[2]);
         }
-        csv += "\"" + l + "\"," + axis + "," + num(q[0]) + "," + num(q[1]) + "," + num(q[2]) + "\n";
+        csv += csv_line({l, axis, num(q[0]), num(q[1]), num(q[2])});
       }
       ax.series.push_back(std::move(s));
     }
@@ -348,7 +349,7 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
   h.x.assign(xs.begin(), xs.end());
   h.y.assign(ys.begin(), ys.end());
   h.values.assign(h.y.size(), std::vector<double>(h.x.size(), std::nan("")));
-  csv = xa + "," + ya + "," + metric + "_mean\n";
+  csv = csv_line({xa, ya, metric + "_mean"});
   for (auto c : cells) {
     const auto& co = g.cells[c].coords;
     if (!(co.contains(xa) && co[xa].is_number() && co.contains(ya) && co[ya].is_number())) continue;
@@ -356,7 +357,7 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
     const auto iy = std::distance(h.y.begin(), std::find(h.y.begin(), h.y.end(), co[ya].get<double>()));
     const double v = (*in.aggregates)[c].at(metric).mean;
     h.values[static_cast<std::size_t>(iy)][static_cast<std::size_t>(ix)] = v;
-    csv += num(co[xa].get<double>()) + "," + num(co[ya].get<double>()) + "," + num(v) + "\n";
+    csv += csv_line({num(co[xa].get<double>()), num(co[ya].get<double>()), num(v)});
   }
   write_png(h, png);
 }
@@ -378,7 +379,7 @@ void frequency_response(const ReportInput& in, const PlotSpec& p, const std::fil
   mag.log_y = flag(p, "log_y", true);
   phase.y_label = "phase [deg]";
   phase.x_label = "ω [rad/sample]";
-  csv = "cell,label,omega,magnitude,phase_deg\n";
+  csv = csv_line({"cell", "label", "omega", "magnitude", "phase_deg"});
   std::size_t colour = 0;
   for (auto c : select_cells(g, where(p))) {
     nlohmann::json a;
@@ -399,8 +400,7 @@ void frequency_response(const ReportInput& in, const PlotSpec& p, const std::fil
       sm.y.push_back(std::abs(z));
       sp.x.push_back(w);
       sp.y.push_back(std::arg(z) * 180.0 / M_PI);
-      csv += std::to_string(c) + ",\"" + sm.label + "\"," + num(w) + "," + num(std::abs(z)) + "," +
-             num(std::arg(z) * 180.0 / M_PI) + "\n";
+      csv += csv_line({std::to_string(c), sm.label, num(w), num(std::abs(z)), num(std::arg(z) * 180.0 / M_PI)});
     }
     mag.series.push_back(std::move(sm));
     phase.series.push_back(std::move(sp));

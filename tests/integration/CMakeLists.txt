@@ -122,3 +122,23 @@ add_test(NAME "integration/out_of_tree: plugin round trip"
 set_tests_properties("integration/out_of_tree: plugin round trip" PROPERTIES
   LABELS "integration;slow" TIMEOUT 300 RESOURCE_LOCK delaylab_build_tree
   ENVIRONMENT_MODIFICATION "DELAYLAB_PLUGIN_PATH=unset:;CMAKE_PREFIX_PATH=unset:")
+
+# --------------------------------------------------------------------------
+# Every CSV we write is RFC 4180: Python's csv module reads each one back into
+# the header's number of columns — those of the reduced paper suite (the
+# fixture of tests/CMakeLists.txt), and a grid whose coordinates and labels
+# need quoting (a list-valued axis, labels with a comma and a double quote).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME "integration/csv: the reduced suite's CSV files read back by Python's csv"
+    COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_csv.py ${CMAKE_BINARY_DIR}/paper-reduced)
+  set_tests_properties("integration/csv: the reduced suite's CSV files read back by Python's csv" PROPERTIES
+    LABELS integration FIXTURES_REQUIRED paper_reduced)
+  add_test(NAME "integration/csv: list-valued axis and labels with a comma and a quote"
+    COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_csv.py
+      --run $<TARGET_FILE:delaylab> ${CMAKE_CURRENT_SOURCE_DIR}/experiments/csv_quoting.toml
+            ${CMAKE_CURRENT_BINARY_DIR}/scratch/csv_quoting
+      "--expect-field=SP, α = 1" "--expect-field=KFP \"steady\"" "--expect-field=[-0.9,0.01]")
+  set_tests_properties("integration/csv: list-valued axis and labels with a comma and a quote" PROPERTIES
+    LABELS integration ENVIRONMENT "DELAYLAB_PLUGIN_PATH=")
+endif()

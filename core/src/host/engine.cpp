@@ -1,6 +1,7 @@
 #include "engine.hpp"
 
 #include "atomic_file.hpp"
+#include "csv.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -291,8 +292,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
 void write_trace_csv(const Trace& trace, const std::filesystem::path& file) {
   AtomicFile out(file);
   std::ostream& os = out.stream();
-  for (std::size_t c = 0; c < trace.names.size(); ++c) os << (c ? "," : "") << trace.names[c];
-  os << '\n';
+  os << csv_line(trace.names);  // the predictor names its extra signals: quoted if need be
   os << std::setprecision(10);
   for (long r = 0; r < trace.samples; ++r) {
     for (std::size_t c = 0; c < trace.columns.size(); ++c) {

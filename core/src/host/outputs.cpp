@@ -1,5 +1,7 @@
 #include "outputs.hpp"
 
+#include "csv.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -31,18 +33,18 @@ const char* status_name(RunStatus::Code c) {
 }  // namespace
 
 std::string cells_csv(const Grid& grid, const GridResult& result) {
-  std::string out = "cell,replicate";
-  for (const auto& a : grid.axes) out += "," + a;
-  out += ",seed,status";
-  for (const auto& m : metric_names()) out += "," + m;
-  out += '\n';
+  std::vector<std::string> fields = {"cell", "replicate"};
+  fields.insert(fields.end(), grid.axes.begin(), grid.axes.end());
+  fields.insert(fields.end(), {"seed", "status"});
+  fields.insert(fields.end(), metric_names().begin(), metric_names().end());
+  std::string out = csv_line(fields);
   for (const RunRecord& r : result.runs) {
-    out += std::to_string(r.cell) + "," + std::to_string(r.replicate);
+    fields = {std::to_string(r.cell), std::to_string(r.replicate)};
     const auto& coords = grid.cells[r.cell].coords;
-    for (const auto& a : grid.axes) out += "," + (coords.contains(a) ? coord(coords[a]) : std::string());
-    out += "," + std::to_string(r.key) + "," + status_name(r.status.code);
-    for (std::size_t m = 0; m < Metrics::count; ++m) out += "," + num(r.metrics[m]);
-    out += '\n';
+    for (const auto& a : grid.axes) fields.push_back(coords.contains(a) ? coord(coords[a]) : std::string());
+    fields.insert(fields.end(), {std::to_string(r.key), status_name(r.status.code)});
+    for (std::size_t m = 0; m < Metrics::count; ++m) fields.push_back(num(r.metrics[m]));
+    out += csv_line(fields);
   }
   return out;
 }

@@ -12,7 +12,7 @@
 namespace delaylab {
 
 // One row per cell × replicate: cell, replicate, axis values, seed (the run's
-// key), status, metrics. Byte-identical for any --jobs.
+// key), status, metrics; RFC 4180 (csv.hpp). Byte-identical for any --jobs.
 std::string cells_csv(const Grid& grid, const GridResult& result);
 
 // Per-cell aggregates: [{index, axes, metrics: {name: {mean, std, ci95, n}}, runs, failed}].
