@@ -1,14 +1,44 @@
-// Shared steps of the subcommands: loading plugins and experiment documents.
+// Shared steps of the subcommands: loading plugins and experiment documents,
+// and the one checking path of `validate` and `run`.
 #pragma once
 
 #include "commands.hpp"
 
 #include "config.hpp"
+#include "expect.hpp"
+#include "grid.hpp"
 #include "loader.hpp"
+#include "plots.hpp"
+#include "runner.hpp"
+
+#include <cstddef>
+#include <utility>
+#include <vector>
 
 namespace delaylab::cli {
 
 PluginRegistry load_registry(const CommonOptions& common);
 ExperimentDocument load_document(const RunOptions& opt);
+
+// An experiment checked as far as it can be without running it.
+struct CheckedExperiment {
+  ExperimentDocument document;
+  Grid grid;
+  std::vector<ResolvedCell> cells;  // point into `grid`: move the whole, never copy parts
+  std::vector<Expectation> expectations;
+  std::vector<PlotSpec> plots;
+  std::vector<std::pair<std::size_t, long>> plotted;  // the (cell, replicate) traces the plots draw
+  std::size_t runs = 0;                                // cells × replicates
+  const Experiment& base() const { return *cells.front().experiment; }
+};
+
+// Everything `run` checks before it starts, in this order, and all that
+// `validate` does: the file (a regular text file of sane size), --set and
+// [reduced]; the grid's size from its axes' lengths against --max-runs (in
+// checked arithmetic, before a cell is built); the memory the run would need
+// (sizes.hpp) before the cells are resolved, and again before the runs with
+// what resolving told; every cell, expectation and plot. Throws ConfigError
+// naming the file, line and parameter (or the flag) and what is valid.
+CheckedExperiment check_experiment(const RunOptions& opt, const PluginRegistry& registry);
 
 }  // namespace delaylab::cli

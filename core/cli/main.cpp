@@ -2,6 +2,7 @@
 // plugin error), 2 bad input (experiment file, parameter, plugin), 3 an
 // expectation failed.
 #include "commands.hpp"
+#include "sizes.hpp"
 
 #include <delaylab/errors.hpp>
 #include <delaylab/version.hpp>
@@ -27,10 +28,12 @@ int main(int argc, char** argv) {
   run_cmd->add_option("experiment", run.file, "experiment file (TOML)")->required();
   run_cmd->add_option("--out", run.out, "output folder (default: out/<experiment name>)");
   run_cmd->add_option("--set", run.overrides, "override a parameter: path=value, e.g. predictor.alpha=0.5");
-  run_cmd->add_option("--jobs,-j", run.jobs, "parallel runs (default: all cores)");
+  run_cmd->add_option("--jobs,-j", run.jobs, "parallel runs (default: all cores)")
+      ->check(CLI::Range(0u, delaylab::max_jobs));
   run_cmd->add_flag("--quiet,-q", run.quiet, "no progress output");
   run_cmd->add_flag("--reduced", run.reduced, "apply the file's [reduced] overrides (fewer samples, for CI)");
-  run_cmd->add_option("--max-runs", run.max_runs, "refuse grids with more runs than this (default 100000)");
+  run_cmd->add_option("--max-runs", run.max_runs, "refuse grids with more runs than this (default 100000)")
+      ->check(CLI::PositiveNumber);
   add_common(run_cmd);
 
   RunOptions validate;
@@ -38,6 +41,8 @@ int main(int argc, char** argv) {
   validate_cmd->add_option("experiment", validate.file, "experiment file (TOML)")->required();
   validate_cmd->add_option("--set", validate.overrides, "override a parameter: path=value");
   validate_cmd->add_flag("--reduced", validate.reduced, "apply the file's [reduced] overrides");
+  validate_cmd->add_option("--max-runs", validate.max_runs, "refuse grids with more runs than this, as run does")
+      ->check(CLI::PositiveNumber);
   add_common(validate_cmd);
 
   bool plugins_json = false;
@@ -58,7 +63,8 @@ int main(int argc, char** argv) {
   suite_cmd->add_option("--out", suite.out, "output folder (default: out/<folder name>)");
   suite_cmd->add_option("--title", suite.title, "the front page's heading (default: the folder name)");
   suite_cmd->add_flag("--reduced", suite.reduced, "apply each file's [reduced] overrides (fewer samples, for CI)");
-  suite_cmd->add_option("--jobs,-j", suite.jobs, "parallel runs (default: all cores)");
+  suite_cmd->add_option("--jobs,-j", suite.jobs, "parallel runs (default: all cores)")
+      ->check(CLI::Range(0u, delaylab::max_jobs));
   suite_cmd->add_flag("--quiet,-q", suite.quiet, "no progress output");
   add_common(suite_cmd);
 

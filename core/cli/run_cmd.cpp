@@ -60,14 +60,9 @@ Progress progress_mode(bool quiet) {
 
 int command_validate(const RunOptions& opt, const CommonOptions& common) {
   const PluginRegistry reg = load_registry(common);
-  ExperimentDocument doc = load_document(opt);
-  if (opt.reduced) doc.apply_reduced();
-  const Grid grid = expand_grid(doc);
-  const auto cells = resolve_cells(grid, reg);
-  parse_expectations(doc, grid);
-  reports::check_plots(parse_plots(doc), grid);
-  const Experiment& e = *cells.front().experiment;
-  std::cout << opt.file.string() << ": ok (" << e.name << ": " << grid.cells.size() << " cell(s) × " << e.replicates
+  const CheckedExperiment checked = check_experiment(opt, reg);  // what `run` checks before it starts
+  const Experiment& e = checked.base();
+  std::cout << opt.file.string() << ": ok (" << e.name << ": " << checked.grid.cells.size() << " cell(s) × " << e.replicates
             << " replicate(s) of " << e.samples << " samples; plant '" << e.plant.entry->name << "', predictor '"
             << e.predictor.entry->name << "', controller '" << e.controller.entry->name << "')\n";
   return exit_ok;
@@ -78,24 +73,19 @@ int command_run(const RunOptions& opt, const CommonOptions& common) {
 }
 
 RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg) {
-  ExperimentDocument doc = load_document(opt);
-  if (opt.reduced) doc.apply_reduced();
-  const Grid grid = expand_grid(doc);
-  const std::vector<ResolvedCell> cells = resolve_cells(grid, reg);
-  const std::vector<Expectation> expectations = parse_expectations(doc, grid);
-  const std::vector<PlotSpec> plots = parse_plots(doc);
-  const auto plotted = reports::check_plots(plots, grid);
-  const Experiment& base = *cells.front().experiment;
+  const CheckedExperiment checked = check_experiment(opt, reg);  // everything validate checks, before anything is written
+  const ExperimentDocument& doc = checked.document;
+  const Grid& grid = checked.grid;
+  const std::vector<ResolvedCell>& cells = checked.cells;
+  const std::vector<Expectation>& expectations = checked.expectations;
+  const std::vector<PlotSpec>& plots = checked.plots;
+  const auto& plotted = checked.plotted;
+  const Experiment& base = checked.base();
   const std::filesystem::path dir = opt.out.empty() ? std::filesystem::path("out") / base.name : opt.out;
 
-  // size and time estimate, from one timed run of the first cell
+  // time estimate, from one timed run of the first cell
   const long R = base.replicates;
-  const std::size_t runs = cells.size() * static_cast<std::size_t>(R);
-  if (static_cast<long>(runs) > opt.max_runs)
-    throw ConfigError(opt.file.string() + ": the grid has " + std::to_string(cells.size()) + " cells × " +
-                      std::to_string(R) + " replicates = " + std::to_string(runs) + " runs, more than --max-runs " +
-                      std::to_string(opt.max_runs) + "; pass --max-runs " + std::to_string(runs) +
-                      " to run it anyway");
+  const std::size_t runs = checked.runs;
   if (!opt.quiet) {
     // the second of two runs: a worker builds its plugins once, then restarts them
     Workspace probe;

@@ -4,6 +4,7 @@
 #include "atomic_file.hpp"
 #include "csv.hpp"
 #include "outputs.hpp"
+#include "sizes.hpp"
 
 #include <delaylab/reports/heatmap.hpp>
 #include <delaylab/reports/palette.hpp>
@@ -132,35 +133,154 @@ std::string num(double v) {
 
 }  // namespace
 
-std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec>& plots, const Grid& grid) {
+namespace {
+
+// [lo, hi], finite and increasing (and positive on a log axis), as `key` = [lo, hi].
+void need_range(const PlotSpec& p, const std::string& key, bool log) {
+  if (!p.options.contains(key)) return;
+  const auto& r = p.options[key];
+  if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number())
+    bad(p, key, "expected [from, to], two numbers");
+  const double lo = r[0].get<double>(), hi = r[1].get<double>();
+  if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi))
+    bad(p, key, "[" + num(lo) + ", " + num(hi) + "] must be finite and increasing (from < to)");
+  if (log && !(lo > 0)) bad(p, key, "a log axis needs positive limits, got [" + num(lo) + ", " + num(hi) + "]");
+}
+
+// A string, or { <axis> = "…" } per subplot.
+void need_label(const PlotSpec& p, const std::string& key, bool per_axis) {
+  if (!p.options.contains(key)) return;
+  const auto& v = p.options[key];
+  if (v.is_string()) return;
+  if (per_axis && v.is_object() &&
+      std::all_of(v.begin(), v.end(), [](const nlohmann::json& e) { return e.is_string(); }))
+    return;
+  bad(p, key, per_axis ? "expected a string, or { <axis> = \"…\" }" : "expected a string");
+}
+
+// log_x / log_y: true or false, or { <axis> = true } for metric_vs_param's subplots.
+void need_log(const PlotSpec& p, const std::string& key, bool per_axis) {
+  if (!p.options.contains(key)) return;
+  const auto& v = p.options[key];
+  if (v.is_boolean()) return;
+  if (per_axis && v.is_object() &&
+      std::all_of(v.begin(), v.end(), [](const nlohmann::json& e) { return e.is_boolean(); }))
+    return;
+  bad(p, key, per_axis ? "expected true or false, or { <axis> = true }" : "expected true or false");
+}
+
+// Every selected cell's coordinate on `axis` is a finite number (positive on a log axis).
+void need_numeric(const PlotSpec& p, const Grid& g, const std::vector<std::size_t>& cells, const std::string& key,
+                  const std::string& axis, bool log) {
+  for (auto c : cells) {
+    const auto& co = g.cells[c].coords;
+    if (!co.contains(axis)) continue;
+    if (!co[axis].is_number() || !std::isfinite(co[axis].get<double>()))
+      bad(p, key, "'" + axis + "' has the value " + co[axis].dump() + " in cell " + std::to_string(c) +
+                      ": an axis of a plot needs finite numbers");
+    if (log && !(co[axis].get<double>() > 0))
+      bad(p, key, "a log " + key.substr(0, 1) + " axis needs positive values, got " + num(co[axis].get<double>()) +
+                      " ('" + axis + "' in cell " + std::to_string(c) + ")");
+  }
+}
+
+}  // namespace
+
+std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec>& plots, const Grid& grid,
+                                                      const std::vector<ResolvedCell>& resolved) {
   std::vector<std::pair<std::size_t, long>> traces;
+  const long replicates = resolved.empty() ? 1 : resolved.front().experiment->replicates;
   for (const auto& p : plots) {
+    if (p.options.contains("title")) str(p, "title");
     if (p.kind == "timeseries") {
       check_keys(p, {"where", "replicate", "signals", "lower", "range", "label_by", "y_label", "lower_label"});
       const auto cells = select_cells(grid, where(p));
       if (cells.empty()) bad(p, "where", "matches no grid cell: " + where(p).dump());
       const long rep = replicate_of(p);
+      if (rep >= replicates)
+        bad(p, "replicate", std::to_string(rep) + " is beyond the experiment's " + std::to_string(replicates) +
+                                " replicate(s): expected 0 … " + std::to_string(replicates - 1));
       for (auto c : cells) traces.emplace_back(c, rep);
       if (p.options.contains("label_by")) need_axis(p, grid, "label_by", str(p, "label_by"));
-      strings(p, "signals", {});
-      strings(p, "lower", {});
+      if (strings(p, "signals", {"y"}).empty()) bad(p, "signals", "expected at least one signal for the upper plot");
+      for (const std::string key : {"signals", "lower"})
+        for (const auto& sig : strings(p, key, {}))
+          for (auto c : cells) {
+            const auto& have = resolved[c].experiment->signals;
+            if (std::find(have.begin(), have.end(), sig) != have.end()) continue;
+            std::string list;
+            for (const auto& n : have) list += (list.empty() ? "" : ", ") + n;
+            const std::string near = did_you_mean(sig, have);
+            bad(p, key, "'" + sig + "' is not a signal of cell " + std::to_string(c) + "'s trace" +
+                            (near.empty() ? "" : "; did you mean '" + near + "'?") + " (signals: " + list + ")");
+          }
+      need_range(p, "range", false);
+      need_label(p, "y_label", false);
+      need_label(p, "lower_label", false);
     } else if (p.kind == "metric_vs_param") {
       check_keys(p, {"metric", "x", "series_by", "where", "log_x", "log_y", "band", "x_label", "y_label", "y_range"});
       need_metric(p);
-      for (const auto& [label, axis] : x_axes(p)) need_axis(p, grid, "x", axis);
-      if (p.options.contains("series_by")) need_axis(p, grid, "series_by", str(p, "series_by"));
-      if (select_cells(grid, where(p)).empty()) bad(p, "where", "matches no grid cell");
-      log_for(p, "log_x", ""), log_for(p, "log_y", ""), flag(p, "band");
+      const auto xs = x_axes(p);
+      for (const auto& [label, axis] : xs) need_axis(p, grid, "x", axis);
+      std::string by;
+      if (p.options.contains("series_by")) need_axis(p, grid, "series_by", by = str(p, "series_by"));
+      const auto cells = select_cells(grid, where(p));
+      if (cells.empty()) bad(p, "where", "matches no grid cell");
+      need_log(p, "log_x", true);
+      need_log(p, "log_y", true);
+      flag(p, "band");
+      need_label(p, "x_label", true);
+      need_label(p, "y_label", false);
+      // the points each series will have, as metric_vs_param() draws them
+      bool any = false;
+      for (auto c : cells) {
+        const auto& co = grid.cells[c].coords;
+        const std::string label = by.empty() ? str(p, "metric") : (co.contains(by) ? coord_text(co[by]) : "");
+        const auto it = xs.count(label) ? xs.find(label) : xs.find("");
+        if (it == xs.end() || !co.contains(it->second)) continue;
+        need_numeric(p, grid, {c}, "x", it->second, log_for(p, "log_x", it->second));
+        any = true;
+      }
+      if (!any) bad(p, "x", "no selected cell has a value on the x axis (or a series for its label)");
+      bool log_y_any = false;
+      for (const auto& [label, axis] : xs) log_y_any = log_y_any || log_for(p, "log_y", axis);
+      need_range(p, "y_range", log_y_any);
     } else if (p.kind == "heatmap") {
       check_keys(p, {"metric", "x", "y", "where", "log_x", "log_y", "x_label", "y_label"});
       need_metric(p);
-      need_axis(p, grid, "x", str(p, "x"));
-      need_axis(p, grid, "y", str(p, "y"));
-      if (select_cells(grid, where(p)).empty()) bad(p, "where", "matches no grid cell");
+      const std::string xa = str(p, "x"), ya = str(p, "y");
+      need_axis(p, grid, "x", xa);
+      need_axis(p, grid, "y", ya);
+      const auto cells = select_cells(grid, where(p));
+      if (cells.empty()) bad(p, "where", "matches no grid cell");
+      need_log(p, "log_x", false);
+      need_log(p, "log_y", false);
+      need_numeric(p, grid, cells, "x", xa, flag(p, "log_x"));
+      need_numeric(p, grid, cells, "y", ya, flag(p, "log_y"));
+      if (std::none_of(cells.begin(), cells.end(), [&](std::size_t c) {
+            return grid.cells[c].coords.contains(xa) && grid.cells[c].coords.contains(ya);
+          }))
+        bad(p, "where", "no selected cell has values on both '" + xa + "' and '" + ya + "'");
+      need_label(p, "x_label", false);
+      need_label(p, "y_label", false);
     } else if (p.kind == "frequency_response") {
       check_keys(p, {"where", "label_by", "points", "log_y"});
-      if (select_cells(grid, where(p)).empty()) bad(p, "where", "matches no grid cell: " + where(p).dump());
+      const auto cells = select_cells(grid, where(p));
+      if (cells.empty()) bad(p, "where", "matches no grid cell: " + where(p).dump());
       if (p.options.contains("label_by")) need_axis(p, grid, "label_by", str(p, "label_by"));
+      if (p.options.contains("points")) {
+        const auto& n = p.options["points"];
+        if (!n.is_number_integer() || n.get<std::int64_t>() < 2 || n.get<std::int64_t>() > max_plot_points)
+          bad(p, "points", "expected an integer in [2, " + std::to_string(max_plot_points) + "]");
+      }
+      need_log(p, "log_y", false);
+      for (auto c : cells) {  // the predictor has an innovation form: analyze_predictor() says so before anything runs
+        try {
+          analyze_predictor(*resolved[c].experiment);
+        } catch (const Error& e) {
+          bad(p, "where", "cell " + std::to_string(c) + ": " + e.what());
+        }
+      }
     }
   }
   return traces;

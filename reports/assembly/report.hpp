@@ -27,8 +27,13 @@
 namespace delaylab::reports {
 
 // The (cell, replicate) traces the plots need; throws ConfigError naming the
-// plot when a declaration does not fit the grid (unknown axis, no cell).
-std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec>& plots, const Grid& grid);
+// plot and its file:line when a declaration does not fit the resolved grid:
+// everything that can be checked before the runs is (keys and their types,
+// axes, cells, replicates, the signals of each cell's trace, ranges, log
+// axes over the coordinates, the predictor's analysis), so that a run that
+// starts draws every plot unless its results are not finite.
+std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec>& plots, const Grid& grid,
+                                                      const std::vector<ResolvedCell>& cells);
 
 struct ReportInput {
   std::string title;

@@ -73,6 +73,7 @@ endfunction()
 
 delaylab_itest_executable(loader)
 delaylab_itest_executable(experiment)
+delaylab_itest_executable(hostile)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
 get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)

@@ -99,7 +99,7 @@ TEST_CASE("experiment: unknown key in [predictor], near miss alpah", "[experimen
 }
 
 TEST_CASE("experiment: a string where a number is declared", "[experiment]") {
-  check_refused({"wrong_type.toml", "kp = \"-1.36\"", "controller.kp", {"expected a number"}});
+  check_refused({"wrong_type.toml", "kp = \"-1.36\"", "controller.kp", {"expected a finite number"}});
 }
 
 TEST_CASE("experiment: a fractional number where an integer is declared", "[experiment]") {
@@ -112,7 +112,7 @@ TEST_CASE("experiment: out of range, alpha = 1.5", "[experiment]") {
 
 TEST_CASE("experiment: missing required parameter kp, reported at [controller]", "[experiment]") {
   check_refused({"missing_required_parameter.toml", "[controller]", "controller.kp",
-                 {"missing required parameter of controller 'pid'", "a number"}});
+                 {"missing required parameter of controller 'pid'", "a finite number"}});
 }
 
 TEST_CASE("experiment: missing [plant] section", "[experiment]") {
@@ -149,7 +149,7 @@ TEST_CASE("experiment: a string in a list of numbers", "[experiment]") {
 }
 
 TEST_CASE("experiment: a set-point step at a negative sample", "[experiment]") {
-  check_refused({"bad_setpoint_step.toml", "at = -5", "setpoint.steps[1].at", {"expected an integer sample index ≥ 0"}});
+  check_refused({"bad_setpoint_step.toml", "at = -5", "setpoint.steps[1].at", {"expected an integer sample index in [0, 10000000]"}});
 }
 
 TEST_CASE("experiment: an unknown key in [setpoint]", "[experiment]") {
@@ -158,7 +158,7 @@ TEST_CASE("experiment: an unknown key in [setpoint]", "[experiment]") {
 }
 
 TEST_CASE("experiment: a negative plant delay", "[experiment]") {
-  check_refused({"negative_delay.toml", "delay = -1", "plant.delay", {"-1 is out of range", "an integer ≥ 0"}});
+  check_refused({"negative_delay.toml", "delay = -1", "plant.delay", {"-1 is out of range", "an integer in [0, 1000]"}});
 }
 
 TEST_CASE("experiment: an unknown key in the second [[disturbance]]", "[experiment]") {
@@ -253,7 +253,7 @@ TEST_CASE("experiment: --set on a [[disturbance]] entry that does not exist", "[
 }
 
 TEST_CASE("experiment: --set with a bare word where a number is declared", "[experiment][set]") {
-  check_set_refused("controller.kp=fast", "controller.kp", {"expected a number"}, "set_bare_word");
+  check_set_refused("controller.kp=fast", "controller.kp", {"expected a finite number"}, "set_bare_word");
 }
 
 TEST_CASE("experiment: --set without '='", "[experiment][set]") {

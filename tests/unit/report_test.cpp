@@ -362,11 +362,12 @@ TEST_CASE("check_plots in process: every refusal names the plot and its line") {
     const std::string doc_text = text + "\n[[plot]]\n" + c.plot;
     const ExperimentDocument doc = ExperimentDocument::parse_string(doc_text, "test.toml");
     const Grid g = expand_grid(doc);
+    const auto cells = resolve_cells(g, registry());
     const auto specs = parse_plots(doc);
     REQUIRE(specs.size() == 1);
     std::string msg;
     try {
-      reports::check_plots(specs, g);
+      reports::check_plots(specs, g, cells);
     } catch (const ConfigError& e) {
       msg = e.what();
     }
@@ -384,6 +385,7 @@ TEST_CASE("check_plots in process: every refusal names the plot and its line") {
   }
   // a declaration that fits gives the traces the plots need
   const ExperimentDocument ok = ExperimentDocument::parse_string(text + plots, "test.toml");
-  const auto traces = reports::check_plots(parse_plots(ok), expand_grid(ok));
+  const Grid ok_grid = expand_grid(ok);
+  const auto traces = reports::check_plots(parse_plots(ok), ok_grid, resolve_cells(ok_grid, registry()));
   CHECK(traces == std::vector<std::pair<std::size_t, long>>{{0, 0}});
 }

@@ -118,10 +118,21 @@ ParamDecl&& ParamDecl::describe(std::string d) && {
   return std::move(*this);
 }
 
+namespace {
+// The declaration's default when it is an infinite number, else 0.
+double infinite_default(const ParamDecl& d) {
+  const double* v = d.default_value ? std::get_if<double>(&*d.default_value) : nullptr;
+  return v && std::isinf(*v) ? *v : 0.0;
+}
+}  // namespace
+
 std::string ParamDecl::valid_description() const {
   std::string what;
   switch (type) {
-    case ParamType::number: what = "a number"; break;
+    case ParamType::number:
+      what = min && max ? "a number" : "a finite number";  // a range of two bounds says it
+      if (const double inf = infinite_default(*this); inf != 0) what += inf > 0 ? " or inf" : " or -inf";
+      break;
     case ParamType::integer: what = "an integer"; break;
     case ParamType::boolean: what = "true or false"; break;
     case ParamType::string: what = "a string"; break;
@@ -166,6 +177,9 @@ std::string ParamDecl::check(const ParamValue& value) const {
     case ParamType::number: {
       const double* v = std::get_if<double>(&value);
       if (!v) return want;
+      // Infinity means something only where the default says so (u_max = inf: no limit); kp = inf or
+      // an infinite variance would be taken at its word and fail, or look finite, later.
+      if (std::isinf(*v) && *v != infinite_default(*this)) return format_value(value) + " is not finite: " + want;
       if (!in_range(*this, *v)) return format_value(value) + " is out of range: " + want;
       return {};
     }
@@ -188,8 +202,10 @@ std::string ParamDecl::check(const ParamValue& value) const {
       const auto* v = std::get_if<std::vector<double>>(&value);
       if (!v) return want;
       if (v->size() < min_items) return format_value(value) + " has too few elements: " + want;
-      for (double x : *v)
+      for (double x : *v) {
+        if (!std::isfinite(x)) return format_value(value) + " has an element that is not finite: " + want;
         if (!in_range(*this, x)) return format_value(value) + " has an element out of range: " + want;
+      }
       return {};
     }
   }

@@ -3,14 +3,21 @@
 #include "document.hpp"
 
 #include "engine.hpp"
+#include "sizes.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <delaylab/limits.hpp>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
-#include <fstream>
+#include <cstring>
+#include <fcntl.h>
 #include <set>
 #include <sstream>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace delaylab {
 
@@ -57,6 +64,9 @@ ExperimentDocument::~ExperimentDocument() = default;
 
 const fs::path& ExperimentDocument::file() const noexcept { return impl_->file; }
 std::string ExperimentDocument::source_text() const { return impl_->text; }
+std::optional<std::int64_t> ExperimentDocument::integer_at(const std::string& path) const {
+  return impl_->root.at_path(path).value_exact<std::int64_t>();
+}
 
 namespace {
 
@@ -80,12 +90,52 @@ ExperimentDocument::Impl parse_impl(const std::string& text, const std::string& 
 
 }  // namespace
 
+namespace {
+
+// The file's text, refused at once unless it is a regular file of text of
+// at most max_experiment_file_bytes: opened without blocking (a FIFO has no
+// writer to wait for) and checked on the open descriptor, read no further
+// than the limit (/dev/zero, a 100 MB file), and free of NUL bytes (a binary).
+std::string read_experiment_file(const fs::path& file) {
+  const std::string name = file.string();
+  const int fd = ::open(file.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw ConfigError(name + ": cannot read the experiment file: " + std::strerror(errno));
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw ConfigError(name + ": cannot read the experiment file: " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode))
+    throw ConfigError(name + ": not a regular file (" +
+                      std::string(S_ISDIR(st.st_mode) ? "a folder" : S_ISFIFO(st.st_mode) ? "a FIFO" : S_ISCHR(st.st_mode) ? "a device" : "not a file of text") +
+                      "); an experiment file is a TOML text file");
+  const auto limit = static_cast<std::size_t>(max_experiment_file_bytes);
+  if (static_cast<std::uint64_t>(st.st_size) > max_experiment_file_bytes)
+    throw ConfigError(name + ": " + format_bytes(static_cast<std::uint64_t>(st.st_size)) +
+                      ", more than an experiment file may be (" + format_bytes(max_experiment_file_bytes) + ")");
+  std::string text(limit + 1, '\0');
+  std::size_t got = 0;
+  while (got < text.size()) {
+    const ssize_t n = ::read(fd, text.data() + got, text.size() - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw ConfigError(name + ": cannot read the experiment file: " + std::strerror(errno));
+    if (n == 0) break;
+    got += static_cast<std::size_t>(n);
+  }
+  if (got > limit)  // it grew while we read it
+    throw ConfigError(name + ": more than an experiment file may be (" + format_bytes(max_experiment_file_bytes) + ")");
+  text.resize(got);
+  if (const auto nul = text.find('\0'); nul != std::string::npos)
+    throw ConfigError(name + ": not a text file (a NUL byte at offset " + std::to_string(nul) +
+                      "); an experiment file is a TOML text file");
+  return text;
+}
+
+}  // namespace
+
 ExperimentDocument ExperimentDocument::parse_file(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw ConfigError(file.string() + ": cannot read the experiment file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ExperimentDocument(std::make_unique<Impl>(parse_impl(ss.str(), file.string(), file)));
+  return ExperimentDocument(std::make_unique<Impl>(parse_impl(read_experiment_file(file), file.string(), file)));
 }
 
 ExperimentDocument ExperimentDocument::parse_string(const std::string& text, const std::string& name) {
@@ -395,9 +445,10 @@ const std::vector<std::string> known_sections = {"experiment", "plant",       "m
 
 std::vector<ParamDecl> experiment_decls() {
   return {ParamDecl::string("name", "").describe("experiment name; outputs go to out/<name> (default: the file name)"),
-          ParamDecl::integer("samples").at_least(1).in_unit("samples").describe("horizon T"),
+          ParamDecl::integer("samples").range(1, max_samples).in_unit("samples").describe("horizon T"),
+          // any integer ≥ 0 of TOML's 64 bits is a seed: std::uint64_t holds it
           ParamDecl::integer("seed", 1).at_least(0).describe("experiment seed; every run's stream derives from it"),
-          ParamDecl::integer("replicates", 1).at_least(1).describe("Monte Carlo runs per grid cell"),
+          ParamDecl::integer("replicates", 1).range(1, max_replicates).describe("Monte Carlo runs per grid cell"),
           ParamDecl::string("description", "").describe("free text for reports"),
           ParamDecl::string("figure", "").describe("the paper's figure this reproduces, e.g. \"Fig. 4\""),
           ParamDecl::string("caption", "").describe("the paper's caption, shown beside the plots"),
@@ -409,14 +460,14 @@ std::vector<ParamDecl> model_decls() {
   return {ParamDecl::number("gain_factor", 1.0).above(0.0).describe("design-model gain ÷ plant gain (Figs. 16-17: 0.8)"),
           ParamDecl::number_list("a", std::vector<double>{}).describe("override A(q⁻¹) coefficients a1 … an"),
           ParamDecl::number_list("b", std::vector<double>{}).describe("override B'(q⁻¹) coefficients b1 … bn"),
-          ParamDecl::integer("delay", -1).at_least(-1).in_unit("samples").describe("override d (-1: the plant's)"),
+          ParamDecl::integer("delay", -1).range(-1, max_delay).in_unit("samples").describe("override d (-1: the plant's)"),
           ParamDecl::number("disturbance_gain", 0.0).describe("override c (0: the plant's)")};
 }
 
 std::vector<ParamDecl> metrics_decls() {
-  return {ParamDecl::integer("start", 0).at_least(0).in_unit("samples").describe("first sample of the metrics window"),
-          ParamDecl::integer("end", -1).at_least(-1).in_unit("samples").describe("one past the last (-1: horizon)"),
-          ParamDecl::integer("offset_samples", 50).at_least(1).in_unit("samples").describe(
+  return {ParamDecl::integer("start", 0).range(0, max_samples).in_unit("samples").describe("first sample of the metrics window"),
+          ParamDecl::integer("end", -1).range(-1, max_samples).in_unit("samples").describe("one past the last (-1: horizon)"),
+          ParamDecl::integer("offset_samples", 50).range(1, max_samples).in_unit("samples").describe(
               "N: offset = mean of y* − y over the window's last N samples")};
 }
 
@@ -466,8 +517,10 @@ Experiment Resolver::resolve() const {
            "unknown key" + (near.empty() ? std::string() : "; did you mean '" + near + "'?") +
                " (valid: initial, steps)");
     }
+    // y* is read by the controller: a non-finite one is the file's mistake, not a failed run of the controller's
     if (const toml::node* n = sp.get("initial")) {
-      if (!n->is_number()) fail(loc("setpoint.initial", n), "setpoint.initial", "expected a number");
+      if (!n->is_number() || !std::isfinite(n->value<double>().value_or(0.0)))
+        fail(loc("setpoint.initial", n), "setpoint.initial", "expected a finite number");
       e.setpoint_initial = n->value<double>().value_or(0.0);
     }
     if (const toml::node* n = sp.get("steps")) {
@@ -484,9 +537,10 @@ Experiment Resolver::resolve() const {
           if (key != "at" && key != "value")
             fail(loc(p, &sv), p + "." + key, "unknown key (valid: at, value)");
         }
-        if (!at || !(*st)["at"].is_integer() || *at < 0)
-          fail(loc(p, st), p + ".at", "expected an integer sample index ≥ 0");
-        if (!vn || !vn->is_number()) fail(loc(p, st), p + ".value", "expected a number");
+        if (!at || !(*st)["at"].is_integer() || *at < 0 || *at > max_samples)
+          fail(loc(p, st), p + ".at", "expected an integer sample index in [0, " + std::to_string(max_samples) + "]");
+        if (!vn || !vn->is_number() || !std::isfinite(vn->value<double>().value_or(0.0)))
+          fail(loc(p, st), p + ".value", "expected a finite number");
         e.setpoint_steps.push_back({static_cast<long>(*at), vn->value<double>().value_or(0.0)});
       }
       std::stable_sort(e.setpoint_steps.begin(), e.setpoint_steps.end(),
@@ -533,6 +587,15 @@ Experiment Resolver::resolve() const {
     m = m.with_gain_factor(p.number("gain_factor"));
     try {
       m.validate();
+      // a plant of a user's may report any model: the engine and the predictors hold d + 1 predictions
+      // and (n + d)² covariances
+      if (m.delay > max_delay)
+        throw ParamError("delay", "a delay of " + std::to_string(m.delay) + " samples; delaylab simulates d ≤ " +
+                                      std::to_string(max_delay));
+      if (m.a.size() > static_cast<std::size_t>(max_order))
+        throw ParamError("a", "an order of " + std::to_string(m.a.size()) + "; delaylab simulates n ≤ " +
+                                  std::to_string(max_order));
+      if (!std::isfinite(m.disturbance_gain)) throw ParamError("disturbance_gain", "c must be finite");
     } catch (const ParamError& err) {
       fail(model_loc(err.param()), "model." + err.param(), err.what());
     }
@@ -559,6 +622,8 @@ Experiment Resolver::resolve() const {
   for (const auto& d : e.disturbances) probe_build(d, D{});
   auto pred = probe_build(e.predictor, P{});
   auto ctrl = probe_build(e.controller, C{});
+  for (const auto& name : Trace::fixed_names) e.signals.emplace_back(name);
+  for (const auto& name : pred->extra_signals()) e.signals.push_back(name);
   const int need = ctrl->needs_horizon_from(e.design_model.delay);
   if (pred->first_horizon() > need)
     fail(e.controller.where("plugin"), "controller.plugin",

@@ -66,6 +66,7 @@ struct Experiment {
   double setpoint_initial = 0.0;
   std::vector<SetpointStep> setpoint_steps;
   MetricsSpec metrics;
+  std::vector<std::string> signals;  // the columns of a run's trace: the engine's, then the predictor's own
 
   // y*(t) for t = 0 … samples + d + 1 (the controller reads d + 2 ahead).
   std::vector<double> setpoint_trajectory() const;
@@ -100,6 +101,10 @@ class ExperimentDocument {
 
   const std::filesystem::path& file() const noexcept;
   std::string source_text() const;  // the file as written (for reports)
+  // The integer at `path` ("experiment.replicates") as written, before any
+  // validation (for sizes that must be checked before resolve() allocates);
+  // nullopt when there is none or it is not an integer.
+  std::optional<std::int64_t> integer_at(const std::string& path) const;
 
  struct Impl;  // defined in document.hpp
 

@@ -70,13 +70,29 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
                           (near.empty() ? "" : "; did you mean '" + near + "'?"));
       }
     }
+    // Each key of its type, and every number finite: a NaN value or tolerance
+    // would make a claim that cannot hold (or always does), found only after the runs.
+    auto text = [&](const toml::table& tbl, const std::string& key, const std::string& sub, std::string def) {
+      const toml::node* n = tbl.get(key);
+      if (!n) return def;
+      if (!n->is_string()) fail(sub, "expected a string");
+      return n->as_string()->get();
+    };
+    auto number = [&](const toml::table& tbl, const std::string& key, const std::string& sub) {
+      const toml::node* n = tbl.get(key);
+      if (!n->is_number() || !std::isfinite(n->value<double>().value_or(0.0))) fail(sub, "expected a finite number");
+      return n->value<double>().value_or(0.0);
+    };
     Expectation e;
     e.at = at;
-    e.name = t["name"].value<std::string>().value_or(path);
-    e.claim = t["claim"].value<std::string>().value_or("");
-    e.deviation = t["deviation"].value<std::string>().value_or("");
-    e.tolerance = t["tolerance"].value<double>().value_or(0.0);
-    e.kind = t["kind"].value<std::string>().value_or("compare");
+    e.name = text(t, "name", "name", path);
+    e.claim = text(t, "claim", "claim", "");
+    e.deviation = text(t, "deviation", "deviation", "");
+    if (t.contains("tolerance")) {
+      e.tolerance = number(t, "tolerance", "tolerance");
+      if (e.tolerance < 0) fail("tolerance", "expected a number ≥ 0");
+    }
+    e.kind = text(t, "kind", "kind", "compare");
     const std::string default_reduce = e.kind == "monotonic" ? "each" : "single";
     auto selector = [&](const std::string& key) {
       Selector s;
@@ -87,7 +103,7 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
         if (sk != "where" && sk != "metric" && sk != "reduce" && sk != "abs" && sk != "factor")
           fail(key + "." + sk, "unknown key (valid: where, metric, reduce, abs, factor)");
       }
-      s.metric = (*st)["metric"].value<std::string>().value_or("");
+      s.metric = text(*st, "metric", key + ".metric", "");
       if (std::find(metric_names().begin(), metric_names().end(), s.metric) == metric_names().end()) {
         std::string valid;
         for (const auto& m : metric_names()) valid += (valid.empty() ? "" : ", ") + m;
@@ -95,14 +111,14 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
         fail(key + ".metric", "unknown metric '" + s.metric + "'" + (near.empty() ? "" : "; did you mean '" + near + "'?") +
                                   " (valid: " + valid + ")");
       }
-      s.reduce = (*st)["reduce"].value<std::string>().value_or(default_reduce);
+      s.reduce = text(*st, "reduce", key + ".reduce", default_reduce);
       if (s.reduce != "single" && s.reduce != "min" && s.reduce != "max" && s.reduce != "mean" && s.reduce != "each")
         fail(key + ".reduce", "'" + s.reduce + "' is not one of single, min, max, mean, each");
-      s.abs = (*st)["abs"].value<bool>().value_or(false);
-      if (const toml::node* f = st->get("factor")) {
-        if (!f->is_number()) fail(key + ".factor", "expected a number");
-        s.factor = f->value<double>().value_or(1.0);
+      if (const toml::node* a = st->get("abs")) {
+        if (!a->is_boolean()) fail(key + ".abs", "expected true or false");
+        s.abs = a->as_boolean()->get();
       }
+      if (st->contains("factor")) s.factor = number(*st, "factor", key + ".factor");
       if (const toml::node* w = st->get("where")) {
         if (!w->is_table()) fail(key + ".where", "expected a table of axis = value");
         s.where = toml_to_json(*w);
@@ -115,7 +131,7 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
       return s;
     };
     auto op_and_value = [&] {
-      e.op = t["op"].value<std::string>().value_or("");
+      e.op = text(t, "op", "op", "");
       static const std::vector<std::string> ops = {"<", "<=", ">", ">=", "==", "!="};
       if (std::find(ops.begin(), ops.end(), e.op) == ops.end()) fail("op", "expected one of <, <=, >, >=, ==, !=");
     };
@@ -125,29 +141,29 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
         e.where = toml_to_json(*w);
       }
       if (select_cells(grid, e.where).empty()) fail("where", "matches no grid cell: " + e.where.dump());
-      e.quantity = t["quantity"].value<std::string>().value_or("");
+      e.quantity = text(t, "quantity", "quantity", "");
       if (e.quantity.empty() || e.quantity[0] != '/')
         fail("quantity", "expected a JSON pointer into `delaylab analyze --json`, e.g. \"/gf/dc_gain\"");
+      try {
+        (void)nlohmann::json::json_pointer(e.quantity);
+      } catch (const nlohmann::json::exception& x) {
+        fail("quantity", std::string("not a JSON pointer: ") + x.what());
+      }
       op_and_value();
-      if (!t["value"].is_number()) fail("value", "expected a number");
-      e.value = t["value"].value<double>();
+      if (!t.contains("value")) fail("value", "expected a number");
+      e.value = number(t, "value", "value");
       out.push_back(std::move(e));
       continue;
     }
     e.left = selector("left");
     if (e.kind == "compare") {
-      e.op = t["op"].value<std::string>().value_or("");
-      static const std::vector<std::string> ops = {"<", "<=", ">", ">=", "==", "!="};
-      if (std::find(ops.begin(), ops.end(), e.op) == ops.end()) fail("op", "expected one of <, <=, >, >=, ==, !=");
+      op_and_value();
       if (t.contains("right")) e.right = selector("right");
-      if (t.contains("value")) {
-        if (!t["value"].is_number()) fail("value", "expected a number");
-        e.value = t["value"].value<double>();
-      }
+      if (t.contains("value")) e.value = number(t, "value", "value");
       if (e.right.has_value() == e.value.has_value()) fail("", "give exactly one of right = { … } or value = <number>");
     } else if (e.kind == "monotonic") {
-      e.along = t["along"].value<std::string>().value_or("");
-      e.trend = t["trend"].value<std::string>().value_or("");
+      e.along = text(t, "along", "along", "");
+      e.trend = text(t, "trend", "trend", "");
       if (std::find(grid.axes.begin(), grid.axes.end(), e.along) == grid.axes.end())
         fail("along", "'" + e.along + "' is not a grid axis");
       if (e.trend != "increasing" && e.trend != "decreasing") fail("trend", "expected \"increasing\" or \"decreasing\"");
@@ -157,6 +173,26 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
     out.push_back(std::move(e));
   }
   return out;
+}
+
+void check_analysis_expectations(const std::vector<Expectation>& list, const Grid& grid,
+                                 const std::vector<ResolvedCell>& cells) {
+  for (const auto& e : list) {
+    if (e.kind != "analysis") continue;
+    for (std::size_t c : select_cells(grid, e.where)) {
+      std::string problem;
+      try {
+        const nlohmann::json a = analyze_predictor(*cells[c].experiment);
+        const nlohmann::json::json_pointer ptr(e.quantity);
+        if (!a.contains(ptr) || !a[ptr].is_number()) problem = "no number at " + e.quantity + " in the analysis";
+      } catch (const Error& x) {
+        problem = x.what();
+      }
+      if (!problem.empty())
+        throw ConfigError(e.at + ": expect '" + e.name + "'.quantity: cell " + std::to_string(c) + " " +
+                          grid.cells[c].coords.dump() + ": " + problem + " (see `delaylab analyze --json`)");
+    }
+  }
 }
 
 namespace {

@@ -71,6 +71,12 @@ struct ExpectationResult {
 // must match a cell); throws ConfigError with file:line.
 std::vector<Expectation> parse_expectations(const ExperimentDocument& doc, const Grid& grid);
 
+// The analysis claims, checked against the resolved cells before anything
+// runs: each matching cell's predictor has an analysis (analyze_predictor()),
+// with a number at `quantity`. Throws ConfigError at the claim's file:line.
+void check_analysis_expectations(const std::vector<Expectation>& expectations, const Grid& grid,
+                                 const std::vector<ResolvedCell>& cells);
+
 std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectation>& expectations, const Grid& grid,
                                                      const std::vector<std::map<std::string, Aggregate>>& aggregates,
                                                      const std::vector<ResolvedCell>& cells);

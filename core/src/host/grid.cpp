@@ -1,11 +1,11 @@
 #include "grid.hpp"
 
 #include "document.hpp"
+#include "sizes.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <functional>
-#include <limits>
 #include <map>
 #include <set>
 
@@ -79,7 +79,7 @@ class Expander {
         const double x = i + 1 == count && count > 1 ? hi : lo + (hi - lo) * f;  // both ends exact
         const double v = lin ? x : std::pow(10.0, x);
         if (!std::isfinite(v))
-          fail(&n, key, "10^" + format_value(x) + " overflows a double: logspace exponents must be at most 308");
+          fail(&n, key, "10^" + std::to_string(x) + " overflows a double: logspace exponents must be at most 308");
         out.emplace_back(v);
       }
       return out;
@@ -225,21 +225,16 @@ class Expander {
 
 namespace {
 
-std::optional<std::size_t> times(std::optional<std::size_t> a, std::optional<std::size_t> b) {
-  std::size_t r = 0;
-  if (!a || !b || __builtin_mul_overflow(*a, *b, &r)) return std::nullopt;
-  return r;
-}
+static_assert(sizeof(std::size_t) == sizeof(std::uint64_t), "sizes are counted in 64 bits");
 
 // The number of values of a list / linspace / logspace axis; 1 when malformed.
-std::optional<std::size_t> count_values(const toml::node& n) {
-  if (const toml::array* a = n.as_array()) return std::max<std::size_t>(a->size(), 1);
+std::optional<std::uint64_t> count_values(const toml::node& n) {
+  if (const toml::array* a = n.as_array()) return std::max<std::uint64_t>(a->size(), 1);
   if (const toml::table* t = n.as_table(); t && t->size() == 1) {
     const toml::array* a = (*t)[t->contains("linspace") ? "linspace" : "logspace"].as_array();
     if (a && a->size() == 3 && (*a)[2].is_integer()) {
       const std::int64_t c = (*a)[2].value<std::int64_t>().value_or(1);
-      if (c > 1 && static_cast<std::uint64_t>(c) > std::numeric_limits<std::size_t>::max()) return std::nullopt;
-      return c > 1 ? static_cast<std::size_t>(c) : 1;
+      return c > 1 ? static_cast<std::uint64_t>(c) : 1;
     }
   }
   return 1;
@@ -250,33 +245,31 @@ std::optional<std::size_t> count_values(const toml::node& n) {
 std::optional<std::size_t> count_cells(const ExperimentDocument& document) {
   const toml::node* g = document.impl_->root.get("grid");
   const toml::table* grid = g ? g->as_table() : nullptr;
-  std::optional<std::size_t> cells = 1;
+  std::optional<std::uint64_t> cells = 1;
   if (!grid) return cells;
   for (auto&& [k, v] : *grid) {
     if (k.str() == "zip") {  // a zip group is as long as its axes (the longest, until their lengths are checked)
       if (const toml::table* zt = v.as_table())
         for (auto&& [zk, zv] : *zt)
           if (const toml::table* axes = zv.as_table()) {
-            std::optional<std::size_t> longest = 1;
+            std::optional<std::uint64_t> longest = 1;
             for (auto&& [ak, av] : *axes) {
               const auto n = count_values(av);
               longest = n && longest ? std::max(*n, *longest) : std::optional<std::size_t>();
             }
-            cells = times(cells, longest);
+            cells = checked_mul(cells, longest);
           }
     } else if (const toml::array* arr = v.as_array(); arr && arr->is_array_of_tables() && !arr->empty()) {
-      std::optional<std::size_t> choices = 0;  // the sum over choices of their sub-grids' sizes
+      std::optional<std::uint64_t> choices = 0;  // the sum over choices of their sub-grids' sizes
       for (const auto& entry : *arr) {
-        std::optional<std::size_t> sub = 1;
+        std::optional<std::uint64_t> sub = 1;
         if (const toml::table* sg = (*entry.as_table())["grid"].as_table())
-          for (auto&& [sk, sv] : *sg) sub = times(sub, count_values(sv));
-        std::size_t sum = 0;
-        if (!choices || !sub || __builtin_add_overflow(*choices, *sub, &sum)) return std::nullopt;
-        choices = sum;
+          for (auto&& [sk, sv] : *sg) sub = checked_mul(sub, count_values(sv));
+        choices = checked_add(choices, sub);
       }
-      cells = times(cells, choices);
+      cells = checked_mul(cells, choices);
     } else {
-      cells = times(cells, count_values(v));
+      cells = checked_mul(cells, count_values(v));
     }
     if (!cells) return cells;
   }

@@ -1,4 +1,5 @@
 // ramp — ξ(t) = slope · (t − at) for at ≤ t < at + duration, then held.
+#include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
 #include <algorithm>
@@ -10,9 +11,9 @@ class RampDisturbance final : public Disturbance {
  public:
   static constexpr PluginInfo info{"ramp", "1.0.0", "ramp disturbance: ξ rises by `slope` per sample from `at`"};
   static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::integer("at", 0).at_least(0).in_unit("samples").describe("sample where the ramp starts"),
+    return {ParamDecl::integer("at", 0).range(0, max_samples).in_unit("samples").describe("sample where the ramp starts"),
             ParamDecl::number("slope", 0.01).in_unit("per sample").describe("rise of ξ per sample"),
-            ParamDecl::integer("duration", 0).at_least(0).in_unit("samples").describe(
+            ParamDecl::integer("duration", 0).range(0, max_samples).in_unit("samples").describe(
                 "samples the ramp lasts before ξ is held (0: forever)")};
   }
   explicit RampDisturbance(const BuildContext& ctx)

@@ -2,6 +2,7 @@
 // noise, the paper's disturbance model (Eq. 27): ξ(t) = ξ(t−1) + p(t), where
 // p(t) is zero except, with probability `rate` per sample, a normal draw of
 // standard deviation `size`.
+#include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
 namespace {
@@ -15,7 +16,7 @@ class RandomSteps final : public Disturbance {
     return {ParamDecl::number("rate", 0.02).range(0.0, 1.0).in_unit("per sample").describe(
                 "probability of a step at each sample"),
             ParamDecl::number("size", 0.1).at_least(0.0).describe("standard deviation of a step's height"),
-            ParamDecl::integer("at", 0).at_least(0).in_unit("samples").describe("first sample a step may occur")};
+            ParamDecl::integer("at", 0).range(0, max_samples).in_unit("samples").describe("first sample a step may occur")};
   }
   explicit RandomSteps(const BuildContext& ctx)
       : rng_(ctx.rng),

@@ -1,4 +1,5 @@
 // sine — ξ(t) = amplitude · sin(2π (t − at)/period + phase) for t ≥ at, else 0.
+#include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
 #include <cmath>
@@ -14,7 +15,7 @@ class SineDisturbance final : public Disturbance {
     return {ParamDecl::number("amplitude", 1.0).describe("peak value of ξ"),
             ParamDecl::number("period", 50.0).above(0.0).in_unit("samples").describe("period of the sine"),
             ParamDecl::number("phase", 0.0).in_unit("rad").describe("phase at t = at"),
-            ParamDecl::integer("at", 0).at_least(0).in_unit("samples").describe("first sample with ξ ≠ 0")};
+            ParamDecl::integer("at", 0).range(0, max_samples).in_unit("samples").describe("first sample with ξ ≠ 0")};
   }
   explicit SineDisturbance(const BuildContext& ctx)
       : amplitude_(ctx.params.number("amplitude")),

@@ -1,4 +1,5 @@
 // step — ξ(t) = size for t ≥ at, else 0.
+#include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
 namespace {
@@ -8,7 +9,7 @@ class StepDisturbance final : public Disturbance {
  public:
   static constexpr PluginInfo info{"step", "1.0.0", "step disturbance: ξ(t) = size for t ≥ at"};
   static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::integer("at", 0).at_least(0).in_unit("samples").describe("sample of the step"),
+    return {ParamDecl::integer("at", 0).range(0, max_samples).in_unit("samples").describe("sample of the step"),
             ParamDecl::number("size", 1.0).describe("height of the step")};
   }
   explicit StepDisturbance(const BuildContext& ctx)

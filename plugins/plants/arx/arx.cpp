@@ -8,6 +8,7 @@
 // Equivalently A y_true(t) = q⁻⁽¹⁺ᵈ⁾ B' u(t) + c ξ(t) + (noise): the paper's
 // difference equations, e.g. y(t) − 0.9321 y(t−1) = −0.1717 u(t−4) + 0.9329 ξ(t).
 // All states start at rest (convention 1).
+#include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
 #include <algorithm>
@@ -23,9 +24,10 @@ class ArxPlant final : public Plant {
 
   static std::vector<ParamDecl> parameters() {
     return {
-        ParamDecl::number_list("a", std::nullopt, 1).describe("A(q⁻¹) = 1 + a1 q⁻¹ + … + an q⁻ⁿ: [a1, …, an] (Eq. 2)"),
+        ParamDecl::number_list("a", std::nullopt, 1).describe(
+            "A(q⁻¹) = 1 + a1 q⁻¹ + … + an q⁻ⁿ: [a1, …, an] (Eq. 2), n ≤ " + std::to_string(max_order)),
         ParamDecl::number_list("b", std::nullopt, 1).describe("B'(q⁻¹) = b1 + b2 q⁻¹ + …: [b1, …, bn] (Eq. 5)"),
-        ParamDecl::integer("delay").at_least(0).in_unit("samples").describe(
+        ParamDecl::integer("delay").range(0, max_delay).in_unit("samples").describe(
             "d, the delay excluding the hold's one sample (Eq. 3)"),
         ParamDecl::number("disturbance_gain", 1.0).describe("c: ξ enters the output as c/A(q⁻¹) ξ(t)"),
         ParamDecl::number("process_noise_variance", 0.0).at_least(0.0).describe(
@@ -81,7 +83,10 @@ class ArxPlant final : public Plant {
     ArxModel m;
     m.a = p.numbers("a");
     m.b = p.numbers("b");
-    m.delay = static_cast<int>(p.integer("delay"));
+    if (m.a.size() > static_cast<std::size_t>(max_order))  // before the (n + d)² state space is built
+      throw ParamError("a", "A(q⁻¹) has " + std::to_string(m.a.size()) + " coefficients; delaylab simulates orders n ≤ " +
+                                std::to_string(max_order));
+    m.delay = static_cast<int>(p.integer("delay"));  // declared in [0, max_delay]: an int holds it
     m.disturbance_gain = p.number("disturbance_gain");
     return m;
   }

@@ -1,0 +1,214 @@
+// Hostile input through the CLI of this build: what issue 16 found crashing,
+// allocating without bound, or accepted by `validate` and then failing `run`
+// after it had written files. Each case must be refused at once by both
+// `validate` and `run`, with exit code 2 and one message naming the file (and
+// line) or the flag, the parameter and what is valid, and `run` must leave
+// nothing behind. tests/hostile/hostile.py runs many more such cases (and
+// mutated experiment files) against any delaylab binary and tallies them.
+#include "cli_runner.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <fstream>
+#include <optional>
+#include <sys/stat.h>
+
+using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path repo_file(const std::string& path) { return itest::source_dir() / ".." / ".." / path; }
+
+struct Case {
+  fs::path file;
+  std::vector<std::string> args;  // after the file: --set …, --jobs …
+  std::string starts;             // the message's start after "delaylab: error: "
+  std::vector<std::string> says;  // phrases of the message
+};
+
+// validate and run both refuse, with one message; run writes nothing.
+void check_refused(const Case& c, const std::string& scratch) {
+  const fs::path work = itest::fresh_dir(scratch);
+  auto args_for = [&](std::vector<std::string> a) {
+    a.push_back(c.file.string());
+    a.insert(a.end(), c.args.begin(), c.args.end());
+    return a;
+  };
+  // validate takes neither --jobs nor --out
+  const bool run_only = !c.args.empty() && (c.args.front() == "--jobs");
+  std::optional<itest::CliResult> v;
+  if (!run_only) {
+    v = itest::delaylab(args_for({"validate"}), {}, work);
+    INFO("validate: stdout: " << v->out << "\nstderr: " << v->err);
+    CHECK(v->exit_code == 2);
+    CHECK_THAT(v->err, StartsWith("delaylab: error: " + c.starts));
+    for (const auto& s : c.says) CHECK_THAT(v->err, Contains(s));
+    CHECK(std::count(v->err.begin(), v->err.end(), '\n') == 1);
+  }
+  const fs::path out = work / "out";
+  auto run_args = args_for({"run"});
+  run_args.insert(run_args.end(), {"--out", out.string(), "--quiet"});
+  const auto r = itest::delaylab(run_args, {}, work);
+  INFO("run: stdout: " << r.out << "\nstderr: " << r.err);
+  CHECK(r.exit_code == 2);
+  if (v) CHECK(r.err == v->err);
+  for (const auto& s : c.says) CHECK_THAT(r.err, Contains(s));
+  const auto left = itest::files_under(work);
+  for (const auto& f : left) INFO("left behind: " << f.string());
+  CHECK(left.empty());
+}
+
+// "<file>:<line>:" of the first line holding `needle`.
+std::string at(const fs::path& file, const std::string& needle) {
+  return file.string() + ":" + std::to_string(itest::line_of(file, needle)) + ":";
+}
+
+}  // namespace
+
+// --------------------------------------------------------------------------
+// Wrong results that looked right
+
+TEST_CASE("hostile: a delay of 2^32 is refused at the --set (it ran as d = 0)", "[hostile]") {
+  const fs::path f = itest::experiment("good.toml");
+  check_refused({f, {"--set", "plant.delay=4294967296"}, "--set plant.delay=4294967296: plant.delay: ",
+                 {"4294967296 is out of range", "an integer in [0, 1000]"}},
+                "delay_2_32");
+  check_refused({f, {"--set", "model.delay=2000"}, "--set model.delay=2000: model.delay: ", {"in [-1, 1000]"}},
+                "model_delay");
+}
+
+TEST_CASE("hostile: two grid choices with one label are refused at both lines", "[hostile]") {
+  const fs::path f = itest::bad_experiment("duplicate_choice_label.toml");
+  const int first = itest::line_of(f, "[[grid.predictor]]");
+  check_refused({f, {}, "", {"grid.predictor[1].label: a second choice labelled \"SP\"",
+                             "the first is at " + f.string() + ":" + std::to_string(first) + ":"}},
+                "duplicate_label");
+}
+
+// --------------------------------------------------------------------------
+// Sizes: counted in checked arithmetic and refused before anything is allocated
+
+TEST_CASE("hostile: replicates that overflow cells × replicates are refused (a segfault)", "[hostile]") {
+  const fs::path f = repo_file("experiments/walgama1989/fig04-variance-pi.toml");
+  REQUIRE(fs::exists(f));
+  check_refused({f, {"--set", "experiment.replicates=922337203685477581"},
+                 "--set experiment.replicates=922337203685477581: experiment.replicates: ",
+                 {"out of range", "in [1, 1000000000]"}},
+                "replicates_overflow");
+}
+
+TEST_CASE("hostile: a horizon beyond 10^7 samples is refused (bad_alloc)", "[hostile]") {
+  const fs::path f = itest::experiment("good.toml");
+  check_refused({f, {"--set", "experiment.samples=10000000000"}, "--set experiment.samples=10000000000: experiment.samples: ",
+                 {"in [1, 10000000]"}},
+                "samples_1e10");
+  check_refused({f, {"--set", "experiment.samples=1e9"}, "--set experiment.samples=1e9: experiment.samples: ",
+                 {"1000000000 is out of range"}},
+                "samples_1e9");
+}
+
+TEST_CASE("hostile: --jobs 2^31 is refused by the option's range", "[hostile]") {
+  check_refused({itest::experiment("good.toml"), {"--jobs", "2147483648"}, "", {}}, "jobs_2_31");
+  const auto r = itest::delaylab({"run", itest::experiment("good.toml").string(), "--jobs", "2147483648", "-q"},
+                                 {}, itest::fresh_dir("jobs_2_31_msg"));
+  CHECK_THAT(r.err, Contains("--jobs") && Contains("2147483648"));
+  CHECK(itest::delaylab({"validate", itest::experiment("good.toml").string(), "--max-runs", "0"}).exit_code == 2);
+}
+
+TEST_CASE("hostile: a 1000 × 1000 grid is refused from its axes' lengths, naming --max-runs", "[hostile]") {
+  const fs::path f = itest::bad_experiment("grid_too_large.toml");
+  check_refused({f, {}, f.string() + ": the grid has 1000000 cells × 1 replicates = 1000000 runs",
+                 {"more than --max-runs 100000", "pass --max-runs 1000000"}},
+                "grid_1e6");
+  // cells whose count overflows 64 bits: no count to offer
+  const fs::path big = itest::fresh_dir("grid_overflow_file") / "overflow.toml";
+  std::ofstream(big) << itest::read_text(itest::experiment("good.toml"))
+                     << "\n[grid]\n\"controller.kp\" = { linspace = [-0.5, -1.5, 10000000000] }\n"
+                        "\"controller.ti\" = { linspace = [5.0, 20.0, 10000000000] }\n";
+  check_refused({big, {}, big.string() + ": the grid has more than 2^64 cells", {"more than --max-runs"}}, "grid_overflow");
+}
+
+TEST_CASE("hostile: a run that would not fit in memory is refused before it allocates", "[hostile]") {
+  // 20 000 cells of 10^7 samples: 1.6 TB of set points alone
+  const fs::path f = itest::fresh_dir("memory_file") / "memory.toml";
+  std::ofstream(f) << itest::read_text(itest::experiment("good.toml"))
+                   << "\n[grid]\n\"controller.kp\" = { linspace = [-0.5, -1.5, 20000] }\n";
+  check_refused({f, {"--set", "experiment.samples=10000000", "--max-runs", "20000"},
+                 f.string() + ": the run would need about ", {"of memory", "more than this machine's"}},
+                "memory");
+}
+
+TEST_CASE("hostile: files that are not experiment files are refused at once", "[hostile]") {
+  const fs::path dir = itest::fresh_dir("not_files");
+  const fs::path fifo = dir / "fifo.toml";
+  REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+  const fs::path big = dir / "big.toml";
+  { std::ofstream(big) << "[experiment]\n"; }
+  fs::resize_file(big, 100'000'000);  // sparse: 100 MB that take no room
+  struct File {
+    fs::path path;
+    std::string says;
+  };
+  const File files[] = {
+      {"/dev/zero", "/dev/zero: not a regular file (a device)"},
+      {fifo, fifo.string() + ": not a regular file (a FIFO)"},
+      {dir, dir.string() + ": not a regular file (a folder)"},
+      {itest::cli_path(), itest::cli_path().string() + ": not a text file (a NUL byte"},
+      {big, big.string() + ": 100 MB, more than an experiment file may be (1 MB)"},
+  };
+  for (const auto& f : files) {
+    INFO(f.path.string());
+    for (const char* command : {"validate", "run"}) {
+      const fs::path work = itest::fresh_dir("not_files_run");
+      const auto r = itest::delaylab({command, f.path.string()}, {}, work);
+      INFO(command << ": " << r.err);
+      CHECK(r.exit_code == 2);
+      CHECK_THAT(r.err, StartsWith("delaylab: error: " + f.says));
+      CHECK(itest::files_under(work).empty());
+    }
+  }
+}
+
+// --------------------------------------------------------------------------
+// validate means it: what would fail after the runs is refused before them
+
+TEST_CASE("hostile: plots that cannot be drawn are refused by validate (run wrote files, then failed)", "[hostile]") {
+  for (const auto& [file, says] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+           {"plot_unknown_signal.toml", {"plot 'response'.signals: 'y_hat' is not a signal", "did you mean 'yhat'?"}},
+           {"plot_replicate_beyond.toml", {"plot 'response'.replicate: 99 is beyond the experiment's 2 replicate(s)"}},
+           {"plot_reversed_range.toml", {"plot 'response'.range: [80, 20] must be finite and increasing"}},
+       }) {
+    INFO(file);
+    const fs::path f = itest::bad_experiment(file);
+    check_refused({f, {}, at(f, "[[plot]]"), says}, "plot_" + fs::path(file).stem().string());
+  }
+}
+
+TEST_CASE("hostile: non-finite numbers are refused at their line, naming the parameter", "[hostile]") {
+  struct File {
+    std::string file, line, says;
+  };
+  for (const auto& c : std::vector<File>{
+           {"kp_inf.toml", "kp = inf", "controller.kp: inf is not finite: expected a finite number"},
+           {"variance_inf.toml", "measurement_noise_variance = inf", "plant.measurement_noise_variance: inf is not finite"},
+           {"logspace_overflow.toml", "logspace", "grid.predictor.rw_over_rv: 10^400"},
+           {"setpoint_nan.toml", "value = nan", "setpoint.steps[0].value: expected a finite number"},
+           {"expect_value_nan.toml", "[[expect]]", "expect[0].value: expected a finite number"},
+           {"expect_negative_tolerance.toml", "[[expect]]", "expect[0].tolerance: expected a number ≥ 0"},
+       }) {
+    INFO(c.file);
+    const fs::path f = itest::bad_experiment(c.file);
+    check_refused({f, {}, at(f, c.line), {c.says}}, "nonfinite_" + fs::path(c.file).stem().string());
+  }
+  // a NaN set point is the file's, not the controller's
+  const auto r = itest::delaylab({"validate", itest::bad_experiment("setpoint_nan.toml").string()});
+  CHECK_THAT(r.err, !Contains("controller"));
+  // inf where the declaration means "no limit" stays valid
+  CHECK(itest::delaylab({"validate", itest::experiment("good.toml").string(), "--set", "controller.u_max=inf"})
+            .exit_code == 0);
+  check_refused({itest::experiment("good.toml"), {"--set", "controller.u_min=inf"},
+                 "--set controller.u_min=inf: controller.u_min: ", {"inf is not finite", "a finite number or -inf"}},
+                "u_min_inf");
+}
