@@ -10,15 +10,18 @@ target_include_directories(delaylab_reports PUBLIC
 # OpenCV's headers trip C++20 deprecation warnings; include them as system headers.
 target_include_directories(delaylab_reports SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 # The public headers use cv::Mat, cv::Rect and cv::Point2d (opencv_core);
-# imgproc and imgcodecs are public too, as users of a rendered cv::Mat (and
-# our tests) read, convert and write images. FreeType stays private.
+# imgproc is public too, as users of a rendered cv::Mat (and our tests)
+# convert images. FreeType stays private, and PNGs are encoded with libpng:
+# OpenCV's image-codec module would bring GDAL, poppler, HDF5 and a hundred
+# more libraries into every process that draws.
 target_link_libraries(delaylab_reports
-  PUBLIC opencv_core opencv_imgproc opencv_imgcodecs
-  PRIVATE opencv_freetype)
+  PUBLIC opencv_core opencv_imgproc
+  PRIVATE opencv_freetype PNG::PNG)
 set_target_properties(delaylab_reports PROPERTIES
   OUTPUT_NAME delaylab_reports EXPORT_NAME reports
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 delaylab_warnings(delaylab_reports)
+delaylab_runpath(delaylab_reports)
 
 install(TARGETS delaylab_reports LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/delaylab DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
@@ -33,4 +36,5 @@ target_include_directories(delaylab_report PUBLIC $<BUILD_INTERFACE:${CMAKE_CURR
 set_target_properties(delaylab_report PROPERTIES
   OUTPUT_NAME delaylab_report VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 delaylab_warnings(delaylab_report)
+delaylab_runpath(delaylab_report "$ORIGIN")
 install(TARGETS delaylab_report LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -1,17 +1,20 @@
 #include "common.hpp"
 
-#include "report.hpp"
+#include "report_library.hpp"
 #include "sizes.hpp"
 
 #include <delaylab/limits.hpp>
 
 #include <algorithm>
+#include <iostream>
 #include <thread>
 
 namespace delaylab::cli {
 
 PluginRegistry load_registry(const CommonOptions& common) {
-  return PluginRegistry::discover(PluginRegistry::search_path(common.plugin_path));
+  PluginRegistry reg = PluginRegistry::discover(PluginRegistry::search_path(common.plugin_path));
+  for (const auto& w : reg.warnings()) std::cerr << "delaylab: warning: " << w << '\n';
+  return reg;
 }
 
 ExperimentDocument load_document(const RunOptions& opt) {
@@ -89,7 +92,7 @@ CheckedExperiment check_experiment(const RunOptions& opt, const PluginRegistry& 
   out.expectations = parse_expectations(out.document, out.grid);
   check_analysis_expectations(out.expectations, out.grid, out.cells);
   out.plots = parse_plots(out.document);
-  out.plotted = reports::check_plots(out.plots, out.grid, out.cells);
+  out.plotted = report_library().check_plots(out.plots, out.grid, out.cells);
 
   // Memory again, now that the traces' columns and the kept traces are known.
   std::uint64_t columns = 1;

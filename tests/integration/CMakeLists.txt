@@ -1,7 +1,8 @@
 # Integration tests: the plugin loader against real (broken) plugin libraries,
 # the compile-time checks of DELAYLAB_PLUGIN, the validation of experiment
-# files and --set overrides through the CLI, and the out-of-tree plugin round
-# trip through an installed delaylab.
+# files and --set overrides through the CLI, the output folder under real
+# signals and concurrent runs, and the out-of-tree plugin round trip through
+# an installed delaylab.
 #
 #   ctest -L integration     everything here
 #   ctest -L slow            the out-of-tree round trip only (install + configure + build)
@@ -39,6 +40,16 @@ delaylab_itest_plugin(duplicate_name SOURCES plugins/duplicate_name/duplicate_sm
 delaylab_itest_plugin(throwing_parameters SOURCES plugins/throwing_parameters/throwing_parameters.cpp)
 delaylab_itest_plugin(partial_horizon SOURCES plugins/partial_horizon/partial_horizon.cpp)
 
+# A library that is no plugin, whose constructor leaves a marker file: its
+# code must never run when it lies in a plugin folder or the working folder.
+# No dependencies of its own, so that it loads under any name.
+add_library(itest_plugin_constructor_marker MODULE plugins/constructor_marker/constructor_marker.cpp)
+set_target_properties(itest_plugin_constructor_marker PROPERTIES
+  PREFIX "" OUTPUT_NAME "delaylab_constructor_marker"
+  LIBRARY_OUTPUT_DIRECTORY ${DELAYLAB_ITEST_PLUGIN_CASES}/constructor_marker$<0:>)
+delaylab_warnings(itest_plugin_constructor_marker)
+list(APPEND itest_plugin_targets itest_plugin_constructor_marker)
+
 # A text file named like a library, copied into its own folder at build time.
 set(garbage_so ${DELAYLAB_ITEST_PLUGIN_CASES}/garbage/delaylab_garbage.so)
 add_custom_command(OUTPUT ${garbage_so}
@@ -72,7 +83,16 @@ function(delaylab_itest_executable name)
 endfunction()
 
 delaylab_itest_executable(loader)
+target_compile_definitions(itest_loader PRIVATE DELAYLAB_STRIP="${CMAKE_STRIP}")
 delaylab_itest_executable(experiment)
+delaylab_itest_executable(runpath)
+target_compile_definitions(itest_runpath PRIVATE
+  DELAYLAB_READELF="${CMAKE_READELF}"
+  DELAYLAB_BUILD_BIN_DIR="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_BINDIR}"
+  DELAYLAB_BUILD_LIB_DIR="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}")
+# it runs the CLI on an experiment with plots: the report library must exist
+add_dependencies(itest_runpath delaylab_report)
+delaylab_itest_executable(output)
 delaylab_itest_executable(hostile)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
@@ -82,8 +102,26 @@ foreach(dir ${plugin_dirs})
   if(targets)
     add_dependencies(itest_loader ${targets})
     add_dependencies(itest_experiment ${targets})
+    add_dependencies(itest_output ${targets})
   endif()
 endforeach()
+
+# --------------------------------------------------------------------------
+# No RUNPATH or RPATH that we build or install has an empty or relative entry
+# (both are read against the working folder): every ELF file of the build's
+# bin/ and lib/ and of the test plugins' folders, and of an installed tree.
+add_test(NAME "integration/runpath: the build tree's are \$ORIGIN-based"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_runpaths.sh
+    ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_BINDIR} ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}
+    ${DELAYLAB_ITEST_PLUGIN_CASES} ${DELAYLAB_TEST_PLUGIN_DIR})
+add_test(NAME "integration/runpath: an installed tree's are \$ORIGIN-based"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_runpaths.sh --install ${PROJECT_BINARY_DIR}
+    ${CMAKE_CURRENT_BINARY_DIR}/scratch/runpath_prefix .)
+set_tests_properties("integration/runpath: the build tree's are \$ORIGIN-based"
+  "integration/runpath: an installed tree's are \$ORIGIN-based" PROPERTIES LABELS integration)
+# the install reads the whole build tree: not while a test builds in it
+set_tests_properties("integration/runpath: an installed tree's are \$ORIGIN-based" PROPERTIES
+  RESOURCE_LOCK delaylab_build_tree)
 
 # --------------------------------------------------------------------------
 # DELAYLAB_PLUGIN on a wrong class must not compile. Each case is an object

@@ -117,6 +117,10 @@ ParamDecl&& ParamDecl::describe(std::string d) && {
   doc = std::move(d);
   return std::move(*this);
 }
+ParamDecl&& ParamDecl::written(std::string s) && {
+  symbol = std::move(s);
+  return std::move(*this);
+}
 
 namespace {
 // The declaration's default when it is an infinite number, else 0.
