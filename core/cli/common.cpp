@@ -1,11 +1,13 @@
 #include "common.hpp"
 
+#include "exact.hpp"
 #include "report_library.hpp"
 #include "sizes.hpp"
 
 #include <delaylab/limits.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <iostream>
 #include <thread>
 
@@ -51,7 +53,10 @@ std::optional<std::uint64_t> doubles(std::optional<std::uint64_t> n) { return ch
 }  // namespace
 
 CheckedExperiment check_experiment(const RunOptions& opt, const PluginRegistry& reg) {
-  ExperimentDocument doc = load_document(opt);
+  return check_document(load_document(opt), opt, reg);
+}
+
+CheckedExperiment check_document(ExperimentDocument doc, const RunOptions& opt, const PluginRegistry& reg) {
   if (opt.reduced) doc.apply_reduced();
 
   // The grid's size from its axes, before any cell is built. A replicates
@@ -68,7 +73,7 @@ CheckedExperiment check_experiment(const RunOptions& opt, const PluginRegistry& 
                       (runs ? "; pass --max-runs " + total + " to run it anyway" : ""));
   }
 
-  CheckedExperiment out{std::move(doc), {}, {}, {}, {}, {}, 0};
+  CheckedExperiment out{std::move(doc), {}, {}, {}, {}, {}, 0, 0.0};
   out.grid = expand_grid(out.document);
 
   // Memory, before resolving allocates each cell's set point (and the grid its results).
@@ -89,6 +94,9 @@ CheckedExperiment check_experiment(const RunOptions& opt, const PluginRegistry& 
     throw Error("internal: the grid has " + std::to_string(out.cells.size()) + " cells × " +
                 std::to_string(out.base().replicates) + " replicates, counted " + std::to_string(*runs) + " runs");
   out.runs = static_cast<std::size_t>(*made);
+  const auto exact_t0 = std::chrono::steady_clock::now();
+  analyze_cells(out.cells, opt.jobs);
+  out.exact_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - exact_t0).count();
   out.expectations = parse_expectations(out.document, out.grid);
   check_analysis_expectations(out.expectations, out.grid, out.cells);
   out.plots = parse_plots(out.document);

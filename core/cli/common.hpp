@@ -29,6 +29,7 @@ struct CheckedExperiment {
   std::vector<PlotSpec> plots;
   std::vector<std::pair<std::size_t, long>> plotted;  // the (cell, replicate) traces the plots draw
   std::size_t runs = 0;                                // cells × replicates
+  double exact_seconds = 0;                            // analyze_cells() (exact.hpp), which fills cells[c].exact
   const Experiment& base() const { return *cells.front().experiment; }
 };
 
@@ -37,8 +38,13 @@ struct CheckedExperiment {
 // [reduced]; the grid's size from its axes' lengths against --max-runs (in
 // checked arithmetic, before a cell is built); the memory the run would need
 // (sizes.hpp) before the cells are resolved, and again before the runs with
-// what resolving told; every cell, expectation and plot. Throws ConfigError
-// naming the file, line and parameter (or the flag) and what is valid.
+// what resolving told; every cell, expectation and plot, and each cell's
+// exact analysis (which refuses a linear realization that does not fit).
+// Throws an Error naming the file, line and parameter (or the flag, or the
+// plugin) and what is valid.
 CheckedExperiment check_experiment(const RunOptions& opt, const PluginRegistry& registry);
+// The same from a document already read and --set (the fuzzer's entry,
+// tests/fuzz): [reduced] if opt.reduced, and everything after.
+CheckedExperiment check_document(ExperimentDocument doc, const RunOptions& opt, const PluginRegistry& registry);
 
 }  // namespace delaylab::cli

@@ -10,8 +10,27 @@
 
 #include <CLI/CLI.hpp>
 
+#include <charconv>
 #include <iostream>
+#include <limits>
 #include <unistd.h>
+
+namespace {
+// An integer option in [lo, hi], checked on the text as given: CLI11 reads an
+// out-of-range number as the nearest one it can hold (2^63 as 2^63 − 1).
+CLI::Validator whole_number(long lo, long hi) {
+  const std::string range = std::to_string(lo) + " … " + std::to_string(hi);
+  return CLI::Validator(
+      [lo, hi, range](std::string& text) {
+        long v = 0;
+        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+        if (ec != std::errc() || end != text.data() + text.size() || v < lo || v > hi)
+          return "'" + text + "' is not a whole number in " + range;
+        return std::string();
+      },
+      range);
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace delaylab::cli;
@@ -31,11 +50,11 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--out", run.out, "output folder (default: out/<experiment name>)");
   run_cmd->add_option("--set", run.overrides, "override a parameter: path=value, e.g. predictor.alpha=0.5");
   run_cmd->add_option("--jobs,-j", run.jobs, "parallel runs (default: all cores)")
-      ->check(CLI::Range(0u, delaylab::max_jobs));
+      ->check(whole_number(0, delaylab::max_jobs));
   run_cmd->add_flag("--quiet,-q", run.quiet, "no progress output");
   run_cmd->add_flag("--reduced", run.reduced, "apply the file's [reduced] overrides (fewer samples, for CI)");
   run_cmd->add_option("--max-runs", run.max_runs, "refuse grids with more runs than this (default 100000)")
-      ->check(CLI::PositiveNumber);
+      ->check(whole_number(1, std::numeric_limits<long>::max()));
   add_common(run_cmd);
 
   RunOptions validate;
@@ -44,7 +63,7 @@ int main(int argc, char** argv) {
   validate_cmd->add_option("--set", validate.overrides, "override a parameter: path=value");
   validate_cmd->add_flag("--reduced", validate.reduced, "apply the file's [reduced] overrides");
   validate_cmd->add_option("--max-runs", validate.max_runs, "refuse grids with more runs than this, as run does")
-      ->check(CLI::PositiveNumber);
+      ->check(whole_number(1, std::numeric_limits<long>::max()));
   add_common(validate_cmd);
 
   bool plugins_json = false;
@@ -66,7 +85,7 @@ int main(int argc, char** argv) {
   suite_cmd->add_option("--title", suite.title, "the front page's heading (default: the folder name)");
   suite_cmd->add_flag("--reduced", suite.reduced, "apply each file's [reduced] overrides (fewer samples, for CI)");
   suite_cmd->add_option("--jobs,-j", suite.jobs, "parallel runs (default: all cores)")
-      ->check(CLI::Range(0u, delaylab::max_jobs));
+      ->check(whole_number(0, delaylab::max_jobs));
   suite_cmd->add_flag("--quiet,-q", suite.quiet, "no progress output");
   add_common(suite_cmd);
 

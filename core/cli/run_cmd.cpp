@@ -88,9 +88,8 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   const Experiment& base = checked.base();
 
   // the exact analysis first: which cells are linear, stable, and analysed instead of simulated
-  const auto exact_t0 = std::chrono::steady_clock::now();
-  analyze_cells(cells, opt.jobs);
-  const double exact_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - exact_t0).count();
+  // (check_experiment() made it: it can refuse a cell, so validate makes it too)
+  const double exact_seconds = checked.exact_seconds;
   std::vector<char> skip(cells.size(), 0);
   std::size_t exact_cells = 0, unstable = 0, not_linear = 0;
   for (std::size_t c = 0; c < cells.size(); ++c) {
@@ -215,7 +214,19 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   reports::ReportInput in{base.name, &doc, &grid, &cells, &result, &aggregates, &plots, &verdicts, &traces,
                           summary, dir};
   // a plot that cannot be drawn throws: the generation is discarded, the previous one stays
-  const std::vector<std::string> pngs = report_library().write_plots(in);
+  std::vector<std::string> pngs;
+  try {
+    pngs = report_library().write_plots(in);
+  } catch (const reports::PlotsFailed& e) {
+    if (result.failures() == 0) throw;  // finite results that the declaration does not fit (a log axis over 0)
+    // check_experiment() took every declaration: what failed runs left is not finite enough to draw,
+    // and the failed runs are the cause (exit 1), not the input
+    std::cerr << "delaylab: " << e.what() << "\ndelaylab: " << result.failures() << " of " << runs
+              << " run(s) failed, so the plots above could not be drawn; the first: "
+              << summary["failures"][0]["message"].get<std::string>() << " (cell " << summary["failures"][0]["cell"]
+              << " " << summary["failures"][0]["axes"].dump() << "); the output folder is as it was\n";
+    return RunOutcome{exit_run_failed, base.name, base.figure, base.caption, shown, {}, exp, result.failures(), runs};
+  }
   report_library().write_index_html(in, pngs);
   throw_if_interrupted();
   if (generation) generation->commit();

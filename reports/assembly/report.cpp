@@ -131,6 +131,20 @@ std::string num(double v) {
   return b;
 }
 
+// frequency_response: the plot's ω from 10^-3 to π, and a predictor's G_F from its analysis (Eq. 14).
+std::vector<double> frequencies(const PlotSpec& p) {
+  const int points = p.options.value("points", 400);
+  std::vector<double> omega;
+  for (int i = 0; i < points; ++i) omega.push_back(std::pow(10.0, -3.0 + (std::log10(M_PI) + 3.0) * i / (points - 1)));
+  return omega;
+}
+FilterTransferFunction filter_of(const nlohmann::json& analysis) {
+  FilterTransferFunction tf;
+  tf.num = analysis["gf"]["num"].get<std::vector<double>>();
+  tf.den = analysis["gf"]["den"].get<std::vector<double>>();
+  return tf;
+}
+
 }  // namespace
 
 namespace {
@@ -274,12 +288,21 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
           bad(p, "points", "expected an integer in [2, " + std::to_string(max_plot_points) + "]");
       }
       need_log(p, "log_y", false);
-      for (auto c : cells) {  // the predictor has an innovation form: analyze_predictor() says so before anything runs
+      // the plot needs no run: what it draws is known now (the predictor has an innovation form, and
+      // on a log axis its |G_F| is positive)
+      const bool log_y = flag(p, "log_y", true);
+      for (auto c : cells) {
+        nlohmann::json a;
         try {
-          analyze_predictor(*resolved[c].experiment);
+          a = analyze_predictor(*resolved[c].experiment);
         } catch (const Error& e) {
           bad(p, "where", "cell " + std::to_string(c) + ": " + e.what());
         }
+        const FilterTransferFunction tf = filter_of(a);
+        for (double w : frequencies(p))
+          if (const double m = std::abs(tf.frequency_response(w)); log_y && !(m > 0))
+            bad(p, "log_y", "|G_F(e^jω)| = " + num(m) + " at ω = " + num(w) + " in cell " + std::to_string(c) +
+                                ": a log axis needs positive values (log_y = false draws it)");
       }
     }
   }
@@ -486,9 +509,7 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
 void frequency_response(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv) {
   const Grid& g = *in.grid;
   const std::string by = str(p, "label_by");
-  const int points = p.options.value("points", 400);
-  std::vector<double> omega;
-  for (int i = 0; i < points; ++i) omega.push_back(std::pow(10.0, -3.0 + (std::log10(M_PI) + 3.0) * i / (points - 1)));
+  const std::vector<double> omega = frequencies(p);
   Figure fig;
   fig.name = p.name;
   fig.title = str(p, "title", "Frequency response of the predictor's filter G_F");
@@ -508,9 +529,7 @@ void frequency_response(const ReportInput& in, const PlotSpec& p, const std::fil
     } catch (const std::exception& e) {
       throw PlotError(p.name, std::string("cell ") + std::to_string(c) + ": " + e.what());
     }
-    FilterTransferFunction tf;
-    tf.num = a["gf"]["num"].get<std::vector<double>>();
-    tf.den = a["gf"]["den"].get<std::vector<double>>();
+    const FilterTransferFunction tf = filter_of(a);
     Series sm, sp;
     sm.label = sp.label = cell_label(g, c, by);
     sm.color = sp.color = palette(colour++);

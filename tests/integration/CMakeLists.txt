@@ -181,3 +181,15 @@ if(Python3_Interpreter_FOUND)
   set_tests_properties("integration/csv: list-valued axis and labels with a comma and a quote" PROPERTIES
     LABELS integration ENVIRONMENT "DELAYLAB_PLUGIN_PATH=")
 endif()
+
+# --------------------------------------------------------------------------
+# Hostile input, tallied (tests/hostile/hostile.py): malformed files, bad
+# --set values, hostile options and mutated suite files against this build's
+# CLI; none may crash, hang, leave partial output or get a wrong exit code.
+if(Python3_Interpreter_FOUND)
+  add_test(NAME "hostile: written cases and 150 mutated suite files: no crash, hang, partial output or wrong exit"
+    COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/hostile/hostile.py --delaylab $<TARGET_FILE:delaylab>
+      --mutants 150 --seed 16 --quick --workers 2 --fail-on-bad)
+  set_tests_properties("hostile: written cases and 150 mutated suite files: no crash, hang, partial output or wrong exit"
+    PROPERTIES LABELS "integration;hostile" TIMEOUT 900 PROCESSORS 2)
+endif()

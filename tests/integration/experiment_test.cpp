@@ -158,7 +158,7 @@ TEST_CASE("experiment: an unknown key in [setpoint]", "[experiment]") {
 }
 
 TEST_CASE("experiment: a negative plant delay", "[experiment]") {
-  check_refused({"negative_delay.toml", "delay = -1", "plant.delay", {"-1 is out of range", "an integer in [0, 1000]"}});
+  check_refused({"negative_delay.toml", "delay = -1", "plant.delay", {"-1 is out of range", "an integer in [0, 300]"}});
 }
 
 TEST_CASE("experiment: an unknown key in the second [[disturbance]]", "[experiment]") {

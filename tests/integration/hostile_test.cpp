@@ -73,9 +73,9 @@ std::string at(const fs::path& file, const std::string& needle) {
 TEST_CASE("hostile: a delay of 2^32 is refused at the --set (it ran as d = 0)", "[hostile]") {
   const fs::path f = itest::experiment("good.toml");
   check_refused({f, {"--set", "plant.delay=4294967296"}, "--set plant.delay=4294967296: plant.delay: ",
-                 {"4294967296 is out of range", "an integer in [0, 1000]"}},
+                 {"4294967296 is out of range", "an integer in [0, 300]"}},
                 "delay_2_32");
-  check_refused({f, {"--set", "model.delay=2000"}, "--set model.delay=2000: model.delay: ", {"in [-1, 1000]"}},
+  check_refused({f, {"--set", "model.delay=2000"}, "--set model.delay=2000: model.delay: ", {"in [-1, 300]"}},
                 "model_delay");
 }
 
@@ -211,4 +211,57 @@ TEST_CASE("hostile: non-finite numbers are refused at their line, naming the par
   check_refused({itest::experiment("good.toml"), {"--set", "controller.u_min=inf"},
                  "--set controller.u_min=inf: controller.u_min: ", {"inf is not finite", "a finite number or -inf"}},
                 "u_min_inf");
+}
+
+// --------------------------------------------------------------------------
+// Found by tests/hostile/hostile.py
+
+TEST_CASE("hostile: an index on a parameter is refused (plant.delay[0] set plant.delay)", "[hostile]") {
+  check_refused({itest::experiment("good.toml"), {"--set", "plant.delay[0]=1"},
+                 "--set plant.delay[0]=1: 'plant.delay[0]': a parameter is not indexed", {}},
+                "indexed_parameter");
+}
+
+TEST_CASE("hostile: integer options are checked as written (2^63 read as 2^63 - 1)", "[hostile]") {
+  for (const char* m : {"9223372036854775808", "0", "-5", "1e3", "abc"}) {
+    INFO(m);
+    const auto v = itest::delaylab({"validate", itest::experiment("good.toml").string(), "--max-runs", m});
+    CHECK(v.exit_code == 2);
+    CHECK_THAT(v.err, StartsWith(std::string("--max-runs: '") + m + "' is not a whole number in 1 … "));
+  }
+  check_refused({itest::experiment("good.toml"), {"--jobs", "257"}, "", {}}, "jobs_257");
+}
+
+TEST_CASE("hostile: a Ti whose inverse overflows is refused by the controller at validation", "[hostile]") {
+  // its linear realization held an infinity, and run (not validate) refused it from the exact analysis
+  check_refused({itest::experiment("good.toml"), {"--set", "controller.ti=1e-320"},
+                 "--set controller.ti=1e-320: controller.ti: ", {"1/Ti overflows"}},
+                "ti_denormal");
+}
+
+TEST_CASE("hostile: a frequency response on a log axis through a zero of |G_F| is refused at validation", "[hostile]") {
+  // the KFP with Rw = 0 ignores the measurements: G_F = 0, which the log axis cannot draw (after the runs)
+  const fs::path f = itest::fresh_dir("gf_zero_file") / "gf_zero.toml";
+  std::string text = itest::read_text(itest::experiment("good.toml"));
+  text.replace(text.find("plugin = \"smith\"\nalpha = 1.0"), 27, "plugin = \"kfp\"\nrw_over_rv = 0.0");
+  std::ofstream(f) << text << "\n[[plot]]\nname = \"gf\"\nkind = \"frequency_response\"\n";
+  check_refused({f, {}, at(f, "[[plot]]"), {"plot 'gf'.log_y: |G_F(e^jω)| = 0", "log_y = false draws it"}}, "gf_zero");
+}
+
+TEST_CASE("hostile: plots that failed runs leave nothing to draw are a failed run (exit 1), not bad input", "[hostile]") {
+  const fs::path f = itest::fresh_dir("failed_plot_file") / "failed_plot.toml";
+  std::ofstream(f) << itest::read_text(itest::experiment("good.toml"))
+                   << "\n[[plot]]\nname = \"response\"\nkind = \"timeseries\"\n";
+  const std::vector<std::string> diverge = {"--set", "plant.measurement_noise_variance=1e18"};
+  std::vector<std::string> args = {"validate", f.string()};
+  args.insert(args.end(), diverge.begin(), diverge.end());
+  CHECK(itest::delaylab(args).exit_code == 0);
+  const fs::path work = itest::fresh_dir("failed_plot");
+  args = {"run", f.string(), "--out", (work / "out").string(), "--quiet"};
+  args.insert(args.end(), diverge.begin(), diverge.end());
+  const auto r = itest::delaylab(args, {}, work);
+  INFO(r.err);
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.err, Contains("plot 'response'") && Contains("run(s) failed, so the plots above could not be drawn"));
+  CHECK_FALSE(fs::exists(work / "out"));  // no generation committed (its lock file stays: output_generation.hpp)
 }

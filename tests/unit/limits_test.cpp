@@ -44,9 +44,9 @@ TEST_CASE("the design model's delay and order are bounded whatever the plant rep
   };
   const std::string text = "[experiment]\nsamples = 50\n" + plant +
                            "\n[predictor]\nplugin = \"smith\"\n\n[controller]\nplugin = \"pid\"\nkp = -1.0\n";
-  CHECK_THAT(refused(text, {"plant.delay=1001"}), Catch::Contains("plant.delay: 1001 is out of range"));
-  CHECK(refused(text, {"plant.delay=1000"}).empty());
-  CHECK_THAT(refused(text, {"model.delay=1001"}), Catch::Contains("model.delay: 1001 is out of range"));
+  CHECK_THAT(refused(text, {"plant.delay=301"}), Catch::Contains("plant.delay: 301 is out of range"));
+  CHECK(refused(text, {"plant.delay=300"}).empty());
+  CHECK_THAT(refused(text, {"model.delay=301"}), Catch::Contains("model.delay: 301 is out of range"));
   std::string a = "[";
   for (int i = 0; i < 101; ++i) a += (i ? ", " : "") + std::string("0.001");
   a += "]";

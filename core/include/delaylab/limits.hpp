@@ -13,10 +13,12 @@ namespace delaylab {
 // thread at 10^7 samples; a longer study is a grid of shorter runs.
 inline constexpr std::int64_t max_samples = 10'000'000;
 
-// d, in samples: the augmented state space has n + d states (Eqs. 6-7) and a
-// Kalman predictor's Riccati solution (n + d)² numbers, found in O((n + d)³)
-// per iteration: the steady-state KFP takes 80 s to build at d = 1000.
-inline constexpr std::int64_t max_delay = 1000;
+// d, in samples: the augmented state space has n + d states (Eqs. 6-7), and
+// what is solved on it grows as (n + d)³: the exact analysis of a loop (an
+// eigenvalue problem of about 2(n + d) states) takes 0.8 s at d = 100 and 19 s
+// at d = 300 (a steady-state KFP's Riccati solution 2.4 s more), and would
+// take about 12 minutes a cell at d = 1000.
+inline constexpr std::int64_t max_delay = 300;
 
 // n, the order of A(q⁻¹): the same state space and Riccati solution; the
 // paper's processes are of order 1 and 2.

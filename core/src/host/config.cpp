@@ -66,7 +66,12 @@ ExperimentDocument::~ExperimentDocument() = default;
 const fs::path& ExperimentDocument::file() const noexcept { return impl_->file; }
 std::string ExperimentDocument::source_text() const { return impl_->text; }
 std::optional<std::int64_t> ExperimentDocument::integer_at(const std::string& path) const {
-  return impl_->root.at_path(path).value_exact<std::int64_t>();
+  const auto node = impl_->root.at_path(path);
+  if (const auto i = node.value_exact<std::int64_t>()) return i;
+  // a whole number written as 3.0 is an integer, as params() reads it
+  const auto x = node.value_exact<double>();
+  if (x && *x == std::floor(*x) && std::fabs(*x) < 9e15) return static_cast<std::int64_t>(*x);
+  return std::nullopt;
 }
 
 namespace {
@@ -218,6 +223,9 @@ void ExperimentDocument::set_value(const std::string& path, const ParamValue& va
       t = n->as_table();
     }
   }
+  if (steps.back().index)  // plant.delay[0] named plant.delay, and set it
+    throw ConfigError(origin + ": '" + path + "': a parameter is not indexed; only the entries of an array of tables "
+                      "are (e.g. disturbance[0].at)");
   insert_value(*t, steps.back().key, value);
   std::string canonical;
   for (const auto& s : steps) {

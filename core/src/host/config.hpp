@@ -110,8 +110,8 @@ class ExperimentDocument {
   const std::filesystem::path& file() const noexcept;
   std::string source_text() const;  // the file as written (for reports)
   // The integer at `path` ("experiment.replicates") as written, before any
-  // validation (for sizes that must be checked before resolve() allocates);
-  // nullopt when there is none or it is not an integer.
+  // validation (for sizes that must be checked before resolve() allocates),
+  // a whole number (3.0) as resolve() reads it; nullopt when there is none.
   std::optional<std::int64_t> integer_at(const std::string& path) const;
 
  struct Impl;  // defined in document.hpp

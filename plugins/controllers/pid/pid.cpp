@@ -44,6 +44,9 @@ class PidController final : public Controller {
         setpoint_index_(ctx.params.boolean("lookahead") ? static_cast<std::size_t>(ctx.model->delay) : 0),
         delay_(ctx.model->delay) {
     if (u_min_ >= u_max_) throw ParamError("u_max", "u_max must be greater than u_min");
+    // the law divides by Ti and by Td/N + 1: a Ti or N so small that it overflows is no tuning
+    if (ti_ > 0.0 && !std::isfinite(1.0 / ti_)) throw ParamError("ti", "1/Ti overflows: give 0 (no integral action) or a Ti of at least 1e-300");
+    if (!std::isfinite(tf_)) throw ParamError("derivative_filter", "Td/N overflows: N is too small for Td");
   }
 
  protected:

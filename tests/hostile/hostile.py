@@ -1,0 +1,377 @@
+#!/usr/bin/env python3
+"""Hostile input against a delaylab binary, tallied.
+
+  tests/hostile/hostile.py --delaylab build/bin/delaylab [--mutants 3000] [--seed 16]
+                           [--workers 2] [--json report.json] [--fail-on-bad] [--quick]
+
+Runs a list of cases against the binary: malformed and non-text files, bad
+--set values on every kind of parameter, hostile command-line arguments, and
+`--mutants` experiment files made by mutating the suite's (experiments/) at
+random (seeded, so a run is repeatable). Each case runs `validate` and then
+`run --out <scratch>` in a scratch folder, under a time limit and a 4 GB
+address-space limit (so that an unbounded allocation fails instead of
+swapping the machine), and is classified by the worse of its two outcomes:
+
+  ran            exit 0, 1 or 3, as a mutant may (a valid file, a failed run or claim)
+  clear error    exit 2, one message naming the file (or the --set or flag at fault)
+  crash          killed by a signal, or exit 1 with "internal error"
+  hang           past the time limit
+  partial output refused (exit 2), but files were written
+  wrong exit     validate and run disagree, an exit code outside 0-3, exit 2 without a
+                 message that names the file, --set or flag, or a must-refuse case accepted
+
+--fail-on-bad exits 1 when any case is a crash, hang, partial output or wrong
+exit (the ctest entry `hostile: ...` uses it, --quick, with 150 mutants).
+Needs only Python 3's standard library.
+"""
+import argparse
+import concurrent.futures
+import json
+import os
+import pathlib
+import random
+import re
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+
+HERE = pathlib.Path(__file__).resolve().parent
+REPO = HERE.parent.parent
+SUITE = sorted((REPO / "experiments").rglob("*.toml"))
+GOOD = REPO / "tests" / "integration" / "experiments" / "good.toml"
+
+BAD = ("crash", "hang", "partial output", "wrong exit")
+ORDER = ("ran", "clear error") + BAD
+
+# Values a mutation or a --set puts where a value was.
+HOSTILE_VALUES = [
+    "0", "-1", "1", "2", "3.0", "0.5", "-0.0", "1e9", "1e10", "1e308", "-1e308", "1e-320",
+    "4294967296", "2147483648", "9223372036854775807", "-9223372036854775808", "922337203685477581",
+    "inf", "-inf", "nan", "+inf", '"x"', '""', "true", "false", "[]", "[1, 2]", "[inf]", "[nan, 1]",
+    "[[1.0], [2.0]]", '["a"]', "{}", "{ linspace = [0, 1, 1000000] }", "{ logspace = [300, 400, 3] }",
+    "10000001", "300", "301",
+]
+
+
+def call(binary, args, cwd, timeout):
+    """(exit code or -signal or None for a hang, stderr)."""
+    env = {k: v for k, v in os.environ.items() if k != "DELAYLAB_PLUGIN_PATH"}
+    env["CI"] = "1"
+    try:
+        p = subprocess.Popen([binary] + args, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, env=env, start_new_session=True)
+    except OSError as e:
+        return 127, str(e)
+    try:
+        _, err = p.communicate(timeout=timeout)
+        return p.returncode, err.decode("utf-8", "replace")
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.communicate()
+        return None, ""
+
+
+def clear(err, names):
+    """One error message that names one of `names` (the file, a --set, a flag)."""
+    lines = [l for l in err.splitlines() if l.strip() and not l.startswith("delaylab: warning:")]
+    if not lines:
+        return False
+    text = "\n".join(lines)
+    if "internal error" in text:
+        return False
+    return any(n and n in text for n in names)
+
+
+def outcome(code, err, names):
+    if code is None:
+        return "hang"
+    if code < 0:
+        return "crash"
+    if code == 1 and "internal error" in err:
+        return "crash"
+    if code in (0, 1, 3):
+        return "ran"
+    if code == 2:
+        return "clear error" if clear(err, names) else "wrong exit"
+    return "wrong exit"
+
+
+def files_in(d):
+    return [p for p in pathlib.Path(d).rglob("*") if not p.is_dir()]
+
+
+def run_case(binary, case, timeout):
+    """case: {id, file (path or text), args, refuse, names}; returns the case with its outcome."""
+    work = pathlib.Path(tempfile.mkdtemp(prefix="hostile-"))
+    try:
+        if "text" in case:
+            f = work / "experiment.toml"
+            f.write_bytes(case["text"])
+        else:
+            f = pathlib.Path(case["file"])
+        fstr = str(f)
+        names = [fstr, "--set", "--jobs", "--max-runs", "--out", "--plugin-path"] + case.get("names", [])
+        out = work / "out"
+        runs = work / "cwd"
+        runs.mkdir()
+        v_code, v_err = (None, "")
+        if case.get("validate", True):
+            v_code, v_err = call(binary, ["validate", fstr] + case.get("vargs", case["args"]), runs, timeout)
+            v = outcome(v_code, v_err, names)
+        else:
+            v = None
+        out_arg = case.get("out", str(out))
+        r_code, r_err = call(binary, ["run", fstr, "--out", out_arg, "--quiet"] + case["args"], runs, timeout * 3)
+        r = outcome(r_code, r_err, names)
+        left = files_in(out) + files_in(runs)
+        worst = r
+        if r == "clear error" and left:
+            worst = "partial output"
+        if v is not None:
+            if ORDER.index(v) > ORDER.index(worst):
+                worst = v
+            elif v == "ran" and v_code == 0 and r == "clear error":
+                worst = "partial output" if left else "wrong exit"  # validate said ok, run refused
+            elif v == "clear error" and r == "ran":
+                worst = "wrong exit"  # validate refused what run ran
+        if case.get("refuse") and worst == "ran":
+            worst = "wrong exit"  # must be refused, was accepted
+        case = dict(case)
+        case.pop("text", None)
+        case.update(outcome=worst, validate=[v_code, v_err[-400:]], run=[r_code, r_err[-400:]],
+                    left=[str(p.relative_to(work)) for p in left[:5]])
+        return case
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+# ---------------------------------------------------------------------------
+# Hand-written cases
+
+QUICK_VALUES = ["inf", "nan", "4294967296", "1e10", "-1", "[]", '"x"', "1e308", "9223372036854775807"]
+
+
+def written_cases(scratch, quick=False):
+    cases = []
+    good = str(GOOD)
+
+    def add(id_, file=None, args=(), text=None, refuse=True, validate=True, vargs=None, names=()):
+        c = {"id": id_, "args": list(args), "refuse": refuse, "validate": validate, "names": list(names)}
+        if vargs is not None:
+            c["vargs"] = list(vargs)
+        if text is not None:
+            c["text"] = text
+        else:
+            c["file"] = str(file)
+        cases.append(c)
+
+    # files that are not experiment files
+    fifo = scratch / "fifo.toml"
+    os.mkfifo(fifo)
+    big = scratch / "big.toml"
+    with open(big, "wb") as f:
+        f.write(b"[experiment]\n")
+        f.truncate(100_000_000)
+    loop = scratch / "loop.toml"
+    os.symlink(loop, loop)
+    add("file: /dev/zero", "/dev/zero")
+    add("file: /dev/null", "/dev/null")
+    add("file: a FIFO", fifo)
+    add("file: a folder", scratch)
+    add("file: a binary", sys.executable)
+    add("file: 100 MB", big)
+    add("file: a symlink loop", loop)
+    add("file: does not exist", scratch / "none.toml")
+    add("file: empty", text=b"")
+    add("file: a NUL byte", text=GOOD.read_bytes().replace(b"samples = 120", b"samples = 1\x0020"))
+    add("file: invalid UTF-8", text=GOOD.read_bytes().replace(b"itest-good", b"itest-\xff\xfe"))
+    add("file: a BOM only", text=b"\xef\xbb\xbf")
+    add("file: 200 000 nested arrays", text=b"[experiment]\nx = " + b"[" * 200000 + b"]" * 200000 + b"\n")
+    add("file: 100 000 keys", text=b"[experiment]\n" + b"".join(b"k%d = 1\n" % i for i in range(100000)))
+
+    # --set on every kind of parameter, with hostile values
+    paths = ["plant.delay", "plant.a", "plant.b", "plant.process_noise_variance", "plant.measurement_noise_variance",
+             "plant.disturbance_gain", "predictor.alpha", "controller.kp", "controller.ti", "controller.u_max",
+             "experiment.samples", "experiment.replicates", "experiment.seed", "metrics.start", "metrics.end",
+             "metrics.offset_samples", "model.delay", "model.a", "model.gain_factor", "disturbance[0].at",
+             "disturbance[0].size", "setpoint.initial"]
+    never_valid = {"nan", "[nan, 1]", "[inf]", "{}", '["a"]'} | {"inf", "-inf", "+inf"}
+    for p in paths:
+        for v in QUICK_VALUES if quick else HOSTILE_VALUES:
+            # most values are valid for some parameter: a case must be refused only when no
+            # parameter takes its value (a NaN, an infinity where no limit is meant, a table)
+            must = v in never_valid and not (p == "controller.u_max" and v in ("inf", "+inf"))
+            add(f"--set {p}={v}", good, ["--set", f"{p}={v}"], refuse=must)
+    for s in ["plant.delay", "=1", ".=1", "a.b.c.d=1", "disturbance[99999999999999999999].at=1",
+              "disturbance[-1].at=1", "disturbance[1].at=1", "plant..delay=1", "plant.delay[0]=1",
+              "experiment=1", "grid=1", "expect=1", "plot.x=1", "reduced=1", "plant.plugin=kfp",
+              "predictor.plugin=arx", "predictor.plugin=\"\"", "x.y=1"]:
+        add(f"--set {s}", good, ["--set", s])
+    # command-line arguments
+    # (validate takes neither, or not in every version: run alone)
+    for j in ["-1", "257", "2147483648", "4294967296", "99999999999999999999", "abc", ""]:
+        add(f"--jobs {j}", good, ["--jobs", j], validate=False)
+    for m in ["0", "-5", "9223372036854775808", "abc", "1e3"]:
+        add(f"--max-runs {m}", good, ["--max-runs", m], validate=False)
+    add("--max-runs 1 on a grid", REPO / "experiments" / "walgama1989" / "fig04-variance-pi.toml", ["--max-runs", "1"],
+        validate=False)
+    add("--plugin-path /dev/zero", good, ["--plugin-path", "/dev/zero"], refuse=False, names=["/dev/zero"])
+    add("--plugin-path a FIFO", good, ["--plugin-path", str(fifo)], refuse=False, names=[str(fifo)])
+    add("an unknown option", good, ["--frobnicate"], names=["--frobnicate"])
+    # the issue's reproducers
+    fig04 = REPO / "experiments" / "walgama1989" / "fig04-variance-pi.toml"
+    add("issue: replicates 922337203685477581", fig04, ["--set", "experiment.replicates=922337203685477581"])
+    add("issue: samples 10000000000", good, ["--set", "experiment.samples=10000000000"])
+    add("issue: samples 1e9", good, ["--set", "experiment.samples=1e9"])
+    add("issue: delay 4294967296", good, ["--set", "plant.delay=4294967296"])
+    grid = GOOD.read_bytes() + b'\n[grid]\n"controller.kp" = { linspace = [-0.5, -1.5, 1000] }\n' \
+                               b'"controller.ti" = { linspace = [5.0, 20.0, 1000] }\n'
+    add("issue: a 1000 x 1000 grid", text=grid)
+    labels = GOOD.read_bytes().replace(b'[predictor]\nplugin = "smith"\nalpha = 1.0\n', b"") + \
+        b'\n[[grid.predictor]]\nlabel = "SP"\nplugin = "smith"\n[[grid.predictor]]\nlabel = "SP"\nplugin = "smith"\nalpha = 0.5\n'
+    add("issue: two choices with one label", text=labels)
+    for name, plot in [("unknown signal", b'signals = ["y", "nope"]'), ("replicate 99", b"replicate = 99"),
+                       ("reversed range", b"range = [80, 20]"), ("infinite range", b"range = [0, inf]")]:
+        add(f"issue: a timeseries plot with {name}",
+            text=GOOD.read_bytes() + b'\n[[plot]]\nname = "p"\nkind = "timeseries"\n' + plot + b"\n")
+    for name, text in [("kp = inf", b"kp = inf"), ("ti = nan", b"ti = nan")]:
+        add(f"issue: {name}", text=GOOD.read_bytes().replace(b"kp = -1.36", text))
+    add("issue: an infinite variance",
+        text=GOOD.read_bytes().replace(b"measurement_noise_variance = 0.1", b"measurement_noise_variance = inf"))
+    add("issue: a logspace that overflows",
+        text=GOOD.read_bytes() + b'\n[grid]\n"predictor.alpha" = { logspace = [300, 400, 3] }\n')
+    add("issue: value = nan", text=GOOD.read_bytes() + b'\n[[expect]]\nleft = { metric = "var_e" }\nop = "<"\nvalue = nan\n')
+    add("issue: a negative tolerance",
+        text=GOOD.read_bytes() + b'\n[[expect]]\nleft = { metric = "var_e" }\nop = "=="\nvalue = 0\ntolerance = -1\n')
+    add("issue: a NaN set point", text=GOOD.read_bytes().replace(b"value = 1.0", b"value = nan"))
+    # output folders (helper C's; in the tally all the same)
+    f = scratch / "a-file"
+    f.write_text("x")
+    for o in [str(f), str(f / "below"), "/proc/delaylab-x"]:
+        add(f"--out {o}", good, validate=False, names=[o])
+        cases[-1]["out"] = o
+    return cases
+
+
+# ---------------------------------------------------------------------------
+# Mutants of the suite's files
+
+NUMBER = re.compile(rb"(?<=[=\[,{ ])-?(?:\d[\d_]*\.?\d*(?:[eE][+-]?\d+)?|inf|nan)(?=[\s,\]}])")
+KEY = re.compile(rb"^([A-Za-z_][A-Za-z0-9_]*)\s*=", re.M)
+STRING = re.compile(rb'"[^"\n]*"')
+
+
+def mutate(rng, text):
+    ops = ["number", "number", "number", "delete", "duplicate", "swap", "truncate", "bytes", "key", "string",
+           "append", "append"]
+    for _ in range(rng.choice([1, 1, 1, 2, 3])):
+        op = rng.choice(ops)
+        lines = text.split(b"\n")
+        if op == "number":
+            spots = list(NUMBER.finditer(text))
+            if spots:
+                m = rng.choice(spots)
+                text = text[:m.start()] + rng.choice(HOSTILE_VALUES).encode() + text[m.end():]
+        elif op == "delete" and lines:
+            del lines[rng.randrange(len(lines))]
+            text = b"\n".join(lines)
+        elif op == "duplicate" and lines:
+            i = rng.randrange(len(lines))
+            lines.insert(i, lines[i])
+            text = b"\n".join(lines)
+        elif op == "swap" and len(lines) > 1:
+            i, j = rng.randrange(len(lines)), rng.randrange(len(lines))
+            lines[i], lines[j] = lines[j], lines[i]
+            text = b"\n".join(lines)
+        elif op == "truncate" and text:
+            text = text[:rng.randrange(len(text))]
+        elif op == "bytes":
+            i = rng.randrange(len(text) + 1)
+            text = text[:i] + bytes(rng.randrange(256) for _ in range(rng.randrange(1, 8))) + text[i:]
+        elif op == "key":
+            keys = list(KEY.finditer(text))
+            if keys:
+                m = rng.choice(keys)
+                k = m.group(1)
+                k = k[:-1] if len(k) > 1 and rng.random() < 0.5 else k + b"x"
+                text = text[:m.start(1)] + k + text[m.end(1):]
+        elif op == "string":
+            strings = list(STRING.finditer(text))
+            if len(strings) > 1:
+                a, b = rng.choice(strings), rng.choice(strings)
+                text = text[:a.start()] + b.group(0) + text[a.end():]
+        elif op == "append":
+            text += rng.choice([
+                b'\n[[plot]]\nname = "m"\nkind = "timeseries"\nreplicate = %d\n' % rng.choice([0, 1, 99, -1]),
+                b'\n[[plot]]\nname = "m"\nkind = "metric_vs_param"\nmetric = "var_e"\nx = "predictor.alpha"\nlog_x = true\n',
+                b'\n[[plot]]\nname = "m"\nkind = "heatmap"\nmetric = "iae"\nx = "a"\ny = "b"\n',
+                b'\n[[plot]]\nname = "m"\nkind = "frequency_response"\npoints = %s\n' % rng.choice(HOSTILE_VALUES).encode(),
+                b'\n[[expect]]\nleft = { metric = "var_e", reduce = "min" }\nop = "<"\nvalue = %s\n' % rng.choice(HOSTILE_VALUES).encode(),
+                b'\n[grid]\n"controller.kp" = %s\n' % rng.choice(HOSTILE_VALUES).encode(),
+                b'\n[grid.zip.z]\n"controller.kp" = [-1.0, -1.1]\n"controller.ti" = [10.0]\n',
+                b'\n[reduced]\n"experiment.samples" = %s\n' % rng.choice(HOSTILE_VALUES).encode(),
+                b'\n[[disturbance]]\nplugin = "step"\nat = %s\nsize = 1.0\n' % rng.choice(HOSTILE_VALUES).encode(),
+            ])
+    return text
+
+
+def mutant_cases(n, seed):
+    rng = random.Random(seed)
+    sources = [(p, p.read_bytes()) for p in SUITE]
+    cases = []
+    for i in range(n):
+        path, text = rng.choice(sources)
+        cases.append({"id": f"mutant {i} of {path.name}", "text": mutate(rng, text), "args": ["--reduced"],
+                      "vargs": ["--reduced"], "refuse": False, "validate": True})
+    return cases
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--delaylab", required=True)
+    ap.add_argument("--mutants", type=int, default=3000)
+    ap.add_argument("--seed", type=int, default=16)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--timeout", type=float, default=20.0, help="seconds for validate (run: 3x)")
+    ap.add_argument("--json")
+    ap.add_argument("--only", help="only cases whose id contains this")
+    ap.add_argument("--fail-on-bad", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="fewer --set values per parameter (for ctest)")
+    a = ap.parse_args()
+    binary = str(pathlib.Path(a.delaylab).resolve())
+    # the children inherit it: an unbounded allocation fails instead of swapping the machine
+    resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+    scratch = pathlib.Path(tempfile.mkdtemp(prefix="hostile-files-"))
+    try:
+        cases = written_cases(scratch, a.quick) + mutant_cases(a.mutants, a.seed)
+        if a.only:
+            cases = [c for c in cases if a.only in c["id"]]
+        with concurrent.futures.ThreadPoolExecutor(a.workers) as pool:
+            results = list(pool.map(lambda c: run_case(binary, c, a.timeout), cases))
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    tally = {k: 0 for k in ORDER}
+    for r in results:
+        tally[r["outcome"]] += 1
+    written = [r for r in results if not r["id"].startswith("mutant")]
+    mutants = [r for r in results if r["id"].startswith("mutant")]
+    print(f"{binary}: {len(results)} cases ({len(written)} written, {len(mutants)} mutants, seed {a.seed})")
+    print("| cases | ran | clear errors | crashes | hangs | partial outputs | wrong exit codes |")
+    print("|---|---|---|---|---|---|---|")
+    print(f"| {len(results)} | " + " | ".join(str(tally[k]) for k in ORDER) + " |")
+    bad = [r for r in results if r["outcome"] in BAD]
+    for r in bad[:40]:
+        print(f"  {r['outcome']}: {r['id']}: validate {r['validate'][0]}, run {r['run'][0]}: "
+              f"{(r['run'][1] or r['validate'][1]).strip().splitlines()[-1:] if (r['run'][1] or r['validate'][1]).strip() else ''}"
+              f"{' left ' + ', '.join(r['left']) if r['left'] else ''}")
+    if a.json:
+        pathlib.Path(a.json).write_text(json.dumps({"tally": tally, "cases": results}, indent=1))
+    sys.exit(1 if a.fail_on_bad and bad else 0)
+
+
+if __name__ == "__main__":
+    main()
