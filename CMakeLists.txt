@@ -15,6 +15,8 @@ endif()
 
 option(DELAYLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DELAYLAB_BUILD_TESTS "Build the test suite and benchmarks" ON)
+option(DELAYLAB_FUZZ "Build the libFuzzer harness tests/fuzz (clang; everything instrumented, with ASan and UBSan)" OFF)
+option(DELAYLAB_SANITIZE_THREAD "Build with ThreadSanitizer" OFF)
 
 include(GNUInstallDirs)
 if(IS_ABSOLUTE "${CMAKE_INSTALL_BINDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
@@ -32,6 +34,15 @@ if(DELAYLAB_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(DELAYLAB_SANITIZE_THREAD)
+  add_compile_options(-fsanitize=thread)
+  add_link_options(-fsanitize=thread)
+endif()
+if(DELAYLAB_FUZZ)
+  # coverage for the fuzzer in every library and plugin, and the sanitizers' checks
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Boost 1.74 REQUIRED)
@@ -44,9 +55,11 @@ find_package(PNG 1.6 REQUIRED)
 
 # Warnings are errors in our own code, set per target.
 # -Wno-restrict: GCC 12 reports false positives inside libstdc++'s string
-# concatenation (GCC bug 105329).
+# concatenation (GCC bug 105329). Clang (the fuzz and tsan presets) does not
+# know the GCC optimize pragmas of the Kalman kernels (kalman_filter.cpp).
 function(delaylab_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror -Wno-restrict)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
+    $<$<CXX_COMPILER_ID:Clang>:-Wno-unknown-pragmas>)
 endfunction()
 
 # delaylab_runpath(target [PATH]): what we install finds our libraries at PATH,

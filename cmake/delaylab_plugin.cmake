@@ -20,7 +20,7 @@ function(delaylab_add_plugin name)
   if(TARGET delaylab_plugin_api AND DEFINED DELAYLAB_PLUGIN_OUTPUT_DIR)
     # in-tree: our warnings are errors, and the library goes to the build's
     # plugin folder, <libdir>/delaylab/plugins, as when installed
-    target_compile_options(${name} PRIVATE -Werror -Wno-restrict)
+    delaylab_warnings(${name})
     set_target_properties(${name} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${DELAYLAB_PLUGIN_OUTPUT_DIR})
     delaylab_runpath(${name} "$ORIGIN/../..")
     set_property(GLOBAL APPEND PROPERTY DELAYLAB_PLUGIN_TARGETS ${name})
