@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian packages delaylab needs, and nothing when all are present.
-# The one list of build and test dependencies lives here.
+# The one list of build and test dependencies lives here; `deps.sh --ci` adds
+# what only CI's sanitizer and fuzzing stages need (.ci/run), which `make demo`
+# and `make test` never install.
 set -euo pipefail
 packages=(
   build-essential cmake pkg-config
@@ -20,7 +22,18 @@ packages=(
   catch2                 # unit and integration tests (v2)
   libbenchmark-dev       # tests/bench
   libslicot-dev          # independent Riccati solution (SB02OD), tests only
+  python3                # tests: CSV read back (csv module), tests/hostile/hostile.py
 )
+ci_packages=(
+  clang                  # the fuzz and tsan presets (clang++ 14)
+  libclang-rt-14-dev     # libFuzzer and the sanitizers' runtimes for clang
+)
+if [ "${1:-}" = "--ci" ]; then
+  packages=("${ci_packages[@]}")
+elif [ $# -gt 0 ]; then
+  echo "usage: scripts/deps.sh [--ci]" >&2
+  exit 2
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
