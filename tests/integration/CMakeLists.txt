@@ -94,6 +94,7 @@ target_compile_definitions(itest_runpath PRIVATE
 add_dependencies(itest_runpath delaylab_report)
 delaylab_itest_executable(output)
 delaylab_itest_executable(hostile)
+delaylab_itest_executable(exact_cli)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
 get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <set>
 
 namespace delaylab {
 
@@ -69,22 +70,41 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
   const Eigen::MatrixXd mean = deterministic_response(cl, e);  // T × outputs
 
   // The noises' response: z(t) = Σ_{s<t} h_{t−1−s} n(s) + Dn n(t), h_k = C Aᵏ Bn.
-  // Store h_k for k < b (rows: outputs), stopping once Aᵏ Bn is negligible.
-  const int M = static_cast<int>(cl.Bn.cols());
-  std::vector<Eigen::MatrixXd> h;  // h[k]: outputs × M
+  // h_k for k < b, row-major by k: h[(k·P + j)·M + i] for output j and noise i,
+  // stopping once Aᵏ Bn is negligible (the rest stays zero).
+  const int M = static_cast<int>(cl.Bn.cols()), P = ClosedLoop::output_count;
+  std::vector<double> h;
+  long K = 0;
   if (M > 0) {
-    Eigen::MatrixXd v = cl.Bn, next(v.rows(), v.cols());
+    // plain loops on row-major copies: N ≈ 15 and M ≈ 2, too small for Eigen's general products
+    const int N = cl.states();
+    const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A = cl.A, C = cl.C;
+    std::vector<double> v(static_cast<std::size_t>(N) * M), next(v.size());  // Aᵏ Bn, row-major
+    for (int r = 0; r < N; ++r)
+      for (int i = 0; i < M; ++i) v[static_cast<std::size_t>(r) * M + i] = cl.Bn(r, i);
     double total = 0.0;
-    for (long k = 0; k < b; ++k) {
-      const double size = v.squaredNorm();
+    h.reserve(static_cast<std::size_t>(std::min<long>(b, 4096)) * P * M);
+    for (; K < b; ++K) {
+      double size = 0.0;
+      for (double x : v) size += x * x;
       total += size;
       if (size <= 1e-34 * total) break;  // the rest is below rounding
-      h.push_back(cl.C * v);
-      next.noalias() = cl.A * v;
+      for (int o = 0; o < P; ++o)
+        for (int i = 0; i < M; ++i) {
+          double acc = 0.0;
+          for (int r = 0; r < N; ++r) acc += C(o, r) * v[static_cast<std::size_t>(r) * M + i];
+          h.push_back(acc);
+        }
+      for (int o = 0; o < N; ++o)
+        for (int i = 0; i < M; ++i) {
+          double acc = 0.0;
+          for (int r = 0; r < N; ++r) acc += A(o, r) * v[static_cast<std::size_t>(r) * M + i];
+          next[static_cast<std::size_t>(o) * M + i] = acc;
+        }
       v.swap(next);
     }
   }
-  const long K = static_cast<long>(h.size());
+  auto hkj = [&](long k, int j) { return h.data() + (static_cast<std::size_t>(k) * P + j) * M; };
 
   // For output j over [lo, b): the expected windowed variance, and the
   // per-sample variances var z_t (t < b).
@@ -92,6 +112,7 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
     double expected_variance = nan;
     std::vector<double> var_t;
   };
+  std::vector<double> H;  // prefix sums H_m = Σ_{k<m} h_k of one output, (b + 1) × M
   auto moments = [&](int j, long lo) {
     Moments r;
     r.var_t.assign(static_cast<std::size_t>(b), 0.0);
@@ -100,7 +121,8 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
     double acc = 0.0;  // Σ_{k<t} |h_k[j]|²
     for (long t = 0; t < b; ++t) {
       r.var_t[static_cast<std::size_t>(t)] = acc + dn2;
-      if (t < K) acc += h[static_cast<std::size_t>(t)].row(j).squaredNorm();
+      if (t < K)
+        for (int i = 0; i < M; ++i) acc += hkj(t, j)[i] * hkj(t, j)[i];
     }
     const long n = b - lo;
     double s1 = 0.0, m1 = 0.0, m2 = 0.0;
@@ -110,17 +132,20 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
       m1 += mt;
       m2 += mt * mt;
     }
-    // var Σ_{t∈W} z_t = Σ_s |g_s|², g_s = H_{b−1−s} − H_{max(lo−1−s, 0)} + [s ≥ lo] Dn,
-    // H_m = Σ_{k<m} h_k (rows of output j)
+    // var Σ_{t∈W} z_t = Σ_s |g_s|², g_s = H_{b−1−s} − H_{max(lo−1−s, 0)} + [s ≥ lo] Dn
     double s2 = 0.0;
     if (M > 0) {
-      std::vector<Eigen::RowVectorXd> H(static_cast<std::size_t>(b + 1), Eigen::RowVectorXd::Zero(M));
+      H.assign(static_cast<std::size_t>(b + 1) * M, 0.0);
       for (long k = 0; k < b; ++k)
-        H[static_cast<std::size_t>(k + 1)] = H[static_cast<std::size_t>(k)] + (k < K ? Eigen::RowVectorXd(h[static_cast<std::size_t>(k)].row(j)) : Eigen::RowVectorXd::Zero(M));
+        for (int i = 0; i < M; ++i)
+          H[static_cast<std::size_t>(k + 1) * M + i] = H[static_cast<std::size_t>(k) * M + i] + (k < K ? hkj(k, j)[i] : 0.0);
       for (long s = 0; s < b; ++s) {
-        Eigen::RowVectorXd g = H[static_cast<std::size_t>(b - 1 - s)] - H[static_cast<std::size_t>(std::max<long>(lo - 1 - s, 0))];
-        if (s >= lo) g += cl.Dn.row(j);
-        s2 += g.squaredNorm();
+        const double* hi = &H[static_cast<std::size_t>(b - 1 - s) * M];
+        const double* lo_h = &H[static_cast<std::size_t>(std::max<long>(lo - 1 - s, 0)) * M];
+        for (int i = 0; i < M; ++i) {
+          const double g = hi[i] - lo_h[i] + (s >= lo ? cl.Dn(j, i) : 0.0);
+          s2 += g * g;
+        }
       }
     }
     const double dn = static_cast<double>(n), mbar = m1 / dn;
@@ -301,11 +326,15 @@ nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& 
     for (const auto& m : expected_of()) {
       const auto it = aggregates[c].find(m);
       const double x = a->expected->at(m);
-      if (it == aggregates[c].end() || it->second.n < 2 || !std::isfinite(x)) continue;
+      // a noise-free cell has no spread: its runs must equal the expected value to rounding
+      const bool noise_free = !a->loop || a->loop->Bn.isZero(0.0);
+      if (it == aggregates[c].end() || it->second.n < (noise_free ? 1u : 2u) || !std::isfinite(x)) continue;
       const Aggregate& g = it->second;
       ++compared;
-      // a noise-free cell has no spread: its runs must equal the expected value to rounding
-      const double tol = g.ci95 > 0 ? g.ci95 : 1e-9 * std::max(1.0, std::fabs(x));
+      // a noise-free cell has no spread (only the rounding of its mean, ~1e-17):
+      // its runs must equal the expected value to rounding
+      const double rounding = 1e-9 * std::max(1.0, std::fabs(x));
+      const double tol = noise_free ? rounding : std::max(g.ci95, rounding);
       const bool covered = std::fabs(g.mean - x) <= tol;
       if (covered) continue;
       ++outside;
@@ -315,6 +344,81 @@ nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& 
   }
   out["compared"] = compared;
   out["outside"] = outside;
+  return out;
+}
+
+namespace {
+// Stability of the cell's experiment with `axis` set to `value` (nullopt: not
+// linear, or not a parameter that can be set alone).
+std::optional<std::pair<bool, double>> stable_at(const GridCell& cell, const std::string& axis, double value,
+                                                 const PluginRegistry& registry) {
+  try {
+    ExperimentDocument doc = cell.document;
+    doc.set_value(axis, ParamValue(value), "the stability-boundary search");
+    const Experiment e = doc.resolve(registry);
+    const ExactAnalysis a = analyze_exactly(e, ExactDepth::stability);
+    if (!a.linear()) return std::nullopt;
+    return std::make_pair(a.stable, a.spectral_radius);
+  } catch (const Error&) {
+    return std::nullopt;
+  }
+}
+}  // namespace
+
+nlohmann::json stability_boundaries(const Grid& grid, const std::vector<ResolvedCell>& cells,
+                                    const PluginRegistry& registry, std::size_t limit) {
+  nlohmann::json out = nlohmann::json::array();
+  // the finest axes first: a sweep of 33 values says more than a pair of them
+  std::vector<std::pair<std::size_t, std::string>> axes;
+  for (const std::string& axis : grid.axes) {
+    std::set<double> values;
+    for (const auto& c : grid.cells)
+      if (c.coords.contains(axis) && c.coords[axis].is_number()) values.insert(c.coords[axis].get<double>());
+    axes.emplace_back(values.size(), axis);
+  }
+  std::stable_sort(axes.begin(), axes.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  for (const auto& [count, axis] : axes) {
+    // lines: the cells with a numeric value on the axis, grouped by their other coordinates
+    std::map<std::string, std::vector<std::pair<double, std::size_t>>> lines;
+    for (std::size_t c = 0; c < cells.size(); ++c) {
+      const auto& co = grid.cells[c].coords;
+      if (!co.contains(axis) || !co[axis].is_number() || !cells[c].exact || !cells[c].exact->linear()) continue;
+      nlohmann::json rest = co;
+      rest.erase(axis);
+      lines[rest.dump()].emplace_back(co[axis].get<double>(), c);
+    }
+    for (auto& [rest, line] : lines) {
+      std::sort(line.begin(), line.end());
+      for (std::size_t i = 0; i + 1 < line.size(); ++i) {
+        const ExactAnalysis &lo = *cells[line[i].second].exact, &hi = *cells[line[i + 1].second].exact;
+        if (lo.stable == hi.stable) continue;
+        if (out.size() >= limit) return out;
+        double s = lo.stable ? line[i].first : line[i + 1].first, u = lo.stable ? line[i + 1].first : line[i].first;
+        const bool log = s > 0 && u > 0;
+        const GridCell& cell = grid.cells[line[i].second];
+        double radius = std::numeric_limits<double>::quiet_NaN();
+        bool settable = true;
+        for (int k = 0; k < 60 && std::fabs(u - s) > 1e-6 * std::max(std::fabs(s), std::fabs(u)); ++k) {
+          const double mid = log ? std::sqrt(s * u) : 0.5 * (s + u);
+          const auto r = stable_at(cell, axis, mid, registry);
+          if (!r) {
+            settable = false;
+            break;
+          }
+          (r->first ? s : u) = mid;
+          radius = r->second;
+        }
+        nlohmann::json b = {{"axis", axis}, {"where", nlohmann::json::parse(rest)},
+                            {"stable", lo.stable ? line[i].first : line[i + 1].first},
+                            {"unstable", lo.stable ? line[i + 1].first : line[i].first}};
+        if (settable) {
+          b["boundary"] = log ? std::sqrt(s * u) : 0.5 * (s + u);
+          b["spectral_radius_at_boundary"] = radius;
+        }
+        out.push_back(std::move(b));
+      }
+    }
+  }
   return out;
 }
 

@@ -2,11 +2,13 @@
 
 #include "analysis.hpp"
 #include "document.hpp"
+#include "exact.hpp"
 
 #include "outputs.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace delaylab {
@@ -21,7 +23,21 @@ std::string fmt(double v) {
   return os.str();
 }
 
+// The method the document declares ("monte-carlo" when it does not).
+std::string method_of(const ExperimentDocument::Impl& doc) {
+  return doc.root["experiment"]["method"].value<std::string>().value_or("monte-carlo");
+}
+
 }  // namespace
+
+const std::vector<std::string>& expectation_metrics() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n = metric_names();
+    n.insert(n.end(), exact_metric_names().begin(), exact_metric_names().end());
+    return n;
+  }();
+  return names;
+}
 
 std::vector<std::size_t> select_cells(const Grid& grid, const nlohmann::json& where) {
   std::vector<std::size_t> out;
@@ -93,6 +109,9 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
       if (e.tolerance < 0) fail("tolerance", "expected a number ≥ 0");
     }
     e.kind = text(t, "kind", "kind", "compare");
+    static const std::vector<std::string> kinds = {"compare", "monotonic", "analysis", "stable", "unstable"};
+    if (std::find(kinds.begin(), kinds.end(), e.kind) == kinds.end())
+      fail("kind", "'" + e.kind + "' is not a kind: expected \"compare\", \"monotonic\", \"analysis\", \"stable\" or \"unstable\"");
     const std::string default_reduce = e.kind == "monotonic" ? "each" : "single";
     auto selector = [&](const std::string& key) {
       Selector s;
@@ -104,13 +123,19 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
           fail(key + "." + sk, "unknown key (valid: where, metric, reduce, abs, factor)");
       }
       s.metric = text(*st, "metric", key + ".metric", "");
-      if (std::find(metric_names().begin(), metric_names().end(), s.metric) == metric_names().end()) {
+      const auto& names = expectation_metrics();
+      if (std::find(names.begin(), names.end(), s.metric) == names.end()) {
         std::string valid;
-        for (const auto& m : metric_names()) valid += (valid.empty() ? "" : ", ") + m;
-        const std::string near = did_you_mean(s.metric, metric_names());
+        for (const auto& m : names) valid += (valid.empty() ? "" : ", ") + m;
+        const std::string near = did_you_mean(s.metric, names);
         fail(key + ".metric", "unknown metric '" + s.metric + "'" + (near.empty() ? "" : "; did you mean '" + near + "'?") +
                                   " (valid: " + valid + ")");
       }
+      const bool exact = s.metric.starts_with("exact_"), expected = s.metric.starts_with("expected_");
+      const std::string method = method_of(doc);
+      if ((exact && method == "monte-carlo") || (expected && method != "both"))
+        fail(key + ".metric", "'" + s.metric + "' comes from the exact analysis: it needs [experiment] method = " +
+                                  (expected ? "\"both\"" : "\"exact\" or \"both\"") + " (the file has \"" + method + "\")");
       s.reduce = text(*st, "reduce", key + ".reduce", default_reduce);
       if (s.reduce != "single" && s.reduce != "min" && s.reduce != "max" && s.reduce != "mean" && s.reduce != "each")
         fail(key + ".reduce", "'" + s.reduce + "' is not one of single, min, max, mean, each");
@@ -135,6 +160,17 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
       static const std::vector<std::string> ops = {"<", "<=", ">", ">=", "==", "!="};
       if (std::find(ops.begin(), ops.end(), e.op) == ops.end()) fail("op", "expected one of <, <=, >, >=, ==, !=");
     };
+    if (e.kind == "stable" || e.kind == "unstable") {  // the exact analysis's verdict on each cell
+      for (const char* k : {"left", "right", "op", "value", "along", "trend", "quantity", "tolerance"})
+        if (t.contains(k)) fail(k, "not a key of kind = \"" + e.kind + "\" (valid: name, claim, kind, where, deviation)");
+      if (const toml::node* w = t.get("where")) {
+        if (!w->is_table()) fail("where", "expected a table of axis = value");
+        e.where = toml_to_json(*w);
+      }
+      if (select_cells(grid, e.where).empty()) fail("where", "matches no grid cell: " + e.where.dump());
+      out.push_back(std::move(e));
+      continue;
+    }
     if (e.kind == "analysis") {
       if (const toml::node* w = t.get("where")) {
         if (!w->is_table()) fail("where", "expected a table of axis = value");
@@ -168,7 +204,7 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
         fail("along", "'" + e.along + "' is not a grid axis");
       if (e.trend != "increasing" && e.trend != "decreasing") fail("trend", "expected \"increasing\" or \"decreasing\"");
     } else {
-      fail("kind", "expected \"compare\", \"monotonic\" or \"analysis\"");
+      fail("kind", "expected \"compare\", \"monotonic\", \"analysis\", \"stable\" or \"unstable\"");
     }
     out.push_back(std::move(e));
   }
@@ -207,7 +243,8 @@ Values side(const Selector& s, const Grid& grid, const std::vector<std::map<std:
   const auto cells = select_cells(grid, s.where);
   std::vector<double> vals;
   for (auto c : cells) {
-    const double m = agg[c].at(s.metric).mean;
+    const auto it = agg[c].find(s.metric);  // an exact metric of a cell without an analysis: none
+    const double m = it == agg[c].end() ? std::nan("") : it->second.mean;
     vals.push_back(s.factor * (s.abs ? std::fabs(m) : m));
   }
   if (s.reduce == "each" || s.reduce == "single") {
@@ -255,6 +292,47 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
     r.pass = true;
     nlohmann::json checks = nlohmann::json::array();
     std::ostringstream detail;
+    auto finish = [&] {  // the verdict with its values, in words and as JSON
+      r.detail = detail.str();
+      r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
+                {"detail", r.detail}, {"checks", checks}, {"at", e.at}};
+      if (!e.deviation.empty()) r.json["deviation"] = e.deviation;
+      out.push_back(std::move(r));
+    };
+    if (e.kind == "stable" || e.kind == "unstable") {
+      const bool want = e.kind == "stable";
+      std::size_t holding = 0;
+      double widest = 0.0, least = std::numeric_limits<double>::infinity();  // spectral radii of the cells that hold
+      for (std::size_t c : select_cells(grid, e.where)) {
+        const ExactAnalysis* x = c < cells.size() ? cells[c].exact.get() : nullptr;
+        std::string verdict;
+        bool ok = false;
+        if (!x) {
+          verdict = "not analysed";
+        } else if (!x->linear()) {
+          verdict = "not linear (" + x->not_linear.front() + ")";
+        } else {
+          ok = x->stable == want;
+          verdict = std::string(x->stable ? "stable" : "unstable") + ", spectral radius " + fmt(x->spectral_radius);
+        }
+        r.pass = r.pass && ok;
+        checks.push_back({{"cell", grid.cells[c].coords}, {"verdict", verdict}, {"holds", ok}});
+        if (ok) {
+          ++holding;
+          widest = std::max(widest, x->spectral_radius);
+          least = std::min(least, x->spectral_radius);
+        } else if (checks.size() - holding <= 5) {  // the first few that do not hold, by name
+          detail << label(grid, c) << ": " << verdict << " ✗; ";
+        }
+      }
+      const std::size_t failing = checks.size() - holding;
+      if (failing > 5) detail << "and " << failing - 5 << " more ✗; ";
+      // the telling radius: the largest of the stable cells, the smallest of the unstable ones
+      detail << holding << " of " << checks.size() << " cell(s) " << e.kind;
+      if (holding > 0) detail << (want ? ", spectral radius ≤ " : ", spectral radius ≥ ") << fmt(want ? widest : least);
+      finish();
+      continue;
+    }
     if (e.kind == "analysis") {
       for (std::size_t c : select_cells(grid, e.where)) {
         double v = std::nan("");
@@ -273,11 +351,7 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
         detail << (checks.size() > 1 ? "; " : "") << e.quantity << " = " << fmt(v) << " " << e.op << " "
                << fmt(*e.value) << note << (ok ? "" : " ✗");
       }
-      r.detail = detail.str();
-      r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
-                {"detail", r.detail}, {"checks", checks}, {"at", e.at}};
-      if (!e.deviation.empty()) r.json["deviation"] = e.deviation;
-      out.push_back(std::move(r));
+      finish();
       continue;
     }
     const Values L = side(e.left, grid, agg);
@@ -338,11 +412,7 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
         }
       }
     }
-    r.detail = detail.str();
-    r.json = {{"name", e.name}, {"claim", e.claim},     {"kind", e.kind}, {"pass", r.pass},
-              {"detail", r.detail}, {"checks", checks}, {"at", e.at}};
-    if (!e.deviation.empty()) r.json["deviation"] = e.deviation;
-    out.push_back(std::move(r));
+    finish();
   }
   return out;
 }
