@@ -213,6 +213,53 @@ TEST_CASE("hostile: non-finite numbers are refused at their line, naming the par
                 "u_min_inf");
 }
 
+// Continuous plants and times in seconds: what they turn into samples, and
+// how many, is checked like an integer parameter (a dead time of 10^5
+// samples built a state space of 10^5 states; 1e300 s was converted to an
+// int64 it does not fit, undefined behaviour).
+TEST_CASE("hostile: continuous plants and times in seconds stay within what is simulated", "[hostile]") {
+  const fs::path f = repo_file("experiments/examples/level-loop-load.toml");
+  REQUIRE(fs::exists(f));
+  check_refused({f, {"--set", "plant.theta=1000"}, "--set plant.theta=1000: plant.theta: ", {"1e+03 samples of Ts = 1.0 s", "at most 300 are simulated"}},
+                "theta_1000");
+  check_refused({f, {"--set", "plant.plugin=\"tf\"", "--set", "plant.den=" + [] {
+                   std::string den = "[1.0";
+                   for (int i = 0; i < 101; ++i) den += ", 1.0";
+                   return den + "]";
+                 }()},
+                 "", {"plant.den: D(s) has degree 101; delaylab simulates orders n ≤ 100"}},
+                "tf_order_101");
+  for (const char* v : {"inf", "nan", "-inf"}) {
+    INFO(v);
+    check_refused({f, {"--set", std::string("experiment.horizon_s=") + v}, "", {"experiment.horizon_s: expected a finite number of seconds"}},
+                  std::string("horizon_") + (v[0] == '-' ? "minf" : v));
+  }
+  check_refused({f, {"--set", "experiment.horizon_s=1e300"}, "",
+                 {"experiment.horizon_s: 1e+300 s is 1e+300 samples", "at most the longest horizon, 10000000 samples"}},
+                "horizon_1e300");
+  check_refused({f, {"--set", "metrics.start_s=-1e300"}, "", {"metrics.start_s: -1e+300 s is -1e+300 samples"}},
+                "start_minus_1e300");
+}
+
+TEST_CASE("hostile: the integer parameters of drift and the orders of arma are range-checked", "[hostile]") {
+  // good.toml with its step disturbance replaced
+  auto with_disturbance = [](const std::string& name, const std::string& section) {
+    std::string text = itest::read_text(itest::experiment("good.toml"));
+    const std::string step = "plugin = \"step\"\nat = 60\nsize = 0.4\n";
+    REQUIRE(text.find(step) != std::string::npos);
+    text.replace(text.find(step), step.size(), section);
+    const fs::path f = itest::fresh_dir(name + "_file") / (name + ".toml");
+    std::ofstream(f) << text;
+    return f;
+  };
+  const fs::path drift = with_disturbance("drift", "plugin = \"drift\"\nearliest = 4294967296\n");
+  check_refused({drift, {}, at(drift, "earliest = "), {"disturbance[0].earliest", "in [0, 10000000]"}}, "drift_earliest");
+  std::string a = "a = [0.1";
+  for (int i = 0; i < 100; ++i) a += ", 0.0";
+  const fs::path arma = with_disturbance("arma", "plugin = \"arma\"\n" + a + "]\n");
+  check_refused({arma, {}, "", {"disturbance[0].a: 101 coefficients; delaylab simulates orders ≤ 100"}}, "arma_order");
+}
+
 // --------------------------------------------------------------------------
 // Found by tests/hostile/hostile.py
 

@@ -35,6 +35,7 @@
 // Times are in seconds.
 #pragma once
 
+#include <delaylab/limits.hpp>
 #include <delaylab/model.hpp>
 #include <delaylab/params.hpp>
 
@@ -64,9 +65,10 @@ DeadTimeSplit split_dead_time(double theta, double ts);
 
 // The model sampled with a zero-order hold at `ts` seconds (above). Throws
 // ParamError: "ts" when ts is not positive, "theta" when the dead time is
-// more than max_dead_time_samples samples.
+// more than max_dead_time_samples samples, "den" when the order is beyond
+// max_order (<delaylab/limits.hpp>: what the loop's state space can hold).
 ArxModel sample_zoh(const ContinuousModel& model, double ts);
-inline constexpr long max_dead_time_samples = 100000;
+inline constexpr long max_dead_time_samples = max_delay;
 
 // "fopdt", "sopdt", "ipdt", "tf".
 const std::vector<std::string>& continuous_forms();

@@ -134,6 +134,10 @@ ArxModel sample_zoh(const ContinuousModel& model, double ts) {
     throw ParamError("theta", "the dead time θ = " + num_text(model.dead_time) + " s is " +
                                   num_text(model.dead_time / ts) + " samples of Ts = " + num_text(ts) +
                                   " s; at most " + std::to_string(max_dead_time_samples) + " are simulated");
+  // before the O(n³) realization: the sampled model is simulated, and solved for, with n + d states
+  if (const std::size_t order = model.den.size() - 1; order > static_cast<std::size_t>(max_order))
+    throw ParamError("den", "D(s) has degree " + std::to_string(order) + "; delaylab simulates orders n ≤ " +
+                                std::to_string(max_order));
   const Realization r = realize(model);
   const DeadTimeSplit split = split_dead_time(model.dead_time, ts);
   const double f = split.fraction;

@@ -1,6 +1,7 @@
 #include "seconds.hpp"
 
 #include <delaylab/errors.hpp>
+#include <delaylab/limits.hpp>
 
 #include <cmath>
 #include <sstream>
@@ -102,8 +103,16 @@ std::optional<ExperimentDocument::Impl> with_times_in_samples(const ExperimentDo
     if (t.contains(k.key)) fail("give " + k.key + " or " + k.seconds_key + ", not both");
     if (!n->is_number()) fail("expected a number of seconds");
     const double x = n->value<double>().value_or(0.0);
+    if (!std::isfinite(x)) fail("expected a finite number of seconds (it is " + number_text(x) + ")");
     double v = k.per_second ? x * ts : x / ts;
+    if (!std::isfinite(v))
+      fail(number_text(x) + " s at Ts = " + number_text(ts) + " s is " + number_text(v) + (k.per_second ? " per sample" : " samples"));
     if (k.integer) {
+      // a count of samples, converted below to the parameter's int64: beyond the longest horizon no time is
+      // meaningful, and the conversion of a larger double would not be defined
+      if (std::fabs(v) > static_cast<double>(max_samples))
+        fail(number_text(x) + " s is " + number_text(v) + " samples of Ts = " + number_text(ts) +
+             " s; a time is at most the longest horizon, " + std::to_string(max_samples) + " samples");
       const double whole = std::round(v);
       if (!std::isfinite(v) || std::fabs(v - whole) > 1e-9 * std::max(1.0, std::fabs(v))) {
         const double lo = std::floor(v), hi = lo + 1.0;

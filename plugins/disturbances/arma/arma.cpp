@@ -2,6 +2,7 @@
 // e white of unit variance, σ² = noise_variance (../arma_process.hpp).
 // Stationary from the first sample unless start = "rest"; with start = "rest"
 // A may have roots on the unit circle (a = [-1.0] is a random walk).
+#include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
 #include "../arma_process.hpp"
@@ -37,9 +38,14 @@ class ArmaDisturbance final : public Disturbance {
   disturbances::ArmaProcess process_;
 
   static disturbances::ArmaProcess make(const Params& p) {
-    for (const char* name : {"a", "c"})
+    for (const char* name : {"a", "c"}) {
+      // before the stationary covariance of max(n, m) states is solved for
+      if (p.numbers(name).size() > static_cast<std::size_t>(max_order))
+        throw ParamError(name, std::to_string(p.numbers(name).size()) + " coefficients; delaylab simulates orders ≤ " +
+                                   std::to_string(max_order));
       for (double v : p.numbers(name))
         if (!std::isfinite(v)) throw ParamError(name, "coefficients must be finite");
+    }
     return {p.numbers("a"), p.numbers("c"), std::sqrt(p.number("noise_variance")), p.string("start") == "stationary", "a"};
   }
 };

@@ -3,6 +3,7 @@
 // 0: forever), 0 before t0. The onset t0 is drawn from the run's stream,
 // uniform over the samples earliest … latest, so every replicate drifts from
 // another sample.
+#include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
 #include <algorithm>
@@ -15,10 +16,10 @@ class DriftDisturbance final : public Disturbance {
   static constexpr PluginInfo info{"drift", "1.0.0", "a ramp from a random sample (valve, fouling), then held"};
   static std::vector<ParamDecl> parameters() {
     return {ParamDecl::number("slope", 0.001).in_unit("per sample").describe("rise of ξ per sample once it drifts"),
-            ParamDecl::integer("earliest", 0).at_least(0).in_unit("samples").describe("first sample the drift may start"),
-            ParamDecl::integer("latest", -1).at_least(-1).in_unit("samples").describe(
+            ParamDecl::integer("earliest", 0).range(0, max_samples).in_unit("samples").describe("first sample the drift may start"),
+            ParamDecl::integer("latest", -1).range(-1, max_samples).in_unit("samples").describe(
                 "last sample the drift may start (-1: the horizon's last)"),
-            ParamDecl::integer("duration", 0).at_least(0).in_unit("samples").describe(
+            ParamDecl::integer("duration", 0).range(0, max_samples).in_unit("samples").describe(
                 "samples the drift lasts before ξ is held (0: forever)")};
   }
   explicit DriftDisturbance(const BuildContext& ctx)
