@@ -15,6 +15,7 @@ endif()
 
 option(DELAYLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DELAYLAB_BUILD_TESTS "Build the test suite and benchmarks" ON)
+option(DELAYLAB_BUILD_BENCH "Build the benchmarks (tests/bench) with the tests" ON)
 option(DELAYLAB_FUZZ "Build the libFuzzer harness tests/fuzz (clang; everything instrumented, with ASan and UBSan)" OFF)
 option(DELAYLAB_SANITIZE_THREAD "Build with ThreadSanitizer" OFF)
 

@@ -44,8 +44,10 @@ bool over_budget(const delaylab::ExperimentDocument& doc) {
     const auto v = doc.integer_at(path);
     return v && *v > from && *v <= limit;
   };
+  // a dead time θ in seconds is as many samples at the corpus's Ts = 1 s
   return costly("experiment.samples", 20'000, delaylab::max_samples) ||
-         costly("plant.delay", 40, delaylab::max_delay) || costly("model.delay", 40, delaylab::max_delay);
+         costly("plant.delay", 40, delaylab::max_delay) || costly("model.delay", 40, delaylab::max_delay) ||
+         costly("plant.theta", 40, delaylab::max_delay) || costly("model.theta", 40, delaylab::max_delay);
 }
 
 }  // namespace
