@@ -66,14 +66,9 @@ Progress progress_mode(bool quiet) {
 
 int command_validate(const RunOptions& opt, const CommonOptions& common) {
   const PluginRegistry reg = load_registry(common);
-  ExperimentDocument doc = load_document(opt);
-  if (opt.reduced) doc.apply_reduced();
-  const Grid grid = expand_grid(doc);
-  const auto cells = resolve_cells(grid, reg);
-  parse_expectations(doc, grid);
-  report_library().check_plots(parse_plots(doc), grid);
-  const Experiment& e = *cells.front().experiment;
-  std::cout << opt.file.string() << ": ok (" << e.name << ": " << grid.cells.size() << " cell(s) × " << e.replicates
+  const CheckedExperiment checked = check_experiment(opt, reg);  // what `run` checks before it starts
+  const Experiment& e = checked.base();
+  std::cout << opt.file.string() << ": ok (" << e.name << ": " << checked.grid.cells.size() << " cell(s) × " << e.replicates
             << " replicate(s) of " << e.samples << " samples; plant '" << e.plant.entry->name << "', predictor '"
             << e.predictor.entry->name << "', controller '" << e.controller.entry->name << "')\n";
   return exit_ok;
@@ -86,21 +81,18 @@ int command_run(const RunOptions& opt, const CommonOptions& common) {
 RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, const std::filesystem::path* into) {
   const auto started = std::chrono::steady_clock::now();
   auto seconds_since_start = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count(); };
-  ExperimentDocument doc = load_document(opt);
-  if (opt.reduced) doc.apply_reduced();
-  const Grid grid = expand_grid(doc);
-  std::vector<ResolvedCell> cells = resolve_cells(grid, reg);
-  const std::vector<Expectation> expectations = parse_expectations(doc, grid);
-  std::vector<PlotSpec> plots = parse_plots(doc);
-  // every first run draws a picture: one cell and no [[plot]] gets the response figure
-  if (plots.empty() && cells.size() == 1) plots.push_back(default_response_plot(*cells.front().experiment));
-  const auto plotted = report_library().check_plots(plots, grid);
-  const Experiment& base = *cells.front().experiment;
+  CheckedExperiment checked = check_experiment(opt, reg);  // everything validate checks, before anything is written
+  const ExperimentDocument& doc = checked.document;
+  const Grid& grid = checked.grid;
+  std::vector<ResolvedCell>& cells = checked.cells;
+  const std::vector<Expectation>& expectations = checked.expectations;
+  const std::vector<PlotSpec>& plots = checked.plots;
+  const auto& plotted = checked.plotted;
+  const Experiment& base = checked.base();
 
   // the exact analysis first: which cells are linear, stable, and analysed instead of simulated
-  const auto exact_t0 = std::chrono::steady_clock::now();
-  analyze_cells(cells, opt.jobs);
-  const double exact_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - exact_t0).count();
+  // (check_experiment() made it: it can refuse a cell, so validate makes it too)
+  const double exact_seconds = checked.exact_seconds;
   std::vector<char> skip(cells.size(), 0);
   std::size_t exact_cells = 0, unstable = 0, hidden = 0, not_linear = 0;
   const auto is_unstable = [&](std::size_t c) {
@@ -142,12 +134,8 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
 
   // size and time estimate, from one timed run of the first cell
   const long R = base.replicates;
+  // at most cells × replicates, which check_experiment() bounded by --max-runs; cells analysed exactly run none
   const std::size_t runs = (cells.size() - exact_cells) * static_cast<std::size_t>(R);
-  if (static_cast<long>(runs) > opt.max_runs)
-    throw ConfigError(opt.file.string() + ": the grid has " + std::to_string(cells.size()) + " cells × " +
-                      std::to_string(R) + " replicates = " + std::to_string(runs) + " runs, more than --max-runs " +
-                      std::to_string(opt.max_runs) + "; pass --max-runs " + std::to_string(runs) +
-                      " to run it anyway");
   throw_if_interrupted();  // before anything on disk is touched
   // The outputs: a generation of the run's own, or a folder in the caller's (suite)
   std::optional<OutputGeneration> generation;
@@ -267,7 +255,19 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   reports::ReportInput in{base.name, &doc, &grid, &cells, &result, &aggregates, &plots, &verdicts, &traces,
                           summary, dir};
   // a plot that cannot be drawn throws: the generation is discarded, the previous one stays
-  const std::vector<std::string> pngs = report_library().write_plots(in);
+  std::vector<std::string> pngs;
+  try {
+    pngs = report_library().write_plots(in);
+  } catch (const reports::PlotsFailed& e) {
+    if (result.failures() == 0) throw;  // finite results that the declaration does not fit (a log axis over 0)
+    // check_experiment() took every declaration: what failed runs left is not finite enough to draw,
+    // and the failed runs are the cause (exit 1), not the input
+    std::cerr << "delaylab: " << e.what() << "\ndelaylab: " << result.failures() << " of " << runs
+              << " run(s) failed, so the plots above could not be drawn; the first: "
+              << summary["failures"][0]["message"].get<std::string>() << " (cell " << summary["failures"][0]["cell"]
+              << " " << summary["failures"][0]["axes"].dump() << "); the output folder is as it was\n";
+    return RunOutcome{exit_run_failed, base.name, base.figure, base.caption, shown, {}, exp, result.failures(), runs};
+  }
   report_library().write_index_html(in, pngs);
   throw_if_interrupted();
   if (generation) generation->commit();

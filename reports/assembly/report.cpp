@@ -4,7 +4,9 @@
 #include "atomic_file.hpp"
 #include "human.hpp"
 #include "labels.hpp"
+#include "csv.hpp"
 #include "outputs.hpp"
+#include "sizes.hpp"
 
 #include <delaylab/reports/heatmap.hpp>
 #include <delaylab/reports/palette.hpp>
@@ -115,7 +117,7 @@ std::map<std::string, std::string> x_axes(const PlotSpec& p) {
 // A coordinate as a person writes it (labels.hpp); also the key of x = { <label> = … }.
 std::string coord_text(const nlohmann::json& v) { return coordinate_text(v); }
 
-// A coordinate in a CSV cell: text quoted, numbers to full precision.
+// A coordinate as one CSV field (csv_line quotes it where needed), numbers to full precision.
 std::string csv_coord(const nlohmann::json& v);
 
 std::string num(double v) {
@@ -124,10 +126,10 @@ std::string num(double v) {
   return b;
 }
 
-std::string csv_coord(const nlohmann::json& v) {
-  if (v.is_string()) return "\"" + v.get<std::string>() + "\"";
+std::string csv_coord(const nlohmann::json& v) {  // one field, for csv_line (csv.hpp) to quote as needed
+  if (v.is_string()) return v.get<std::string>();
   if (v.is_number()) return num(v.get<double>());
-  return "\"" + v.dump() + "\"";
+  return v.dump();
 }
 
 // { <signal> = "…" } and { <signal> = <number> } tables of a timeseries plot.
@@ -153,11 +155,81 @@ std::map<std::string, double> signal_scales(const PlotSpec& p) {
   return out;
 }
 
+// frequency_response: the plot's ω from 10^-3 to π, and a predictor's G_F from its analysis (Eq. 14).
+std::vector<double> frequencies(const PlotSpec& p) {
+  const int points = p.options.value("points", 400);
+  std::vector<double> omega;
+  for (int i = 0; i < points; ++i) omega.push_back(std::pow(10.0, -3.0 + (std::log10(M_PI) + 3.0) * i / (points - 1)));
+  return omega;
+}
+FilterTransferFunction filter_of(const nlohmann::json& analysis) {
+  FilterTransferFunction tf;
+  tf.num = analysis["gf"]["num"].get<std::vector<double>>();
+  tf.den = analysis["gf"]["den"].get<std::vector<double>>();
+  return tf;
+}
+
 }  // namespace
 
-std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec>& plots, const Grid& grid) {
+namespace {
+
+// [lo, hi], finite and increasing (and positive on a log axis), as `key` = [lo, hi].
+void need_range(const PlotSpec& p, const std::string& key, bool log) {
+  if (!p.options.contains(key)) return;
+  const auto& r = p.options[key];
+  if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number())
+    bad(p, key, "expected [from, to], two numbers");
+  const double lo = r[0].get<double>(), hi = r[1].get<double>();
+  if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi))
+    bad(p, key, "[" + num(lo) + ", " + num(hi) + "] must be finite and increasing (from < to)");
+  if (log && !(lo > 0)) bad(p, key, "a log axis needs positive limits, got [" + num(lo) + ", " + num(hi) + "]");
+}
+
+// A string, or { <axis> = "…" } per subplot.
+void need_label(const PlotSpec& p, const std::string& key, bool per_axis) {
+  if (!p.options.contains(key)) return;
+  const auto& v = p.options[key];
+  if (v.is_string()) return;
+  if (per_axis && v.is_object() &&
+      std::all_of(v.begin(), v.end(), [](const nlohmann::json& e) { return e.is_string(); }))
+    return;
+  bad(p, key, per_axis ? "expected a string, or { <axis> = \"…\" }" : "expected a string");
+}
+
+// log_x / log_y: true or false, or { <axis> = true } for metric_vs_param's subplots.
+void need_log(const PlotSpec& p, const std::string& key, bool per_axis) {
+  if (!p.options.contains(key)) return;
+  const auto& v = p.options[key];
+  if (v.is_boolean()) return;
+  if (per_axis && v.is_object() &&
+      std::all_of(v.begin(), v.end(), [](const nlohmann::json& e) { return e.is_boolean(); }))
+    return;
+  bad(p, key, per_axis ? "expected true or false, or { <axis> = true }" : "expected true or false");
+}
+
+// Every selected cell's coordinate on `axis` is a finite number (positive on a log axis).
+void need_numeric(const PlotSpec& p, const Grid& g, const std::vector<std::size_t>& cells, const std::string& key,
+                  const std::string& axis, bool log) {
+  for (auto c : cells) {
+    const auto& co = g.cells[c].coords;
+    if (!co.contains(axis)) continue;
+    if (!co[axis].is_number() || !std::isfinite(co[axis].get<double>()))
+      bad(p, key, "'" + axis + "' has the value " + co[axis].dump() + " in cell " + std::to_string(c) +
+                      ": an axis of a plot needs finite numbers");
+    if (log && !(co[axis].get<double>() > 0))
+      bad(p, key, "a log " + key.substr(0, 1) + " axis needs positive values, got " + num(co[axis].get<double>()) +
+                      " ('" + axis + "' in cell " + std::to_string(c) + ")");
+  }
+}
+
+}  // namespace
+
+std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec>& plots, const Grid& grid,
+                                                      const std::vector<ResolvedCell>& resolved) {
   std::vector<std::pair<std::size_t, long>> traces;
+  const long replicates = resolved.empty() ? 1 : resolved.front().experiment->replicates;
   for (const auto& p : plots) {
+    if (p.options.contains("title")) str(p, "title");
     if (p.kind == "timeseries") {
       check_keys(p, {"where", "replicate", "signals", "lower", "range", "label_by", "y_label", "lower_label", "labels",
                      "scale"});
@@ -166,29 +238,101 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
       const auto cells = select_cells(grid, where(p));
       if (cells.empty()) bad(p, "where", "matches no grid cell: " + where(p).dump());
       const long rep = replicate_of(p);
+      if (rep >= replicates)
+        bad(p, "replicate", std::to_string(rep) + " is beyond the experiment's " + std::to_string(replicates) +
+                                " replicate(s): expected 0 … " + std::to_string(replicates - 1));
       for (auto c : cells) traces.emplace_back(c, rep);
       if (p.options.contains("label_by")) need_axis(p, grid, "label_by", str(p, "label_by"));
-      strings(p, "signals", {});
-      strings(p, "lower", {});
+      if (strings(p, "signals", {"y"}).empty()) bad(p, "signals", "expected at least one signal for the upper plot");
+      for (const std::string key : {"signals", "lower"})
+        for (const auto& sig : strings(p, key, {}))
+          for (auto c : cells) {
+            const auto& have = resolved[c].experiment->signals;
+            if (std::find(have.begin(), have.end(), sig) != have.end()) continue;
+            std::string list;
+            for (const auto& n : have) list += (list.empty() ? "" : ", ") + n;
+            const std::string near = did_you_mean(sig, have);
+            bad(p, key, "'" + sig + "' is not a signal of cell " + std::to_string(c) + "'s trace" +
+                            (near.empty() ? "" : "; did you mean '" + near + "'?") + " (signals: " + list + ")");
+          }
+      need_range(p, "range", false);
+      need_label(p, "y_label", false);
+      need_label(p, "lower_label", false);
     } else if (p.kind == "metric_vs_param") {
       check_keys(p, {"metric", "x", "series_by", "where", "log_x", "log_y", "band", "x_label", "y_label", "y_range",
                      "share_y"});
       flag(p, "share_y");
       need_metric(p);
-      for (const auto& [label, axis] : x_axes(p)) need_axis(p, grid, "x", axis);
-      if (p.options.contains("series_by")) need_axis(p, grid, "series_by", str(p, "series_by"));
-      if (select_cells(grid, where(p)).empty()) bad(p, "where", "matches no grid cell");
-      log_for(p, "log_x", ""), log_for(p, "log_y", ""), flag(p, "band");
+      const auto xs = x_axes(p);
+      for (const auto& [label, axis] : xs) need_axis(p, grid, "x", axis);
+      std::string by;
+      if (p.options.contains("series_by")) need_axis(p, grid, "series_by", by = str(p, "series_by"));
+      const auto cells = select_cells(grid, where(p));
+      if (cells.empty()) bad(p, "where", "matches no grid cell");
+      need_log(p, "log_x", true);
+      need_log(p, "log_y", true);
+      flag(p, "band");
+      need_label(p, "x_label", true);
+      need_label(p, "y_label", false);
+      // the points each series will have, as metric_vs_param() draws them
+      bool any = false;
+      for (auto c : cells) {
+        const auto& co = grid.cells[c].coords;
+        const std::string label = by.empty() ? str(p, "metric") : (co.contains(by) ? coord_text(co[by]) : "");
+        const auto it = xs.count(label) ? xs.find(label) : xs.find("");
+        if (it == xs.end() || !co.contains(it->second)) continue;
+        need_numeric(p, grid, {c}, "x", it->second, log_for(p, "log_x", it->second));
+        any = true;
+      }
+      if (!any) bad(p, "x", "no selected cell has a value on the x axis (or a series for its label)");
+      bool log_y_any = false;
+      for (const auto& [label, axis] : xs) log_y_any = log_y_any || log_for(p, "log_y", axis);
+      need_range(p, "y_range", log_y_any);
     } else if (p.kind == "heatmap") {
       check_keys(p, {"metric", "x", "y", "where", "log_x", "log_y", "x_label", "y_label"});
       need_metric(p);
-      need_axis(p, grid, "x", str(p, "x"));
-      need_axis(p, grid, "y", str(p, "y"));
-      if (select_cells(grid, where(p)).empty()) bad(p, "where", "matches no grid cell");
+      const std::string xa = str(p, "x"), ya = str(p, "y");
+      need_axis(p, grid, "x", xa);
+      need_axis(p, grid, "y", ya);
+      const auto cells = select_cells(grid, where(p));
+      if (cells.empty()) bad(p, "where", "matches no grid cell");
+      need_log(p, "log_x", false);
+      need_log(p, "log_y", false);
+      need_numeric(p, grid, cells, "x", xa, flag(p, "log_x"));
+      need_numeric(p, grid, cells, "y", ya, flag(p, "log_y"));
+      if (std::none_of(cells.begin(), cells.end(), [&](std::size_t c) {
+            return grid.cells[c].coords.contains(xa) && grid.cells[c].coords.contains(ya);
+          }))
+        bad(p, "where", "no selected cell has values on both '" + xa + "' and '" + ya + "'");
+      need_label(p, "x_label", false);
+      need_label(p, "y_label", false);
     } else if (p.kind == "frequency_response") {
       check_keys(p, {"where", "label_by", "points", "log_y"});
-      if (select_cells(grid, where(p)).empty()) bad(p, "where", "matches no grid cell: " + where(p).dump());
+      const auto cells = select_cells(grid, where(p));
+      if (cells.empty()) bad(p, "where", "matches no grid cell: " + where(p).dump());
       if (p.options.contains("label_by")) need_axis(p, grid, "label_by", str(p, "label_by"));
+      if (p.options.contains("points")) {
+        const auto& n = p.options["points"];
+        if (!n.is_number_integer() || n.get<std::int64_t>() < 2 || n.get<std::int64_t>() > max_plot_points)
+          bad(p, "points", "expected an integer in [2, " + std::to_string(max_plot_points) + "]");
+      }
+      need_log(p, "log_y", false);
+      // the plot needs no run: what it draws is known now (the predictor has an innovation form, and
+      // on a log axis its |G_F| is positive)
+      const bool log_y = flag(p, "log_y", true);
+      for (auto c : cells) {
+        nlohmann::json a;
+        try {
+          a = analyze_predictor(*resolved[c].experiment);
+        } catch (const Error& e) {
+          bad(p, "where", "cell " + std::to_string(c) + ": " + e.what());
+        }
+        const FilterTransferFunction tf = filter_of(a);
+        for (double w : frequencies(p))
+          if (const double m = std::abs(tf.frequency_response(w)); log_y && !(m > 0))
+            bad(p, "log_y", "|G_F(e^jω)| = " + num(m) + " at ω = " + num(w) + " in cell " + std::to_string(c) +
+                                ": a log axis needs positive values (log_y = false draws it)");
+      }
     }
   }
   return traces;
@@ -326,13 +470,13 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
     for (auto& ax : fig.subplots) ax.x_range = Range{r[0].get<double>(), r[1].get<double>()};
   }
   write_png(fig, png);
-  csv = ts > 0.0 ? "t_s" : "t";
-  for (const auto& c : columns) csv += ",\"" + c.first + "\"";
-  csv += '\n';
+  std::vector<std::string> fields = {ts > 0.0 ? "t_s" : "t"};
+  for (const auto& c : columns) fields.push_back(c.first);
+  csv = csv_line(fields);
   for (std::size_t i = 0; t_col && i < t_col->size(); ++i) {
-    csv += num((*t_col)[i]);
-    for (const auto& c : columns) csv += "," + (i < c.second.size() ? num(c.second[i]) : std::string());
-    csv += '\n';
+    fields = {num((*t_col)[i])};
+    for (const auto& c : columns) fields.push_back(i < c.second.size() ? num(c.second[i]) : std::string());
+    csv += csv_line(fields);
   }
 }
 
@@ -457,9 +601,12 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
   bool same_log = true;
   for (const auto& axis : axes_used) same_log = same_log && log_for(p, "log_y", axis) == log_for(p, "log_y", axes_used.front());
   fig.share_y = axes_used.size() > 1 && same_log && flag(p, "share_y", true);
-  csv = "series,x_axis,x";
-  for (const auto& o : others) csv += "," + o;
-  csv += "," + metric + "_mean," + metric + "_ci95" + (exact ? "," + exact->metric : std::string()) + "\n";
+  std::vector<std::string> header = {"series", "x_axis", "x"};
+  header.insert(header.end(), others.begin(), others.end());
+  header.push_back(metric + "_mean");
+  header.push_back(metric + "_ci95");
+  if (exact) header.push_back(exact->metric);
+  csv = csv_line(header);
   std::size_t colour = 0;
   for (const auto& axis : axes_used) {
     const Line& lead = *std::find_if(lines.begin(), lines.end(), [&](const Line& l) { return l.axis == axis; });
@@ -494,9 +641,8 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
       ex.style = LineStyle::dashed;
       ex.width = 1.5;
       bool has_mc = false;
-      std::string fixed_csv;
-      for (const auto& o : others)
-        fixed_csv += "," + (l.fixed.contains(o) ? csv_coord(l.fixed[o]) : std::string());
+      std::vector<std::string> fixed;  // the other axes' values on this line, one field each
+      for (const auto& o : others) fixed.push_back(l.fixed.contains(o) ? csv_coord(l.fixed[o]) : std::string());
       for (const auto& q : v) {
         s.x.push_back(q[0]);
         s.y.push_back(q[1]);
@@ -507,8 +653,12 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
         }
         ex.x.push_back(q[0]);
         ex.y.push_back(q[3]);
-        csv += "\"" + l.series + "\"," + axis + "," + num(q[0]) + fixed_csv + "," + num(q[1]) + "," + num(q[2]) +
-               (exact ? "," + num(q[3]) : std::string()) + "\n";
+        std::vector<std::string> row = {l.series, axis, num(q[0])};
+        row.insert(row.end(), fixed.begin(), fixed.end());
+        row.push_back(num(q[1]));
+        row.push_back(num(q[2]));
+        if (exact) row.push_back(num(q[3]));
+        csv += csv_line(row);
       }
       if (has_mc) ax.series.push_back(std::move(s));
       if (exact && std::any_of(ex.y.begin(), ex.y.end(), [](double y) { return std::isfinite(y); }))
@@ -543,7 +693,7 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
   h.x.assign(xs.begin(), xs.end());
   h.y.assign(ys.begin(), ys.end());
   h.values.assign(h.y.size(), std::vector<double>(h.x.size(), std::nan("")));
-  csv = xa + "," + ya + "," + metric + "_mean\n";
+  csv = csv_line({xa, ya, metric + "_mean"});
   for (auto c : cells) {
     const auto& co = g.cells[c].coords;
     if (!(co.contains(xa) && co[xa].is_number() && co.contains(ya) && co[ya].is_number())) continue;
@@ -552,7 +702,7 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
     const Aggregate* a = find_metric(in, c, metric);
     const double v = a ? a->mean : std::numeric_limits<double>::quiet_NaN();
     h.values[static_cast<std::size_t>(iy)][static_cast<std::size_t>(ix)] = v;
-    csv += num(co[xa].get<double>()) + "," + num(co[ya].get<double>()) + "," + num(v) + "\n";
+    csv += csv_line({num(co[xa].get<double>()), num(co[ya].get<double>()), num(v)});
   }
   write_png(h, png);
 }
@@ -561,9 +711,7 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
 void frequency_response(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv) {
   const Grid& g = *in.grid;
   const std::string by = str(p, "label_by");
-  const int points = p.options.value("points", 400);
-  std::vector<double> omega;
-  for (int i = 0; i < points; ++i) omega.push_back(std::pow(10.0, -3.0 + (std::log10(M_PI) + 3.0) * i / (points - 1)));
+  const std::vector<double> omega = frequencies(p);
   Figure fig;
   fig.name = p.name;
   fig.title = str(p, "title", "Frequency response of the predictor's filter G_F");
@@ -574,7 +722,7 @@ void frequency_response(const ReportInput& in, const PlotSpec& p, const std::fil
   mag.log_y = flag(p, "log_y", true);
   phase.y_label = "phase [deg]";
   phase.x_label = "ω [rad/sample]";
-  csv = "cell,label,omega,magnitude,phase_deg\n";
+  csv = csv_line({"cell", "label", "omega", "magnitude", "phase_deg"});
   std::size_t colour = 0;
   const auto cells = select_cells(g, where(p));
   const std::vector<std::string> told_by = by.empty() ? varying_axes(g, cells) : std::vector<std::string>{by};
@@ -585,9 +733,7 @@ void frequency_response(const ReportInput& in, const PlotSpec& p, const std::fil
     } catch (const std::exception& e) {
       throw PlotError(p.name, std::string("cell ") + std::to_string(c) + ": " + e.what());
     }
-    FilterTransferFunction tf;
-    tf.num = a["gf"]["num"].get<std::vector<double>>();
-    tf.den = a["gf"]["den"].get<std::vector<double>>();
+    const FilterTransferFunction tf = filter_of(a);
     Series sm, sp;
     sm.label = sp.label = cells.size() == 1 ? "G_F of predictor '" + experiment_of(in, c).predictor.entry->name + "'"
                                             : cell_text(in, c, told_by);
@@ -598,8 +744,7 @@ void frequency_response(const ReportInput& in, const PlotSpec& p, const std::fil
       sm.y.push_back(std::abs(z));
       sp.x.push_back(w);
       sp.y.push_back(std::arg(z) * 180.0 / M_PI);
-      csv += std::to_string(c) + ",\"" + sm.label + "\"," + num(w) + "," + num(std::abs(z)) + "," +
-             num(std::arg(z) * 180.0 / M_PI) + "\n";
+      csv += csv_line({std::to_string(c), sm.label, num(w), num(std::abs(z)), num(std::arg(z) * 180.0 / M_PI)});
     }
     mag.series.push_back(std::move(sm));
     phase.series.push_back(std::move(sp));

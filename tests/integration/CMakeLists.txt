@@ -98,6 +98,7 @@ delaylab_itest_executable(output)
 delaylab_itest_executable(cli)
 # `delaylab examples` reads the copy beside the program
 add_dependencies(itest_cli delaylab_share)
+delaylab_itest_executable(hostile)
 delaylab_itest_executable(exact_cli)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
@@ -192,3 +193,34 @@ add_test(NAME "docs: the README's command blocks work and say what they do"
 set_tests_properties("docs: the README's command blocks work and say what they do" PROPERTIES
   LABELS "docs;integration;slow" TIMEOUT 600 RESOURCE_LOCK delaylab_build_tree SKIP_RETURN_CODE 77
   ENVIRONMENT_MODIFICATION "DELAYLAB_PLUGIN_PATH=unset:;CMAKE_PREFIX_PATH=unset:")
+
+# Every CSV we write is RFC 4180: Python's csv module reads each one back into
+# the header's number of columns — those of the reduced paper suite (the
+# fixture of tests/CMakeLists.txt), and a grid whose coordinates and labels
+# need quoting (a list-valued axis, labels with a comma and a double quote).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME "integration/csv: the reduced suite's CSV files read back by Python's csv"
+    COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_csv.py ${CMAKE_BINARY_DIR}/paper-reduced)
+  set_tests_properties("integration/csv: the reduced suite's CSV files read back by Python's csv" PROPERTIES
+    LABELS integration FIXTURES_REQUIRED paper_reduced)
+  add_test(NAME "integration/csv: list-valued axis and labels with a comma and a quote"
+    COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_csv.py
+      --run $<TARGET_FILE:delaylab> ${CMAKE_CURRENT_SOURCE_DIR}/experiments/csv_quoting.toml
+            ${CMAKE_CURRENT_BINARY_DIR}/scratch/csv_quoting
+      "--expect-field=SP, α = 1" "--expect-field=KFP \"steady\"" "--expect-field=[-0.9,0.01]")
+  set_tests_properties("integration/csv: list-valued axis and labels with a comma and a quote" PROPERTIES
+    LABELS integration ENVIRONMENT "DELAYLAB_PLUGIN_PATH=")
+endif()
+
+# --------------------------------------------------------------------------
+# Hostile input, tallied (tests/hostile/hostile.py): malformed files, bad
+# --set values, hostile options and mutated suite files against this build's
+# CLI; none may crash, hang, leave partial output or get a wrong exit code.
+if(Python3_Interpreter_FOUND)
+  add_test(NAME "hostile: written cases and 150 mutated suite files: no crash, hang, partial output or wrong exit"
+    COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/hostile/hostile.py --delaylab $<TARGET_FILE:delaylab>
+      --mutants 150 --seed 16 --quick --workers 2 --fail-on-bad)
+  set_tests_properties("hostile: written cases and 150 mutated suite files: no crash, hang, partial output or wrong exit"
+    PROPERTIES LABELS "integration;hostile" TIMEOUT 900 PROCESSORS 2)
+endif()

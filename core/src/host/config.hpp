@@ -75,6 +75,7 @@ struct Experiment {
   double setpoint_initial = 0.0;
   std::vector<SetpointStep> setpoint_steps;
   MetricsSpec metrics;
+  std::vector<std::string> signals;  // the columns of a run's trace: the engine's, then the predictor's own
 
   // y*(t) for t = 0 … samples + d + 1 (the controller reads d + 2 ahead).
   std::vector<double> setpoint_trajectory() const;
@@ -111,6 +112,10 @@ class ExperimentDocument {
 
   const std::filesystem::path& file() const noexcept;
   std::string source_text() const;  // the file as written (for reports)
+  // The integer at `path` ("experiment.replicates") as written, before any
+  // validation (for sizes that must be checked before resolve() allocates),
+  // a whole number (3.0) as resolve() reads it; nullopt when there is none.
+  std::optional<std::int64_t> integer_at(const std::string& path) const;
 
  struct Impl;  // defined in document.hpp
 
@@ -118,6 +123,7 @@ class ExperimentDocument {
   explicit ExperimentDocument(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
   friend struct Grid expand_grid(const ExperimentDocument&);
+  friend std::optional<std::size_t> count_cells(const ExperimentDocument&);
   friend std::vector<struct Expectation> parse_expectations(const ExperimentDocument&, const struct Grid&);
   friend std::vector<struct PlotSpec> parse_plots(const ExperimentDocument&);
 };

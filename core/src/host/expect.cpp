@@ -17,15 +17,6 @@ namespace delaylab {
 
 namespace {
 
-
-bool same(const nlohmann::json& a, const nlohmann::json& b) {
-  if (a.is_number() && b.is_number()) {
-    const double x = a.get<double>(), y = b.get<double>();
-    return x == y || std::fabs(x - y) <= 1e-12 * std::max(std::fabs(x), std::fabs(y));
-  }
-  return a == b;
-}
-
 std::string fmt(double v) { return format_number(v); }
 
 // "0.1181 ≈ 0.1058 within ±0.02", "0.1 < 0.12": the comparison as checked,
@@ -58,10 +49,16 @@ std::vector<std::size_t> select_cells(const Grid& grid, const nlohmann::json& wh
     bool ok = true;
     for (auto it = where.begin(); it != where.end() && ok; ++it) {
       ok = c.coords.contains(it.key());
-      if (ok && it.value().is_array())  // any of a list: { predictor = ["SP", "KFP"] }
-        ok = std::any_of(it.value().begin(), it.value().end(), [&](const auto& v) { return same(c.coords[it.key()], v); });
-      else if (ok)
-        ok = same(c.coords[it.key()], it.value());
+      if (!ok) break;
+      const nlohmann::json& coord = c.coords[it.key()];
+      const nlohmann::json& want = it.value();
+      // any of a list: { predictor = ["SP", "KFP"] }; a list-valued axis
+      // ("model.a") matches a list as a whole, or any of a list of lists
+      const bool any_of = want.is_array() && !(coord.is_array() && !(want.size() > 0 && want[0].is_array()));
+      if (any_of)
+        ok = std::any_of(want.begin(), want.end(), [&](const auto& v) { return same_coordinate(coord, v); });
+      else
+        ok = same_coordinate(coord, want);
     }
     if (ok) out.push_back(c.index);
   }
@@ -93,13 +90,29 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
                           (near.empty() ? "" : "; did you mean '" + near + "'?"));
       }
     }
+    // Each key of its type, and every number finite: a NaN value or tolerance
+    // would make a claim that cannot hold (or always does), found only after the runs.
+    auto text = [&](const toml::table& tbl, const std::string& key, const std::string& sub, std::string def) {
+      const toml::node* n = tbl.get(key);
+      if (!n) return def;
+      if (!n->is_string()) fail(sub, "expected a string");
+      return n->as_string()->get();
+    };
+    auto number = [&](const toml::table& tbl, const std::string& key, const std::string& sub) {
+      const toml::node* n = tbl.get(key);
+      if (!n->is_number() || !std::isfinite(n->value<double>().value_or(0.0))) fail(sub, "expected a finite number");
+      return n->value<double>().value_or(0.0);
+    };
     Expectation e;
     e.at = at;
-    e.name = t["name"].value<std::string>().value_or(path);
-    e.claim = t["claim"].value<std::string>().value_or("");
-    e.deviation = t["deviation"].value<std::string>().value_or("");
-    e.tolerance = t["tolerance"].value<double>().value_or(0.0);
-    e.kind = t["kind"].value<std::string>().value_or("compare");
+    e.name = text(t, "name", "name", path);
+    e.claim = text(t, "claim", "claim", "");
+    e.deviation = text(t, "deviation", "deviation", "");
+    if (t.contains("tolerance")) {
+      e.tolerance = number(t, "tolerance", "tolerance");
+      if (e.tolerance < 0) fail("tolerance", "expected a number ≥ 0");
+    }
+    e.kind = text(t, "kind", "kind", "compare");
     static const std::vector<std::string> kinds = {"compare", "monotonic", "analysis", "stable", "unstable"};
     if (std::find(kinds.begin(), kinds.end(), e.kind) == kinds.end())
       fail("kind", "'" + e.kind + "' is not a kind: expected \"compare\", \"monotonic\", \"analysis\", \"stable\" or \"unstable\"");
@@ -113,7 +126,7 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
         if (sk != "where" && sk != "metric" && sk != "reduce" && sk != "abs" && sk != "factor")
           fail(key + "." + sk, "unknown key (valid: where, metric, reduce, abs, factor)");
       }
-      s.metric = (*st)["metric"].value<std::string>().value_or("");
+      s.metric = text(*st, "metric", key + ".metric", "");
       const auto& names = expectation_metrics();
       if (std::find(names.begin(), names.end(), s.metric) == names.end()) {
         std::string valid;
@@ -127,14 +140,14 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
       if ((exact && method == "monte-carlo") || (expected && method != "both"))
         fail(key + ".metric", "'" + s.metric + "' comes from the exact analysis: it needs [experiment] method = " +
                                   (expected ? "\"both\"" : "\"exact\" or \"both\"") + " (the file has \"" + method + "\")");
-      s.reduce = (*st)["reduce"].value<std::string>().value_or(default_reduce);
+      s.reduce = text(*st, "reduce", key + ".reduce", default_reduce);
       if (s.reduce != "single" && s.reduce != "min" && s.reduce != "max" && s.reduce != "mean" && s.reduce != "each")
         fail(key + ".reduce", "'" + s.reduce + "' is not one of single, min, max, mean, each");
-      s.abs = (*st)["abs"].value<bool>().value_or(false);
-      if (const toml::node* f = st->get("factor")) {
-        if (!f->is_number()) fail(key + ".factor", "expected a number");
-        s.factor = f->value<double>().value_or(1.0);
+      if (const toml::node* a = st->get("abs")) {
+        if (!a->is_boolean()) fail(key + ".abs", "expected true or false");
+        s.abs = a->as_boolean()->get();
       }
+      if (st->contains("factor")) s.factor = number(*st, "factor", key + ".factor");
       if (const toml::node* w = st->get("where")) {
         if (!w->is_table()) fail(key + ".where", "expected a table of axis = value");
         s.where = toml_to_json(*w);
@@ -147,7 +160,7 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
       return s;
     };
     auto op_and_value = [&] {
-      e.op = t["op"].value<std::string>().value_or("");
+      e.op = text(t, "op", "op", "");
       static const std::vector<std::string> ops = {"<", "<=", ">", ">=", "==", "!="};
       if (std::find(ops.begin(), ops.end(), e.op) == ops.end()) fail("op", "expected one of <, <=, >, >=, ==, !=");
     };
@@ -168,29 +181,29 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
         e.where = toml_to_json(*w);
       }
       if (select_cells(grid, e.where).empty()) fail("where", "matches no grid cell: " + e.where.dump());
-      e.quantity = t["quantity"].value<std::string>().value_or("");
+      e.quantity = text(t, "quantity", "quantity", "");
       if (e.quantity.empty() || e.quantity[0] != '/')
         fail("quantity", "expected a JSON pointer into `delaylab analyze --json`, e.g. \"/gf/dc_gain\"");
+      try {
+        (void)nlohmann::json::json_pointer(e.quantity);
+      } catch (const nlohmann::json::exception& x) {
+        fail("quantity", std::string("not a JSON pointer: ") + x.what());
+      }
       op_and_value();
-      if (!t["value"].is_number()) fail("value", "expected a number");
-      e.value = t["value"].value<double>();
+      if (!t.contains("value")) fail("value", "expected a number");
+      e.value = number(t, "value", "value");
       out.push_back(std::move(e));
       continue;
     }
     e.left = selector("left");
     if (e.kind == "compare") {
-      e.op = t["op"].value<std::string>().value_or("");
-      static const std::vector<std::string> ops = {"<", "<=", ">", ">=", "==", "!="};
-      if (std::find(ops.begin(), ops.end(), e.op) == ops.end()) fail("op", "expected one of <, <=, >, >=, ==, !=");
+      op_and_value();
       if (t.contains("right")) e.right = selector("right");
-      if (t.contains("value")) {
-        if (!t["value"].is_number()) fail("value", "expected a number");
-        e.value = t["value"].value<double>();
-      }
+      if (t.contains("value")) e.value = number(t, "value", "value");
       if (e.right.has_value() == e.value.has_value()) fail("", "give exactly one of right = { … } or value = <number>");
     } else if (e.kind == "monotonic") {
-      e.along = t["along"].value<std::string>().value_or("");
-      e.trend = t["trend"].value<std::string>().value_or("");
+      e.along = text(t, "along", "along", "");
+      e.trend = text(t, "trend", "trend", "");
       if (std::find(grid.axes.begin(), grid.axes.end(), e.along) == grid.axes.end())
         fail("along", "'" + e.along + "' is not a grid axis");
       if (e.trend != "increasing" && e.trend != "decreasing") fail("trend", "expected \"increasing\" or \"decreasing\"");
@@ -200,6 +213,26 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
     out.push_back(std::move(e));
   }
   return out;
+}
+
+void check_analysis_expectations(const std::vector<Expectation>& list, const Grid& grid,
+                                 const std::vector<ResolvedCell>& cells) {
+  for (const auto& e : list) {
+    if (e.kind != "analysis") continue;
+    for (std::size_t c : select_cells(grid, e.where)) {
+      std::string problem;
+      try {
+        const nlohmann::json a = analyze_predictor(*cells[c].experiment);
+        const nlohmann::json::json_pointer ptr(e.quantity);
+        if (!a.contains(ptr) || !a[ptr].is_number()) problem = "no number at " + e.quantity + " in the analysis";
+      } catch (const Error& x) {
+        problem = x.what();
+      }
+      if (!problem.empty())
+        throw ConfigError(e.at + ": expect '" + e.name + "'.quantity: cell " + std::to_string(c) + " " +
+                          grid.cells[c].coords.dump() + ": " + problem + " (see `delaylab analyze --json`)");
+    }
+  }
 }
 
 namespace {

@@ -15,7 +15,8 @@
 //   trend = "increasing"                         or "decreasing"
 //
 // A side selects the cells whose coordinates match `where` (a list value
-// matches any of its elements: { predictor = ["SP", "KFP"] }), takes each one's
+// matches any of its elements: { predictor = ["SP", "KFP"] }; a list-valued
+// axis matches a list whole: { "model.a" = [-0.9] }), takes each one's
 // mean of `metric` (|mean| with abs = true, times `factor`) and reduces them: "single" (the
 // default: exactly one cell), "min", "max", "mean", or "each" (the claim must
 // hold for every one; two "each" sides pair cells by their other coordinates).
@@ -77,6 +78,12 @@ struct ExpectationResult {
 // Parses and checks the [[expect]] entries against the grid (every selector
 // must match a cell); throws ConfigError with file:line.
 std::vector<Expectation> parse_expectations(const ExperimentDocument& doc, const Grid& grid);
+
+// The analysis claims, checked against the resolved cells before anything
+// runs: each matching cell's predictor has an analysis (analyze_predictor()),
+// with a number at `quantity`. Throws ConfigError at the claim's file:line.
+void check_analysis_expectations(const std::vector<Expectation>& expectations, const Grid& grid,
+                                 const std::vector<ResolvedCell>& cells);
 
 std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectation>& expectations, const Grid& grid,
                                                      const std::vector<std::map<std::string, Aggregate>>& aggregates,

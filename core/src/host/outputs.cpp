@@ -1,5 +1,7 @@
 #include "outputs.hpp"
 
+#include "csv.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -35,27 +37,27 @@ const char* status_name(RunStatus::Code c) {
 std::string cells_csv(const Grid& grid, const GridResult& result,
                       const std::vector<std::map<std::string, Aggregate>>& aggregates,
                       const std::vector<std::string>& cell_metrics) {
-  std::string out = "cell,replicate";
-  for (const auto& a : grid.axes) out += "," + a;
-  out += ",seed,status";
-  for (const auto& m : metric_names()) out += "," + m;
-  for (const auto& m : cell_metrics) out += "," + m;
-  out += '\n';
+  std::vector<std::string> fields = {"cell", "replicate"};
+  fields.insert(fields.end(), grid.axes.begin(), grid.axes.end());
+  fields.insert(fields.end(), {"seed", "status"});
+  fields.insert(fields.end(), metric_names().begin(), metric_names().end());
+  fields.insert(fields.end(), cell_metrics.begin(), cell_metrics.end());
+  std::string out = csv_line(fields);
   for (const RunRecord& r : result.runs) {
     if (r.status.code == RunStatus::Code::not_run && r.replicate > 0) continue;  // one row for the cell
-    out += std::to_string(r.cell) + "," + std::to_string(r.replicate);
+    fields = {std::to_string(r.cell), std::to_string(r.replicate)};
     const auto& coords = grid.cells[r.cell].coords;
-    for (const auto& a : grid.axes) out += "," + (coords.contains(a) ? coord(coords[a]) : std::string());
-    out += "," + std::to_string(r.key) + "," + status_name(r.status.code);
+    for (const auto& a : grid.axes) fields.push_back(coords.contains(a) ? coord(coords[a]) : std::string());
+    fields.insert(fields.end(), {std::to_string(r.key), status_name(r.status.code)});
     for (std::size_t m = 0; m < Metrics::count; ++m)
-      out += "," + (r.status.code == RunStatus::Code::not_run ? std::string() : num(r.metrics[m]));
+      fields.push_back(r.status.code == RunStatus::Code::not_run ? std::string() : num(r.metrics[m]));
     for (const auto& m : cell_metrics) {
       const Aggregate* a = nullptr;
       if (r.cell < aggregates.size())
         if (const auto it = aggregates[r.cell].find(m); it != aggregates[r.cell].end() && it->second.n > 0) a = &it->second;
-      out += "," + (a ? num(a->mean) : std::string());
+      fields.push_back(a ? num(a->mean) : std::string());
     }
-    out += '\n';
+    out += csv_line(fields);
   }
   return out;
 }

@@ -12,7 +12,7 @@
 namespace delaylab {
 
 // One row per cell × replicate: cell, replicate, axis values, seed (the run's
-// key), status, metrics. Byte-identical for any --jobs.
+// key), status, metrics; RFC 4180 (csv.hpp). Byte-identical for any --jobs.
 // One row per cell × replicate (one row for a cell analysed instead of
 // simulated, status "exact"), then the per-cell `cell_metrics` of
 // `aggregates` (the exact metrics) as further columns.

@@ -9,6 +9,7 @@
 // difference equations, e.g. y(t) − 0.9321 y(t−1) = −0.1717 u(t−4) + 0.9329 ξ(t).
 // All states start at rest (convention 1). The simulation is the one every
 // plant of ours runs (../arx_process.hpp).
+#include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
 #include "../arx_process.hpp"
@@ -24,9 +25,10 @@ class ArxPlant final : public Plant {
 
   static std::vector<ParamDecl> parameters() {
     return {
-        ParamDecl::number_list("a", std::nullopt, 1).written("a₁ … a_n").describe("A(q⁻¹) = 1 + a1 q⁻¹ + … + an q⁻ⁿ: [a1, …, an] (Eq. 2)"),
+        ParamDecl::number_list("a", std::nullopt, 1).written("a₁ … a_n").describe(
+            "A(q⁻¹) = 1 + a1 q⁻¹ + … + an q⁻ⁿ: [a1, …, an] (Eq. 2), n ≤ " + std::to_string(max_order)),
         ParamDecl::number_list("b", std::nullopt, 1).written("b₁ … b_n").describe("B'(q⁻¹) = b1 + b2 q⁻¹ + …: [b1, …, bn] (Eq. 5)"),
-        ParamDecl::integer("delay").written("delay d").at_least(0).in_unit("samples").describe(
+        ParamDecl::integer("delay").written("delay d").range(0, max_delay).in_unit("samples").describe(
             "d, the delay excluding the hold's one sample (Eq. 3)"),
         ParamDecl::number("disturbance_gain", 1.0).written("disturbance gain c").describe("c: ξ enters the output as c/A(q⁻¹) ξ(t)"),
         ParamDecl::number("process_noise_variance", 0.0).written("process noise variance").at_least(0.0).describe(
@@ -62,7 +64,10 @@ class ArxPlant final : public Plant {
     ArxModel m;
     m.a = p.numbers("a");
     m.b = p.numbers("b");
-    m.delay = static_cast<int>(p.integer("delay"));
+    if (m.a.size() > static_cast<std::size_t>(max_order))  // before the (n + d)² state space is built
+      throw ParamError("a", "A(q⁻¹) has " + std::to_string(m.a.size()) + " coefficients; delaylab simulates orders n ≤ " +
+                                std::to_string(max_order));
+    m.delay = static_cast<int>(p.integer("delay"));  // declared in [0, max_delay]: an int holds it
     m.disturbance_gain = p.number("disturbance_gain");
     return m;
   }
