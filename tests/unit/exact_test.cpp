@@ -308,12 +308,15 @@ TEST_CASE("the Smith predictor on an integrating plant: not internally stable, i
   CHECK(agg[0]["iae"].mean == 1.5);
 }
 
-TEST_CASE("a loop whose outputs see the unstable mode is not called bounded") {
-  const Experiment e = resolve(std::string("[experiment]\nname = \"t\"\nsamples = 500\n") + first_order_plant +
-                               "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = -40.0\nti = 14.2\n" +
-                               setpoint_step);
-  const ExactAnalysis x = analyze_exactly(e, ExactDepth::exact);
-  CHECK_FALSE(x.stable);
-  CHECK_FALSE(x.outputs_bounded);
-  CHECK(std::isnan(x.variance[ClosedLoop::e]));
+TEST_CASE("a loop whose outputs see the unstable mode is not called bounded, however badly scaled") {
+  for (const char* kp : {"-40.0", "1e10", "1e308"}) {  // 1e10 once blurred the rank to nothing: a crash
+    INFO("kp = " << kp);
+    const Experiment e = resolve(std::string("[experiment]\nname = \"t\"\nsamples = 500\n") + first_order_plant +
+                                 "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = " + kp +
+                                 "\nti = 14.2\n" + setpoint_step);
+    const ExactAnalysis x = analyze_exactly(e, ExactDepth::exact);
+    CHECK_FALSE(x.stable);
+    CHECK_FALSE(x.outputs_bounded);
+    CHECK(std::isnan(x.variance[ClosedLoop::e]));
+  }
 }

@@ -2,6 +2,7 @@
 
 #include <delaylab/plugin.hpp>
 
+#include <Eigen/QR>
 #include <Eigen/SVD>
 
 #include <algorithm>
@@ -217,7 +218,7 @@ std::optional<ClosedLoop> observed_part(const ClosedLoop& cl) {
   const Eigen::MatrixXd All = cl.A.topLeftCorner(Nl, Nl);
   // An orthonormal basis of the observable subspace, span{Cᵀ, AᵀCᵀ, (Aᵀ)²Cᵀ, …}
   // grown one power at a time until it stops growing (at most Nl steps).
-  const double tol = 1e-9 * std::max(1.0, All.cwiseAbs().rowwise().sum().maxCoeff());
+  const double tol = 1e-10 * std::max(1.0, All.cwiseAbs().rowwise().sum().maxCoeff());
   Eigen::MatrixXd basis(Nl, 0);
   Eigen::MatrixXd grow = cl.C.leftCols(Nl).transpose();
   grow /= std::max(1.0, grow.cwiseAbs().maxCoeff());
@@ -234,7 +235,17 @@ std::optional<ClosedLoop> observed_part(const ClosedLoop& cl) {
     grow = All.transpose() * fresh;
   }
   const int r = static_cast<int>(basis.cols());
-  if (r == Nl) return std::nullopt;
+  if (r == 0 || r == Nl) return std::nullopt;
+  // Claim a hidden part only where it is one to rounding: the outputs do not
+  // see its complement, and the loop does not carry it into the seen part
+  // (a badly scaled loop, e.g. a gain of 1e10, can blur the rank).
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(basis);
+  const Eigen::MatrixXd full = qr.householderQ();
+  const Eigen::MatrixXd hidden = full.rightCols(Nl - r);
+  const Eigen::MatrixXd Cl = cl.C.leftCols(Nl);
+  if ((Cl * hidden).norm() > 1e-8 * std::max(1e-300, Cl.norm()) ||
+      (basis.transpose() * All * hidden).norm() > 1e-8 * std::max(1e-300, All.norm()))
+    return std::nullopt;
 
   // x_o = Vᵀ x_loop; the disturbances' states as they are
   const int M = r + Nd;
