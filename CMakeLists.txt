@@ -57,10 +57,11 @@ find_package(PNG 1.6 REQUIRED)
 # Warnings are errors in our own code, set per target.
 # -Wno-restrict: GCC 12 reports false positives inside libstdc++'s string
 # concatenation (GCC bug 105329). Clang (the fuzz and tsan presets) does not
-# know the GCC optimize pragmas of the Kalman kernels (kalman_filter.cpp).
+# know the GCC optimize pragmas of the Kalman kernels (kalman_filter.cpp),
+# and would have the engine's branch-free `|` of two checks (engine.cpp) a `||`.
 function(delaylab_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
-    $<$<CXX_COMPILER_ID:Clang>:-Wno-unknown-pragmas>)
+    $<$<CXX_COMPILER_ID:Clang>:-Wno-unknown-pragmas> $<$<CXX_COMPILER_ID:Clang>:-Wno-bitwise-instead-of-logical>)
 endfunction()
 
 # delaylab_runpath(target [PATH]): what we install finds our libraries at PATH,
