@@ -41,6 +41,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc freetype)
 find_package(PNG 1.6 REQUIRED)
+find_package(SQLite3 3.31 REQUIRED)   # result stores (core/src/host/result_store.hpp)
 
 # Warnings are errors in our own code, set per target.
 # -Wno-restrict: GCC 12 reports false positives inside libstdc++'s string

@@ -23,7 +23,7 @@ add_library(delaylab::core ALIAS delaylab_core)
 target_include_directories(delaylab_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src/host>)
 target_link_libraries(delaylab_core
   PUBLIC delaylab_plugin_api nlohmann_json::nlohmann_json
-  PRIVATE tomlplusplus::tomlplusplus TBB::tbb ${CMAKE_DL_LIBS})
+  PRIVATE tomlplusplus::tomlplusplus TBB::tbb SQLite::SQLite3 ${CMAKE_DL_LIBS})
 target_compile_definitions(delaylab_core PRIVATE
   BOOST_DLL_USE_STD_FS
   DELAYLAB_INSTALL_PLUGIN_DIR="${CMAKE_INSTALL_PREFIX}/${DELAYLAB_PLUGIN_SUBDIR}"

@@ -16,6 +16,8 @@ packages=(
   # adds nothing else), so libopencv-core-dev and -imgproc-dev do not suffice.
   libopencv-dev libopencv-contrib-dev
   libpng-dev             # PNG encoding (reports), decoding in tests
+  libsqlite3-dev         # result stores of grids (--resume, --shard, merge)
+  openmpi-bin libopenmpi-dev   # delaylab-mpi (mpirun -n N), built when MPI is found
   fonts-dejavu-core      # plot text
   catch2                 # unit and integration tests (v2)
   libbenchmark-dev       # tests/bench

@@ -27,6 +27,8 @@ struct RunOptions {
   long max_runs = 100000;
   bool reduced = false;  // apply the file's [reduced] overrides (CI)
   std::string title;     // suite: the front page's heading
+  bool resume = false;   // continue a killed run from its result store
+  std::string shard;     // "K/N": run every N-th chunk from K into a store of its own
 };
 
 // What one experiment run produced (for the suite's front page).
@@ -45,6 +47,9 @@ int command_plugins(bool json, const CommonOptions& common);
 int command_describe(const std::string& name, const CommonOptions& common);
 int command_analyze(const RunOptions& opt, bool json, const CommonOptions& common);
 int command_suite(const std::filesystem::path& dir, const RunOptions& opt, const CommonOptions& common);
+// `delaylab merge OUT STORE...`: the outputs of the grid whose shards' result stores are given.
+int command_merge(const std::filesystem::path& out, const std::vector<std::filesystem::path>& stores,
+                  const RunOptions& opt, const CommonOptions& common);
 
 }  // namespace delaylab::cli
 

@@ -35,7 +35,7 @@ const std::atomic<bool>& interrupt_flag() noexcept { return stop; }
 Interrupted::Interrupted(int signal)
     : signal_(signal),
       message_(std::string("stopped by ") + (signal == SIGINT ? "SIGINT" : signal == SIGTERM ? "SIGTERM" : "a signal") +
-               ": no new runs were started, nothing was written, and the output folder is as it was") {}
+               ": no new runs were started, and the output folder is as it was") {}
 
 void throw_if_interrupted() {
   if (stop.load(std::memory_order_acquire)) throw Interrupted(stop_signal.load(std::memory_order_relaxed));

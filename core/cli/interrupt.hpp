@@ -1,7 +1,8 @@
 // SIGINT and SIGTERM stop a run cleanly. The handler only records the
 // signal; the grid starts no new run (its workers finish the run they are
-// in), the staging folder is removed, the previous outputs stay as they
-// were, and the process exits with 128 + the signal (130, 143). A second
+// in), the staging folder is removed (or, once a run's result store holds
+// results, kept for --resume), the previous outputs stay as they were, and
+// the process exits with 128 + the signal (130, 143). A second
 // signal ends the process at once (the handler resets itself); what that
 // leaves behind, the next run cleans up (see output_generation.hpp).
 #pragma once

@@ -33,7 +33,23 @@ int main(int argc, char** argv) {
   run_cmd->add_flag("--quiet,-q", run.quiet, "no progress output");
   run_cmd->add_flag("--reduced", run.reduced, "apply the file's [reduced] overrides (fewer samples, for CI)");
   run_cmd->add_option("--max-runs", run.max_runs, "refuse grids with more runs than this (default 100000)");
+  run_cmd->add_flag("--resume", run.resume,
+                    "continue a killed or stopped run from its result store (.NAME.partial/results.sqlite)");
+  run_cmd->add_option("--shard", run.shard,
+                      "K/N: run every N-th chunk of the grid from K into out/NAME.shard-K-of-N/results.sqlite "
+                      "(combine them with merge)");
   add_common(run_cmd);
+
+  RunOptions merge;
+  std::filesystem::path merge_out;
+  std::vector<std::filesystem::path> merge_stores;
+  auto* merge_cmd = app.add_subcommand(
+      "merge", "combine the result stores of a grid's shards (run --shard K/N) into the grid's outputs");
+  merge_cmd->add_option("out", merge_out, "output folder, e.g. out/NAME")->required();
+  merge_cmd->add_option("stores", merge_stores, "the shards' results.sqlite files")->required();
+  merge_cmd->add_option("--jobs,-j", merge.jobs, "threads for the exact analysis (default: all cores)");
+  merge_cmd->add_flag("--quiet,-q", merge.quiet, "no progress output");
+  add_common(merge_cmd);
 
   RunOptions validate;
   auto* validate_cmd = app.add_subcommand("validate", "check an experiment file without running it");
@@ -87,7 +103,7 @@ int main(int argc, char** argv) {
   }
 
   // run and suite stop cleanly on SIGINT / SIGTERM; the other commands just end
-  if (*run_cmd || *suite_cmd) install_interrupt_handlers();
+  if (*run_cmd || *suite_cmd || *merge_cmd) install_interrupt_handlers();
   try {
     if (*run_cmd) return command_run(run, common);
     if (*validate_cmd) return command_validate(validate, common);
@@ -95,6 +111,7 @@ int main(int argc, char** argv) {
     if (*describe_cmd) return command_describe(describe_name, common);
     if (*analyze_cmd) return command_analyze(analyze, analyze_json, common);
     if (*suite_cmd) return command_suite(suite_dir, suite, common);
+    if (*merge_cmd) return command_merge(merge_out, merge_stores, merge, common);
   } catch (const Interrupted& e) {
     if (::isatty(2)) std::cerr << '\n';  // below the progress bar
     std::cerr << "delaylab: " << e.what() << '\n';

@@ -4,9 +4,13 @@
 // expectations, then run cells × replicates on TBB and write DIR/cells.csv,
 // DIR/summary.json, DIR/trace.csv (one-cell experiments), DIR/traces/*.csv
 // (the runs plots show), the PNGs and DIR/index.html, as one generation:
-// built beside DIR and swapped in at the end (output_generation.hpp).
+// built beside DIR and swapped in at the end (output_generation.hpp). The
+// runs' results go, chunk by chunk, into DIR/results.sqlite as they finish
+// (grid_execution.hpp), from which --resume continues a killed run.
 #include "common.hpp"
+#include "grid_execution.hpp"
 #include "interrupt.hpp"
+#include "run_steps.hpp"
 
 #include "atomic_file.hpp"
 #include "engine.hpp"
@@ -82,22 +86,32 @@ int command_run(const RunOptions& opt, const CommonOptions& common) {
   return run_experiment(opt, load_registry(common)).exit_code;
 }
 
-RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, const std::filesystem::path* into) {
-  ExperimentDocument doc = load_document(opt);
+PreparedRun prepare_run(const RunOptions& opt, const PluginRegistry& reg) {
+  return prepare_run(load_document(opt), opt, reg);
+}
+
+PreparedRun prepare_run(ExperimentDocument document, const RunOptions& opt, const PluginRegistry& reg, bool notes) {
+  PreparedRun p{std::move(document), {}, {}, {}, {}, {}, 0.0, {}, 0, 0, 0, 0, true};
+  ExperimentDocument& doc = p.document;
   if (opt.reduced) doc.apply_reduced();
-  const Grid grid = expand_grid(doc);
-  std::vector<ResolvedCell> cells = resolve_cells(grid, reg);
-  const std::vector<Expectation> expectations = parse_expectations(doc, grid);
-  const std::vector<PlotSpec> plots = parse_plots(doc);
-  const auto plotted = report_library().check_plots(plots, grid);
+  p.grid = expand_grid(doc);
+  const Grid& grid = p.grid;
+  p.cells = resolve_cells(grid, reg);
+  std::vector<ResolvedCell>& cells = p.cells;
+  p.expectations = parse_expectations(doc, grid);
+  p.plots = parse_plots(doc);
+  p.plotted = report_library().check_plots(p.plots, grid);
   const Experiment& base = *cells.front().experiment;
 
   // the exact analysis first: which cells are linear, stable, and analysed instead of simulated
   const auto exact_t0 = std::chrono::steady_clock::now();
   analyze_cells(cells, opt.jobs);
-  const double exact_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - exact_t0).count();
-  std::vector<char> skip(cells.size(), 0);
-  std::size_t exact_cells = 0, unstable = 0, not_linear = 0;
+  p.exact_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - exact_t0).count();
+  std::vector<char>& skip = p.skip;
+  skip.assign(cells.size(), 0);
+  std::size_t& exact_cells = p.exact_cells;
+  std::size_t& unstable = p.unstable;
+  std::size_t& not_linear = p.not_linear;
   for (std::size_t c = 0; c < cells.size(); ++c) {
     const ExactAnalysis& x = *cells[c].exact;
     skip[c] = exact_only(cells[c]);
@@ -105,7 +119,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
     not_linear += !x.linear();
     unstable += x.linear() && !x.stable;
   }
-  if (unstable > 0) {
+  if (notes && unstable > 0) {
     std::size_t first = 0;
     while (!(cells[first].exact->linear() && !cells[first].exact->stable)) ++first;
     std::cerr << "delaylab: " << unstable << " of " << cells.size()
@@ -114,14 +128,13 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
               << cells[first].exact->spectral_radius
               << (skip[first] ? "" : "; their runs are not averaged") << '\n';
   }
-  if (!opt.quiet && base.method != Experiment::Method::monte_carlo && not_linear > 0) {
+  if (notes && !opt.quiet && base.method != Experiment::Method::monte_carlo && not_linear > 0) {
     std::size_t first = 0;
     while (cells[first].exact->linear()) ++first;
     std::cerr << "delaylab: " << not_linear << " cell(s) are not linear and are simulated only; the first: cell "
               << first << ": " << cells[first].exact->not_linear.front() << '\n';
   }
 
-  // size and time estimate, from one timed run of the first cell
   const long R = base.replicates;
   const std::size_t runs = (cells.size() - exact_cells) * static_cast<std::size_t>(R);
   if (static_cast<long>(runs) > opt.max_runs)
@@ -129,10 +142,45 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
                       std::to_string(R) + " replicates = " + std::to_string(runs) + " runs, more than --max-runs " +
                       std::to_string(opt.max_runs) + "; pass --max-runs " + std::to_string(runs) +
                       " to run it anyway");
+  p.runs = runs;
+  p.keep_runs = keep_runs(base, std::uint64_t(cells.size()) * std::uint64_t(R));
+  return p;
+}
+
+RunnerOptions runner_options(const PreparedRun& p, const RunOptions& opt) {
+  RunnerOptions ro;
+  ro.jobs = opt.jobs;
+  ro.progress = progress_mode(opt.quiet);
+  ro.stop = &interrupt_flag();
+  std::set<std::pair<std::size_t, long>> wanted(p.plotted.begin(), p.plotted.end());
+  if (p.cells.size() == 1) wanted.insert({0, 0});  // DIR/trace.csv
+  ro.keep_trace = [wanted = std::move(wanted)](std::size_t c, long r) { return wanted.count({c, r}) > 0; };
+  ro.skip_cells = p.skip;
+  ro.keep_runs = p.keep_runs;
+  return ro;
+}
+
+RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, const std::filesystem::path* into) {
+  PreparedRun p = prepare_run(opt, reg);
+  const std::vector<ResolvedCell>& cells = p.cells;
+  const std::vector<char>& skip = p.skip;
+  const Experiment& base = p.base();
+  const long R = base.replicates;
+  const std::size_t runs = p.runs;
+  const bool sharded = !opt.shard.empty();
+  const ShardSpec shard = sharded ? parse_shard(opt.shard) : ShardSpec{};
+  if (into && (opt.resume || sharded)) throw ConfigError("--resume and --shard are options of run, not of suite");
   throw_if_interrupted();  // before anything on disk is touched
   // The outputs: a generation of the run's own, or a folder in the caller's (suite)
   std::optional<OutputGeneration> generation;
-  if (!into) generation.emplace(opt.out.empty() ? std::filesystem::path("out") / base.name : opt.out, "run " + base.name);
+  if (!into) {
+    std::filesystem::path target = opt.out;
+    if (target.empty())
+      target = std::filesystem::path("out") /
+               (sharded ? base.name + ".shard-" + std::to_string(shard.index) + "-of-" + std::to_string(shard.count)
+                        : base.name);
+    generation.emplace(target, (sharded ? "shard " + shard.str() + " of " : "run ") + base.name, opt.resume);
+  }
   const std::filesystem::path dir = into ? *into : generation->staging();
   const std::filesystem::path shown = into ? *into : generation->target();
   if (!opt.quiet && runs > 0) {
@@ -147,29 +195,55 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
     const double one = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const unsigned jobs = opt.jobs ? opt.jobs : std::max(1u, std::thread::hardware_concurrency());
     std::cerr << base.name << ": " << cells.size() << " cell(s) × " << R << " replicate(s) = " << runs
-              << " run(s) of " << base.samples << " samples; estimated " << one * double(runs) / double(jobs)
-              << " s on " << jobs << " thread(s)\n";
+              << " run(s) of " << base.samples << " samples; estimated "
+              << one * double(runs) / double(jobs) / double(shard.count) << " s on " << jobs << " thread(s)"
+              << (sharded ? " for shard " + shard.str() : std::string()) << '\n';
   }
 
-  std::set<std::pair<std::size_t, long>> wanted(plotted.begin(), plotted.end());
-  const bool one_cell = cells.size() == 1;
-  if (one_cell) wanted.insert({0, 0});  // DIR/trace.csv
-  std::map<std::pair<std::size_t, long>, Trace> traces;
-  std::mutex traces_mutex;
-  RunnerOptions ro;
-  ro.jobs = opt.jobs;
-  ro.progress = progress_mode(opt.quiet);
-  ro.stop = &interrupt_flag();
-  ro.keep_trace = [&](std::size_t c, long r) { return wanted.count({c, r}) > 0; };
-  ro.skip_cells = skip;
-  ro.on_trace = [&](std::size_t c, long r, const Trace& t) {
-    write_trace_csv(t, dir / "traces" / ("cell" + std::to_string(c) + "_rep" + std::to_string(r) + ".csv"));
-    if (one_cell && c == 0 && r == 0) write_trace_csv(t, dir / "trace.csv");
-    std::lock_guard<std::mutex> lock(traces_mutex);
-    traces[{c, r}] = t;
-  };
-  const GridResult result = run_grid(cells, R, ro);
+  const RunnerOptions ro = runner_options(p, opt);
+  std::optional<StoreRequest> store;
+  if (generation) {  // a run of its own keeps its results in a store as it goes
+    store.emplace();
+    store->generation = &*generation;
+    store->shard = shard;
+    store->resume = opt.resume;
+    store->origin = {opt.file.string(), p.document.source_text(), opt.overrides, opt.reduced, base.to_json()};
+    store->resume_command = "delaylab run " + opt.file.string() + " --resume" +
+                            (sharded ? " --shard " + opt.shard : std::string()) +
+                            (opt.out.empty() ? std::string() : " --out " + opt.out.string());
+  }
+  GridExecution ran = execute_grid(cells, R, ro, store ? &*store : nullptr);
+  if (!ran.result) {  // a shard: its store is its output
+    generation->commit();
+    if (!opt.quiet)
+      std::cout << base.name << ": shard " << shard.str() << ": " << ran.chunks_run + ran.chunks_resumed << " of "
+                << ran.chunks_total << " chunk(s) of the grid -> " << shown.string() << "/" << store_file_name
+                << "\n  combine the shards with: delaylab merge OUT " << "<each shard's " << store_file_name << ">\n";
+    return RunOutcome{exit_ok, base.name, base.figure, base.caption, shown, {}, nlohmann::json::array(), 0, runs};
+  }
   throw_if_interrupted();
+  return write_run_outputs(p, opt, reg, *ran.result, dir, shown, generation ? &*generation : nullptr);
+}
+
+RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const PluginRegistry& reg,
+                             const GridResult& result, const std::filesystem::path& dir,
+                             const std::filesystem::path& shown, OutputGeneration* generation) {
+  const ExperimentDocument& doc = p.document;
+  const Grid& grid = p.grid;
+  const std::vector<ResolvedCell>& cells = p.cells;
+  const std::vector<char>& skip = p.skip;
+  const std::vector<Expectation>& expectations = p.expectations;
+  const std::vector<PlotSpec>& plots = p.plots;
+  const Experiment& base = p.base();
+  const long R = base.replicates;
+  const std::size_t runs = p.runs, exact_cells = p.exact_cells, unstable = p.unstable, not_linear = p.not_linear;
+  const double exact_seconds = p.exact_seconds;
+  const bool one_cell = cells.size() == 1;
+  const auto& traces = result.traces;
+  for (const auto& [at, t] : traces) {
+    write_trace_csv(t, dir / "traces" / ("cell" + std::to_string(at.first) + "_rep" + std::to_string(at.second) + ".csv"));
+    if (one_cell && at == std::pair<std::size_t, long>{0, 0}) write_trace_csv(t, dir / "trace.csv");
+  }
   auto aggregates = aggregate(result, cells.size());
   merge_exact(aggregates, cells);
   const auto verdicts = evaluate_expectations(expectations, grid, aggregates, cells);
@@ -203,6 +277,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   for (const auto& [name, a] : aggregates.front()) metrics[name] = number_or_null(a.mean);
   summary["metrics"] = metrics;
   summary["status"] = {{"runs", runs}, {"failed", result.failures()}};
+  summary["keep_runs"] = p.keep_runs;
   summary["failures"] = failures_json(grid, result);
   nlohmann::json exp = nlohmann::json::array();
   std::size_t failed_claims = 0;

@@ -70,7 +70,9 @@ struct Child {
 };
 
 // The folder's files, relative to it (folders as "name/"), with what differs
-// from one run of an experiment to the next taken out: the timings.
+// from one run of an experiment to the next taken out: the timings, and the
+// bytes of the result store (its pages depend on the order chunks finished
+// in; what it holds is compared by cluster_test.cpp).
 std::map<std::string, std::string> generation_of(const fs::path& dir) {
   std::map<std::string, std::string> out;
   if (!fs::exists(dir)) return out;
@@ -79,6 +81,10 @@ std::map<std::string, std::string> generation_of(const fs::path& dir) {
     const std::string rel = fs::relative(e.path(), dir).string();
     if (e.is_directory()) {
       out[rel + "/"] = "";
+      continue;
+    }
+    if (e.path().filename() == "results.sqlite") {
+      out[rel] = "(result store)";
       continue;
     }
     std::string text = itest::read_text(e.path());
@@ -252,7 +258,11 @@ TEST_CASE("output: SIGINT and SIGTERM stop the grid and leave the previous outpu
     CHECK_THAT(c.err(), Catch::Contains("delaylab: stopped by " + name + ": no new runs were started") &&
                             Catch::Contains("the output folder is as it was"));
     CHECK(generation_of(out) == before);
-    CHECK(entries(root / "out") == std::set<std::string>{".x.lock", "x"});  // its staging folder removed
+    // its staging folder keeps the result store, and only it, for --resume
+    CHECK(entries(root / "out") == std::set<std::string>{".x.lock", ".x.partial", "x"});
+    CHECK(entries(root / "out" / ".x.partial") == std::set<std::string>{"results.sqlite"});
+    CHECK_THAT(c.err(), Catch::Contains("chunk(s) are kept in " + (root / "out" / ".x.partial" / "results.sqlite").string()) &&
+                            Catch::Contains("--resume --out " + out.string() + " finishes the grid"));
   }
 }
 
@@ -306,9 +316,10 @@ TEST_CASE("output: killed at random moments, the folder holds one complete gener
       ++reported;
       CHECK(is_previous);
       CHECK_THAT(c.err(), Catch::Contains("stopped by SIG"));
-      // it left nothing new (its staging folder is removed; a stop before the run took its lock
-      // leaves an earlier run's leftovers to the next)
-      for (const auto& e : entries(root / "out")) CHECK((beside.count(e) == 1 || e == ".generation.lock"));
+      // it left nothing new but its staging folder with the result store, for --resume (a stop
+      // before the run took its lock leaves an earlier run's leftovers to the next)
+      for (const auto& e : entries(root / "out"))
+        CHECK((beside.count(e) == 1 || e == ".generation.lock" || e == ".generation.partial"));
     }
     if (finished) CHECK(is_next);
     if (is_next) {

@@ -93,6 +93,10 @@ ExperimentDocument ExperimentDocument::parse_string(const std::string& text, con
   return ExperimentDocument(std::make_unique<Impl>(parse_impl(text, name, {})));
 }
 
+ExperimentDocument ExperimentDocument::parse_text(const std::string& text, const fs::path& file) {
+  return ExperimentDocument(std::make_unique<Impl>(parse_impl(text, file.string(), file)));
+}
+
 namespace {
 
 // One step of a parameter path: a key, optionally indexed (disturbance[0]).
@@ -409,7 +413,10 @@ std::vector<ParamDecl> experiment_decls() {
                         "them; both: simulate and analyse, and check one against the other"),
           ParamDecl::number("divergence_bound", 0.0)
               .at_least(0.0)
-              .describe("a run whose |y| or |u| passes this has diverged (0: 10^6 × max(1, |y*|, |ξ|) over the run)")};
+              .describe("a run whose |y| or |u| passes this has diverged (0: 10^6 × max(1, |y*|, |ξ|) over the run)"),
+          ParamDecl::boolean("keep_runs", true)
+              .describe("keep every run's metrics (cells.csv: a row per run); false: per-cell aggregates only "
+                        "(default: true up to 10^6 runs, false beyond)")};
 }
 
 std::vector<ParamDecl> model_decls() {
@@ -473,6 +480,7 @@ Experiment Resolver::resolve() const {
              : method == "both"  ? Experiment::Method::both
                                  : Experiment::Method::monte_carlo;
     e.divergence_bound = p.number("divergence_bound");
+    if (ex.get("keep_runs")) e.keep_runs = p.boolean("keep_runs");
   }
   e.plant = plugin_section(section("plant", true), "plant", PluginKind::plant);
   e.predictor = plugin_section(section("predictor", true), "predictor", PluginKind::predictor);

@@ -67,6 +67,7 @@ struct Experiment {
   enum class Method { monte_carlo, exact, both };
   Method method = Method::monte_carlo;  // how cells are evaluated (exact.hpp)
   double divergence_bound = 0.0;        // |y|, |u| beyond it: diverged (0: derived, engine.hpp)
+  std::optional<bool> keep_runs;        // every run's record, or aggregates only; unset: by size (keep_runs())
   std::string figure, caption;         // for the paper's suite
   PluginSpec plant, predictor, controller;
   std::vector<PluginSpec> disturbances;
@@ -86,6 +87,8 @@ class ExperimentDocument {
  public:
   static ExperimentDocument parse_file(const std::filesystem::path& file);
   static ExperimentDocument parse_string(const std::string& text, const std::string& name);
+  // The text of the file `file` (read before: a result store keeps it), as parse_file() would parse it.
+  static ExperimentDocument parse_text(const std::string& text, const std::filesystem::path& file);
   ExperimentDocument(const ExperimentDocument&);
   ExperimentDocument& operator=(const ExperimentDocument&);
   ExperimentDocument(ExperimentDocument&&) noexcept;

@@ -95,7 +95,8 @@ std::string output_name_problem(std::string_view name) {
   return "";
 }
 
-OutputGeneration::OutputGeneration(const fs::path& target, const std::string& what) : shown_(target), what_(what) {
+OutputGeneration::OutputGeneration(const fs::path& target, const std::string& what, bool resume)
+    : shown_(target), what_(what) {
   const std::string at = shown_.string() + ": ";
   std::error_code ec;
   target_ = fs::weakly_canonical(fs::absolute(target, ec), ec);
@@ -163,7 +164,11 @@ OutputGeneration::OutputGeneration(const fs::path& target, const std::string& wh
     }
     remove_tree(swap_, shown_);
     remove_tree(old_, shown_);
-    remove_tree(staging_, shown_);  // a killed run's unfinished generation (a future --resume keeps it)
+    if (resume && fs::is_directory(fs::symlink_status(staging_, ec))) {
+      resumed_ = true;  // a killed run's unfinished generation, continued
+      return;
+    }
+    remove_tree(staging_, shown_);  // a killed run's unfinished generation
     if (!fs::create_directory(staging_, ec) || ec)
       throw ConfigError(at + "cannot create the staging folder " + staging_.string() + ": " +
                         (ec ? ec.message() : std::string("it exists")));
@@ -175,7 +180,7 @@ OutputGeneration::OutputGeneration(const fs::path& target, const std::string& wh
 }
 
 OutputGeneration::~OutputGeneration() {
-  if (!committed_) {
+  if (!committed_ && !keep_) {
     std::error_code ec;
     fs::remove_all(staging_, ec);
   }

@@ -14,12 +14,13 @@
 //                   The file itself stays (removing it would race with a
 //                   process that has just opened it).
 //   .NAME.partial/  the generation being built, and only ever an unfinished
-//                   one: a run writes every output here, traces during the
-//                   run included. A run killed before it committed leaves it
-//                   behind. A plain run removes it and starts afresh; this is
-//                   the place where a `--resume` (issue 13: the result store
-//                   of a grid, results.sqlite, lives in it) will find a
-//                   killed run's work and continue it instead.
+//                   one: a run writes every output here, its result store
+//                   (results.sqlite, result_store.hpp) first. A run killed
+//                   before it committed leaves it behind, and so does a run
+//                   stopped by SIGINT or SIGTERM once its store holds
+//                   results (keep_staging()). A plain run removes it and
+//                   starts afresh; `--resume` keeps it (resume = true) and
+//                   continues the killed run's store.
 //   .NAME.swap/     a finished generation on its way in; after the swap it
 //                   holds the replaced one, which is then removed. Never
 //                   resumable: the next run removes it (or, if NAME is
@@ -59,9 +60,11 @@ class OutputGeneration {
  public:
   // Checks `target`, takes its lock, clears what killed runs left (see
   // above) and makes an empty staging folder. `what` goes into the marker
-  // ("run smith-pi", "suite walgama1989").
-  OutputGeneration(const std::filesystem::path& target, const std::string& what);
-  // Without commit(): removes the staging folder; the target is untouched.
+  // ("run smith-pi", "suite walgama1989"). With `resume`, an existing
+  // staging folder is kept as it is (resumed() tells).
+  OutputGeneration(const std::filesystem::path& target, const std::string& what, bool resume = false);
+  // Without commit(): removes the staging folder, unless keep_staging()
+  // was called; the target is untouched.
   ~OutputGeneration();
   OutputGeneration(const OutputGeneration&) = delete;
   OutputGeneration& operator=(const OutputGeneration&) = delete;
@@ -70,6 +73,10 @@ class OutputGeneration {
   const std::filesystem::path& staging() const noexcept { return staging_; }
   // The folder as the user named it.
   const std::filesystem::path& target() const noexcept { return shown_; }
+  // Whether the staging folder is a killed run's, kept for --resume.
+  bool resumed() const noexcept { return resumed_; }
+  // Leave the staging folder for a later --resume if there is no commit().
+  void keep_staging() noexcept { keep_ = true; }
 
   // Swaps the staging folder in as the target and removes the replaced
   // generation; throws ConfigError when a rename fails.
@@ -81,7 +88,7 @@ class OutputGeneration {
   std::filesystem::path staging_, swap_, old_;
   std::string what_;
   int lock_fd_ = -1;
-  bool committed_ = false;
+  bool committed_ = false, resumed_ = false, keep_ = false;
 };
 
 // The name of the marker file in every generation.

@@ -35,27 +35,54 @@ const char* status_name(RunStatus::Code c) {
 std::string cells_csv(const Grid& grid, const GridResult& result,
                       const std::vector<std::map<std::string, Aggregate>>& aggregates,
                       const std::vector<std::string>& cell_metrics) {
-  std::string out = "cell,replicate";
+  const bool per_cell = result.runs.empty() && !result.totals.empty();  // without keep_runs
+  std::string out = per_cell ? "cell" : "cell,replicate";
   for (const auto& a : grid.axes) out += "," + a;
-  out += ",seed,status";
-  for (const auto& m : metric_names()) out += "," + m;
+  if (per_cell) {
+    out += ",runs,failed";
+    for (const auto& m : metric_names()) out += "," + m + "," + m + "_std," + m + "_ci95," + m + "_n";
+  } else {
+    out += ",seed,status";
+    for (const auto& m : metric_names()) out += "," + m;
+  }
   for (const auto& m : cell_metrics) out += "," + m;
   out += '\n';
+  const auto axes_of = [&](std::size_t cell) {
+    std::string s;
+    const auto& coords = grid.cells[cell].coords;
+    for (const auto& a : grid.axes) s += "," + (coords.contains(a) ? coord(coords[a]) : std::string());
+    return s;
+  };
+  const auto cell_columns = [&](std::size_t cell) {
+    std::string s;
+    for (const auto& m : cell_metrics) {
+      const Aggregate* a = nullptr;
+      if (cell < aggregates.size())
+        if (const auto it = aggregates[cell].find(m); it != aggregates[cell].end() && it->second.n > 0) a = &it->second;
+      s += "," + (a ? num(a->mean) : std::string());
+    }
+    return s;
+  };
+  if (per_cell) {
+    for (std::size_t c = 0; c < grid.cells.size(); ++c) {
+      const auto& t = result.totals[c];
+      out += std::to_string(c) + axes_of(c) + "," + std::to_string(t.runs) + "," + std::to_string(t.failed);
+      for (const auto& m : metric_names()) {
+        const Aggregate& a = aggregates[c].at(m);
+        out += "," + (a.n ? num(a.mean) : std::string()) + "," + (a.n > 1 ? num(a.std) : std::string()) + "," +
+               (a.n > 1 ? num(a.ci95) : std::string()) + "," + std::to_string(a.n);
+      }
+      out += cell_columns(c) + '\n';
+    }
+    return out;
+  }
   for (const RunRecord& r : result.runs) {
     if (r.status.code == RunStatus::Code::not_run && r.replicate > 0) continue;  // one row for the cell
-    out += std::to_string(r.cell) + "," + std::to_string(r.replicate);
-    const auto& coords = grid.cells[r.cell].coords;
-    for (const auto& a : grid.axes) out += "," + (coords.contains(a) ? coord(coords[a]) : std::string());
+    out += std::to_string(r.cell) + "," + std::to_string(r.replicate) + axes_of(r.cell);
     out += "," + std::to_string(r.key) + "," + status_name(r.status.code);
     for (std::size_t m = 0; m < Metrics::count; ++m)
       out += "," + (r.status.code == RunStatus::Code::not_run ? std::string() : num(r.metrics[m]));
-    for (const auto& m : cell_metrics) {
-      const Aggregate* a = nullptr;
-      if (r.cell < aggregates.size())
-        if (const auto it = aggregates[r.cell].find(m); it != aggregates[r.cell].end() && it->second.n > 0) a = &it->second;
-      out += "," + (a ? num(a->mean) : std::string());
-    }
-    out += '\n';
+    out += cell_columns(r.cell) + '\n';
   }
   return out;
 }
@@ -63,23 +90,21 @@ std::string cells_csv(const Grid& grid, const GridResult& result,
 nlohmann::json cells_json(const Grid& grid, const GridResult& result,
                           const std::vector<std::map<std::string, Aggregate>>& aggregates) {
   nlohmann::json out = nlohmann::json::array();
-  const std::size_t R = static_cast<std::size_t>(result.replicates);
+  const auto totals = result.cell_totals(grid.cells.size());
   for (const auto& c : grid.cells) {
     nlohmann::json metrics = nlohmann::json::object();
     for (const auto& [name, a] : aggregates[c.index])
       metrics[name] = {{"mean", number_or_null(a.mean)}, {"std", number_or_null(a.std)},
                        {"ci95", number_or_null(a.ci95)}, {"n", a.n}};
-    std::size_t failed = 0;
-    for (std::size_t r = 0; r < R; ++r) failed += result.runs[c.index * R + r].status.failed();
-    out.push_back({{"index", c.index}, {"axes", c.coords}, {"metrics", metrics}, {"runs", R}, {"failed", failed}});
+    out.push_back({{"index", c.index}, {"axes", c.coords}, {"metrics", metrics}, {"runs", result.replicates},
+                   {"failed", totals[c.index].failed}});
   }
   return out;
 }
 
 nlohmann::json failures_json(const Grid& grid, const GridResult& result) {
   nlohmann::json out = nlohmann::json::array();
-  for (const RunRecord& r : result.runs)
-    if (r.status.failed())
+  for (const RunRecord& r : result.failed_runs())
       out.push_back({{"cell", r.cell},
                      {"axes", grid.cells[r.cell].coords},
                      {"replicate", r.replicate},

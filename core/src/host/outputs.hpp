@@ -12,10 +12,11 @@
 namespace delaylab {
 
 // One row per cell × replicate: cell, replicate, axis values, seed (the run's
-// key), status, metrics. Byte-identical for any --jobs.
-// One row per cell × replicate (one row for a cell analysed instead of
-// simulated, status "exact"), then the per-cell `cell_metrics` of
-// `aggregates` (the exact metrics) as further columns.
+// key), status, metrics (one row for a cell analysed instead of simulated,
+// status "exact"). Without the runs' records (keep_runs off), one row per
+// cell: cell, axis values, runs, failed, and each metric's mean, std, ci95
+// and n. Then the per-cell `cell_metrics` of `aggregates` (the exact
+// metrics) as further columns. Byte-identical for any --jobs.
 std::string cells_csv(const Grid& grid, const GridResult& result,
                       const std::vector<std::map<std::string, Aggregate>>& aggregates = {},
                       const std::vector<std::string>& cell_metrics = {});
@@ -24,7 +25,7 @@ std::string cells_csv(const Grid& grid, const GridResult& result,
 nlohmann::json cells_json(const Grid& grid, const GridResult& result,
                           const std::vector<std::map<std::string, Aggregate>>& aggregates);
 
-// Failed runs with their coordinates and messages.
+// Failed runs with their coordinates and messages (without keep_runs, the first of each cell).
 nlohmann::json failures_json(const Grid& grid, const GridResult& result);
 
 // A finite number, or null (JSON has no NaN).

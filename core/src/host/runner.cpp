@@ -10,6 +10,8 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <algorithm>
+#include <limits>
 #include <mutex>
 #include <thread>
 
@@ -37,8 +39,36 @@ std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& 
 
 std::size_t GridResult::failures() const {
   std::size_t n = 0;
+  if (!totals.empty()) {
+    for (const auto& t : totals) n += static_cast<std::size_t>(t.failed);
+    return n;
+  }
   for (const auto& r : runs) n += r.status.failed();
   return n;
+}
+
+std::vector<GridAccumulator::CellTotal> GridResult::cell_totals(std::size_t cells) const {
+  if (!totals.empty()) return totals;
+  // the same folds as a grid's chunks: one definition of the aggregates
+  const ChunkPlan plan(cells, replicates, chunk_runs ? chunk_runs : 1024);
+  GridAccumulator acc(plan, false);
+  for (std::size_t k = 0; k < plan.count(); ++k) {
+    const auto [first, last] = plan.range(k);
+    ChunkResult chunk;
+    chunk.index = k;
+    chunk.cells = fold_runs(std::vector<RunRecord>(runs.begin() + static_cast<std::ptrdiff_t>(first),
+                                                   runs.begin() + static_cast<std::ptrdiff_t>(last)));
+    acc.add(std::move(chunk));
+  }
+  return acc.totals();
+}
+
+std::vector<RunRecord> GridResult::failed_runs() const {
+  if (!totals.empty()) return failed;
+  std::vector<RunRecord> out;
+  for (const auto& r : runs)
+    if (r.status.failed()) out.push_back(r);
+  return out;
 }
 
 namespace {
@@ -68,54 +98,117 @@ void print_progress(Progress mode, std::size_t done, std::size_t total, double e
   }
   std::fflush(stderr);
 }
-}  // namespace
 
-GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, const RunnerOptions& opt) {
-  GridResult result;
-  result.replicates = replicates;
-  const std::size_t R = static_cast<std::size_t>(replicates);
-  const std::size_t total = cells.size() * R;
-  result.runs.resize(total);
+unsigned jobs_of(const RunnerOptions& opt) {
+  return opt.jobs ? opt.jobs : static_cast<unsigned>(tbb::info::default_concurrency());
+}
+
+// Runs done, counted by each thread on a cache line of its own, summed by
+// the progress display: both threads adding to one counter after every
+// microseconds-long run cost the grid 2–3% of its parallel efficiency, and
+// batching the additions needed a clock read per run.
+struct alignas(64) Count {
+  std::atomic<std::size_t> runs{0};
+};
+
+// One chunk's runs, in parallel within the current arena: isolated, so that
+// a thread waiting for this chunk's runs takes no other chunk meanwhile.
+std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells, const ChunkPlan& plan, std::size_t k,
+                                         const RunnerOptions& opt, std::vector<Count>* done) {
   const auto t0 = std::chrono::steady_clock::now();
-  const unsigned jobs = opt.jobs ? opt.jobs : static_cast<unsigned>(tbb::info::default_concurrency());
-  // Runs done, counted by each thread on a cache line of its own, summed by
-  // the progress display: both threads adding to one counter after every
-  // microseconds-long run cost the grid 2–3% of its parallel efficiency, and
-  // batching the additions needed a clock read per run.
-  struct alignas(64) Count {
-    std::atomic<std::size_t> runs{0};
-  };
-  std::vector<Count> done(jobs);
-  const auto runs_done = [&done] {
-    std::size_t n = 0;
-    for (const auto& c : done) n += c.runs.load(std::memory_order_relaxed);
-    return n;
-  };
-
-  auto work = [&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, total), [&](const tbb::blocked_range<std::size_t>& range) {
+  const std::size_t R = static_cast<std::size_t>(plan.replicates());
+  const auto [first, last] = plan.range(k);
+  std::vector<RunRecord> records(static_cast<std::size_t>(last - first));
+  std::atomic<bool> stopped{false};
+  std::mutex traces_mutex;
+  ChunkResult out;
+  out.index = k;
+  tbb::this_task_arena::isolate([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, records.size()), [&](const tbb::blocked_range<std::size_t>& range) {
       Workspace& ws = thread_workspace();  // reused from run to run
       const Trace& trace = ws.trace();
-      std::atomic<std::size_t>& counted = done[static_cast<std::size_t>(tbb::this_task_arena::current_thread_index())].runs;
-      for (std::size_t i = range.begin(); i != range.end(); ++i) {
-        if (opt.stop && opt.stop->load(std::memory_order_relaxed)) return;
+      std::atomic<std::size_t>* counted =
+          done ? &(*done)[static_cast<std::size_t>(tbb::this_task_arena::current_thread_index())].runs : nullptr;
+      for (std::size_t j = range.begin(); j != range.end(); ++j) {
+        if (opt.stop && opt.stop->load(std::memory_order_relaxed)) {
+          stopped.store(true, std::memory_order_relaxed);
+          return;
+        }
+        const std::size_t i = static_cast<std::size_t>(first) + j;
         const std::size_t c = i / R;
         const long rep = static_cast<long>(i % R);
-        RunRecord& rec = result.runs[i];
+        RunRecord& rec = records[j];
         rec.cell = c;
         rec.replicate = rep;
         const Engine& engine = *cells[c].engine;
         rec.key = engine.run_key(c, static_cast<std::uint64_t>(rep));
         if (!opt.skip_cells.empty() && opt.skip_cells[c]) {  // analysed exactly instead
           rec.status.code = RunStatus::Code::not_run;
-          counted.store(counted.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-          continue;
+        } else {
+          rec.status = engine.run_into(rec.key, ws);
+          static const Trace no_trace;  // a failed run has no metrics (NaN), not those of the part that ran
+          rec.metrics = compute_metrics(rec.status.ok() ? trace : no_trace, metrics_window(engine.experiment()));
+          if (opt.keep_trace && opt.keep_trace(c, rep)) {
+            if (opt.on_trace) opt.on_trace(c, rep, trace);
+            std::lock_guard<std::mutex> lock(traces_mutex);
+            out.traces.push_back({{c, rep}, trace});
+          }
         }
-        rec.status = engine.run_into(rec.key, ws);
-        static const Trace no_trace;  // a failed run has no metrics (NaN), not those of the part that ran
-        rec.metrics = compute_metrics(rec.status.ok() ? trace : no_trace, metrics_window(engine.experiment()));
-        if (opt.keep_trace && opt.on_trace && opt.keep_trace(c, rep)) opt.on_trace(c, rep, trace);
-        counted.store(counted.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer
+        if (counted) counted->store(counted->load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer
+      }
+    });
+  });
+  if (stopped.load()) return std::nullopt;
+  std::sort(out.traces.begin(), out.traces.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  out.cells = fold_runs(records);
+  if (opt.keep_runs) {
+    out.runs = std::move(records);
+  } else {  // the first failed run of each cell
+    for (const RunRecord& r : records)
+      if (r.status.failed() && (out.runs.empty() || out.runs.back().cell != r.cell)) out.runs.push_back(r);
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+}  // namespace
+
+bool keep_runs(const Experiment& e, std::uint64_t runs) noexcept { return e.keep_runs.value_or(runs <= keep_runs_limit); }
+
+ChunkPlan plan_chunks(const std::vector<ResolvedCell>& cells, long replicates, const RunnerOptions& options) {
+  const std::size_t per = options.chunk_runs ? options.chunk_runs
+                                             : chunk_runs(cells.empty() ? 1 : cells.front().experiment->samples);
+  return ChunkPlan(cells.size(), replicates, per);
+}
+
+std::optional<ChunkResult> run_chunk(const std::vector<ResolvedCell>& cells, const ChunkPlan& plan, std::size_t chunk,
+                                     const RunnerOptions& opt) {
+  tbb::task_arena arena(static_cast<int>(jobs_of(opt)));
+  std::optional<ChunkResult> out;
+  arena.execute([&] { out = execute_chunk(cells, plan, chunk, opt, nullptr); });
+  return out;
+}
+
+void run_chunks(const std::vector<ResolvedCell>& cells, const ChunkPlan& plan, const std::vector<std::size_t>& chunks,
+                const RunnerOptions& opt, const std::function<void(ChunkResult&&)>& on_chunk) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const unsigned jobs = jobs_of(opt);
+  std::size_t total = 0;
+  for (const std::size_t k : chunks) total += static_cast<std::size_t>(plan.range(k).second - plan.range(k).first);
+  std::vector<Count> done(jobs);
+  const auto runs_done = [&done] {
+    std::size_t n = 0;
+    for (const auto& c : done) n += c.runs.load(std::memory_order_relaxed);
+    return n;
+  };
+  std::mutex sink;  // on_chunk is called one at a time
+  auto work = [&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks.size(), 1), [&](const tbb::blocked_range<std::size_t>& range) {
+      for (std::size_t j = range.begin(); j != range.end(); ++j) {
+        if (opt.stop && opt.stop->load(std::memory_order_relaxed)) return;
+        std::optional<ChunkResult> r = execute_chunk(cells, plan, chunks[j], opt, &done);
+        if (!r) return;
+        std::lock_guard<std::mutex> lock(sink);
+        on_chunk(std::move(*r));
       }
     });
   };
@@ -123,33 +216,56 @@ GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, con
   tbb::task_arena arena(static_cast<int>(jobs));
   if (opt.progress == Progress::none) {
     arena.execute(work);
-  } else {
-    std::mutex m;
-    std::condition_variable cv;
-    bool finished = false;
-    std::exception_ptr error;
-    std::thread worker([&] {
-      try {
-        arena.execute(work);
-      } catch (...) {
-        error = std::current_exception();
-      }
-      std::lock_guard<std::mutex> lock(m);
-      finished = true;
-      cv.notify_all();
-    });
-    const auto period = opt.progress == Progress::bar ? std::chrono::milliseconds(200) : std::chrono::seconds(5);
-    std::unique_lock<std::mutex> lock(m);
-    while (!cv.wait_for(lock, period, [&] { return finished; })) {
-      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      print_progress(opt.progress, runs_done(), total, el);
+    return;
+  }
+  std::mutex m;
+  std::condition_variable cv;
+  bool finished = false;
+  std::exception_ptr error;
+  std::thread worker([&] {
+    try {
+      arena.execute(work);
+    } catch (...) {
+      error = std::current_exception();
     }
-    lock.unlock();
-    worker.join();
-    if (error) std::rethrow_exception(error);
+    std::lock_guard<std::mutex> lock(m);
+    finished = true;
+    cv.notify_all();
+  });
+  const auto period = opt.progress == Progress::bar ? std::chrono::milliseconds(200) : std::chrono::seconds(5);
+  std::unique_lock<std::mutex> lock(m);
+  while (!cv.wait_for(lock, period, [&] { return finished; })) {
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     print_progress(opt.progress, runs_done(), total, el);
   }
+  lock.unlock();
+  worker.join();
+  if (error) std::rethrow_exception(error);
+  const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  print_progress(opt.progress, runs_done(), total, el);
+}
+
+GridResult grid_result(GridAccumulator&& acc) {
+  GridResult result;
+  result.replicates = acc.plan().replicates();
+  result.chunk_runs = acc.plan().chunk_runs();
+  result.totals = acc.totals();
+  result.failed = acc.failures();
+  result.runs = std::move(acc.runs());
+  result.traces = std::move(acc.traces());
+  return result;
+}
+
+GridResult run_grid(const std::vector<ResolvedCell>& cells, long replicates, const RunnerOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const ChunkPlan plan = plan_chunks(cells, replicates, opt);
+  GridAccumulator acc(plan, opt.keep_runs);
+  std::vector<std::size_t> all(plan.count());
+  for (std::size_t k = 0; k < all.size(); ++k) all[k] = k;
+  run_chunks(cells, plan, all, opt, [&](ChunkResult&& c) { acc.add(std::move(c)); });
+  const bool complete = acc.complete();
+  GridResult result = grid_result(std::move(acc));
+  if (!complete) result.totals.clear();  // stopped: the runs that ran, and no totals that would look complete
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;
 }
@@ -167,31 +283,16 @@ double student_t975(std::size_t dof) {
 
 std::vector<std::map<std::string, Aggregate>> aggregate(const GridResult& result, std::size_t cells) {
   std::vector<std::map<std::string, Aggregate>> out(cells);
-  const std::size_t R = static_cast<std::size_t>(result.replicates);
+  const auto totals = result.cell_totals(cells);
   for (std::size_t c = 0; c < cells; ++c) {
     for (std::size_t mi = 0; mi < Metrics::count; ++mi) {
-      const std::string& name = metric_names()[mi];
-      double s = 0, s2 = 0;
-      std::size_t n = 0;
-      for (std::size_t r = 0; r < R; ++r) {  // fixed order: the same sums for any scheduling
-        const RunRecord& rec = result.runs[c * R + r];
-        if (!rec.status.ok()) continue;
-        const double v = rec.metrics[mi];
-        if (!std::isfinite(v)) continue;
-        s += v;
-        ++n;
-      }
+      const Moments& mo = totals[c].metrics[mi];
       Aggregate a;
-      a.n = n;
-      a.mean = n ? s / double(n) : std::numeric_limits<double>::quiet_NaN();
-      for (std::size_t r = 0; r < R && n; ++r) {
-        const RunRecord& rec = result.runs[c * R + r];
-        if (!rec.status.ok() || !std::isfinite(rec.metrics[mi])) continue;
-        s2 += (rec.metrics[mi] - a.mean) * (rec.metrics[mi] - a.mean);
-      }
-      a.std = n > 1 ? std::sqrt(s2 / double(n - 1)) : 0.0;
-      a.ci95 = n > 1 ? student_t975(n - 1) * a.std / std::sqrt(double(n)) : 0.0;
-      out[c][name] = a;
+      a.n = static_cast<std::size_t>(mo.n);
+      a.mean = mo.n ? mo.mean : std::numeric_limits<double>::quiet_NaN();
+      a.std = mo.n > 1 ? std::sqrt(mo.m2 / double(mo.n - 1)) : 0.0;
+      a.ci95 = mo.n > 1 ? student_t975(a.n - 1) * a.std / std::sqrt(double(mo.n)) : 0.0;
+      out[c][metric_names()[mi]] = a;
     }
   }
   return out;

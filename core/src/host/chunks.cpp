@@ -1,0 +1,111 @@
+#include "chunks.hpp"
+
+#include <delaylab/errors.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace delaylab {
+
+void Moments::add(double x) noexcept {
+  ++n;
+  const double delta = x - mean;
+  mean += delta / double(n);
+  m2 += delta * (x - mean);
+}
+
+Moments Moments::combine(const Moments& a, const Moments& b) noexcept {
+  if (a.n == 0) return b;
+  if (b.n == 0) return a;
+  Moments out;
+  out.n = a.n + b.n;
+  const double delta = b.mean - a.mean;
+  const double nb_over_n = double(b.n) / double(out.n);
+  out.mean = a.mean + delta * nb_over_n;
+  out.m2 = a.m2 + b.m2 + delta * delta * double(a.n) * nb_over_n;
+  return out;
+}
+
+ChunkPlan::ChunkPlan(std::size_t cells, long replicates, std::size_t runs_per_chunk)
+    : cells_(cells), chunk_runs_(std::max<std::size_t>(1, runs_per_chunk)), replicates_(replicates) {
+  total_ = std::uint64_t(cells) * std::uint64_t(replicates);
+  count_ = static_cast<std::size_t>((total_ + chunk_runs_ - 1) / chunk_runs_);
+}
+
+std::pair<std::uint64_t, std::uint64_t> ChunkPlan::range(std::size_t k) const noexcept {
+  const std::uint64_t first = std::uint64_t(k) * chunk_runs_;
+  return {first, std::min<std::uint64_t>(total_, first + chunk_runs_)};
+}
+
+std::vector<std::size_t> ChunkPlan::shard(std::size_t k, std::size_t n) const {
+  std::vector<std::size_t> out;
+  for (std::size_t c = k; c < count_; c += n) out.push_back(c);
+  return out;
+}
+
+std::size_t chunk_runs(long samples) noexcept {
+  const long per = 1000000 / std::max(1L, samples);
+  return static_cast<std::size_t>(std::clamp(per, 1L, 1024L));
+}
+
+std::vector<CellPartial> fold_runs(const std::vector<RunRecord>& records) {
+  std::vector<CellPartial> out;
+  for (const RunRecord& r : records) {
+    if (out.empty() || out.back().cell != r.cell) out.push_back(CellPartial{r.cell, 0, 0, {}});
+    CellPartial& p = out.back();
+    ++p.runs;
+    p.failed += r.status.failed();
+    if (!r.status.ok()) continue;
+    for (std::size_t m = 0; m < Metrics::count; ++m)
+      if (std::isfinite(r.metrics[m])) p.metrics[m].add(r.metrics[m]);
+  }
+  return out;
+}
+
+GridAccumulator::GridAccumulator(const ChunkPlan& plan, bool keep_runs)
+    : plan_(plan), keep_runs_(keep_runs), done_(plan.count(), 0), totals_(plan.cells()), failure_seen_(plan.cells(), 0) {
+  if (keep_runs_) runs_.resize(static_cast<std::size_t>(plan.total_runs()));
+}
+
+void GridAccumulator::add(ChunkResult chunk) {
+  if (chunk.index >= plan_.count())
+    throw Error("chunk " + std::to_string(chunk.index) + " is beyond the grid's " + std::to_string(plan_.count()) +
+                " chunks");
+  if (done_[chunk.index]) throw Error("chunk " + std::to_string(chunk.index) + " was added twice");
+  done_[chunk.index] = 1;
+  ++added_;
+  seconds_ += chunk.seconds;
+  for (auto& [at, trace] : chunk.traces) traces_[at] = std::move(trace);
+  chunk.traces.clear();
+  if (keep_runs_) {  // records are placed now; only the moments wait for the chunks before
+    const std::uint64_t first = plan_.range(chunk.index).first;
+    for (std::size_t i = 0; i < chunk.runs.size(); ++i) runs_[static_cast<std::size_t>(first + i)] = chunk.runs[i];
+    std::erase_if(chunk.runs, [](const RunRecord& r) { return !r.status.failed(); });  // what fold() still reads
+  }
+  if (chunk.index != next_) {
+    early_.emplace(chunk.index, std::move(chunk));
+    return;
+  }
+  fold(chunk);
+  ++next_;
+  for (auto it = early_.begin(); it != early_.end() && it->first == next_; it = early_.erase(it), ++next_) fold(it->second);
+}
+
+void GridAccumulator::fold(const ChunkResult& chunk) {
+  for (const CellPartial& p : chunk.cells) {
+    CellTotal& t = totals_[p.cell];
+    t.runs += p.runs;
+    t.failed += p.failed;
+    for (std::size_t m = 0; m < Metrics::count; ++m) t.metrics[m] = Moments::combine(t.metrics[m], p.metrics[m]);
+  }
+  for (const RunRecord& r : chunk.runs) {
+    if (!r.status.failed()) continue;
+    if (!keep_runs_) {
+      if (failure_seen_[r.cell]) continue;
+      failure_seen_[r.cell] = 1;
+    }
+    failures_.push_back(r);
+  }
+}
+
+}  // namespace delaylab
