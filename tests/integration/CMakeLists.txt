@@ -94,6 +94,7 @@ target_compile_definitions(itest_runpath PRIVATE
 add_dependencies(itest_runpath delaylab_report)
 delaylab_itest_executable(output)
 delaylab_itest_executable(exact_cli)
+delaylab_itest_executable(cluster)
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
 get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)
@@ -103,6 +104,7 @@ foreach(dir ${plugin_dirs})
     add_dependencies(itest_loader ${targets})
     add_dependencies(itest_experiment ${targets})
     add_dependencies(itest_output ${targets})
+    add_dependencies(itest_cluster ${targets})
   endif()
 endforeach()
 

@@ -1,0 +1,167 @@
+// Grids beyond one process, through the CLI with real signals: a run killed
+// (SIGKILL) or stopped (SIGTERM) half way and then --resume'd, shards run one
+// after the other and merged, all give the outputs of one uninterrupted run,
+// byte for byte (timings aside); a store or shard of another experiment, a
+// missing or a duplicated shard is refused and named.
+#include "child_process.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <chrono>
+#include <csignal>
+#include <regex>
+#include <thread>
+
+namespace fs = std::filesystem;
+
+using itest::Child;
+using itest::entries;
+using itest::generation_of;
+
+namespace {
+
+const std::string grid_file = itest::experiment("cluster_grid.toml").string();
+
+// The uninterrupted run every other way of running the grid is compared with,
+// and the seconds it took.
+struct Reference {
+  std::map<std::string, std::string> outputs;
+  double seconds = 0;
+};
+
+const Reference& reference() {
+  static const Reference ref = [] {
+    const fs::path root = itest::fresh_dir("cluster_reference");
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto r = itest::delaylab({"run", grid_file, "--out", (root / "ref").string(), "--quiet", "--jobs", "1"});
+    REQUIRE(r.exit_code == 0);
+    Reference out;
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out.outputs = generation_of(root / "ref");
+    return out;
+  }();
+  return ref;
+}
+
+// "resuming from FILE: D chunk(s) done, T to run" -> {D, T}
+std::pair<int, int> resumed(const std::string& err) {
+  std::smatch m;
+  if (!std::regex_search(err, m, std::regex(R"(: (\d+) chunk\(s\) done, (\d+) to run)"))) return {-1, -1};
+  return {std::stoi(m[1]), std::stoi(m[2])};
+}
+
+}  // namespace
+
+TEST_CASE("cluster: killed or stopped half way, --resume gives the outputs of an uninterrupted run",
+          "[cluster][signals]") {
+  const Reference& ref = reference();
+  REQUIRE(ref.outputs.count("cells.csv") == 1);
+  REQUIRE(ref.outputs.count("traces/cell3_rep0.csv") == 1);
+  for (const int sig : {SIGKILL, SIGTERM}) {
+    INFO((sig == SIGKILL ? "SIGKILL" : "SIGTERM"));
+    const fs::path root = itest::fresh_dir(std::string("cluster_resume_") + (sig == SIGKILL ? "kill" : "term"));
+    const fs::path out = root / "out" / "x";
+    // half way, by the reference's time (both on one thread)
+    Child c({"run", grid_file, "--out", out.string(), "--quiet", "--jobs", "1"}, root);
+    std::this_thread::sleep_for(std::chrono::duration<double>(ref.seconds / 2));
+    c.signal(sig);
+    c.wait();
+    if (sig == SIGKILL) {
+      REQUIRE(WIFSIGNALED(c.status));
+    } else {
+      REQUIRE(c.exit_code() == 143);
+      CHECK_THAT(c.err(), Catch::Contains("chunk(s) are kept in " + (root / "out" / ".x.partial" / "results.sqlite").string()));
+    }
+    CHECK(!fs::exists(out));  // no outputs yet: the staging folder holds what was done
+    REQUIRE(fs::exists(root / "out" / ".x.partial" / "results.sqlite"));
+
+    // another experiment does not continue it, and leaves it as it was
+    const auto foreign = itest::delaylab(
+        {"run", grid_file, "--out", out.string(), "--resume", "--set", "experiment.seed=12", "--jobs", "2"});
+    CHECK(foreign.exit_code == 2);
+    CHECK_THAT(foreign.err, Catch::Contains(out.string() + ": cannot resume from " +
+                                            (root / "out" / ".x.partial" / "results.sqlite").string() +
+                                            ": it holds another experiment"));
+    REQUIRE(fs::exists(root / "out" / ".x.partial" / "results.sqlite"));
+
+    // on two threads: the chunks, not the threads, decide the results
+    const auto resume = itest::delaylab({"run", grid_file, "--out", out.string(), "--resume", "--jobs", "2"});
+    INFO(resume.err);
+    REQUIRE(resume.exit_code == 0);
+    const auto [done, todo] = resumed(resume.err);
+    CHECK(done > 0);  // it continued where the first run stopped
+    CHECK(todo > 0);
+    CHECK(generation_of(out) == ref.outputs);
+    CHECK(entries(root / "out") == std::set<std::string>{".x.lock", "x"});
+  }
+}
+
+TEST_CASE("cluster: --resume without a killed run runs the whole grid", "[cluster]") {
+  const fs::path root = itest::fresh_dir("cluster_resume_fresh");
+  const auto r = itest::delaylab({"run", grid_file, "--out", (root / "x").string(), "--resume", "--jobs", "2"});
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.err, Catch::Contains("--resume: no unfinished run to continue"));
+  CHECK(generation_of(root / "x") == reference().outputs);
+}
+
+TEST_CASE("cluster: shards run one after the other and merged give the outputs of one process", "[cluster]") {
+  const fs::path root = itest::fresh_dir("cluster_shards");
+  std::vector<std::string> stores;
+  for (int k = 0; k < 3; ++k) {
+    const fs::path dir = root / ("s" + std::to_string(k));
+    const auto r = itest::delaylab(
+        {"run", grid_file, "--shard", std::to_string(k) + "/3", "--out", dir.string(), "--quiet", "--jobs", "1"});
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(entries(dir) == std::set<std::string>{".delaylab-output", "results.sqlite"});
+    stores.push_back((dir / "results.sqlite").string());
+  }
+  const auto other = itest::delaylab({"run", grid_file, "--shard", "2/3", "--out", (root / "other").string(), "--quiet",
+                                      "--set", "experiment.seed=12"});
+  REQUIRE(other.exit_code == 0);
+  const std::string foreign = (root / "other" / "results.sqlite").string();
+
+  const fs::path merged = root / "merged";
+  const auto m = itest::delaylab({"merge", merged.string(), stores[2], stores[0], stores[1], "--quiet"});
+  INFO(m.err);
+  REQUIRE(m.exit_code == 0);
+  CHECK(generation_of(merged) == reference().outputs);
+
+  // refused, named, and nothing written
+  const fs::path bad = root / "bad";
+  const auto missing = itest::delaylab({"merge", bad.string(), stores[0], stores[2]});
+  CHECK(missing.exit_code == 2);
+  CHECK_THAT(missing.err, Catch::Contains("1 of the grid's 3 shards are missing: 1/3"));
+  const auto twice = itest::delaylab({"merge", bad.string(), stores[0], stores[1], stores[1], stores[2]});
+  CHECK(twice.exit_code == 2);
+  CHECK_THAT(twice.err, Catch::Contains(stores[1] + ": shard 1/3 is given twice"));
+  const auto alien = itest::delaylab({"merge", bad.string(), stores[0], stores[1], foreign});
+  CHECK(alien.exit_code == 2);
+  CHECK_THAT(alien.err, Catch::Contains(foreign + ": not a shard of this grid: it holds another experiment"));
+  const auto whole = itest::delaylab({"merge", bad.string(), stores[0], (merged / "results.sqlite").string()});
+  CHECK(whole.exit_code == 2);
+  CHECK_THAT(whole.err, Catch::Contains("shard 0/1, and " + stores[0] + " is shard 0/3"));
+  CHECK(!fs::exists(bad));
+}
+
+TEST_CASE("cluster: without keep_runs, cells.csv has a row per cell, the same from shards as from one process",
+          "[cluster]") {
+  const fs::path root = itest::fresh_dir("cluster_aggregates");
+  const std::vector<std::string> set{"--set", "experiment.keep_runs=false", "--set", "experiment.replicates=200"};
+  auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), set.begin(), set.end());
+    args.insert(args.end(), {"--quiet", "--jobs", "1"});
+    return itest::delaylab(args);
+  };
+  REQUIRE(with({"run", grid_file, "--out", (root / "one").string()}).exit_code == 0);
+  const std::string cells = itest::read_text(root / "one" / "cells.csv");
+  CHECK(cells.starts_with("cell,plant.delay,predictor.rw_over_rv,runs,failed,var_e,var_e_std,var_e_ci95,var_e_n,"));
+  CHECK(std::count(cells.begin(), cells.end(), '\n') == 5);  // a header and 4 cells
+  REQUIRE(with({"run", grid_file, "--shard", "0/2", "--out", (root / "s0").string()}).exit_code == 0);
+  REQUIRE(with({"run", grid_file, "--shard", "1/2", "--out", (root / "s1").string()}).exit_code == 0);
+  const auto m = itest::delaylab({"merge", (root / "merged").string(), (root / "s0" / "results.sqlite").string(),
+                                  (root / "s1" / "results.sqlite").string(), "--quiet"});
+  INFO(m.err);
+  REQUIRE(m.exit_code == 0);
+  CHECK(generation_of(root / "merged") == generation_of(root / "one"));
+}
