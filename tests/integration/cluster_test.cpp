@@ -5,6 +5,8 @@
 // missing or a duplicated shard is refused and named.
 #include "child_process.hpp"
 
+#include "result_store.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <chrono>
@@ -22,25 +24,35 @@ namespace {
 
 const std::string grid_file = itest::experiment("cluster_grid.toml").string();
 
-// The uninterrupted run every other way of running the grid is compared with,
-// and the seconds it took.
+// The outputs of the uninterrupted run every other way of running the grid is compared with.
 struct Reference {
   std::map<std::string, std::string> outputs;
-  double seconds = 0;
 };
 
 const Reference& reference() {
   static const Reference ref = [] {
-    const fs::path root = itest::fresh_dir("cluster_reference");
-    const auto t0 = std::chrono::steady_clock::now();
+    // one per test process: ctest -j runs the cases of this file at once
+    const fs::path root = itest::fresh_dir("cluster_reference_" + std::to_string(::getpid()));
     const auto r = itest::delaylab({"run", grid_file, "--out", (root / "ref").string(), "--quiet", "--jobs", "1"});
     REQUIRE(r.exit_code == 0);
-    Reference out;
-    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    out.outputs = generation_of(root / "ref");
-    return out;
+    return Reference{generation_of(root / "ref")};
   }();
   return ref;
+}
+
+// Waits until the store a running child writes holds `at_least` chunks (at
+// most a minute); returns how many it holds.
+std::size_t committed_chunks(const fs::path& store, std::size_t at_least) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  std::size_t n = 0;
+  while (n < at_least && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    try {
+      n = delaylab::ResultStore::open(store, false).chunks().size();
+    } catch (const std::exception&) {  // not there yet, or its first transaction not yet committed
+    }
+  }
+  return n;
 }
 
 // "resuming from FILE: D chunk(s) done, T to run" -> {D, T}
@@ -61,9 +73,10 @@ TEST_CASE("cluster: killed or stopped half way, --resume gives the outputs of an
     INFO((sig == SIGKILL ? "SIGKILL" : "SIGTERM"));
     const fs::path root = itest::fresh_dir(std::string("cluster_resume_") + (sig == SIGKILL ? "kill" : "term"));
     const fs::path out = root / "out" / "x";
-    // half way, by the reference's time (both on one thread)
+    // half way: once the store, read as the run writes it, holds half of the 12 chunks
     Child c({"run", grid_file, "--out", out.string(), "--quiet", "--jobs", "1"}, root);
-    std::this_thread::sleep_for(std::chrono::duration<double>(ref.seconds / 2));
+    const fs::path store = root / "out" / ".x.partial" / "results.sqlite";
+    REQUIRE(committed_chunks(store, 6) >= 6);
     c.signal(sig);
     c.wait();
     if (sig == SIGKILL) {
@@ -89,7 +102,7 @@ TEST_CASE("cluster: killed or stopped half way, --resume gives the outputs of an
     INFO(resume.err);
     REQUIRE(resume.exit_code == 0);
     const auto [done, todo] = resumed(resume.err);
-    CHECK(done > 0);  // it continued where the first run stopped
+    CHECK(done >= 6);  // it continued where the first run stopped
     CHECK(todo > 0);
     CHECK(generation_of(out) == ref.outputs);
     CHECK(entries(root / "out") == std::set<std::string>{".x.lock", "x"});
