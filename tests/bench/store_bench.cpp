@@ -4,7 +4,8 @@
 // they finish and combined (what `delaylab run` does, grid_execution.cpp).
 // The two alternate within each iteration, so that both see the same
 // machine load; `overhead` is the median over the iterations of
-// t_store / t_memory − 1.
+// t_store / t_memory − 1 in wall time, and `cpu_overhead` the same in the
+// process's CPU time (which a loaded machine disturbs less).
 //
 //   build/bin/bench_store --benchmark_min_time=1
 #include "test_support.hpp"
@@ -16,6 +17,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -90,6 +92,12 @@ double with_store() {
   return seconds;
 }
 
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
@@ -98,19 +106,24 @@ double median(std::vector<double> v) {
 
 void BM_store_overhead(benchmark::State& state) {
   smith_pi();
-  std::vector<double> ratios, memory, store;
+  std::vector<double> ratios, cpu_ratios, memory, store;
   for (auto _ : state) {
+    const double c0 = process_cpu_seconds();
     const double m = in_memory();
+    const double c1 = process_cpu_seconds();
     const double s = with_store();
+    const double c2 = process_cpu_seconds();
     memory.push_back(m);
     store.push_back(s);
     ratios.push_back(s / m);
+    cpu_ratios.push_back((c2 - c1) / (c1 - c0));
   }
+  state.counters["cpu_overhead"] = median(cpu_ratios) - 1.0;
   state.counters["memory_s"] = median(memory);
   state.counters["store_s"] = median(store);
   state.counters["overhead"] = median(ratios) - 1.0;
 }
-BENCHMARK(BM_store_overhead)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(5);
+BENCHMARK(BM_store_overhead)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(7);
 
 }  // namespace
 
