@@ -183,7 +183,8 @@ ResultStore ResultStore::create(const fs::path& file, const StoreIdentity& ident
   ResultStore s;
   s.file_ = file;
   s.db_ = open_db(file, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
-  exec(s.db_, "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL;", file);
+  // 64 kB pages: a chunk's records (about 140 kB with keep_runs) in a few pages, not 35 writes
+  exec(s.db_, "PRAGMA page_size = 65536; PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL;", file);
   exec(s.db_,
        "BEGIN;"
        "CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
