@@ -95,6 +95,11 @@ add_dependencies(itest_runpath delaylab_report)
 delaylab_itest_executable(output)
 delaylab_itest_executable(exact_cli)
 delaylab_itest_executable(cluster)
+if(TARGET delaylab-mpi)  # the MPI case, where MPI was found
+  add_dependencies(itest_cluster delaylab-mpi)
+  target_compile_definitions(itest_cluster PRIVATE
+    DELAYLAB_MPI_CLI="$<TARGET_FILE:delaylab-mpi>" DELAYLAB_MPIRUN="${MPIEXEC_EXECUTABLE}")
+endif()
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
 get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)

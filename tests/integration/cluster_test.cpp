@@ -178,3 +178,20 @@ TEST_CASE("cluster: without keep_runs, cells.csv has a row per cell, the same fr
   REQUIRE(m.exit_code == 0);
   CHECK(generation_of(root / "merged") == generation_of(root / "one"));
 }
+
+#ifdef DELAYLAB_MPI_CLI
+TEST_CASE("cluster: mpirun -n 2 and -n 3 give the outputs of --jobs 1", "[cluster][mpi]") {
+  const fs::path root = itest::fresh_dir("cluster_mpi");
+  for (const int ranks : {2, 3}) {  // one rank running chunks, and two taking them as they finish
+    INFO(ranks << " ranks");
+    const fs::path out = root / ("n" + std::to_string(ranks));
+    // a container's root, and no network: shared memory between the ranks
+    const auto r = itest::run(DELAYLAB_MPIRUN, {"-n", std::to_string(ranks), "--allow-run-as-root", "--oversubscribe",
+                                                "--mca", "btl", "self,vader", DELAYLAB_MPI_CLI, "run", grid_file,
+                                                "--out", out.string(), "--quiet", "--jobs", "1"});
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(generation_of(out) == reference().outputs);
+  }
+}
+#endif

@@ -3,7 +3,9 @@
 #include <delaylab/errors.hpp>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstring>
 
 namespace delaylab {
 
@@ -106,6 +108,131 @@ void GridAccumulator::fold(const ChunkResult& chunk) {
     }
     failures_.push_back(r);
   }
+}
+
+namespace {
+
+struct Out {
+  std::string bytes;
+  void u64(std::uint64_t v) { bytes.append(reinterpret_cast<const char*>(&v), sizeof v); }
+  void f64(double v) { u64(std::bit_cast<std::uint64_t>(v)); }
+  void str(const std::string& s) {
+    u64(s.size());
+    bytes += s;
+  }
+};
+
+struct In {
+  const std::string& bytes;
+  std::size_t at = 0;
+  void need(std::size_t n) const {
+    if (bytes.size() - at < n) throw Error("a chunk's result is cut short (" + std::to_string(bytes.size()) + " bytes)");
+  }
+  std::uint64_t u64() {
+    need(8);
+    std::uint64_t v;
+    std::memcpy(&v, bytes.data() + at, 8);
+    at += 8;
+    return v;
+  }
+  double f64() { return std::bit_cast<double>(u64()); }
+  std::string str() {
+    const std::uint64_t n = u64();
+    need(n);
+    std::string s = bytes.substr(at, n);
+    at += n;
+    return s;
+  }
+};
+
+}  // namespace
+
+std::string encode_chunk(const ChunkResult& chunk) {
+  Out o;
+  o.u64(chunk.index);
+  o.f64(chunk.seconds);
+  o.u64(chunk.cells.size());
+  for (const CellPartial& p : chunk.cells) {
+    o.u64(p.cell);
+    o.u64(p.runs);
+    o.u64(p.failed);
+    for (const Moments& m : p.metrics) {
+      o.u64(m.n);
+      o.f64(m.mean);
+      o.f64(m.m2);
+    }
+  }
+  o.u64(chunk.runs.size());
+  for (const RunRecord& r : chunk.runs) {
+    o.u64(r.cell);
+    o.u64(static_cast<std::uint64_t>(r.replicate));
+    o.u64(r.key);
+    o.u64(static_cast<std::uint64_t>(r.status.code));
+    o.u64(static_cast<std::uint64_t>(r.status.sample));
+    o.str(r.status.signal);
+    o.str(r.status.plugin);
+    o.str(r.status.message);
+    for (std::size_t m = 0; m < Metrics::count; ++m) o.f64(r.metrics[m]);
+  }
+  o.u64(chunk.traces.size());
+  for (const auto& [at, t] : chunk.traces) {
+    o.u64(at.first);
+    o.u64(static_cast<std::uint64_t>(at.second));
+    o.u64(static_cast<std::uint64_t>(t.samples));
+    o.u64(t.names.size());
+    for (const auto& n : t.names) o.str(n);
+    o.u64(t.columns.size());
+    for (const auto& col : t.columns) {
+      o.u64(col.size());
+      for (const double v : col) o.f64(v);
+    }
+  }
+  return std::move(o.bytes);
+}
+
+ChunkResult decode_chunk(const std::string& bytes) {
+  In in{bytes};
+  ChunkResult c;
+  c.index = static_cast<std::size_t>(in.u64());
+  c.seconds = in.f64();
+  c.cells.resize(static_cast<std::size_t>(in.u64()));
+  for (CellPartial& p : c.cells) {
+    p.cell = static_cast<std::size_t>(in.u64());
+    p.runs = in.u64();
+    p.failed = in.u64();
+    for (Moments& m : p.metrics) {
+      m.n = in.u64();
+      m.mean = in.f64();
+      m.m2 = in.f64();
+    }
+  }
+  c.runs.resize(static_cast<std::size_t>(in.u64()));
+  for (RunRecord& r : c.runs) {
+    r.cell = static_cast<std::size_t>(in.u64());
+    r.replicate = static_cast<long>(in.u64());
+    r.key = in.u64();
+    r.status.code = static_cast<RunStatus::Code>(in.u64());
+    r.status.sample = static_cast<long>(in.u64());
+    r.status.signal = in.str();
+    r.status.plugin = in.str();
+    r.status.message = in.str();
+    for (std::size_t m = 0; m < Metrics::count; ++m) r.metrics[m] = in.f64();
+  }
+  c.traces.resize(static_cast<std::size_t>(in.u64()));
+  for (auto& [at, t] : c.traces) {
+    at.first = static_cast<std::size_t>(in.u64());
+    at.second = static_cast<long>(in.u64());
+    t.samples = static_cast<long>(in.u64());
+    t.names.resize(static_cast<std::size_t>(in.u64()));
+    for (auto& n : t.names) n = in.str();
+    t.columns.resize(static_cast<std::size_t>(in.u64()));
+    for (auto& col : t.columns) {
+      col.resize(static_cast<std::size_t>(in.u64()));
+      for (double& v : col) v = in.f64();
+    }
+  }
+  if (in.at != bytes.size()) throw Error("a chunk's result has " + std::to_string(bytes.size() - in.at) + " bytes too many");
+  return c;
 }
 
 }  // namespace delaylab

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -57,6 +58,13 @@ struct ChunkResult {
   std::vector<std::pair<std::pair<std::size_t, long>, Trace>> traces;  // the runs a plot or trace.csv shows
   double seconds = 0.0;            // time spent running it
 };
+
+// A chunk's result as bytes and back (what an MPI rank sends rank 0):
+// native byte order, doubles bit for bit, so that the receiver combines the
+// same numbers the sender computed.
+std::string encode_chunk(const ChunkResult& chunk);
+// Throws Error when `bytes` is not a whole encoded chunk.
+ChunkResult decode_chunk(const std::string& bytes);
 
 class ChunkPlan {
  public:
