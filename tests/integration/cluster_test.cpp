@@ -187,7 +187,7 @@ TEST_CASE("cluster: mpirun -n 2 and -n 3 give the outputs of --jobs 1", "[cluste
     const fs::path out = root / ("n" + std::to_string(ranks));
     // a container's root, and no network: shared memory between the ranks
     const auto r = itest::run(DELAYLAB_MPIRUN, {"-n", std::to_string(ranks), "--allow-run-as-root", "--oversubscribe",
-                                                "--mca", "btl", "self,vader", DELAYLAB_MPI_CLI, "run", grid_file,
+                                                "--bind-to", "none", "--mca", "btl", "self,vader", DELAYLAB_MPI_CLI, "run", grid_file,
                                                 "--out", out.string(), "--quiet", "--jobs", "1"});
     INFO(r.err);
     REQUIRE(r.exit_code == 0);

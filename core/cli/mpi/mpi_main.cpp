@@ -23,9 +23,11 @@
 #include <CLI/CLI.hpp>
 #include <mpi.h>
 
+#include <chrono>
 #include <iostream>
 #include <optional>
 #include <string>
+#include <thread>
 
 namespace {
 
@@ -60,8 +62,15 @@ class Distributor {
     };
     for (int r = 1; r < ranks_; ++r) give(r);
     while (outstanding > 0) {
+      // Polled with pauses: OpenMPI's blocking probe spins a core, which the
+      // ranks' threads need when the ranks share a machine (2 ranks on 2
+      // cores ran at half speed); a chunk takes milliseconds, a pause 0.2.
       MPI_Status st;
-      MPI_Probe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &st);
+      for (int arrived = 0;;) {
+        MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &arrived, &st);
+        if (arrived) break;
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+      }
       int size = 0;
       MPI_Get_count(&st, MPI_CHAR, &size);
       std::string bytes(static_cast<std::size_t>(size), '\0');
