@@ -1,13 +1,21 @@
+# The commands, as objects shared by delaylab and delaylab-mpi (which differ
+# only in their main: delaylab-mpi runs a grid's chunks over MPI ranks).
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_executable(delaylab ${cli_sources})
-target_link_libraries(delaylab PRIVATE delaylab::core CLI11::CLI11 nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+list(REMOVE_ITEM cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_library(delaylab_cli OBJECT ${cli_sources})
+target_link_libraries(delaylab_cli PUBLIC delaylab::core CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_include_directories(delaylab_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # The report library is loaded when a command first needs it (report_library.hpp),
 # so the CLI compiles against its header but does not link it.
-target_include_directories(delaylab PRIVATE ${PROJECT_SOURCE_DIR}/reports/assembly)
-add_dependencies(delaylab delaylab_report)
-target_compile_definitions(delaylab PRIVATE
+target_include_directories(delaylab_cli PRIVATE ${PROJECT_SOURCE_DIR}/reports/assembly)
+add_dependencies(delaylab_cli delaylab_report)
+target_compile_definitions(delaylab_cli PRIVATE
   DELAYLAB_BIN_TO_LIB="${DELAYLAB_BIN_TO_LIB}"
   DELAYLAB_REPORT_LIBRARY="$<TARGET_SONAME_FILE_NAME:delaylab_report>")
+delaylab_warnings(delaylab_cli)
+
+add_executable(delaylab main.cpp)
+target_link_libraries(delaylab PRIVATE delaylab_cli ${CMAKE_DL_LIBS})
 delaylab_warnings(delaylab)
 delaylab_runpath(delaylab "$ORIGIN/${DELAYLAB_BIN_TO_LIB}")
 install(TARGETS delaylab RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
@@ -15,7 +23,7 @@ install(TARGETS delaylab RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The example experiments and the docs, under <prefix>/share/delaylab: the
 # build tree gets a copy, so that `delaylab examples` works in both trees.
 set(DELAYLAB_DATA_SUBDIR ${CMAKE_INSTALL_DATADIR}/delaylab)
-target_compile_definitions(delaylab PRIVATE DELAYLAB_DATA_SUBDIR="${DELAYLAB_DATA_SUBDIR}")
+target_compile_definitions(delaylab_cli PRIVATE DELAYLAB_DATA_SUBDIR="${DELAYLAB_DATA_SUBDIR}")
 set(share_dir ${PROJECT_BINARY_DIR}/${DELAYLAB_DATA_SUBDIR})
 file(GLOB share_examples CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/experiments/examples/*.toml)
 file(GLOB_RECURSE share_docs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*)
@@ -31,3 +39,13 @@ add_dependencies(delaylab delaylab_share)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/experiments/examples ${PROJECT_SOURCE_DIR}/docs
   DESTINATION ${DELAYLAB_DATA_SUBDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/LICENSE DESTINATION ${DELAYLAB_DATA_SUBDIR})
+
+# delaylab-mpi, where MPI is found (scripts/deps.sh installs OpenMPI).
+find_package(MPI COMPONENTS CXX)
+if(MPI_CXX_FOUND)
+  add_executable(delaylab-mpi mpi/mpi_main.cpp)
+  target_link_libraries(delaylab-mpi PRIVATE delaylab_cli MPI::MPI_CXX ${CMAKE_DL_LIBS})
+  delaylab_warnings(delaylab-mpi)
+  delaylab_runpath(delaylab-mpi "$ORIGIN/${DELAYLAB_BIN_TO_LIB}")
+  install(TARGETS delaylab-mpi RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()

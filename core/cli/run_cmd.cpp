@@ -4,9 +4,13 @@
 // expectations, then run cells × replicates on TBB and write DIR/cells.csv,
 // DIR/summary.json, DIR/trace.csv (one-cell experiments), DIR/traces/*.csv
 // (the runs plots show), the PNGs and DIR/index.html, as one generation:
-// built beside DIR and swapped in at the end (output_generation.hpp).
+// built beside DIR and swapped in at the end (output_generation.hpp). The
+// runs' results go, chunk by chunk, into DIR/results.sqlite as they finish
+// (grid_execution.hpp), from which --resume continues a killed run.
 #include "common.hpp"
+#include "grid_execution.hpp"
 #include "interrupt.hpp"
+#include "run_steps.hpp"
 
 #include "atomic_file.hpp"
 #include "engine.hpp"
@@ -68,7 +72,8 @@ int command_validate(const RunOptions& opt, const CommonOptions& common) {
   const PluginRegistry reg = load_registry(common);
   const CheckedExperiment checked = check_experiment(opt, reg);  // what `run` checks before it starts
   const Experiment& e = checked.base();
-  std::cout << opt.file.string() << ": ok (" << e.name << ": " << checked.grid.cells.size() << " cell(s) × " << e.replicates
+  const Grid& grid = checked.grid;
+  std::cout << opt.file.string() << ": ok (" << e.name << ": " << grid.cells.size() << " cell(s) × " << e.replicates
             << " replicate(s) of " << e.samples << " samples; plant '" << e.plant.entry->name << "', predictor '"
             << e.predictor.entry->name << "', controller '" << e.controller.entry->name << "')\n";
   return exit_ok;
@@ -78,23 +83,26 @@ int command_run(const RunOptions& opt, const CommonOptions& common) {
   return run_experiment(opt, load_registry(common)).exit_code;
 }
 
-RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, const std::filesystem::path* into) {
-  const auto started = std::chrono::steady_clock::now();
-  auto seconds_since_start = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count(); };
-  CheckedExperiment checked = check_experiment(opt, reg);  // everything validate checks, before anything is written
-  const ExperimentDocument& doc = checked.document;
-  const Grid& grid = checked.grid;
-  std::vector<ResolvedCell>& cells = checked.cells;
-  const std::vector<Expectation>& expectations = checked.expectations;
-  const std::vector<PlotSpec>& plots = checked.plots;
-  const auto& plotted = checked.plotted;
-  const Experiment& base = checked.base();
+PreparedRun prepare_run(const RunOptions& opt, const PluginRegistry& reg) {
+  return prepare_run(load_document(opt), opt, reg);
+}
 
-  // the exact analysis first: which cells are linear, stable, and analysed instead of simulated
-  // (check_experiment() made it: it can refuse a cell, so validate makes it too)
-  const double exact_seconds = checked.exact_seconds;
-  std::vector<char> skip(cells.size(), 0);
-  std::size_t exact_cells = 0, unstable = 0, hidden = 0, not_linear = 0;
+PreparedRun prepare_run(ExperimentDocument document, const RunOptions& opt, const PluginRegistry& reg, bool notes) {
+  const auto started = std::chrono::steady_clock::now();
+  // everything validate checks (and the exact analysis of every cell), before anything is written
+  CheckedExperiment checked = check_document(std::move(document), opt, reg);
+  PreparedRun p{std::move(checked.document), std::move(checked.grid), std::move(checked.cells),
+                std::move(checked.expectations), std::move(checked.plots), std::move(checked.plotted),
+                checked.exact_seconds, {}, 0, 0, 0, 0, 0, true, started};
+  const Grid& grid = p.grid;
+  std::vector<ResolvedCell>& cells = p.cells;
+  const Experiment& base = *cells.front().experiment;
+  std::vector<char>& skip = p.skip;
+  skip.assign(cells.size(), 0);
+  std::size_t& exact_cells = p.exact_cells;
+  std::size_t& unstable = p.unstable;
+  std::size_t& hidden = p.hidden_unstable;
+  std::size_t& not_linear = p.not_linear;
   const auto is_unstable = [&](std::size_t c) {
     const ExactAnalysis& x = *cells[c].exact;
     return x.linear() && !x.stable && !x.outputs_bounded;
@@ -107,7 +115,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
     unstable += is_unstable(c);
     hidden += x.outputs_bounded;
   }
-  if (unstable > 0) {
+  if (notes && unstable > 0) {
     std::size_t first = 0;
     while (!is_unstable(first)) ++first;
     std::cerr << "delaylab: " << unstable << " of " << cells.size()
@@ -116,7 +124,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
               << cells[first].exact->spectral_radius
               << (skip[first] ? "" : "; their runs are not averaged") << '\n';
   }
-  if (hidden > 0) {
+  if (notes && hidden > 0) {
     std::size_t first = 0;
     while (!cells[first].exact->outputs_bounded) ++first;
     std::cerr << "delaylab: " << hidden << " of " << cells.size()
@@ -125,21 +133,55 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
               << cells[first].exact->observed_spectral_radius << "); the first: cell " << first << " "
               << grid.cells[first].coords.dump() << "; their outputs are bounded and their runs averaged\n";
   }
-  if (!opt.quiet && base.method != Experiment::Method::monte_carlo && not_linear > 0) {
+  if (notes && !opt.quiet && base.method != Experiment::Method::monte_carlo && not_linear > 0) {
     std::size_t first = 0;
     while (cells[first].exact->linear()) ++first;
     std::cerr << "delaylab: " << not_linear << " cell(s) are not linear and are simulated only; the first: cell "
               << first << ": " << cells[first].exact->not_linear.front() << '\n';
   }
 
-  // size and time estimate, from one timed run of the first cell
   const long R = base.replicates;
-  // at most cells × replicates, which check_experiment() bounded by --max-runs; cells analysed exactly run none
+  // at most cells × replicates, which check_document() bounded by --max-runs; cells analysed exactly run none
   const std::size_t runs = (cells.size() - exact_cells) * static_cast<std::size_t>(R);
+  p.runs = runs;
+  p.keep_runs = keep_runs(base, std::uint64_t(cells.size()) * std::uint64_t(R));
+  return p;
+}
+
+RunnerOptions runner_options(const PreparedRun& p, const RunOptions& opt) {
+  RunnerOptions ro;
+  ro.jobs = opt.jobs;
+  ro.progress = progress_mode(opt.quiet);
+  ro.stop = &interrupt_flag();
+  std::set<std::pair<std::size_t, long>> wanted(p.plotted.begin(), p.plotted.end());
+  if (p.cells.size() == 1) wanted.insert({0, 0});  // DIR/trace.csv
+  ro.keep_trace = [wanted = std::move(wanted)](std::size_t c, long r) { return wanted.count({c, r}) > 0; };
+  ro.skip_cells = p.skip;
+  ro.keep_runs = p.keep_runs;
+  return ro;
+}
+
+RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, const std::filesystem::path* into) {
+  PreparedRun p = prepare_run(opt, reg);
+  const std::vector<ResolvedCell>& cells = p.cells;
+  const std::vector<char>& skip = p.skip;
+  const Experiment& base = p.base();
+  const long R = base.replicates;
+  const std::size_t runs = p.runs;
+  const bool sharded = !opt.shard.empty();
+  const ShardSpec shard = sharded ? parse_shard(opt.shard) : ShardSpec{};
+  if (into && (opt.resume || sharded)) throw ConfigError("--resume and --shard are options of run, not of suite");
   throw_if_interrupted();  // before anything on disk is touched
   // The outputs: a generation of the run's own, or a folder in the caller's (suite)
   std::optional<OutputGeneration> generation;
-  if (!into) generation.emplace(opt.out.empty() ? std::filesystem::path("out") / base.name : opt.out, "run " + base.name);
+  if (!into) {
+    std::filesystem::path target = opt.out;
+    if (target.empty())
+      target = std::filesystem::path("out") /
+               (sharded ? base.name + ".shard-" + std::to_string(shard.index) + "-of-" + std::to_string(shard.count)
+                        : base.name);
+    generation.emplace(target, (sharded ? "shard " + shard.str() + " of " : "run ") + base.name, opt.resume);
+  }
   const std::filesystem::path dir = into ? *into : generation->staging();
   const std::filesystem::path shown = into ? *into : generation->target();
   if (!opt.quiet && runs > 0) {
@@ -169,36 +211,62 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
     std::filesystem::remove(scratch);
     const unsigned jobs = opt.jobs ? opt.jobs : std::max(1u, std::thread::hardware_concurrency());
     const std::size_t workers = std::min<std::size_t>(jobs, runs);
-    const std::size_t builds = std::min(runs, cells.size() - exact_cells + workers - 1);
-    std::set<std::pair<std::size_t, long>> kept(plotted.begin(), plotted.end());  // traces/*.csv
+    const std::size_t builds = std::min(runs, cells.size() - p.exact_cells + workers - 1);
+    std::set<std::pair<std::size_t, long>> kept(p.plotted.begin(), p.plotted.end());  // traces/*.csv
     if (cells.size() == 1) kept.insert({0, 0});
     const std::size_t written = kept.size() + (cells.size() == 1 ? 1 : 0);  // and trace.csv
     const double estimate = (double(runs) * one + double(builds) * std::max(0.0, built_and_run - one)) / double(workers) +
                             double(written) * trace_csv;
     std::cerr << base.name << ": " << cells.size() << " cell(s) × " << R << " replicate(s) = " << runs
-              << " run(s) of " << base.samples << " samples; estimated " << format_duration(estimate) << " on "
-              << workers << " thread(s)\n";
+              << " run(s) of " << base.samples << " samples; estimated " << format_duration(estimate / double(shard.count))
+              << " on " << workers << " thread(s)" << (sharded ? " for shard " + shard.str() : std::string()) << '\n';
   }
 
-  std::set<std::pair<std::size_t, long>> wanted(plotted.begin(), plotted.end());
-  const bool one_cell = cells.size() == 1;
-  if (one_cell) wanted.insert({0, 0});  // DIR/trace.csv
-  std::map<std::pair<std::size_t, long>, Trace> traces;
-  std::mutex traces_mutex;
-  RunnerOptions ro;
-  ro.jobs = opt.jobs;
-  ro.progress = progress_mode(opt.quiet);
-  ro.stop = &interrupt_flag();
-  ro.keep_trace = [&](std::size_t c, long r) { return wanted.count({c, r}) > 0; };
-  ro.skip_cells = skip;
-  ro.on_trace = [&](std::size_t c, long r, const Trace& t) {
-    write_trace_csv(t, dir / "traces" / ("cell" + std::to_string(c) + "_rep" + std::to_string(r) + ".csv"));
-    if (one_cell && c == 0 && r == 0) write_trace_csv(t, dir / "trace.csv");
-    std::lock_guard<std::mutex> lock(traces_mutex);
-    traces[{c, r}] = t;
-  };
-  const GridResult result = run_grid(cells, R, ro);
+  const RunnerOptions ro = runner_options(p, opt);
+  std::optional<StoreRequest> store;
+  if (generation) {  // a run of its own keeps its results in a store as it goes
+    store.emplace();
+    store->generation = &*generation;
+    store->shard = shard;
+    store->resume = opt.resume;
+    store->origin = {opt.file.string(), p.document.source_text(), opt.overrides, opt.reduced, base.to_json()};
+    store->resume_command = "delaylab run " + opt.file.string() + " --resume" +
+                            (sharded ? " --shard " + opt.shard : std::string()) +
+                            (opt.out.empty() ? std::string() : " --out " + opt.out.string());
+  }
+  GridExecution ran = execute_grid(cells, R, ro, store ? &*store : nullptr);
+  if (!ran.result) {  // a shard: its store is its output
+    generation->commit();
+    if (!opt.quiet)
+      std::cout << base.name << ": shard " << shard.str() << ": " << ran.chunks_run + ran.chunks_resumed << " of "
+                << ran.chunks_total << " chunk(s) of the grid -> " << shown.string() << "/" << store_file_name
+                << "\n  combine the shards with: delaylab merge OUT " << "<each shard's " << store_file_name << ">\n";
+    return RunOutcome{exit_ok, base.name, base.figure, base.caption, shown, {}, nlohmann::json::array(), 0, runs};
+  }
   throw_if_interrupted();
+  return write_run_outputs(p, opt, reg, *ran.result, dir, shown, generation ? &*generation : nullptr);
+}
+
+RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const PluginRegistry& reg,
+                             const GridResult& result, const std::filesystem::path& dir,
+                             const std::filesystem::path& shown, OutputGeneration* generation) {
+  const ExperimentDocument& doc = p.document;
+  const Grid& grid = p.grid;
+  const std::vector<ResolvedCell>& cells = p.cells;
+  const std::vector<char>& skip = p.skip;
+  const std::vector<Expectation>& expectations = p.expectations;
+  const std::vector<PlotSpec>& plots = p.plots;
+  const Experiment& base = p.base();
+  const long R = base.replicates;
+  const std::size_t runs = p.runs, exact_cells = p.exact_cells, unstable = p.unstable, hidden = p.hidden_unstable,
+                    not_linear = p.not_linear;
+  const double exact_seconds = p.exact_seconds;
+  const bool one_cell = cells.size() == 1;
+  const auto& traces = result.traces;
+  for (const auto& [at, t] : traces) {
+    write_trace_csv(t, dir / "traces" / ("cell" + std::to_string(at.first) + "_rep" + std::to_string(at.second) + ".csv"));
+    if (one_cell && at == std::pair<std::size_t, long>{0, 0}) write_trace_csv(t, dir / "trace.csv");
+  }
   auto aggregates = aggregate(result, cells.size());
   merge_exact(aggregates, cells);
   const auto verdicts = evaluate_expectations(expectations, grid, aggregates, cells);
@@ -224,7 +292,8 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   }
   nlohmann::json exact_json = {{"method", base.method == Experiment::Method::exact ? "exact"
                                           : base.method == Experiment::Method::both ? "both" : "monte-carlo"},
-                               {"analysed_cells", exact_cells}, {"unstable_cells", unstable}, {"hidden_unstable_cells", hidden}, {"not_linear_cells", not_linear}};
+                               {"analysed_cells", exact_cells}, {"unstable_cells", unstable},
+                               {"hidden_unstable_cells", hidden}, {"not_linear_cells", not_linear}};
   if (base.method == Experiment::Method::both) exact_json["check"] = exact_check(aggregates, cells);
   if (unstable > 0 && unstable < cells.size() - not_linear) exact_json["boundaries"] = stability_boundaries(grid, cells, reg);
   summary["exact"] = exact_json;
@@ -233,6 +302,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   for (const auto& [name, a] : aggregates.front()) metrics[name] = number_or_null(a.mean);
   summary["metrics"] = metrics;
   summary["status"] = {{"runs", runs}, {"failed", result.failures()}};
+  summary["keep_runs"] = p.keep_runs;
   summary["failures"] = failures_json(grid, result);
   nlohmann::json exp = nlohmann::json::array();
   std::size_t failed_claims = 0;
@@ -273,8 +343,9 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   if (generation) generation->commit();
 
   if (!opt.quiet) {
+    const double in_all = std::chrono::duration<double>(std::chrono::steady_clock::now() - p.started).count();
     std::cout << base.name << ": " << runs << " run(s) in " << format_duration(result.seconds) << " ("
-              << format_duration(seconds_since_start()) << " in all, with the report) -> " << shown.string() << "/\n";
+              << format_duration(in_all) << " in all, with the report) -> " << shown.string() << "/\n";
     if (one_cell)
       std::cout << "  var_e = " << format_number(aggregates[0].at("var_e").mean)
                 << ", offset = " << format_number(aggregates[0].at("offset").mean)

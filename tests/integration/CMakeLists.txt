@@ -100,6 +100,12 @@ delaylab_itest_executable(cli)
 add_dependencies(itest_cli delaylab_share)
 delaylab_itest_executable(hostile)
 delaylab_itest_executable(exact_cli)
+delaylab_itest_executable(cluster)
+if(TARGET delaylab-mpi)  # the MPI case, where MPI was found
+  add_dependencies(itest_cluster delaylab-mpi)
+  target_compile_definitions(itest_cluster PRIVATE
+    DELAYLAB_MPI_CLI="$<TARGET_FILE:delaylab-mpi>" DELAYLAB_MPIRUN="${MPIEXEC_EXECUTABLE}")
+endif()
 
 # The built-in plugins are loaded by these tests: make sure they are built first.
 get_property(plugin_dirs DIRECTORY ${PROJECT_SOURCE_DIR}/plugins PROPERTY SUBDIRECTORIES)
@@ -110,6 +116,7 @@ foreach(dir ${plugin_dirs})
     add_dependencies(itest_experiment ${targets})
     add_dependencies(itest_output ${targets})
     add_dependencies(itest_cli ${targets})
+    add_dependencies(itest_cluster ${targets})
   endif()
 endforeach()
 
