@@ -12,6 +12,7 @@
 #include <chrono>
 #include <csignal>
 #include <fcntl.h>
+#include <filesystem>
 #include <map>
 #include <regex>
 #include <set>
@@ -22,6 +23,16 @@
 #include <vector>
 
 namespace itest {
+
+// Whether a user other than the owner can reach `p` (every folder above it
+// searchable by others): a clone under a private folder (mktemp -d) is not.
+inline bool others_can_reach(std::filesystem::path p) {
+  for (p = std::filesystem::absolute(p);; p = p.parent_path()) {
+    if ((std::filesystem::status(p).permissions() & std::filesystem::perms::others_exec) == std::filesystem::perms::none)
+      return false;
+    if (p == p.parent_path()) return true;
+  }
+}
 
 // A delaylab child that the test can signal: stdout and stderr go to files;
 // SIGINT and SIGTERM have their default actions in it (a background job's

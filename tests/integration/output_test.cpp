@@ -27,6 +27,7 @@ namespace fs = std::filesystem;
 using itest::appears;
 using itest::Child;
 using itest::entries;
+using itest::others_can_reach;
 using itest::generation_of;
 
 namespace {
@@ -119,6 +120,10 @@ TEST_CASE("output: an --out that cannot hold the outputs is refused before anyth
                                    fs::perms::others_read | fs::perms::others_exec);
   const int uid = ::geteuid() == 0 ? 65534 : -1;
   if (uid < 0) fs::permissions(root / "ro", fs::perms::owner_write, fs::perm_options::remove);
+  if (uid >= 0 && !(others_can_reach(root) && others_can_reach(itest::cli_path()))) {
+    WARN("the unwritable folder skipped: nobody cannot reach " << root << " or the CLI (a private folder above)");
+    return;
+  }
   Child c({"run", good, "--out", (root / "ro" / "x").string(), "--quiet"}, root, uid);
   c.wait();
   INFO(c.err());

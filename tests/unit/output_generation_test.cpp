@@ -13,6 +13,7 @@
 
 #include <chrono>
 #include <csignal>
+#include <filesystem>
 #include <map>
 #include <random>
 #include <set>
@@ -57,6 +58,18 @@ std::string message_of(const fs::path& target) {
   return "";
 }
 
+}  // namespace
+
+namespace {
+// Whether a user other than the owner can reach `p` (every folder above it
+// searchable by others): a clone under a private folder (mktemp -d) is not.
+inline bool others_can_reach(std::filesystem::path p) {
+  for (p = std::filesystem::absolute(p);; p = p.parent_path()) {
+    if ((std::filesystem::status(p).permissions() & std::filesystem::perms::others_exec) == std::filesystem::perms::none)
+      return false;
+    if (p == p.parent_path()) return true;
+  }
+}
 }  // namespace
 
 TEST_CASE("a commit replaces the folder as a whole", "[output]") {
@@ -189,7 +202,11 @@ TEST_CASE("a folder it cannot write in is refused", "[output]") {
   fs::create_directories(s.dir / "ro");
   fs::permissions(s.dir / "ro", fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
                                     fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
-  // root writes anywhere: the check runs as nobody in a child
+  // root writes anywhere: the check runs as nobody in a child, who must reach the folder
+  if (::geteuid() == 0 && !others_can_reach(s.dir)) {
+    WARN("skipped: nobody cannot reach " << s.dir << " (a private folder above it)");
+    return;
+  }
   const pid_t child = ::fork();
   REQUIRE(child >= 0);
   if (child == 0) {
