@@ -427,8 +427,10 @@ int covered(const std::vector<std::vector<cv::Point2d>>& paths, const cv::Rect& 
   for (const auto& path : paths)
     for (std::size_t j = 1; j < path.size(); ++j) {
       const cv::Point2d p = path[j - 1], q = path[j];
-      if (!std::isfinite(p.x) || !std::isfinite(q.x)) continue;
-      const int steps = std::clamp(static_cast<int>(std::hypot(q.x - p.x, q.y - p.y) / 4.0), 1, 400);
+      const double len = std::hypot(q.x - p.x, q.y - p.y);
+      if (!std::isfinite(len)) continue;  // a gap, or a point at infinity
+      // in double until clamped: a segment 1e300 px long has no int length
+      const int steps = static_cast<int>(std::clamp(len / 4.0, 1.0, 400.0));
       for (int s = 0; s < steps; ++s)
         if (b.contains(p + (q - p) * (static_cast<double>(s) / steps))) ++count;
     }

@@ -388,6 +388,19 @@ TEST_CASE("dashed lines have gaps", "[plot][render]") {
   CHECK(off > a.rect.width / 6);
 }
 
+TEST_CASE("a legend placed beside lines through points 1e300 outside the range: the figure is drawn", "[plot][render]") {
+  // the legend's placement samples each drawn segment; a segment 1e299 px
+  // long once had no int length, and the sampling never ended (a diverged
+  // run's trace, issue 16's last hang)
+  for (const auto style : {LineStyle::solid, LineStyle::dashed}) {
+    Figure fig = one_series({0, 2, 4, 6, 8, 10}, {5, 1e300, 5, -1e300, 5, 1e17});
+    fig.subplots[0].series[0].style = style;
+    fig.subplots[0].legend = LegendPos::best;
+    const cv::Mat img = render(fig);
+    CHECK(img.rows > 0);
+  }
+}
+
 TEST_CASE("a band changes the pixels between lo and hi only", "[plot][render]") {
   const auto x = linspace(0, 10, 50);
   Figure fig = one_series(x, std::vector<double>(x.size(), 5.0));
