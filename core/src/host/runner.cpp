@@ -120,7 +120,8 @@ std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells,
                                          const RunnerOptions& opt, std::vector<Count>* done) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t R = static_cast<std::size_t>(plan.replicates());
-  const auto [first, last] = plan.range(k);
+  // not a structured binding: the lambda below captures `first`, which clang 14 refuses of a binding
+  const std::uint64_t first = plan.range(k).first, last = plan.range(k).second;
   std::vector<RunRecord> records(static_cast<std::size_t>(last - first));
   std::atomic<bool> stopped{false};
   std::mutex traces_mutex;
