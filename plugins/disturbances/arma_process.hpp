@@ -25,6 +25,7 @@
 #include <delaylab/linear.hpp>
 #include <delaylab/lyapunov.hpp>
 #include <delaylab/params.hpp>
+#include <delaylab/plugin.hpp>
 #include <delaylab/rng.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -33,6 +34,7 @@
 #include <cmath>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace delaylab::disturbances {
@@ -123,5 +125,27 @@ inline ParamDecl start_decl() {
       .describe("stationary: ξ is stationary from the first sample (the state drawn from its stationary "
                 "distribution); rest: the filter starts at rest");
 }
+
+// A disturbance that is an ArmaProcess (ar1, arma): the values, restarts and
+// realization of its process, once; a plugin builds the process from its parameters.
+class ArmaDisturbanceBase : public Disturbance {
+ public:
+  ArmaDisturbanceBase(const BuildContext& ctx, ArmaProcess process) : rng_(ctx.rng), process_(std::move(process)) {
+    process_.restart(rng_);
+  }
+
+ protected:
+  void do_values(long, std::span<double> out) override { process_.values(out, rng_); }
+  bool do_restart(const RandomStream& rng) override {
+    rng_ = rng;
+    process_.restart(rng_);
+    return true;
+  }
+  Linearity do_linearity() const override { return Linearity::of(process_.realization()); }
+
+ private:
+  RandomStream rng_;
+  ArmaProcess process_;
+};
 
 }  // namespace delaylab::disturbances

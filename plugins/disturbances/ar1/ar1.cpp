@@ -9,7 +9,7 @@
 namespace {
 using namespace delaylab;
 
-class Ar1Disturbance final : public Disturbance {
+class Ar1Disturbance final : public disturbances::ArmaDisturbanceBase {
  public:
   static constexpr PluginInfo info{"ar1", "1.0.0", "first-order coloured noise ξ(t) = φ ξ(t−1) + σ e(t), stationary"};
   static std::vector<ParamDecl> parameters() {
@@ -18,24 +18,9 @@ class Ar1Disturbance final : public Disturbance {
             ParamDecl::number("variance", 0.01).at_least(0.0).written("var ξ").describe("the variance of ξ (stationary)"),
             disturbances::start_decl()};
   }
-  explicit Ar1Disturbance(const BuildContext& ctx)
-      : rng_(ctx.rng), process_(make(ctx.params)) {
-    process_.restart(rng_);
-  }
-
- protected:
-  void do_values(long, std::span<double> out) override { process_.values(out, rng_); }
-  bool do_restart(const RandomStream& rng) override {
-    rng_ = rng;
-    process_.restart(rng_);
-    return true;
-  }
-  Linearity do_linearity() const override { return Linearity::of(process_.realization()); }
+  explicit Ar1Disturbance(const BuildContext& ctx) : ArmaDisturbanceBase(ctx, make(ctx.params)) {}
 
  private:
-  RandomStream rng_;
-  disturbances::ArmaProcess process_;
-
   static disturbances::ArmaProcess make(const Params& p) {
     const double phi = p.number("phi");
     if (!(std::fabs(phi) < 1.0)) throw ParamError("phi", "|φ| must be < 1 for a stationary process (it is " + format_value(phi) + ")");

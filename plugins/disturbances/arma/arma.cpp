@@ -10,7 +10,7 @@
 namespace {
 using namespace delaylab;
 
-class ArmaDisturbance final : public Disturbance {
+class ArmaDisturbance final : public disturbances::ArmaDisturbanceBase {
  public:
   static constexpr PluginInfo info{"arma", "1.0.0", "coloured noise A(q⁻¹) ξ = C(q⁻¹) σ e, stationary"};
   static std::vector<ParamDecl> parameters() {
@@ -20,23 +20,9 @@ class ArmaDisturbance final : public Disturbance {
                 "variance σ² of the white noise e the filter is driven by"),
             disturbances::start_decl()};
   }
-  explicit ArmaDisturbance(const BuildContext& ctx) : rng_(ctx.rng), process_(make(ctx.params)) {
-    process_.restart(rng_);
-  }
-
- protected:
-  void do_values(long, std::span<double> out) override { process_.values(out, rng_); }
-  bool do_restart(const RandomStream& rng) override {
-    rng_ = rng;
-    process_.restart(rng_);
-    return true;
-  }
-  Linearity do_linearity() const override { return Linearity::of(process_.realization()); }
+  explicit ArmaDisturbance(const BuildContext& ctx) : ArmaDisturbanceBase(ctx, make(ctx.params)) {}
 
  private:
-  RandomStream rng_;
-  disturbances::ArmaProcess process_;
-
   static disturbances::ArmaProcess make(const Params& p) {
     for (const char* name : {"a", "c"}) {
       // before the stationary covariance of max(n, m) states is solved for
