@@ -375,18 +375,20 @@ TEST_CASE("a non-finite ξ, ŷ or u ends the run at its own sample, with the tra
 
 TEST_CASE("what a grid's worker builds, it destroys itself, grid after grid") {
   // test_owner_thread counts its instances destroyed on a thread other than
-  // their builder's; it waits 300 µs a run, so both threads take runs.
+  // their builder's; with `meet`, a grid's first run waits until the other
+  // thread has started one, so that both threads take runs on any machine.
   auto grid = [](const std::string& seed) {
-    std::string t = noisy("replicates = 60", "", "plugin = \"test_owner_thread\"\nsleep_us = 300\n");
+    std::string t = noisy("replicates = 60", "", "plugin = \"test_owner_thread\"\nsleep_us = 300\nmeet = true\n");
     t.replace(t.find("seed = 7"), 8, "seed = " + seed);
     return prepare(t);
   };
   const auto first = grid("1"), second = grid("2");  // two engines: the second grid rebuilds every plugin
   void* lib = dlopen(DELAYLAB_TEST_PLUGIN_DIR "/delaylab_test_owner_thread.so", RTLD_NOW | RTLD_NOLOAD);
   REQUIRE(lib != nullptr);  // loaded by the registry
-  using Count = long (*)();
-  const auto foreign = reinterpret_cast<Count>(dlsym(lib, "delaylab_test_foreign_destructions"));
+  const auto foreign = reinterpret_cast<long (*)()>(dlsym(lib, "delaylab_test_foreign_destructions"));
+  const auto reset_meeting = reinterpret_cast<void (*)()>(dlsym(lib, "delaylab_test_reset_meeting"));
   REQUIRE(foreign != nullptr);
+  REQUIRE(reset_meeting != nullptr);
   for (const auto* r : {first.get(), second.get(), first.get()}) {
     std::mutex m;
     std::set<std::thread::id> threads;  // that ran runs of this grid
@@ -396,12 +398,9 @@ TEST_CASE("what a grid's worker builds, it destroys itself, grid after grid") {
       std::lock_guard<std::mutex> lock(m);
       threads.insert(std::this_thread::get_id());
     };
-    // On a loaded machine one thread can take every run; the check means
-    // something only once both took part, so run the grid until they have.
-    for (int attempt = 0; attempt < 50 && threads.size() < 2; ++attempt) {
-      const GridResult result = run(*r, 2, opt);
-      CHECK(result.failures() == 0);
-    }
+    reset_meeting();
+    const GridResult result = run(*r, 2, opt);
+    CHECK(result.failures() == 0);
     CHECK(threads.size() == 2);
     CHECK(foreign() == 0);
   }
