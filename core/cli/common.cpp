@@ -87,7 +87,7 @@ CheckedExperiment check_document(ExperimentDocument doc, const RunOptions& opt, 
   f.results = checked_mul(runs, sizeof(RunRecord));
   check_memory(opt, f);
 
-  out.cells = resolve_cells(out.grid, reg);
+  out.cells = resolve_cells(out.grid, reg, false);
   // the count from the axes is the grid's size; the product with what resolve() read is the one the runner makes
   const auto made = checked_mul(out.cells.size(), static_cast<std::uint64_t>(out.base().replicates));
   if (!made || *made != *runs)
@@ -97,6 +97,9 @@ CheckedExperiment check_document(ExperimentDocument doc, const RunOptions& opt, 
   const auto exact_t0 = std::chrono::steady_clock::now();
   analyze_cells(out.cells, opt.jobs);
   out.exact_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - exact_t0).count();
+  std::vector<char> analysed(out.cells.size());  // these need no engine
+  for (std::size_t c = 0; c < out.cells.size(); ++c) analysed[c] = exact_only(out.cells[c]);
+  build_engines(out.cells, analysed);
   out.expectations = parse_expectations(out.document, out.grid);
   check_analysis_expectations(out.expectations, out.grid, out.cells);
   out.plots = parse_plots(out.document);

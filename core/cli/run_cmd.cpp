@@ -224,7 +224,9 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
 
   const RunnerOptions ro = runner_options(p, opt);
   std::optional<StoreRequest> store;
-  if (generation) {  // a run of its own keeps its results in a store as it goes
+  // A run of its own keeps its results in a store as it goes; a grid whose
+  // cells are all analysed exactly has no runs to keep (or to resume).
+  if (generation && (runs > 0 || sharded)) {
     store.emplace();
     store->generation = &*generation;
     store->shard = shard;
@@ -281,15 +283,7 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
   summary["replicates"] = R;
   summary["plugins"] = plugins_json(base);
   summary["axes"] = grid.axes;
-  summary["cells"] = cells_json(grid, result, aggregates);
-  for (std::size_t c = 0; c < cells.size(); ++c) {
-    const ExactAnalysis& x = *cells[c].exact;
-    nlohmann::json ex = {{"linear", x.linear()}, {"analysed_instead_of_simulated", skip[c] != 0}};
-    if (!x.linear()) ex["not_linear"] = x.not_linear;
-    else ex["stable"] = x.stable, ex["spectral_radius"] = x.spectral_radius;
-    if (x.outputs_bounded) ex["outputs_bounded"] = true, ex["observed_spectral_radius"] = x.observed_spectral_radius;
-    summary["cells"][c]["exact"] = ex;
-  }
+  nlohmann::json cells_entries = cells_json(grid, result, aggregates, skip, &cells);  // summary.json's "cells"
   nlohmann::json exact_json = {{"method", base.method == Experiment::Method::exact ? "exact"
                                           : base.method == Experiment::Method::both ? "both" : "monte-carlo"},
                                {"analysed_cells", exact_cells}, {"unstable_cells", unstable},
@@ -321,7 +315,7 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
                         cells_csv(grid, result, aggregates,
                                   base.method == Experiment::Method::monte_carlo ? std::vector<std::string>{}
                                                                                  : exact_metric_names()));
-  write_file_atomically(dir / "summary.json", summary.dump(2) + "\n");
+  write_file_atomically(dir / "summary.json", dump_summary(summary, cells_entries) + "\n");
   reports::ReportInput in{base.name, &doc, &grid, &cells, &result, &aggregates, &plots, &verdicts, &traces,
                           summary, dir};
   // a plot that cannot be drawn throws: the generation is discarded, the previous one stays

@@ -5,6 +5,7 @@
 #include "human.hpp"
 #include "labels.hpp"
 #include "csv.hpp"
+#include "exact.hpp"
 #include "outputs.hpp"
 #include "sizes.hpp"
 
@@ -885,16 +886,16 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
       << " unstable, " << x.value("hidden_unstable_cells", 0)
       << " not internally stable with bounded outputs, " << x["not_linear_cells"] << " not linear (simulated only).</p>\n";
     std::ostringstream rows;
-    for (std::size_t c = 0; c < prov["cells"].size(); ++c) {
-      const auto& ce = prov["cells"][c]["exact"];
-      if (ce["linear"].get<bool>() && ce["stable"].get<bool>()) continue;
+    for (std::size_t c = 0; c < in.cells->size(); ++c) {
+      const ExactAnalysis* ce = (*in.cells)[c].exact.get();
+      if (!ce || (ce->linear() && ce->stable)) continue;
       rows << "<tr><td>" << c << "</td><td class=l>" << html_escape(g.cells[c].coords.dump()) << "</td><td class=l>"
-           << (!ce["linear"].get<bool>() ? html_escape(ce["not_linear"][0].get<std::string>())
-               : ce.value("outputs_bounded", false)
-                   ? "not internally stable (spectral radius " + num(ce["spectral_radius"].get<double>()) +
+           << (!ce->linear() ? html_escape(ce->not_linear.front())
+               : ce->outputs_bounded
+                   ? "not internally stable (spectral radius " + num(ce->spectral_radius) +
                          "), but no output sees the unstable modes: as the outputs see it " +
-                         num(ce["observed_spectral_radius"].get<double>()) + "; its runs are averaged"
-                   : "unstable (spectral radius " + num(ce["spectral_radius"].get<double>()) + ")")
+                         num(ce->observed_spectral_radius) + "; its runs are averaged"
+                   : "unstable (spectral radius " + num(ce->spectral_radius) + ")")
            << "</td></tr>\n";
     }
     if (!rows.str().empty())

@@ -66,6 +66,14 @@ TEST_CASE("exact cli: method = exact simulates no linear cell and finds the stab
   const auto s = summary(out);
   CHECK(s["status"]["runs"] == 0);
   CHECK(s["exact"]["analysed_cells"] == s["cells"].size());
+  // a cell analysed instead of simulated ran no runs, and has no Monte Carlo metrics to list
+  for (const auto& c : s["cells"]) {
+    CHECK(c["runs"] == 0);
+    CHECK(c["exact"]["analysed_instead_of_simulated"] == true);
+    CHECK_FALSE(c["metrics"].contains("var_e"));
+    CHECK(c["metrics"]["exact_spectral_radius"]["n"] == 1);
+  }
+  CHECK_FALSE(fs::exists(out / "results.sqlite"));  // no runs to keep
   bool found = false;
   for (const auto& b : s["exact"]["boundaries"])
     if (b["axis"] == "predictor.rw_over_rv" && b["where"]["predictor"] == "MKFP" && b["where"]["controller"] == "Eq32" &&

@@ -248,6 +248,18 @@ TEST_CASE("a plugin that throws fails its runs with its message and sample — t
   CHECK(cells[0]["failed"] == 0);
   CHECK(cells[1]["failed"] == 2);
   CHECK(cells[1]["metrics"]["var_e"]["mean"].is_null());
+
+  // summary.json's cells, dumped cell by cell in parallel, are the bytes of one dump
+  nlohmann::json summary = {{"axes", r->grid.axes}, {"zeta", "after the cells"}, {"status", {{"runs", 6}}}};
+  summary["note"] = "a user's string that looks like the member: \n  \"cells\": \"\u0001delaylab cells\u0001\"";
+  nlohmann::json whole = summary;
+  whole["cells"] = cells;
+  nlohmann::json parts = cells;
+  CHECK(dump_summary(summary, parts) == whole.dump(2));
+  CHECK(parts.empty());
+  nlohmann::json none = nlohmann::json::array();
+  whole["cells"] = none;
+  CHECK(dump_summary(summary, none) == whole.dump(2));
 }
 
 TEST_CASE("a plugin that returns NaN ends its runs as non_finite, naming the signal and the plugin") {

@@ -50,6 +50,10 @@ FilterTransferFunction innovation_filter(const StateSpace& ss, const KalmanNoise
 // response (d, cb, cAb, …) truncated to degree N, exact by Cayley-Hamilton.
 FilterTransferFunction transfer_function(const Eigen::MatrixXd& a, const Eigen::VectorXd& b,
                                          const Eigen::RowVectorXd& c, double d);
+// The same without its poles (empty): num and den only, for a caller that
+// only evaluates it (a root finding is most of transfer_function's cost).
+FilterTransferFunction transfer_function_coefficients(const Eigen::MatrixXd& a, const Eigen::VectorXd& b,
+                                                      const Eigen::RowVectorXd& c, double d);
 
 // The Smith predictor's exponential filter (convention 8): α / (1 − (1−α) q⁻¹),
 // 0 < α ≤ 1; α = 1 gives G_F = 1.

@@ -98,6 +98,13 @@ FilterTransferFunction innovation_filter(const StateSpace& ss, const Eigen::Vect
 
 FilterTransferFunction transfer_function(const Eigen::MatrixXd& a, const Eigen::VectorXd& b,
                                          const Eigen::RowVectorXd& c, double d) {
+  FilterTransferFunction tf = transfer_function_coefficients(a, b, c, d);
+  tf.poles = roots(tf.den);
+  return tf;
+}
+
+FilterTransferFunction transfer_function_coefficients(const Eigen::MatrixXd& a, const Eigen::VectorXd& b,
+                                                      const Eigen::RowVectorXd& c, double d) {
   const Eigen::Index n = a.rows();
   if (a.cols() != n || b.size() != n || c.size() != n)
     throw Error("transfer function: A must be square and b, c of its size N = " + std::to_string(n));
@@ -115,7 +122,6 @@ FilterTransferFunction transfer_function(const Eigen::MatrixXd& a, const Eigen::
     for (std::size_t i = 0; i <= j && i < tf.den.size(); ++i) tf.num[j] += tf.den[i] * impulse[j - i];
   trim(tf.num);
   trim(tf.den);
-  tf.poles = roots(tf.den);
   return tf;
 }
 

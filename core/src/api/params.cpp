@@ -176,44 +176,45 @@ bool in_range(const ParamDecl& d, double v) {
 }  // namespace
 
 std::string ParamDecl::check(const ParamValue& value) const {
-  const std::string want = "expected " + valid_description();
+  // built only for a value that fails: check() runs for every parameter of every cell of a grid
+  const auto want = [this] { return "expected " + valid_description(); };
   switch (type) {
     case ParamType::number: {
       const double* v = std::get_if<double>(&value);
-      if (!v) return want;
+      if (!v) return want();
       // Infinity means something only where the default says so (u_max = inf: no limit); kp = inf or
       // an infinite variance would be taken at its word and fail, or look finite, later.
-      if (std::isinf(*v) && *v != infinite_default(*this)) return format_value(value) + " is not finite: " + want;
-      if (!in_range(*this, *v)) return format_value(value) + " is out of range: " + want;
+      if (std::isinf(*v) && *v != infinite_default(*this)) return format_value(value) + " is not finite: " + want();
+      if (!in_range(*this, *v)) return format_value(value) + " is out of range: " + want();
       return {};
     }
     case ParamType::integer: {
       const std::int64_t* v = std::get_if<std::int64_t>(&value);
-      if (!v) return want;
-      if (!in_range(*this, static_cast<double>(*v))) return format_value(value) + " is out of range: " + want;
+      if (!v) return want();
+      if (!in_range(*this, static_cast<double>(*v))) return format_value(value) + " is out of range: " + want();
       return {};
     }
     case ParamType::boolean:
-      return std::holds_alternative<bool>(value) ? std::string{} : want;
+      return std::holds_alternative<bool>(value) ? std::string{} : want();
     case ParamType::string: {
       const std::string* v = std::get_if<std::string>(&value);
-      if (!v) return want;
+      if (!v) return want();
       if (!choices.empty() && std::find(choices.begin(), choices.end(), *v) == choices.end())
-        return format_value(value) + " is not allowed: " + want;
+        return format_value(value) + " is not allowed: " + want();
       return {};
     }
     case ParamType::number_list: {
       const auto* v = std::get_if<std::vector<double>>(&value);
-      if (!v) return want;
-      if (v->size() < min_items) return format_value(value) + " has too few elements: " + want;
+      if (!v) return want();
+      if (v->size() < min_items) return format_value(value) + " has too few elements: " + want();
       for (double x : *v) {
-        if (!std::isfinite(x)) return format_value(value) + " has an element that is not finite: " + want;
-        if (!in_range(*this, x)) return format_value(value) + " has an element out of range: " + want;
+        if (!std::isfinite(x)) return format_value(value) + " has an element that is not finite: " + want();
+        if (!in_range(*this, x)) return format_value(value) + " has an element out of range: " + want();
       }
       return {};
     }
   }
-  return want;
+  return want();
 }
 
 Params::Params(std::vector<std::pair<std::string, ParamValue>> values) : values_(std::move(values)) {}

@@ -41,9 +41,9 @@ Engine::Engine(const Experiment& experiment)
   for (double v : setpoint_) setpoint_scale_ = std::max(setpoint_scale_, std::fabs(v));
 }
 
-std::uint64_t Engine::run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept {
-  if (experiment_.common_random_numbers) return RandomStream::derive_key(experiment_.seed, {replicate});
-  return RandomStream::derive_key(experiment_.seed, {cell, replicate});
+std::uint64_t run_key(const Experiment& experiment, std::uint64_t cell, std::uint64_t replicate) noexcept {
+  if (experiment.common_random_numbers) return RandomStream::derive_key(experiment.seed, {replicate});
+  return RandomStream::derive_key(experiment.seed, {cell, replicate});
 }
 
 namespace {

@@ -114,14 +114,19 @@ class Workspace {
   std::vector<double*> extra_columns;  // the trace's columns of the predictor's extra signals
 };
 
+// The key of replicate `replicate` of grid cell `cell`: derived from
+// (seed, cell, replicate), or (seed, replicate) with common random numbers.
+// A cell analysed instead of simulated has a key too (cells.csv), and no Engine.
+std::uint64_t run_key(const Experiment& experiment, std::uint64_t cell, std::uint64_t replicate) noexcept;
+
 // Runs of one resolved experiment. Thread-safe: run() builds fresh instances.
 class Engine {
  public:
   explicit Engine(const Experiment& experiment);
 
-  // The key of replicate `replicate` of grid cell `cell`: derived from
-  // (seed, cell, replicate), or (seed, replicate) with common random numbers.
-  std::uint64_t run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept;
+  std::uint64_t run_key(std::uint64_t cell, std::uint64_t replicate) const noexcept {
+    return delaylab::run_key(experiment_, cell, replicate);
+  }
 
   RunResult run(std::uint64_t key) const;
   // The same, recording into workspace.trace() and reusing what the workspace

@@ -3,10 +3,14 @@
 #include "document.hpp"
 #include "sizes.hpp"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <functional>
 #include <map>
+#include <optional>
 #include <set>
 
 namespace delaylab {
@@ -338,12 +342,24 @@ Grid expand_grid(const ExperimentDocument& document) {
   }
   Grid grid;
   grid.axes = axis_order;
-  for (std::size_t i = 0; i < cells.size(); ++i) {
-    GridCell c{i, cells[i].coords, document};
-    ExperimentDocument::Impl& impl = *c.document.impl_;
-    for (const auto& f : cells[i].apply) f(impl, c.document);
-    grid.cells.push_back(std::move(c));
-  }
+  // each cell a copy of the document with its axis values set, in parallel
+  // (a 10 000-point curve is 10 000 copies); the error reported is the
+  // first cell's, whatever the scheduling
+  std::vector<std::optional<GridCell>> made(cells.size());
+  std::vector<std::exception_ptr> errors(cells.size());
+  tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t i) {
+    try {
+      GridCell& c = made[i].emplace(GridCell{i, cells[i].coords, document});
+      ExperimentDocument::Impl& impl = *c.document.impl_;
+      for (const auto& f : cells[i].apply) f(impl, c.document);
+    } catch (...) {
+      errors[i] = std::current_exception();
+    }
+  });
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  grid.cells.reserve(made.size());
+  for (auto& c : made) grid.cells.push_back(std::move(*c));
   return grid;
 }
 

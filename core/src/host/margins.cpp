@@ -54,7 +54,7 @@ std::complex<double> at_unit_circle(const std::vector<double>& p, double c, doub
 }  // namespace
 
 Margins loop_margins(const OpenLoop& open) {
-  const FilterTransferFunction g = transfer_function(open.A, open.B, open.C, open.D);
+  const FilterTransferFunction g = transfer_function_coefficients(open.A, open.B, open.C, open.D);
   const auto at = [&](double c, double s) {  // L at q⁻¹ = c + j s: −num/den
     const std::complex<double> n = at_unit_circle(g.num, c, s), d = at_unit_circle(g.den, c, s);
     const double dd = d.real() * d.real() + d.imag() * d.imag();

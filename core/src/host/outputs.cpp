@@ -1,6 +1,11 @@
 #include "outputs.hpp"
 
 #include "csv.hpp"
+#include "exact.hpp"
+
+#include <delaylab/errors.hpp>
+
+#include <tbb/parallel_for.h>
 
 #include <cmath>
 #include <cstdio>
@@ -92,17 +97,79 @@ std::string cells_csv(const Grid& grid, const GridResult& result,
 }
 
 nlohmann::json cells_json(const Grid& grid, const GridResult& result,
-                          const std::vector<std::map<std::string, Aggregate>>& aggregates) {
-  nlohmann::json out = nlohmann::json::array();
+                          const std::vector<std::map<std::string, Aggregate>>& aggregates,
+                          const std::vector<char>& analysed, const std::vector<ResolvedCell>* cells) {
   const auto totals = result.cell_totals(grid.cells.size());
-  for (const auto& c : grid.cells) {
+  nlohmann::json out = nlohmann::json::array();
+  auto& entries = out.get_ref<nlohmann::json::array_t&>();
+  entries.resize(grid.cells.size());
+  tbb::parallel_for(std::size_t{0}, grid.cells.size(), [&](std::size_t i) {
+    const GridCell& c = grid.cells[i];
+    const bool not_simulated = c.index < analysed.size() && analysed[c.index] != 0;
     nlohmann::json metrics = nlohmann::json::object();
     for (const auto& [name, a] : aggregates[c.index])
-      metrics[name] = {{"mean", number_or_null(a.mean)}, {"std", number_or_null(a.std)},
-                       {"ci95", number_or_null(a.ci95)}, {"n", a.n}};
-    out.push_back({{"index", c.index}, {"axes", c.coords}, {"metrics", metrics}, {"runs", result.replicates},
-                   {"failed", totals[c.index].failed}});
+      if (!not_simulated || a.n > 0)
+        metrics[name] = {{"mean", number_or_null(a.mean)}, {"std", number_or_null(a.std)},
+                         {"ci95", number_or_null(a.ci95)}, {"n", a.n}};
+    nlohmann::json& e = entries[i];
+    e["index"] = c.index;
+    e["axes"] = c.coords;
+    e["metrics"] = std::move(metrics);
+    e["runs"] = not_simulated ? 0 : result.replicates;
+    e["failed"] = totals[c.index].failed;
+    if (cells && (*cells)[c.index].exact) {
+      const ExactAnalysis& x = *(*cells)[c.index].exact;
+      nlohmann::json ex = {{"linear", x.linear()}, {"analysed_instead_of_simulated", not_simulated}};
+      if (!x.linear()) ex["not_linear"] = x.not_linear;
+      else ex["stable"] = x.stable, ex["spectral_radius"] = x.spectral_radius;
+      if (x.outputs_bounded) ex["outputs_bounded"] = true, ex["observed_spectral_radius"] = x.observed_spectral_radius;
+      e["exact"] = std::move(ex);
+    }
+  });
+  return out;
+}
+
+std::string dump_summary(nlohmann::json summary, nlohmann::json& cells) {
+  if (!cells.is_array() || cells.empty()) {
+    summary["cells"] = std::move(cells);
+    cells = nlohmann::json::array();
+    return summary.dump(2);
   }
+  // A string no value of ours contains: the control character is dumped escaped.
+  const std::string mark = R"(\u0001delaylab cells\u0001)";
+  summary["cells"] = "\x01" "delaylab cells" "\x01";
+  const std::string text = summary.dump(2);
+  const std::string member = "\n  \"cells\": \"" + mark + "\"";  // the top-level member, not a user's string
+  std::size_t at = text.find(member);
+  if (at == std::string::npos) throw Error("internal: summary.json's cells could not be placed");
+  at += member.size() - mark.size() - 2;  // at its value
+  // as dump(2) writes an array that is a top-level member: each element one level (2) deeper
+  auto& entries = cells.get_ref<nlohmann::json::array_t&>();
+  std::vector<std::string> parts(entries.size());
+  tbb::parallel_for(std::size_t{0}, entries.size(), [&](std::size_t i) {
+    const std::string one = entries[i].dump(2);
+    std::string& out = parts[i];
+    out.reserve(one.size() + one.size() / 4);
+    out += "    ";
+    for (const char ch : one) {
+      out += ch;
+      if (ch == '\n') out += "    ";
+    }
+    entries[i] = nullptr;  // freed here, in parallel, not by one thread at the end
+  });
+  cells = nlohmann::json::array();
+  std::size_t size = text.size();
+  for (const auto& p : parts) size += p.size() + 2;
+  std::string out;
+  out.reserve(size + 16);
+  out.append(text, 0, at);
+  out += "[\n";
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    out += parts[i];
+    out += i + 1 < parts.size() ? ",\n" : "\n";
+  }
+  out += "  ]";
+  out.append(text, at + mark.size() + 2, std::string::npos);
   return out;
 }
 

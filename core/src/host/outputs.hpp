@@ -22,9 +22,22 @@ std::string cells_csv(const Grid& grid, const GridResult& result,
                       const std::vector<std::map<std::string, Aggregate>>& aggregates = {},
                       const std::vector<std::string>& cell_metrics = {});
 
-// Per-cell aggregates: [{index, axes, metrics: {name: {mean, std, ci95, n}}, runs, failed}].
+// Per-cell aggregates: [{index, axes, metrics: {name: {mean, std, ci95, n}}, runs, failed}],
+// built in parallel. A cell analysed instead of simulated (`analysed[c]`
+// non-zero) ran no runs (runs: 0) and lists only the metrics that have a
+// value, the exact ones: its Monte Carlo metrics do not exist, and a
+// 10 000-cell exact grid would otherwise write 45 MB of nulls. With `cells`,
+// each entry also says what the exact analysis found: exact: {linear,
+// analysed_instead_of_simulated, stable, spectral_radius, not_linear, …}.
 nlohmann::json cells_json(const Grid& grid, const GridResult& result,
-                          const std::vector<std::map<std::string, Aggregate>>& aggregates);
+                          const std::vector<std::map<std::string, Aggregate>>& aggregates,
+                          const std::vector<char>& analysed = {}, const std::vector<ResolvedCell>* cells = nullptr);
+
+// summary.dump(2) with `cells` (an array) as its member "cells": the same
+// bytes as putting them in and dumping the whole, but each cell is dumped
+// and freed in parallel (the cells are most of a large grid's summary).
+// `cells` is left empty.
+std::string dump_summary(nlohmann::json summary, nlohmann::json& cells);
 
 // Failed runs with their coordinates and messages (without keep_runs, the first of each cell).
 nlohmann::json failures_json(const Grid& grid, const GridResult& result);

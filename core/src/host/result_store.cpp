@@ -4,6 +4,7 @@
 #include <delaylab/version.hpp>
 
 #include <sqlite3.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <bit>
@@ -159,12 +160,20 @@ StoreIdentity identity_of(const std::vector<ResolvedCell>& cells, const ChunkPla
   h.add(std::to_string(id.plugin_abi));
   h.add(std::to_string(id.cells) + " cells " + std::to_string(id.replicates) + " replicates " +
         std::to_string(id.chunk_runs) + " runs a chunk " + (keep_runs ? "keep_runs" : "aggregates"));
+  // each cell's coordinates and resolved experiment hashed on its own, in
+  // parallel (a 10 000-cell grid is 30 MB of JSON), then in cell order
+  std::vector<std::string> cell_hashes(cells.size());
+  tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t i) {
+    nlohmann::json e = cells[i].experiment->to_json();
+    e["experiment"].erase("file");  // where the file lies is not what it says
+    Hash64 ch;
+    ch.add(cells[i].cell->coords.dump());
+    ch.add(e.dump());
+    cell_hashes[i] = ch.hex();
+  });
+  for (const std::string& ch : cell_hashes) h.add(ch);
   std::set<std::tuple<std::string, std::string, std::string>> plugins;
   for (const ResolvedCell& c : cells) {
-    nlohmann::json e = c.experiment->to_json();
-    e["experiment"].erase("file");  // where the file lies is not what it says
-    h.add(c.cell->coords.dump());
-    h.add(e.dump());
     const Experiment& x = *c.experiment;
     for (const PluginSpec* s : {&x.plant, &x.predictor, &x.controller})
       plugins.insert({std::string(to_string(s->entry->kind)), s->entry->name, s->entry->version});

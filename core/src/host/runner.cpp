@@ -19,7 +19,7 @@
 
 namespace delaylab {
 
-std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& registry) {
+std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& registry, bool engines) {
   // in parallel (each cell builds its plugins once to check them); the
   // error reported is the first cell's, whatever the scheduling
   std::vector<ResolvedCell> out(grid.cells.size());
@@ -29,7 +29,7 @@ std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& 
       ResolvedCell& r = out[i];
       r.cell = &grid.cells[i];
       r.experiment = std::make_unique<Experiment>(grid.cells[i].document.resolve(registry));
-      r.engine = std::make_unique<Engine>(*r.experiment);
+      if (engines) r.engine = std::make_unique<Engine>(*r.experiment);
     } catch (...) {
       errors[i] = std::current_exception();
     }
@@ -37,6 +37,12 @@ std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& 
   for (const auto& e : errors)
     if (e) std::rethrow_exception(e);
   return out;
+}
+
+void build_engines(std::vector<ResolvedCell>& cells, const std::vector<char>& skip) {
+  tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t c) {
+    if (!cells[c].engine && !(c < skip.size() && skip[c])) cells[c].engine = std::make_unique<Engine>(*cells[c].experiment);
+  });
 }
 
 std::size_t GridResult::failures() const {
@@ -144,11 +150,11 @@ std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells,
         RunRecord& rec = records[j];
         rec.cell = c;
         rec.replicate = rep;
-        const Engine& engine = *cells[c].engine;
-        rec.key = engine.run_key(c, static_cast<std::uint64_t>(rep));
+        rec.key = run_key(*cells[c].experiment, c, static_cast<std::uint64_t>(rep));
         if (!opt.skip_cells.empty() && opt.skip_cells[c]) {  // analysed exactly instead
           rec.status.code = RunStatus::Code::not_run;
         } else {
+          const Engine& engine = *cells[c].engine;
           rec.status = engine.run_into(rec.key, ws);
           static const Trace no_trace;  // a failed run has no metrics (NaN), not those of the part that ran
           rec.metrics = compute_metrics(rec.status.ok() ? trace : no_trace, metrics_window(engine.experiment()));

@@ -30,12 +30,17 @@ struct ExactAnalysis;
 struct ResolvedCell {
   const GridCell* cell = nullptr;
   std::unique_ptr<Experiment> experiment;  // stable address for the engine
-  std::unique_ptr<Engine> engine;
+  std::unique_ptr<Engine> engine;  // null for a cell analysed instead of simulated
   std::shared_ptr<const ExactAnalysis> exact;  // exact.hpp: analyse_cells(); null until then
 };
 
 // Resolves every cell before anything runs; errors name the grid axis.
-std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& registry);
+// Without `engines`, build_engines() builds them once the cells that are
+// analysed instead of simulated are known (an engine holds its set point:
+// 16 KB a cell of 2000 samples, 160 MB for a 10 000-point exact curve).
+std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& registry, bool engines = true);
+// An engine for each cell that has none and is not skipped (skip[c] non-zero).
+void build_engines(std::vector<ResolvedCell>& cells, const std::vector<char>& skip);
 
 enum class Progress { none, bar, lines };
 
