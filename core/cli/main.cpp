@@ -4,6 +4,7 @@
 #include "commands.hpp"
 #include "config.hpp"
 #include "interrupt.hpp"
+#include "options.hpp"
 #include "sizes.hpp"
 
 #include <delaylab/errors.hpp>
@@ -12,7 +13,6 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
-#include <charconv>
 #include <iostream>
 #include <limits>
 #include <unistd.h>
@@ -42,20 +42,6 @@ const CLI::App* find_subcommand(const CLI::App& app, const std::string& name) {
   return found.empty() ? nullptr : found.front();
 }
 
-// An integer option in [lo, hi], checked on the text as given: CLI11 reads an
-// out-of-range number as the nearest one it can hold (2^63 as 2^63 − 1).
-CLI::Validator whole_number(long lo, long hi) {
-  const std::string range = std::to_string(lo) + " … " + std::to_string(hi);
-  return CLI::Validator(
-      [lo, hi, range](std::string& text) {
-        long v = 0;
-        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-        if (ec != std::errc() || end != text.data() + text.size() || v < lo || v > hi)
-          return "'" + text + "' is not a whole number in " + range;
-        return std::string();
-      },
-      range);
-}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -69,27 +55,11 @@ int main(int argc, char** argv) {
   app.footer(help_footer);
 
   CommonOptions common;
-  auto add_common = [&](CLI::App* sub) {
-    sub->add_option("--plugin-path", common.plugin_path, "extra plugin folder or library (repeatable)");
-  };
+  auto add_common = [&](CLI::App* sub) { add_plugin_path_option(*sub, common); };
 
   RunOptions run;
-  auto* run_cmd = app.add_subcommand("run", "run an experiment (grid): DIR/summary.json, cells.csv, trace(s), plots, index.html");
-  run_cmd->add_option("experiment", run.file, "experiment file (TOML)")->required();
-  run_cmd->add_option("--out", run.out, "output folder (default: out/<experiment name>)");
-  run_cmd->add_option("--set", run.overrides, "override a parameter: path=value, e.g. predictor.alpha=0.5");
-  run_cmd->add_option("--jobs,-j", run.jobs, "parallel runs (default: all cores)")
-      ->check(whole_number(0, delaylab::max_jobs));
-  run_cmd->add_flag("--quiet,-q", run.quiet, "no progress output");
-  run_cmd->add_flag("--reduced", run.reduced, "apply the file's [reduced] overrides (fewer samples, for CI)");
-  run_cmd->add_option("--max-runs", run.max_runs, "refuse grids with more runs than this (default 100000)")
-      ->check(whole_number(1, std::numeric_limits<long>::max()));
-  run_cmd->add_flag("--resume", run.resume,
-                    "continue a killed or stopped run from its result store (.NAME.partial/results.sqlite)");
-  run_cmd->add_option("--shard", run.shard,
-                      "K/N: run every N-th chunk of the grid from K into out/NAME.shard-K-of-N/results.sqlite "
-                      "(combine them with merge)");
-  add_common(run_cmd);
+  auto* run_cmd = add_run_command(app, "run an experiment (grid): DIR/summary.json, cells.csv, trace(s), plots, index.html",
+                                  "parallel runs (default: all cores)", run, common);
 
   RunOptions merge;
   std::filesystem::path merge_out;
@@ -98,7 +68,8 @@ int main(int argc, char** argv) {
       "merge", "combine the result stores of a grid's shards (run --shard K/N) into the grid's outputs");
   merge_cmd->add_option("out", merge_out, "output folder, e.g. out/NAME")->required();
   merge_cmd->add_option("stores", merge_stores, "the shards' results.sqlite files")->required();
-  merge_cmd->add_option("--jobs,-j", merge.jobs, "threads for the exact analysis (default: all cores)");
+  merge_cmd->add_option("--jobs,-j", merge.jobs, "threads for the exact analysis (default: all cores)")
+      ->check(whole_number(0, delaylab::max_jobs));
   merge_cmd->add_flag("--quiet,-q", merge.quiet, "no progress output");
   add_common(merge_cmd);
 
