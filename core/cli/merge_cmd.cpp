@@ -16,8 +16,10 @@
 
 #include <delaylab/errors.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <iostream>
+#include <iterator>
 #include <limits>
 #include <map>
 
@@ -63,10 +65,15 @@ int command_merge(const fs::path& out, const std::vector<fs::path>& files, const
     if (!fresh)
       throw ConfigError(at + "shard " + s.shard().str() + " is given twice: here and as " + it->second->file().string());
     const std::vector<std::size_t> want = plan.shard(s.shard().index, n), have = s.chunks();
-    if (have != want)
-      throw ConfigError(at + "shard " + s.shard().str() + " is not finished: it holds " + std::to_string(have.size()) +
-                        " of its " + std::to_string(want.size()) +
-                        " chunks; finish it with `delaylab run ... --shard " + s.shard().str() + " --resume`");
+    std::vector<std::size_t> lacking;
+    std::set_difference(want.begin(), want.end(), have.begin(), have.end(), std::back_inserter(lacking));
+    if (lacking.empty() && have != want)
+      throw ConfigError(at + "shard " + s.shard().str() + " holds chunks of another shard; run it again without --resume");
+    if (!lacking.empty())
+      throw ConfigError(at + "shard " + s.shard().str() + " is not finished: " +
+                        std::to_string(lacking.size()) + " of its " + std::to_string(want.size()) +
+                        " chunks are missing; finish it with `delaylab run " + s.origin().experiment_file +
+                        " --shard " + s.shard().str() + " --resume` (and its --out, --set and --reduced)");
   }
   if (by_index.size() != n) {
     std::string missing;

@@ -2,7 +2,7 @@
 // (SIGKILL) or stopped (SIGTERM) half way and then --resume'd, shards run one
 // after the other and merged, all give the outputs of one uninterrupted run,
 // byte for byte (timings aside); a store or shard of another experiment, a
-// missing or a duplicated shard is refused and named.
+// missing, a duplicated or an unfinished shard is refused and named.
 #include "child_process.hpp"
 
 #include "result_store.hpp"
@@ -177,6 +177,29 @@ TEST_CASE("cluster: without keep_runs, cells.csv has a row per cell, the same fr
   INFO(m.err);
   REQUIRE(m.exit_code == 0);
   CHECK(generation_of(root / "merged") == generation_of(root / "one"));
+}
+
+TEST_CASE("cluster: merge refuses a shard killed half way, naming its store and the chunks it lacks", "[cluster][signals]") {
+  const fs::path root = itest::fresh_dir("cluster_unfinished_shard");
+  // 40 chunks: shard 1/3 has 13, a few seconds on one thread, killed after 2
+  const std::vector<std::string> args{"run", grid_file, "--shard", "1/3", "--out", (root / "s1").string(), "--quiet",
+                                      "--jobs", "1", "--set", "experiment.replicates=5000"};
+  Child c(args, root);
+  const fs::path store = root / ".s1.partial" / "results.sqlite";
+  REQUIRE(committed_chunks(store, 2) >= 2);
+  c.signal(SIGKILL);
+  c.wait();
+  REQUIRE(WIFSIGNALED(c.status));
+  const std::size_t held = delaylab::ResultStore::open(store, false).chunks().size();
+  REQUIRE(held < 13);
+
+  const fs::path bad = root / "bad";
+  const auto m = itest::delaylab({"merge", bad.string(), store.string()});
+  CHECK(m.exit_code == 2);
+  CHECK_THAT(m.err, Catch::Contains(store.string() + ": shard 1/3 is not finished: " + std::to_string(13 - held) +
+                                    " of its 13 chunks are missing; finish it with `delaylab run " + grid_file +
+                                    " --shard 1/3 --resume`"));
+  CHECK(!fs::exists(bad));
 }
 
 #ifdef DELAYLAB_MPI_CLI
