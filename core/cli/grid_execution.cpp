@@ -116,17 +116,27 @@ GridExecution execute_grid(const std::vector<ResolvedCell>& cells, long replicat
   }
 
   std::size_t committed = 0;
-  chunk_executor()(cells, plan, todo, options, [&](ChunkResult&& chunk) {
-    if (store) store->commit(chunk);
-    ++committed;
-    if (acc) acc->add(std::move(chunk));
-  });
-  out.chunks_run = committed;
-  if (interrupt_flag().load()) {
+  // what a stopped or failed grid leaves for --resume
+  const auto tell_kept = [&] {
     if (store)
-      std::cerr << "delaylab: " << out.chunks_resumed + committed << " of " << ours << " chunk(s) are kept in " << store->file().string() << "; "
+      std::cerr << "delaylab: " << out.chunks_resumed + committed << " of " << ours << " chunk(s) are kept in "
+                << store->file().string() << "; "
                 << (request->resume_command.empty() ? std::string("--resume") : request->resume_command)
                 << " finishes the grid\n";
+  };
+  try {
+    chunk_executor()(cells, plan, todo, options, [&](ChunkResult&& chunk) {
+      if (store) store->commit(chunk);
+      ++committed;
+      if (acc) acc->add(std::move(chunk));
+    });
+  } catch (...) {  // a chunk or an MPI rank failed: what was committed stays
+    tell_kept();
+    throw;
+  }
+  out.chunks_run = committed;
+  if (interrupt_flag().load()) {
+    tell_kept();
     throw_if_interrupted();
   }
   if (committed < todo.size())

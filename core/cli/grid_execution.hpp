@@ -48,7 +48,8 @@ struct GridExecution {
 // a resumed staging folder's store holds (refused, naming the reason, when
 // it is another experiment's, tool's or shard's), and only the shard's
 // chunks with a shard. SIGINT / SIGTERM: the store is kept for --resume and
-// Interrupted is thrown.
+// Interrupted is thrown; an executor that throws (a failed MPI rank) also
+// leaves the store kept, and what it holds is said before the rethrow.
 GridExecution execute_grid(const std::vector<ResolvedCell>& cells, long replicates, const RunnerOptions& options,
                            const StoreRequest* store);
 

@@ -1,14 +1,16 @@
 // Grids beyond one process, through the CLI with real signals: a run killed
 // (SIGKILL) or stopped (SIGTERM) half way and then --resume'd, shards run one
-// after the other and merged, all give the outputs of one uninterrupted run,
-// byte for byte (timings aside); a store or shard of another experiment, a
-// missing, a duplicated or an unfinished shard is refused and named.
+// after the other and merged, MPI ranks (with delaylab-mpi), all give the
+// outputs of one uninterrupted run, byte for byte (timings aside); a store or
+// shard of another experiment, a missing, duplicated or unfinished shard, and
+// a failing MPI rank are refused and named.
 #include "child_process.hpp"
 
 #include "result_store.hpp"
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <regex>
@@ -27,6 +29,7 @@ const std::string grid_file = itest::experiment("cluster_grid.toml").string();
 // The outputs of the uninterrupted run every other way of running the grid is compared with.
 struct Reference {
   std::map<std::string, std::string> outputs;
+  fs::path dir;  // the run's folder
 };
 
 const Reference& reference() {
@@ -35,7 +38,7 @@ const Reference& reference() {
     const fs::path root = itest::fresh_dir("cluster_reference_" + std::to_string(::getpid()));
     const auto r = itest::delaylab({"run", grid_file, "--out", (root / "ref").string(), "--quiet", "--jobs", "1"});
     REQUIRE(r.exit_code == 0);
-    return Reference{generation_of(root / "ref")};
+    return Reference{generation_of(root / "ref"), root / "ref"};
   }();
   return ref;
 }
@@ -203,18 +206,111 @@ TEST_CASE("cluster: merge refuses a shard killed half way, naming its store and 
 }
 
 #ifdef DELAYLAB_MPI_CLI
-TEST_CASE("cluster: mpirun -n 2 and -n 3 give the outputs of --jobs 1", "[cluster][mpi]") {
+namespace {
+
+// `mpirun` with what a container's root without a network needs (shared
+// memory between the ranks), then the app contexts: {"-n", "2", program, args...}, ":" between them.
+itest::CliResult mpirun(const std::vector<std::string>& contexts) {
+  std::vector<std::string> args{"--allow-run-as-root", "--oversubscribe", "--bind-to", "none", "--mca", "btl", "self,vader"};
+  args.insert(args.end(), contexts.begin(), contexts.end());
+  return itest::run(DELAYLAB_MPIRUN, args);
+}
+
+// `mpirun -n N delaylab-mpi ARGS...`
+itest::CliResult mpi(int ranks, const std::vector<std::string>& args) {
+  std::vector<std::string> contexts{"-n", std::to_string(ranks), DELAYLAB_MPI_CLI};
+  contexts.insert(contexts.end(), args.begin(), args.end());
+  return mpirun(contexts);
+}
+
+}  // namespace
+
+TEST_CASE("cluster: mpirun -n 1, 2 and 3 give the outputs of --jobs 1, with one or two threads a rank", "[cluster][mpi]") {
   const fs::path root = itest::fresh_dir("cluster_mpi");
-  for (const int ranks : {2, 3}) {  // one rank running chunks, and two taking them as they finish
-    INFO(ranks << " ranks");
-    const fs::path out = root / ("n" + std::to_string(ranks));
-    // a container's root, and no network: shared memory between the ranks
-    const auto r = itest::run(DELAYLAB_MPIRUN, {"-n", std::to_string(ranks), "--allow-run-as-root", "--oversubscribe",
-                                                "--bind-to", "none", "--mca", "btl", "self,vader", DELAYLAB_MPI_CLI, "run", grid_file,
-                                                "--out", out.string(), "--quiet", "--jobs", "1"});
+  // rank 0 alone; rank 0 and one rank; and two ranks taking chunks as they finish
+  for (const auto& [ranks, jobs] : std::vector<std::pair<int, std::string>>{{1, "1"}, {2, "1"}, {3, "1"}, {2, "2"}}) {
+    INFO(ranks << " ranks, --jobs " << jobs);
+    const fs::path out = root / ("n" + std::to_string(ranks) + "-j" + jobs);
+    const auto r = mpi(ranks, {"run", grid_file, "--out", out.string(), "--quiet", "--jobs", jobs});
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
     CHECK(generation_of(out) == reference().outputs);
   }
+}
+
+TEST_CASE("cluster: delaylab-mpi run refuses bad options with delaylab run's message and exit 2", "[cluster][mpi]") {
+  const fs::path root = itest::fresh_dir("cluster_mpi_options");
+  const std::string out = (root / "x").string();
+  for (const auto& bad : std::vector<std::vector<std::string>>{
+           {"--jobs", "-3"}, {"--jobs", "2147483648"}, {"--max-runs", "0"}, {"--shard", "3/2"}, {"--shard", "1"}}) {
+    std::vector<std::string> args{"run", grid_file, "--out", out};
+    args.insert(args.end(), bad.begin(), bad.end());
+    INFO(args[4] << " " << args[5]);
+    const auto one = itest::delaylab(args);
+    REQUIRE(one.exit_code == 2);
+    const auto ranks = mpi(2, args);
+    CHECK(ranks.exit_code == 2);
+    // the same words, after the program's name
+    const std::string first_line = one.err.substr(0, one.err.find('\n'));
+    const std::string said = first_line.starts_with("delaylab: ") ? first_line.substr(10) : first_line;
+    CHECK_THAT(ranks.err, Catch::Contains(said));
+  }
+  CHECK(!fs::exists(out));
+}
+
+TEST_CASE("cluster: a shard run over MPI ranks merges with the others into the outputs of one process", "[cluster][mpi]") {
+  const fs::path root = itest::fresh_dir("cluster_mpi_shards");
+  const std::string s0 = (root / "s0").string(), s1 = (root / "s1").string();
+  const auto ranks = mpi(2, {"run", grid_file, "--shard", "0/2", "--out", s0, "--quiet", "--jobs", "1"});
+  INFO(ranks.err);
+  REQUIRE(ranks.exit_code == 0);
+  CHECK(entries(s0) == std::set<std::string>{".delaylab-output", "results.sqlite"});
+  CHECK(delaylab::ResultStore::open(root / "s0" / "results.sqlite", false).chunks() ==
+        std::vector<std::size_t>{0, 2, 4, 6, 8, 10});
+  const auto one = itest::delaylab({"run", grid_file, "--shard", "1/2", "--out", s1, "--quiet", "--jobs", "1"});
+  REQUIRE(one.exit_code == 0);
+  const auto m = itest::delaylab(
+      {"merge", (root / "merged").string(), s0 + "/results.sqlite", s1 + "/results.sqlite", "--quiet"});
+  INFO(m.err);
+  REQUIRE(m.exit_code == 0);
+  CHECK(generation_of(root / "merged") == reference().outputs);
+}
+
+TEST_CASE("cluster: a failing MPI rank is named, the previous outputs stay, and --resume finishes the grid",
+          "[cluster][mpi]") {
+  const Reference& ref = reference();
+  const fs::path root = itest::fresh_dir("cluster_mpi_failure");
+  const fs::path out = root / "out" / "x";
+  fs::create_directories(out.parent_path());
+  fs::copy(ref.dir, out, fs::copy_options::recursive);  // the previous generation
+  // rank 1 is given another seed: its grid is not rank 0's, as with other
+  // plugins or another copy of the file on its machine, and it fails every chunk it is given
+  const std::vector<std::string> args{"run", grid_file, "--out", out.string(), "--quiet", "--jobs", "1"};
+  std::vector<std::string> contexts{"-n", "1", DELAYLAB_MPI_CLI};
+  contexts.insert(contexts.end(), args.begin(), args.end());
+  contexts.insert(contexts.end(), {":", "-n", "1", DELAYLAB_MPI_CLI});
+  contexts.insert(contexts.end(), args.begin(), args.end());
+  contexts.insert(contexts.end(), {"--set", "experiment.seed=12"});
+  const auto failed = mpirun(contexts);
+  INFO(failed.err);
+  CHECK(failed.exit_code == 1);
+  CHECK_THAT(failed.err, Catch::Contains("delaylab-mpi: rank 1 failed: it prepared another grid than rank 0 (its identity is "));
+  const fs::path store = root / "out" / ".x.partial" / "results.sqlite";
+  CHECK_THAT(failed.err, Catch::Contains(" chunk(s) are kept in " + store.string() + "; delaylab run " + grid_file +
+                                         " --resume --out " + out.string() + " finishes the grid"));
+  CHECK(generation_of(out) == ref.outputs);  // untouched
+  // rank 1 held chunks 0 and 1 and ran neither: the store lacks them, and keeps what rank 0 finished
+  const std::vector<std::size_t> kept = delaylab::ResultStore::open(store, false).chunks();
+  CHECK(kept.size() <= 10);
+  CHECK(std::find(kept.begin(), kept.end(), std::size_t{0}) == kept.end());
+
+  const auto resume = itest::delaylab({"run", grid_file, "--out", out.string(), "--resume", "--jobs", "2"});
+  INFO(resume.err);
+  REQUIRE(resume.exit_code == 0);
+  const auto [done, todo] = resumed(resume.err);
+  CHECK(done == static_cast<int>(kept.size()));
+  CHECK(done + todo == 12);
+  CHECK(generation_of(out) == ref.outputs);
+  CHECK(entries(root / "out") == std::set<std::string>{".x.lock", "x"});
 }
 #endif
