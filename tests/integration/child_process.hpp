@@ -34,18 +34,19 @@ inline bool others_can_reach(std::filesystem::path p) {
   }
 }
 
-// A delaylab child that the test can signal: stdout and stderr go to files;
-// SIGINT and SIGTERM have their default actions in it (a background job's
-// ignored SIGINT is not inherited); `uid` >= 0 runs it as that user.
+// A delaylab child (or `program`'s) that the test can signal: stdout goes to
+// /dev/null and stderr to a file; SIGINT and SIGTERM have their default
+// actions in it (a background job's ignored SIGINT is not inherited); `uid`
+// >= 0 runs it as that user.
 struct Child {
   pid_t pid = -1;
   fs::path err_file;
   int status = 0;
 
-  Child(const std::vector<std::string>& args, const fs::path& scratch, int uid = -1) {
+  Child(const std::vector<std::string>& args, const fs::path& scratch, int uid = -1, const fs::path& program = {}) {
     static int counter = 0;
     err_file = scratch / ("child-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".err");
-    std::vector<std::string> argv_s{cli_path().string()};
+    std::vector<std::string> argv_s{program.empty() ? cli_path().string() : program.string()};
     argv_s.insert(argv_s.end(), args.begin(), args.end());
     std::vector<char*> argv;
     for (auto& a : argv_s) argv.push_back(a.data());

@@ -208,12 +208,28 @@ TEST_CASE("cluster: merge refuses a shard killed half way, naming its store and 
 #ifdef DELAYLAB_MPI_CLI
 namespace {
 
-// `mpirun` with what a container's root without a network needs (shared
-// memory between the ranks), then the app contexts: {"-n", "2", program, args...}, ":" between them.
-itest::CliResult mpirun(const std::vector<std::string>& contexts) {
+// mpirun's arguments: what a container's root without a network needs
+// (shared memory between the ranks), then the app contexts: {"-n", "2",
+// program, args...}, ":" between them.
+std::vector<std::string> mpirun_args(const std::vector<std::string>& contexts) {
   std::vector<std::string> args{"--allow-run-as-root", "--oversubscribe", "--bind-to", "none", "--mca", "btl", "self,vader"};
   args.insert(args.end(), contexts.begin(), contexts.end());
-  return itest::run(DELAYLAB_MPIRUN, args);
+  return args;
+}
+
+itest::CliResult mpirun(const std::vector<std::string>& contexts) { return itest::run(DELAYLAB_MPIRUN, mpirun_args(contexts)); }
+
+// Rank 0 with `args`, and rank 1 with `args` and `rank1_extra` (app contexts for mpirun_args()).
+std::vector<std::string> two_contexts(const std::vector<std::string>& args, const std::vector<std::string>& rank1_prefix,
+                                      const std::vector<std::string>& rank1_extra) {
+  std::vector<std::string> c{"-n", "1", DELAYLAB_MPI_CLI};
+  c.insert(c.end(), args.begin(), args.end());
+  c.insert(c.end(), {":", "-n", "1"});
+  c.insert(c.end(), rank1_prefix.begin(), rank1_prefix.end());
+  c.push_back(DELAYLAB_MPI_CLI);
+  c.insert(c.end(), args.begin(), args.end());
+  c.insert(c.end(), rank1_extra.begin(), rank1_extra.end());
+  return c;
 }
 
 // `mpirun -n N delaylab-mpi ARGS...`
@@ -286,12 +302,7 @@ TEST_CASE("cluster: a failing MPI rank is named, the previous outputs stay, and 
   // rank 1 is given another seed: its grid is not rank 0's, as with other
   // plugins or another copy of the file on its machine, and it fails every chunk it is given
   const std::vector<std::string> args{"run", grid_file, "--out", out.string(), "--quiet", "--jobs", "1"};
-  std::vector<std::string> contexts{"-n", "1", DELAYLAB_MPI_CLI};
-  contexts.insert(contexts.end(), args.begin(), args.end());
-  contexts.insert(contexts.end(), {":", "-n", "1", DELAYLAB_MPI_CLI});
-  contexts.insert(contexts.end(), args.begin(), args.end());
-  contexts.insert(contexts.end(), {"--set", "experiment.seed=12"});
-  const auto failed = mpirun(contexts);
+  const auto failed = mpirun(two_contexts(args, {}, {"--set", "experiment.seed=12"}));
   INFO(failed.err);
   CHECK(failed.exit_code == 1);
   CHECK_THAT(failed.err, Catch::Contains("delaylab-mpi: rank 1 failed: it prepared another grid than rank 0 (its identity is "));
@@ -312,5 +323,34 @@ TEST_CASE("cluster: a failing MPI rank is named, the previous outputs stay, and 
   CHECK(done + todo == 12);
   CHECK(generation_of(out) == ref.outputs);
   CHECK(entries(root / "out") == std::set<std::string>{".x.lock", "x"});
+}
+TEST_CASE("cluster: an MPI rank killed half way is named by mpirun, the store keeps what was committed, --resume finishes",
+          "[cluster][mpi][signals]") {
+  const Reference& ref = reference();
+  const fs::path root = itest::fresh_dir("cluster_mpi_killed_rank");
+  const fs::path out = root / "out" / "x", pid_file = root / "rank1.pid";
+  const std::vector<std::string> args{"run", grid_file, "--out", out.string(), "--quiet", "--jobs", "1"};
+  // rank 1 leaves its process id (sh execs delaylab-mpi in the same process)
+  Child c(mpirun_args(two_contexts(args, {"sh", "-c", "echo $$ > '" + pid_file.string() + "'; exec \"$0\" \"$@\""}, {})),
+          root, -1, DELAYLAB_MPIRUN);
+  const fs::path store = root / "out" / ".x.partial" / "results.sqlite";
+  REQUIRE(committed_chunks(store, 4) >= 4);
+  const pid_t rank1 = static_cast<pid_t>(std::stol(itest::read_text(pid_file)));
+  REQUIRE(rank1 > 0);
+  ::kill(rank1, SIGKILL);  // as a node that fails, or the kernel's OOM killer
+  c.wait();
+  CHECK(c.exit_code() != 0);
+  CHECK_THAT(c.err(), Catch::Contains("process rank 1") && Catch::Contains("signal 9"));
+  CHECK(!fs::exists(out));  // the chunks rank 1 held never came
+  const std::size_t kept = delaylab::ResultStore::open(store, false).chunks().size();
+  CHECK(kept >= 4);
+
+  const auto resume = itest::delaylab({"run", grid_file, "--out", out.string(), "--resume", "--jobs", "2"});
+  INFO(resume.err);
+  REQUIRE(resume.exit_code == 0);
+  const auto [done, todo] = resumed(resume.err);
+  CHECK(done == static_cast<int>(kept));
+  CHECK(done + todo == 12);
+  CHECK(generation_of(out) == ref.outputs);
 }
 #endif
