@@ -246,7 +246,9 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
     return RunOutcome{exit_ok, base.name, base.figure, base.caption, shown, {}, nlohmann::json::array(), 0, runs};
   }
   throw_if_interrupted();
-  return write_run_outputs(p, opt, reg, *ran.result, dir, shown, generation ? &*generation : nullptr);
+  RunOutcome outcome = write_run_outputs(p, opt, reg, *ran.result, dir, shown, generation ? &*generation : nullptr);
+  free_cells(p.cells, p.grid);
+  return outcome;
 }
 
 RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const PluginRegistry& reg,

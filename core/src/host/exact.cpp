@@ -322,18 +322,18 @@ void analyze_cells(std::vector<ResolvedCell>& cells, unsigned jobs) {
 }
 
 void merge_exact(std::vector<std::map<std::string, Aggregate>>& aggregates, const std::vector<ResolvedCell>& cells) {
-  for (std::size_t c = 0; c < cells.size() && c < aggregates.size(); ++c) {
+  tbb::parallel_for(std::size_t{0}, std::min(cells.size(), aggregates.size()), [&](std::size_t c) {
     const ExactAnalysis* a = cells[c].exact.get();
-    if (!a) continue;
+    if (!a) return;
     if (a->linear() && !a->stable && !a->outputs_bounded)  // unstable: its runs are not averaged
       for (auto& [name, agg] : aggregates[c]) agg = Aggregate{nan, nan, nan, 0};
-    if (cells[c].experiment->method == Experiment::Method::monte_carlo) continue;
+    if (cells[c].experiment->method == Experiment::Method::monte_carlo) return;
     const std::vector<double> values = exact_metric_values(*a);
     for (std::size_t i = 0; i < values.size(); ++i) {
       const bool has = std::isfinite(values[i]) || (std::isinf(values[i]) && a->linear());  // an infinite margin is a value
       aggregates[c][exact_metric_names()[i]] = Aggregate{values[i], 0.0, 0.0, has ? std::size_t{1} : std::size_t{0}};
     }
-  }
+  });
 }
 
 nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& aggregates,

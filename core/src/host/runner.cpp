@@ -39,6 +39,16 @@ std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& 
   return out;
 }
 
+void free_cells(std::vector<ResolvedCell>& cells, Grid& grid) {
+  tbb::parallel_for(std::size_t{0}, std::max(cells.size(), grid.cells.size()), [&](std::size_t c) {
+    // moved out, and so destroyed, on this thread
+    if (c < cells.size()) { const ResolvedCell gone = std::move(cells[c]); }
+    if (c < grid.cells.size()) { const GridCell gone = std::move(grid.cells[c]); }
+  });
+  cells.clear();
+  grid.cells.clear();
+}
+
 void build_engines(std::vector<ResolvedCell>& cells, const std::vector<char>& skip) {
   tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t c) {
     if (!cells[c].engine && !(c < skip.size() && skip[c])) cells[c].engine = std::make_unique<Engine>(*cells[c].experiment);
@@ -294,7 +304,7 @@ double student_t975(std::size_t dof) {
 std::vector<std::map<std::string, Aggregate>> aggregate(const GridResult& result, std::size_t cells) {
   std::vector<std::map<std::string, Aggregate>> out(cells);
   const auto totals = result.cell_totals(cells);
-  for (std::size_t c = 0; c < cells; ++c) {
+  tbb::parallel_for(std::size_t{0}, cells, [&](std::size_t c) {
     for (std::size_t mi = 0; mi < Metrics::count; ++mi) {
       const Moments& mo = totals[c].metrics[mi];
       Aggregate a;
@@ -304,7 +314,7 @@ std::vector<std::map<std::string, Aggregate>> aggregate(const GridResult& result
       a.ci95 = mo.n > 1 ? student_t975(a.n - 1) * a.std / std::sqrt(double(mo.n)) : 0.0;
       out[c][metric_names()[mi]] = a;
     }
-  }
+  });
   return out;
 }
 

@@ -41,6 +41,9 @@ struct ResolvedCell {
 std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& registry, bool engines = true);
 // An engine for each cell that has none and is not skipped (skip[c] non-zero).
 void build_engines(std::vector<ResolvedCell>& cells, const std::vector<char>& skip);
+// Frees the cells and the grid's cells in parallel: a 10 000-cell grid is
+// millions of small blocks, a quarter of a second for one thread to free.
+void free_cells(std::vector<ResolvedCell>& cells, Grid& grid);
 
 enum class Progress { none, bar, lines };
 
