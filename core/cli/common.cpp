@@ -73,7 +73,7 @@ CheckedExperiment check_document(ExperimentDocument doc, const RunOptions& opt, 
                       (runs ? "; pass --max-runs " + total + " to run it anyway" : ""));
   }
 
-  CheckedExperiment out{std::move(doc), {}, {}, {}, {}, {}, 0, 0.0};
+  CheckedExperiment out{std::move(doc), {}, {}, {}, {}, {}, {}, 0, 0.0};
   out.grid = expand_grid(out.document);
 
   // Memory, before resolving allocates each cell's set point (and the grid its results).
@@ -97,15 +97,16 @@ CheckedExperiment check_document(ExperimentDocument doc, const RunOptions& opt, 
   const auto exact_t0 = std::chrono::steady_clock::now();
   analyze_cells(out.cells, opt.jobs);
   out.exact_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - exact_t0).count();
-  std::vector<char> analysed(out.cells.size());  // these need no engine
-  for (std::size_t c = 0; c < out.cells.size(); ++c) analysed[c] = exact_only(out.cells[c]);
-  build_engines(out.cells, analysed);
   out.expectations = parse_expectations(out.document, out.grid);
   check_analysis_expectations(out.expectations, out.grid, out.cells);
   out.plots = parse_plots(out.document);
   // every first run draws a picture: one cell and no [[plot]] gets the response figure
   if (out.plots.empty() && out.cells.size() == 1) out.plots.push_back(default_response_plot(*out.cells.front().experiment));
   out.plotted = report_library().check_plots(out.plots, out.grid, out.cells);
+  out.analysed.assign(out.cells.size(), 0);  // these need no engine
+  for (std::size_t c = 0; c < out.cells.size(); ++c) out.analysed[c] = exact_only(out.cells[c]);
+  for (const auto& [c, rep] : out.plotted) out.analysed[c] = 0;
+  build_engines(out.cells, out.analysed);
 
   // Memory again, now that the traces' columns and the kept traces are known.
   std::uint64_t columns = 1;

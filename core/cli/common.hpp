@@ -28,6 +28,9 @@ struct CheckedExperiment {
   std::vector<Expectation> expectations;
   std::vector<PlotSpec> plots;
   std::vector<std::pair<std::size_t, long>> plotted;  // the (cell, replicate) traces the plots draw
+  // cells analysed exactly instead of simulated: linear under method = "exact",
+  // and not drawn by a timeseries plot (a trace needs a run)
+  std::vector<char> analysed;
   std::size_t runs = 0;                                // cells × replicates
   double exact_seconds = 0;                            // analyze_cells() (exact.hpp), which fills cells[c].exact
   const Experiment& base() const { return *cells.front().experiment; }

@@ -109,7 +109,7 @@ PreparedRun prepare_run(ExperimentDocument document, const RunOptions& opt, cons
   };
   for (std::size_t c = 0; c < cells.size(); ++c) {
     const ExactAnalysis& x = *cells[c].exact;
-    skip[c] = exact_only(cells[c]);
+    skip[c] = checked.analysed[c];
     exact_cells += skip[c] != 0;
     not_linear += !x.linear();
     unstable += is_unstable(c);

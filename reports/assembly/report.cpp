@@ -174,6 +174,34 @@ FilterTransferFunction filter_of(const nlohmann::json& analysis) {
 
 namespace {
 
+// Beyond the palette, colours repeat and a legend cannot tell lines apart:
+// metric_vs_param() refuses more lines over one x axis, and check_plots()
+// counts them from the grid so that validate refuses them too.
+constexpr std::size_t most_lines = palette_size;
+
+// The axes whose values differ among the lines of one series ({series, the
+// line's fixed coordinates} each): each line's label says its values.
+std::vector<std::string> varying_axes(const Grid& g, const std::vector<std::pair<std::string, nlohmann::json>>& lines) {
+  std::vector<std::string> others;
+  for (const auto& axis : g.axes) {
+    std::map<std::string, std::set<std::string>> values;  // series → values
+    for (const auto& [series, fixed] : lines) values[series].insert(fixed.contains(axis) ? fixed[axis].dump() : "");
+    if (std::any_of(values.begin(), values.end(), [](const auto& v) { return v.second.size() > 1; }))
+      others.push_back(axis);
+  }
+  return others;
+}
+
+std::string too_many_lines(std::size_t n, const std::string& axis, const std::vector<std::string>& others) {
+  std::string which;
+  for (const auto& o : others) which += (which.empty() ? "" : ", ") + o;
+  const std::string first = others.empty() ? std::string("axis") : others.front();
+  return std::to_string(n) + " lines over x = " + axis + ", one for each combination of " +
+         (which.empty() ? std::string("the other axes") : which) + " (at most " + std::to_string(most_lines) +
+         " are told apart); fix " + (others.empty() ? std::string("an axis") : first) + " with where = { \"" + first +
+         "\" = … }, or draw one plot per value of it";
+}
+
 // [lo, hi], finite and increasing (and positive on a log axis), as `key` = [lo, hi].
 void need_range(const PlotSpec& p, const std::string& key, bool log) {
   if (!p.options.contains(key)) return;
@@ -286,6 +314,29 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
         any = true;
       }
       if (!any) bad(p, "x", "no selected cell has a value on the x axis (or a series for its label)");
+      // the lines metric_vs_param() will join, as it joins them: cells of one
+      // series that agree on every axis but x (of the cells that can have the
+      // metric at all: an exact one only where the loop is linear)
+      const std::string metric = str(p, "metric");
+      const bool exact_metric = metric.starts_with("exact_") || metric.starts_with("expected_");
+      std::map<std::string, std::vector<std::pair<std::string, nlohmann::json>>> lines;  // x axis → lines
+      for (auto c : cells) {
+        const auto& co = grid.cells[c].coords;
+        const std::string series = by.empty() ? "" : (co.contains(by) ? coord_text(co[by]) : "");
+        const auto it = xs.count(series) ? xs.find(series) : xs.find("");
+        if (it == xs.end() || !co.contains(it->second) || !co[it->second].is_number()) continue;
+        if (exact_metric && !(resolved[c].exact && resolved[c].exact->linear())) continue;
+        nlohmann::json fixed = co;
+        fixed.erase(it->second);
+        if (!by.empty()) fixed.erase(by);
+        auto& on_axis = lines[it->second];
+        const std::pair<std::string, nlohmann::json> key{series, std::move(fixed)};
+        if (std::find(on_axis.begin(), on_axis.end(), key) == on_axis.end()) on_axis.push_back(key);
+      }
+      std::vector<std::pair<std::string, nlohmann::json>> all;
+      for (const auto& [axis, on_axis] : lines) all.insert(all.end(), on_axis.begin(), on_axis.end());
+      for (const auto& [axis, on_axis] : lines)
+        if (on_axis.size() > most_lines) bad(p, "x", too_many_lines(on_axis.size(), axis, varying_axes(grid, all)));
       bool log_y_any = false;
       for (const auto& [label, axis] : xs) log_y_any = log_y_any || log_for(p, "log_y", axis);
       need_range(p, "y_range", log_y_any);
@@ -544,31 +595,16 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
                                 (metric.starts_with("exact_") || metric.starts_with("expected_")
                                      ? " (exact metrics need [experiment] method = \"exact\" or \"both\")"
                                      : ""));
-  // the other axes that vary among the lines of one series: each line's label says its values
-  std::vector<std::string> others;
-  for (const auto& axis : g.axes) {
-    std::map<std::string, std::set<std::string>> values;  // series → values
-    for (const auto& l : lines) values[l.series].insert(l.fixed.contains(axis) ? l.fixed[axis].dump() : "");
-    if (std::any_of(values.begin(), values.end(), [](const auto& v) { return v.second.size() > 1; }))
-      others.push_back(axis);
-  }
+  std::vector<std::pair<std::string, nlohmann::json>> keys;
+  for (const auto& l : lines) keys.emplace_back(l.series, l.fixed);
+  const std::vector<std::string> others = varying_axes(g, keys);
   // one subplot per distinct x axis
   std::vector<std::string> axes_used;
   for (const auto& l : lines)
     if (std::find(axes_used.begin(), axes_used.end(), l.axis) == axes_used.end()) axes_used.push_back(l.axis);
-  constexpr std::size_t most_lines = palette_size;  // beyond it, colours repeat and the legend cannot tell lines apart
   for (const auto& axis : axes_used) {
     const auto n = std::count_if(lines.begin(), lines.end(), [&](const Line& l) { return l.axis == axis; });
-    if (static_cast<std::size_t>(n) > most_lines) {
-      std::string which;
-      for (const auto& o : others) which += (which.empty() ? "" : ", ") + o;
-      throw PlotError(p.name, std::to_string(n) + " lines over x = " + axis + ", one for each combination of " +
-                                  (which.empty() ? std::string("the other axes") : which) + " (at most " +
-                                  std::to_string(most_lines) + " are told apart); fix " +
-                                  (others.empty() ? std::string("an axis") : others.front()) +
-                                  " with where = { \"" + (others.empty() ? std::string("axis") : others.front()) +
-                                  "\" = … }, or draw one plot per value of it");
-    }
+    if (static_cast<std::size_t>(n) > most_lines) throw PlotError(p.name, too_many_lines(std::size_t(n), axis, others));
   }
   // 95% bands by default while they stay apart: over more than two lines of a subplot they overlap into one
   std::size_t most_in_a_subplot = 0;

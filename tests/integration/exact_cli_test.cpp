@@ -114,3 +114,54 @@ TEST_CASE("exact cli: an exact metric or a stability claim that cannot be evalua
     CHECK_THAT(r.err, Contains("x.toml:") && Contains(c.says));
   }
 }
+
+TEST_CASE("exact cli: with method = exact, the cells a timeseries plot draws are simulated, so the plot has its run", "[exact]") {
+  // a one-cell experiment's default response figure needs a run of its cell
+  const fs::path out = itest::fresh_dir("exact_response") / "out";
+  const auto r = itest::delaylab({"run", example("smith-pi.toml").string(), "--set", "experiment.method=\"exact\"",
+                                  "--out", out.string(), "--quiet"});
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(fs::exists(out / "response.png"));
+  const auto s = summary(out);
+  CHECK(s["cells"][0]["runs"] == 1);
+  CHECK(s["cells"][0]["exact"]["analysed_instead_of_simulated"] == false);
+  CHECK(s["cells"][0]["metrics"].contains("exact_var_e"));
+}
+
+TEST_CASE("exact cli: a plot with more lines than it can tell apart is refused by validate, not after the runs", "[exact]") {
+  // fig17's spectral-radius plot, swept over the gain factor instead: one line for each of its Rw/Rv values
+  std::string text = itest::read_text(paper("fig17-stability-boundary.toml"));
+  const std::string from = "where = { controller = \"Eq32\", \"model.gain_factor\" = 0.8 }\nx = \"predictor.rw_over_rv\"";
+  const auto at = text.find(from);
+  REQUIRE(at != std::string::npos);
+  text.replace(at, from.size(), "where = { controller = \"Eq32\" }\nx = \"model.gain_factor\"");
+  const fs::path dir = itest::fresh_dir("exact_many_lines");
+  { std::ofstream(dir / "x.toml") << text; }
+  for (const char* command : {"validate", "run"}) {
+    std::vector<std::string> args = {command, (dir / "x.toml").string()};
+    if (std::string(command) == "run") args.insert(args.end(), {"--out", (dir / "out").string(), "--quiet"});
+    const auto r = itest::delaylab(args);
+    INFO(command << ": " << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains("x.toml:") && Contains("plot 'fig17-spectral-radius'.x") &&
+                          Contains("lines over x = model.gain_factor") && Contains("at most 8"));
+    CHECK_FALSE(fs::exists(dir / "out"));
+  }
+}
+
+TEST_CASE("exact cli: a loop stable only to rounding has no stationary variance and no error", "[exact]") {
+  // α = 1e-320 puts the Smith predictor's filter pole at 1 − 1e-320, which is 1 in double precision
+  const fs::path out = itest::fresh_dir("exact_rounding") / "out";
+  const auto a = itest::delaylab({"analyze", example("smith-pi.toml").string(), "--set", "predictor.alpha=1e-320", "--json"});
+  INFO(a.err);
+  REQUIRE(a.exit_code == 0);
+  const auto j = nlohmann::json::parse(a.out);
+  CHECK_THAT(j["closed_loop"].dump(), Contains("stationary variances do not converge") || Contains("unstable"));
+  const auto r = itest::delaylab({"run", example("smith-pi.toml").string(), "--set", "predictor.alpha=1e-320",
+                                  "--set", "experiment.method=\"exact\"", "--out", out.string(), "--quiet"});
+  INFO(r.err);
+  CHECK(r.exit_code != 2);
+  const auto m = summary(out)["cells"][0]["metrics"];
+  CHECK((!m.contains("exact_var_e") || m["exact_var_e"]["mean"].is_null()));
+}

@@ -412,12 +412,13 @@ TEST_CASE("a metric_vs_param line joins only cells that agree on every other axi
       colours += count_colour(img, reports::palette(i)) > 300;
   CHECK(colours == 2);
 
-  // more lines than the palette tells apart: refused, saying which axis to fix
+  // more lines than the palette tells apart: refused before the runs, saying which axis to fix
   const std::string many = "\n[grid]\n\"model.gain_factor\" = { linspace = [0.8, 1.2, 9] }\n\"predictor.alpha\" = [1.0, 0.5]\n";
   const ExperimentRun m = run_experiment_text(s, "many", base + many + plot);
   CHECK(m.code == 2);
-  CHECK_THAT(m.err, Catch::Contains("plot 'mvp': 9 lines over x = predictor.alpha, one for each combination of model.gain_factor"));
+  CHECK_THAT(m.err, Catch::Contains("plot 'mvp'.x: 9 lines over x = predictor.alpha, one for each combination of model.gain_factor"));
   CHECK_THAT(m.err, Catch::Contains("fix model.gain_factor with where = { \"model.gain_factor\" = … }"));
+  CHECK_FALSE(std::filesystem::exists(m.out / "cells.csv"));
 }
 
 TEST_CASE("a timeseries over several cells names each by what differs, as a person writes it") {

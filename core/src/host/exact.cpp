@@ -203,10 +203,19 @@ void analyze_stable(ExactAnalysis& out, const ClosedLoop& cl, const Composition&
   if (noise_radius >= 1.0) {
     out.not_stationary = "a noise-driven disturbance is not stationary (its own state has a mode on or outside the unit circle)";
   } else {
-    const Eigen::MatrixXd P = solve_discrete_lyapunov(As, Bs * Bs.transpose());
-    const Eigen::MatrixXd cov = Cs * P * Cs.transpose() + cl.Dn * cl.Dn.transpose();
-    for (int i = 0; i < ClosedLoop::output_count; ++i) out.variance[static_cast<std::size_t>(i)] = cov(i, i);
-    out.variance[Out::y_sp] = 0.0;
+    try {
+      const Eigen::MatrixXd P = solve_discrete_lyapunov(As, Bs * Bs.transpose());
+      const Eigen::MatrixXd cov = Cs * P * Cs.transpose() + cl.Dn * cl.Dn.transpose();
+      for (int i = 0; i < ClosedLoop::output_count; ++i) out.variance[static_cast<std::size_t>(i)] = cov(i, i);
+      out.variance[Out::y_sp] = 0.0;
+    } catch (const Error&) {
+      // the poles put the loop inside the unit circle by no more than rounding
+      // (a filter constant of 1e-320, say): the sum that is the variance does
+      // not converge in double precision, and no variance is a number
+      out.not_stationary = "the loop is stable only to rounding (spectral radius " +
+                           std::to_string(out.spectral_radius) +
+                           " within rounding of 1): its stationary variances do not converge";
+    }
   }
 
   // offsets: the loop's steady state under a unit step of y* and of ξ
