@@ -1,4 +1,5 @@
 #include "exact.hpp"
+#include "parallel.hpp"
 
 #include "lyapunov.hpp"
 
@@ -6,7 +7,6 @@
 #include <Eigen/LU>
 
 #include <tbb/global_control.h>
-#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -320,7 +320,7 @@ bool exact_only(const ResolvedCell& cell) {
 void analyze_cells(std::vector<ResolvedCell>& cells, unsigned jobs) {
   tbb::task_arena arena(jobs ? static_cast<int>(jobs) : tbb::task_arena::automatic);
   arena.execute([&] {
-    tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t c) {
+    parallel_for_each(std::size_t{0}, cells.size(), [&](std::size_t c) {
       const Experiment& e = *cells[c].experiment;
       const ExactDepth depth = e.method == Experiment::Method::both    ? ExactDepth::expected
                                : e.method == Experiment::Method::exact ? ExactDepth::exact
@@ -331,7 +331,7 @@ void analyze_cells(std::vector<ResolvedCell>& cells, unsigned jobs) {
 }
 
 void merge_exact(std::vector<std::map<std::string, Aggregate>>& aggregates, const std::vector<ResolvedCell>& cells) {
-  tbb::parallel_for(std::size_t{0}, std::min(cells.size(), aggregates.size()), [&](std::size_t c) {
+  parallel_for_each(std::size_t{0}, std::min(cells.size(), aggregates.size()), [&](std::size_t c) {
     const ExactAnalysis* a = cells[c].exact.get();
     if (!a) return;
     if (a->linear() && !a->stable && !a->outputs_bounded)  // unstable: its runs are not averaged

@@ -1,9 +1,9 @@
 #include "grid.hpp"
+#include "parallel.hpp"
 
 #include "document.hpp"
 #include "sizes.hpp"
 
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -347,7 +347,7 @@ Grid expand_grid(const ExperimentDocument& document) {
   // first cell's, whatever the scheduling
   std::vector<std::optional<GridCell>> made(cells.size());
   std::vector<std::exception_ptr> errors(cells.size());
-  tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t i) {
+  parallel_for_each(std::size_t{0}, cells.size(), [&](std::size_t i) {
     try {
       GridCell& c = made[i].emplace(GridCell{i, cells[i].coords, document});
       ExperimentDocument::Impl& impl = *c.document.impl_;

@@ -1,11 +1,11 @@
 #include "outputs.hpp"
+#include "parallel.hpp"
 
 #include "csv.hpp"
 #include "exact.hpp"
 
 #include <delaylab/errors.hpp>
 
-#include <tbb/parallel_for.h>
 
 #include <cmath>
 #include <cstdio>
@@ -103,7 +103,7 @@ nlohmann::json cells_json(const Grid& grid, const GridResult& result,
   nlohmann::json out = nlohmann::json::array();
   auto& entries = out.get_ref<nlohmann::json::array_t&>();
   entries.resize(grid.cells.size());
-  tbb::parallel_for(std::size_t{0}, grid.cells.size(), [&](std::size_t i) {
+  parallel_for_each(std::size_t{0}, grid.cells.size(), [&](std::size_t i) {
     const GridCell& c = grid.cells[i];
     const bool not_simulated = c.index < analysed.size() && analysed[c.index] != 0;
     nlohmann::json metrics = nlohmann::json::object();
@@ -146,7 +146,7 @@ std::string dump_summary(nlohmann::json summary, nlohmann::json& cells) {
   // as dump(2) writes an array that is a top-level member: each element one level (2) deeper
   auto& entries = cells.get_ref<nlohmann::json::array_t&>();
   std::vector<std::string> parts(entries.size());
-  tbb::parallel_for(std::size_t{0}, entries.size(), [&](std::size_t i) {
+  parallel_for_each(std::size_t{0}, entries.size(), [&](std::size_t i) {
     const std::string one = entries[i].dump(2);
     std::string& out = parts[i];
     out.reserve(one.size() + one.size() / 4);

@@ -1,10 +1,10 @@
 #include "result_store.hpp"
+#include "parallel.hpp"
 
 #include <delaylab/errors.hpp>
 #include <delaylab/version.hpp>
 
 #include <sqlite3.h>
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <bit>
@@ -163,7 +163,7 @@ StoreIdentity identity_of(const std::vector<ResolvedCell>& cells, const ChunkPla
   // each cell's coordinates and resolved experiment hashed on its own, in
   // parallel (a 10 000-cell grid is 30 MB of JSON), then in cell order
   std::vector<std::string> cell_hashes(cells.size());
-  tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t i) {
+  parallel_for_each(std::size_t{0}, cells.size(), [&](std::size_t i) {
     nlohmann::json e = cells[i].experiment->to_json();
     e["experiment"].erase("file");  // where the file lies is not what it says
     Hash64 ch;

@@ -1,10 +1,10 @@
 #include "runner.hpp"
+#include "parallel.hpp"
 
 #include "human.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
-#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
 #include <atomic>
@@ -24,7 +24,7 @@ std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& 
   // error reported is the first cell's, whatever the scheduling
   std::vector<ResolvedCell> out(grid.cells.size());
   std::vector<std::exception_ptr> errors(grid.cells.size());
-  tbb::parallel_for(std::size_t{0}, grid.cells.size(), [&](std::size_t i) {
+  parallel_for_each(std::size_t{0}, grid.cells.size(), [&](std::size_t i) {
     try {
       ResolvedCell& r = out[i];
       r.cell = &grid.cells[i];
@@ -40,7 +40,7 @@ std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& 
 }
 
 void free_cells(std::vector<ResolvedCell>& cells, Grid& grid) {
-  tbb::parallel_for(std::size_t{0}, std::max(cells.size(), grid.cells.size()), [&](std::size_t c) {
+  parallel_for_each(std::size_t{0}, std::max(cells.size(), grid.cells.size()), [&](std::size_t c) {
     // moved out, and so destroyed, on this thread
     if (c < cells.size()) { const ResolvedCell gone = std::move(cells[c]); }
     if (c < grid.cells.size()) { const GridCell gone = std::move(grid.cells[c]); }
@@ -50,7 +50,7 @@ void free_cells(std::vector<ResolvedCell>& cells, Grid& grid) {
 }
 
 void build_engines(std::vector<ResolvedCell>& cells, const std::vector<char>& skip) {
-  tbb::parallel_for(std::size_t{0}, cells.size(), [&](std::size_t c) {
+  parallel_for_each(std::size_t{0}, cells.size(), [&](std::size_t c) {
     if (!cells[c].engine && !(c < skip.size() && skip[c])) cells[c].engine = std::make_unique<Engine>(*cells[c].experiment);
   });
 }
@@ -144,7 +144,7 @@ std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells,
   ChunkResult out;
   out.index = k;
   tbb::this_task_arena::isolate([&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, records.size()), [&](const tbb::blocked_range<std::size_t>& range) {
+    parallel_for_ranges(tbb::blocked_range<std::size_t>(0, records.size()), [&](const tbb::blocked_range<std::size_t>& range) {
       Workspace& ws = thread_workspace();  // reused from run to run
       const Trace& trace = ws.trace();
       std::atomic<std::size_t>* counted =
@@ -222,7 +222,7 @@ void run_chunks(const std::vector<ResolvedCell>& cells, const ChunkPlan& plan, c
   };
   std::mutex sink;  // on_chunk is called one at a time
   auto work = [&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks.size(), 1), [&](const tbb::blocked_range<std::size_t>& range) {
+    parallel_for_ranges(tbb::blocked_range<std::size_t>(0, chunks.size(), 1), [&](const tbb::blocked_range<std::size_t>& range) {
       for (std::size_t j = range.begin(); j != range.end(); ++j) {
         if (opt.stop && opt.stop->load(std::memory_order_relaxed)) return;
         std::optional<ChunkResult> r = execute_chunk(cells, plan, chunks[j], opt, &done);
@@ -304,7 +304,7 @@ double student_t975(std::size_t dof) {
 std::vector<std::map<std::string, Aggregate>> aggregate(const GridResult& result, std::size_t cells) {
   std::vector<std::map<std::string, Aggregate>> out(cells);
   const auto totals = result.cell_totals(cells);
-  tbb::parallel_for(std::size_t{0}, cells, [&](std::size_t c) {
+  parallel_for_each(std::size_t{0}, cells, [&](std::size_t c) {
     for (std::size_t mi = 0; mi < Metrics::count; ++mi) {
       const Moments& mo = totals[c].metrics[mi];
       Aggregate a;
