@@ -13,6 +13,8 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 #include <unistd.h>
@@ -42,10 +44,32 @@ const CLI::App* find_subcommand(const CLI::App& app, const std::string& name) {
   return found.empty() ? nullptr : found.front();
 }
 
+// `mpirun -n N delaylab run EXP` would start N processes that each run the
+// whole grid into one folder: under mpirun with more than one rank, `run` is
+// handed to delaylab-mpi beside this binary (docs/cluster.md), which spreads
+// the grid over the ranks; without it, the run is refused.
+void hand_run_to_mpi(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) != "run") return;
+  const char* size = std::getenv("OMPI_COMM_WORLD_SIZE");
+  if (!size) size = std::getenv("PMI_SIZE");
+  if (!size || std::atol(size) <= 1) return;
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  const std::filesystem::path mpi = self.parent_path() / "delaylab-mpi";
+  if (!ec && ::access(mpi.c_str(), X_OK) == 0) {
+    ::execv(mpi.c_str(), argv);  // returns only if it failed
+  }
+  std::cerr << "delaylab: error: started by mpirun with " << size
+            << " ranks, and each would run the whole grid: run it with delaylab-mpi (built where CMake finds MPI"
+            << (ec ? "" : "; not found beside " + self.string()) << "), or without mpirun\n";
+  std::exit(2);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace delaylab::cli;
+  hand_run_to_mpi(argc, argv);
   // named, so that the usage line says `delaylab`, not the path it was started by
   CLI::App app{"delaylab: simulate, compare and report on feedback control of processes with noise and time delays",
                "delaylab"};

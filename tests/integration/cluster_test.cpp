@@ -254,6 +254,14 @@ TEST_CASE("cluster: mpirun -n 1, 2 and 3 give the outputs of --jobs 1, with one 
   }
 }
 
+TEST_CASE("cluster: mpirun -n 2 delaylab run, as a user types it, is delaylab-mpi's run: the outputs of --jobs 1", "[cluster][mpi]") {
+  const fs::path out = itest::fresh_dir("cluster_mpi_plain") / "out";
+  const auto r = mpirun({"-n", "2", itest::cli_path().string(), "run", grid_file, "--out", out.string(), "--quiet", "--jobs", "1"});
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(generation_of(out) == reference().outputs);
+}
+
 TEST_CASE("cluster: delaylab-mpi run refuses bad options with delaylab run's message and exit 2", "[cluster][mpi]") {
   const fs::path root = itest::fresh_dir("cluster_mpi_options");
   const std::string out = (root / "x").string();
