@@ -32,16 +32,21 @@ extern "C" void __tsan_release(void* addr);
 namespace delaylab {
 
 namespace detail {
-// The order of one fork-join loop, told to TSan (nothing elsewhere).
+// The order of one fork-join loop, told to TSan (nothing elsewhere). The
+// fork is one address for every loop: a body must acquire it before it
+// reads its own captures (TBB's copy of the lambda, on the caller's stack).
+#ifdef DELAYLAB_TSAN
+inline char fork_point = 0;
+#endif
 struct ForkJoin {
 #ifdef DELAYLAB_TSAN
-  char fork = 0, join = 0;
-  ForkJoin() { __tsan_release(&fork); }
-  void enter() { __tsan_acquire(&fork); }
+  char join = 0;
+  ForkJoin() { __tsan_release(&fork_point); }
+  static void enter() { __tsan_acquire(&fork_point); }
   void leave() { __tsan_release(&join); }
   ~ForkJoin() { __tsan_acquire(&join); }
 #else
-  void enter() {}
+  static void enter() {}
   void leave() {}
 #endif
 };
@@ -52,7 +57,7 @@ template <class Body>
 void parallel_for_each(std::size_t begin, std::size_t end, const Body& body) {
   detail::ForkJoin order;
   tbb::parallel_for(begin, end, [&](std::size_t i) {
-    order.enter();
+    detail::ForkJoin::enter();
     body(i);
     order.leave();
   });
@@ -64,7 +69,7 @@ template <class Body>
 void parallel_for_ranges(const tbb::blocked_range<std::size_t>& range, const Body& body) {
   detail::ForkJoin order;
   tbb::parallel_for(range, [&](const tbb::blocked_range<std::size_t>& r) {
-    order.enter();
+    detail::ForkJoin::enter();
     body(r);
     order.leave();
   });
