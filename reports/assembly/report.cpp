@@ -192,6 +192,24 @@ std::vector<std::string> varying_axes(const Grid& g, const std::vector<std::pair
   return others;
 }
 
+// The line of a metric_vs_param plot a cell belongs to: its series, its x
+// axis and the coordinates it shares with that line's other cells (all but x
+// and series_by); none where the cell has no number on its series' x axis.
+struct LineKey {
+  std::string series, axis;
+  nlohmann::json fixed;
+};
+std::optional<LineKey> line_of(const nlohmann::json& co, const std::string& by,
+                               const std::map<std::string, std::string>& xs) {
+  std::string series = by.empty() ? "" : (co.contains(by) ? coord_text(co[by]) : "");
+  const auto it = xs.count(series) ? xs.find(series) : xs.find("");
+  if (it == xs.end() || !co.contains(it->second) || !co[it->second].is_number()) return std::nullopt;
+  nlohmann::json fixed = co;
+  fixed.erase(it->second);
+  if (!by.empty()) fixed.erase(by);
+  return LineKey{std::move(series), it->second, std::move(fixed)};
+}
+
 std::string too_many_lines(std::size_t n, const std::string& axis, const std::vector<std::string>& others) {
   std::string which;
   for (const auto& o : others) which += (which.empty() ? "" : ", ") + o;
@@ -321,16 +339,10 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
       const bool exact_metric = metric.starts_with("exact_") || metric.starts_with("expected_");
       std::map<std::string, std::vector<std::pair<std::string, nlohmann::json>>> lines;  // x axis → lines
       for (auto c : cells) {
-        const auto& co = grid.cells[c].coords;
-        const std::string series = by.empty() ? "" : (co.contains(by) ? coord_text(co[by]) : "");
-        const auto it = xs.count(series) ? xs.find(series) : xs.find("");
-        if (it == xs.end() || !co.contains(it->second) || !co[it->second].is_number()) continue;
-        if (exact_metric && !(resolved[c].exact && resolved[c].exact->linear())) continue;
-        nlohmann::json fixed = co;
-        fixed.erase(it->second);
-        if (!by.empty()) fixed.erase(by);
-        auto& on_axis = lines[it->second];
-        const std::pair<std::string, nlohmann::json> key{series, std::move(fixed)};
+        const auto line = line_of(grid.cells[c].coords, by, xs);
+        if (!line || (exact_metric && !(resolved[c].exact && resolved[c].exact->linear()))) continue;
+        auto& on_axis = lines[line->axis];
+        const std::pair<std::string, nlohmann::json> key{line->series, line->fixed};
         if (std::find(on_axis.begin(), on_axis.end(), key) == on_axis.end()) on_axis.push_back(key);
       }
       std::vector<std::pair<std::string, nlohmann::json>> all;
@@ -574,21 +586,16 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
   std::vector<Line> lines;
   for (auto c : selected) {
     const auto& co = g.cells[c].coords;
-    const std::string series = by.empty() ? "" : (co.contains(by) ? coord_text(co[by]) : "");
-    const auto it = xs.count(series) ? xs.find(series) : xs.find("");
-    if (it == xs.end()) continue;  // this series has no x axis declared
-    if (!co.contains(it->second) || !co[it->second].is_number()) continue;
+    const auto key = line_of(co, by, xs);
+    if (!key) continue;  // no x axis declared for its series, or no number on it
     const Aggregate* a = find_metric(in, c, metric);
     const Aggregate* x = exact ? find_metric(in, c, exact->metric) : nullptr;
     if (!a && !x) continue;
-    nlohmann::json fixed = co;
-    fixed.erase(it->second);
-    if (!by.empty()) fixed.erase(by);
     auto line = std::find_if(lines.begin(), lines.end(), [&](const Line& l) {
-      return l.series == series && l.axis == it->second && l.fixed == fixed;
+      return l.series == key->series && l.axis == key->axis && l.fixed == key->fixed;
     });
-    if (line == lines.end()) line = lines.insert(lines.end(), Line{series, it->second, fixed, c, {}});
-    line->pts.push_back({co[it->second].get<double>(), a ? a->mean : none, a ? a->ci95 : none, x ? x->mean : none});
+    if (line == lines.end()) line = lines.insert(lines.end(), Line{key->series, key->axis, key->fixed, c, {}});
+    line->pts.push_back({co[key->axis].get<double>(), a ? a->mean : none, a ? a->ci95 : none, x ? x->mean : none});
   }
   if (lines.empty())
     throw PlotError(p.name, "no cell has a value of '" + metric + "' and a numeric value on the x axis" +
