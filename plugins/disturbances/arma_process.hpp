@@ -27,8 +27,8 @@
 #include <delaylab/params.hpp>
 #include <delaylab/plugin.hpp>
 #include <delaylab/rng.hpp>
+#include <delaylab/spectrum.hpp>
 
-#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -60,14 +60,13 @@ class ArmaProcess {
     for (double& v : neg_a_) v = -v;
     x_.assign(N_, 0.0);
     if (stationary_ && N_ > 0) {
-      const double radius = Eigen::EigenSolver<Eigen::MatrixXd>(F_, false).eigenvalues().cwiseAbs().maxCoeff();
+      const double radius = spectral_radius(F_);
       if (!(radius < 1.0))
         throw ParamError(a_name, "A(q⁻¹) has a root of modulus " + std::to_string(radius) +
                                      " ≥ 1: a process that is not stationary has no stationary start "
                                      "(start = \"rest\" starts it from rest)");
       const Eigen::MatrixXd P = solve_discrete_lyapunov(F_, g_ * g_.transpose());
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(P);
-      start_factor_ = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
+      start_factor_ = covariance_factor(P);
     }
   }
 

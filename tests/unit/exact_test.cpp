@@ -5,6 +5,10 @@
 // gain for the margins.
 #include "test_support.hpp"
 
+#include <delaylab/spectrum.hpp>
+
+#include <Eigen/LU>
+
 #include "closed_loop.hpp"
 #include "exact.hpp"
 #include "lyapunov.hpp"
@@ -13,7 +17,6 @@
 
 #include <catch2/catch.hpp>
 
-#include <Eigen/Eigenvalues>
 
 #include <cmath>
 #include <numbers>
@@ -54,7 +57,7 @@ TEST_CASE("the Lyapunov solver agrees with SLICOT SB03MD") {
         for (int j = 0; j < n; ++j) a(i, j) = normal(gen);
         b(i, 0) = normal(gen), b(i, 1) = normal(gen);
       }
-      const double rho = Eigen::EigenSolver<Eigen::MatrixXd>(a, false).eigenvalues().cwiseAbs().maxCoeff();
+      const double rho = spectral_radius(a);
       a *= radius / rho;
       const Eigen::MatrixXd q = b * b.transpose();
       const Eigen::MatrixXd ours = solve_discrete_lyapunov(a, q), ref = slicot_lyapunov(a, q);
@@ -151,7 +154,7 @@ bool stable_loop(const Experiment& e, int extra_delay = 0) {
   const Composition c = compose_closed_loop(e, extra_delay);
   REQUIRE(c.loop);
   const Eigen::MatrixXd a = c.loop->loop_matrix();
-  return Eigen::EigenSolver<Eigen::MatrixXd>(a, false).eigenvalues().cwiseAbs().maxCoeff() < 1.0;
+  return spectral_radius(a) < 1.0;
 }
 
 // The loop with the plant's gain times g and the design model as it was.

@@ -1,13 +1,16 @@
 // Innovation-model filter G_F (Eqs. 14-15, 26, 30).
 #include <delaylab/innovation.hpp>
 #include <delaylab/kalman.hpp>
+#include <delaylab/errors.hpp>
 #include <delaylab/model.hpp>
+#include <delaylab/spectrum.hpp>
 
 #include "paper_models.hpp"
 
 #include <catch2/catch.hpp>
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <random>
@@ -175,4 +178,33 @@ TEST_CASE("characteristic_polynomial of a non-Hessenberg matrix") {
   CHECK(c[1] == Approx(-a.trace()).margin(1e-15));
   CHECK(c[2] == Approx(m2).margin(1e-15));
   CHECK(c[3] == Approx(-a.determinant()).margin(1e-15));
+}
+
+TEST_CASE("spectrum: the eigenvalues, spectral radius and covariance factor core shares") {
+  // a rotation by 0.7 rad scaled by 0.9, beside a real eigenvalue −0.5
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(3, 3);
+  a << 0.9 * std::cos(0.7), -0.9 * std::sin(0.7), 0.0, 0.9 * std::sin(0.7), 0.9 * std::cos(0.7), 0.0, 0.0, 0.0, -0.5;
+  auto ev = delaylab::eigenvalues(a);
+  REQUIRE(ev.size() == 3);
+  std::sort(ev.begin(), ev.end(), [](auto x, auto y) { return x.imag() < y.imag(); });
+  CHECK(std::abs(ev[0] - std::polar(0.9, -0.7)) < 1e-12);
+  CHECK(std::abs(ev[1] - std::complex<double>(-0.5, 0.0)) < 1e-12);
+  CHECK(std::abs(ev[2] - std::polar(0.9, 0.7)) < 1e-12);
+  CHECK(delaylab::spectral_radius(a) == Approx(0.9).epsilon(1e-13));
+  CHECK(delaylab::spectral_radius(Eigen::MatrixXd()) == 0.0);
+  CHECK(delaylab::eigenvalues(Eigen::MatrixXd()).empty());
+  CHECK_THROWS_AS(delaylab::eigenvalues(Eigen::MatrixXd::Zero(2, 3)), delaylab::Error);
+
+  const Eigen::VectorXd s = delaylab::symmetric_eigenvalues(Eigen::Vector3d(3.0, 1.0, 2.0).asDiagonal().toDenseMatrix());
+  REQUIRE(s.size() == 3);
+  CHECK(s(0) == Approx(1.0));
+  CHECK(s(1) == Approx(2.0));
+  CHECK(s(2) == Approx(3.0));
+
+  // a singular covariance (rank 2 of 3): F Fᵀ gives it back
+  Eigen::MatrixXd g(3, 2);
+  g << 1.0, 0.5, -2.0, 0.25, 0.0, 3.0;
+  const Eigen::MatrixXd p = g * g.transpose();
+  const Eigen::MatrixXd f = delaylab::covariance_factor(p);
+  CHECK((f * f.transpose() - p).norm() < 1e-12 * p.norm());
 }

@@ -2,12 +2,12 @@
 // health, convergence to the steady state, and operation counts.
 #include <delaylab/kalman.hpp>
 #include <delaylab/model.hpp>
+#include <delaylab/spectrum.hpp>
 
 #include "paper_models.hpp"
 
 #include <catch2/catch.hpp>
 
-#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -154,7 +154,7 @@ TEST_CASE("the covariance stays symmetric and positive semidefinite over 10⁶ s
         if (t % 100'000 == 99'999) {
           for (const Eigen::MatrixXd* m : {&kf.P(), &kf.M()}) {
             worst_asym = std::max(worst_asym, ((*m) - m->transpose()).norm());
-            const double min_eig = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(*m).eigenvalues()(0);
+            const double min_eig = symmetric_eigenvalues(*m)(0);
             worst_eig = std::min(worst_eig, min_eig / m->norm());
           }
         }

@@ -2,12 +2,12 @@
 // the time-varying filter iterated to convergence, and SLICOT's SB02OD.
 #include <delaylab/kalman.hpp>
 #include <delaylab/model.hpp>
+#include <delaylab/spectrum.hpp>
 
 #include "paper_models.hpp"
 
 #include <catch2/catch.hpp>
 
-#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -58,7 +58,7 @@ TEST_CASE("steady-state solution: small residual, stable Φ̄, equal to the conv
       CHECK(rel(sol.M, rhs) < 1e-12);
       // M and P are symmetric positive semidefinite.
       CHECK((sol.M - sol.M.transpose()).norm() == 0.0);
-      CHECK(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(sol.P).eigenvalues()(0) > -1e-12 * sol.P.norm());
+      CHECK(symmetric_eigenvalues(sol.P)(0) > -1e-12 * sol.P.norm());
 
       // Eqs. 8-12 from M(0) = I; the covariances do not depend on the data.
       KalmanFilter tv(ss, noise, Implementation::dense);

@@ -1,7 +1,7 @@
 // Innovation-model transfer function G_F of the steady-state KFP (Eqs. 14-15).
 #include <delaylab/innovation.hpp>
+#include <delaylab/spectrum.hpp>
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -35,8 +35,7 @@ std::vector<std::complex<double>> roots(const std::vector<double>& den) {
   Eigen::MatrixXd companion = Eigen::MatrixXd::Zero(degree, degree);
   for (int j = 0; j < degree; ++j) companion(0, j) = -den[static_cast<std::size_t>(j + 1)];
   for (int i = 1; i < degree; ++i) companion(i, i - 1) = 1.0;
-  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(companion, false).eigenvalues();
-  return {ev.data(), ev.data() + ev.size()};
+  return eigenvalues(companion);
 }
 
 }  // namespace
@@ -45,7 +44,7 @@ std::vector<double> characteristic_polynomial(const Eigen::MatrixXd& a) {
   const Eigen::Index n = a.rows();
   // The KFP's Φ̄ is already upper Hessenberg (unit subdiagonal); the MKFP's
   // is not, and an orthogonal reduction keeps the eigenvalues.
-  const Eigen::MatrixXd h = is_upper_hessenberg(a) ? a : Eigen::HessenbergDecomposition<Eigen::MatrixXd>(a).matrixH();
+  const Eigen::MatrixXd h = is_upper_hessenberg(a) ? a : hessenberg_form(a);
   // p[k]: monic characteristic polynomial of the leading k×k block,
   // descending powers. La Budde:
   //   p_k = (λ − h_mm) p_{k−1} − Σ_{i<m} h_im (Π_{j=i+1..m} h_{j,j−1}) p_i,  m = k−1.

@@ -5,8 +5,8 @@
 // counting scalar for count_multiplications(), so the counts come from the
 // very code that runs.
 #include <delaylab/kalman.hpp>
+#include <delaylab/spectrum.hpp>
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -511,7 +511,7 @@ Eigen::MatrixXd initial_covariance(Eigen::MatrixXd m0, Eigen::Index n) {
   if (!m0.allFinite() || (m0 - m0.transpose()).norm() > 1e-12 * m0.norm())
     throw ParamError("m0", "the initial covariance M(0) must be finite and symmetric");
   m0 = 0.5 * (m0 + m0.transpose()).eval();
-  const double min_eig = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(m0, Eigen::EigenvaluesOnly).eigenvalues()(0);
+  const double min_eig = symmetric_eigenvalues(m0)(0);
   if (min_eig < -1e-12 * std::max(1.0, m0.norm()))
     throw ParamError("m0", "the initial covariance M(0) must be positive semidefinite");
   return m0;

@@ -4,8 +4,8 @@
 // (the delay chain), and converges quadratically: the error after k steps
 // falls like ρ(Φ̄)^(2^k).
 #include <delaylab/kalman.hpp>
+#include <delaylab/spectrum.hpp>
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
@@ -79,7 +79,7 @@ SteadyStateSolution solve_filter_riccati(const StateSpace& ss, const KalmanNoise
   const Eigen::MatrixXd r1 = noise.rw * ss.gamma * ss.gamma.transpose();
   const Eigen::MatrixXd ric = ss.phi * sol.P * ss.phi.transpose() + r1;  // Eq. 12 at the fixed point
   sol.residual = (sol.M - ric).norm() / std::max({sol.M.norm(), r1.norm(), noise.rv});
-  sol.spectral_radius = Eigen::EigenSolver<Eigen::MatrixXd>(sol.phi_bar, false).eigenvalues().cwiseAbs().maxCoeff();
+  sol.spectral_radius = spectral_radius(sol.phi_bar);
 
   if (!(sol.spectral_radius < 1.0 - 1e-10)) {
     std::ostringstream o;

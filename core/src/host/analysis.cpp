@@ -5,8 +5,8 @@
 
 #include <delaylab/innovation.hpp>
 #include <delaylab/kalman.hpp>
+#include <delaylab/spectrum.hpp>
 
-#include <Eigen/Eigenvalues>
 
 #include <cmath>
 
@@ -51,9 +51,7 @@ nlohmann::json analyze_predictor(const Experiment& e) {
       for (Eigen::Index c = 0; c < sol.M.cols(); ++c) ric.push_back(sol.M(r, c));
     out["riccati"] = ric;
     out["riccati_size"] = sol.M.rows();
-    const Eigen::EigenSolver<Eigen::MatrixXd> es(sol.phi_bar);
-    std::vector<std::complex<double>> eig(es.eigenvalues().data(), es.eigenvalues().data() + es.eigenvalues().size());
-    out["filter_eigenvalues"] = complex_list(eig);
+    out["filter_eigenvalues"] = complex_list(eigenvalues(sol.phi_bar));
     nlohmann::json all;
     for (KalmanMode mode : {KalmanMode::time_varying, KalmanMode::steady_state})
       for (Implementation impl : {Implementation::dense, Implementation::structured}) {
@@ -90,7 +88,7 @@ nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::js
 bool stable_with_extra_delay(const Experiment& e, int k) {
   const Composition c = compose_closed_loop(e, k);
   const Eigen::MatrixXd a = c.loop->loop_matrix();
-  return a.size() == 0 || Eigen::EigenSolver<Eigen::MatrixXd>(a, false).eigenvalues().cwiseAbs().maxCoeff() < 1.0;
+  return spectral_radius(a) < 1.0;
 }
 }  // namespace
 

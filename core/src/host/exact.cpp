@@ -3,7 +3,8 @@
 
 #include "lyapunov.hpp"
 
-#include <Eigen/Eigenvalues>
+#include <delaylab/spectrum.hpp>
+
 #include <Eigen/LU>
 
 #include <tbb/global_control.h>
@@ -198,7 +199,7 @@ void analyze_stable(ExactAnalysis& out, const ClosedLoop& cl, const Composition&
   if (static_cast<int>(keep.size()) > Nl) {
     const Eigen::MatrixXd Ad = rows_cols(cl.A, std::vector<int>(keep.begin() + Nl, keep.end()),
                                          std::vector<int>(keep.begin() + Nl, keep.end()));
-    noise_radius = Eigen::EigenSolver<Eigen::MatrixXd>(Ad, false).eigenvalues().cwiseAbs().maxCoeff();
+    noise_radius = spectral_radius(Ad);
   }
   if (noise_radius >= 1.0) {
     out.not_stationary = "a noise-driven disturbance is not stationary (its own state has a mode on or outside the unit circle)";
@@ -241,20 +242,15 @@ ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth) {
   out.not_linear = comp.not_linear;
   if (!comp.loop) return out;
   const ClosedLoop& cl = out.loop.emplace(std::move(*comp.loop));
-  const int Nl = cl.loop_states;
 
   // poles and stability of the loop
   const Eigen::MatrixXd Al = cl.loop_matrix();
-  if (Nl > 0) {
-    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(Al, false).eigenvalues();
-    out.poles.assign(ev.data(), ev.data() + ev.size());
-  }
+  out.poles = eigenvalues(Al);
   out.spectral_radius = spectral_radius_of(out.poles);
   out.stable = out.spectral_radius < 1.0;
   if (!out.stable && (out.observed = observed_part(cl))) {
     const Eigen::MatrixXd Ao = out.observed->loop_matrix();
-    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(Ao, false).eigenvalues();
-    out.observed_spectral_radius = spectral_radius_of({ev.data(), ev.data() + ev.size()});
+    out.observed_spectral_radius = spectral_radius(Ao);
     out.outputs_bounded = out.observed_spectral_radius < 1.0;
   }
   if (depth == ExactDepth::stability) return out;
