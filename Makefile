@@ -11,7 +11,12 @@ all: build
 deps:
 	@scripts/deps.sh
 
+# The presets generate Ninja files (both cores stay busy across targets); a
+# build folder an earlier checkout configured for Make is reconfigured once.
 configure: deps
+	@if [ -f $(BUILD_DIR)/CMakeCache.txt ] && ! grep -q '^CMAKE_GENERATOR:INTERNAL=Ninja$$' $(BUILD_DIR)/CMakeCache.txt; then \
+	  echo "delaylab: $(BUILD_DIR) was configured for another generator; configuring it afresh for Ninja"; \
+	  rm -rf $(BUILD_DIR)/CMakeCache.txt $(BUILD_DIR)/CMakeFiles; fi
 	@cmake --preset $(PRESET) >/dev/null
 
 # Everything, the tests and benchmarks included.

@@ -6,6 +6,7 @@
 set -euo pipefail
 packages=(
   build-essential cmake pkg-config
+  ninja-build            # the presets' generator: keeps both cores busy across targets
   libeigen3-dev          # linear algebra (core, plugins)
   libboost-dev           # Boost.DLL, header-only (plugin loader)
   libtbb-dev             # oneTBB (grid runner)
