@@ -96,7 +96,8 @@ TEST_CASE("sopdt: both forms, distinct, equal and complex poles, at every sample
   const double K = -1.5;
   for (double theta : dead_times) {
     INFO("θ = " << theta);
-    for (auto [t1, t2] : {std::pair{8.0, 3.0}, std::pair{5.0, 5.0}}) {
+    for (const auto& taus : {std::pair{8.0, 3.0}, std::pair{5.0, 5.0}}) {
+      const double t1 = taus.first, t2 = taus.second;  // not a structured binding: clang 14 cannot capture one
       INFO("τ1 = " << t1 << ", τ2 = " << t2);
       const StepResponse s = t1 != t2 ? StepResponse([&](double t) {
         return K * (1.0 - (t1 * std::exp(-t / t1) - t2 * std::exp(-t / t2)) / (t1 - t2));
