@@ -29,7 +29,6 @@
 #include <delaylab/rng.hpp>
 #include <delaylab/spectrum.hpp>
 
-
 #include <algorithm>
 #include <cmath>
 #include <span>

@@ -5,19 +5,17 @@
 // gain for the margins.
 #include "test_support.hpp"
 
-#include <delaylab/spectrum.hpp>
-
-#include <Eigen/LU>
-
 #include "closed_loop.hpp"
 #include "exact.hpp"
 #include "lyapunov.hpp"
 #include "metrics.hpp"
 #include "runner.hpp"
 
+#include <delaylab/spectrum.hpp>
+
 #include <catch2/catch.hpp>
 
-
+#include <Eigen/LU>
 #include <cmath>
 #include <numbers>
 #include <random>

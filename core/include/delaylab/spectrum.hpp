@@ -20,6 +20,8 @@ std::vector<std::complex<double>> eigenvalues(const Eigen::MatrixXd& a);
 
 // max |λ| over the eigenvalues of a real square matrix; 0 for an empty one.
 double spectral_radius(const Eigen::MatrixXd& a);
+// max |λ| over eigenvalues already computed; 0 for none.
+double spectral_radius(const std::vector<std::complex<double>>& eigenvalues);
 
 // An upper Hessenberg matrix orthogonally similar to a square `a` (Q aQᵀ,
 // Householder reflections): the same eigenvalues and characteristic polynomial.

@@ -24,11 +24,13 @@ std::vector<std::complex<double>> eigenvalues(const Eigen::MatrixXd& a) {
   return {ev.data(), ev.data() + ev.size()};
 }
 
-double spectral_radius(const Eigen::MatrixXd& a) {
+double spectral_radius(const std::vector<std::complex<double>>& eigenvalues) {
   double r = 0.0;
-  for (const auto& z : eigenvalues(a)) r = std::max(r, std::abs(z));
+  for (const auto& z : eigenvalues) r = std::max(r, std::abs(z));
   return r;
 }
+
+double spectral_radius(const Eigen::MatrixXd& a) { return spectral_radius(eigenvalues(a)); }
 
 Eigen::MatrixXd hessenberg_form(const Eigen::MatrixXd& a) {
   require_square(a, "Hessenberg form");

@@ -7,7 +7,6 @@
 #include <delaylab/kalman.hpp>
 #include <delaylab/spectrum.hpp>
 
-
 #include <cmath>
 
 namespace delaylab {

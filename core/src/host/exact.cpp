@@ -49,12 +49,6 @@ Eigen::MatrixXd select_cols(const Eigen::MatrixXd& m, const std::vector<int>& co
   return out;
 }
 
-double spectral_radius_of(const std::vector<std::complex<double>>& ev) {
-  double r = 0.0;
-  for (const auto& z : ev) r = std::max(r, std::abs(z));
-  return r;
-}
-
 // E|X| for X ~ N(m, s²)
 double mean_abs_normal(double m, double var) {
   if (!(var > 0.0)) return std::fabs(m);
@@ -246,7 +240,7 @@ ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth) {
   // poles and stability of the loop
   const Eigen::MatrixXd Al = cl.loop_matrix();
   out.poles = eigenvalues(Al);
-  out.spectral_radius = spectral_radius_of(out.poles);
+  out.spectral_radius = spectral_radius(out.poles);
   out.stable = out.spectral_radius < 1.0;
   if (!out.stable && (out.observed = observed_part(cl))) {
     const Eigen::MatrixXd Ao = out.observed->loop_matrix();
