@@ -6,11 +6,30 @@
 # is hidden. In-tree it lands in the build's plugin folder, which the CLI searches
 # without flags; out of tree it lands in the caller's build folder, to be found
 # through DELAYLAB_PLUGIN_PATH or --plugin-path.
+# delaylab loads only plugins built with the compiler (kind, major and minor
+# version) it was built with; out of tree, compare with the one the installed
+# package records (delaylabConfig.cmake) before anything is built.
+function(_delaylab_check_compiler name)
+  if(NOT DEFINED DELAYLAB_CXX_COMPILER_ID)
+    return()  # in-tree: the same compiler by construction
+  endif()
+  string(REGEX MATCH "^[0-9]+\\.[0-9]+" want "${DELAYLAB_CXX_COMPILER_VERSION}")
+  string(REGEX MATCH "^[0-9]+\\.[0-9]+" have "${CMAKE_CXX_COMPILER_VERSION}")
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL DELAYLAB_CXX_COMPILER_ID OR NOT have STREQUAL want)
+    message(FATAL_ERROR "delaylab_add_plugin(${name}): this project compiles with "
+      "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} (${CMAKE_CXX_COMPILER}), but the delaylab "
+      "package found in ${delaylab_DIR} was built with ${DELAYLAB_CXX_COMPILER_ID} "
+      "${DELAYLAB_CXX_COMPILER_VERSION}, and delaylab refuses to load a plugin built with another "
+      "compiler. Configure a new build folder with -DCMAKE_CXX_COMPILER=${DELAYLAB_CXX_COMPILER}.")
+  endif()
+endfunction()
+
 function(delaylab_add_plugin name)
   cmake_parse_arguments(ARG "NO_INSTALL" "" "SOURCES;LIBRARIES" ${ARGN})
   if(NOT ARG_SOURCES)
     message(FATAL_ERROR "delaylab_add_plugin(${name}): SOURCES is required")
   endif()
+  _delaylab_check_compiler(${name})
   add_library(${name} MODULE ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE delaylab::plugin_api ${ARG_LIBRARIES})
   set_target_properties(${name} PROPERTIES

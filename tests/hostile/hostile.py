@@ -10,11 +10,13 @@ Runs a list of cases against the binary: malformed and non-text files, bad
 random (seeded, so a run is repeatable). Each case runs `validate` and then
 `run --out <scratch>` in a scratch folder, under a time limit and a 4 GB
 address-space limit (so that an unbounded allocation fails instead of
-swapping the machine), and is classified by the worse of its two outcomes:
+swapping the machine; with --sanitized, for an ASan build whose shadow memory
+needs more address space than that, ASan's own 4 GB resident-memory limit
+instead), and is classified by the worse of its two outcomes:
 
   ran            exit 0, 1 or 3, as a mutant may (a valid file, a failed run or claim)
   clear error    exit 2, one message naming the file (or the --set or flag at fault)
-  crash          killed by a signal, or exit 1 with "internal error"
+  crash          killed by a signal, exit 1 with "internal error", or a sanitizer's report
   hang           past the time limit
   partial output refused (exit 2), but files were written
   wrong exit     validate and run disagree, an exit code outside 0-3, exit 2 without a
@@ -85,10 +87,15 @@ def clear(err, names):
     return any(n and n in text for n in names)
 
 
+# what ASan, UBSan and LeakSanitizer print when they find something (their
+# exit code is 1 by default, which a mutant may also exit with)
+SANITIZER_REPORTS = ("ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "runtime error:")
+
+
 def outcome(code, err, names):
     if code is None:
         return "hang"
-    if code < 0:
+    if code < 0 or any(s in err for s in SANITIZER_REPORTS):
         return "crash"
     if code == 1 and "internal error" in err:
         return "crash"
@@ -340,10 +347,16 @@ def main():
     ap.add_argument("--only", help="only cases whose id contains this")
     ap.add_argument("--fail-on-bad", action="store_true")
     ap.add_argument("--quick", action="store_true", help="fewer --set values per parameter (for ctest)")
+    ap.add_argument("--sanitized", action="store_true",
+                    help="the binary is built with ASan: limit resident memory through ASan, not address space")
     a = ap.parse_args()
     binary = str(pathlib.Path(a.delaylab).resolve())
     # the children inherit it: an unbounded allocation fails instead of swapping the machine
-    resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+    if a.sanitized:
+        asan = os.environ.get("ASAN_OPTIONS", "")
+        os.environ["ASAN_OPTIONS"] = (asan + ":" if asan else "") + "hard_rss_limit_mb=4096"
+    else:
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     scratch = pathlib.Path(tempfile.mkdtemp(prefix="hostile-files-"))
     try:

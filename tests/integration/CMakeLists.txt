@@ -225,9 +225,13 @@ endif()
 # --set values, hostile options and mutated suite files against this build's
 # CLI; none may crash, hang, leave partial output or get a wrong exit code.
 if(Python3_Interpreter_FOUND)
+  set(hostile_options "")
+  if(DELAYLAB_SANITIZE OR DELAYLAB_FUZZ)
+    set(hostile_options --sanitized)  # ASan's shadow memory needs more than the 4 GB address-space limit
+  endif()
   add_test(NAME "hostile: written cases and 150 mutated suite files: no crash, hang, partial output or wrong exit"
     COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/hostile/hostile.py --delaylab $<TARGET_FILE:delaylab>
-      --mutants 150 --seed 16 --quick --workers 2 --fail-on-bad)
+      --mutants 150 --seed 16 --quick --workers 2 --fail-on-bad ${hostile_options})
   set_tests_properties("hostile: written cases and 150 mutated suite files: no crash, hang, partial output or wrong exit"
     PROPERTIES LABELS "integration;hostile" TIMEOUT 900 PROCESSORS 2)
 endif()

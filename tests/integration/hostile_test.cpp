@@ -147,6 +147,10 @@ TEST_CASE("hostile: files that are not experiment files are refused at once", "[
   const fs::path big = dir / "big.toml";
   { std::ofstream(big) << "[experiment]\n"; }
   fs::resize_file(big, 100'000'000);  // sparse: 100 MB that take no room
+  // a small binary file of its own: the delaylab binary would do, but under
+  // a sanitizer it is more than 1 MB and is refused for its size first
+  const fs::path binary = dir / "binary.toml";
+  { std::ofstream(binary, std::ios::binary) << std::string("\x7f" "ELF\x02\x01\x01\0\0\0[experiment]\n", 23); }
   struct File {
     fs::path path;
     std::string says;
@@ -155,7 +159,7 @@ TEST_CASE("hostile: files that are not experiment files are refused at once", "[
       {"/dev/zero", "/dev/zero: not a regular file (a device)"},
       {fifo, fifo.string() + ": not a regular file (a FIFO)"},
       {dir, dir.string() + ": not a regular file (a folder)"},
-      {itest::cli_path(), itest::cli_path().string() + ": not a text file (a NUL byte"},
+      {binary, binary.string() + ": not a text file (a NUL byte"},
       {big, big.string() + ": 100 MB, more than an experiment file may be (1 MB)"},
   };
   for (const auto& f : files) {

@@ -65,13 +65,33 @@ fi
 
 step "configure and build the out-of-tree plugin against the installed package"
 build_type=$(sed -n 's/^CMAKE_BUILD_TYPE:[A-Z]*=//p' "$bin_dir/CMakeCache.txt")
-"$cmake" -S "$src_dir/out_of_tree" -B "$plugin_build" -DCMAKE_PREFIX_PATH="$prefix" \
+# the compiler the build under test used (delaylab loads only plugins built with it)
+compiler=$(sed -n 's/^CMAKE_CXX_COMPILER:[A-Z]*=//p' "$bin_dir/CMakeCache.txt")
+"$cmake" -S "$src_dir/out_of_tree" -B "$plugin_build" -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_CXX_COMPILER="$compiler" \
   -DCMAKE_BUILD_TYPE="${build_type:-Release}" >"$log" 2>&1 || { cat "$log"; fail "configure the out-of-tree plugin"; }
 grep -q "delaylab_DIR:PATH=$prefix/" "$plugin_build/CMakeCache.txt" \
   || fail "find_package(delaylab) did not pick the scratch prefix: $(grep delaylab_DIR "$plugin_build/CMakeCache.txt")"
 "$cmake" --build "$plugin_build" >"$log" 2>&1 || { cat "$log"; fail "build the out-of-tree plugin"; }
 lib=$plugin_build/delaylab_my_gain_predictor.so
 [[ -f $lib ]] || { ls -la "$plugin_build"; fail "no plugin library at $lib"; }
+
+# With another compiler than delaylab's, the plugin's configure says so (the
+# CLI would refuse to load it) and names the compiler to use.
+other=""
+for c in clang++ g++; do
+  p=$(command -v "$c" || true)
+  if [[ -n $p ]] && ! "$p" --version | head -1 | cmp -s - <("$compiler" --version | head -1); then other=$p; break; fi
+done
+if [[ -n $other ]]; then
+  step "configured with another compiler ($other), the plugin is refused at configure time"
+  rc=0
+  "$cmake" -S "$src_dir/out_of_tree" -B "$scratch/plugin-other" -DCMAKE_PREFIX_PATH="$prefix" \
+    -DCMAKE_CXX_COMPILER="$other" >"$log" 2>&1 || rc=$?
+  [[ $rc -ne 0 ]] || { cat "$log"; fail "configuring with $other succeeded"; }
+  tr -s ' \n' ' ' <"$log" >"$log.flat"  # CMake wraps its messages
+  contains "$log.flat" "delaylab refuses to load a plugin built with another compiler"
+  contains "$log.flat" "-DCMAKE_CXX_COMPILER=$compiler."
+fi
 
 work=$scratch/work  # the CLI's working folder: default outputs would land here, not in the source tree
 mkdir -p "$work"
