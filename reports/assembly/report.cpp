@@ -18,7 +18,6 @@
 #include <cstdio>
 #include <limits>
 #include <optional>
-#include <regex>
 #include <set>
 #include <sstream>
 
@@ -816,16 +815,52 @@ std::string html_escape(const std::string& s) {
   return o;
 }
 
+namespace {
+
+bool is_digit(const std::string& s, std::size_t i) { return i < s.size() && s[i] >= '0' && s[i] <= '9'; }
+
+// The length of the number that starts at s[i], 0 if none does: digits with
+// an optional sign (+, -, − or ±), decimal part and exponent, as
+// [sign]\d+(\.\d+)?(e[-+]?\d+)?
+std::size_t number_at(const std::string& s, std::size_t i) {
+  std::size_t j = i;
+  if (s[j] == '+' || s[j] == '-')
+    j += 1;
+  else if (s.compare(j, 3, "\xE2\x88\x92") == 0)  // −
+    j += 3;
+  else if (s.compare(j, 2, "\xC2\xB1") == 0)  // ±
+    j += 2;
+  if (!is_digit(s, j)) return 0;
+  while (is_digit(s, j)) ++j;
+  if (j < s.size() && s[j] == '.' && is_digit(s, j + 1)) {
+    j += 1;
+    while (is_digit(s, j)) ++j;
+  }
+  if (j < s.size() && s[j] == 'e') {
+    std::size_t k = j + 1;
+    if (k < s.size() && (s[k] == '+' || s[k] == '-')) ++k;
+    if (is_digit(s, k)) {
+      j = k;
+      while (is_digit(s, j)) ++j;
+    }
+  }
+  return j - i;
+}
+
+}  // namespace
+
 std::string html_numbers(const std::string& s) {
-  // a number: digits with an optional sign, decimal point and exponent
-  static const std::regex number(R"((?:[-+]|\xE2\x88\x92|±)?\d+(?:\.\d+)?(?:e[-+]?\d+)?)");
   std::string out;
-  auto begin = std::sregex_iterator(s.begin(), s.end(), number);
-  std::size_t at = 0;
-  for (auto it = begin; it != std::sregex_iterator(); ++it) {
-    const auto pos = static_cast<std::size_t>(it->position());
-    out += html_escape(s.substr(at, pos - at)) + "<span class=n>" + html_escape(it->str()) + "</span>";
-    at = pos + static_cast<std::size_t>(it->length());
+  std::size_t at = 0;  // the text before the next number starts here
+  for (std::size_t i = 0; i < s.size();) {
+    const std::size_t n = number_at(s, i);
+    if (n == 0) {
+      ++i;
+      continue;
+    }
+    out += html_escape(s.substr(at, i - at)) + "<span class=n>" + html_escape(s.substr(i, n)) + "</span>";
+    i += n;
+    at = i;
   }
   return out + html_escape(s.substr(at));
 }

@@ -382,6 +382,18 @@ TEST_CASE("check_plots in process: every refusal names the plot and its line") {
     const ExperimentDocument doc = ExperimentDocument::parse_string(text + "\n" + bad, "test.toml");
     CHECK_THROWS_AS(parse_plots(doc), ConfigError);
   }
+  // a name is 1 to 100 of letters, digits, - and _ (it becomes the file name)
+  const std::string longest = "Az09-_" + std::string(94, 'x');
+  for (const auto& [name, ok] : std::vector<std::pair<std::string, bool>>{
+           {"", false}, {longest, true}, {longest + "x", false}, {"α", false}, {"a.b", false}, {"a b", false}}) {
+    INFO(name);
+    const ExperimentDocument doc =
+        ExperimentDocument::parse_string(text + "\n[[plot]]\nname = \"" + name + "\"\nkind = \"timeseries\"\n", "test.toml");
+    if (ok)
+      CHECK(parse_plots(doc).at(0).name == name);
+    else
+      CHECK_THROWS_WITH(parse_plots(doc), Catch::Contains(".name: a plot needs name = "));
+  }
   // a declaration that fits gives the traces the plots need
   const ExperimentDocument ok = ExperimentDocument::parse_string(text + plots, "test.toml");
   const Grid ok_grid = expand_grid(ok);
@@ -458,6 +470,12 @@ TEST_CASE("a claim's numbers do not wrap in index.html: each is one unbreakable 
   CHECK_THAT(html, Catch::Contains("<span class=n>0.1181</span> ≈ <span class=n>0.1058</span>"));
   CHECK_THAT(html, Catch::Contains("within <span class=n>±0.02</span>"));
   CHECK_THAT(html, Catch::Contains("<span class=n>−1e-5</span>"));  // a browser broke "1e-5" after its "-"
+  // what is not a whole number stays text: a trailing point or e, a sign without digits
+  CHECK(reports::html_numbers("a<b 1. 2e -x 1e+5 3.5.2 +7") ==
+        "a&lt;b <span class=n>1</span>. <span class=n>2</span>e -x <span class=n>1e+5</span> "
+        "<span class=n>3.5</span>.<span class=n>2</span> <span class=n>+7</span>");
+  CHECK(reports::html_numbers("") == "");
+  CHECK(reports::html_numbers("−") == "−");
 }
 
 TEST_CASE("an axis over a key of [model] from = \"<form>\" is written as the model's") {

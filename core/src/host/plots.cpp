@@ -2,10 +2,20 @@
 
 #include "document.hpp"
 
-#include <regex>
+#include <algorithm>
 #include <set>
 
 namespace delaylab {
+namespace {
+
+// letters, digits, - and _, at most 100 (a plot's name is its file name)
+bool is_plot_name(const std::string& name) {
+  return !name.empty() && name.size() <= 100 && std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' || c == '_';
+  });
+}
+
+}  // namespace
 
 std::vector<PlotSpec> parse_plots(const ExperimentDocument& document) {
   const ExperimentDocument::Impl& doc = *document.impl_;
@@ -16,7 +26,6 @@ std::vector<PlotSpec> parse_plots(const ExperimentDocument& document) {
   if (!arr || !arr->is_array_of_tables())
     throw ConfigError(origin_of(doc, "plot", node) + ": plot: expected [[plot]] entries");
   static const std::set<std::string> kinds = {"timeseries", "metric_vs_param", "heatmap", "frequency_response"};
-  static const std::regex name_re("[A-Za-z0-9_-]{1,100}");
   // <name>.csv and <name>.png sit beside the run's own files
   static const std::set<std::string> reserved = {"cells", "trace"};
   std::set<std::string> names;
@@ -27,7 +36,7 @@ std::vector<PlotSpec> parse_plots(const ExperimentDocument& document) {
     const std::string path = "plot[" + std::to_string(i) + "]";
     p.name = t["name"].value<std::string>().value_or("");
     p.kind = t["kind"].value<std::string>().value_or("");
-    if (!std::regex_match(p.name, name_re))
+    if (!is_plot_name(p.name))
       throw ConfigError(p.at + ": " + path + ".name: a plot needs name = \"…\" of letters, digits, - and _, at most 100 "
                                              "(its file name)");
     if (reserved.count(p.name))
