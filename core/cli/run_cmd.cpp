@@ -285,7 +285,7 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
   summary["replicates"] = R;
   summary["plugins"] = plugins_json(base);
   summary["axes"] = grid.axes;
-  nlohmann::json cells_entries = cells_json(grid, result, aggregates, skip, &cells);  // summary.json's "cells"
+  const std::vector<std::string> cells_entries = dumped_cells(grid, result, aggregates, skip, &cells);  // summary.json's "cells"
   nlohmann::json exact_json = {{"method", base.method == Experiment::Method::exact ? "exact"
                                           : base.method == Experiment::Method::both ? "both" : "monte-carlo"},
                                {"analysed_cells", exact_cells}, {"unstable_cells", unstable},

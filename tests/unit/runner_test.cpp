@@ -257,9 +257,11 @@ TEST_CASE("a plugin that throws fails its runs with its message and sample — t
   nlohmann::json parts = cells;
   CHECK(dump_summary(summary, parts) == whole.dump(2));
   CHECK(parts.empty());
+  CHECK(dump_summary(summary, dumped_cells(r->grid, res, agg)) == whole.dump(2));  // as `run` writes them
   nlohmann::json none = nlohmann::json::array();
   whole["cells"] = none;
   CHECK(dump_summary(summary, none) == whole.dump(2));
+  CHECK(dump_summary(summary, std::vector<std::string>{}) == whole.dump(2));
 }
 
 TEST_CASE("a plugin that returns NaN ends its runs as non_finite, naming the signal and the plugin") {

@@ -67,7 +67,7 @@ ExperimentDocument& ExperimentDocument::operator=(ExperimentDocument&&) noexcept
 ExperimentDocument::~ExperimentDocument() = default;
 
 const fs::path& ExperimentDocument::file() const noexcept { return impl_->file; }
-std::string ExperimentDocument::source_text() const { return impl_->text; }
+std::string ExperimentDocument::source_text() const { return impl_->text ? *impl_->text : std::string(); }
 std::optional<std::int64_t> ExperimentDocument::integer_at(const std::string& path) const {
   const auto node = impl_->root.at_path(path);
   if (const auto i = node.value_exact<std::int64_t>()) return i;
@@ -87,7 +87,7 @@ ExperimentDocument::Impl parse_impl(const std::string& text, const std::string& 
   ExperimentDocument::Impl impl;
   impl.file = file;
   impl.display = display;
-  impl.text = text;
+  impl.text = std::make_shared<const std::string>(text);
   try {
     impl.root = toml::parse(text, display);
     impl.original = std::make_shared<const toml::table>(toml::parse(text, display));

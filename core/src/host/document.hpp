@@ -17,7 +17,7 @@ struct ExperimentDocument::Impl {
   toml::table root;
   std::filesystem::path file;
   std::string display;                            // file name in messages
-  std::string text;                               // as written
+  std::shared_ptr<const std::string> text;        // as written (shared: every grid cell copies the document)
   std::map<std::string, std::string> overrides;   // path -> "--set path=value"
   // The file as parsed: toml++ drops a node's source position when it is
   // copied (every grid cell copies the document), so positions come from here.

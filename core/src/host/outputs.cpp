@@ -6,7 +6,6 @@
 
 #include <delaylab/errors.hpp>
 
-
 #include <cmath>
 #include <cstdio>
 
@@ -96,6 +95,52 @@ std::string cells_csv(const Grid& grid, const GridResult& result,
   return out;
 }
 
+namespace {
+
+// One entry of summary.json's "cells" (outputs.hpp, cells_json).
+nlohmann::json cell_entry(const Grid& grid, const GridResult& result,
+                          const std::vector<std::map<std::string, Aggregate>>& aggregates,
+                          const std::vector<char>& analysed, const std::vector<ResolvedCell>* cells,
+                          const std::vector<GridAccumulator::CellTotal>& totals, std::size_t i) {
+  const GridCell& c = grid.cells[i];
+  const bool not_simulated = c.index < analysed.size() && analysed[c.index] != 0;
+  nlohmann::json metrics = nlohmann::json::object();
+  for (const auto& [name, a] : aggregates[c.index])
+    if (!not_simulated || a.n > 0)
+      metrics[name] = {{"mean", number_or_null(a.mean)}, {"std", number_or_null(a.std)},
+                       {"ci95", number_or_null(a.ci95)}, {"n", a.n}};
+  nlohmann::json e;
+  e["index"] = c.index;
+  e["axes"] = c.coords;
+  e["metrics"] = std::move(metrics);
+  e["runs"] = not_simulated ? 0 : result.replicates;
+  e["failed"] = totals[c.index].failed;
+  if (cells && (*cells)[c.index].exact) {
+    const ExactAnalysis& x = *(*cells)[c.index].exact;
+    nlohmann::json ex = {{"linear", x.linear()}, {"analysed_instead_of_simulated", not_simulated}};
+    if (!x.linear()) ex["not_linear"] = x.not_linear;
+    else ex["stable"] = x.stable, ex["spectral_radius"] = x.spectral_radius;
+    if (x.outputs_bounded) ex["outputs_bounded"] = true, ex["observed_spectral_radius"] = x.observed_spectral_radius;
+    e["exact"] = std::move(ex);
+  }
+  return e;
+}
+
+// An element of a top-level member's array as dump(2) writes it: one level (2) deeper.
+std::string dumped_entry(const nlohmann::json& entry) {
+  const std::string one = entry.dump(2);
+  std::string out;
+  out.reserve(one.size() + one.size() / 4);
+  out += "    ";
+  for (const char ch : one) {
+    out += ch;
+    if (ch == '\n') out += "    ";
+  }
+  return out;
+}
+
+}  // namespace
+
 nlohmann::json cells_json(const Grid& grid, const GridResult& result,
                           const std::vector<std::map<std::string, Aggregate>>& aggregates,
                           const std::vector<char>& analysed, const std::vector<ResolvedCell>* cells) {
@@ -103,36 +148,41 @@ nlohmann::json cells_json(const Grid& grid, const GridResult& result,
   nlohmann::json out = nlohmann::json::array();
   auto& entries = out.get_ref<nlohmann::json::array_t&>();
   entries.resize(grid.cells.size());
-  parallel_for_each(std::size_t{0}, grid.cells.size(), [&](std::size_t i) {
-    const GridCell& c = grid.cells[i];
-    const bool not_simulated = c.index < analysed.size() && analysed[c.index] != 0;
-    nlohmann::json metrics = nlohmann::json::object();
-    for (const auto& [name, a] : aggregates[c.index])
-      if (!not_simulated || a.n > 0)
-        metrics[name] = {{"mean", number_or_null(a.mean)}, {"std", number_or_null(a.std)},
-                         {"ci95", number_or_null(a.ci95)}, {"n", a.n}};
-    nlohmann::json& e = entries[i];
-    e["index"] = c.index;
-    e["axes"] = c.coords;
-    e["metrics"] = std::move(metrics);
-    e["runs"] = not_simulated ? 0 : result.replicates;
-    e["failed"] = totals[c.index].failed;
-    if (cells && (*cells)[c.index].exact) {
-      const ExactAnalysis& x = *(*cells)[c.index].exact;
-      nlohmann::json ex = {{"linear", x.linear()}, {"analysed_instead_of_simulated", not_simulated}};
-      if (!x.linear()) ex["not_linear"] = x.not_linear;
-      else ex["stable"] = x.stable, ex["spectral_radius"] = x.spectral_radius;
-      if (x.outputs_bounded) ex["outputs_bounded"] = true, ex["observed_spectral_radius"] = x.observed_spectral_radius;
-      e["exact"] = std::move(ex);
-    }
-  });
+  parallel_for_each(std::size_t{0}, grid.cells.size(),
+                    [&](std::size_t i) { entries[i] = cell_entry(grid, result, aggregates, analysed, cells, totals, i); });
   return out;
+}
+
+std::vector<std::string> dumped_cells(const Grid& grid, const GridResult& result,
+                                      const std::vector<std::map<std::string, Aggregate>>& aggregates,
+                                      const std::vector<char>& analysed, const std::vector<ResolvedCell>* cells) {
+  const auto totals = result.cell_totals(grid.cells.size());
+  std::vector<std::string> parts(grid.cells.size());
+  parallel_for_each(std::size_t{0}, grid.cells.size(), [&](std::size_t i) {
+    parts[i] = dumped_entry(cell_entry(grid, result, aggregates, analysed, cells, totals, i));
+  });
+  return parts;
 }
 
 std::string dump_summary(nlohmann::json summary, nlohmann::json& cells) {
   if (!cells.is_array() || cells.empty()) {
     summary["cells"] = std::move(cells);
     cells = nlohmann::json::array();
+    return summary.dump(2);
+  }
+  auto& entries = cells.get_ref<nlohmann::json::array_t&>();
+  std::vector<std::string> parts(entries.size());
+  parallel_for_each(std::size_t{0}, entries.size(), [&](std::size_t i) {
+    parts[i] = dumped_entry(entries[i]);
+    entries[i] = nullptr;  // freed here, in parallel, not by one thread at the end
+  });
+  cells = nlohmann::json::array();
+  return dump_summary(std::move(summary), parts);
+}
+
+std::string dump_summary(nlohmann::json summary, const std::vector<std::string>& cells) {
+  if (cells.empty()) {
+    summary["cells"] = nlohmann::json::array();
     return summary.dump(2);
   }
   // A string no value of ours contains: the control character is dumped escaped.
@@ -143,30 +193,15 @@ std::string dump_summary(nlohmann::json summary, nlohmann::json& cells) {
   std::size_t at = text.find(member);
   if (at == std::string::npos) throw Error("internal: summary.json's cells could not be placed");
   at += member.size() - mark.size() - 2;  // at its value
-  // as dump(2) writes an array that is a top-level member: each element one level (2) deeper
-  auto& entries = cells.get_ref<nlohmann::json::array_t&>();
-  std::vector<std::string> parts(entries.size());
-  parallel_for_each(std::size_t{0}, entries.size(), [&](std::size_t i) {
-    const std::string one = entries[i].dump(2);
-    std::string& out = parts[i];
-    out.reserve(one.size() + one.size() / 4);
-    out += "    ";
-    for (const char ch : one) {
-      out += ch;
-      if (ch == '\n') out += "    ";
-    }
-    entries[i] = nullptr;  // freed here, in parallel, not by one thread at the end
-  });
-  cells = nlohmann::json::array();
   std::size_t size = text.size();
-  for (const auto& p : parts) size += p.size() + 2;
+  for (const auto& p : cells) size += p.size() + 2;
   std::string out;
   out.reserve(size + 16);
   out.append(text, 0, at);
   out += "[\n";
-  for (std::size_t i = 0; i < parts.size(); ++i) {
-    out += parts[i];
-    out += i + 1 < parts.size() ? ",\n" : "\n";
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    out += cells[i];
+    out += i + 1 < cells.size() ? ",\n" : "\n";
   }
   out += "  ]";
   out.append(text, at + mark.size() + 2, std::string::npos);

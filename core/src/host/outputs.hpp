@@ -33,11 +33,21 @@ nlohmann::json cells_json(const Grid& grid, const GridResult& result,
                           const std::vector<std::map<std::string, Aggregate>>& aggregates,
                           const std::vector<char>& analysed = {}, const std::vector<ResolvedCell>* cells = nullptr);
 
+// cells_json's entries, each already dumped as dump_summary() places it:
+// built, dumped and freed one cell at a time, in parallel, so that the JSON
+// tree of a large grid's cells (ten times its text) never exists whole.
+std::vector<std::string> dumped_cells(const Grid& grid, const GridResult& result,
+                                      const std::vector<std::map<std::string, Aggregate>>& aggregates,
+                                      const std::vector<char>& analysed = {},
+                                      const std::vector<ResolvedCell>* cells = nullptr);
+
 // summary.dump(2) with `cells` (an array) as its member "cells": the same
 // bytes as putting them in and dumping the whole, but each cell is dumped
 // and freed in parallel (the cells are most of a large grid's summary).
 // `cells` is left empty.
 std::string dump_summary(nlohmann::json summary, nlohmann::json& cells);
+// The same with the cells as dumped_cells() gives them.
+std::string dump_summary(nlohmann::json summary, const std::vector<std::string>& cells);
 
 // Failed runs with their coordinates and messages (without keep_runs, the first of each cell).
 nlohmann::json failures_json(const Grid& grid, const GridResult& result);
