@@ -54,6 +54,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc freetype)
 find_package(PNG 1.6 REQUIRED)
 find_package(SQLite3 3.31 REQUIRED)   # result stores (core/src/host/result_store.hpp)
+include(cmake/delaylab_pch.cmake)
 
 # Warnings are errors in our own code, set per target.
 # -Wno-restrict: GCC 12 reports false positives inside libstdc++'s string
@@ -63,6 +64,16 @@ find_package(SQLite3 3.31 REQUIRED)   # result stores (core/src/host/result_stor
 function(delaylab_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
     $<$<CXX_COMPILER_ID:Clang>:-Wno-unknown-pragmas> $<$<CXX_COMPILER_ID:Clang>:-Wno-bitwise-instead-of-logical>)
+endfunction()
+
+delaylab_pch_owners()
+
+# delaylab_cold_sources(file...): code that runs once per command, whatever
+# the grid (option parsing, file formats, messages, report assembly), is
+# compiled at -O1 in Release builds: a quarter less compile time for those
+# files, and nothing a grid's time depends on (docs/architecture.md, "Build").
+function(delaylab_cold_sources)
+  set_property(SOURCE ${ARGN} APPEND PROPERTY COMPILE_OPTIONS $<$<CONFIG:Release>:-O1>)
 endfunction()
 
 # delaylab_runpath(target [PATH]): what we install finds our libraries at PATH,

@@ -13,12 +13,16 @@ set_target_properties(delaylab_plugin_api PROPERTIES
   OUTPUT_NAME delaylab_plugin_api EXPORT_NAME plugin_api
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 delaylab_warnings(delaylab_plugin_api)
+delaylab_use_pch(delaylab_plugin_api api)
 delaylab_runpath(delaylab_plugin_api)
 
 # delaylab::core — the host: plugin loader, experiment files, engine loop,
 # grid runner, metrics. Its headers (core/src/host) are for in-tree users only.
 file(GLOB host_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/host/*.cpp)
 add_library(delaylab_core SHARED ${host_sources})
+delaylab_cold_sources(
+  src/host/atomic_file.cpp src/host/chunks.cpp src/host/elf_symbols.cpp src/host/expect.cpp src/host/human.cpp
+  src/host/labels.cpp src/host/loader.cpp src/host/output_generation.cpp src/host/plots.cpp src/host/result_store.cpp)
 add_library(delaylab::core ALIAS delaylab_core)
 target_include_directories(delaylab_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src/host>)
 target_link_libraries(delaylab_core
@@ -31,6 +35,7 @@ target_compile_definitions(delaylab_core PRIVATE
 set_target_properties(delaylab_core PROPERTIES
   OUTPUT_NAME delaylab_core VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 delaylab_warnings(delaylab_core)
+delaylab_use_pch(delaylab_core host)
 delaylab_runpath(delaylab_core "$ORIGIN")
 
 add_subdirectory(cli)

@@ -30,11 +30,13 @@ install(DIRECTORY include/delaylab DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 # links the host (core) and the plotting layer above.
 file(GLOB assembly_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/assembly/*.cpp)
 add_library(delaylab_report SHARED ${assembly_sources})
+delaylab_cold_sources(${assembly_sources})  # once per run: the plots' data and index.html
 add_library(delaylab::report ALIAS delaylab_report)
 target_link_libraries(delaylab_report PUBLIC delaylab_reports delaylab_core)
 target_include_directories(delaylab_report PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/assembly>)
 set_target_properties(delaylab_report PROPERTIES
   OUTPUT_NAME delaylab_report VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 delaylab_warnings(delaylab_report)
+delaylab_use_pch(delaylab_report host)
 delaylab_runpath(delaylab_report "$ORIGIN")
 install(TARGETS delaylab_report LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -1,4 +1,5 @@
 find_package(Catch2 2 REQUIRED)
+delaylab_pch_test_owner()  # cmake/delaylab_pch.cmake
 
 # Tests load the build's plugins: build them first.
 get_property(plugin_targets GLOBAL PROPERTY DELAYLAB_PLUGIN_TARGETS)
@@ -23,6 +24,7 @@ function(delaylab_add_test_file file)
     DELAYLAB_PLUGIN_DIR="${DELAYLAB_PLUGIN_OUTPUT_DIR}"
     DELAYLAB_CLI="$<TARGET_FILE:delaylab>")
   delaylab_warnings(test_${name})
+  delaylab_use_pch(test_${name} test)
   catch_discover_tests(test_${name} TEST_PREFIX "${name}: " PROPERTIES LABELS unit)
 endfunction()
 

@@ -3,6 +3,7 @@
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(delaylab_cli OBJECT ${cli_sources})
+delaylab_cold_sources(${cli_sources} main.cpp mpi/mpi_main.cpp)  # the commands: glue around core
 target_link_libraries(delaylab_cli PUBLIC delaylab::core CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_include_directories(delaylab_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # The report library is loaded when a command first needs it (report_library.hpp),
@@ -14,6 +15,7 @@ target_compile_definitions(delaylab_cli PRIVATE
   DELAYLAB_BIN_TO_LIB="${DELAYLAB_BIN_TO_LIB}"
   DELAYLAB_REPORT_LIBRARY="$<TARGET_SONAME_FILE_NAME:delaylab_report>")
 delaylab_warnings(delaylab_cli)
+delaylab_use_pch(delaylab_cli host)
 
 add_executable(delaylab main.cpp)
 target_link_libraries(delaylab PRIVATE delaylab_cli ${CMAKE_DL_LIBS})

@@ -9,6 +9,7 @@ foreach(file ${bench_sources})
   add_executable(bench_${name} ${file})
   target_link_libraries(bench_${name} PRIVATE delaylab::core benchmark::benchmark)
   target_include_directories(bench_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../support)
+  delaylab_use_pch(bench_${name} test)
   target_compile_definitions(bench_${name} PRIVATE
     DELAYLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DELAYLAB_PLUGIN_DIR="${DELAYLAB_PLUGIN_OUTPUT_DIR}")
   add_dependencies(bench_${name} delaylab_all_plugins)

@@ -80,6 +80,7 @@ function(delaylab_itest_executable name)
   # the CLI, the built-in plugins and the test plugins must exist before the tests run
   add_dependencies(itest_${name} delaylab ${itest_plugin_targets})
   delaylab_warnings(itest_${name})
+  delaylab_use_pch(itest_${name} test)
   catch_discover_tests(itest_${name} TEST_PREFIX "integration/"
     PROPERTIES LABELS integration ENVIRONMENT_MODIFICATION "DELAYLAB_PLUGIN_PATH=unset:")
 endfunction()
