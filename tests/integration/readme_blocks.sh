@@ -145,6 +145,8 @@ while IFS=$'\t' read -r n marker lang; do
       "$root/build") preset=release ;;
       "$root/build-debug") preset=debug ;;
       "$root/build-asan") preset=asan ;;
+      "$root/build-fuzz") preset=fuzz ;;
+      "$root/build-tsan") preset=tsan ;;
       *) echo "SKIP: $bin_dir is no preset's build folder, so 'make install' would build another"; exit 77 ;;
     esac
     rc=0
@@ -155,7 +157,9 @@ while IFS=$'\t' read -r n marker lang; do
     [[ -f $scratch/home/delaylab/share/delaylab/examples/smith-pi.toml ]] || fail "make install put no examples in share/delaylab"
     [[ -f $scratch/home/delaylab/share/delaylab/docs/README.md ]] || fail "make install put no docs in share/delaylab"
     rc=0
-    (cd "$scratch/my_plugins" && HOME=$scratch/home bash -euo pipefail "$scratch/blocks/$n.2.txt") \
+    # with the compiler of the build under test, as its plugins must be (the clang presets)
+    compiler=$(sed -n 's/^CMAKE_CXX_COMPILER:[A-Z]*=//p' "$bin_dir/CMakeCache.txt")
+    (cd "$scratch/my_plugins" && HOME=$scratch/home CXX=$compiler bash -euo pipefail "$scratch/blocks/$n.2.txt") \
       >"$scratch/out.$n.2" 2>&1 || rc=$?
     [[ $rc -eq 0 ]] || { tail -40 "$scratch/out.$n.2"; fail "step 2 of the out-of-tree block exited $rc"; }
     contains "$scratch/out.$n.2" "my_predictor 1.0.0 (predictor)"
