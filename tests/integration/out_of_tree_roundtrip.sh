@@ -90,7 +90,7 @@ if [[ -n $other ]]; then
   [[ $rc -ne 0 ]] || { cat "$log"; fail "configuring with $other succeeded"; }
   tr -s ' \n' ' ' <"$log" >"$log.flat"  # CMake wraps its messages
   contains "$log.flat" "delaylab refuses to load a plugin built with another compiler"
-  contains "$log.flat" "-DCMAKE_CXX_COMPILER=$compiler."
+  contains "$log.flat" "-DCMAKE_CXX_COMPILER=$(command -v "$compiler")."  # a preset may name it without its folder
 fi
 
 work=$scratch/work  # the CLI's working folder: default outputs would land here, not in the source tree
