@@ -522,41 +522,50 @@ const std::vector<std::string> known_sections = {"experiment", "plant",       "m
                                                  "setpoint",   "disturbance", "metrics", "grid",      "plot",
                                                  "expect",     "reduced"};
 
-std::vector<ParamDecl> experiment_decls() {
-  return {ParamDecl::string("name", "").written("name").describe("experiment name; outputs go to out/<name> (default: the file name)"),
-          ParamDecl::integer("samples").written("horizon T").range(1, max_samples).in_unit("samples").describe("horizon T"),
-          // any integer ≥ 0 of TOML's 64 bits is a seed: std::uint64_t holds it
-          ParamDecl::integer("seed", 1).written("seed").at_least(0).describe("experiment seed; every run's stream derives from it"),
-          ParamDecl::integer("replicates", 1).written("replicates").range(1, max_replicates).describe("Monte Carlo runs per grid cell"),
-          ParamDecl::string("description", "").describe("free text for reports"),
-          ParamDecl::string("figure", "").describe("the paper's figure this reproduces, e.g. \"Fig. 4\""),
-          ParamDecl::string("caption", "").describe("the paper's caption, shown beside the plots"),
-          ParamDecl::boolean("common_random_numbers", false)
-              .describe("give every grid cell the same noise for a replicate (sharper comparisons)"),
-          ParamDecl::string("method", "monte-carlo", {"monte-carlo", "exact", "both"})
-              .describe("monte-carlo: simulate every cell; exact: analyse linear cells exactly and simulate none of "
-                        "them; both: simulate and analyse, and check one against the other"),
-          ParamDecl::number("divergence_bound", 0.0)
-              .at_least(0.0)
-              .describe("a run whose |y| or |u| passes this has diverged (0: 10^6 × max(1, |y*|, |ξ|) over the run)"),
-          ParamDecl::boolean("keep_runs", true)
-              .describe("keep every run's metrics (cells.csv: a row per run); false: per-cell aggregates only "
-                        "(default: true up to 10^6 runs, false beyond)")};
+// built once: every grid cell resolves its sections against them
+const std::vector<ParamDecl>& experiment_decls() {
+  static const std::vector<ParamDecl> decls = {
+      ParamDecl::string("name", "").written("name").describe("experiment name; outputs go to out/<name> (default: the file name)"),
+      ParamDecl::integer("samples").written("horizon T").range(1, max_samples).in_unit("samples").describe("horizon T"),
+      // any integer ≥ 0 of TOML's 64 bits is a seed: std::uint64_t holds it
+      ParamDecl::integer("seed", 1).written("seed").at_least(0).describe("experiment seed; every run's stream derives from it"),
+      ParamDecl::integer("replicates", 1).written("replicates").range(1, max_replicates).describe("Monte Carlo runs per grid cell"),
+      ParamDecl::string("description", "").describe("free text for reports"),
+      ParamDecl::string("figure", "").describe("the paper's figure this reproduces, e.g. \"Fig. 4\""),
+      ParamDecl::string("caption", "").describe("the paper's caption, shown beside the plots"),
+      ParamDecl::boolean("common_random_numbers", false)
+          .describe("give every grid cell the same noise for a replicate (sharper comparisons)"),
+      ParamDecl::string("method", "monte-carlo", {"monte-carlo", "exact", "both"})
+          .describe("monte-carlo: simulate every cell; exact: analyse linear cells exactly and simulate none of "
+                    "them; both: simulate and analyse, and check one against the other"),
+      ParamDecl::number("divergence_bound", 0.0)
+          .at_least(0.0)
+          .describe("a run whose |y| or |u| passes this has diverged (0: 10^6 × max(1, |y*|, |ξ|) over the run)"),
+      ParamDecl::boolean("keep_runs", true)
+          .describe("keep every run's metrics (cells.csv: a row per run); false: per-cell aggregates only "
+                    "(default: true up to 10^6 runs, false beyond)")};
+  return decls;
 }
 
-std::vector<ParamDecl> model_decls() {
-  return {ParamDecl::number("gain_factor", 1.0).written("model gain factor").above(0.0).describe("design-model gain ÷ plant gain (Figs. 16-17: 0.8)"),
-          ParamDecl::number_list("a", std::vector<double>{}).written("model a₁ … a_n").describe("override A(q⁻¹) coefficients a1 … an"),
-          ParamDecl::number_list("b", std::vector<double>{}).written("model b₁ … b_n").describe("override B'(q⁻¹) coefficients b1 … bn"),
-          ParamDecl::integer("delay", -1).written("model delay d").range(-1, max_delay).in_unit("samples").describe("override d (-1: the plant's)"),
-          ParamDecl::number("disturbance_gain", 0.0).written("model disturbance gain c").describe("override c (0: the plant's)")};
+// built once: every grid cell resolves its sections against them
+const std::vector<ParamDecl>& model_decls() {
+  static const std::vector<ParamDecl> decls = {
+      ParamDecl::number("gain_factor", 1.0).written("model gain factor").above(0.0).describe("design-model gain ÷ plant gain (Figs. 16-17: 0.8)"),
+      ParamDecl::number_list("a", std::vector<double>{}).written("model a₁ … a_n").describe("override A(q⁻¹) coefficients a1 … an"),
+      ParamDecl::number_list("b", std::vector<double>{}).written("model b₁ … b_n").describe("override B'(q⁻¹) coefficients b1 … bn"),
+      ParamDecl::integer("delay", -1).written("model delay d").range(-1, max_delay).in_unit("samples").describe("override d (-1: the plant's)"),
+      ParamDecl::number("disturbance_gain", 0.0).written("model disturbance gain c").describe("override c (0: the plant's)")};
+  return decls;
 }
 
-std::vector<ParamDecl> metrics_decls() {
-  return {ParamDecl::integer("start", 0).written("window start").range(0, max_samples).in_unit("samples").describe("first sample of the metrics window"),
-          ParamDecl::integer("end", -1).written("window end").range(-1, max_samples).in_unit("samples").describe("one past the last (-1: horizon)"),
-          ParamDecl::integer("offset_samples", 50).written("offset window N").range(1, max_samples).in_unit("samples").describe(
-              "N: offset = mean of y* − y over the window's last N samples")};
+// built once: every grid cell resolves its sections against them
+const std::vector<ParamDecl>& metrics_decls() {
+  static const std::vector<ParamDecl> decls = {
+      ParamDecl::integer("start", 0).written("window start").range(0, max_samples).in_unit("samples").describe("first sample of the metrics window"),
+      ParamDecl::integer("end", -1).written("window end").range(-1, max_samples).in_unit("samples").describe("one past the last (-1: horizon)"),
+      ParamDecl::integer("offset_samples", 50).written("offset window N").range(1, max_samples).in_unit("samples").describe(
+          "N: offset = mean of y* − y over the window's last N samples")};
+  return decls;
 }
 
 }  // namespace
