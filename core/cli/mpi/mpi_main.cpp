@@ -49,6 +49,10 @@
 
 namespace {
 
+// One message, one write: mpirun forwards a rank's stderr in the pieces it was
+// written in, and may print its MPI_ABORT notice between two of them.
+void say(const std::string& message) { std::cerr << message + "\n" << std::flush; }
+
 using namespace delaylab;
 using namespace delaylab::cli;
 
@@ -108,7 +112,7 @@ class Distributor {
     }
     worker.join();
     if (!failure_.empty()) {
-      std::cerr << "delaylab-mpi: " << failure_ << '\n';
+      say("delaylab-mpi: " + failure_);
       throw RankFailed(failure_);
     }
   }
@@ -401,13 +405,13 @@ int main(int argc, char** argv) {
   } catch (const RankFailed&) {  // named when it happened
     code = exit_run_failed;
   } catch (const Interrupted& e) {
-    std::cerr << "delaylab-mpi: " << e.what() << '\n';
+    say(std::string("delaylab-mpi: ") + e.what());
     code = e.exit_code();
   } catch (const Error& e) {
-    std::cerr << "delaylab-mpi: error: " << e.what() << '\n';
+    say(std::string("delaylab-mpi: error: ") + e.what());
     code = exit_bad_input;
   } catch (const std::exception& e) {
-    std::cerr << "delaylab-mpi: internal error: " << e.what() << '\n';
+    say(std::string("delaylab-mpi: internal error: ") + e.what());
     code = exit_run_failed;
   }
   distributor.release();
