@@ -1,7 +1,7 @@
 # Precompiled headers, with GCC. Eigen, nlohmann/json and the standard
 # library are most of what each of our files compiles: parsing Eigen/Core
 # alone costs a file about 1.8 s, nlohmann/json 3 s, while the code of a
-# plugin takes well under a second. So they are parsed once, into two
+# plugin takes well under a second. So they are parsed once, into three
 # precompiled headers that every file of a target below includes first:
 #   api   Eigen/Core and the standard library: the plugin API and every
 #         in-tree plugin
@@ -10,9 +10,10 @@
 #   test  the same and Catch2: the test executables (tests/)
 # A header is precompiled with the flags of its users' kind of code: GCC
 # refuses a library's (-fPIC) for an executable's (-fPIE), so the test header
-# is built by an executable of its own, and the CLI's main() compiles without. docs/architecture.md, "Build", says why.
+# is built by an executable of its own, and the CLI's main() compiles without.
 # Off with -DDELAYLAB_PCH=OFF, and under clang (the sanitizer presets),
-# whose precompiled headers must match every flag.
+# whose precompiled headers must match every flag. docs/architecture.md,
+# "Build", says why.
 option(DELAYLAB_PCH "Precompile the headers every file includes (GCC only)" ON)
 
 set(_delaylab_pch_api <Eigen/Core> <algorithm> <array> <cmath> <cstdint> <functional> <limits> <memory>
@@ -57,7 +58,8 @@ endfunction()
 # positives of -Wstringop-overflow and -Warray-bounds inside std::string
 # (GCC bugs 105329, 105651) wherever one is inlined into our code (a string
 # assigned from a literal, say). Those two are off for these targets; the
-# clang builds (fuzz, tsan) keep theirs, and ASan checks the real thing.
+# clang builds (fuzz, tsan), which have no precompiled headers, keep their
+# own checks, and ASan checks the real thing.
 function(delaylab_use_pch target which)
   if(TARGET delaylab_pch_${which})
     target_precompile_headers(${target} REUSE_FROM delaylab_pch_${which})
