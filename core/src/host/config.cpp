@@ -67,7 +67,7 @@ ExperimentDocument& ExperimentDocument::operator=(ExperimentDocument&&) noexcept
 ExperimentDocument::~ExperimentDocument() = default;
 
 const fs::path& ExperimentDocument::file() const noexcept { return impl_->file; }
-std::string ExperimentDocument::source_text() const { return impl_->text ? *impl_->text : std::string(); }
+std::string ExperimentDocument::source_text() const { return *impl_->text; }
 std::optional<std::int64_t> ExperimentDocument::integer_at(const std::string& path) const {
   const auto node = impl_->root.at_path(path);
   if (const auto i = node.value_exact<std::int64_t>()) return i;
@@ -522,7 +522,8 @@ const std::vector<std::string> known_sections = {"experiment", "plant",       "m
                                                  "setpoint",   "disturbance", "metrics", "grid",      "plot",
                                                  "expect",     "reduced"};
 
-// built once: every grid cell resolves its sections against them
+// The declarations of the host's own sections, built once: every grid cell
+// resolves against them.
 const std::vector<ParamDecl>& experiment_decls() {
   static const std::vector<ParamDecl> decls = {
       ParamDecl::string("name", "").written("name").describe("experiment name; outputs go to out/<name> (default: the file name)"),
@@ -547,7 +548,6 @@ const std::vector<ParamDecl>& experiment_decls() {
   return decls;
 }
 
-// built once: every grid cell resolves its sections against them
 const std::vector<ParamDecl>& model_decls() {
   static const std::vector<ParamDecl> decls = {
       ParamDecl::number("gain_factor", 1.0).written("model gain factor").above(0.0).describe("design-model gain ÷ plant gain (Figs. 16-17: 0.8)"),
@@ -558,7 +558,6 @@ const std::vector<ParamDecl>& model_decls() {
   return decls;
 }
 
-// built once: every grid cell resolves its sections against them
 const std::vector<ParamDecl>& metrics_decls() {
   static const std::vector<ParamDecl> decls = {
       ParamDecl::integer("start", 0).written("window start").range(0, max_samples).in_unit("samples").describe("first sample of the metrics window"),
