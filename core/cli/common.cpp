@@ -80,7 +80,7 @@ CheckedExperiment check_document(ExperimentDocument doc, const RunOptions& opt, 
   Footprint f;
   std::uint64_t longest = 1;
   for (const auto& c : out.grid.cells) {
-    const std::uint64_t T = std::clamp<std::int64_t>(c.document.integer_at("experiment.samples").value_or(1), 1, max_samples);
+    const std::uint64_t T = std::clamp<std::int64_t>(c.integer_at("experiment.samples").value_or(1), 1, max_samples);
     longest = std::max(longest, T);
     f.setpoints = checked_add(f.setpoints, doubles(T + max_delay + 2));
   }

@@ -34,7 +34,7 @@ std::vector<fs::path> suite_files() {
 // The cell made noise-free and time-invariant: no plant noise, white
 // disturbances of variance 0, the Kalman filters in their steady-state mode.
 Experiment linear_noise_free(const GridCell& cell) {
-  ExperimentDocument doc = cell.document;
+  ExperimentDocument doc = cell.document();
   const Experiment as_is = doc.resolve(registry());
   doc.set_value("plant.process_noise_variance", 0.0, "test");
   doc.set_value("plant.measurement_noise_variance", 0.0, "test");

@@ -95,7 +95,7 @@ TEST_CASE("a grid over the model's dead time, fractional included, is a grid lik
   const std::vector<int> delays = {5, 6, 6, 7, 8, 9, 9};
   const std::vector<std::size_t> lengths = {2, 1, 2, 2, 2, 1, 2};
   for (std::size_t c = 0; c < 7; ++c) {
-    const Experiment e = grid.cells[c].document.resolve(registry());
+    const Experiment e = grid.cells[c].document().resolve(registry());
     const double theta = grid.cells[c].coords["model.theta"].get<double>();
     INFO("θ = " << theta);
     check_same(e.design_model, fopdt(2.0, 10.0, theta, 1.0));

@@ -71,7 +71,7 @@ TEST_CASE("no [grid]: one cell with no coordinates, the document unchanged") {
   CHECK(g.axes.empty());
   CHECK(g.cells[0].index == 0);
   CHECK(g.cells[0].coords.empty());
-  CHECK(g.cells[0].document.resolve(registry()).predictor.params.number("alpha") == 0.7);
+  CHECK(g.cells[0].document().resolve(registry()).predictor.params.number("alpha") == 0.7);
 }
 
 TEST_CASE("an explicit list: one cell per value, applied to the cell's document") {
@@ -82,7 +82,7 @@ TEST_CASE("an explicit list: one cell per value, applied to the cell's document"
   for (std::size_t i = 0; i < 3; ++i) {
     CHECK(g.cells[i].index == i);
     CHECK(coord(g.cells[i], "predictor.alpha") == want[i]);
-    const Experiment e = g.cells[i].document.resolve(registry());
+    const Experiment e = g.cells[i].document().resolve(registry());
     CHECK(e.predictor.params.number("alpha") == want[i]);
     CHECK(e.controller.params.number("kp") == -1.36);  // untouched
   }
@@ -98,7 +98,7 @@ TEST_CASE("linspace: count values, both ends included exactly") {
     CHECK(coord(g.cells.back(), "model.gain_factor") == 1.2);
     // the design model's gain is scaled: b1 = −0.1717 × factor
     for (std::size_t i = 0; i < 5; ++i)
-      CHECK(g.cells[i].document.resolve(registry()).design_model.b[0] == Approx(-0.1717 * want[i]).epsilon(1e-12));
+      CHECK(g.cells[i].document().resolve(registry()).design_model.b[0] == Approx(-0.1717 * want[i]).epsilon(1e-12));
   }
   SECTION("an end that lo + (hi − lo)·1 misses in floating point") {
     // −1 + (0.3 − (−1)) = 0.30000000000000004: the last value must still be 0.3
@@ -118,7 +118,7 @@ TEST_CASE("linspace: count values, both ends included exactly") {
     const Grid g = expand(with_grid("[grid]\n\"disturbance[0].at\" = { linspace = [10, 30, 3] }\n"));
     REQUIRE(g.cells.size() == 3);
     for (std::size_t i = 0; i < 3; ++i)
-      CHECK(g.cells[i].document.resolve(registry()).disturbances[0].params.integer("at") == 10 + 10 * long(i));
+      CHECK(g.cells[i].document().resolve(registry()).disturbances[0].params.integer("at") == 10 + 10 * long(i));
   }
 }
 
@@ -128,7 +128,7 @@ TEST_CASE("logspace: 10^e for count exponents from..to") {
   const double want[] = {0.01, 0.1, 1.0, 10.0};
   for (std::size_t i = 0; i < 4; ++i) {
     CHECK(coord(g.cells[i], "controller.ti") == Approx(want[i]).epsilon(1e-14));
-    CHECK(g.cells[i].document.resolve(registry()).controller.params.number("ti") == Approx(want[i]).epsilon(1e-14));
+    CHECK(g.cells[i].document().resolve(registry()).controller.params.number("ti") == Approx(want[i]).epsilon(1e-14));
   }
 }
 
@@ -141,7 +141,7 @@ TEST_CASE("zipped axes vary together — a length mismatch names the key and its
     for (std::size_t i = 0; i < 3; ++i) {
       CHECK(coord(g.cells[i], "controller.kp") == kp[i]);
       CHECK(coord(g.cells[i], "controller.ti") == ti[i]);
-      const Experiment e = g.cells[i].document.resolve(registry());
+      const Experiment e = g.cells[i].document().resolve(registry());
       CHECK(e.controller.params.number("kp") == kp[i]);
       CHECK(e.controller.params.number("ti") == ti[i]);
     }
@@ -180,17 +180,17 @@ TEST_CASE("plugin-choice axes: label, plugin, fixed parameters and per-choice su
     for (std::size_t i = 0; i < 3; ++i) {
       CHECK(g.cells[i].coords["predictor"] == "SP");
       CHECK(coord(g.cells[i], "predictor.alpha") == alpha[i]);
-      const Experiment e = g.cells[i].document.resolve(registry());
+      const Experiment e = g.cells[i].document().resolve(registry());
       CHECK(e.predictor.entry->name == "smith");
       CHECK(e.predictor.params.number("alpha") == alpha[i]);
     }
     // a fixed parameter is not a coordinate
     CHECK(g.cells[3].coords == nlohmann::json{{"predictor", "SP-half"}});
-    CHECK(g.cells[3].document.resolve(registry()).predictor.params.number("alpha") == 0.5);
+    CHECK(g.cells[3].document().resolve(registry()).predictor.params.number("alpha") == 0.5);
     // the label defaults to the plugin name; the section is replaced, so the
     // base file's alpha = 0.7 does not reach a predictor that has no alpha
     CHECK(g.cells[4].coords == nlohmann::json{{"predictor", "none"}});
-    const Experiment none = g.cells[4].document.resolve(registry());
+    const Experiment none = g.cells[4].document().resolve(registry());
     CHECK(none.predictor.entry->name == "none");
     CHECK(none.predictor.params.entries().empty());
   }
@@ -200,7 +200,7 @@ TEST_CASE("plugin-choice axes: label, plugin, fixed parameters and per-choice su
     std::set<std::string> seen;
     for (const auto& c : g.cells) {
       CHECK(seen.insert(c.coords.dump()).second);
-      const Experiment e = c.document.resolve(registry());
+      const Experiment e = c.document().resolve(registry());
       CHECK(e.design_model.b[0] == Approx(-0.1717 * coord(c, "model.gain_factor")).epsilon(1e-12));
       CHECK(e.predictor.entry->name == (c.coords["predictor"] == "none" ? "none" : "smith"));
     }
@@ -216,7 +216,7 @@ TEST_CASE("plugin-choice axes: label, plugin, fixed parameters and per-choice su
     REQUIRE(g.cells.size() == 10);
     std::size_t p_only = 0;
     for (const auto& c : g.cells) {
-      const Experiment e = c.document.resolve(registry());
+      const Experiment e = c.document().resolve(registry());
       if (c.coords["controller"] == "P") {
         ++p_only;
         CHECK(e.controller.params.number("kp") == -0.5);
@@ -407,4 +407,37 @@ TEST_CASE("a list-valued axis: its coordinate is the list and `where` matches it
   CHECK(select_cells(g, nlohmann::json::parse(R"({"model.a": [-0.9, 0.01]})")) == std::vector<std::size_t>{1});
   CHECK(select_cells(g, nlohmann::json::parse(R"({"model.a": [[-0.9321], [-0.9, 0.01]]})")) ==
         std::vector<std::size_t>{0, 1});
+}
+
+TEST_CASE("a cell's document is the grid's with the cell's values set, without the grid's own tables") {
+  const Grid g = expand(with_grid("[grid]\n\"experiment.samples\" = [60, 80]\n\"predictor.alpha\" = [1.0, 0.5]\n",
+                                  "\n[metrics]\nstart = 5\n"));
+  REQUIRE(g.cells.size() == 4);
+  const ExperimentDocument doc = g.cells[3].document();
+  CHECK(doc.integer_at("experiment.samples") == std::optional<std::int64_t>(80));
+  CHECK_FALSE(doc.integer_at("grid.x").has_value());
+  const Experiment e = doc.resolve(registry());
+  CHECK(e.samples == 80);
+  CHECK(e.predictor.params.number("alpha") == 0.5);
+  // a cell's integers, its own or the file's, without making its document when nothing of it changed
+  CHECK(g.cells[2].integer_at("experiment.samples") == std::optional<std::int64_t>(80));
+  CHECK(g.cells[1].integer_at("experiment.samples") == std::optional<std::int64_t>(60));
+  CHECK(g.cells[1].integer_at("metrics.start") == std::optional<std::int64_t>(5));
+  // one cell's document does not change another's
+  CHECK(g.cells[0].document().resolve(registry()).predictor.params.number("alpha") == 1.0);
+}
+
+TEST_CASE("a change that cannot apply is refused when the grid is expanded, as the first cell it fails in") {
+  // the first choice has one [[disturbance]] to set; the second's sub-axis names one the file does not have
+  const std::string t = with_grid(
+      "[grid]\n\"disturbance[0].at\" = [10, 30]\n"
+      "[[grid.predictor]]\nplugin = \"smith\"\n"
+      "[[grid.predictor]]\nlabel = \"late\"\nplugin = \"smith\"\ngrid = { \"disturbance[3].size\" = [0.1, 0.2] }\n");
+  const std::string msg = config_error([&] { expand(t); });
+  CHECK_THAT(msg, Catch::Contains("'disturbance[3]' does not exist (the file has 1 [[disturbance]] entries)"));
+  CHECK_THAT(msg, Catch::Contains("grid key \"predictor[1].grid.disturbance[3].size\""));
+  // without the second choice every cell applies
+  const Grid g = expand(with_grid("[grid]\n\"disturbance[0].at\" = [10, 30]\n[[grid.predictor]]\nplugin = \"smith\"\n"));
+  CHECK(g.cells.size() == 2);
+  CHECK(g.cells[1].document().resolve(registry()).disturbances[0].params.integer("at") == 30);
 }

@@ -54,12 +54,12 @@ TEST_CASE("a time in seconds in a grid axis and in --set is converted too") {
   const std::string axis = "[grid]\n\"disturbance[0].at_s\" = [10.0, 20.5]\n";
   const Grid grid = expand_grid(ExperimentDocument::parse_string(
       file("horizon_s = 100.0\n", "", "[[disturbance]]\nplugin = \"step\"\n" + axis), "grid.toml"));
-  CHECK(grid.cells[0].document.resolve(registry()).disturbances[0].params.integer("at") == 20);
-  CHECK(grid.cells[1].document.resolve(registry()).disturbances[0].params.integer("at") == 41);
+  CHECK(grid.cells[0].document().resolve(registry()).disturbances[0].params.integer("at") == 20);
+  CHECK(grid.cells[1].document().resolve(registry()).disturbances[0].params.integer("at") == 41);
   // at and at_s both in every cell: refused, naming the grid key
   const Grid both = expand_grid(ExperimentDocument::parse_string(
       file("horizon_s = 100.0\n", "", "[[disturbance]]\nplugin = \"step\"\nat = 0\n" + axis), "grid.toml"));
-  CHECK_THROWS_WITH(both.cells[0].document.resolve(registry()),
+  CHECK_THROWS_WITH(both.cells[0].document().resolve(registry()),
                     StartsWith("grid key \"disturbance[0].at_s\"") && Contains("disturbance[0].at_s: give at or at_s, not both"));
   CHECK(resolve(file("horizon_s = 100.0\n", "", ""), {"controller.ti_s=4.0"}).controller.params.number("ti") == 8.0);
 }

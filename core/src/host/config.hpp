@@ -126,6 +126,7 @@ class ExperimentDocument {
   explicit ExperimentDocument(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
   friend struct Grid expand_grid(const ExperimentDocument&);
+  friend class GridCell;
   friend std::optional<std::size_t> count_cells(const ExperimentDocument&);
   friend std::vector<struct Expectation> parse_expectations(const ExperimentDocument&, const struct Grid&);
   friend std::vector<struct PlotSpec> parse_plots(const ExperimentDocument&);

@@ -17,10 +17,10 @@ struct ExperimentDocument::Impl {
   toml::table root;
   std::filesystem::path file;
   std::string display;                            // file name in messages
-  std::shared_ptr<const std::string> text;        // as written (shared: every grid cell copies the document)
+  std::shared_ptr<const std::string> text;        // as written (shared by the documents of a grid's cells)
   std::map<std::string, std::string> overrides;   // path -> "--set path=value"
   // The file as parsed: toml++ drops a node's source position when it is
-  // copied (every grid cell copies the document), so positions come from here.
+  // copied (as a grid cell's document copies it), so positions come from here.
   std::shared_ptr<const toml::table> original;
 };
 

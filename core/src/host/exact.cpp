@@ -371,7 +371,7 @@ namespace {
 std::optional<std::pair<bool, double>> stable_at(const GridCell& cell, const std::string& axis, double value,
                                                  const PluginRegistry& registry) {
   try {
-    ExperimentDocument doc = cell.document;
+    ExperimentDocument doc = cell.document();
     doc.set_value(axis, ParamValue(value), "the stability-boundary search");
     const Experiment e = doc.resolve(registry);
     const ExactAnalysis a = analyze_exactly(e, ExactDepth::stability);

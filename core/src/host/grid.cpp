@@ -1,5 +1,4 @@
 #include "grid.hpp"
-#include "parallel.hpp"
 
 #include "document.hpp"
 #include "sizes.hpp"
@@ -7,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <exception>
 #include <functional>
 #include <map>
 #include <optional>
@@ -23,12 +21,52 @@ bool same_coordinate(const nlohmann::json& a, const nlohmann::json& b) {
   return a == b;
 }
 
+// What one axis value sets in a document: a value at a path, or a section
+// replaced by a plugin choice.
+struct GridChange {
+  std::string section;  // the document's top-level key it changes ("predictor", "disturbance")
+  // Whether the change applies depends on this alone, never on the value:
+  // the path it sets, or the choice it makes.
+  std::string shape;
+  std::function<void(ExperimentDocument::Impl&, ExperimentDocument&)> apply;
+};
+
+GridCell::GridCell(std::size_t index_, nlohmann::json coords_, ExperimentDocument document)
+    : GridCell(index_, std::move(coords_), std::make_shared<const ExperimentDocument>(std::move(document)), {}) {}
+
+GridCell::GridCell(std::size_t index_, nlohmann::json coords_, std::shared_ptr<const ExperimentDocument> base,
+                   std::vector<std::shared_ptr<const GridChange>> changes)
+    : index(index_), coords(std::move(coords_)), base_(std::move(base)), changes_(std::move(changes)) {}
+
+ExperimentDocument GridCell::document() const {
+  static const std::set<std::string> grid_tables = {"grid", "plot", "expect"};
+  const ExperimentDocument::Impl& from = *base_->impl_;
+  auto impl = std::make_unique<ExperimentDocument::Impl>();
+  for (auto&& [k, v] : from.root)
+    if (!grid_tables.count(std::string(k.str()))) impl->root.insert(k, v);
+  impl->file = from.file;
+  impl->display = from.display;
+  impl->text = from.text;
+  impl->overrides = from.overrides;
+  impl->original = from.original;
+  ExperimentDocument doc(std::move(impl));
+  for (const auto& c : changes_) c->apply(*doc.impl_, doc);
+  return doc;
+}
+
+std::optional<std::int64_t> GridCell::integer_at(const std::string& path) const {
+  const std::string section = path.substr(0, path.find_first_of(".["));
+  for (const auto& c : changes_)
+    if (c->section == section) return document().integer_at(path);
+  return base_->integer_at(path);
+}
+
 namespace {
 
 // One value of an axis: its coordinates and what it changes in a document.
 struct Option {
   nlohmann::json coords = nlohmann::json::object();
-  std::vector<std::function<void(ExperimentDocument::Impl&, ExperimentDocument&)>> apply;
+  std::vector<std::shared_ptr<const GridChange>> apply;
 };
 using Axis = std::vector<Option>;
 
@@ -102,7 +140,9 @@ class Expander {
     for (const auto& v : values(n, key)) {
       Option o;
       o.coords[path] = to_json(v);
-      o.apply.push_back([path, v, origin](ExperimentDocument::Impl&, ExperimentDocument& d) { d.set_value(path, v, origin); });
+      o.apply.push_back(std::make_shared<const GridChange>(GridChange{
+          path.substr(0, path.find_first_of(".[")), "set " + path,
+          [path, v, origin](ExperimentDocument::Impl&, ExperimentDocument& d) { d.set_value(path, v, origin); }}));
       axis.push_back(std::move(o));
     }
     if (alone) refuse_repeats(axis, &n, key);
@@ -189,10 +229,11 @@ class Expander {
       Axis sub(1);
       sub[0].coords[section] = label;
       const std::string origin = origin_of(doc_, "grid." + key, entry);
-      sub[0].apply.push_back([section, replacement, origin](ExperimentDocument::Impl& impl, ExperimentDocument&) {
-        impl.root.insert_or_assign(section, replacement);
-        impl.overrides[section] = "grid choice at " + origin;
-      });
+      sub[0].apply.push_back(std::make_shared<const GridChange>(GridChange{
+          section, "choose " + key, [section, replacement, origin](ExperimentDocument::Impl& impl, ExperimentDocument&) {
+            impl.root.insert_or_assign(section, replacement);
+            impl.overrides[section] = "grid choice at " + origin;
+          }}));
       if (const toml::node* g = entry->get("grid")) {
         const toml::table* gt = g->as_table();
         if (!gt) fail(g, key + ".grid", "expected a table of sub-axes, e.g. grid = { alpha = [1.0, 0.5] }");
@@ -342,24 +383,24 @@ Grid expand_grid(const ExperimentDocument& document) {
   }
   Grid grid;
   grid.axes = axis_order;
-  // each cell a copy of the document with its axis values set, in parallel
-  // (a 10 000-point curve is 10 000 copies); the error reported is the
-  // first cell's, whatever the scheduling
-  std::vector<std::optional<GridCell>> made(cells.size());
-  std::vector<std::exception_ptr> errors(cells.size());
-  parallel_for_each(std::size_t{0}, cells.size(), [&](std::size_t i) {
-    try {
-      GridCell& c = made[i].emplace(GridCell{i, cells[i].coords, document});
-      ExperimentDocument::Impl& impl = *c.document.impl_;
-      for (const auto& f : cells[i].apply) f(impl, c.document);
-    } catch (...) {
-      errors[i] = std::current_exception();
-    }
-  });
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);
-  grid.cells.reserve(made.size());
-  for (auto& c : made) grid.cells.push_back(std::move(*c));
+  const auto base = std::make_shared<const ExperimentDocument>(document);
+  grid.cells.reserve(cells.size());
+  for (std::size_t i = 0; i < cells.size(); ++i)
+    grid.cells.push_back(GridCell(i, std::move(cells[i].coords), base, std::move(cells[i].apply)));
+  // Whether a cell's changes apply depends on their shapes alone (the
+  // paths they set and the choices they make), so the first cell of each
+  // shape stands for every cell of it: the error reported is the first
+  // failing cell's, as if every cell's document had been made.
+  std::map<std::string, std::size_t> first_of_shape;
+  for (std::size_t i = 0; i < grid.cells.size(); ++i) {
+    std::string shape;
+    for (const auto& c : grid.cells[i].changes_) shape += c->shape + '\n';
+    first_of_shape.emplace(std::move(shape), i);
+  }
+  std::vector<std::size_t> firsts;
+  for (const auto& [shape, i] : first_of_shape) firsts.push_back(i);
+  std::sort(firsts.begin(), firsts.end());
+  for (const std::size_t i : firsts) (void)grid.cells[i].document();
   return grid;
 }
 

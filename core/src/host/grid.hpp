@@ -22,16 +22,44 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 namespace delaylab {
 
-struct GridCell {
+struct Grid;
+struct GridChange;  // grid.cpp: what one axis value sets in the document
+
+// A cell's experiment is the grid's document with the cell's axis values
+// set. A cell keeps the document it shares with every other cell and its
+// own changes, and makes its document when asked (resolve_cells() makes
+// each in turn and drops it): a copy of the TOML tree a cell would be
+// 10 KB, a gigabyte for a 100 000-point curve.
+class GridCell {
+ public:
+  // A cell of its own: `document` as it is.
+  GridCell(std::size_t index, nlohmann::json coords, ExperimentDocument document);
+
   std::size_t index = 0;
   nlohmann::json coords = nlohmann::json::object();  // axis name → number or label
-  ExperimentDocument document;
+
+  // The cell's experiment: the document with its axis values set, without
+  // the grid's own tables ([grid], [[plot]], [[expect]]), which are not a
+  // cell's. expand_grid() has checked that every cell's changes apply.
+  ExperimentDocument document() const;
+  // ExperimentDocument::integer_at of document(), made only when one of
+  // the cell's changes is in the section of `path`.
+  std::optional<std::int64_t> integer_at(const std::string& path) const;
+
+ private:
+  friend Grid expand_grid(const ExperimentDocument&);
+  GridCell(std::size_t index, nlohmann::json coords, std::shared_ptr<const ExperimentDocument> base,
+           std::vector<std::shared_ptr<const GridChange>> changes);
+  std::shared_ptr<const ExperimentDocument> base_;
+  std::vector<std::shared_ptr<const GridChange>> changes_;  // in the order they apply
 };
 
 struct Grid {

@@ -28,7 +28,7 @@ std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& 
     try {
       ResolvedCell& r = out[i];
       r.cell = &grid.cells[i];
-      r.experiment = std::make_unique<Experiment>(grid.cells[i].document.resolve(registry));
+      r.experiment = std::make_unique<Experiment>(grid.cells[i].document().resolve(registry));
       if (engines) r.engine = std::make_unique<Engine>(*r.experiment);
     } catch (...) {
       errors[i] = std::current_exception();
