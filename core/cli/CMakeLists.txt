@@ -4,7 +4,8 @@ file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(delaylab_cli OBJECT ${cli_sources})
 delaylab_cold_sources(${cli_sources} main.cpp mpi/mpi_main.cpp)  # the commands: glue around core
-target_link_libraries(delaylab_cli PUBLIC delaylab::core CLI11::CLI11 nlohmann_json::nlohmann_json)
+# TBB: run writes its tables and its pictures at once (parallel.hpp)
+target_link_libraries(delaylab_cli PUBLIC delaylab::core CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb)
 target_include_directories(delaylab_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # The report library is loaded when a command first needs it (report_library.hpp),
 # so the CLI compiles against its header but does not link it; the

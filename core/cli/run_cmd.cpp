@@ -20,6 +20,7 @@
 #include "human.hpp"
 #include "output_generation.hpp"
 #include "outputs.hpp"
+#include "parallel.hpp"
 #include "plots.hpp"
 #include "report_library.hpp"
 #include "runner.hpp"
@@ -313,28 +314,39 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
                         {"runs_per_second", double(runs) / std::max(result.seconds, 1e-9)},
                         {"samples_per_second", samples / std::max(result.seconds, 1e-9)}};
 
-  write_file_atomically(dir / "cells.csv",
-                        cells_csv(grid, result, aggregates,
-                                  base.method == Experiment::Method::monte_carlo ? std::vector<std::string>{}
-                                                                                 : exact_metric_names()));
-  write_file_atomically(dir / "summary.json", dump_summary(summary, cells_entries) + "\n");
   reports::ReportInput in{base.name, &doc, &grid, &cells, &result, &aggregates, &plots, &verdicts, &traces,
                           summary, dir};
-  // a plot that cannot be drawn throws: the generation is discarded, the previous one stays
+  // the tables and the pictures at once: they read the same results and write files of their own
   std::vector<std::string> pngs;
-  try {
-    pngs = report_library().write_plots(in);
-  } catch (const reports::PlotsFailed& e) {
-    if (result.failures() == 0) throw;  // finite results that the declaration does not fit (a log axis over 0)
+  std::optional<std::string> not_drawn;  // the plots that could not be drawn
+  parallel_invoke(
+      [&] {
+        write_file_atomically(dir / "cells.csv",
+                              cells_csv(grid, result, aggregates,
+                                        base.method == Experiment::Method::monte_carlo ? std::vector<std::string>{}
+                                                                                       : exact_metric_names()));
+        write_file_atomically(dir / "summary.json", dump_summary(summary, cells_entries) + "\n");
+      },
+      [&] {
+        // a plot that cannot be drawn throws: the generation is discarded, the previous one stays
+        try {
+          pngs = report_library().write_plots(in);
+        } catch (const reports::PlotsFailed& e) {
+          if (result.failures() == 0) throw;  // finite results that the declaration does not fit (a log axis over 0)
+          not_drawn = e.what();
+          return;
+        }
+        report_library().write_index_html(in, pngs);
+      });
+  if (not_drawn) {
     // check_experiment() took every declaration: what failed runs left is not finite enough to draw,
     // and the failed runs are the cause (exit 1), not the input
-    std::cerr << "delaylab: " << e.what() << "\ndelaylab: " << result.failures() << " of " << runs
+    std::cerr << "delaylab: " << *not_drawn << "\ndelaylab: " << result.failures() << " of " << runs
               << " run(s) failed, so the plots above could not be drawn; the first: "
               << summary["failures"][0]["message"].get<std::string>() << " (cell " << summary["failures"][0]["cell"]
               << " " << summary["failures"][0]["axes"].dump() << "); the output folder is as it was\n";
     return RunOutcome{exit_run_failed, base.name, base.figure, base.caption, shown, {}, exp, result.failures(), runs};
   }
-  report_library().write_index_html(in, pngs);
   throw_if_interrupted();
   if (generation) generation->commit();
 

@@ -236,6 +236,7 @@ ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth) {
   out.not_linear = comp.not_linear;
   if (!comp.loop) return out;
   const ClosedLoop& cl = out.loop.emplace(std::move(*comp.loop));
+  out.noise_driven = !cl.Bn.isZero(0.0);
 
   // poles and stability of the loop
   const Eigen::MatrixXd Al = cl.loop_matrix();
@@ -315,7 +316,10 @@ void analyze_cells(std::vector<ResolvedCell>& cells, unsigned jobs) {
       const ExactDepth depth = e.method == Experiment::Method::both    ? ExactDepth::expected
                                : e.method == Experiment::Method::exact ? ExactDepth::exact
                                                                        : ExactDepth::stability;
-      cells[c].exact = std::make_shared<const ExactAnalysis>(analyze_exactly(e, depth));
+      ExactAnalysis a = analyze_exactly(e, depth);
+      a.loop.reset();
+      a.observed.reset();
+      cells[c].exact = std::make_shared<const ExactAnalysis>(std::move(a));
     });
   });
 }
@@ -345,7 +349,7 @@ nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& 
     for (const auto& m : expected_of()) {
       const auto it = aggregates[c].find(m);
       const double x = a->expected->at(m);
-      const bool noise_free = !a->loop || a->loop->Bn.isZero(0.0);
+      const bool noise_free = !a->noise_driven;
       if (it == aggregates[c].end() || it->second.n < (noise_free ? 1u : 2u) || !std::isfinite(x)) continue;
       const Aggregate& g = it->second;
       ++compared;

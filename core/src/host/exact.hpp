@@ -50,7 +50,11 @@ struct ExactAnalysis {
   static constexpr double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::string> not_linear;  // one line a plugin without a realization
   bool linear() const noexcept { return not_linear.empty(); }
+  // The composed loop, and the part of it its outputs see (below). A grid's
+  // cells (analyze_cells) keep the numbers only: the matrices of a
+  // 10 000-point curve would be 60 MB.
   std::optional<ClosedLoop> loop;
+  bool noise_driven = false;  // a noise drives the loop (ClosedLoop::Bn ≠ 0)
 
   std::vector<std::complex<double>> poles;
   double spectral_radius = nan;
@@ -83,7 +87,7 @@ ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth = ExactDepth
 // Analyses every cell, on `jobs` threads (0: all): each linear cell's
 // stability always, so that an unstable cell is known before it runs; its
 // exact metrics with method = "exact" or "both"; the expected metrics with
-// "both". Sets ResolvedCell::exact.
+// "both". Sets ResolvedCell::exact, without the loop's matrices.
 void analyze_cells(std::vector<ResolvedCell>& cells, unsigned jobs);
 
 // Whether a cell is analysed exactly instead of simulated: method "exact"

@@ -1,5 +1,5 @@
 #pragma once
-// Fork-join loops on oneTBB: the one way core runs a loop in parallel.
+// Fork-join loops on oneTBB: the one way core runs a loop (or two jobs) in parallel.
 //
 // They are tbb::parallel_for, plus what ThreadSanitizer needs to see them
 // (CI's TSan stage, docs/architecture.md): Debian's oneTBB is not built with
@@ -12,6 +12,7 @@
 // library, while a race in a loop's body is still reported.
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <cstddef>
 #include <utility>
@@ -73,6 +74,24 @@ void parallel_for_ranges(const tbb::blocked_range<std::size_t>& range, const Bod
     body(r);
     order.leave();
   });
+}
+
+// first() and second() at once (two jobs of different kinds, such as two
+// outputs written from the same results).
+template <class First, class Second>
+void parallel_invoke(const First& first, const Second& second) {
+  detail::ForkJoin order;
+  tbb::parallel_invoke(
+      [&] {
+        detail::ForkJoin::enter();
+        first();
+        order.leave();
+      },
+      [&] {
+        detail::ForkJoin::enter();
+        second();
+        order.leave();
+      });
 }
 
 }  // namespace delaylab
