@@ -18,6 +18,7 @@ option(DELAYLAB_BUILD_TESTS "Build the test suite and benchmarks" ON)
 option(DELAYLAB_BUILD_BENCH "Build the benchmarks (tests/bench) with the tests" ON)
 option(DELAYLAB_FUZZ "Build the libFuzzer harness tests/fuzz (clang; everything instrumented, with ASan and UBSan)" OFF)
 option(DELAYLAB_SANITIZE_THREAD "Build with ThreadSanitizer" OFF)
+option(DELAYLAB_JEMALLOC "Link the delaylab command with jemalloc (core/cli/allocator.cpp)" ON)
 
 include(GNUInstallDirs)
 if(IS_ABSOLUTE "${CMAKE_INSTALL_BINDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_DATADIR}")

@@ -1,7 +1,7 @@
 # The commands, as objects shared by delaylab and delaylab-mpi (which differ
 # only in their main: delaylab-mpi runs a grid's chunks over MPI ranks).
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(REMOVE_ITEM cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+list(REMOVE_ITEM cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${CMAKE_CURRENT_SOURCE_DIR}/allocator.cpp)
 add_library(delaylab_cli OBJECT ${cli_sources})
 delaylab_cold_sources(${cli_sources} main.cpp mpi/mpi_main.cpp)  # the commands: glue around core
 # TBB: run writes its tables and its pictures at once (parallel.hpp)
@@ -20,6 +20,19 @@ delaylab_use_pch(delaylab_cli host)
 
 add_executable(delaylab main.cpp)
 target_link_libraries(delaylab PRIVATE delaylab_cli ${CMAKE_DL_LIBS})
+# jemalloc for the command, configured in allocator.cpp (why: there, and in
+# docs/architecture.md, "Memory"). Not for the sanitizer builds, whose
+# runtimes bring their own allocator, nor for delaylab-mpi, where Open MPI
+# hooks the allocator of its own.
+if(DELAYLAB_JEMALLOC AND NOT (DELAYLAB_SANITIZE OR DELAYLAB_SANITIZE_THREAD OR DELAYLAB_FUZZ))
+  find_library(DELAYLAB_JEMALLOC_LIBRARY NAMES jemalloc)
+  if(NOT DELAYLAB_JEMALLOC_LIBRARY)
+    message(FATAL_ERROR "delaylab: jemalloc was not found: install Debian's libjemalloc-dev (scripts/deps.sh "
+                        "does, as 'make' runs it), or configure with -DDELAYLAB_JEMALLOC=OFF for glibc's malloc")
+  endif()
+  target_sources(delaylab PRIVATE allocator.cpp)
+  target_link_libraries(delaylab PRIVATE ${DELAYLAB_JEMALLOC_LIBRARY})
+endif()
 add_dependencies(delaylab delaylab_report)
 delaylab_warnings(delaylab)
 delaylab_runpath(delaylab "$ORIGIN/${DELAYLAB_BIN_TO_LIB}")
