@@ -419,11 +419,16 @@ class Resolver {
   Params params(const toml::table& tbl, const std::string& path, const std::vector<ParamDecl>& decls,
                 const std::string& owner, const std::vector<std::string>& reserved,
                 std::map<std::string, SourceLocation>* key_at) const {
-    std::vector<std::string> names = reserved;
-    for (const auto& d : decls) names.push_back(d.name);
+    // every key is one of these (the list itself is made for a message only: this runs for every cell)
+    const auto known = [&](std::string_view key) {
+      return std::find(reserved.begin(), reserved.end(), key) != reserved.end() ||
+             std::any_of(decls.begin(), decls.end(), [&](const ParamDecl& d) { return d.name == key; });
+    };
     for (auto&& [k, v] : tbl) {
+      if (known(k.str())) continue;
       const std::string key(k.str());
-      if (std::find(names.begin(), names.end(), key) != names.end()) continue;
+      std::vector<std::string> names = reserved;
+      for (const auto& d : decls) names.push_back(d.name);
       std::string msg = "unknown parameter of " + owner;
       const std::string near = did_you_mean(key, names);
       if (!near.empty()) msg += "; did you mean '" + near + "'?";
@@ -438,6 +443,7 @@ class Resolver {
       fail(loc(path + "." + key, k, &v), path + "." + key, msg);
     }
     std::vector<std::pair<std::string, ParamValue>> values;
+    values.reserve(decls.size());
     for (const auto& d : decls) {
       const std::string p = path + "." + d.name;
       const toml::node* n = tbl.get(d.name);

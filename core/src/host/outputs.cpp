@@ -6,6 +6,7 @@
 
 #include <delaylab/errors.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -106,9 +107,14 @@ nlohmann::json cell_entry(const Grid& grid, const GridResult& result,
   const bool not_simulated = c.index < analysed.size() && analysed[c.index] != 0;
   nlohmann::json metrics = nlohmann::json::object();
   for (const auto& [name, a] : aggregates[c.index])
-    if (!not_simulated || a.n > 0)
-      metrics[name] = {{"mean", number_or_null(a.mean)}, {"std", number_or_null(a.std)},
-                       {"ci95", number_or_null(a.ci95)}, {"n", a.n}};
+    if (!not_simulated || a.n > 0) {
+      // member by member: an initializer list builds each pair as an array first, and this runs for every cell
+      nlohmann::json& m = metrics[name];
+      m["mean"] = number_or_null(a.mean);
+      m["std"] = number_or_null(a.std);
+      m["ci95"] = number_or_null(a.ci95);
+      m["n"] = a.n;
+    }
   nlohmann::json e;
   e["index"] = c.index;
   e["axes"] = c.coords;
@@ -131,10 +137,11 @@ std::string dumped_entry(const nlohmann::json& entry) {
   const std::string one = entry.dump(2);
   std::string out;
   out.reserve(one.size() + one.size() / 4);
-  out += "    ";
-  for (const char ch : one) {
-    out += ch;
-    if (ch == '\n') out += "    ";
+  for (std::size_t from = 0; from < one.size();) {  // line by line
+    const std::size_t end = std::min(one.find('\n', from), one.size() - 1) + 1;
+    out += "    ";
+    out.append(one, from, end - from);
+    from = end;
   }
   return out;
 }

@@ -3,6 +3,7 @@
 #include <delaylab/errors.hpp>
 #include <delaylab/limits.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -76,10 +77,31 @@ std::vector<TimeKey> time_keys(const toml::table& root, const PluginRegistry& re
   return keys;
 }
 
+// Whether any key of the tables time keys live in ends in "_s" (every
+// seconds key does: at_s, horizon_s, rate_per_s): most documents have none,
+// and this is asked of every grid cell's.
+bool mentions_seconds(const toml::table& root) {
+  const auto in = [](const toml::node* n) {
+    const toml::table* t = n ? n->as_table() : nullptr;
+    if (!t) return false;
+    for (auto&& [k, v] : *t)
+      if (k.str().size() > 2 && k.str().substr(k.str().size() - 2) == "_s") return true;
+    return false;
+  };
+  const auto in_each = [&](const toml::node* n) {
+    const toml::array* a = n ? n->as_array() : nullptr;
+    return a && std::any_of(a->begin(), a->end(), [&](const toml::node& e) { return in(&e); });
+  };
+  return in(root.get("experiment")) || in(root.get("metrics")) || in(root.get("predictor")) ||
+         in(root.get("controller")) || in_each(root.get("disturbance")) ||
+         in_each(root.at_path("setpoint.steps").node());
+}
+
 }  // namespace
 
 std::optional<ExperimentDocument::Impl> with_times_in_samples(const ExperimentDocument::Impl& doc,
                                                              const PluginRegistry& registry) {
+  if (!mentions_seconds(doc.root)) return std::nullopt;
   const std::vector<TimeKey> keys = time_keys(doc.root, registry);
   auto given = [&](const TimeKey& k) {
     const toml::node_view<const toml::node> t = doc.root.at_path(k.section_path);
