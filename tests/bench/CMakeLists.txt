@@ -20,3 +20,8 @@ endforeach()
 if(TARGET bench_plot)
   target_link_libraries(bench_plot PRIVATE delaylab_reports)
 endif()
+# The whole command, as a process (what a user times): the CLI and what it loads.
+if(TARGET bench_command)
+  target_compile_definitions(bench_command PRIVATE DELAYLAB_CLI="$<TARGET_FILE:delaylab>")
+  add_dependencies(bench_command delaylab delaylab_report)
+endif()
