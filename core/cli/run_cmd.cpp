@@ -286,7 +286,6 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
   summary["replicates"] = R;
   summary["plugins"] = plugins_json(base);
   summary["axes"] = grid.axes;
-  const std::vector<std::string> cells_entries = dumped_cells(grid, result, aggregates, skip, &cells);  // summary.json's "cells"
   nlohmann::json exact_json = {{"method", base.method == Experiment::Method::exact ? "exact"
                                           : base.method == Experiment::Method::both ? "both" : "monte-carlo"},
                                {"analysed_cells", exact_cells}, {"unstable_cells", unstable},
@@ -317,6 +316,7 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
   reports::ReportInput in{base.name, &doc, &grid, &cells, &result, &aggregates, &plots, &verdicts, &traces,
                           summary, dir};
   // the tables and the pictures at once: they read the same results and write files of their own
+  // (summary.json's cells are dumped in parallel, and the worker that drew the plots helps when it is done)
   std::vector<std::string> pngs;
   std::optional<std::string> not_drawn;  // the plots that could not be drawn
   parallel_invoke(
@@ -325,7 +325,9 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
                               cells_csv(grid, result, aggregates,
                                         base.method == Experiment::Method::monte_carlo ? std::vector<std::string>{}
                                                                                        : exact_metric_names()));
-        write_file_atomically(dir / "summary.json", dump_summary(summary, cells_entries) + "\n");
+        std::string text = dump_summary(summary, dumped_cells(grid, result, aggregates, skip, &cells));
+        text += '\n';  // in place: the text of a 10 000-cell grid is 20 MB
+        write_file_atomically(dir / "summary.json", text);
       },
       [&] {
         // a plot that cannot be drawn throws: the generation is discarded, the previous one stays
