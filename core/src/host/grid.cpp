@@ -21,6 +21,11 @@ bool same_coordinate(const nlohmann::json& a, const nlohmann::json& b) {
   return a == b;
 }
 
+namespace {
+// The document's top-level key a path lies in ("disturbance" for disturbance[0].at).
+std::string top_key(const std::string& path) { return path.substr(0, path.find_first_of(".[")); }
+}  // namespace
+
 // What one axis value sets in a document: a value at a path, or a section
 // replaced by a plugin choice.
 struct GridChange {
@@ -55,7 +60,7 @@ ExperimentDocument GridCell::document() const {
 }
 
 std::optional<std::int64_t> GridCell::integer_at(const std::string& path) const {
-  const std::string section = path.substr(0, path.find_first_of(".["));
+  const std::string section = top_key(path);
   for (const auto& c : changes_)
     if (c->section == section) return document().integer_at(path);
   return base_->integer_at(path);
@@ -141,7 +146,7 @@ class Expander {
       Option o;
       o.coords[path] = to_json(v);
       o.apply.push_back(std::make_shared<const GridChange>(GridChange{
-          path.substr(0, path.find_first_of(".[")), "set " + path,
+          top_key(path), "set " + path,
           [path, v, origin](ExperimentDocument::Impl&, ExperimentDocument& d) { d.set_value(path, v, origin); }}));
       axis.push_back(std::move(o));
     }
