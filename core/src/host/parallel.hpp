@@ -81,17 +81,14 @@ void parallel_for_ranges(const tbb::blocked_range<std::size_t>& range, const Bod
 template <class First, class Second>
 void parallel_invoke(const First& first, const Second& second) {
   detail::ForkJoin order;
-  tbb::parallel_invoke(
-      [&] {
-        detail::ForkJoin::enter();
-        first();
-        order.leave();
-      },
-      [&] {
-        detail::ForkJoin::enter();
-        second();
-        order.leave();
-      });
+  const auto joined = [&order](const auto& job) {
+    return [&order, &job] {
+      detail::ForkJoin::enter();
+      job();
+      order.leave();
+    };
+  };
+  tbb::parallel_invoke(joined(first), joined(second));
 }
 
 }  // namespace delaylab

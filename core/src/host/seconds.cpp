@@ -5,7 +5,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 namespace delaylab {
 
@@ -60,49 +63,61 @@ void plugin_keys(const PluginRegistry& reg, PluginKind kind, const std::string& 
   }
 }
 
-std::vector<TimeKey> time_keys(const toml::table& root, const PluginRegistry& reg) {
-  std::vector<TimeKey> keys = {{"experiment", "horizon_s", "samples", false, true},
-                               {"metrics", "start_s", "start", false, true},
-                               {"metrics", "end_s", "end", false, true},
-                               {"metrics", "offset_s", "offset_samples", false, true}};
+// A table time keys may live in: a plugin's section, whose declarations name
+// its time keys, or one of the host's, with its own (whole samples each).
+struct TimeTable {
+  std::string path;  // "experiment", "setpoint.steps[1]", "disturbance[0]", …
+  const toml::table* table = nullptr;
+  std::optional<PluginKind> kind;
+  std::vector<std::pair<const char*, const char*>> host_keys;  // (in seconds, in samples)
+};
+
+// Every such table the document has, in the order their keys are checked.
+std::vector<TimeTable> time_tables(const toml::table& root) {
+  std::vector<TimeTable> out;
+  const auto add = [&](std::string path, const toml::node* n, std::optional<PluginKind> kind,
+                       std::vector<std::pair<const char*, const char*>> host_keys) {
+    if (const toml::table* t = n ? n->as_table() : nullptr) out.push_back({std::move(path), t, kind, std::move(host_keys)});
+  };
+  add("experiment", root.get("experiment"), std::nullopt, {{"horizon_s", "samples"}});
+  add("metrics", root.get("metrics"), std::nullopt, {{"start_s", "start"}, {"end_s", "end"}, {"offset_s", "offset_samples"}});
   if (const toml::array* steps = root.at_path("setpoint.steps").as_array())
     for (std::size_t i = 0; i < steps->size(); ++i)
-      keys.push_back({"setpoint.steps[" + std::to_string(i) + "]", "at_s", "at", false, true});
-  for (const auto& [section, kind] : {std::pair{"predictor", PluginKind::predictor}, {"controller", PluginKind::controller}})
-    if (const toml::table* t = root[section].as_table()) plugin_keys(reg, kind, section, *t, keys);
+      add("setpoint.steps[" + std::to_string(i) + "]", &(*steps)[i], std::nullopt, {{"at_s", "at"}});
+  add("predictor", root.get("predictor"), PluginKind::predictor, {});
+  add("controller", root.get("controller"), PluginKind::controller, {});
   if (const toml::array* ds = root["disturbance"].as_array())
     for (std::size_t i = 0; i < ds->size(); ++i)
-      if (const toml::table* t = (*ds)[i].as_table())
-        plugin_keys(reg, PluginKind::disturbance, "disturbance[" + std::to_string(i) + "]", *t, keys);
+      add("disturbance[" + std::to_string(i) + "]", &(*ds)[i], PluginKind::disturbance, {});
+  return out;
+}
+
+std::vector<TimeKey> time_keys(const std::vector<TimeTable>& tables, const PluginRegistry& reg) {
+  std::vector<TimeKey> keys;
+  for (const TimeTable& t : tables) {
+    if (t.kind) plugin_keys(reg, *t.kind, t.path, *t.table, keys);
+    for (const auto& [seconds, samples] : t.host_keys) keys.push_back({t.path, seconds, samples, false, true});
+  }
   return keys;
 }
 
-// Whether any key of the tables time keys live in ends in "_s" (every
-// seconds key does: at_s, horizon_s, rate_per_s): most documents have none,
-// and this is asked of every grid cell's.
-bool mentions_seconds(const toml::table& root) {
-  const auto in = [](const toml::node* n) {
-    const toml::table* t = n ? n->as_table() : nullptr;
-    if (!t) return false;
-    for (auto&& [k, v] : *t)
+// Whether any key of these tables ends in "_s", as every seconds key does
+// (at_s, horizon_s, slope_per_s): most documents have none, and this is
+// asked of every grid cell's before its time keys are listed.
+bool mentions_seconds(const std::vector<TimeTable>& tables) {
+  for (const TimeTable& t : tables)
+    for (auto&& [k, v] : *t.table)
       if (k.str().size() > 2 && k.str().substr(k.str().size() - 2) == "_s") return true;
-    return false;
-  };
-  const auto in_each = [&](const toml::node* n) {
-    const toml::array* a = n ? n->as_array() : nullptr;
-    return a && std::any_of(a->begin(), a->end(), [&](const toml::node& e) { return in(&e); });
-  };
-  return in(root.get("experiment")) || in(root.get("metrics")) || in(root.get("predictor")) ||
-         in(root.get("controller")) || in_each(root.get("disturbance")) ||
-         in_each(root.at_path("setpoint.steps").node());
+  return false;
 }
 
 }  // namespace
 
 std::optional<ExperimentDocument::Impl> with_times_in_samples(const ExperimentDocument::Impl& doc,
                                                              const PluginRegistry& registry) {
-  if (!mentions_seconds(doc.root)) return std::nullopt;
-  const std::vector<TimeKey> keys = time_keys(doc.root, registry);
+  const std::vector<TimeTable> tables = time_tables(doc.root);
+  if (!mentions_seconds(tables)) return std::nullopt;
+  const std::vector<TimeKey> keys = time_keys(tables, registry);
   auto given = [&](const TimeKey& k) {
     const toml::node_view<const toml::node> t = doc.root.at_path(k.section_path);
     return t && t.as_table() && t.as_table()->contains(k.seconds_key);
