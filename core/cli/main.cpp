@@ -5,6 +5,7 @@
 #include "config.hpp"
 #include "interrupt.hpp"
 #include "options.hpp"
+#include "output_generation.hpp"
 #include "sizes.hpp"
 
 #include <delaylab/errors.hpp>
@@ -13,6 +14,7 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -200,6 +202,13 @@ int main(int argc, char** argv) {
     return exit_ok;
   }
 
+  // Every command below may read a relative path (a file, the default out/,
+  // a plugin folder): from a deleted working folder none resolves, so stop at once.
+  if (std::error_code ec; std::filesystem::current_path(ec).empty() || ec) {
+    std::cerr << "delaylab: error: " << (ec.value() == ENOENT ? delaylab::working_folder_gone : "cannot read the working folder: " + ec.message())
+              << '\n';
+    return exit_bad_input;
+  }
   // run and suite stop cleanly on SIGINT / SIGTERM; the other commands just end
   if (*run_cmd || *suite_cmd || *merge_cmd) install_interrupt_handlers();
   try {

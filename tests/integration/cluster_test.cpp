@@ -108,7 +108,7 @@ TEST_CASE("cluster: killed or stopped half way, --resume gives the outputs of an
     CHECK(done >= 6);  // it continued where the first run stopped
     CHECK(todo > 0);
     CHECK(generation_of(out) == ref.outputs);
-    CHECK(entries(root / "out") == std::set<std::string>{".x.lock", "x"});
+    CHECK(entries(root / "out") == std::set<std::string>{"x"});
   }
 }
 
@@ -330,7 +330,7 @@ TEST_CASE("cluster: a failing MPI rank is named, the previous outputs stay, and 
   CHECK(done == static_cast<int>(kept.size()));
   CHECK(done + todo == 12);
   CHECK(generation_of(out) == ref.outputs);
-  CHECK(entries(root / "out") == std::set<std::string>{".x.lock", "x"});
+  CHECK(entries(root / "out") == std::set<std::string>{"x"});
 }
 TEST_CASE("cluster: an MPI rank killed half way is named by mpirun, the store keeps what was committed, --resume finishes",
           "[cluster][mpi][signals]") {

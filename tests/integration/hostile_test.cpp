@@ -314,5 +314,5 @@ TEST_CASE("hostile: plots that failed runs leave nothing to draw are a failed ru
   INFO(r.err);
   CHECK(r.exit_code == 1);
   CHECK_THAT(r.err, Contains("plot 'response'") && Contains("run(s) failed, so the plots above could not be drawn"));
-  CHECK_FALSE(fs::exists(work / "out"));  // no generation committed (its lock file stays: output_generation.hpp)
+  CHECK_FALSE(fs::exists(work / "out"));  // no generation committed (and no lock file: output_generation.hpp)
 }

@@ -110,7 +110,7 @@ TEST_CASE("output: an --out that cannot hold the outputs is refused before anyth
   refused("/proc/delaylab-out", "lies on a kernel interface file system (/proc)");
   refused("/proc/self", "lies on a kernel interface file system");
   refused("/sys/kernel/delaylab-out", "lies on a kernel interface file system");
-  refused((root / "papers").string(), "a folder delaylab did not write");
+  refused((root / "papers").string(), "is not delaylab's output folder");
   CHECK(entries(root) == std::set<std::string>{"file", "papers"});
   CHECK(entries(root / "papers") == std::set<std::string>{"draft.tex"});
 
@@ -149,7 +149,7 @@ TEST_CASE("output: a second run on one folder is refused, and a killed run's loc
   const auto third = itest::delaylab({"run", exp_file("good.toml"), "--out", out.string(), "--quiet"});
   INFO(third.err);
   CHECK(third.exit_code == 0);
-  CHECK(entries(root / "out") == std::set<std::string>{".x.lock", "x"});  // the leftovers are gone
+  CHECK(entries(root / "out") == std::set<std::string>{"x"});  // the leftovers are gone, its lock file too
   CHECK(fs::is_regular_file(out / "trace.csv"));
 }
 
@@ -178,7 +178,7 @@ TEST_CASE("output: SIGINT and SIGTERM stop the grid and leave the previous outpu
                             Catch::Contains("the output folder is as it was"));
     CHECK(generation_of(out) == before);
     // its staging folder keeps the result store, and only it, for --resume
-    CHECK(entries(root / "out") == std::set<std::string>{".x.lock", ".x.partial", "x"});
+    CHECK(entries(root / "out") == std::set<std::string>{".x.partial", "x"});  // the lock file removed
     CHECK(entries(root / "out" / ".x.partial") == std::set<std::string>{"results.sqlite"});
     CHECK_THAT(c.err(), Catch::Contains("chunk(s) are kept in " + (root / "out" / ".x.partial" / "results.sqlite").string()) &&
                             Catch::Contains("--resume --out " + out.string() + " finishes the grid"));
@@ -253,7 +253,7 @@ TEST_CASE("output: killed at random moments, the folder holds one complete gener
   last.wait();
   REQUIRE(last.exit_code() == 0);
   CHECK(generation_of(out) == generation[1 - current]);
-  CHECK(entries(root / "out") == std::set<std::string>{".generation.lock", "generation"});
+  CHECK(entries(root / "out") == std::set<std::string>{"generation"});
   // the kills fell on both sides of the swap, and some were reported
   CHECK(kept > 0);
   CHECK(replaced > 0);
@@ -280,5 +280,117 @@ TEST_CASE("output: a suite's folder is one generation, and a refused experiment 
   INFO(second.err);
   CHECK(second.exit_code == 2);
   CHECK(entries(out) == std::set<std::string>{".delaylab-output", "a-good", "index.html"});
-  CHECK(entries(root / "out") == std::set<std::string>{".s.lock", "s"});
+  CHECK(entries(root / "out") == std::set<std::string>{"s"});
+}
+
+// issue 24 §1: a user's files are the user's. A folder is delaylab's only with
+// its marker and nothing in it that the marker does not list.
+TEST_CASE("output: a folder that is not delaylab's output is refused and left as it was", "[output][ownership]") {
+  const fs::path root = itest::fresh_dir("output_foreign");
+  const fs::path mine = root / "mine";
+  fs::create_directories(mine / "data");
+  fs::copy_file(itest::source_dir().parent_path().parent_path() / "experiments" / "examples" / "smith-pi.toml", mine / "my_experiment.toml");
+  write_text(mine / "summary.json", "{}\n");
+  write_text(mine / "measurements.csv", "t,level\n");
+  const auto before = generation_of(mine);
+  const auto r = itest::delaylab({"run", (mine / "my_experiment.toml").string(), "--out", mine.string(), "-q"}, {}, root);
+  INFO(r.err);
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Catch::Contains(mine.string() + ": the folder is not delaylab's output folder") &&
+                        Catch::Contains("would be lost: data/, measurements.csv, my_experiment.toml, summary.json"));
+  CHECK(generation_of(mine) == before);
+  CHECK(fs::is_directory(mine / "data"));
+  CHECK(entries(root) == std::set<std::string>{"mine"});  // no lock, no staging folder beside it
+
+  // delaylab's own folder is replaced; once the user adds a file to it, it is not
+  const fs::path out = root / "out";
+  const std::string good = exp_file("good.toml");
+  REQUIRE(itest::delaylab({"run", good, "--out", out.string(), "-q"}).exit_code == 0);
+  const auto marker = nlohmann::json::parse(itest::read_text(out / ".delaylab-output"));
+  CHECK(marker["format"] == "delaylab-output 2");
+  std::size_t listed = 0;  // every entry but the marker, traces/ included
+  for (const auto& e : fs::recursive_directory_iterator(out)) listed += e.path().filename() != ".delaylab-output";
+  CHECK(marker["files"].size() == listed);
+  REQUIRE(itest::delaylab({"run", good, "--out", out.string(), "-q"}).exit_code == 0);
+  write_text(out / "traces" / "my-notes.txt", "mine");
+  const auto added = itest::delaylab({"run", good, "--out", out.string(), "-q"});
+  CHECK(added.exit_code == 2);
+  CHECK_THAT(added.err, Catch::Contains("holds files that delaylab did not write") &&
+                            Catch::Contains("would be lost: traces/my-notes.txt;"));
+  CHECK(itest::read_text(out / "traces" / "my-notes.txt") == "mine");
+
+  // a suite and a merge follow the same rule
+  const fs::path suite = root / "suite";
+  fs::create_directories(suite);
+  fs::copy_file(itest::experiment("good.toml"), suite / "a.toml");
+  const auto s = itest::delaylab({"suite", suite.string(), "--out", mine.string(), "-q"});
+  CHECK(s.exit_code == 2);
+  CHECK_THAT(s.err, Catch::Contains("would be lost: data/, measurements.csv"));
+  const fs::path shard = root / "shard";
+  REQUIRE(itest::delaylab({"run", good, "--shard", "0/1", "--out", shard.string(), "-q"}).exit_code == 0);
+  const auto m = itest::delaylab({"merge", mine.string(), (shard / "results.sqlite").string(), "-q"});
+  CHECK(m.exit_code == 2);
+  CHECK_THAT(m.err, Catch::Contains("would be lost: data/, measurements.csv"));
+  CHECK(generation_of(mine) == before);
+}
+
+TEST_CASE("output: a lock file planted as a link is refused, and a finished run leaves no lock", "[output][ownership]") {
+  const fs::path root = itest::fresh_dir("output_lock_link");
+  const std::string good = exp_file("good.toml");
+  write_text(root / "victim.txt", "precious\n");
+  const fs::path shard = root / "shard";
+  REQUIRE(itest::delaylab({"run", good, "--shard", "0/1", "--out", shard.string(), "-q"}).exit_code == 0);
+  CHECK_FALSE(fs::exists(fs::symlink_status(root / ".shard.lock")));  // removed by the run that held it
+  fs::create_symlink(root / "victim.txt", root / ".x.lock");
+  fs::create_symlink(root / "victim.txt", root / ".x.partial");
+  for (const auto& args : {std::vector<std::string>{"run", good, "--out", (root / "x").string(), "-q"},
+                           std::vector<std::string>{"merge", (root / "x").string(), (shard / "results.sqlite").string(), "-q"}}) {
+    const auto r = itest::delaylab(args);
+    INFO(args[0] << ": " << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Catch::Contains("the lock file " + (root / ".x.lock").string() + " is a symbolic link"));
+    CHECK(itest::read_text(root / "victim.txt") == "precious\n");
+  }
+  // the lock taken, a staging folder planted as a link is refused too
+  fs::remove(root / ".x.lock");
+  const auto r = itest::delaylab({"run", good, "--out", (root / "x").string(), "-q"});
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Catch::Contains((root / ".x.partial").string() + " is a symbolic link"));
+  CHECK(itest::read_text(root / "victim.txt") == "precious\n");
+  fs::remove(root / ".x.partial");
+  CHECK(entries(root) == std::set<std::string>{"shard", "victim.txt"});
+  const auto ok = itest::delaylab({"run", good, "--out", (root / "x").string(), "-q"});
+  CHECK(ok.exit_code == 0);
+  CHECK(entries(root) == std::set<std::string>{"shard", "victim.txt", "x"});
+}
+
+// issue 24 §4: from a deleted working folder, a relative or default output
+// never resolves: refused at once, not a loop at 100 % CPU that ignores SIGTERM.
+TEST_CASE("output: from a deleted working folder, run, merge and suite stop at once", "[output][signals]") {
+  const fs::path root = itest::fresh_dir("output_deleted_cwd");
+  const std::string good = exp_file("good.toml");
+  const fs::path shard = root / "shard";
+  REQUIRE(itest::delaylab({"run", good, "--shard", "0/1", "--out", shard.string(), "-q"}).exit_code == 0);
+  const fs::path suite = root / "suite";
+  fs::create_directories(suite);
+  fs::copy_file(itest::experiment("good.toml"), suite / "a.toml");
+  int n = 0;
+  for (const auto& args : {std::vector<std::string>{"run", good, "-q"},
+                           std::vector<std::string>{"run", good, "--out", "rel", "-q"},
+                           std::vector<std::string>{"merge", "rel", (shard / "results.sqlite").string(), "-q"},
+                           std::vector<std::string>{"suite", suite.string(), "-q"}}) {
+    const fs::path gone = root / ("gone" + std::to_string(n++));
+    fs::create_directories(gone);
+    std::vector<std::string> sh = {"-c", "d=$1; shift; cd \"$d\" && rmdir \"$d\" && exec timeout -s KILL 10 \"$@\"", "sh",
+                                   gone.string(), itest::cli_path().string()};
+    sh.insert(sh.end(), args.begin(), args.end());
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto r = itest::run("/bin/sh", sh);
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    INFO(args[0] << " " << args.back() << ": " << r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Catch::Contains("the working folder no longer exists"));
+    CHECK(took < 5.0);
+  }
+  CHECK(entries(root) == std::set<std::string>{"shard", "suite"});
 }

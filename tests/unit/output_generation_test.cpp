@@ -84,7 +84,7 @@ TEST_CASE("a commit replaces the folder as a whole", "[output]") {
     g.commit();
   }
   CHECK(listing(target) == std::set<std::string>{".delaylab-output", "old-only.csv", "traces/", "traces/a.csv"});
-  CHECK_THAT(slurp(target / ".delaylab-output"), Catch::Contains("\"what\":\"run x\""));
+  CHECK_THAT(slurp(target / ".delaylab-output"), Catch::Contains("\"what\": \"run x\""));
   {
     OutputGeneration g(target, "run x");
     write(g.staging() / "new.csv", "new");
@@ -93,7 +93,7 @@ TEST_CASE("a commit replaces the folder as a whole", "[output]") {
   }
   // no file of the earlier generation is left in, nothing beside the folder but its lock
   CHECK(listing(target) == std::set<std::string>{".delaylab-output", "new.csv"});
-  CHECK(listing(s.dir / "out") == std::set<std::string>{".x.lock", "x/", "x/.delaylab-output", "x/new.csv"});
+  CHECK(listing(s.dir / "out") == std::set<std::string>{"x/", "x/.delaylab-output", "x/new.csv"});
 }
 
 TEST_CASE("without a commit the folder is untouched and the staging gone", "[output]") {
@@ -145,8 +145,9 @@ TEST_CASE("leftovers of killed writers are cleared, a half-done swap is finished
   Scratch s("outgen_leftovers");
   const fs::path target = s.dir / "x";
   write(s.dir / ".x.partial" / "a.csv", "unfinished");
-  write(s.dir / ".x.swap" / ".delaylab-output", "{}");
+  write(s.dir / ".x.swap" / ".delaylab-output", R"({"format": "delaylab-output 2", "files": ["done.csv"]})");
   write(s.dir / ".x.swap" / "done.csv", "finished, not yet in place");
+  write(s.dir / ".x.old" / ".delaylab-output", R"({"format": "delaylab-output 2", "files": ["b.csv"]})");
   write(s.dir / ".x.old" / "b.csv", "replaced");
   {
     OutputGeneration g(target, "test");
@@ -158,9 +159,10 @@ TEST_CASE("leftovers of killed writers are cleared, a half-done swap is finished
     g.commit();
   }
   // with NAME in place, a .NAME.swap is the replaced generation: removed
+  write(s.dir / ".x.swap" / ".delaylab-output", R"({"format": "delaylab-output 2", "files": ["stale.csv"]})");
   write(s.dir / ".x.swap" / "stale.csv", "replaced");
   write_generation(target, 1, "last");
-  CHECK(listing(s.dir) == std::set<std::string>{".x.lock", "x/", "x/.delaylab-output", "x/f0.csv"});
+  CHECK(listing(s.dir) == std::set<std::string>{"x/", "x/.delaylab-output", "x/f0.csv"});
 }
 
 TEST_CASE("what is not a delaylab folder is refused before anything is written", "[output]") {
@@ -176,25 +178,102 @@ TEST_CASE("what is not a delaylab folder is refused before anything is written",
   // a user's folder: the outputs would replace it as a whole
   write(s.dir / "papers" / "draft.tex", "precious");
   write(s.dir / "papers" / "summary.json", "{}");
-  CHECK_THAT(message_of(s.dir / "papers"), Catch::Contains("a folder delaylab did not write") &&
-                                               Catch::Contains("no .delaylab-output"));
+  CHECK_THAT(message_of(s.dir / "papers"), Catch::Contains("is not delaylab's output folder") &&
+                                               Catch::Contains("no .delaylab-output") &&
+                                               Catch::Contains("would be lost: draft.tex, summary.json"));
   CHECK(listing(s.dir) == std::set<std::string>{"file", "papers/", "papers/draft.tex", "papers/summary.json"});
 }
 
-TEST_CASE("an empty folder, or one an earlier delaylab wrote, is replaced", "[output]") {
-  Scratch s("outgen_legacy");
+TEST_CASE("an empty folder, or one whose marker lists all of it, is replaced; nothing else is", "[output]") {
+  Scratch s("outgen_ownership");
   fs::create_directories(s.dir / "empty");
   write_generation(s.dir / "empty", 1, "g");
   CHECK(fs::exists(s.dir / "empty" / ".delaylab-output"));
-  // a suite folder of an earlier version: front page, experiment folders, traces, a temporary
+  CHECK_THAT(slurp(s.dir / "empty" / ".delaylab-output"), Catch::Contains("\"format\": \"delaylab-output 2\""));
+  // a suite folder of an earlier version (no marker): refused, and left as it was
   write(s.dir / "suite" / "index.html", "<html>");
   write(s.dir / "suite" / "fig1" / "summary.json", "{}");
-  write(s.dir / "suite" / "fig1" / "fig1.toml", "");
-  write(s.dir / "suite" / "fig1" / "plot.png", "");
   write(s.dir / "suite" / "fig1" / "traces" / "cell0_rep0.csv", "");
-  write(s.dir / "suite" / "fig1" / "cells.csv.tmp-123-0", "");
-  write_generation(s.dir / "suite", 1, "g");
-  CHECK(listing(s.dir / "suite") == std::set<std::string>{".delaylab-output", "f0.csv"});
+  const auto legacy = listing(s.dir / "suite");
+  CHECK_THAT(message_of(s.dir / "suite"), Catch::Contains("is not delaylab's output folder") &&
+                                              Catch::Contains("would be lost: fig1/, index.html") &&
+                                              Catch::Contains("remove the folder yourself"));
+  CHECK(listing(s.dir / "suite") == legacy);
+  // an earlier marker without the list of files: refused too
+  write(s.dir / "old" / ".delaylab-output", R"({"tool":"delaylab","version":"0.1.0","what":"run x"})");
+  write(s.dir / "old" / "cells.csv", "");
+  CHECK_THAT(message_of(s.dir / "old"), Catch::Contains("would be lost: .delaylab-output, cells.csv"));
+  // a generation of ours with a file added, a listed file made a link, or a folder added
+  write_generation(s.dir / "mine", 2, "g");
+  write(s.dir / "mine" / "notes.txt", "mine");
+  CHECK_THAT(message_of(s.dir / "mine"), Catch::Contains("holds files that delaylab did not write") &&
+                                             Catch::Contains("would be lost: notes.txt;"));
+  fs::remove(s.dir / "mine" / "notes.txt");
+  fs::remove(s.dir / "mine" / "f1.csv");
+  fs::create_symlink(s.dir / "empty" / "f0.csv", s.dir / "mine" / "f1.csv");
+  CHECK_THAT(message_of(s.dir / "mine"), Catch::Contains("would be lost: f1.csv;"));
+  fs::remove(s.dir / "mine" / "f1.csv");
+  write(s.dir / "mine" / "data" / "a" / "b.csv", "");
+  CHECK_THAT(message_of(s.dir / "mine"), Catch::Contains("would be lost: data/;"));
+  CHECK(fs::exists(s.dir / "mine" / "data" / "a" / "b.csv"));
+  fs::remove_all(s.dir / "mine" / "data");
+  write_generation(s.dir / "mine", 1, "h");  // what it listed, less a file: still its own
+  CHECK(listing(s.dir / "mine") == std::set<std::string>{".delaylab-output", "f0.csv"});
+}
+
+TEST_CASE("a file put into the folder while the run ran is not lost at the commit", "[output]") {
+  Scratch s("outgen_late_file");
+  const fs::path target = s.dir / "x";
+  write_generation(target, 1, "first");
+  OutputGeneration g(target, "test");
+  write(g.staging() / "new.csv", "new");
+  write(target / "added-meanwhile.txt", "mine");
+  CHECK_THROWS_WITH(g.commit(), Catch::Contains("would be lost: added-meanwhile.txt"));
+  CHECK(slurp(target / "added-meanwhile.txt") == "mine");
+  CHECK(slurp(target / "f0.csv").rfind("first\n", 0) == 0);
+}
+
+TEST_CASE("links planted beside the output are refused, never followed", "[output]") {
+  Scratch s("outgen_links");
+  const fs::path target = s.dir / "x";
+  write(s.dir / "victim", "precious");
+  for (const std::string beside : {".x.lock", ".x.partial", ".x.swap", ".x.old"}) {
+    INFO(beside);
+    fs::create_symlink(s.dir / "victim", s.dir / beside);
+    CHECK_THAT(message_of(target), Catch::Contains(beside) && Catch::Contains("symbolic link"));
+    CHECK(fs::is_symlink(s.dir / beside));
+    fs::remove(s.dir / beside);
+  }
+  // a hard link as the lock file would truncate the other name's file
+  fs::create_hard_link(s.dir / "victim", s.dir / ".x.lock");
+  CHECK_THAT(message_of(target), Catch::Contains("a hard link to another file"));
+  fs::remove(s.dir / ".x.lock");
+  // a link to a folder as the staging folder: nothing is written through it
+  fs::create_directories(s.dir / "elsewhere");
+  fs::create_directory_symlink(s.dir / "elsewhere", s.dir / ".x.partial");
+  CHECK_THAT(message_of(target), Catch::Contains("symbolic link"));
+  fs::remove(s.dir / ".x.partial");
+  CHECK(slurp(s.dir / "victim") == "precious");
+  CHECK(fs::is_empty(s.dir / "elsewhere"));
+  CHECK(listing(s.dir) == std::set<std::string>{"elsewhere/", "victim"});
+}
+
+TEST_CASE("a relative output from a deleted working folder is refused at once", "[output]") {
+  Scratch s("outgen_cwd");
+  const fs::path gone = s.dir / "gone";
+  fs::create_directories(gone);
+  const pid_t child = ::fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    ::alarm(5);  // a hang is a failure, not a stuck test
+    if (::chdir(gone.c_str()) != 0 || ::rmdir(gone.c_str()) != 0) ::_exit(10);
+    const std::string msg = message_of("out/x");
+    ::_exit(msg.find("the working folder no longer exists") != std::string::npos ? 0 : 11);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(child, &status, 0) == child);
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
 }
 
 TEST_CASE("a folder it cannot write in is refused", "[output]") {
@@ -268,7 +347,7 @@ TEST_CASE("SIGKILL at any moment leaves one complete generation", "[output][sign
   }
   // the last writer's leftovers are cleared by the next
   write_generation(target, 1, "final");
-  CHECK(listing(s.dir) == std::set<std::string>{".x.lock", "x/", "x/.delaylab-output", "x/f0.csv"});
+  CHECK(listing(s.dir) == std::set<std::string>{"x/", "x/.delaylab-output", "x/f0.csv"});
   // both sides of the race were hit
   CHECK(seen["a later one"] > 0);
 }

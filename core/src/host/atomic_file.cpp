@@ -3,6 +3,9 @@
 #include <delaylab/errors.hpp>
 
 #include <atomic>
+#include <cerrno>
+#include <fcntl.h>
+#include <system_error>
 #include <unistd.h>
 
 namespace delaylab {
@@ -15,6 +18,16 @@ AtomicFile::AtomicFile(std::filesystem::path target) : target_(std::move(target)
   temp_ = target_;
   temp_ += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(temp_counter++);
   if (target_.has_parent_path()) std::filesystem::create_directories(target_.parent_path());
+  // The temporary is a new file of our own: a link or a file planted at its
+  // name is neither followed nor overwritten (O_EXCL fails on either).
+  const int fd = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    const int e = errno;
+    temp_.clear();  // not ours: the destructor leaves it
+    throw Error(target_.string() + ": cannot create its temporary file: " +
+                std::error_code(e, std::generic_category()).message());
+  }
+  ::close(fd);
   out_.open(temp_, std::ios::binary | std::ios::trunc);
   if (!out_) throw Error(target_.string() + ": cannot open for writing");
 }
@@ -23,7 +36,7 @@ AtomicFile::~AtomicFile() {
   if (!committed_) {
     out_.close();
     std::error_code ec;
-    std::filesystem::remove(temp_, ec);
+    if (!temp_.empty()) std::filesystem::remove(temp_, ec);
   }
 }
 

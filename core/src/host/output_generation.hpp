@@ -5,14 +5,19 @@
 // For a target folder PARENT/NAME, everything lives in PARENT:
 //
 //   NAME/           the current generation: the last run that finished. It
-//                   holds the marker file .delaylab-output, which says that
-//                   delaylab may replace the folder as a whole.
+//                   holds the marker file .delaylab-output, which carries a
+//                   format tag and lists every file and folder of the
+//                   generation: delaylab replaces NAME only while it holds
+//                   nothing else.
 //   .NAME.lock      the lock file: a process holds flock(LOCK_EX) on it from
 //                   before it touches anything below until it has committed
-//                   or discarded. A second process is refused; the kernel
-//                   drops the lock of a process that dies, so it never sticks.
-//                   The file itself stays (removing it would race with a
-//                   process that has just opened it).
+//                   or discarded, and removes it while it still holds it. A
+//                   second process is refused; the kernel drops the lock of
+//                   a process that dies, so it never sticks (a killed
+//                   process's file stays, and the next writer takes it). It
+//                   is opened without following a link, and only a regular
+//                   file with one name is used: a planted link (or hard
+//                   link) is refused, never written through.
 //   .NAME.partial/  the generation being built, and only ever an unfinished
 //                   one: a run writes every output here, its result store
 //                   (results.sqlite, result_store.hpp) first. A run killed
@@ -36,18 +41,22 @@
 // folder descriptor) and reads relative to it: a swap never changes what an
 // open folder holds.
 //
-// Only a folder that delaylab wrote is ever replaced: one with the marker,
-// an empty one, or one that holds only what earlier versions of delaylab
-// wrote (before the marker existed: summary.json or index.html, CSV, JSON,
-// PNG, HTML and TOML files, traces/ and experiment folders of the same
-// kind). Anything else is refused, so that `--out ~/papers` cannot delete
-// a user's files.
+// Only a folder that delaylab wrote is ever replaced: an empty one, or one
+// whose marker (of this format) lists everything in it. A folder without
+// one (a user's, or an earlier delaylab's outputs, which had no list) or
+// with anything the marker does not list is refused, naming what would be
+// lost, both when the writer starts and again just before its commit; so
+// `--out ~/papers` cannot delete a user's files. A leftover .NAME.partial,
+// .swap or .old that is a link or a file (delaylab only makes folders
+// there) is refused too, and a replaced generation is removed only while it
+// holds what its marker lists.
 //
 // Kills at any moment (SIGKILL included) leave NAME with the previous or
 // the new generation; fsync is not called, so a power loss may not. Every
 // failure here is a ConfigError naming the folder and what to do (exit 2):
 // a target that is a file, lies under a file, lies on /proc or /sys, cannot
-// be written, or is being written by another process.
+// be written, is being written by another process, or is relative to a
+// working folder that has been deleted.
 #pragma once
 
 #include <filesystem>
@@ -85,14 +94,23 @@ class OutputGeneration {
  private:
   std::filesystem::path shown_;    // as given, for messages
   std::filesystem::path target_;   // absolute, symlinks of existing parts resolved
-  std::filesystem::path staging_, swap_, old_;
+  std::filesystem::path staging_, swap_, old_, lock_file_;
   std::string what_;
   int lock_fd_ = -1;
+  void release_lock() noexcept;
   bool committed_ = false, resumed_ = false, keep_ = false;
 };
 
-// The name of the marker file in every generation.
+// The name of the marker file in every generation, and the format tag it
+// carries (its member "format"); its member "files" lists every entry of the
+// generation (folders with a trailing /).
 inline constexpr const char* output_marker = ".delaylab-output";
+inline constexpr const char* output_marker_format = "delaylab-output 2";
+
+// What a path relative to a deleted working folder is refused with.
+inline constexpr const char* working_folder_gone =
+    "the working folder no longer exists (it was removed after this shell entered it); cd into a folder that "
+    "exists, or give every path as an absolute one";
 
 // Why `name` cannot be the name of an output folder (out/<name>), or "" if
 // it can: a name is empty, starts with '.' (., .., hidden), holds / or \ or
