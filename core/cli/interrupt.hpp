@@ -3,8 +3,11 @@
 // in), the staging folder is removed (or, once a run's result store holds
 // results, kept for --resume), the previous outputs stay as they were, and
 // the process exits with 128 + the signal (130, 143). A second
-// signal ends the process at once (the handler resets itself); what that
-// leaves behind, the next run cleans up (see output_generation.hpp).
+// signal ends the process at once (the handler resets itself), and so does
+// the first if the clean stop takes longer than 0.8 s (a long exact
+// analysis, a plot being drawn): a signal always ends the process within a
+// second. What that leaves behind, the next run cleans up (see
+// output_generation.hpp).
 #pragma once
 
 #include <atomic>
