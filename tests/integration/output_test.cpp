@@ -394,3 +394,29 @@ TEST_CASE("output: from a deleted working folder, run, merge and suite stop at o
   }
   CHECK(entries(root) == std::set<std::string>{"shard", "suite"});
 }
+
+// issue 24 §4: a signal ends a run within a second, even while it is busy
+// with what no grid loop checks (here the exact analysis of 160 000 cells,
+// tens of seconds before the first run).
+TEST_CASE("output: SIGTERM ends a run within a second, whatever it is doing", "[output][signals]") {
+  const fs::path root = itest::fresh_dir("output_signal_second");
+  std::string text = itest::read_text(itest::source_dir() / ".." / ".." / "experiments" / "walgama1989" /
+                                      "fig17-stability-boundary.toml");
+  const std::string axis = "logspace = [-4, 4, 33]";
+  REQUIRE(text.find(axis) != std::string::npos);
+  text.replace(text.find(axis), axis.size(), "logspace = [-4, 4, 40000]");
+  write_text(root / "big.toml", text);
+  Child c({"run", (root / "big.toml").string(), "--out", (root / "out").string(), "--quiet", "--max-runs",
+           "1000000000"}, root);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  c.signal(SIGTERM);
+  const auto t0 = std::chrono::steady_clock::now();
+  c.wait();
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  INFO(c.err());
+  CHECK(took < 1.5);  // 0.8 s of grace for a clean stop, then at once (and a loaded machine)
+  REQUIRE(WIFEXITED(c.status));
+  CHECK(c.exit_code() == 143);
+  CHECK_THAT(c.err(), Catch::Contains("stopped by SIGTERM"));
+  CHECK_FALSE(fs::exists(root / "out"));
+}
