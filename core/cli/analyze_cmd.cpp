@@ -178,7 +178,7 @@ int command_analyze(const RunOptions& opt, bool json, const CommonOptions& commo
   const ExactAnalysis exact = analyze_exactly(e, ExactDepth::expected);
   out["closed_loop"] = closed_loop_json(e, exact);
   if (json) {
-    std::cout << out.dump(2) << '\n';
+    std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
     return exit_ok;
   }
   if (no_innovation.empty())

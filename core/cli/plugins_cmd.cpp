@@ -4,6 +4,7 @@
 // checked-in page differs), `describe --sections --markdown` the tables of
 // docs/experiment-file.md. Neither names a file or folder of this machine.
 #include "common.hpp"
+#include "utf8.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -32,8 +33,10 @@ nlohmann::json param_json(const ParamDecl& d) {
 nlohmann::json plugin_json(const PluginEntry& e) {
   nlohmann::json params = nlohmann::json::array();
   for (const auto& p : e.params) params.push_back(param_json(p));
-  return {{"kind", std::string(to_string(e.kind))}, {"name", e.name},        {"version", e.version},
-          {"summary", e.summary},                   {"file", e.file.string()}, {"parameters", params}};
+  // what a plugin declares and where it lies are bytes, JSON is text (utf8.hpp)
+  return {{"kind", std::string(to_string(e.kind))}, {"name", shown_bytes(e.name)},
+          {"version", shown_bytes(e.version)},      {"summary", shown_bytes(e.summary)},
+          {"file", shown_bytes(e.file.string())},   {"parameters", params}};
 }
 
 // A table cell: no line breaks, and | would end the cell.
@@ -114,7 +117,7 @@ int command_plugins(bool json, const CommonOptions& common) {
     nlohmann::json out = nlohmann::json::array();
     for (PluginKind k : all_kinds)
       for (const PluginEntry* e : reg.of_kind(k)) out.push_back(plugin_json(*e));
-    std::cout << out.dump(2) << '\n';
+    std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
     return exit_ok;
   }
   for (PluginKind k : all_kinds) {
@@ -142,7 +145,7 @@ int command_describe(const DescribeOptions& opt, const CommonOptions& common) {
       nlohmann::json out = nlohmann::json::array();
       for (PluginKind k : all_kinds)
         for (const PluginEntry* e : reg.of_kind(k)) out.push_back(plugin_json(*e));
-      std::cout << out.dump(2) << '\n';
+      std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
     } else {
       bool first = true;
       for (PluginKind k : all_kinds)
@@ -166,7 +169,7 @@ int command_describe(const DescribeOptions& opt, const CommonOptions& common) {
                              (near.empty() ? "" : "; did you mean '" + near + "'?") + " (available: " + all + ")");
   }
   if (opt.json) {
-    std::cout << plugin_json(*e).dump(2) << '\n';
+    std::cout << plugin_json(*e).dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
   } else if (opt.markdown) {
     std::ostringstream out;
     out << "### " << e->name << " " << e->version << "\n\n" << e->summary << ".\n\n";

@@ -24,6 +24,7 @@
 #include "plots.hpp"
 #include "report_library.hpp"
 #include "runner.hpp"
+#include "utf8.hpp"
 
 #include <delaylab/version.hpp>
 
@@ -50,8 +51,9 @@ namespace {
 nlohmann::json plugins_json(const Experiment& e) {
   nlohmann::json j = nlohmann::json::array();
   auto add = [&](const PluginSpec& s) {
-    j.push_back({{"kind", std::string(to_string(s.entry->kind))}, {"name", s.entry->name},
-                 {"version", s.entry->version}, {"file", s.entry->file.string()}});
+    // a plugin's folder is the user's, whatever its bytes; JSON holds text (utf8.hpp)
+    j.push_back({{"kind", std::string(to_string(s.entry->kind))}, {"name", shown_bytes(s.entry->name)},
+                 {"version", shown_bytes(s.entry->version)}, {"file", shown_bytes(s.entry->file.string())}});
   };
   add(e.plant);
   add(e.predictor);
@@ -280,7 +282,7 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
   summary["tool"] = {{"name", "delaylab"}, {"version", version_string}, {"plugin_abi", plugin_abi_version}};
   if (*DELAYLAB_GIT_REVISION) summary["git_revision"] = DELAYLAB_GIT_REVISION;
   summary["experiment"] = base.to_json();
-  summary["experiment_file"] = opt.file.string();
+  summary["experiment_file"] = shown_bytes(opt.file.string());  // a file's name is bytes, JSON is text
   summary["overrides"] = opt.overrides;
   summary["seed"] = base.seed;
   summary["replicates"] = R;

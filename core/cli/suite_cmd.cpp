@@ -58,6 +58,19 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
     if (e.path().extension() == ".toml" && e.path().filename().string().front() != '.') files.push_back(e.path());
   std::sort(files.begin(), files.end());
   if (files.empty()) throw ConfigError(folder.string() + ": no *.toml experiment files");
+  // Each experiment's outputs go to OUT/<stem>/ beside the suite's own files:
+  // a stem that is no folder name, or is the name of one of those, is
+  // refused before anything runs, not after every run when its folder and
+  // the front page collide.
+  for (const auto& f : files) {
+    const std::string stem = f.stem().string();
+    std::string why = output_name_problem(stem);
+    if (why.empty() && (stem == "index.html" || stem == output_marker))
+      why = "it is the name of the suite's own " + stem + " in the output folder";
+    if (!why.empty())
+      throw ConfigError(f.string() + ": its outputs would go to the folder '" + stem + "' of the suite's output, and " +
+                        why + "; rename the file (nothing was run)");
+  }
   const std::string suite_name = std::filesystem::canonical(folder).filename().string();  // also of "dir/"
   const std::filesystem::path out = opt.out.empty() ? std::filesystem::path("out") / suite_name : opt.out;
   const PluginRegistry reg = load_registry(common);

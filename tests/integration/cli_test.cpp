@@ -7,6 +7,8 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include <chrono>
+
 using Catch::Matchers::Contains;
 using Catch::Matchers::StartsWith;
 namespace fs = std::filesystem;
@@ -179,4 +181,78 @@ TEST_CASE("cli: the plugin guide's worked example loads, runs, and its realizati
   // the extra signal is recorded, and drawn under its label
   CHECK_THAT(itest::read_text(out / "trace.csv"), StartsWith("t,y,y_true,y_sp,u,xi,yhat,y_s\n"));
   CHECK(fs::is_regular_file(out / "response.png"));
+}
+
+// issue 24 §6: any bytes in, a clear answer out. A name that is not UTF-8 (a
+// file's, a plugin folder's) is the user's and runs, shown in JSON with its
+// odd bytes as \xNN; a --set is text, one value, and is refused otherwise.
+TEST_CASE("cli: names that are not UTF-8 run, and their JSON is valid", "[cli][bytes]") {
+  const fs::path work = itest::fresh_dir("bytes_names");
+  const fs::path file = work / "exp\xfe.toml";
+  fs::copy_file(itest::experiment("good.toml"), file);
+  const auto r = itest::delaylab({"run", file.string(), "--out", (work / "a").string(), "-q"}, {}, work);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto s = nlohmann::json::parse(itest::read_text(work / "a" / "summary.json"));
+  CHECK(s.at("experiment_file") == (work / "exp\\xFE.toml").string());
+
+  // a plugin folder of such a name: run, summary.json and plugins --json
+  const fs::path plugins = work / "plug\xff";
+  fs::create_directories(plugins);
+  fs::copy_file(itest::plugin_case_file("smoothed"), plugins / itest::plugin_case_file("smoothed").filename());
+  const fs::path example = itest::source_dir() / ".." / ".." / "docs" / "examples" / "smoothed" / "smoothed.toml";
+  const auto p = itest::delaylab({"run", example.string(), "--plugin-path", plugins.string(), "--out",
+                                  (work / "b").string(), "-q"}, {}, work);
+  INFO(p.err);
+  REQUIRE(p.exit_code == 0);
+  const auto sp = nlohmann::json::parse(itest::read_text(work / "b" / "summary.json"));
+  bool shown = false;
+  for (const auto& plugin : sp.at("plugins")) shown |= plugin.at("file").get<std::string>().find("plug\\xFF/") != std::string::npos;
+  CHECK(shown);
+  const auto list = itest::delaylab({"plugins", "--json", "--plugin-path", plugins.string()}, {}, work);
+  REQUIRE(list.exit_code == 0);
+  CHECK_THAT(nlohmann::json::parse(list.out).dump(), Contains("plug\\\\xFF/"));
+}
+
+TEST_CASE("cli: a --set that is not one value of text is refused before anything runs", "[cli][bytes][set]") {
+  const fs::path work = itest::fresh_dir("bytes_set");
+  const std::string good = itest::experiment("good.toml").string();
+  const std::string out = (work / "out").string();
+  for (const std::string& set : {std::string("experiment.description=caf\xe9"), std::string("plant.delay\xff=3")}) {
+    const auto r = itest::delaylab({"run", good, "--out", out, "-q", "--set", set}, {}, work);
+    INFO(r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, StartsWith("delaylab: error: --set ") && Contains("\\x") && Contains("not UTF-8 text"));
+    const auto v = itest::delaylab({"validate", good, "--set", set}, {}, work);
+    CHECK(v.exit_code == 2);
+  }
+  // content after the value: TOML would read a second key, which the override dropped
+  for (const std::string& set : {std::string("controller.kp=-0.5\nti = 3.0"), std::string("controller.kp=-0.5\n[x]\ny=1"),
+                                 std::string("experiment.description=a\nb")}) {
+    const auto r = itest::delaylab({"run", good, "--out", out, "-q", "--set", set}, {}, work);
+    INFO(r.err);
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains("--set \"" + set.substr(0, set.find('\n')) + "\\n") &&
+                          Contains("the value has content after it"));
+  }
+  CHECK(itest::files_under(work).empty());
+  // a value and a comment, or a trailing line break, is one value
+  const auto ok = itest::delaylab({"run", good, "--out", out, "-q", "--set", "controller.kp=-0.5 # tuned\n"}, {}, work);
+  INFO(ok.err);
+  CHECK(ok.exit_code == 0);
+}
+
+TEST_CASE("cli: a suite file whose outputs would collide with the suite's own files is refused before running", "[cli][suite]") {
+  const fs::path work = itest::fresh_dir("suite_collision");
+  fs::create_directories(work / "suite");
+  fs::copy_file(itest::experiment("good.toml"), work / "suite" / "a.toml");
+  fs::copy_file(itest::experiment("good.toml"), work / "suite" / "index.html.toml");
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto r = itest::delaylab({"suite", (work / "suite").string(), "--out", (work / "out").string(), "-q"}, {}, work);
+  INFO(r.err);
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains((work / "suite" / "index.html.toml").string() + ": its outputs would go to the folder "
+                             "'index.html'") && Contains("nothing was run"));
+  CHECK_FALSE(fs::exists(work / "out"));
+  CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10));
 }

@@ -1,4 +1,5 @@
 #include "config.hpp"
+#include "utf8.hpp"
 
 #include "document.hpp"
 
@@ -352,6 +353,27 @@ std::string origin_of(const ExperimentDocument::Impl& doc, const std::string& pa
   return doc.display;
 }
 
+namespace {
+// An override is one path and one value, as text (issue 24 §6): bytes that
+// are not UTF-8 cannot be recorded in summary.json, and content after the
+// value (a second key after a line break, which TOML would read and the
+// override would drop while summary.json records the whole text as applied)
+// is refused, naming the --set. `keys`: how many keys "v = VALUE" parsed
+// into, or 0 when it did not parse (VALUE is then a bare word).
+void check_override_text(const std::string& assignment, const std::string& value, std::size_t keys) {
+  if (!is_utf8(assignment))
+    throw ConfigError("--set " + shown_bytes(assignment) +
+                      ": not UTF-8 text (the bytes shown as \\xNN); a path and a value are text");
+  const bool control = std::any_of(value.begin(), value.end(), [](char c) {
+    return (static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f;
+  });
+  if (keys > 1 || (keys == 0 && control))
+    throw ConfigError("--set " + nlohmann::json(assignment).dump() +
+                      ": the value has content after it (after a line break or a control character); one --set "
+                      "sets one value, e.g. --set controller.kp=-0.5 --set controller.ti=3.0");
+}
+}  // namespace
+
 void ExperimentDocument::set(const std::string& assignment) {
   const std::string origin = "--set " + assignment;
   const auto eq = assignment.find('=');
@@ -362,6 +384,7 @@ void ExperimentDocument::set(const std::string& assignment) {
   ParamValue value = text;  // a bare word is a string
   try {
     const toml::table t = toml::parse("v = " + text);
+    check_override_text(assignment, text, t.size());
     if (const toml::node* n = t.get("v")) {
       // an inline table replaces the whole section: --set 'predictor={plugin = "kfp", rw_over_rv = 0.01}'
       if (const toml::table* section = n->as_table()) return set_section(*impl_, path, *section, origin);
@@ -373,6 +396,7 @@ void ExperimentDocument::set(const std::string& assignment) {
       value = *v;
     }
   } catch (const toml::parse_error&) {
+    check_override_text(assignment, text, 0);
   }
   set_value(path, value, origin);
 }
@@ -891,7 +915,7 @@ nlohmann::json plugin_json(const PluginSpec& s) {
 nlohmann::json Experiment::to_json() const {
   nlohmann::json j;
   j["experiment"] = {{"name", name},         {"samples", samples},        {"seed", seed},
-                     {"replicates", replicates}, {"description", description}, {"file", file.string()},
+                     {"replicates", replicates}, {"description", description}, {"file", shown_bytes(file.string())},
                      {"method", method == Method::exact ? "exact" : method == Method::both ? "both" : "monte-carlo"},
                      {"divergence_bound", divergence_bound}};
   j["plant"] = plugin_json(plant);

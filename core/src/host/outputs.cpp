@@ -3,6 +3,7 @@
 
 #include "csv.hpp"
 #include "exact.hpp"
+#include "utf8.hpp"
 
 #include <delaylab/errors.hpp>
 
@@ -223,7 +224,7 @@ nlohmann::json failures_json(const Grid& grid, const GridResult& result) {
                      {"replicate", r.replicate},
                      {"status", status_name(r.status.code)},
                      {"sample", r.status.sample},
-                     {"message", r.status.message}});
+                     {"message", shown_bytes(r.status.message)}});  // a plugin's what(): bytes
   return out;
 }
 
