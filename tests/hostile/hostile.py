@@ -21,6 +21,13 @@ instead), and is classified by the worse of its two outcomes:
   partial output refused (exit 2), but files were written
   wrong exit     validate and run disagree, an exit code outside 0-3, exit 2 without a
                  message that names the file, --set or flag, or a must-refuse case accepted
+  lost file      a file that was not delaylab's (planted in or beside the output folder)
+                 changed or gone, or something written through a planted link
+
+Cases with a `setup` prepare the scratch first: a user's files in the output
+folder (foreign folder), a symbolic link planted as the lock file or the
+staging folder (symlink lock), a working folder deleted before the command
+starts (deleted cwd, which must end at once, not spin).
 
 --fail-on-bad exits 1 when any case is a crash, hang, partial output or wrong
 exit (the ctest entry `hostile: ...` uses it, --quick, with 150 mutants).
@@ -45,7 +52,7 @@ REPO = HERE.parent.parent
 SUITE = sorted((REPO / "experiments").rglob("*.toml"))
 GOOD = REPO / "tests" / "integration" / "experiments" / "good.toml"
 
-BAD = ("crash", "hang", "partial output", "wrong exit")
+BAD = ("crash", "hang", "partial output", "wrong exit", "lost file")
 ORDER = ("ran", "clear error") + BAD
 
 # Values a mutation or a --set puts where a value was.
@@ -58,12 +65,17 @@ HOSTILE_VALUES = [
 ]
 
 
-def call(binary, args, cwd, timeout):
-    """(exit code or -signal or None for a hang, stderr)."""
+def call(binary, args, cwd, timeout, deleted_cwd=False):
+    """(exit code or -signal or None for a hang, stderr). With deleted_cwd, the
+    command starts in a fresh folder below `cwd` that is removed first."""
     env = {k: v for k, v in os.environ.items() if k != "DELAYLAB_PLUGIN_PATH"}
     env["CI"] = "1"
+    argv = [binary] + args
+    if deleted_cwd:
+        gone = pathlib.Path(tempfile.mkdtemp(prefix="gone-", dir=cwd))
+        argv = ["/bin/sh", "-c", 'd=$1; shift; cd "$d" && rmdir "$d" && exec "$@"', "sh", str(gone)] + argv
     try:
-        p = subprocess.Popen([binary] + args, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+        p = subprocess.Popen(argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE, env=env, start_new_session=True)
     except OSError as e:
         return 127, str(e)
@@ -110,30 +122,65 @@ def files_in(d):
     return [p for p in pathlib.Path(d).rglob("*") if not p.is_dir()]
 
 
+def snapshot(paths):
+    """What each planted path is now: a link's target, a file's bytes, or None."""
+    out = {}
+    for p in paths:
+        p = pathlib.Path(p)
+        if p.is_symlink():
+            out[str(p)] = ("link", os.readlink(p))
+        elif p.is_file():
+            out[str(p)] = ("file", p.read_bytes())
+        else:
+            out[str(p)] = None
+    return out
+
+
+def set_up(setup, work, out):
+    """Plants what a `setup` case needs; returns the paths that must be as they were after it."""
+    if setup == "foreign folder":
+        (out / "data").mkdir(parents=True)
+        (out / "summary.json").write_text("{}\n")
+        (out / "measurements.csv").write_text("t,level\n")
+        (out / "data" / "mine.txt").write_text("mine\n")
+        return [out / "summary.json", out / "measurements.csv", out / "data" / "mine.txt"]
+    if setup in ("symlink lock", "symlink staging"):
+        victim = work / "victim.txt"
+        victim.write_text("precious\n")
+        planted = work / (".out.lock" if setup == "symlink lock" else ".out.partial")
+        os.symlink(victim, planted)
+        return [victim, planted]
+    return []
+
+
 def run_case(binary, case, timeout):
-    """case: {id, file (path or text), args, refuse, names}; returns the case with its outcome."""
+    """case: {id, file (path or text), args, refuse, names, setup}; returns the case with its outcome."""
     work = pathlib.Path(tempfile.mkdtemp(prefix="hostile-"))
     try:
         if "text" in case:
-            f = work / "experiment.toml"
+            f = work / os.fsdecode(case.get("filename", b"experiment.toml"))
             f.write_bytes(case["text"])
         else:
             f = pathlib.Path(case["file"])
         fstr = str(f)
-        names = [fstr, "--set", "--jobs", "--max-runs", "--out", "--plugin-path"] + case.get("names", [])
         out = work / "out"
+        names = [fstr, "--set", "--jobs", "--max-runs", "--out", "--plugin-path", str(out)] + case.get("names", [])
         runs = work / "cwd"
         runs.mkdir()
+        planted = set_up(case.get("setup"), work, out)
+        before = snapshot(planted)
+        deleted = case.get("setup") == "deleted cwd"
         v_code, v_err = (None, "")
         if case.get("validate", True):
-            v_code, v_err = call(binary, ["validate", fstr] + case.get("vargs", case["args"]), runs, timeout)
+            v_code, v_err = call(binary, ["validate", fstr] + case.get("vargs", case["args"]), runs, timeout, deleted)
             v = outcome(v_code, v_err, names)
         else:
             v = None
         out_arg = case.get("out", str(out))
-        r_code, r_err = call(binary, ["run", fstr, "--out", out_arg, "--quiet"] + case["args"], runs, timeout * 3)
+        out_args = ["--out", out_arg] if out_arg else []  # "out": "" for the default out/NAME
+        r_code, r_err = call(binary, ["run", fstr] + out_args + ["--quiet"] + case["args"], runs, timeout * 3, deleted)
         r = outcome(r_code, r_err, names)
-        left = files_in(out) + files_in(runs)
+        left = [p for p in files_in(out) + files_in(runs) if p not in planted]
         worst = r
         if r == "clear error" and left:
             worst = "partial output"
@@ -146,8 +193,11 @@ def run_case(binary, case, timeout):
                 worst = "wrong exit"  # validate refused what run ran
         if case.get("refuse") and worst == "ran":
             worst = "wrong exit"  # must be refused, was accepted
+        if snapshot(planted) != before:
+            worst = "lost file"
         case = dict(case)
         case.pop("text", None)
+        case.pop("filename", None)
         case.update(outcome=worst, validate=[v_code, v_err[-400:]], run=[r_code, r_err[-400:]],
                     left=[str(p.relative_to(work)) for p in left[:5]])
         return case
@@ -165,8 +215,13 @@ def written_cases(scratch, quick=False):
     cases = []
     good = str(GOOD)
 
-    def add(id_, file=None, args=(), text=None, refuse=True, validate=True, vargs=None, names=()):
+    def add(id_, file=None, args=(), text=None, refuse=True, validate=True, vargs=None, names=(), setup=None,
+            filename=None):
         c = {"id": id_, "args": list(args), "refuse": refuse, "validate": validate, "names": list(names)}
+        if setup:
+            c["setup"] = setup
+        if filename:
+            c["filename"] = filename
         if vargs is not None:
             c["vargs"] = list(vargs)
         if text is not None:
@@ -260,6 +315,21 @@ def written_cases(scratch, quick=False):
     for o in [str(f), str(f / "below"), "/proc/delaylab-x"]:
         add(f"--out {o}", good, validate=False, names=[o])
         cases[-1]["out"] = o
+    # issue 24: a user's files, links planted beside the output, a deleted working folder
+    add("foreign folder: --out a folder of the user's files", good, validate=False, setup="foreign folder")
+    add("symlink lock: .NAME.lock planted as a link", good, validate=False, setup="symlink lock")
+    add("symlink lock: .NAME.partial planted as a link", good, validate=False, setup="symlink staging")
+    for out in ["rel", ""]:
+        add(f"deleted cwd: {'--out rel' if out else 'the default out/NAME'}", good, setup="deleted cwd",
+            names=["the working folder no longer exists"])
+        cases[-1]["out"] = out
+    # issue 24: bytes that are not UTF-8, and a --set with content after its value
+    add("non-UTF-8: an experiment file's name", text=GOOD.read_bytes(), filename=b"exp\xfe\xff.toml", refuse=False)
+    for s in [b"experiment.description=caf\xe9", b"plant.delay\xff=3", b"experiment.name=\xc0\xaf"]:
+        add(f"non-UTF-8: --set {s!r}", good, ["--set", os.fsdecode(s)])
+    for s in ["controller.kp=-0.5\nti = 3.0", "controller.kp=-0.5\n[x]\ny = 1", "experiment.description=a\nb",
+              "controller.kp=-0.5\rti = 3.0"]:
+        add(f"trailing content: --set {s!r}", good, ["--set", s])
     return cases
 
 
@@ -373,8 +443,8 @@ def main():
     written = [r for r in results if not r["id"].startswith("mutant")]
     mutants = [r for r in results if r["id"].startswith("mutant")]
     print(f"{binary}: {len(results)} cases ({len(written)} written, {len(mutants)} mutants, seed {a.seed})")
-    print("| cases | ran | clear errors | crashes | hangs | partial outputs | wrong exit codes |")
-    print("|---|---|---|---|---|---|---|")
+    print("| cases | ran | clear errors | crashes | hangs | partial outputs | wrong exit codes | lost files |")
+    print("|---|---|---|---|---|---|---|---|")
     print(f"| {len(results)} | " + " | ".join(str(tally[k]) for k in ORDER) + " |")
     bad = [r for r in results if r["outcome"] in BAD]
     for r in bad[:40]:
