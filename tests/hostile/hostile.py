@@ -325,6 +325,9 @@ def written_cases(scratch, quick=False):
         cases[-1]["out"] = out
     # issue 24: bytes that are not UTF-8, and a --set with content after its value
     add("non-UTF-8: an experiment file's name", text=GOOD.read_bytes(), filename=b"exp\xfe\xff.toml", refuse=False)
+    add("non-UTF-8: an experiment file's name as its experiment's name",
+        text=re.sub(rb"(?m)^name = .*\n", b"", GOOD.read_bytes()), filename=b"exp\xfe\xff.toml",
+        names=["is not UTF-8 text"])
     for s in [b"experiment.description=caf\xe9", b"plant.delay\xff=3", b"experiment.name=\xc0\xaf"]:
         add(f"non-UTF-8: --set {s!r}", good, ["--set", os.fsdecode(s)])
     for s in ["controller.kp=-0.5\nti = 3.0", "controller.kp=-0.5\n[x]\ny = 1", "experiment.description=a\nb",

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <fstream>
 
 using Catch::Matchers::Contains;
 using Catch::Matchers::StartsWith;
@@ -195,6 +196,14 @@ TEST_CASE("cli: names that are not UTF-8 run, and their JSON is valid", "[cli][b
   REQUIRE(r.exit_code == 0);
   const auto s = nlohmann::json::parse(itest::read_text(work / "a" / "summary.json"));
   CHECK(s.at("experiment_file") == (work / "exp\\xFE.toml").string());
+  // ... but not as the experiment's name (and output folder), which is text
+  std::string text = itest::read_text(file);
+  text.erase(text.find("name = \"itest-good\""), std::string("name = \"itest-good\"").size());
+  std::ofstream(work / "noname\xfe.toml", std::ios::binary) << text;
+  const auto n = itest::delaylab({"run", (work / "noname\xfe.toml").string(), "-q"}, {}, work);
+  CHECK(n.exit_code == 2);
+  CHECK_THAT(n.err, Contains("experiment.name: (the file's name") && Contains("is not UTF-8 text"));
+  CHECK_FALSE(fs::exists(work / "out"));
 
   // a plugin folder of such a name: run, summary.json and plugins --json
   const fs::path plugins = work / "plug\xff";

@@ -4,6 +4,7 @@
 // refused; folders that delaylab did not write, and places that are not
 // folders on a real file system, are refused before anything is written.
 #include "output_generation.hpp"
+#include "utf8.hpp"
 
 #include "cli_support.hpp"
 
@@ -350,4 +351,20 @@ TEST_CASE("SIGKILL at any moment leaves one complete generation", "[output][sign
   CHECK(listing(s.dir) == std::set<std::string>{"x/", "x/.delaylab-output", "x/f0.csv"});
   // both sides of the race were hit
   CHECK(seen["a later one"] > 0);
+}
+
+TEST_CASE("a name must be UTF-8 text; bytes that are not are shown as \\xNN", "[output][utf8]") {
+  using delaylab::is_utf8;
+  using delaylab::output_name_problem;
+  using delaylab::shown_bytes;
+  CHECK(output_name_problem("smith pi (α = 0.5)").empty());
+  CHECK_THAT(output_name_problem("exp\xfe"), Catch::Contains("not UTF-8"));
+  for (const std::string bad : {"\xff", "\xc0\xaf" /* overlong / */, "\xed\xa0\x80" /* a surrogate */,
+                                "\xf4\x90\x80\x80" /* above U+10FFFF */, "caf\xc3" /* cut short */})
+    CHECK_FALSE(is_utf8(bad));
+  for (const std::string good : {"", "ascii", "α", "€", "\xf0\x9f\x98\x80", "\xf4\x8f\xbf\xbf"}) CHECK(is_utf8(good));
+  CHECK(shown_bytes("caf\xe9.toml") == "caf\\xE9.toml");
+  CHECK(shown_bytes("α\xff") == "α\\xFF");
+  CHECK(shown_bytes("plain") == "plain");
+  CHECK(is_utf8(shown_bytes("\xc0\xaf\xed\xa0\x80")));
 }

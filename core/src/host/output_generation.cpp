@@ -1,4 +1,5 @@
 #include "output_generation.hpp"
+#include "utf8.hpp"
 
 #include <delaylab/errors.hpp>
 #include <delaylab/version.hpp>
@@ -204,6 +205,7 @@ std::string output_name_problem(std::string_view name) {
   if (name == "." || name == "..") return "it is '" + std::string(name) + "'";
   if (name.front() == '.') return "it starts with a dot";
   if (name.size() > 100) return "it is longer than 100 bytes";
+  if (!is_utf8(name)) return "it is not UTF-8 text (summary.json records it as text)";
   return "";
 }
 

@@ -114,7 +114,7 @@ inline constexpr const char* working_folder_gone =
 
 // Why `name` cannot be the name of an output folder (out/<name>), or "" if
 // it can: a name is empty, starts with '.' (., .., hidden), holds / or \ or
-// a control character, or is longer than 100 bytes.
+// a control character, is longer than 100 bytes, or is not UTF-8.
 std::string output_name_problem(std::string_view name);
 
 }  // namespace delaylab
