@@ -420,3 +420,30 @@ TEST_CASE("output: SIGTERM ends a run within a second, whatever it is doing", "[
   CHECK_THAT(c.err(), Catch::Contains("stopped by SIGTERM"));
   CHECK_FALSE(fs::exists(root / "out"));
 }
+
+TEST_CASE("output: a file the user puts into the folder during a run is not lost, nor are the run's results",
+          "[output][ownership]") {
+  const fs::path root = itest::fresh_dir("output_added_during_run");
+  const fs::path out = root / "out";
+  REQUIRE(itest::delaylab({"run", exp_file("good.toml"), "--out", out.string(), "-q"}).exit_code == 0);
+  const std::vector<std::string> args = {"run", exp_file("long_grid.toml"), "--out", out.string(), "-q", "--jobs", "1"};
+  Child c(args, root);
+  REQUIRE(appears(root / ".out.partial"));
+  write_text(out / "mine.txt", "mine");
+  c.wait();
+  INFO(c.err());
+  CHECK(c.exit_code() == 2);
+  CHECK_THAT(c.err(), Catch::Contains("would be lost: mine.txt;") &&
+                          Catch::Contains("this run's results are kept in " + (root / ".out.partial").string()));
+  CHECK(itest::read_text(out / "mine.txt") == "mine");
+  CHECK(fs::exists(root / ".out.partial" / "results.sqlite"));
+  fs::rename(out / "mine.txt", root / "mine.txt");
+  std::vector<std::string> resume = args;
+  resume.push_back("--resume");
+  const auto r = itest::delaylab(resume);
+  INFO(r.err);
+  CHECK(r.exit_code == 0);
+  CHECK_FALSE(fs::exists(root / ".out.partial"));
+  CHECK_FALSE(fs::exists(root / ".out.lock"));
+  CHECK(fs::exists(out / "cells.csv"));
+}

@@ -342,7 +342,14 @@ void OutputGeneration::commit() {
   }
   std::error_code ec;
   // the folder may have changed since the run began: what is in it now decides
-  if (exists_no_follow(target_)) check_replaceable(target_, at, "the folder");
+  if (exists_no_follow(target_)) try {
+      check_replaceable(target_, at, "the folder");
+    } catch (const ConfigError& e) {
+      if (!keep_) throw;
+      throw ConfigError(std::string(e.what()) + "; this run's results are kept in " + staging_.string() +
+                        ": once those files are moved away, the same command with --resume puts them in place "
+                        "without running again");
+    }
   fs::rename(staging_, swap_, ec);
   if (ec) throw ConfigError(at + "cannot rename " + staging_.string() + " to " + swap_.string() + ": " + ec.message());
   if (!exists_no_follow(target_)) {
