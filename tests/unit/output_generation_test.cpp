@@ -368,3 +368,18 @@ TEST_CASE("a name must be UTF-8 text; bytes that are not are shown as \\xNN", "[
   CHECK(shown_bytes("plain") == "plain");
   CHECK(is_utf8(shown_bytes("\xc0\xaf\xed\xa0\x80")));
 }
+
+TEST_CASE("a link planted in a killed run's staging folder is refused by --resume", "[output]") {
+  Scratch s("outgen_resume_link");
+  write(s.dir / "victim", "precious");
+  write(s.dir / ".x.partial" / "results.sqlite", "");
+  fs::create_symlink(s.dir / "victim", s.dir / ".x.partial" / "results.sqlite-journal");
+  try {
+    OutputGeneration g(s.dir / "x", "test", true);
+    FAIL("resumed");
+  } catch (const ConfigError& e) {
+    CHECK_THAT(e.what(), Catch::Contains("cannot resume") && Catch::Contains("results.sqlite-journal is a symbolic link"));
+  }
+  CHECK(slurp(s.dir / "victim") == "precious");
+  CHECK(fs::is_symlink(s.dir / ".x.partial" / "results.sqlite-journal"));
+}

@@ -296,6 +296,12 @@ OutputGeneration::OutputGeneration(const fs::path& target, const std::string& wh
         if (ec) throw ConfigError(at + "cannot remove " + p.string() + ", left by an earlier run: " + ec.message());
       }
     if (resume && fs::is_directory(fs::symlink_status(staging_, ec))) {
+      // its store is opened and written again: a link planted in it (as the
+      // store, or as a journal SQLite would create) is refused, not followed
+      for (const auto& e : fs::directory_iterator(staging_, ec))
+        if (e.is_symlink(ec))
+          throw ConfigError(at + "cannot resume: " + e.path().string() +
+                            " is a symbolic link, which delaylab never makes; remove it");
       resumed_ = true;  // a killed run's unfinished generation, continued
       return;
     }
