@@ -6,8 +6,8 @@
 //
 // The input is an experiment file; a line "#set path=value" (a TOML comment)
 // is also given as --set, and a line "#reduced" applies [reduced]. An input
-// passes when it is accepted or refused with a delaylab::Error (a message for
-// the user); anything else that escapes (std::out_of_range, a JSON type
+// passes when it is accepted (and what summary.json records of it dumps as
+// JSON) or refused with a delaylab::Error (a message for the user); anything else that escapes (std::out_of_range, a JSON type
 // error, bad_alloc: an "internal error" of the CLI) aborts, as do the
 // sanitizers' findings.
 //
@@ -66,7 +66,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (line == "#reduced") opt.reduced = true;
     }
     if (over_budget(doc)) return 0;
-    delaylab::cli::check_document(std::move(doc), opt, registry());
+    const auto checked = delaylab::cli::check_document(std::move(doc), opt, registry());
+    // what summary.json records of it must be JSON text (a byte that is not UTF-8 is a type error)
+    (void)checked.base().to_json().dump();
   } catch (const delaylab::Error&) {
     // a refusal with a message: what the user sees, exit code 2
   } catch (const std::exception& e) {
