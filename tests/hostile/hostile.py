@@ -211,7 +211,7 @@ def run_case(binary, case, timeout):
 QUICK_VALUES = ["inf", "nan", "4294967296", "1e10", "-1", "[]", '"x"', "1e308", "9223372036854775807"]
 
 
-def written_cases(scratch, quick=False):
+def written_cases(scratch, quick=False, binary=None):
     cases = []
     good = str(GOOD)
 
@@ -328,6 +328,15 @@ def written_cases(scratch, quick=False):
     add("non-UTF-8: an experiment file's name as its experiment's name",
         text=re.sub(rb"(?m)^name = .*\n", b"", GOOD.read_bytes()), filename=b"exp\xfe\xff.toml",
         names=["is not UTF-8 text"])
+    # a plugin folder whose name is not UTF-8: the plugin guide's example, where this build keeps it
+    example_so = pathlib.Path(binary or "").resolve().parent.parent / "tests" / "integration" / "plugin_cases" / \
+        "smoothed" / "delaylab_smoothed.so"
+    if binary and example_so.is_file():
+        folder = scratch / os.fsdecode(b"plug\xff")
+        folder.mkdir()
+        shutil.copy(example_so, folder / example_so.name)
+        add("non-UTF-8: a plugin folder's name", REPO / "docs" / "examples" / "smoothed" / "smoothed.toml",
+            ["--plugin-path", str(folder)], refuse=False)
     for s in [b"experiment.description=caf\xe9", b"plant.delay\xff=3", b"experiment.name=\xc0\xaf"]:
         add(f"non-UTF-8: --set {s!r}", good, ["--set", os.fsdecode(s)])
     for s in ["controller.kp=-0.5\nti = 3.0", "controller.kp=-0.5\n[x]\ny = 1", "experiment.description=a\nb",
@@ -433,7 +442,7 @@ def main():
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     scratch = pathlib.Path(tempfile.mkdtemp(prefix="hostile-files-"))
     try:
-        cases = written_cases(scratch, a.quick) + mutant_cases(a.mutants, a.seed)
+        cases = written_cases(scratch, a.quick, binary) + mutant_cases(a.mutants, a.seed)
         if a.only:
             cases = [c for c in cases if a.only in c["id"]]
         with concurrent.futures.ThreadPoolExecutor(a.workers) as pool:
