@@ -114,8 +114,8 @@ std::vector<std::string> foreign_entries(const fs::path& dir, bool& has_marker) 
   for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
        it.increment(ec)) {
     const std::string rel = it->path().lexically_relative(dir).generic_string();
-    const bool folder = it->symlink_status(ec).type() == fs::file_type::directory;
-    const bool regular = it->symlink_status(ec).type() == fs::file_type::regular;
+    const fs::file_type type = it->symlink_status(ec).type();  // a link is neither
+    const bool folder = type == fs::file_type::directory, regular = type == fs::file_type::regular;
     if (rel == output_marker && regular && listed) continue;
     if (listed && (folder ? listed->count(rel + "/") : regular && listed->count(rel))) continue;
     out.push_back(folder ? rel + "/" : rel);
