@@ -3,9 +3,12 @@
 
 #include <png.h>
 #include <zlib.h>  // Z_BEST_SPEED, Z_RLE (libpng-dev depends on zlib1g-dev)
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
+#include <system_error>
 #include <csetjmp>
 #include <cstring>
 #include <fstream>
@@ -120,6 +123,12 @@ void write_png(const cv::Mat& image, const std::filesystem::path& path, const st
     throw PlotError(plot_name, "cannot write " + path.string() + ": " + why);
   };
   {
+    // a new file of our own: a link or a file planted at the name is neither followed nor removed
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (fd < 0)
+      throw PlotError(plot_name, "cannot write " + path.string() + ": cannot create temporary file " + tmp.string() +
+                                     ": " + std::error_code(errno, std::generic_category()).message());
+    ::close(fd);
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) fail("cannot create temporary file " + tmp.string());
     out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));

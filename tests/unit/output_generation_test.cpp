@@ -5,6 +5,7 @@
 // folders on a real file system, are refused before anything is written.
 #include "output_generation.hpp"
 #include "utf8.hpp"
+#include "atomic_file.hpp"
 
 #include "cli_support.hpp"
 
@@ -382,4 +383,16 @@ TEST_CASE("a link planted in a killed run's staging folder is refused by --resum
   }
   CHECK(slurp(s.dir / "victim") == "precious");
   CHECK(fs::is_symlink(s.dir / ".x.partial" / "results.sqlite-journal"));
+}
+
+TEST_CASE("a link planted at a temporary file's name is neither followed nor removed", "[output]") {
+  Scratch s("atomic_file_link");
+  write(s.dir / "victim", "precious");
+  // the temporary's name is the target's with .tmp-PID-N: plant every N this process could use next
+  for (int n = 0; n < 2000; ++n)
+    fs::create_symlink(s.dir / "victim", s.dir / ("cells.csv.tmp-" + std::to_string(::getpid()) + "-" + std::to_string(n)));
+  CHECK_THROWS_WITH(delaylab::write_file_atomically(s.dir / "cells.csv", "x"),
+                    Catch::Contains("cannot create its temporary file") && Catch::Contains("File exists"));
+  CHECK(slurp(s.dir / "victim") == "precious");
+  CHECK_FALSE(fs::exists(s.dir / "cells.csv"));
 }
