@@ -264,4 +264,11 @@ TEST_CASE("cli: a suite file whose outputs would collide with the suite's own fi
                              "'index.html'") && Contains("nothing was run"));
   CHECK_FALSE(fs::exists(work / "out"));
   CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10));
+  // a file name that is not UTF-8 would be the name of its output folder
+  fs::remove(work / "suite" / "index.html.toml");
+  fs::copy_file(itest::experiment("good.toml"), work / "suite" / "b\xff.toml");
+  const auto bytes = itest::delaylab({"suite", (work / "suite").string(), "--out", (work / "out").string(), "-q"}, {}, work);
+  CHECK(bytes.exit_code == 2);
+  CHECK_THAT(bytes.err, Contains("is not UTF-8 text") && Contains("nothing was run"));
+  CHECK_FALSE(fs::exists(work / "out"));
 }
