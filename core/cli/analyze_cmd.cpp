@@ -1,11 +1,17 @@
 // `delaylab analyze`: prints the predictor's innovation model
 // (analyze_predictor, core/src/host/analysis.hpp) and the exact closed-loop
 // analysis (closed_loop_json, exact.hpp) as an aligned report, or as JSON
-// with --json (the predictor's keys, and "closed_loop").
+// with --json (the predictor's keys, and "closed_loop"). On a grid: one line
+// for each cell's closed loop (--json: a "cells" list), or one cell in full,
+// chosen by --cell N or --where axis=value; never the base sections alone,
+// which may be no cell of the grid.
 #include "common.hpp"
 
 #include "analysis.hpp"
+#include "document.hpp"
 #include "exact.hpp"
+#include "expect.hpp"
+#include "grid.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -13,6 +19,7 @@
 #include <cstdio>
 #include <iostream>
 #include <limits>
+#include <memory>
 
 namespace delaylab::cli {
 
@@ -162,31 +169,178 @@ void print_closed_loop(const Experiment& e, const nlohmann::json& j) {
 }
 }  // namespace
 
-int command_analyze(const RunOptions& opt, bool json, const CommonOptions& common) {
-  const PluginRegistry reg = load_registry(common);
-  const Experiment e = load_document(opt).resolve(reg);
+namespace {
+
+// The whole analysis of one experiment: its predictor's innovation model and its closed loop.
+struct CellAnalysis {
   nlohmann::json out;
-  std::string no_innovation;
+  std::string no_innovation;  // why the predictor has no innovation form
+};
+
+CellAnalysis analyze_one(const Experiment& e) {
+  CellAnalysis a;
   try {
-    out = analyze_predictor(e);
+    a.out = analyze_predictor(e);
   } catch (const Error& ex) {  // a predictor without an innovation form: the closed loop still has its analysis
-    out["predictor"] = e.predictor.entry->name;
-    out["innovation"] = nullptr;
-    no_innovation = ex.what();
-    out["innovation_note"] = no_innovation;
+    a.out["predictor"] = e.predictor.entry->name;
+    a.out["innovation"] = nullptr;
+    a.no_innovation = ex.what();
+    a.out["innovation_note"] = a.no_innovation;
   }
-  const ExactAnalysis exact = analyze_exactly(e, ExactDepth::expected);
-  out["closed_loop"] = closed_loop_json(e, exact);
+  a.out["closed_loop"] = closed_loop_json(e, analyze_exactly(e, ExactDepth::expected));
+  return a;
+}
+
+void print_one(const Experiment& e, const CellAnalysis& a) {
+  if (a.no_innovation.empty())
+    print_predictor(e, a.out);
+  else
+    std::printf("%s: %s\n", e.name.c_str(), a.no_innovation.c_str());
+  std::printf("\n");
+  print_closed_loop(e, a.out["closed_loop"]);
+}
+
+std::string coordinates_text(const nlohmann::json& coords) {
+  std::string s;
+  for (auto it = coords.begin(); it != coords.end(); ++it)
+    s += (s.empty() ? "" : ", ") + it.key() + " = " + (it.value().is_string() ? it.value().get<std::string>() : it.value().dump());
+  return s;
+}
+
+// --where axis=value, each value read as TOML (a number, a bool, a list), else as the label it spells.
+nlohmann::json parse_where(const std::vector<std::string>& where, const Grid& grid) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& w : where) {
+    const auto eq = w.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw ConfigError("--where " + w + ": expected axis=value, e.g. --where predictor=KFP");
+    const std::string axis = w.substr(0, eq), text = w.substr(eq + 1);
+    if (std::find(grid.axes.begin(), grid.axes.end(), axis) == grid.axes.end()) {
+      std::string axes;
+      for (const auto& x : grid.axes) axes += (axes.empty() ? "" : ", ") + x;
+      const std::string near = did_you_mean(axis, grid.axes);
+      throw ConfigError("--where " + w + ": '" + axis + "' is no axis of the grid" +
+                        (near.empty() ? "" : "; did you mean '" + near + "'?") + " (its axes: " + axes + ")");
+    }
+    nlohmann::json value = text;
+    try {
+      const toml::table t = toml::parse("v = " + text);
+      if (const toml::node* n = t.get("v"); n && !n->is_table()) value = toml_to_json(*n);
+    } catch (const toml::parse_error&) {
+    }
+    out[axis] = value;
+  }
+  return out;
+}
+
+// The cells a selection names: --cell N, or those whose coordinates match --where; every cell without one.
+std::vector<std::size_t> selected_cells(const Grid& grid, const AnalyzeSelection& select) {
+  const std::size_t n = grid.cells.size();
+  if (select.cell) {
+    if (*select.cell < 0 || static_cast<std::size_t>(*select.cell) >= n)
+      throw ConfigError("--cell " + std::to_string(*select.cell) + ": the grid has " + std::to_string(n) +
+                        " cell(s), numbered 0 … " + std::to_string(n - 1) + " (as in cells.csv)");
+    return {static_cast<std::size_t>(*select.cell)};
+  }
+  std::vector<std::size_t> all(n);
+  for (std::size_t c = 0; c < n; ++c) all[c] = c;
+  if (select.where.empty()) return all;
+  const nlohmann::json where = parse_where(select.where, grid);
+  std::vector<std::size_t> found = select_cells(grid, where);
+  if (found.empty()) {
+    std::string values;
+    for (auto it = where.begin(); it != where.end(); ++it) {
+      std::vector<std::string> seen;
+      for (const auto& c : grid.cells) {
+        const std::string v = c.coords.at(it.key()).dump();
+        if (std::find(seen.begin(), seen.end(), v) == seen.end()) seen.push_back(v);
+      }
+      std::string list;
+      for (const auto& v : seen) list += (list.empty() ? "" : ", ") + v;
+      values += (values.empty() ? "" : "; ") + it.key() + ": " + list;
+    }
+    throw ConfigError("--where " + where.dump() + ": no cell of the grid has these coordinates (" + values + ")");
+  }
+  return found;
+}
+
+// One line a cell: its coordinates and what its closed loop's analysis says.
+void print_cell_table(const std::string& name, const Grid& grid, const std::vector<std::size_t>& which,
+                      const std::vector<nlohmann::json>& loops) {
+  std::printf("%s: %zu cells of %zu, each cell's closed loop (one cell in full: --cell N or --where axis=value)\n",
+              name.c_str(), which.size(), grid.cells.size());
+  std::string head = "  cell";
+  for (const auto& axis : grid.axes) head += "  " + axis;
+  std::printf("%s  | spectral radius  stable  var(e)  offset (unit load)  gain margin  phase margin\n", head.c_str());
+  for (std::size_t i = 0; i < which.size(); ++i) {
+    const auto& coords = grid.cells[which[i]].coords;
+    std::string line = "  " + std::to_string(which[i]);
+    for (const auto& axis : grid.axes)
+      line += "  " + (coords.at(axis).is_string() ? coords.at(axis).get<std::string>() : coords.at(axis).dump());
+    const nlohmann::json& j = loops[i];
+    if (!j["linear"].get<bool>()) {
+      std::printf("%s  | not linear (Monte Carlo only): %s\n", line.c_str(), j["not_linear"][0].get<std::string>().c_str());
+      continue;
+    }
+    auto number = [](const nlohmann::json& v, const char* fmt = "%.6g") { return v.is_number() ? g(v.get<double>(), fmt) : std::string("none"); };
+    const bool stable = j["stable"].get<bool>(), bounded = j.value("outputs_bounded", false);
+    const bool figures = stable || bounded;
+    const nlohmann::json none;
+    const auto& m = j["margins"];
+    std::printf("%s  | %s  %s  %s  %s  %s  %s\n", line.c_str(), number(j["spectral_radius"]).c_str(),
+                stable ? "yes" : bounded ? "outputs bounded" : "NO",
+                figures ? number(j["stationary_variance"].value("e", none)).c_str() : "none",
+                figures ? number(j["offsets"].value("load_step", none)).c_str() : "none",
+                m.is_object() ? (m["gain_margin"].is_null() ? std::string("∞") : number(m["gain_margin"], "%.4g")).c_str() : "none",
+                m.is_object() ? (m["phase_margin_deg"].is_null() ? std::string("∞") : number(m["phase_margin_deg"], "%.4g") + "°").c_str()
+                              : "none");
+  }
+}
+
+}  // namespace
+
+int command_analyze(const RunOptions& opt, bool json, const AnalyzeSelection& select, const CommonOptions& common) {
+  const PluginRegistry reg = load_registry(common);
+  const ExperimentDocument doc = load_document(opt);
+  const Grid grid = expand_grid(doc);
+  doc.check_replaced_sections(reg);
+  const bool is_grid = !grid.axes.empty();
+  if (!is_grid && (select.cell || !select.where.empty()) && !(select.cell && *select.cell == 0))
+    throw ConfigError(opt.file.string() + ": --cell and --where choose a cell of a grid, and this file has no [grid] "
+                                          "(its one cell is 0)");
+  const std::vector<std::size_t> which = is_grid ? selected_cells(grid, select) : std::vector<std::size_t>{0};
+  if (which.size() == 1) {  // one cell: its whole analysis, as for a file of one cell
+    const Experiment e = grid.cells[which[0]].document().resolve(reg);
+    CellAnalysis a = analyze_one(e);
+    if (is_grid) {
+      a.out["cell"] = which[0];
+      a.out["axes"] = grid.cells[which[0]].coords;
+    }
+    if (json) {
+      std::cout << a.out.dump(2) << '\n';
+      return exit_ok;
+    }
+    if (is_grid)
+      std::printf("%s: cell %zu of %zu: %s\n\n", e.name.c_str(), which[0], grid.cells.size(),
+                  coordinates_text(grid.cells[which[0]].coords).c_str());
+    print_one(e, a);
+    return exit_ok;
+  }
+  // several cells: each one's closed loop (every cell resolved first, so that a bad one stops before any output)
+  std::vector<std::unique_ptr<Experiment>> experiments(which.size());
+  for (std::size_t i = 0; i < which.size(); ++i)
+    experiments[i] = std::make_unique<Experiment>(grid.cells[which[i]].document().resolve(reg));
+  std::vector<nlohmann::json> loops(which.size());
+  for (std::size_t i = 0; i < which.size(); ++i)
+    loops[i] = closed_loop_json(*experiments[i], analyze_exactly(*experiments[i], ExactDepth::expected));
   if (json) {
+    nlohmann::json out = {{"cells", nlohmann::json::array()}};
+    for (std::size_t i = 0; i < which.size(); ++i)
+      out["cells"].push_back({{"cell", which[i]}, {"axes", grid.cells[which[i]].coords}, {"closed_loop", loops[i]}});
     std::cout << out.dump(2) << '\n';
     return exit_ok;
   }
-  if (no_innovation.empty())
-    print_predictor(e, out);
-  else
-    std::printf("%s: %s\n", e.name.c_str(), no_innovation.c_str());
-  std::printf("\n");
-  print_closed_loop(e, out["closed_loop"]);
+  print_cell_table(experiments.front()->name, grid, which, loops);
   return exit_ok;
 }
 

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,7 @@ struct RunOptions {
   std::string title;     // suite: the front page's heading
   bool resume = false;   // continue a killed run from its result store
   std::string shard;     // "K/N": run every N-th chunk from K into a store of its own
+  std::vector<std::filesystem::path> plugin_path;  // run: the --plugin-path given, for the command that resumes it
 };
 
 struct DescribeOptions {
@@ -53,7 +55,12 @@ int command_validate(const RunOptions& opt, const CommonOptions& common);
 int command_plugins(bool json, const CommonOptions& common);
 int command_describe(const DescribeOptions& opt, const CommonOptions& common);
 int command_examples(const CommonOptions& common);
-int command_analyze(const RunOptions& opt, bool json, const CommonOptions& common);
+// analyze on a grid: the cell(s) to analyse in full (none: a line for every cell).
+struct AnalyzeSelection {
+  std::optional<long> cell;        // --cell N
+  std::vector<std::string> where;  // --where axis=value, repeatable
+};
+int command_analyze(const RunOptions& opt, bool json, const AnalyzeSelection& select, const CommonOptions& common);
 int command_suite(const std::filesystem::path& dir, const RunOptions& opt, const CommonOptions& common);
 // `delaylab merge OUT STORE...`: the outputs of the grid whose shards' result stores are given.
 int command_merge(const std::filesystem::path& out, const std::vector<std::filesystem::path>& stores,

@@ -75,6 +75,7 @@ CheckedExperiment check_document(ExperimentDocument doc, const RunOptions& opt, 
 
   CheckedExperiment out{std::move(doc), {}, {}, {}, {}, {}, {}, 0, 0.0};
   out.grid = expand_grid(out.document);
+  out.document.check_replaced_sections(reg);
 
   // Memory, before resolving allocates each cell's set point (and the grid its results).
   Footprint f;

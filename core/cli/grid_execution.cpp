@@ -1,15 +1,48 @@
 #include "grid_execution.hpp"
 
+#include "commands.hpp"
 #include "interrupt.hpp"
 
 #include <delaylab/errors.hpp>
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <cstring>
 #include <iostream>
 
 namespace delaylab::cli {
 
 namespace fs = std::filesystem;
+
+std::string shell_word(const std::string& text) {
+  const bool plain = !text.empty() && std::all_of(text.begin(), text.end(), [](unsigned char c) {
+    return std::isalnum(c) || std::strchr("_./=:,+-@%^", c) != nullptr;
+  });
+  if (plain) return text;
+  std::string out = "'";
+  for (const char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+std::string identity_options(const std::vector<std::string>& overrides, bool reduced, long max_runs,
+                             const std::vector<std::filesystem::path>& plugin_path) {
+  std::string c;
+  for (const auto& s : overrides) c += " --set " + shell_word(s);
+  if (reduced) c += " --reduced";
+  if (max_runs != RunOptions{}.max_runs) c += " --max-runs " + std::to_string(max_runs);
+  for (const auto& p : plugin_path) c += " --plugin-path " + shell_word(p.string());
+  return c;
+}
+
+std::string resume_command(const std::string& file, const std::vector<std::string>& overrides, bool reduced,
+                           const std::string& shard, const std::string& out, long max_runs,
+                           const std::vector<std::filesystem::path>& plugin_path) {
+  std::string c = "delaylab run " + shell_word(file) + " --resume";
+  if (!shard.empty()) c += " --shard " + shell_word(shard);
+  if (!out.empty()) c += " --out " + shell_word(out);
+  return c + identity_options(overrides, reduced, max_runs, plugin_path);
+}
 
 namespace {
 
@@ -89,9 +122,15 @@ GridExecution execute_grid(const std::vector<ResolvedCell>& cells, long replicat
               (shard ? "shard " + request->shard.str() : std::string("the whole grid"));
       else if (why.empty() && old.shard().index != request->shard.index)
         why = "it holds shard " + old.shard().str() + ", and this run is shard " + request->shard.str();
-      if (!why.empty())
+      if (!why.empty()) {
+        // the options the store was made with, which a command that continues it gives again
+        const StoreOrigin& made = old.origin();
         throw ConfigError(generation.target().string() + ": cannot resume from " + file.string() + ": " + why +
-                          "; run without --resume to start afresh (that discards the store)");
+                          "; it was made by `delaylab run " + shell_word(made.experiment_file) +
+                          identity_options(made.overrides, made.reduced) +
+                          "`: give the same options with --resume to continue it, or run without --resume to start "
+                          "afresh (that discards the store)");
+      }
       clear_all_but_store(generation.staging());
       if (acc) old.load(*acc);
       const std::vector<std::size_t> have = old.chunks();

@@ -29,6 +29,22 @@ void set_chunk_executor(ChunkExecutor executor);
 // "K/N" with 0 ≤ K < N; throws ConfigError naming --shard otherwise.
 ShardSpec parse_shard(const std::string& text);
 
+// `text` as one word of a POSIX shell: as it is when it needs no quoting,
+// else in single quotes ('\'' for a quote inside).
+std::string shell_word(const std::string& text);
+
+// The options of `run` that are part of a store's identity or needed to
+// prepare the same grid, shell-quoted, each with a space before it: each
+// --set, --reduced, --max-runs when not the default, each --plugin-path.
+std::string identity_options(const std::vector<std::string>& overrides, bool reduced, long max_runs = 100000,
+                             const std::vector<std::filesystem::path>& plugin_path = {});
+
+// The command that continues a stopped run: `delaylab run FILE --resume`,
+// then --shard and --out as given, then identity_options().
+std::string resume_command(const std::string& file, const std::vector<std::string>& overrides, bool reduced,
+                           const std::string& shard, const std::string& out, long max_runs = 100000,
+                           const std::vector<std::filesystem::path>& plugin_path = {});
+
 // Where a run keeps its results while it runs.
 struct StoreRequest {
   OutputGeneration* generation = nullptr;  // whose staging folder holds the store

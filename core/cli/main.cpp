@@ -144,6 +144,11 @@ int main(int argc, char** argv) {
   analyze_cmd->add_option("experiment", analyze.file, "experiment file (TOML)")->required();
   analyze_cmd->add_option("--set", analyze.overrides, "override a parameter: path=value");
   analyze_cmd->add_flag("--json", analyze_json, "machine-readable output");
+  AnalyzeSelection analyze_select;
+  analyze_cmd->add_option("--cell", analyze_select.cell, "on a grid: analyse cell N in full (as numbered in cells.csv)")
+      ->check(whole_number(0, std::numeric_limits<long>::max()));
+  analyze_cmd->add_option("--where", analyze_select.where,
+                          "on a grid: analyse the cell(s) whose coordinates match axis=value (repeatable)");
   add_common(analyze_cmd);
 
   auto* help_cmd = app.add_subcommand("help", "show this help, or a command's: delaylab help run");
@@ -208,7 +213,7 @@ int main(int argc, char** argv) {
     if (*plugins_cmd) return command_plugins(plugins_json, common);
     if (*describe_cmd) return command_describe(describe, common);
     if (*examples_cmd) return command_examples(common);
-    if (*analyze_cmd) return command_analyze(analyze, analyze_json, common);
+    if (*analyze_cmd) return command_analyze(analyze, analyze_json, analyze_select, common);
     if (*suite_cmd) return command_suite(suite_dir, suite, common);
     if (*merge_cmd) return command_merge(merge_out, merge_stores, merge, common);
   } catch (const Interrupted& e) {

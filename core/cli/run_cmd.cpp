@@ -81,7 +81,9 @@ int command_validate(const RunOptions& opt, const CommonOptions& common) {
 }
 
 int command_run(const RunOptions& opt, const CommonOptions& common) {
-  return run_experiment(opt, load_registry(common)).exit_code;
+  RunOptions with_plugins = opt;  // the command that resumes a stopped run names them too
+  with_plugins.plugin_path = common.plugin_path;
+  return run_experiment(with_plugins, load_registry(common)).exit_code;
 }
 
 PreparedRun prepare_run(const RunOptions& opt, const PluginRegistry& reg) {
@@ -233,9 +235,8 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
     store->shard = shard;
     store->resume = opt.resume;
     store->origin = {opt.file.string(), p.document.source_text(), opt.overrides, opt.reduced, base.to_json()};
-    store->resume_command = "delaylab run " + opt.file.string() + " --resume" +
-                            (sharded ? " --shard " + opt.shard : std::string()) +
-                            (opt.out.empty() ? std::string() : " --out " + opt.out.string());
+    store->resume_command = resume_command(opt.file.string(), opt.overrides, opt.reduced, opt.shard, opt.out.string(),
+                                           opt.max_runs, opt.plugin_path);
   }
   GridExecution ran = execute_grid(cells, R, ro, store ? &*store : nullptr);
   if (!ran.result) {  // a shard: its store is its output
@@ -362,8 +363,12 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
                 << ", iae = " << format_number(aggregates[0].at("iae").mean) << '\n';
     if (exact_json.contains("check")) {
       const auto& ck = exact_json["check"];
-      std::cout << "  exact: " << ck["outside"] << " of " << ck["compared"]
-                << " Monte Carlo means outside their 95% interval around the exact expected value (about 5% by chance)\n";
+      // what was tested, and what a correct realization gives (exact_check(), exact.hpp)
+      std::cout << "  exact: " << ck["flagged"] << " of " << ck["compared"]
+                << " Monte Carlo means differ from their exact expected value by Holm's test at a family-wise 5% "
+                   "(a correct realization flags none, in 95% of grids or more, however its cells' noises depend on "
+                   "each other; "
+                << ck["outside_own_interval"] << " lie outside their own 95% interval)\n";
     }
     if (exact_json.contains("boundaries"))
       for (std::size_t i = 0; i < exact_json["boundaries"].size(); ++i) {

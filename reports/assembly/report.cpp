@@ -992,17 +992,22 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
     }
     if (x.contains("check")) {
       const auto& ck = x["check"];
-      h << "<p>Monte Carlo against exact: " << ck["outside"] << " of " << ck["compared"]
-        << " cell means lie outside their 95% interval around the exact expected value of the same estimator "
-           "(about 5% would by chance).</p>\n";
+      h << "<p>Monte Carlo against exact: " << ck["flagged"] << " of " << ck["compared"]
+        << " cell means differ from the exact expected value of the same estimator, by Student's t on each "
+           "cell's replicates with Holm's step-down procedure at a family-wise error of 5%: a correct "
+           "realization flags none in at least 95% of grids, however its cells' noises depend on each other "
+           "(common random numbers). "
+        << ck["outside_own_interval"] << " lie outside their own 95% interval, which correlated cells can do "
+           "together.</p>\n";
       if (!ck["cells"].empty()) {
         h << "<table><tr><th>cell</th><th class=l>axes</th><th class=l>metric</th><th>Monte Carlo</th><th>±95%</th>"
-             "<th>exact</th></tr>\n";
+             "<th>exact</th><th>p</th></tr>\n";
         for (const auto& f : ck["cells"])
           h << "<tr><td>" << f["cell"] << "</td><td class=l>" << html_escape(g.cells[f["cell"].get<std::size_t>()].coords.dump())
             << "</td><td class=l>" << html_escape(f["metric"].get<std::string>()) << "</td><td>"
             << num(f["monte_carlo"].get<double>()) << "</td><td>" << num(f["ci95"].get<double>()) << "</td><td>"
-            << num(f["expected"].get<double>()) << "</td></tr>\n";
+            << num(f["expected"].get<double>()) << "</td><td>"
+            << (f["p_value"].is_null() ? std::string("noise-free") : num(f["p_value"].get<double>())) << "</td></tr>\n";
         h << "</table>\n";
       }
     }

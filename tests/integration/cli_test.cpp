@@ -172,10 +172,10 @@ TEST_CASE("cli: the plugin guide's worked example loads, runs, and its realizati
   const auto& exact = s.at("cells").at(0).at("exact");
   CHECK(exact.at("linear") == true);  // the host accepted the realization
   CHECK(exact.at("stable") == true);
-  // a wrong realization puts the Monte Carlo means outside their intervals around the exact values
+  // a wrong realization puts the Monte Carlo means far from the exact values: Holm's test flags them
   const auto& check = s.at("exact").at("check");
   CHECK(check.at("compared").get<int>() >= 5);
-  CHECK(check.at("outside").get<int>() <= 1);
+  CHECK(check.at("flagged").get<int>() == 0);
   // the extra signal is recorded, and drawn under its label
   CHECK_THAT(itest::read_text(out / "trace.csv"), StartsWith("t,y,y_true,y_sp,u,xi,yhat,y_s\n"));
   CHECK(fs::is_regular_file(out / "response.png"));

@@ -267,7 +267,57 @@ TEST_CASE("method = both: the replicates of a noise-free cell match their expect
   const nlohmann::json check = exact_check(aggregates, cells);
   INFO(check.dump(2));
   CHECK(check["compared"].get<int>() >= 8);
-  CHECK(check["outside"].get<int>() == 0);
+  CHECK(check["flagged"].get<int>() == 0);
+  CHECK(check["outside_own_interval"].get<int>() == 0);
+}
+
+TEST_CASE("method = both: the check controls its family-wise error, whatever the dependence between cells") {
+  // 225 cells sharing one noisy loop, their Monte Carlo means each 2.5
+  // standard errors from the expected value: every one is outside its own
+  // 95% interval (t975 for 7 degrees of freedom is 2.365), as correlated
+  // cells (common random numbers) can all be at once. Holm's procedure at a
+  // family-wise 5% flags none of them, and flags a mean 30 standard errors off.
+  const Experiment e = resolve("[experiment]\nname = \"t\"\nsamples = 300\nmethod = \"both\"\n" +
+                               std::string(first_order_plant) +
+                               "process_noise_variance = 0.001\nmeasurement_noise_variance = 0.1\n[predictor]\nplugin = \"smith\"\n"
+                               "[controller]\n" + pi_controller + setpoint_step);
+  Grid grid;
+  grid.cells.push_back(GridCell{0, nlohmann::json::object(), ExperimentDocument::parse_string("", "unused")});
+  std::vector<ResolvedCell> one(1);
+  one[0].cell = &grid.cells[0];
+  one[0].experiment = std::make_unique<Experiment>(e);
+  analyze_cells(one, 1);
+  REQUIRE(one[0].exact->expected);
+  REQUIRE(one[0].exact->noise_driven);
+  const std::size_t count = 225, n = 8;
+  std::vector<ResolvedCell> cells(count);
+  std::vector<std::map<std::string, Aggregate>> aggregates(count);
+  for (std::size_t c = 0; c < count; ++c) {
+    cells[c].cell = &grid.cells[0];
+    cells[c].experiment = std::make_unique<Experiment>(e);
+    cells[c].exact = one[0].exact;
+    for (const char* m : {"var_e", "var_u", "offset"}) {
+      const double x = one[0].exact->expected->at(m), sd = 0.1 * std::max(1e-3, std::fabs(x));
+      const double se = sd / std::sqrt(double(n));
+      aggregates[c][m] = Aggregate{x + 2.5 * se, sd, student_t975(n - 1) * se, n};
+    }
+  }
+  nlohmann::json check = exact_check(aggregates, cells);
+  CHECK(check["compared"].get<int>() == 3 * 225);
+  CHECK(check["outside_own_interval"].get<int>() == 3 * 225);
+  CHECK(check["test"] == "holm");
+  CHECK(check["flagged"].get<int>() == 0);
+  CHECK(check["cells"].empty());
+  // one mean 30 standard errors off is flagged, with its p-value, and nothing else
+  Aggregate& off = aggregates[100]["var_e"];
+  off.mean = one[0].exact->expected->at("var_e") + 30.0 * off.std / std::sqrt(double(n));
+  check = exact_check(aggregates, cells);
+  INFO(check.dump(1));
+  CHECK(check["flagged"].get<int>() == 1);
+  REQUIRE(check["cells"].size() == 1);
+  CHECK(check["cells"][0]["cell"] == 100);
+  CHECK(check["cells"][0]["metric"] == "var_e");
+  CHECK(check["cells"][0]["p_value"].get<double>() < 0.05 / (3 * 225));
 }
 
 TEST_CASE("the Smith predictor on an integrating plant: not internally stable, its outputs bounded and analysed as they are seen") {

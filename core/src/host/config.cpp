@@ -157,33 +157,61 @@ ExperimentDocument ExperimentDocument::parse_text(const std::string& text, const
 
 namespace {
 
-// One step of a parameter path: a key, optionally indexed (disturbance[0]).
+// One step of a parameter path: a key, optionally indexed (disturbance[0])
+// or, in an array of labelled tables, selected by label (grid.predictor[KFP]).
 struct PathStep {
   std::string key;
   std::optional<std::size_t> index;
+  std::string label;  // [LABEL] that is not a number; parent_table() turns it into the index
 };
 
+// "section.key", "disturbance[0].at", "grid.predictor[KFP].alpha"; a key in
+// double quotes may hold dots, as TOML's quoted keys do: grid."model.gain_factor".
 std::vector<PathStep> split_path(const std::string& path, const std::string& origin, std::size_t min_steps = 2) {
   std::vector<PathStep> steps;
-  std::stringstream ss(path);
-  std::string part;
-  while (std::getline(ss, part, '.')) {
+  std::size_t i = 0;
+  while (true) {
     PathStep s;
-    const auto lb = part.find('[');
-    if (lb != std::string::npos) {
-      const auto rb = part.find(']', lb);
-      if (rb == std::string::npos || rb != part.size() - 1)
-        throw ConfigError(origin + ": bad parameter path '" + path + "': expected name[index]");
-      try {
-        s.index = std::stoul(part.substr(lb + 1, rb - lb - 1));
-      } catch (const std::exception&) {
-        throw ConfigError(origin + ": bad index in parameter path '" + path + "'");
-      }
-      part = part.substr(0, lb);
+    if (i < path.size() && path[i] == '"') {
+      const auto close = path.find('"', i + 1);
+      if (close == std::string::npos)
+        throw ConfigError(origin + ": bad parameter path '" + path + "': a quote opened at character " +
+                          std::to_string(i + 1) + " is not closed (e.g. grid.\"model.gain_factor\")");
+      s.key = path.substr(i + 1, close - i - 1);
+      i = close + 1;
+      if (s.key.empty()) throw ConfigError(origin + ": bad parameter path '" + path + "': empty name");
+    } else {
+      const auto end = path.find_first_of(".[\"", i);
+      s.key = path.substr(i, end == std::string::npos ? std::string::npos : end - i);
+      i = end == std::string::npos ? path.size() : end;
+      if (s.key.empty()) throw ConfigError(origin + ": bad parameter path '" + path + "': empty name");
+      if (i < path.size() && path[i] == '"')
+        throw ConfigError(origin + ": bad parameter path '" + path + "': a quote inside a name; quote a whole key, "
+                          "e.g. grid.\"model.gain_factor\"");
     }
-    if (part.empty()) throw ConfigError(origin + ": bad parameter path '" + path + "': empty name");
-    s.key = part;
+    if (i < path.size() && path[i] == '[') {
+      const auto rb = path.find(']', i);
+      if (rb == std::string::npos)
+        throw ConfigError(origin + ": bad parameter path '" + path + "': expected name[index] or name[LABEL]");
+      const std::string inside = path.substr(i + 1, rb - i - 1);
+      if (inside.empty()) throw ConfigError(origin + ": bad index in parameter path '" + path + "'");
+      if (std::all_of(inside.begin(), inside.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+        try {
+          s.index = std::stoul(inside);
+        } catch (const std::exception&) {
+          throw ConfigError(origin + ": bad index in parameter path '" + path + "'");
+        }
+      } else {
+        s.label = inside;
+      }
+      i = rb + 1;
+    }
     steps.push_back(std::move(s));
+    if (i == path.size()) break;
+    if (path[i] != '.')
+      throw ConfigError(origin + ": bad parameter path '" + path + "': expected '.' after '" + steps.back().key +
+                        "' (name[index] ends a step)");
+    if (++i == path.size()) throw ConfigError(origin + ": bad parameter path '" + path + "': empty name");
   }
   if (steps.size() < min_steps)
     throw ConfigError(origin + ": parameter path '" + path +
@@ -211,6 +239,62 @@ void insert_value(toml::table& t, const std::string& key, const ParamValue& v) {
 }  // namespace
 
 namespace {
+
+// A labelled entry's label: its `label`, or its plugin's name (as a choice axis names it).
+std::string entry_label(const toml::table& entry) {
+  return entry["label"].value<std::string>().value_or(entry["plugin"].value<std::string>().value_or(""));
+}
+
+std::string entry_labels(const toml::array& entries) {
+  std::string out;
+  for (const auto& e : entries)
+    if (const toml::table* t = e.as_table()) out += (out.empty() ? "" : ", ") + entry_label(*t);
+  return out;
+}
+
+// Turns each [LABEL] step into the index of the entry of that label (grid.predictor[KFP] →
+// grid.predictor[1]), so that a path has one spelling and the grid finds what was set in its entry.
+void index_labels(const toml::table& root, std::vector<PathStep>& steps, const std::string& origin) {
+  const toml::table* t = &root;
+  for (auto& s : steps) {
+    const toml::node* n = t ? t->get(s.key) : nullptr;
+    if (!s.label.empty()) {
+      const toml::array* arr = n ? n->as_array() : nullptr;
+      if (!arr || !arr->is_array_of_tables())
+        throw ConfigError(origin + ": '" + s.key + "[" + s.label + "]': '" + s.key +
+                          "' holds no labelled [[...]] entries to choose from");
+      for (std::size_t i = 0; i < arr->size() && !s.index; ++i)
+        if (entry_label(*(*arr)[i].as_table()) == s.label) s.index = i;
+      if (!s.index)
+        throw ConfigError(origin + ": '" + s.key + "[" + s.label + "]': no entry labelled \"" + s.label +
+                          "\" (the entries are " + entry_labels(*arr) + ")");
+      s.label.clear();
+    }
+    if (!n) return;
+    if (s.index) {
+      const toml::array* arr = n->as_array();
+      t = arr && *s.index < arr->size() ? (*arr)[*s.index].as_table() : nullptr;
+    } else {
+      t = n->as_table();
+    }
+  }
+}
+
+// A --set (or [reduced]) inside a section that a plugin-choice axis
+// replaces in every cell would change nothing: refused, with the way to set
+// one choice's key.
+void refuse_replaced_section(const toml::table& root, const std::vector<PathStep>& steps, const std::string& origin) {
+  const std::string& section = steps.front().key;
+  const toml::array* choices = root["grid"][section].as_array();
+  if (steps.front().index || !choices || !choices->is_array_of_tables() || choices->empty()) return;
+  std::string rest;
+  for (std::size_t i = 1; i < steps.size(); ++i) rest += "." + steps[i].key;
+  throw ConfigError(origin + ": [" + section + "] is replaced in every cell by a choice of the axis [[grid." + section +
+                    "]] (" + entry_labels(*choices) + "), so this would change no cell; set it in one choice: --set " +
+                    "grid." + section + "[LABEL]" + (rest.empty() ? ".key" : rest) + "=…, LABEL one of " +
+                    entry_labels(*choices) + " (or its index, grid." + section + "[0]" +
+                    (rest.empty() ? ".key" : rest) + ")");
+}
 
 // The table that holds the last step of `steps` (sections are made as needed).
 toml::table& parent_table(toml::table& root, const std::vector<PathStep>& steps, const std::string& origin) {
@@ -248,7 +332,9 @@ std::string canonical_path(const std::vector<PathStep>& steps) {
 }  // namespace
 
 void ExperimentDocument::set_value(const std::string& path, const ParamValue& value, const std::string& origin) {
-  const auto steps = split_path(path, origin);
+  auto steps = split_path(path, origin);
+  index_labels(impl_->root, steps, origin);
+  refuse_replaced_section(impl_->root, steps, origin);
   if (steps.back().index)  // plant.delay[0] named plant.delay, and set it
     throw ConfigError(origin + ": '" + path + "': a parameter is not indexed; only the entries of an array of tables "
                       "are (e.g. disturbance[0].at)");
@@ -261,7 +347,9 @@ namespace {
 // Replaces the table at `path` (a section, or disturbance[i]) with `section`.
 void set_section(ExperimentDocument::Impl& doc, const std::string& path, const toml::table& section,
                  const std::string& origin) {
-  const auto steps = split_path(path, origin, 1);
+  auto steps = split_path(path, origin, 1);
+  index_labels(doc.root, steps, origin);
+  refuse_replaced_section(doc.root, steps, origin);
   toml::table& parent = parent_table(doc.root, steps, origin);
   const PathStep& last = steps.back();
   toml::node* existing = parent.get(last.key);
@@ -424,24 +512,7 @@ class Resolver {
       return std::find(reserved.begin(), reserved.end(), key) != reserved.end() ||
              std::any_of(decls.begin(), decls.end(), [&](const ParamDecl& d) { return d.name == key; });
     };
-    for (auto&& [k, v] : tbl) {
-      if (known(k.str())) continue;
-      const std::string key(k.str());
-      std::vector<std::string> names = reserved;
-      for (const auto& d : decls) names.push_back(d.name);
-      std::string msg = "unknown parameter of " + owner;
-      const std::string near = did_you_mean(key, names);
-      if (!near.empty()) msg += "; did you mean '" + near + "'?";
-      std::string valid;
-      for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
-      msg += " (valid: " + (valid.empty() ? std::string("none") : valid) + ")";
-      // the plugin was switched by --set, and the file's keys were for the one it had
-      if (const auto it = doc_.overrides.find(path + ".plugin");
-          it != doc_.overrides.end() && it->second.rfind("--set ", 0) == 0 && !doc_.overrides.count(path + "." + key))
-        msg += "; to switch plugins, replace the whole section: --set '" + path + "={plugin = \"" +
-               tbl["plugin"].value<std::string>().value_or("...") + "\", …}'";
-      fail(loc(path + "." + key, k, &v), path + "." + key, msg);
-    }
+    refuse_unknown_keys(tbl, path, decls, owner, reserved, known);
     std::vector<std::pair<std::string, ParamValue>> values;
     values.reserve(decls.size());
     for (const auto& d : decls) {
@@ -468,6 +539,58 @@ class Resolver {
       values.emplace_back(d.name, *v);
     }
     return Params(std::move(values));
+  }
+
+  // Every key of `tbl` is declared (or reserved); `known` tells which are.
+  template <class Known>
+  void refuse_unknown_keys(const toml::table& tbl, const std::string& path, const std::vector<ParamDecl>& decls,
+                           const std::string& owner, const std::vector<std::string>& reserved, const Known& known) const {
+    for (auto&& [k, v] : tbl) {
+      if (known(k.str())) continue;
+      const std::string key(k.str());
+      std::vector<std::string> names = reserved;
+      for (const auto& d : decls) names.push_back(d.name);
+      std::string msg = "unknown parameter of " + owner;
+      const std::string near = did_you_mean(key, names);
+      if (!near.empty()) msg += "; did you mean '" + near + "'?";
+      std::string valid;
+      for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
+      msg += " (valid: " + (valid.empty() ? std::string("none") : valid) + ")";
+      // the plugin was switched by --set, and the file's keys were for the one it had
+      if (const auto it = doc_.overrides.find(path + ".plugin");
+          it != doc_.overrides.end() && it->second.rfind("--set ", 0) == 0 && !doc_.overrides.count(path + "." + key))
+        msg += "; to switch plugins, replace the whole section: --set '" + path + "={plugin = \"" +
+               tbl["plugin"].value<std::string>().value_or("...") + "\", …}'";
+      fail(loc(path + "." + key, k, &v), path + "." + key, msg);
+    }
+  }
+
+  // The keys of a section that a plugin-choice axis replaces in every cell:
+  // its plugin exists and declares each of them (their values are never read).
+  void check_replaced_section(const toml::table& tbl, const std::string& path, PluginKind kind) const {
+    const toml::node* pn = tbl.get("plugin");
+    if (!pn) {
+      if (!tbl.empty()) (void)plugin_section(tbl, path, kind);  // keys of no plugin: "missing: name the … plugin"
+      return;
+    }
+    if (!pn->is_string()) fail(loc(path + ".plugin", pn), path + ".plugin", "expected a string (a plugin name)");
+    const PluginEntry* entry = nullptr;
+    try {
+      entry = &reg_.find(kind, pn->as_string()->get());
+    } catch (const UnknownPluginError&) {
+      (void)plugin_section(tbl, path, kind);  // names it, with a near miss
+    }
+    const std::string note = " (this [" + path + "] is replaced in every cell by a choice of [[grid." + path +
+                             "]], and its keys are checked all the same)";
+    try {
+      refuse_unknown_keys(tbl, path, entry->params, std::string(to_string(kind)) + " '" + entry->name + "'", {"plugin"},
+                          [&](std::string_view key) {
+                            return key == "plugin" || std::any_of(entry->params.begin(), entry->params.end(),
+                                                                  [&](const ParamDecl& d) { return d.name == key; });
+                          });
+    } catch (const ConfigError& e) {
+      throw ConfigError(e.what() + note);
+    }
   }
 
   PluginSpec plugin_section(const toml::table& tbl, const std::string& path, PluginKind kind) const {
@@ -855,6 +978,19 @@ ArxModel Resolver::continuous_design_model(const toml::table& mt, const PluginSp
 
 double plant_sample_time(const ExperimentDocument::Impl& doc, const PluginRegistry& registry) {
   return Resolver(doc, registry).plant_sample_time();
+}
+
+void ExperimentDocument::check_replaced_sections(const PluginRegistry& registry) const {
+  const toml::table* grid = impl_->root["grid"].as_table();
+  if (!grid) return;
+  const Resolver resolver(*impl_, registry);
+  for (const auto& [section, kind] : {std::pair{"plant", PluginKind::plant}, std::pair{"predictor", PluginKind::predictor},
+                                      std::pair{"controller", PluginKind::controller}}) {
+    const toml::array* choices = (*grid)[section].as_array();
+    const toml::table* replaced = impl_->root[section].as_table();
+    if (choices && choices->is_array_of_tables() && !choices->empty() && replaced)
+      resolver.check_replaced_section(*replaced, section, kind);
+  }
 }
 
 Experiment ExperimentDocument::resolve(const PluginRegistry& registry) const {

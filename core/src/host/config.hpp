@@ -98,9 +98,12 @@ class ExperimentDocument {
   ~ExperimentDocument();
 
   // "--set path=value": value is TOML (0.5, true, [1, 2], "text"); a bare
-  // word is a string. Paths: section.key, disturbance[i].key. An inline
-  // table replaces a whole section, keys the file gave it included:
-  // predictor={plugin = "kfp", rw_over_rv = 0.01}, disturbance[0]={…}.
+  // word is a string. Paths: section.key, disturbance[i].key, an entry of a
+  // choice axis by index or label (grid.predictor[KFP].alpha), and a quoted
+  // key that holds dots (grid."model.gain_factor"). An inline table replaces
+  // a whole section (or sets a grid axis), keys the file gave it included:
+  // predictor={plugin = "kfp", rw_over_rv = 0.01}, disturbance[0]={…}. A path
+  // in a section that a choice axis replaces in every cell is refused.
   void set(const std::string& assignment);
   // Sets one value at `path`; `origin` names where it came from in errors.
   void set_value(const std::string& path, const ParamValue& value, const std::string& origin);
@@ -112,6 +115,10 @@ class ExperimentDocument {
   // Validates everything (types, ranges, unknown keys, plugin names, and each
   // plugin's own checks by building one instance) and resolves defaults.
   Experiment resolve(const PluginRegistry& registry) const;
+  // A section that a plugin-choice axis replaces in every cell ([predictor]
+  // beside [[grid.predictor]]) is never resolved: its plugin and the names of
+  // its keys are checked all the same, so that no key is silently ignored.
+  void check_replaced_sections(const PluginRegistry& registry) const;
 
   const std::filesystem::path& file() const noexcept;
   std::string source_text() const;  // the file as written (for reports)

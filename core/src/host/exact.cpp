@@ -7,6 +7,8 @@
 
 #include <Eigen/LU>
 
+#include <boost/math/distributions/students_t.hpp>
+
 #include <tbb/global_control.h>
 #include <tbb/task_arena.h>
 
@@ -341,8 +343,20 @@ void merge_exact(std::vector<std::map<std::string, Aggregate>>& aggregates, cons
 
 nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& aggregates,
                            const std::vector<ResolvedCell>& cells) {
-  nlohmann::json out = {{"compared", 0}, {"outside", 0}, {"cells", nlohmann::json::array()}};
-  int compared = 0, outside = 0;
+  // One test per (cell, metric) of the hypothesis "the Monte Carlo mean
+  // estimates the expected value": Student's t on the replicates' mean.
+  // Cells may share their noise (common random numbers), and a cell's
+  // metrics always do, so the tests are dependent: Holm's step-down
+  // procedure keeps the chance of flagging anything in a correct
+  // realization at most `family_error`, whatever that dependence.
+  constexpr double family_error = 0.05;
+  struct Test {
+    std::size_t cell;
+    std::string metric;
+    double mean, ci95, expected, p;  // p: NaN for a noise-free cell (compared to rounding)
+  };
+  std::vector<Test> tests;
+  int compared = 0, outside_own_interval = 0;
   for (std::size_t c = 0; c < cells.size() && c < aggregates.size(); ++c) {
     const ExactAnalysis* a = cells[c].exact.get();
     if (!a || !a->expected || cells[c].experiment->method != Experiment::Method::both) continue;
@@ -356,16 +370,38 @@ nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& 
       // a noise-free cell has no spread (only the rounding of its mean, ~1e-17):
       // its runs must equal the expected value to rounding
       const double rounding = 1e-9 * std::max(1.0, std::fabs(x));
-      const double tol = noise_free ? rounding : std::max(g.ci95, rounding);
-      const bool covered = std::fabs(g.mean - x) <= tol;
-      if (covered) continue;
-      ++outside;
-      out["cells"].push_back({{"cell", c}, {"metric", m}, {"monte_carlo", g.mean}, {"ci95", g.ci95}, {"expected", x},
-                              {"covered", false}});
+      const double gap = std::fabs(g.mean - x);
+      if (gap > std::max(noise_free ? 0.0 : g.ci95, rounding)) ++outside_own_interval;
+      if (noise_free || g.std == 0.0) {  // no spread to test against: to rounding, or flagged
+        if (gap > rounding) tests.push_back({c, m, g.mean, g.ci95, x, nan});
+        continue;
+      }
+      const double t = gap <= rounding ? 0.0 : gap / (g.std / std::sqrt(double(g.n)));
+      const boost::math::students_t dist(double(g.n - 1));
+      tests.push_back({c, m, g.mean, g.ci95, x, std::min(1.0, 2.0 * boost::math::cdf(boost::math::complement(dist, t)))});
     }
   }
-  out["compared"] = compared;
-  out["outside"] = outside;
+  // Holm: the k-th smallest of the m p-values is rejected while p ≤ α/(m − k)
+  std::vector<const Test*> noisy;
+  for (const auto& t : tests)
+    if (!std::isnan(t.p)) noisy.push_back(&t);
+  std::stable_sort(noisy.begin(), noisy.end(), [](const Test* x, const Test* y) { return x->p < y->p; });
+  std::set<const Test*> flagged;
+  for (const auto& t : tests)
+    if (std::isnan(t.p)) flagged.insert(&t);
+  const std::size_t m = noisy.size();
+  for (std::size_t k = 0; k < m && noisy[k]->p <= family_error / double(m - k); ++k) flagged.insert(noisy[k]);
+  nlohmann::json out = {{"test", "holm"},
+                        {"family_error", family_error},
+                        {"compared", compared},
+                        {"flagged", flagged.size()},
+                        {"outside_own_interval", outside_own_interval},
+                        {"cells", nlohmann::json::array()}};
+  for (const auto& t : tests)  // in cell order
+    if (flagged.count(&t))
+      out["cells"].push_back({{"cell", t.cell}, {"metric", t.metric}, {"monte_carlo", t.mean}, {"ci95", t.ci95},
+                              {"expected", t.expected},
+                              {"p_value", std::isnan(t.p) ? nlohmann::json(nullptr) : nlohmann::json(t.p)}});
   return out;
 }
 

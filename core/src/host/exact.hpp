@@ -113,9 +113,14 @@ nlohmann::json stability_boundaries(const Grid& grid, const std::vector<Resolved
                                     const PluginRegistry& registry, std::size_t limit = 32);
 
 // With method "both": for each cell and each metric with an expected value,
-// whether the Monte Carlo mean's 95% interval covers it. JSON: {compared,
-// outside, cells: [{cell, metric, monte_carlo, ci95, expected, covered}]
-// (the ones outside only)}.
+// a test of whether the Monte Carlo mean estimates it (Student's t on the
+// replicates; a noise-free cell must match to rounding), flagged by Holm's
+// step-down procedure at a family-wise error of 5%: a correct realization
+// flags nothing in at least 95% of grids, however the cells' noises depend on
+// each other (common random numbers). JSON: {test: "holm", family_error,
+// compared, flagged, outside_own_interval (means outside their own 95%
+// interval, for information: correlated cells are outside together), cells:
+// [{cell, metric, monte_carlo, ci95, expected, p_value}] (the flagged ones)}.
 nlohmann::json exact_check(const std::vector<std::map<std::string, Aggregate>>& aggregates,
                            const std::vector<ResolvedCell>& cells);
 

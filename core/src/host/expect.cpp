@@ -105,6 +105,7 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
     };
     Expectation e;
     e.at = at;
+    e.path = path;
     e.name = text(t, "name", "name", path);
     e.claim = text(t, "claim", "claim", "");
     e.deviation = text(t, "deviation", "deviation", "");
@@ -215,9 +216,36 @@ std::vector<Expectation> parse_expectations(const ExperimentDocument& document, 
   return out;
 }
 
+namespace {
+// What to claim instead of Monte Carlo metric `metric` of a cell that is analysed, not simulated.
+std::string exact_counterpart(const std::string& metric) {
+  if (metric == "offset") return "use 'exact_offset_setpoint' or 'exact_offset_load' (the offset per unit step)";
+  const auto& exact = exact_metric_names();
+  if (std::find(exact.begin(), exact.end(), "exact_" + metric) != exact.end())
+    return "use '" + std::string("exact_") + metric + "' (its stationary value)";
+  if (std::find(exact.begin(), exact.end(), "expected_" + metric) != exact.end())
+    return "it has no stationary counterpart: use method = \"both\" and 'expected_" + metric +
+           "' (its expected value over the metrics window)";
+  return "it has no exact counterpart: use method = \"both\" or \"monte-carlo\" to simulate the cells";
+}
+}  // namespace
+
 void check_analysis_expectations(const std::vector<Expectation>& list, const Grid& grid,
                                  const std::vector<ResolvedCell>& cells) {
+  const auto& monte_carlo = metric_names();
   for (const auto& e : list) {
+    // a Monte Carlo metric of a cell that is not simulated would be NaN at run time
+    for (const auto& [key, s] : {std::pair<std::string, const Selector*>{"left", &e.left},
+                                 std::pair<std::string, const Selector*>{"right", e.right ? &*e.right : nullptr}}) {
+      if (!s || e.kind == "analysis" || std::find(monte_carlo.begin(), monte_carlo.end(), s->metric) == monte_carlo.end())
+        continue;
+      for (std::size_t c : select_cells(grid, s->where))
+        if (exact_only(cells[c]))
+          throw ConfigError(e.at + ": " + e.path + "." + key + ".metric: '" + s->metric +
+                            "' is a Monte Carlo metric, and with [experiment] method = \"exact\" cell " +
+                            std::to_string(c) + " " + grid.cells[c].coords.dump() +
+                            " is analysed exactly, not simulated, so it has none; " + exact_counterpart(s->metric));
+    }
     if (e.kind != "analysis") continue;
     for (std::size_t c : select_cells(grid, e.where)) {
       std::string problem;

@@ -67,6 +67,7 @@ struct Expectation {
   std::optional<double> value;
   double tolerance = 0.0;
   std::string at;  // file:line:column
+  std::string path;  // "expect[0]"
 };
 
 struct ExpectationResult {
@@ -79,9 +80,11 @@ struct ExpectationResult {
 // must match a cell); throws ConfigError with file:line.
 std::vector<Expectation> parse_expectations(const ExperimentDocument& doc, const Grid& grid);
 
-// The analysis claims, checked against the resolved cells before anything
-// runs: each matching cell's predictor has an analysis (analyze_predictor()),
-// with a number at `quantity`. Throws ConfigError at the claim's file:line.
+// The claims, checked against the resolved cells before anything runs: each
+// analysis claim's matching cells' predictors have an analysis
+// (analyze_predictor()) with a number at `quantity`, and no side asks a
+// Monte Carlo metric of a cell that method = "exact" analyses instead of
+// simulating (it has none). Throws ConfigError at the claim's file:line.
 void check_analysis_expectations(const std::vector<Expectation>& expectations, const Grid& grid,
                                  const std::vector<ResolvedCell>& cells);
 

@@ -234,10 +234,17 @@ class Expander {
       Axis sub(1);
       sub[0].coords[section] = label;
       const std::string origin = origin_of(doc_, "grid." + key, entry);
+      // a key a --set gave this choice (grid.predictor[KFP].alpha=…) is named by that --set in errors
+      std::map<std::string, std::string> set_here;
+      for (auto&& [k, v] : replacement)
+        if (const auto it = doc_.overrides.find("grid." + key + "." + std::string(k.str())); it != doc_.overrides.end())
+          set_here[section + "." + std::string(k.str())] = it->second;
       sub[0].apply.push_back(std::make_shared<const GridChange>(GridChange{
-          section, "choose " + key, [section, replacement, origin](ExperimentDocument::Impl& impl, ExperimentDocument&) {
+          section, "choose " + key,
+          [section, replacement, origin, set_here](ExperimentDocument::Impl& impl, ExperimentDocument&) {
             impl.root.insert_or_assign(section, replacement);
             impl.overrides[section] = "grid choice at " + origin;
+            for (const auto& [path, from] : set_here) impl.overrides[path] = from;
           }}));
       if (const toml::node* g = entry->get("grid")) {
         const toml::table* gt = g->as_table();
