@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -252,6 +253,7 @@ std::vector<std::size_t> selected_cells(const Grid& grid, const AnalyzeSelection
     for (auto it = where.begin(); it != where.end(); ++it) {
       std::vector<std::string> seen;
       for (const auto& c : grid.cells) {
+        if (!c.coords.contains(it.key())) continue;
         const std::string v = c.coords.at(it.key()).dump();
         if (std::find(seen.begin(), seen.end(), v) == seen.end()) seen.push_back(v);
       }
@@ -264,36 +266,65 @@ std::vector<std::size_t> selected_cells(const Grid& grid, const AnalyzeSelection
   return found;
 }
 
-// One line a cell: its coordinates and what its closed loop's analysis says.
+// The columns a terminal gives `text` (UTF-8: one per character, as ∞ and ° are).
+std::size_t display_width(const std::string& text) {
+  return static_cast<std::size_t>(std::count_if(text.begin(), text.end(), [](char c) { return (c & 0xC0) != 0x80; }));
+}
+
+// One line a cell: its coordinates and what its closed loop's analysis says, in aligned columns.
 void print_cell_table(const std::string& name, const Grid& grid, const std::vector<std::size_t>& which,
                       const std::vector<nlohmann::json>& loops) {
   std::printf("%s: %zu cells of %zu, each cell's closed loop (one cell in full: --cell N or --where axis=value)\n",
               name.c_str(), which.size(), grid.cells.size());
-  std::string head = "  cell";
-  for (const auto& axis : grid.axes) head += "  " + axis;
-  std::printf("%s  | spectral radius  stable  var(e)  offset (unit load)  gain margin  phase margin\n", head.c_str());
+  std::vector<std::vector<std::string>> rows;
+  std::vector<std::string> head = {"cell"};
+  head.insert(head.end(), grid.axes.begin(), grid.axes.end());
+  const std::size_t analysis_from = head.size();
+  for (const char* h : {"spectral radius", "stable", "var(e)", "offset, unit load", "gain margin", "phase margin"})
+    head.emplace_back(h);
+  rows.push_back(head);
+  std::vector<std::string> notes(which.size() + 1);  // a cell that is not linear: why, after its coordinates
+  auto number = [](const nlohmann::json& v, const char* fmt = "%.6g") {
+    return v.is_number() ? g(v.get<double>(), fmt) : std::string("none");
+  };
   for (std::size_t i = 0; i < which.size(); ++i) {
     const auto& coords = grid.cells[which[i]].coords;
-    std::string line = "  " + std::to_string(which[i]);
-    for (const auto& axis : grid.axes)
-      line += "  " + (coords.at(axis).is_string() ? coords.at(axis).get<std::string>() : coords.at(axis).dump());
+    std::vector<std::string> row = {std::to_string(which[i])};
+    for (const auto& axis : grid.axes)  // a choice's sub-axis is no coordinate of the other choices' cells
+      row.push_back(!coords.contains(axis)        ? std::string("—")
+                    : coords.at(axis).is_string() ? coords.at(axis).get<std::string>()
+                                                  : coords.at(axis).dump());
     const nlohmann::json& j = loops[i];
     if (!j["linear"].get<bool>()) {
-      std::printf("%s  | not linear (Monte Carlo only): %s\n", line.c_str(), j["not_linear"][0].get<std::string>().c_str());
-      continue;
+      notes[i + 1] = "not linear (Monte Carlo only): " + j["not_linear"][0].get<std::string>();
+    } else {
+      const bool stable = j["stable"].get<bool>(), bounded = j.value("outputs_bounded", false);
+      const bool figures = stable || bounded;
+      const nlohmann::json none;
+      const auto& m = j["margins"];
+      row.push_back(number(j["spectral_radius"]));
+      row.emplace_back(stable ? "yes" : bounded ? "outputs bounded" : "NO");
+      row.push_back(figures ? number(j["stationary_variance"].value("e", none)) : "none");
+      row.push_back(figures ? number(j["offsets"].value("load_step", none)) : "none");
+      row.push_back(!m.is_object() ? "none" : m["gain_margin"].is_null() ? "∞" : number(m["gain_margin"], "%.4g"));
+      row.push_back(!m.is_object()                ? "none"
+                    : m["phase_margin_deg"].is_null() ? "∞"
+                                                      : number(m["phase_margin_deg"], "%.4g") + "°");
     }
-    auto number = [](const nlohmann::json& v, const char* fmt = "%.6g") { return v.is_number() ? g(v.get<double>(), fmt) : std::string("none"); };
-    const bool stable = j["stable"].get<bool>(), bounded = j.value("outputs_bounded", false);
-    const bool figures = stable || bounded;
-    const nlohmann::json none;
-    const auto& m = j["margins"];
-    std::printf("%s  | %s  %s  %s  %s  %s  %s\n", line.c_str(), number(j["spectral_radius"]).c_str(),
-                stable ? "yes" : bounded ? "outputs bounded" : "NO",
-                figures ? number(j["stationary_variance"].value("e", none)).c_str() : "none",
-                figures ? number(j["offsets"].value("load_step", none)).c_str() : "none",
-                m.is_object() ? (m["gain_margin"].is_null() ? std::string("∞") : number(m["gain_margin"], "%.4g")).c_str() : "none",
-                m.is_object() ? (m["phase_margin_deg"].is_null() ? std::string("∞") : number(m["phase_margin_deg"], "%.4g") + "°").c_str()
-                              : "none");
+    rows.push_back(std::move(row));
+  }
+  std::vector<std::size_t> width(head.size(), 0);
+  for (const auto& r : rows)
+    for (std::size_t k = 0; k < r.size(); ++k) width[k] = std::max(width[k], display_width(r[k]));
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    std::string line = " ";
+    for (std::size_t k = 0; k < rows[i].size(); ++k) {
+      if (k == analysis_from) line += "  |";
+      line += "  " + rows[i][k] + std::string(width[k] - display_width(rows[i][k]), ' ');
+    }
+    if (!notes[i].empty()) line += "  |  " + notes[i];
+    while (!line.empty() && line.back() == ' ') line.pop_back();
+    std::printf("%s\n", line.c_str());
   }
 }
 
