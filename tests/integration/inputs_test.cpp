@@ -193,6 +193,12 @@ TEST_CASE("inputs: analyze on a grid analyses its cells, never silently the base
   const auto far = itest::delaylab({"analyze", file.string(), "--cell", "3"});
   CHECK(far.exit_code == 2);
   CHECK_THAT(far.err, Contains("0 … 2"));
+  // a choice's sub-axis is no coordinate of the other choices' cells
+  const auto choices = itest::delaylab(
+      {"analyze", (itest::source_dir() / "../../experiments/examples/sp-vs-kfp-grid.toml").string()});
+  INFO(choices.err);
+  CHECK(choices.exit_code == 0);
+  CHECK_THAT(choices.out, Contains("80 cells of 80") && Contains("—"));
   const auto none = itest::delaylab({"analyze", file.string(), "--where", "controller.kp=7"});
   CHECK(none.exit_code == 2);
   CHECK_THAT(none.err, Contains("no cell") && Contains("controller.kp"));
@@ -217,6 +223,11 @@ TEST_CASE("inputs: after SIGTERM the printed command finishes the grid, with the
   const std::string command = m[1];
   CHECK_THAT(command, Contains("--set experiment.seed=5") && Contains("'experiment.description=\"two words\"'") &&
                           Contains("--resume"));
+  // without the run's --set it is another experiment: the refusal names the options the store was made with
+  const auto bare = itest::delaylab({"run", itest::experiment("cluster_grid.toml").string(), "--out", out.string(), "--resume"});
+  CHECK(bare.exit_code == 2);
+  CHECK_THAT(bare.err, Contains("it was made by `delaylab run " + itest::experiment("cluster_grid.toml").string() +
+                                " --set experiment.seed=5 --set 'experiment.description=\"two words\"'`"));
   // as printed, through a shell, with the program it names
   const auto resumed = itest::run("/bin/sh", {"-c", std::regex_replace(command, std::regex("^delaylab "),
                                                                           itest::cli_path().string() + " ")},
