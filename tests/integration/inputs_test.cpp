@@ -131,6 +131,18 @@ TEST_CASE("inputs: --set on a section a choice axis replaces is refused, naming 
   CHECK_THAT(no_label.err, Contains("MKFP") && Contains("SP, KFP"));
 }
 
+TEST_CASE("inputs: an entry named by a label two entries share is refused, naming their indices", "[inputs][grid]") {
+  const fs::path root = itest::fresh_dir("inputs_label_twice");
+  const fs::path file = write(root, "two.toml",
+                              "[experiment]\nname = \"two\"\nsamples = 300\n" + first_order_loop +
+                                  "[predictor]\nplugin = \"smith\"\n[[disturbance]]\nplugin = \"step\"\nat = 100\n"
+                                  "size = 0.4\n[[disturbance]]\nplugin = \"step\"\nat = 200\nsize = 0.4\n");
+  const auto r = itest::delaylab({"validate", file.string(), "--set", "disturbance[step].size=0.3"});
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains("entries 0 and 1 are both \"step\"") && Contains("disturbance[0]"));
+  CHECK(itest::delaylab({"validate", file.string(), "--set", "disturbance[1].size=0.3"}).exit_code == 0);
+}
+
 TEST_CASE("inputs: an unknown key in a section a choice axis replaces is refused", "[inputs][grid]") {
   const fs::path root = itest::fresh_dir("inputs_choice_base");
   const fs::path file = write(root, "choices.toml", choice_grid("plugin = \"smith\"\nbogus_key = 3\n"));

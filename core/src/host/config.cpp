@@ -256,20 +256,29 @@ std::string entry_labels(const toml::array& entries) {
 // grid.predictor[1]), so that a path has one spelling and the grid finds what was set in its entry.
 void index_labels(const toml::table& root, std::vector<PathStep>& steps, const std::string& origin) {
   const toml::table* t = &root;
+  std::string prefix;  // the path up to this step, for messages
   for (auto& s : steps) {
     const toml::node* n = t ? t->get(s.key) : nullptr;
+    prefix += (prefix.empty() ? "" : ".") + s.key;
     if (!s.label.empty()) {
       const toml::array* arr = n ? n->as_array() : nullptr;
       if (!arr || !arr->is_array_of_tables())
-        throw ConfigError(origin + ": '" + s.key + "[" + s.label + "]': '" + s.key +
+        throw ConfigError(origin + ": '" + prefix + "[" + s.label + "]': '" + prefix +
                           "' holds no labelled [[...]] entries to choose from");
-      for (std::size_t i = 0; i < arr->size() && !s.index; ++i)
-        if (entry_label(*(*arr)[i].as_table()) == s.label) s.index = i;
+      for (std::size_t i = 0; i < arr->size(); ++i)
+        if (entry_label(*(*arr)[i].as_table()) == s.label) {
+          if (s.index)  // two [[disturbance]] entries of one plugin, say
+            throw ConfigError(origin + ": '" + prefix + "[" + s.label + "]': entries " + std::to_string(*s.index) +
+                              " and " + std::to_string(i) + " are both \"" + s.label + "\"; name one by its index, " +
+                              prefix + "[" + std::to_string(*s.index) + "]");
+          s.index = i;
+        }
       if (!s.index)
-        throw ConfigError(origin + ": '" + s.key + "[" + s.label + "]': no entry labelled \"" + s.label +
+        throw ConfigError(origin + ": '" + prefix + "[" + s.label + "]': no entry labelled \"" + s.label +
                           "\" (the entries are " + entry_labels(*arr) + ")");
       s.label.clear();
     }
+    if (s.index) prefix += "[" + std::to_string(*s.index) + "]";
     if (!n) return;
     if (s.index) {
       const toml::array* arr = n->as_array();
