@@ -80,6 +80,13 @@ GridExecution execute_grid(const std::vector<ResolvedCell>& cells, long replicat
     const fs::path file = generation.staging() / store_file_name;
     const StoreIdentity identity = identity_of(cells, plan, options.keep_runs);
     const std::string kept = (generation.staging().parent_path().filename() / generation.staging().filename()).string();
+    const bool blank = generation.resumed() && ResultStore::holds_nothing(file);
+    if (blank) {
+      // killed as it created the store: no work done, the whole grid runs
+      std::error_code ec;
+      for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(file.string() + suffix, ec);
+      std::cerr << "delaylab: --resume: " << kept << " holds an empty result store; running the whole grid\n";
+    }
     if (generation.resumed() && fs::exists(fs::symlink_status(file))) {
       generation.keep_staging();  // a store that cannot be resumed stays as it was
       ResultStore old = ResultStore::open(file, true);
@@ -106,7 +113,7 @@ GridExecution execute_grid(const std::vector<ResolvedCell>& cells, long replicat
     } else {
       if (generation.resumed()) {
         clear_all_but_store(generation.staging());
-        std::cerr << "delaylab: --resume: " << kept << " holds no result store; running the whole grid\n";
+        if (!blank) std::cerr << "delaylab: --resume: " << kept << " holds no result store; running the whole grid\n";
       } else if (request->resume) {
         std::cerr << "delaylab: --resume: no unfinished run to continue in " << kept << "; running the whole grid\n";
       }

@@ -102,6 +102,8 @@ add_dependencies(itest_cli delaylab_share)
 delaylab_itest_executable(hostile)
 delaylab_itest_executable(exact_cli)
 delaylab_itest_executable(cluster)
+delaylab_itest_executable(store)
+target_link_libraries(itest_store PRIVATE SQLite::SQLite3)  # it edits stores as a user with sqlite3 would
 if(TARGET delaylab-mpi)  # the MPI case, where MPI was found
   add_dependencies(itest_cluster delaylab-mpi)
   target_compile_definitions(itest_cluster PRIVATE
@@ -118,6 +120,7 @@ foreach(dir ${plugin_dirs})
     add_dependencies(itest_output ${targets})
     add_dependencies(itest_cli ${targets})
     add_dependencies(itest_cluster ${targets})
+    add_dependencies(itest_store ${targets})
   endif()
 endforeach()
 

@@ -75,7 +75,14 @@ class ResultStore {
   static ResultStore create(const std::filesystem::path& file, const StoreIdentity& identity,
                             const StoreOrigin& origin, const ShardSpec& shard);
   // An existing store; throws ConfigError naming the file when it is not one.
+  // Read-only (`writable` false) opens it with SQLite's mode=ro, and as
+  // immutable when no writer's -wal file lies beside it, so that a store on
+  // a read-only mount or in a folder one cannot write is read as it is.
   static ResultStore open(const std::filesystem::path& file, bool writable);
+  // Whether `file` is a store that holds nothing yet: 0 bytes, or an SQLite
+  // file without a table (a run killed while it created the store). Such a
+  // store is no work done. False for anything else, a foreign file included.
+  static bool holds_nothing(const std::filesystem::path& file);
   ResultStore(ResultStore&&) noexcept;
   ResultStore& operator=(ResultStore&&) noexcept;
   ~ResultStore();  // closes it (the WAL is folded into the file)
@@ -94,13 +101,17 @@ class ResultStore {
   void commit(const ChunkResult& chunk);
   // The committed chunks, in index order.
   std::vector<std::size_t> chunks() const;
-  // Hands every committed chunk, in index order, to `each`.
+  // Hands every committed chunk, in index order, to `each`. Every row is
+  // checked against the store's plan first: a row delaylab cannot have
+  // written throws ConfigError "damaged store: FILE: table T, row R: …".
   void load(const std::function<void(ChunkResult&&)>& each) const;
   void load(GridAccumulator& accumulator) const;
 
  private:
   ResultStore() = default;
   void read_meta();
+  // Refuses (damaged store) a chunk index that is not one of this store's chunks.
+  void check_chunk_index(std::int64_t k, const std::string& where) const;
   std::filesystem::path file_;
   sqlite3* db_ = nullptr;
   StoreIdentity identity_;
