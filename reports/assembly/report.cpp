@@ -481,7 +481,11 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
       throw PlotError(p.name, "no trace of cell " + std::to_string(cells[ci]) + " replicate " + std::to_string(rep) +
                                   " (replicate beyond the experiment's replicates?)");
     const Trace& tr = it->second;
-    t_col = &tr.column("t");
+    // a run that failed before its first sample (a plugin that could not be built) has no columns
+    t_col = tr.find("t");
+    if (!t_col)
+      throw PlotError(p.name, "the run of cell " + std::to_string(cells[ci]) + " replicate " + std::to_string(rep) +
+                                  " failed before its first sample: there is no trace to draw");
     if (ts > 0.0) {
       t_seconds.assign(t_col->begin(), t_col->end());
       for (double& t : t_seconds) t *= ts;

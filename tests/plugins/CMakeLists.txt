@@ -9,11 +9,14 @@
 #   throwing/nan_at.cpp     disturbance test_nan_at:   ξ(t) = NaN at sample `at`
 #   throwing/bad_extra.cpp  predictor test_bad_extra:  extra signals (and ŷ) that turn NaN
 #   throwing/nan_control.cpp controller test_nan_control: u(t) = NaN at sample `at`
+#   throwing/throw_any.cpp  predictor test_throw_any:  throws an int, a C string or a
+#                           std::exception from its constructor, restart or update
 #   checking/owner_thread.cpp disturbance test_owner_thread: counts instances
 #                           destroyed on another thread than their builder's
 set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
 set(delaylab_test_plugin_targets "")
-foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control checking/owner_thread)
+foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control throwing/throw_any
+       checking/owner_thread)
   get_filename_component(case ${source} NAME)
   set(target delaylab_test_plugin_${case})
   add_library(${target} MODULE ${source}.cpp)

@@ -547,3 +547,46 @@ TEST_CASE("the CLI: a grid with failing runs exits 1, reports the first failure,
   CHECK(summary["cells"][0]["failed"] == 0);
   CHECK(summary["cells"][0]["metrics"]["var_e"]["n"] == 2);
 }
+
+TEST_CASE("the CLI: a plugin that throws anything (an int, a C string) from update, restart or its constructor fails "
+          "its runs, named; the grid finishes and exits 1") {
+  const Scratch s("throw_any");
+  for (const std::string in : {"update", "restart", "constructor"}) {
+    for (const std::string thrown : {"int", "text"}) {
+      DYNAMIC_SECTION("from " << in << ", thrown: " << thrown) {
+        // 2 cells: the check builds the predictor twice (builds_ok), the runs build it again and throw
+        std::string text = noisy("replicates = 3", "[grid]\n\"controller.kp\" = [-1.36, -1.0]\n");
+        text.replace(text.find("plugin = \"smith\""), 16,
+                     "plugin = \"test_throw_any\"\nin = \"" + in + "\"\nthrown = \"" + thrown + "\"\nbuilds_ok = 2");
+        const fs::path file = s.write("throw_any.toml", text);
+        const fs::path out = s.dir / ("out_" + in + "_" + thrown);
+        const CliResult r = run_cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --jobs 1 --plugin-path '" +
+                                           DELAYLAB_TEST_PLUGIN_DIR + "'");
+        INFO(r.err);
+        CHECK(r.code == 1);
+        CHECK_THAT(r.err, !Catch::Contains("terminate"));
+        CHECK_THAT(r.err, Catch::Contains("(predictor 'test_throw_any'): "));
+        CHECK_THAT(r.err, Catch::Contains(thrown == "int" ? "not a std::exception" : "test_throw_any: a C string"));
+        const nlohmann::json summary = nlohmann::json::parse(slurp(out / "summary.json"));
+        CHECK(summary["failures"].size() >= 1);
+        CHECK_THAT(summary["failures"][0]["message"].get<std::string>(), Catch::Contains("(predictor 'test_throw_any')"));
+      }
+    }
+  }
+}
+
+TEST_CASE("the CLI: a one-cell experiment whose plugin fails at construction in its runs reports that failure, exit 1") {
+  const Scratch s("one_cell_build_fails");
+  std::string text = noisy("replicates = 2", "");
+  text.replace(text.find("plugin = \"smith\""), 16, "plugin = \"test_throw_any\"\nin = \"constructor\"\nthrown = \"std\"");
+  const fs::path file = s.write("one.toml", text);
+  const CliResult v = run_cli(s, "validate '" + file.string() + "' --plugin-path '" + DELAYLAB_TEST_PLUGIN_DIR + "'");
+  CHECK(v.code == 0);  // its one check build succeeds (builds_ok = 1)
+  const CliResult r = run_cli(s, "run '" + file.string() + "' --out '" + (s.dir / "out").string() + "' -q --plugin-path '" +
+                                     DELAYLAB_TEST_PLUGIN_DIR + "'");
+  INFO(r.err);
+  CHECK(r.code == 1);
+  CHECK_THAT(r.err, !Catch::Contains("has no column"));
+  CHECK_THAT(r.err, Catch::Contains("2 of 2 run(s) failed"));
+  CHECK_THAT(r.err, Catch::Contains("test_throw_any: deliberate failure in the constructor"));
+}

@@ -18,8 +18,6 @@ const std::vector<std::string>& ClosedLoop::output_names() {
 
 namespace {
 
-std::string who(const PluginSpec& s) { return std::string(to_string(s.entry->kind)) + " '" + s.entry->name + "'"; }
-
 // A plugin's realization (asked when the experiment was resolved), checked
 // against its kind; nullopt, with the reason appended to `not_linear`, when
 // it has none.

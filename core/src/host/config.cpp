@@ -27,6 +27,8 @@ namespace delaylab {
 
 namespace fs = std::filesystem;
 
+std::string who(const PluginSpec& spec) { return std::string(to_string(spec.entry->kind)) + " '" + spec.entry->name + "'"; }
+
 const SourceLocation& PluginSpec::where(const std::string& key) const {
   const auto it = key_at.find(key);
   return it == key_at.end() ? at : it->second;
@@ -708,6 +710,8 @@ Experiment Resolver::resolve() const {
     fail(e.plant.where(err.param()), "plant." + err.param(), err.what());
   } catch (const Error& err) {
     fail(e.plant.at, "plant", err.what());
+  } catch (...) {  // its model() or linearity, which no guard wraps
+    fail(e.plant.at, "plant", who(e.plant) + ": " + current_exception_text());
   }
   if (const toml::table& model_section = section("model", false); model_section.contains("from")) {
     e.design_model = continuous_design_model(model_section, e.plant, plant_model);
@@ -761,6 +765,8 @@ Experiment Resolver::resolve() const {
       fail(spec.where(err.param()), spec.section + "." + err.param(), err.what());
     } catch (const Error& err) {
       fail(spec.at, spec.section, err.what());
+    } catch (...) {  // its linearity or extra signals, which no guard wraps
+      fail(spec.at, spec.section, who(spec) + ": " + current_exception_text());
     }
   };
   struct P { using type = Predictor; };
@@ -793,6 +799,8 @@ double Resolver::plant_sample_time() const {
     fail(plant.where(err.param()), "plant." + err.param(), err.what());
   } catch (const Error& err) {
     fail(plant.at, "plant", err.what());
+  } catch (...) {
+    fail(plant.at, "plant", who(plant) + ": " + current_exception_text());
   }
 }
 

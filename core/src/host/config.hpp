@@ -45,6 +45,9 @@ struct PluginSpec {
   const SourceLocation& where(const std::string& key) const;
 };
 
+// "predictor 'kfp'": the plugin as messages name it.
+std::string who(const PluginSpec& spec);
+
 struct SetpointStep {
   long at = 0;
   double value = 0.0;

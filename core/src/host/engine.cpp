@@ -52,8 +52,6 @@ using enum Trace::Column;
 // Samples of ξ asked of each disturbance at a time.
 constexpr long xi_block = 256;
 
-std::string who(const PluginSpec& s) { return std::string(to_string(s.entry->kind)) + " '" + s.entry->name + "'"; }
-
 // The instance in `slot` restarted with `rng`, or a new one when there is
 // none or it does not restart.
 template <class Interface>
@@ -85,6 +83,7 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
   enum Phase : long { building = -1, plant_measure = -2, predictor_update = -3, controller_compute = -4,
                       predictor_advance = -5, plant_advance = -6 };
   long phase = building;
+  const PluginSpec* building_spec = nullptr;  // the plugin being built or restarted
   const bool same_engine = ws.engine_id == id_;
   ws.engine_id = 0;  // until this run ends well
 
@@ -96,14 +95,20 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
       ws.disturbances.clear();
     }
     ws.disturbances.resize(K);
+    building_spec = &e.plant;
     restart_or_build(ws.plant, e.plant, BuildContext{e.plant.params, nullptr, stream.substream(0), T});
+    building_spec = &e.predictor;
     restart_or_build(ws.predictor, e.predictor,
                      BuildContext{e.predictor.params, &e.design_model, stream.substream(1), T});
+    building_spec = &e.controller;
     restart_or_build(ws.controller, e.controller,
                      BuildContext{e.controller.params, &e.design_model, stream.substream(2), T});
-    for (std::size_t k = 0; k < K; ++k)
+    for (std::size_t k = 0; k < K; ++k) {
+      building_spec = &e.disturbances[k];
       restart_or_build(ws.disturbances[k], e.disturbances[k],
                        BuildContext{e.disturbances[k].params, nullptr, stream.substream(3 + k), T});
+    }
+    building_spec = nullptr;
     Plant& plant = *ws.plant;
     Predictor& predictor = *ws.predictor;
     Controller& controller = *ws.controller;
@@ -305,11 +310,15 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
       if (extras_non_finite(t0, t)) stopped = true;
     }
     if (!stopped) t = T;
-  } catch (const std::exception& ex) {
+  } catch (...) {  // anything: the plugins' ABI is C++, and a throw of an int must fail the run alone
+    std::string what = current_exception_text();
     const PluginSpec* spec = nullptr;
     const char* stage = "building the plugins";
     switch (phase) {
-      case building: break;
+      case building:
+        spec = building_spec;
+        if (spec) stage = "building or restarting the plugins";
+        break;
       case plant_measure: spec = &e.plant, stage = "measuring the plant"; break;
       case predictor_update: spec = &e.predictor, stage = "updating the predictor"; break;
       case controller_compute: spec = &e.controller, stage = "computing the control"; break;
@@ -320,10 +329,11 @@ RunStatus Engine::run_into(std::uint64_t key, Workspace& ws) const {
     st.code = RunStatus::Code::failed;
     st.sample = t;
     if (spec) st.plugin = who(*spec);
+    if (spec && what.starts_with(st.plugin + ": ")) what.erase(0, st.plugin.size() + 2);  // named once
     std::string at = t >= 0 ? "at sample " + std::to_string(t) + ", " : std::string();
     if (phase >= 0)
       at = "for samples " + std::to_string(t) + "…" + std::to_string(std::min(T, t + xi_block) - 1) + ", ";
-    st.message = at + stage + (spec ? " (" + st.plugin + ")" : std::string()) + ": " + ex.what();
+    st.message = at + stage + (spec ? " (" + st.plugin + ")" : std::string()) + ": " + what;
   }
   tr.samples = std::max<long>(0, st.ok() ? T : t);
   for (auto& c : tr.columns) c.resize(static_cast<std::size_t>(tr.samples));

@@ -19,6 +19,20 @@ class LoadedLibrary {
 
 namespace fs = std::filesystem;
 
+std::string current_exception_text() {
+  try {
+    throw;
+  } catch (const std::exception& e) {
+    return e.what();
+  } catch (const char* text) {
+    return text ? text : "a null C string";
+  } catch (const std::string& text) {
+    return text;
+  } catch (...) {
+    return "it threw something that is not a std::exception (e.g. `throw 42;`)";
+  }
+}
+
 const ParamDecl* PluginEntry::param(std::string_view n) const {
   for (const auto& p : params)
     if (p.name == n) return &p;

@@ -95,6 +95,11 @@ class PluginRegistry {
   std::vector<std::string> warnings_;
 };
 
+// What the exception being handled (call it in a catch block) says: its
+// what(), a thrown C string or std::string, or, for anything else a plugin
+// may throw (the ABI is C++: `throw 42;`), that it is not a std::exception.
+std::string current_exception_text();
+
 // Runs `f`, copying any exception thrown inside a plugin into a core-owned
 // PluginError whose message starts with `where` (e.g. "predictor 'kfp'").
 template <class F>
@@ -113,6 +118,6 @@ auto delaylab::guard_plugin_call(const std::string& where, F&& f) -> decltype(f(
   } catch (const std::exception& e) {
     throw PluginError(where + ": " + e.what());
   } catch (...) {
-    throw PluginError(where + ": unknown exception");
+    throw PluginError(where + ": " + current_exception_text());
   }
 }
