@@ -39,6 +39,11 @@ delaylab_itest_plugin(bad_descriptor_size SOURCES plugins/bad_descriptor_size/ba
 delaylab_itest_plugin(duplicate_name SOURCES plugins/duplicate_name/duplicate_smith.cpp)
 delaylab_itest_plugin(throwing_parameters SOURCES plugins/throwing_parameters/throwing_parameters.cpp)
 delaylab_itest_plugin(partial_horizon SOURCES plugins/partial_horizon/partial_horizon.cpp)
+# bad_declaration_N: one wrong declaration each (plugins/bad_declarations/bad_declarations.cpp)
+foreach(defect RANGE 1 12)
+  delaylab_itest_plugin(bad_declaration_${defect} SOURCES plugins/bad_declarations/bad_declarations.cpp)
+  target_compile_definitions(itest_plugin_bad_declaration_${defect} PRIVATE DELAYLAB_ITEST_DEFECT=${defect})
+endforeach()
 # the worked example of docs/plugin-guide.md, built as the guide tells
 delaylab_itest_plugin(smoothed SOURCES ${PROJECT_SOURCE_DIR}/docs/examples/smoothed/smoothed.cpp)
 

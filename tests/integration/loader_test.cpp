@@ -605,3 +605,46 @@ TEST_CASE("cli: an unknown plugin name in an experiment lists every plugin of th
     CHECK(itest::files_under(out).empty());
   }
 }
+
+TEST_CASE("api: a plugin whose declarations are wrong is refused at load, naming it and the declaration",
+          "[loader][api]") {
+  const std::vector<std::pair<int, std::string>> defects{
+      {1, "predictor '': the plugin's name is empty"},
+      {2, "predictor '../evil': the plugin's name '../evil' is path-like"},
+      {3, "predictor 'bad_declarations': parameter 'alpha': its default 5.0 does not fit its own declaration"},
+      {4, "predictor 'bad_declarations': parameter 'mode': its default \"fast\" does not fit its own declaration"},
+      {5, "predictor 'bad_declarations': parameter 'n': its default \"three\" does not fit its own declaration"},
+      {6, "predictor 'bad_declarations': a parameter has an empty name"},
+      {7, "predictor 'bad_declarations': parameter 'gain' is declared twice"},
+      {8, "predictor 'bad_declarations': parameter 'a.b': a name with a dot"},
+      {9, "predictor 'bad_declarations': parameter 'plugin': 'plugin' is the key that names the plugin"}};
+  for (const auto& [defect, says] : defects) {
+    const fs::path file = itest::plugin_case_file("bad_declaration_" + std::to_string(defect));
+    INFO("defect " << defect);
+    PluginRegistry reg;
+    const std::string msg = message_of<PluginLoadError>([&] { reg.load_file(file); });
+    CHECK_THAT(msg, StartsWith(file.string() + ": " + says));
+    CHECK_THAT(msg, EndsWith("; fix the plugin's declarations and rebuild it"));
+    CHECK(reg.entries().empty());
+    // named on the command line, it stops the command (exit 2) with that message
+    const auto r = itest::delaylab({"plugins", "--plugin-path", file.string()});
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains(says));
+  }
+}
+
+TEST_CASE("cli: a predictor whose extra signals are named like the trace's columns or each other is refused, exit 2",
+          "[loader][cli]") {
+  for (const auto& [defect, name] : std::vector<std::pair<int, std::string>>{{10, "y"}, {11, "first"}, {12, ""}}) {
+    INFO("defect " << defect);
+    const fs::path dir = itest::fresh_dir("extra_signals_" + std::to_string(defect));
+    std::string text = itest::read_text(itest::experiment("good.toml"));
+    text.replace(text.find("plugin = \"smith\"\nalpha = 1.0"), 28, "plugin = \"bad_declarations\"");
+    std::ofstream(dir / "x.toml") << text;
+    const auto r = itest::delaylab({"validate", (dir / "x.toml").string(), "--plugin-path",
+                                    itest::plugin_case_file("bad_declaration_" + std::to_string(defect)).string()});
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains("predictor 'bad_declarations': its extra signal '" + name + "'"));
+    CHECK_THAT(r.err, Contains("; the plugin must rename it"));
+  }
+}

@@ -759,6 +759,15 @@ Experiment Resolver::resolve() const {
       if constexpr (std::is_same_v<Interface, Predictor>) {
         spec.extra_signals = inst->extra_signals();
         spec.extra_labels = inst->extra_labels();
+        // they become trace columns and CSV headers beside the engine's own: each name once
+        std::set<std::string> names(Trace::fixed_names.begin(), Trace::fixed_names.end());
+        for (const std::string& name : spec.extra_signals)
+          if (name.empty() || !names.insert(name).second)
+            throw Error(who(spec) + ": its extra signal '" + name + "' is " +
+                        (name.empty() ? std::string("unnamed")
+                                      : "named like another column of the trace (t, y, y_true, y_sp, u, xi, yhat "
+                                        "and its other extra signals)") +
+                        "; the plugin must rename it");
       }
       return inst;
     } catch (const ParamError& err) {

@@ -99,6 +99,36 @@ std::vector<fs::path> libraries_in(const fs::path& dir, std::vector<std::string>
   return files;
 }
 
+// What is wrong with a plugin's name or parameter declarations ("" if
+// nothing): what an experiment file, `describe` and the reports rely on.
+std::string declaration_problem(const PluginEntry& entry) {
+  const auto printable = [](const std::string& s) {
+    return std::none_of(s.begin(), s.end(), [](unsigned char c) { return c < 0x20 || c == 0x7f || c == ' '; });
+  };
+  const std::string& name = entry.name;
+  if (name.empty()) return "the plugin's name is empty";
+  if (name.find_first_of("/\\") != std::string::npos || name.front() == '.' || !printable(name))
+    return "the plugin's name '" + name + "' is path-like or has a space or control character; a name is a word, as in "
+           "plugin = \"" + std::string(to_string(entry.kind)) + "_name\"";
+  std::set<std::string> seen;
+  for (const ParamDecl& p : entry.params) {
+    const std::string at = "parameter '" + p.name + "'";
+    if (p.name.empty()) return "a parameter has an empty name";
+    if (p.name.find('.') != std::string::npos || !printable(p.name))
+      return at + ": a name with a dot, a space or a control character cannot be written as one key (or with --set)";
+    if (p.name == "plugin") return at + ": 'plugin' is the key that names the plugin in its section";
+    if (!seen.insert(p.name).second) return at + " is declared twice";
+    if (p.type < ParamType::number || p.type > ParamType::number_list) return at + ": a type that is not a ParamType";
+    if (p.min && p.max && *p.min > *p.max)
+      return at + ": its range is empty (at least " + format_value(*p.min) + ", at most " + format_value(*p.max) + ")";
+    if (p.type != ParamType::string && !p.choices.empty()) return at + ": choices are for string parameters";
+    if (p.default_value)
+      if (const std::string why = p.check(*p.default_value); !why.empty())
+        return at + ": its default " + format_value(*p.default_value) + " does not fit its own declaration (" + why + ")";
+  }
+  return "";
+}
+
 }  // namespace
 
 PluginRegistry PluginRegistry::discover(const std::vector<fs::path>& path) {
@@ -207,9 +237,12 @@ std::unique_ptr<PluginEntry> PluginRegistry::read_plugin(const fs::path& file) {
   entry->descriptor = d;
   try {
     entry->params = d->parameters();
-  } catch (const std::exception& e) {
-    throw PluginLoadError(file.string() + ": parameters() threw: " + e.what());
+  } catch (...) {
+    throw PluginLoadError(file.string() + ": parameters() threw: " + current_exception_text());
   }
+  if (const std::string bad = declaration_problem(*entry); !bad.empty())
+    throw PluginLoadError(file.string() + ": " + std::string(to_string(entry->kind)) + " '" + entry->name + "': " + bad +
+                          "; fix the plugin's declarations and rebuild it");
   entry->library = std::move(loaded);
   return entry;
 }
