@@ -18,6 +18,7 @@
 
 #include <dlfcn.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -646,5 +647,41 @@ TEST_CASE("cli: a predictor whose extra signals are named like the trace's colum
     CHECK(r.exit_code == 2);
     CHECK_THAT(r.err, Contains("predictor 'bad_declarations': its extra signal '" + name + "'"));
     CHECK_THAT(r.err, Contains("; the plugin must rename it"));
+  }
+}
+
+TEST_CASE("api: a plugin folder or library that anyone can write to, or another user owns, is not loaded, by name",
+          "[loader][api]") {
+  const fs::path dir = itest::fresh_dir("unsafe_plugin_folder");
+  const fs::path lib = dir / "delaylab_smoothed.so";
+  fs::copy_file(itest::plugin_case_file("smoothed"), lib);
+  const auto names_smoothed = [](const PluginRegistry& r) { return r.find_any("smoothed") != nullptr; };
+  REQUIRE(names_smoothed(PluginRegistry::discover({dir})));  // as it is: the user's own, mode 0755
+
+  fs::permissions(dir, fs::perms::all);  // 0777, no sticky bit
+  PluginRegistry open_folder = PluginRegistry::discover({dir});
+  CHECK_FALSE(names_smoothed(open_folder));
+  REQUIRE(open_folder.warnings().size() == 1);
+  CHECK_THAT(open_folder.warnings()[0], Contains("the plugin folder " + dir.string() + " can be written by anyone (mode 0777)"));
+  CHECK_THAT(message_of<PluginLoadError>([&] { PluginRegistry::discover({lib}); }), Contains("can be written by anyone"));
+  const auto r = itest::delaylab({"plugins", "--plugin-path", lib.string()});
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains(dir.string() + " can be written by anyone"));
+
+  fs::permissions(dir, fs::perms::all | fs::perms::sticky_bit);  // as /tmp: each user's files are their own
+  CHECK(names_smoothed(PluginRegistry::discover({dir})));
+  fs::permissions(dir, fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec | fs::perms::others_read |
+                           fs::perms::others_exec);
+  fs::permissions(lib, fs::perms::owner_all | fs::perms::group_all | fs::perms::others_all);  // the library 0777
+  CHECK_FALSE(names_smoothed(PluginRegistry::discover({dir})));
+  fs::permissions(lib, fs::perms::owner_all | fs::perms::group_read | fs::perms::others_read);
+
+  if (::geteuid() == 0) {  // root can give the folder away
+    REQUIRE(::chown(dir.c_str(), 54321, 54321) == 0);
+    const PluginRegistry theirs = PluginRegistry::discover({dir});
+    CHECK_FALSE(names_smoothed(theirs));
+    REQUIRE(theirs.warnings().size() == 1);
+    CHECK_THAT(theirs.warnings()[0], Contains("belongs to another user (uid 54321)"));
+    REQUIRE(::chown(dir.c_str(), 0, 0) == 0);
   }
 }

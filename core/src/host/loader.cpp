@@ -5,7 +5,11 @@
 #include <boost/dll/runtime_symbol_info.hpp>
 #include <boost/dll/shared_library.hpp>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <set>
@@ -99,6 +103,25 @@ std::vector<fs::path> libraries_in(const fs::path& dir, std::vector<std::string>
   return files;
 }
 
+// Why a library in `dir` (or the library `file`) may have been put there
+// by someone else ("" if not), as ssh asks of its keys: a folder or file
+// that anyone can write to (mode o+w, a folder without the sticky bit), or
+// one owned by another user than the one running delaylab (root aside).
+std::string writable_by_others(const fs::path& p, bool folder) {
+  struct stat st{};
+  if (::stat(p.c_str(), &st) != 0) return "";  // what cannot be read is reported where it is read
+  const bool sticky = folder && (st.st_mode & S_ISVTX);
+  char mode[8];
+  std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
+  const std::string what = folder ? "the plugin folder " : "the plugin library ";
+  if ((st.st_mode & S_IWOTH) && !sticky)
+    return what + p.string() + " can be written by anyone (mode " + mode + "): its code could be anyone's; chmod o-w it";
+  if (st.st_uid != ::geteuid() && st.st_uid != 0)
+    return what + p.string() + " belongs to another user (uid " + std::to_string(st.st_uid) +
+           "): its code could be theirs; use a folder of your own";
+  return "";
+}
+
 // What is wrong with a plugin's name or parameter declarations ("" if
 // nothing): what an experiment file, `describe` and the reports rely on.
 std::string declaration_problem(const PluginEntry& entry) {
@@ -152,6 +175,12 @@ PluginRegistry PluginRegistry::discover(const std::vector<fs::path>& path) {
       return;
     }
     if (!seen.insert(canonical).second) return;  // reached before (folder given twice, a symlink)
+    for (const auto& [where, folder] : {std::pair{canonical.parent_path(), true}, std::pair{canonical, false}})
+      if (const std::string unsafe = writable_by_others(where, folder); !unsafe.empty()) {
+        if (named) throw PluginLoadError(file.string() + ": " + unsafe + "; not loaded");
+        warn(file.string() + ": " + unsafe + "; skipped");
+        return;
+      }
     std::unique_ptr<PluginEntry> entry;
     try {
       entry = read_plugin(file);
@@ -166,6 +195,10 @@ PluginRegistry PluginRegistry::discover(const std::vector<fs::path>& path) {
     std::error_code ec;
     const fs::file_status st = fs::status(p, ec);
     if (fs::is_directory(st)) {
+      if (const std::string unsafe = writable_by_others(p, true); !unsafe.empty()) {
+        warn(unsafe + "; its libraries are not loaded");
+        continue;
+      }
       std::vector<std::string> unreadable;
       for (const auto& f : libraries_in(p, unreadable)) consider(f, false);
       for (const auto& w : unreadable) warn(w);
