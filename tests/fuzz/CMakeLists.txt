@@ -1,5 +1,5 @@
-# The libFuzzer harness over the experiment path (experiment_fuzzer.cpp) and
-# its replay. The harness is built with `cmake --preset fuzz` (clang,
+# The libFuzzer harnesses over the experiment path (experiment_fuzzer.cpp)
+# and over the result store reader (store_fuzzer.cpp), and their replays. The harness is built with `cmake --preset fuzz` (clang,
 # DELAYLAB_FUZZ=ON: everything instrumented for coverage, with ASan and
 # UBSan); the replay in every build with tests, as the ctest entry that keeps
 # each finding of the fuzzer (regressions/) and the corpus passing.
@@ -20,9 +20,18 @@ function(delaylab_fuzz_target name)
   delaylab_warnings(${name})
 endfunction()
 
+# fuzz_store_*: the store reader alone (core/src/host/result_store.cpp)
+function(delaylab_store_fuzz_target name)
+  add_executable(${name} ${ARGN} store_fuzzer.cpp)
+  target_link_libraries(${name} PRIVATE delaylab::core nlohmann_json::nlohmann_json)
+  delaylab_warnings(${name})
+endfunction()
+
 if(DELAYLAB_FUZZ)
   delaylab_fuzz_target(fuzz_experiment)
   target_link_options(fuzz_experiment PRIVATE -fsanitize=fuzzer)
+  delaylab_store_fuzz_target(fuzz_store)
+  target_link_options(fuzz_store PRIVATE -fsanitize=fuzzer)
 endif()
 
 if(DELAYLAB_BUILD_TESTS)
@@ -31,4 +40,9 @@ if(DELAYLAB_BUILD_TESTS)
     COMMAND fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/regressions ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
   set_tests_properties("fuzz: the fuzzer's findings and its corpus pass the checks without an internal error"
     PROPERTIES LABELS "fuzz" ENVIRONMENT "DELAYLAB_PLUGIN_PATH=")
+  delaylab_store_fuzz_target(fuzz_store_replay replay.cpp)
+  add_test(NAME "fuzz: the store fuzzer's findings and its corpus of real stores are read or refused as damaged"
+    COMMAND fuzz_store_replay ${CMAKE_CURRENT_SOURCE_DIR}/store_regressions ${CMAKE_CURRENT_SOURCE_DIR}/store_corpus)
+  set_tests_properties("fuzz: the store fuzzer's findings and its corpus of real stores are read or refused as damaged"
+    PROPERTIES LABELS "fuzz")
 endif()
