@@ -5,7 +5,11 @@
                            [--workers 2] [--json report.json] [--fail-on-bad] [--quick]
 
 Runs a list of cases against the binary: malformed and non-text files, bad
---set values on every kind of parameter, hostile command-line arguments, and
+--set values on every kind of parameter, hostile command-line arguments,
+damaged result stores given to `merge` and `--resume` (real stores edited
+with sqlite3), misbehaving plugins (with --test-plugins, the build's
+test-plugins folder: throws of an int, a C string or a std::exception from
+a constructor, restart or update), and
 `--mutants` experiment files made by mutating the suite's (experiments/) at
 random (seeded, so a run is repeatable). Each case runs `validate` and then
 `run --out <scratch>` in a scratch folder, under a time limit and a 4 GB
@@ -36,6 +40,7 @@ import re
 import resource
 import shutil
 import signal
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -114,6 +119,8 @@ def run_case(binary, case, timeout):
     """case: {id, file (path or text), args, refuse, names}; returns the case with its outcome."""
     work = pathlib.Path(tempfile.mkdtemp(prefix="hostile-"))
     try:
+        if "store" in case:
+            return run_store_case(binary, case, work, timeout)
         if "text" in case:
             f = work / "experiment.toml"
             f.write_bytes(case["text"])
@@ -153,6 +160,119 @@ def run_case(binary, case, timeout):
         return case
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def run_store_case(binary, case, work, timeout):
+    """A damaged store given to `merge` or to `run --resume`: it must be refused (exit 2, naming the
+    store, "damaged store" or "not a delaylab result store") with nothing written."""
+    store = work / "store.sqlite"
+    shutil.copyfile(case["store"], store)
+    con = sqlite3.connect(store)
+    con.executescript(case["sql"])
+    con.commit()
+    con.close()
+    out = work / "out"
+    if case["how"] == "merge":
+        args = ["merge", str(out), str(store), case["other"], "--quiet"]
+    else:
+        (work / ".out.partial").mkdir()
+        shutil.move(store, work / ".out.partial" / "results.sqlite")
+        store = work / ".out.partial" / "results.sqlite"
+        args = ["run", case["experiment"], "--out", str(out), "--resume", "--quiet"]
+    code, err = call(binary, args, work, timeout * 3)
+    worst = outcome(code, err, [str(store)])
+    if worst == "clear error" and "damaged store" not in err and "not a delaylab result store" not in err:
+        worst = "wrong exit"
+    if worst == "ran":
+        worst = "wrong exit"  # a damaged store must be refused
+    left = files_in(out)
+    if worst == "clear error" and left:
+        worst = "partial output"
+    case = {k: v for k, v in case.items() if k not in ("store", "other", "experiment")}
+    case.update(outcome=worst, validate=[None, ""], run=[code, err[-400:]], left=[str(p) for p in left[:5]])
+    return case
+
+
+# Edits of a real store that delaylab cannot have written (sqlite3, as a user would).
+STORE_DAMAGE = {
+    "a cell index out of range": "UPDATE chunks SET partials = CAST(x'ff00000000000000' || substr(partials, 9) AS BLOB)",
+    "extra per-run records": "UPDATE chunks SET records = CAST(records || substr(records, 1, 104) AS BLOB)",
+    "records cut short": "UPDATE chunks SET records = CAST(substr(records, 1, 50) AS BLOB)",
+    "records of another type": "UPDATE chunks SET records = 'text'",
+    "a chunk beyond the plan": "UPDATE chunks SET chunk = chunk + 1000",
+    "a negative chunk": "UPDATE chunks SET chunk = -chunk - 1",
+    "meta replicates 0": "UPDATE meta SET value = '0' WHERE key = 'replicates'",
+    "meta replicates changed": "UPDATE meta SET value = value + 7 WHERE key = 'replicates'",
+    "meta replicates 2^63": "UPDATE meta SET value = '9223372036854775808' WHERE key = 'replicates'",
+    "meta cells 0": "UPDATE meta SET value = '0' WHERE key = 'cells'",
+    "meta chunk_runs 0": "UPDATE meta SET value = '0' WHERE key = 'chunk_runs'",
+    "meta shard 3/2": "UPDATE meta SET value = '3/2' WHERE key = 'shard'",
+    "meta shard 0/0": "UPDATE meta SET value = '0/0' WHERE key = 'shard'",
+    "meta plugins not JSON": "UPDATE meta SET value = '[{' WHERE key = 'plugins'",
+    "meta overrides a number": "UPDATE meta SET value = '7' WHERE key = 'overrides'",
+    "meta without identity": "DELETE FROM meta WHERE key = 'identity'",
+    "a chunk's first_run changed": "UPDATE chunks SET first_run = first_run + 3",
+    "a chunk's runs changed": "UPDATE chunks SET runs = runs + 1",
+    "a status that does not exist":
+        "UPDATE chunks SET records = CAST(substr(records, 1, 8) || x'6300000000000000' || substr(records, 17) AS BLOB)",
+    "a failed status without its failure":
+        "UPDATE chunks SET records = CAST(substr(records, 1, 8) || x'0300000000000000' || substr(records, 17) AS BLOB)",
+    "a failure of cell 2^40": "INSERT INTO failures SELECT 1099511627776, chunk, 1099511627776, 0, 0, 3, 0, 'y', 'p', 'm' "
+                              "FROM chunks LIMIT 1",
+    "a failure of a run that did not fail": "INSERT INTO failures SELECT first_run, chunk, 0, first_run, 0, 3, 0, 'y', 'p', 'm' "
+                                           "FROM chunks LIMIT 1",
+    "a trace claiming 2^56 values": "INSERT INTO traces SELECT 0, 0, chunk, '[\"t\"]', x'ffffffffffffff00ffffffffffffff00' "
+                                    "FROM chunks ORDER BY chunk LIMIT 1",
+    "a trace whose names are not JSON": "INSERT INTO traces SELECT 0, 0, chunk, '[', x'0000000000000000' FROM chunks "
+                                        "ORDER BY chunk LIMIT 1",
+    "the chunks table dropped": "DROP TABLE chunks",
+    "the meta table emptied": "DELETE FROM meta",
+}
+
+
+def store_cases(binary, scratch, quick=False):
+    """Shards and a whole grid of a small experiment, each store damaged in each way, merged and resumed."""
+    exp = scratch / "store_grid.toml"
+    exp.write_bytes(GOOD.read_bytes().replace(b"samples = 120", b"samples = 20000\nreplicates = 60")
+                    + b'\n[grid]\n"plant.delay" = [1, 3]\n')
+    made = {}
+    for name, extra in [("s0", ["--shard", "0/2"]), ("s1", ["--shard", "1/2"]), ("whole", [])]:
+        code, err = call(binary, ["run", str(exp), "--out", str(scratch / name), "--quiet"] + extra, scratch, 120)
+        if code != 0:
+            print(f"hostile: could not make the stores for the damaged-store cases: {err.strip()}", file=sys.stderr)
+            return []
+        made[name] = str(scratch / name / "results.sqlite")
+    # the whole grid's store with a chunk left to run, as a killed run leaves it
+    unfinished = scratch / "unfinished.sqlite"
+    shutil.copyfile(made["whole"], unfinished)
+    con = sqlite3.connect(unfinished)
+    con.execute("DELETE FROM chunks WHERE chunk = 1")
+    con.commit()
+    con.close()
+    cases = []
+    damage = list(STORE_DAMAGE.items())[:8] if quick else list(STORE_DAMAGE.items())
+    for what, sql in damage:
+        cases.append({"id": f"store: merge, {what}", "store": made["s0"], "other": made["s1"], "sql": sql,
+                      "how": "merge", "refuse": True})
+        cases.append({"id": f"store: --resume, {what}", "store": str(unfinished), "experiment": str(exp), "sql": sql,
+                      "how": "resume", "refuse": True})
+    return cases
+
+
+def plugin_cases(test_plugins):
+    """A predictor that throws anything from anywhere: each run fails by name (exit 1), never the program."""
+    cases = []
+    for where in ["update", "restart", "constructor"]:
+        for thrown in ["int", "text", "std"]:
+            text = GOOD.read_bytes().replace(
+                b'plugin = "smith"\nalpha = 1.0',
+                b'plugin = "test_throw_any"\nin = "%s"\nthrown = "%s"\nbuilds_ok = 2' % (where.encode(), thrown.encode()))
+            text = text.replace(b"samples = 120", b"samples = 120\nreplicates = 3") + b'\n[grid]\n"controller.kp" = [-1.36, -1.0]\n'
+            cases.append({"id": f"plugin: throws {thrown} from {where}", "text": text, "refuse": False,
+                          "args": ["--plugin-path", str(test_plugins), "--jobs", "1"],
+                          "vargs": ["--plugin-path", str(test_plugins)],
+                          "names": ["test_throw_any"]})
+    return cases
 
 
 # ---------------------------------------------------------------------------
@@ -347,6 +467,7 @@ def main():
     ap.add_argument("--only", help="only cases whose id contains this")
     ap.add_argument("--fail-on-bad", action="store_true")
     ap.add_argument("--quick", action="store_true", help="fewer --set values per parameter (for ctest)")
+    ap.add_argument("--test-plugins", help="the build's test-plugins folder: add the misbehaving-plugin cases")
     ap.add_argument("--sanitized", action="store_true",
                     help="the binary is built with ASan: limit resident memory through ASan, not address space")
     a = ap.parse_args()
@@ -360,7 +481,9 @@ def main():
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     scratch = pathlib.Path(tempfile.mkdtemp(prefix="hostile-files-"))
     try:
-        cases = written_cases(scratch, a.quick) + mutant_cases(a.mutants, a.seed)
+        cases = written_cases(scratch, a.quick) + store_cases(binary, scratch, a.quick) + mutant_cases(a.mutants, a.seed)
+        if a.test_plugins:
+            cases += plugin_cases(pathlib.Path(a.test_plugins).resolve())
         if a.only:
             cases = [c for c in cases if a.only in c["id"]]
         with concurrent.futures.ThreadPoolExecutor(a.workers) as pool:

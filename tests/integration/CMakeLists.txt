@@ -240,7 +240,8 @@ if(Python3_Interpreter_FOUND)
   endif()
   add_test(NAME "hostile: written cases and 150 mutated suite files: no crash, hang, partial output or wrong exit"
     COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/hostile/hostile.py --delaylab $<TARGET_FILE:delaylab>
-      --mutants 150 --seed 16 --quick --workers 2 --fail-on-bad ${hostile_options})
+      --mutants 150 --seed 16 --quick --workers 2 --fail-on-bad ${hostile_options}
+      --test-plugins ${DELAYLAB_TEST_PLUGIN_DIR})
   set_tests_properties("hostile: written cases and 150 mutated suite files: no crash, hang, partial output or wrong exit"
     PROPERTIES LABELS "integration;hostile" TIMEOUT 900 PROCESSORS 2)
 endif()

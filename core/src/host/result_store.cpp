@@ -88,7 +88,14 @@ class Reader {
 class Statement {
  public:
   Statement(sqlite3* db, const char* sql, const fs::path& file) : file_(file) {
-    if (sqlite3_prepare_v2(db, sql, -1, &s_, nullptr) != SQLITE_OK) fail(db);
+    // what delaylab asks of its own schema: a table or column missing is a store delaylab did not write
+    if (sqlite3_prepare_v2(db, sql, -1, &s_, nullptr) != SQLITE_OK) {
+      const int code = sqlite3_errcode(db) & 0xff;
+      if (code == SQLITE_ERROR)
+        throw ConfigError("damaged store: " + file_.string() + ": " + sqlite3_errmsg(db) +
+                          " (delaylab writes every table and column of its format)");
+      fail(db);
+    }
   }
   ~Statement() { sqlite3_finalize(s_); }
   Statement(const Statement&) = delete;
@@ -134,7 +141,8 @@ class Statement {
   }
   [[noreturn]] void fail(sqlite3* db) const {
     const int code = db ? sqlite3_errcode(db) & 0xff : SQLITE_NOMEM;
-    if (code == SQLITE_CORRUPT || code == SQLITE_NOTADB || code == SQLITE_FORMAT)
+    if (code == SQLITE_NOTADB) throw ConfigError(file_.string() + ": not a delaylab result store (" + sqlite3_errmsg(db) + ")");
+    if (code == SQLITE_CORRUPT || code == SQLITE_FORMAT)
       throw ConfigError("damaged store: " + file_.string() + ": " + sqlite3_errmsg(db));
     throw Error(file_.string() + ": result store: " + (db ? sqlite3_errmsg(db) : "out of memory"));
   }
@@ -312,6 +320,10 @@ bool ResultStore::holds_nothing(const fs::path& file) {
 }
 
 void ResultStore::read_meta() {
+  {  // an SQLite file of someone else's is not a damaged store of ours
+    Statement q(db_, "SELECT count(*) FROM sqlite_schema WHERE type = 'table' AND name = 'meta'", file_);
+    if (!q.step() || q.integer(0) == 0) throw ConfigError(file_.string() + ": not a delaylab result store (no meta table)");
+  }
   std::map<std::string, std::string> m;
   {
     Statement q(db_, "SELECT key, value FROM meta", file_);
