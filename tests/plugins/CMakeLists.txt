@@ -11,12 +11,14 @@
 #   throwing/nan_control.cpp controller test_nan_control: u(t) = NaN at sample `at`
 #   throwing/throw_any.cpp  predictor test_throw_any:  throws an int, a C string or a
 #                           std::exception from its constructor, restart or update
+#   checking/many_states.cpp disturbance test_many_states: claims a linear realization
+#                           of `states` states (the bound on the exact analysis)
 #   checking/owner_thread.cpp disturbance test_owner_thread: counts instances
 #                           destroyed on another thread than their builder's
 set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
 set(delaylab_test_plugin_targets "")
 foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control throwing/throw_any
-       checking/owner_thread)
+       checking/owner_thread checking/many_states)
   get_filename_component(case ${source} NAME)
   set(target delaylab_test_plugin_${case})
   add_library(${target} MODULE ${source}.cpp)

@@ -590,3 +590,22 @@ TEST_CASE("the CLI: a one-cell experiment whose plugin fails at construction in 
   CHECK_THAT(r.err, Catch::Contains("2 of 2 run(s) failed"));
   CHECK_THAT(r.err, Catch::Contains("test_throw_any: deliberate failure in the constructor"));
 }
+
+TEST_CASE("the CLI: a loop of more states than the exact analysis's bound is simulated only, and says so") {
+  const Scratch s("many_states");
+  const std::string text = noisy("", "", "plugin = \"test_many_states\"\nstates = 3000\n");
+  const fs::path file = s.write("many.toml", text);
+  const std::string plugins = " --plugin-path '" + std::string(DELAYLAB_TEST_PLUGIN_DIR) + "'";
+  const CliResult a = run_cli(s, "analyze '" + file.string() + "'" + plugins);
+  INFO(a.err);
+  CHECK(a.code == 0);
+  CHECK_THAT(a.out, Catch::Contains("the closed loop would have 30"));  // 3000, u(t−1), d = 3 and the plugins'
+  CHECK_THAT(a.out, Catch::Contains("states (disturbance 'test_many_states': 3000)"));
+  CHECK_THAT(a.out, Catch::Contains("beyond the exact analysis's bound of 2000 states (max_analysis_states"));
+  CHECK(run_cli(s, "validate '" + file.string() + "'" + plugins).code == 0);
+  // below the bound, the same plugin is analysed
+  const fs::path small = s.write("small.toml", noisy("", "", "plugin = \"test_many_states\"\nstates = 10\n"));
+  const CliResult b = run_cli(s, "analyze '" + small.string() + "'" + plugins);
+  CHECK(b.code == 0);
+  CHECK_THAT(b.out, !Catch::Contains("beyond the exact analysis's bound"));
+}

@@ -24,4 +24,14 @@ inline constexpr std::int64_t max_delay = 300;
 // paper's processes are of order 1 and 2.
 inline constexpr std::int64_t max_order = 100;
 
+// N, the states of the closed loop the exact analysis solves on (every
+// plugin's linear realization, u(t−1), the d predictions held, and the extra
+// delay of the delay-margin search): its matrices grow as N² and its
+// eigenvalue and Lyapunov problems as N³ (3000 states: 22 s and 0.67 GB for
+// one cell). The paper's largest loops (n = 100, d = 300, a KFP) stay below
+// it. A loop beyond it is not analysed, only simulated, and says so; this
+// is checked from the realizations' sizes before anything is allocated for
+// the analysis. To analyse larger loops, raise it here and rebuild.
+inline constexpr std::int64_t max_analysis_states = 2000;
+
 }  // namespace delaylab

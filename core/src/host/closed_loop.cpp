@@ -1,5 +1,7 @@
 #include "closed_loop.hpp"
 
+#include <delaylab/limits.hpp>
+
 #include <delaylab/plugin.hpp>
 
 #include <Eigen/QR>
@@ -60,6 +62,27 @@ Eigen::MatrixXd apply(const Eigen::MatrixXd& m, const Eigen::MatrixXd& signal_ro
 Composition compose_closed_loop(const Experiment& e, int extra_delay) {
   Composition out;
   const int d = e.design_model.delay;
+  {  // bounded from the realizations' sizes, before any is copied or anything allocated for them
+    std::int64_t states = 1 + std::int64_t(d) + extra_delay;
+    std::string largest;
+    std::int64_t most = -1;
+    std::vector<const PluginSpec*> specs{&e.plant, &e.predictor, &e.controller};
+    for (const auto& spec : e.disturbances) specs.push_back(&spec);
+    for (const PluginSpec* spec : specs)
+      if (spec->linearity && spec->linearity->is_linear()) {
+        const std::int64_t n = spec->linearity->realization().A.rows();
+        states += n;
+        if (n > most) most = n, largest = who(*spec);
+      }
+    if (states > max_analysis_states) {
+      out.not_linear.push_back("the closed loop would have " + std::to_string(states) + " states (" + largest + ": " +
+                               std::to_string(most) + "), beyond the exact analysis's bound of " +
+                               std::to_string(max_analysis_states) +
+                               " states (max_analysis_states in core/include/delaylab/limits.hpp: raise it there "
+                               "and rebuild to analyse it); it is simulated only");
+      return out;
+    }
+  }
   auto plant = realization_of(e.plant, d, out.not_linear);
   auto pred = realization_of(e.predictor, d, out.not_linear);
   auto ctrl = realization_of(e.controller, d, out.not_linear);
