@@ -575,7 +575,7 @@ TEST_CASE("the CLI: a plugin that throws anything (an int, a C string) from upda
   }
 }
 
-TEST_CASE("the CLI: a one-cell experiment whose plugin fails at construction in its runs reports that failure, exit 1") {
+TEST_CASE("the CLI: a one-cell experiment whose plugin fails at construction in its runs, or is built for another delay, reports that failure, exit 1") {
   const Scratch s("one_cell_build_fails");
   std::string text = noisy("replicates = 2", "");
   text.replace(text.find("plugin = \"smith\""), 16, "plugin = \"test_throw_any\"\nin = \"constructor\"\nthrown = \"std\"");
@@ -589,6 +589,17 @@ TEST_CASE("the CLI: a one-cell experiment whose plugin fails at construction in 
   CHECK_THAT(r.err, !Catch::Contains("has no column"));
   CHECK_THAT(r.err, Catch::Contains("2 of 2 run(s) failed"));
   CHECK_THAT(r.err, Catch::Contains("test_throw_any: deliberate failure in the constructor"));
+
+  // a predictor built for another delay than the design model's: every run fails, and says why
+  std::string other = noisy("replicates = 2", "");
+  other.replace(other.find("plugin = \"smith\""), 16, "plugin = \"test_throw_any\"\nin = \"nowhere\"\ndelay_offset = 2");
+  const fs::path file2 = s.write("other_delay.toml", other);
+  const CliResult d = run_cli(s, "run '" + file2.string() + "' --out '" + (s.dir / "out2").string() + "' -q --plugin-path '" +
+                                     DELAYLAB_TEST_PLUGIN_DIR + "'");
+  INFO(d.err);
+  CHECK(d.code == 1);
+  CHECK_THAT(d.err, !Catch::Contains("has no column"));
+  CHECK_THAT(d.err, Catch::Contains("predictor 'test_throw_any' was built for delay"));
 }
 
 TEST_CASE("the CLI: a loop of more states than the exact analysis's bound is simulated only, and says so") {

@@ -3,7 +3,8 @@
 // first `builds_ok` builds of this process succeeded), from do_restart
 // ("restart"), or from update at sample `at` ("update"). What it throws is
 // `thrown`: the int 42 ("int"), a C string ("text"), or std::runtime_error
-// ("std"). For the tests of the plugin boundary: anything a plugin throws,
+// ("std"). With `delay_offset`, it is built for d + delay_offset, not the
+// design model's d. For the tests of the plugin boundary: anything a plugin throws,
 // std::exception or not, fails its run with a message naming the plugin,
 // never the program.
 #include <delaylab/plugin.hpp>
@@ -31,10 +32,11 @@ class ThrowAny final : public Predictor {
     return {ParamDecl::string("in", "update", {"constructor", "restart", "update", "nowhere"}).describe("where it throws"),
             ParamDecl::string("thrown", "int", {"int", "text", "std"}).describe("what it throws"),
             ParamDecl::integer("at", 5).at_least(0).in_unit("samples").describe("sample of the throw from update"),
-            ParamDecl::integer("builds_ok", 1).at_least(0).describe("builds that succeed before the constructor throws")};
+            ParamDecl::integer("builds_ok", 1).at_least(0).describe("builds that succeed before the constructor throws"),
+            ParamDecl::integer("delay_offset", 0).range(0, 10).describe("built for d + delay_offset")};
   }
   explicit ThrowAny(const BuildContext& ctx)
-      : Predictor(ctx.model->delay, {}),
+      : Predictor(ctx.model->delay + static_cast<int>(ctx.params.integer("delay_offset")), {}),
         in_(ctx.params.string("in")),
         thrown_(ctx.params.string("thrown")),
         at_(static_cast<long>(ctx.params.integer("at"))) {
