@@ -39,6 +39,11 @@ delaylab_itest_plugin(bad_descriptor_size SOURCES plugins/bad_descriptor_size/ba
 delaylab_itest_plugin(duplicate_name SOURCES plugins/duplicate_name/duplicate_smith.cpp)
 delaylab_itest_plugin(throwing_parameters SOURCES plugins/throwing_parameters/throwing_parameters.cpp)
 delaylab_itest_plugin(partial_horizon SOURCES plugins/partial_horizon/partial_horizon.cpp)
+# bad_declaration_N: one wrong declaration each (plugins/bad_declarations/bad_declarations.cpp)
+foreach(defect RANGE 1 12)
+  delaylab_itest_plugin(bad_declaration_${defect} SOURCES plugins/bad_declarations/bad_declarations.cpp)
+  target_compile_definitions(itest_plugin_bad_declaration_${defect} PRIVATE DELAYLAB_ITEST_DEFECT=${defect})
+endforeach()
 # the worked example of docs/plugin-guide.md, built as the guide tells
 delaylab_itest_plugin(smoothed SOURCES ${PROJECT_SOURCE_DIR}/docs/examples/smoothed/smoothed.cpp)
 
@@ -105,6 +110,8 @@ delaylab_itest_executable(inputs)
 # it runs grids whose reports are drawn: the report library must exist
 add_dependencies(itest_inputs delaylab_report)
 delaylab_itest_executable(cluster)
+delaylab_itest_executable(store)
+target_link_libraries(itest_store PRIVATE SQLite::SQLite3)  # it edits stores as a user with sqlite3 would
 if(TARGET delaylab-mpi)  # the MPI case, where MPI was found
   add_dependencies(itest_cluster delaylab-mpi)
   target_compile_definitions(itest_cluster PRIVATE
@@ -122,6 +129,7 @@ foreach(dir ${plugin_dirs})
     add_dependencies(itest_cli ${targets})
     add_dependencies(itest_inputs ${targets})
     add_dependencies(itest_cluster ${targets})
+    add_dependencies(itest_store ${targets})
   endif()
 endforeach()
 
@@ -236,7 +244,8 @@ if(Python3_Interpreter_FOUND)
   endif()
   add_test(NAME "hostile: written cases and 150 mutated suite files: no crash, hang, partial output or wrong exit"
     COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/hostile/hostile.py --delaylab $<TARGET_FILE:delaylab>
-      --mutants 150 --seed 16 --quick --workers 2 --fail-on-bad ${hostile_options})
+      --mutants 150 --seed 16 --quick --workers 2 --fail-on-bad ${hostile_options}
+      --test-plugins ${DELAYLAB_TEST_PLUGIN_DIR})
   set_tests_properties("hostile: written cases and 150 mutated suite files: no crash, hang, partial output or wrong exit"
     PROPERTIES LABELS "integration;hostile" TIMEOUT 900 PROCESSORS 2)
 endif()

@@ -547,3 +547,76 @@ TEST_CASE("the CLI: a grid with failing runs exits 1, reports the first failure,
   CHECK(summary["cells"][0]["failed"] == 0);
   CHECK(summary["cells"][0]["metrics"]["var_e"]["n"] == 2);
 }
+
+TEST_CASE("the CLI: a plugin that throws anything (an int, a C string) from update, restart or its constructor fails "
+          "its runs, named; the grid finishes and exits 1") {
+  const Scratch s("throw_any");
+  for (const std::string in : {"update", "restart", "constructor"}) {
+    for (const std::string thrown : {"int", "text"}) {
+      DYNAMIC_SECTION("from " << in << ", thrown: " << thrown) {
+        // 2 cells: the check builds the predictor twice (builds_ok), the runs build it again and throw
+        std::string text = noisy("replicates = 3", "[grid]\n\"controller.kp\" = [-1.36, -1.0]\n");
+        text.replace(text.find("plugin = \"smith\""), 16,
+                     "plugin = \"test_throw_any\"\nin = \"" + in + "\"\nthrown = \"" + thrown + "\"\nbuilds_ok = 2");
+        const fs::path file = s.write("throw_any.toml", text);
+        const fs::path out = s.dir / ("out_" + in + "_" + thrown);
+        const CliResult r = run_cli(s, "run '" + file.string() + "' --out '" + out.string() + "' -q --jobs 1 --plugin-path '" +
+                                           DELAYLAB_TEST_PLUGIN_DIR + "'");
+        INFO(r.err);
+        CHECK(r.code == 1);
+        CHECK_THAT(r.err, !Catch::Contains("terminate"));
+        CHECK_THAT(r.err, Catch::Contains("(predictor 'test_throw_any'): "));
+        CHECK_THAT(r.err, Catch::Contains(thrown == "int" ? "not a std::exception" : "test_throw_any: a C string"));
+        const nlohmann::json summary = nlohmann::json::parse(slurp(out / "summary.json"));
+        CHECK(summary["failures"].size() >= 1);
+        CHECK_THAT(summary["failures"][0]["message"].get<std::string>(), Catch::Contains("(predictor 'test_throw_any')"));
+      }
+    }
+  }
+}
+
+TEST_CASE("the CLI: a one-cell experiment whose plugin fails at construction in its runs, or is built for another delay, reports that failure, exit 1") {
+  const Scratch s("one_cell_build_fails");
+  std::string text = noisy("replicates = 2", "");
+  text.replace(text.find("plugin = \"smith\""), 16, "plugin = \"test_throw_any\"\nin = \"constructor\"\nthrown = \"std\"");
+  const fs::path file = s.write("one.toml", text);
+  const CliResult v = run_cli(s, "validate '" + file.string() + "' --plugin-path '" + DELAYLAB_TEST_PLUGIN_DIR + "'");
+  CHECK(v.code == 0);  // its one check build succeeds (builds_ok = 1)
+  const CliResult r = run_cli(s, "run '" + file.string() + "' --out '" + (s.dir / "out").string() + "' -q --plugin-path '" +
+                                     DELAYLAB_TEST_PLUGIN_DIR + "'");
+  INFO(r.err);
+  CHECK(r.code == 1);
+  CHECK_THAT(r.err, !Catch::Contains("has no column"));
+  CHECK_THAT(r.err, Catch::Contains("2 of 2 run(s) failed"));
+  CHECK_THAT(r.err, Catch::Contains("test_throw_any: deliberate failure in the constructor"));
+
+  // a predictor built for another delay than the design model's: every run fails, and says why
+  std::string other = noisy("replicates = 2", "");
+  other.replace(other.find("plugin = \"smith\""), 16, "plugin = \"test_throw_any\"\nin = \"nowhere\"\ndelay_offset = 2");
+  const fs::path file2 = s.write("other_delay.toml", other);
+  const CliResult d = run_cli(s, "run '" + file2.string() + "' --out '" + (s.dir / "out2").string() + "' -q --plugin-path '" +
+                                     DELAYLAB_TEST_PLUGIN_DIR + "'");
+  INFO(d.err);
+  CHECK(d.code == 1);
+  CHECK_THAT(d.err, !Catch::Contains("has no column"));
+  CHECK_THAT(d.err, Catch::Contains("predictor 'test_throw_any' was built for delay"));
+}
+
+TEST_CASE("the CLI: a loop of more states than the exact analysis's bound is simulated only, and says so") {
+  const Scratch s("many_states");
+  const std::string text = noisy("", "", "plugin = \"test_many_states\"\nstates = 3000\n");
+  const fs::path file = s.write("many.toml", text);
+  const std::string plugins = " --plugin-path '" + std::string(DELAYLAB_TEST_PLUGIN_DIR) + "'";
+  const CliResult a = run_cli(s, "analyze '" + file.string() + "'" + plugins);
+  INFO(a.err);
+  CHECK(a.code == 0);
+  CHECK_THAT(a.out, Catch::Contains("the closed loop would have 30"));  // 3000, u(t−1), d = 3 and the plugins'
+  CHECK_THAT(a.out, Catch::Contains("states (disturbance 'test_many_states': 3000)"));
+  CHECK_THAT(a.out, Catch::Contains("beyond the exact analysis's bound of 2000 states (max_analysis_states"));
+  CHECK(run_cli(s, "validate '" + file.string() + "'" + plugins).code == 0);
+  // below the bound, the same plugin is analysed
+  const fs::path small = s.write("small.toml", noisy("", "", "plugin = \"test_many_states\"\nstates = 10\n"));
+  const CliResult b = run_cli(s, "analyze '" + small.string() + "'" + plugins);
+  CHECK(b.code == 0);
+  CHECK_THAT(b.out, !Catch::Contains("beyond the exact analysis's bound"));
+}

@@ -28,6 +28,8 @@ namespace delaylab {
 
 namespace fs = std::filesystem;
 
+std::string who(const PluginSpec& spec) { return std::string(to_string(spec.entry->kind)) + " '" + spec.entry->name + "'"; }
+
 const SourceLocation& PluginSpec::where(const std::string& key) const {
   const auto it = key_at.find(key);
   return it == key_at.end() ? at : it->second;
@@ -864,6 +866,8 @@ Experiment Resolver::resolve() const {
     fail(e.plant.where(err.param()), "plant." + err.param(), err.what());
   } catch (const Error& err) {
     fail(e.plant.at, "plant", err.what());
+  } catch (...) {  // its model() or linearity, which no guard wraps
+    fail(e.plant.at, "plant", who(e.plant) + ": " + current_exception_text());
   }
   if (const toml::table& model_section = section("model", false); model_section.contains("from")) {
     e.design_model = continuous_design_model(model_section, e.plant, plant_model);
@@ -911,12 +915,23 @@ Experiment Resolver::resolve() const {
       if constexpr (std::is_same_v<Interface, Predictor>) {
         spec.extra_signals = inst->extra_signals();
         spec.extra_labels = inst->extra_labels();
+        // they become trace columns and CSV headers beside the engine's own: each name once
+        std::set<std::string> names(Trace::fixed_names.begin(), Trace::fixed_names.end());
+        for (const std::string& name : spec.extra_signals)
+          if (name.empty() || !names.insert(name).second)
+            throw Error(who(spec) + ": its extra signal '" + name + "' is " +
+                        (name.empty() ? std::string("unnamed")
+                                      : "named like another column of the trace (t, y, y_true, y_sp, u, xi, yhat "
+                                        "and its other extra signals)") +
+                        "; the plugin must rename it");
       }
       return inst;
     } catch (const ParamError& err) {
       fail(spec.where(err.param()), spec.section + "." + err.param(), err.what());
     } catch (const Error& err) {
       fail(spec.at, spec.section, err.what());
+    } catch (...) {  // its linearity or extra signals, which no guard wraps
+      fail(spec.at, spec.section, who(spec) + ": " + current_exception_text());
     }
   };
   struct P { using type = Predictor; };
@@ -949,6 +964,8 @@ double Resolver::plant_sample_time() const {
     fail(plant.where(err.param()), "plant." + err.param(), err.what());
   } catch (const Error& err) {
     fail(plant.at, "plant", err.what());
+  } catch (...) {
+    fail(plant.at, "plant", who(plant) + ": " + current_exception_text());
   }
 }
 

@@ -5,7 +5,11 @@
 #include <boost/dll/runtime_symbol_info.hpp>
 #include <boost/dll/shared_library.hpp>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <set>
@@ -18,6 +22,20 @@ class LoadedLibrary {
 };
 
 namespace fs = std::filesystem;
+
+std::string current_exception_text() {
+  try {
+    throw;
+  } catch (const std::exception& e) {
+    return e.what();
+  } catch (const char* text) {
+    return text ? text : "a null C string";
+  } catch (const std::string& text) {
+    return text;
+  } catch (...) {
+    return "it threw something that is not a std::exception (e.g. `throw 42;`)";
+  }
+}
 
 const ParamDecl* PluginEntry::param(std::string_view n) const {
   for (const auto& p : params)
@@ -85,6 +103,55 @@ std::vector<fs::path> libraries_in(const fs::path& dir, std::vector<std::string>
   return files;
 }
 
+// Why a library in `dir` (or the library `file`) may have been put there
+// by someone else ("" if not), as ssh asks of its keys: a folder or file
+// that anyone can write to (mode o+w, a folder without the sticky bit), or
+// one owned by another user than the one running delaylab (root aside).
+std::string writable_by_others(const fs::path& p, bool folder) {
+  struct stat st{};
+  if (::stat(p.c_str(), &st) != 0) return "";  // what cannot be read is reported where it is read
+  const bool sticky = folder && (st.st_mode & S_ISVTX);
+  char mode[8];
+  std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
+  const std::string what = folder ? "the plugin folder " : "the plugin library ";
+  if ((st.st_mode & S_IWOTH) && !sticky)
+    return what + p.string() + " can be written by anyone (mode " + mode + "): its code could be anyone's; chmod o-w it";
+  if (st.st_uid != ::geteuid() && st.st_uid != 0)
+    return what + p.string() + " belongs to another user (uid " + std::to_string(st.st_uid) +
+           "): its code could be theirs; use a folder of your own";
+  return "";
+}
+
+// What is wrong with a plugin's name or parameter declarations ("" if
+// nothing): what an experiment file, `describe` and the reports rely on.
+std::string declaration_problem(const PluginEntry& entry) {
+  const auto printable = [](const std::string& s) {
+    return std::none_of(s.begin(), s.end(), [](unsigned char c) { return c < 0x20 || c == 0x7f || c == ' '; });
+  };
+  const std::string& name = entry.name;
+  if (name.empty()) return "the plugin's name is empty";
+  if (name.find_first_of("/\\") != std::string::npos || name.front() == '.' || !printable(name))
+    return "the plugin's name '" + name + "' is path-like or has a space or control character; a name is a word, as in "
+           "plugin = \"" + std::string(to_string(entry.kind)) + "_name\"";
+  std::set<std::string> seen;
+  for (const ParamDecl& p : entry.params) {
+    const std::string at = "parameter '" + p.name + "'";
+    if (p.name.empty()) return "a parameter has an empty name";
+    if (p.name.find('.') != std::string::npos || !printable(p.name))
+      return at + ": a name with a dot, a space or a control character cannot be written as one key (or with --set)";
+    if (p.name == "plugin") return at + ": 'plugin' is the key that names the plugin in its section";
+    if (!seen.insert(p.name).second) return at + " is declared twice";
+    if (p.type < ParamType::number || p.type > ParamType::number_list) return at + ": a type that is not a ParamType";
+    if (p.min && p.max && *p.min > *p.max)
+      return at + ": its range is empty (at least " + format_value(*p.min) + ", at most " + format_value(*p.max) + ")";
+    if (p.type != ParamType::string && !p.choices.empty()) return at + ": choices are for string parameters";
+    if (p.default_value)
+      if (const std::string why = p.check(*p.default_value); !why.empty())
+        return at + ": its default " + format_value(*p.default_value) + " does not fit its own declaration (" + why + ")";
+  }
+  return "";
+}
+
 }  // namespace
 
 PluginRegistry PluginRegistry::discover(const std::vector<fs::path>& path) {
@@ -108,6 +175,12 @@ PluginRegistry PluginRegistry::discover(const std::vector<fs::path>& path) {
       return;
     }
     if (!seen.insert(canonical).second) return;  // reached before (folder given twice, a symlink)
+    for (const auto& [where, folder] : {std::pair{canonical.parent_path(), true}, std::pair{canonical, false}})
+      if (const std::string unsafe = writable_by_others(where, folder); !unsafe.empty()) {
+        if (named) throw PluginLoadError(file.string() + ": " + unsafe + "; not loaded");
+        warn(file.string() + ": " + unsafe + "; skipped");
+        return;
+      }
     std::unique_ptr<PluginEntry> entry;
     try {
       entry = read_plugin(file);
@@ -122,6 +195,10 @@ PluginRegistry PluginRegistry::discover(const std::vector<fs::path>& path) {
     std::error_code ec;
     const fs::file_status st = fs::status(p, ec);
     if (fs::is_directory(st)) {
+      if (const std::string unsafe = writable_by_others(p, true); !unsafe.empty()) {
+        warn(unsafe + "; its libraries are not loaded");
+        continue;
+      }
       std::vector<std::string> unreadable;
       for (const auto& f : libraries_in(p, unreadable)) consider(f, false);
       for (const auto& w : unreadable) warn(w);
@@ -193,9 +270,12 @@ std::unique_ptr<PluginEntry> PluginRegistry::read_plugin(const fs::path& file) {
   entry->descriptor = d;
   try {
     entry->params = d->parameters();
-  } catch (const std::exception& e) {
-    throw PluginLoadError(file.string() + ": parameters() threw: " + e.what());
+  } catch (...) {
+    throw PluginLoadError(file.string() + ": parameters() threw: " + current_exception_text());
   }
+  if (const std::string bad = declaration_problem(*entry); !bad.empty())
+    throw PluginLoadError(file.string() + ": " + std::string(to_string(entry->kind)) + " '" + entry->name + "': " + bad +
+                          "; fix the plugin's declarations and rebuild it");
   entry->library = std::move(loaded);
   return entry;
 }
