@@ -321,3 +321,93 @@ TEST_CASE("a loop whose outputs see the unstable mode is not called bounded, how
     CHECK(std::isnan(x.variance[ClosedLoop::e]));
   }
 }
+
+namespace {
+// Two passes in long double over z(t), t in [from, to): the windowed
+// variance's reference, free of cancellation and of overflow.
+long double two_pass_variance(const Eigen::MatrixXd& z, int output, long from, long to) {
+  long double mean = 0;
+  for (long t = from; t < to; ++t) mean += z(t, output);
+  mean /= static_cast<long double>(to - from);
+  long double ss = 0;
+  for (long t = from; t < to; ++t) ss += (z(t, output) - mean) * (z(t, output) - mean);
+  return ss / static_cast<long double>(to - from);
+}
+double relative_to(double value, long double ref) {
+  return static_cast<double>(std::fabs((static_cast<long double>(value) - ref) / ref));
+}
+}  // namespace
+
+TEST_CASE("expected and Monte Carlo windowed variances keep their digits on a 10^6-sample noise-free window") {
+  // Issue 23 §4: a set-point and a load step leave a persistent mean in e and
+  // u, and the one-pass Σm²/n − m̄² lost 7e-8 of the variance at 10^6
+  // samples, on both sides of the `both` check alike. Each side against its
+  // own long double two-pass reference: the exact side over the loop's
+  // noise-free response, the Monte Carlo side over the run's trace.
+  constexpr long samples = 1'000'000;
+  const Experiment e = resolve("[experiment]\nname = \"t\"\nsamples = " + std::to_string(samples) + "\n" +
+                               std::string(first_order_plant) + "[predictor]\nplugin = \"smith\"\n[controller]\n" +
+                               pi_controller + setpoint_step + "[[disturbance]]\nplugin = \"step\"\nat = 100\nsize = 0.4\n");
+  const ExactAnalysis x = analyze_exactly(e, ExactDepth::expected);
+  REQUIRE(x.expected);
+  REQUIRE(x.loop);
+  const Eigen::MatrixXd z = deterministic_response(*x.loop, e);
+  using Out = ClosedLoop::Output;
+  const int d = e.design_model.delay;
+  const long double ref_e = two_pass_variance(z, Out::e, 0, samples), ref_u = two_pass_variance(z, Out::u, 0, samples),
+                    ref_du = two_pass_variance(z, Out::du, 1, samples),
+                    ref_pred = two_pass_variance(z, Out::pred, d, samples);
+  INFO("var_u " << x.expected->at("var_u") << " reference " << static_cast<double>(ref_u));
+  CHECK(relative_to(x.expected->at("var_e"), ref_e) < 1e-11);
+  CHECK(relative_to(x.expected->at("var_e_true"), ref_e) < 1e-11);
+  CHECK(relative_to(x.expected->at("var_u"), ref_u) < 1e-11);
+  CHECK(relative_to(x.expected->at("var_du"), ref_du) < 1e-11);
+  CHECK(relative_to(x.expected->at("var_pred"), ref_pred) < 1e-11);
+
+  const RunResult r = run(e);
+  REQUIRE(r.status.ok());
+  const Metrics m = compute_metrics(r.trace, metrics_window(e));
+  Eigen::MatrixXd trace(samples, ClosedLoop::output_count);
+  trace.setZero();
+  for (long t = 0; t < samples; ++t) {
+    const double y = r.trace.columns[Trace::c_y][std::size_t(t)], sp = r.trace.columns[Trace::c_y_sp][std::size_t(t)];
+    const double u = r.trace.columns[Trace::c_u][std::size_t(t)];
+    trace(t, Out::e) = y - sp;
+    trace(t, Out::u) = u;
+    trace(t, Out::du) = t > 0 ? u - r.trace.columns[Trace::c_u][std::size_t(t - 1)] : 0.0;
+    if (t + d < samples) trace(t, Out::pred) = r.trace.columns[Trace::c_y][std::size_t(t + d)] - r.trace.columns[Trace::c_yhat][std::size_t(t)];
+  }
+  CHECK(relative_to(m.at("var_e"), two_pass_variance(trace, Out::e, 0, samples)) < 1e-11);
+  CHECK(relative_to(m.at("var_u"), two_pass_variance(trace, Out::u, 0, samples)) < 1e-11);
+  CHECK(relative_to(m.at("var_du"), two_pass_variance(trace, Out::du, 1, samples)) < 1e-11);
+  CHECK(relative_to(m.at("var_pred"), two_pass_variance(trace, Out::pred, 0, samples - d)) < 1e-11);
+}
+
+TEST_CASE("expected metrics whose sums overflow are +inf, never 0 or NaN") {
+  // Issue 24 §5: a white load of variance 1e306 made expected_var_e/u/du 0
+  // (∞ − ∞ clamped at 0); with 1e308 the Monte Carlo ise was NaN.
+  for (const char* variance : {"1e306", "1e308"}) {
+    INFO("white load of variance " << variance);
+    const Experiment e = resolve("[experiment]\nname = \"t\"\nsamples = 300\n" + std::string(first_order_plant) +
+                                 "[predictor]\nplugin = \"smith\"\n[controller]\n" + pi_controller +
+                                 "[[disturbance]]\nplugin = \"white\"\nvariance = " + variance + "\n");
+    const ExactAnalysis x = analyze_exactly(e, ExactDepth::expected);
+    REQUIRE(x.expected);
+    for (const char* metric : {"var_e", "var_e_true", "ise", "var_u", "var_du", "var_pred"}) {
+      const double v = x.expected->at(metric);
+      INFO(metric << " = " << v);
+      CHECK(v > 1e300);  // a finite value this large, or +inf; not 0, not NaN
+    }
+    CHECK(x.expected->at("iae") > 1e150);  // Σ E|e|: the square root of the scale
+    const RunResult r = run(e);
+    if (r.status.ok()) {
+      const Metrics m = compute_metrics(r.trace, metrics_window(e));
+      for (const char* metric : {"var_e", "var_e_true", "iae", "ise", "var_u", "var_du", "var_pred", "mean_pred", "offset"}) {
+        INFO("Monte Carlo " << metric << " = " << m.at(metric));
+        CHECK_FALSE(std::isnan(m.at(metric)));
+      }
+      CHECK(m.at("ise") > 1e300);
+      CHECK(m.at("var_e") > 1e300);
+    }
+  }
+}

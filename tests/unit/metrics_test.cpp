@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -163,4 +164,107 @@ TEST_CASE("the one-pass moments match two-pass formulas for every window and del
           CHECK(m.at("mean_pred") == Approx(mean / double(pred.size())));
         }
       }
+}
+
+namespace {
+// The reference: two passes in long double (64-bit significand, and an
+// exponent range in which no sum of doubles overflows), so that it neither
+// cancels nor overflows where the metrics might.
+struct Reference {
+  long double mean = 0, variance = 0, sum_of_squares = 0;
+};
+Reference reference(const std::vector<double>& x) {
+  static_assert(std::numeric_limits<long double>::max_exponent > std::numeric_limits<double>::max_exponent);
+  Reference r;
+  for (double v : x) r.mean += v;
+  r.mean /= static_cast<long double>(x.size());
+  for (double v : x) {
+    r.variance += (v - r.mean) * (v - r.mean);
+    r.sum_of_squares += static_cast<long double>(v) * v;
+  }
+  r.variance /= static_cast<long double>(x.size());
+  return r;
+}
+double relative_error(double value, long double ref) {
+  return static_cast<double>(std::fabs((static_cast<long double>(value) - ref) / ref));
+}
+}  // namespace
+
+TEST_CASE("windowed variances keep their digits over 10^6 samples with a persistent mean") {
+  // A noise-free loop's shape: u and e settle to values far from their first
+  // ones (a set-point step and a load), and the variance is the transient's
+  // energy over 10^6 samples, 10^5 times smaller than the mean's square. The
+  // one-pass Σx²/n − x̄² lost 7e-8 of it (issue 23 §4).
+  constexpr long n = 1'000'000;
+  std::vector<double> y(n), sp(n), u(n), yhat(n);
+  for (long i = 0; i < n; ++i) {
+    const double t = static_cast<double>(i), transient = std::exp(-t / 40.0);
+    sp[std::size_t(i)] = i < 10 ? 0.0 : 1.0;
+    y[std::size_t(i)] = i < 10 ? 0.0 : 1.0 - 0.4 - transient * std::cos(t / 9.0) + 1e-3 * std::sin(0.37 * t) * transient;
+    u[std::size_t(i)] = 3.3 * (1.0 - transient) + 0.5 * transient * std::sin(t / 5.0);
+    yhat[std::size_t(i)] = y[std::size_t(i)] + 0.2 * transient;
+  }
+  const Trace tr = make(y, sp, u, yhat);
+  const Metrics m = compute_metrics(tr, {0, n, 50, 3});
+  std::vector<double> e(n), du(n - 1), pred(n - 3);
+  for (long i = 0; i < n; ++i) e[std::size_t(i)] = y[std::size_t(i)] - sp[std::size_t(i)];
+  for (long i = 1; i < n; ++i) du[std::size_t(i - 1)] = u[std::size_t(i)] - u[std::size_t(i - 1)];
+  for (long i = 0; i + 3 < n; ++i) pred[std::size_t(i)] = y[std::size_t(i + 3)] - yhat[std::size_t(i)];
+  const Reference re = reference(e), ru = reference(u), rdu = reference(du), rp = reference(pred);
+  CHECK(relative_error(m.at("var_e"), re.variance) < 1e-11);
+  CHECK(relative_error(m.at("var_e_true"), re.variance) < 1e-11);
+  CHECK(relative_error(m.at("ise"), re.sum_of_squares) < 1e-11);
+  CHECK(relative_error(m.at("var_u"), ru.variance) < 1e-11);
+  CHECK(relative_error(m.at("var_du"), rdu.variance) < 1e-11);
+  CHECK(relative_error(m.at("var_pred"), rp.variance) < 1e-11);
+  CHECK(relative_error(m.at("mean_pred"), rp.mean) < 1e-11);
+}
+
+TEST_CASE("metrics whose sums pass the largest double are +inf or exact, never 0 or NaN") {
+  // Values a run may hold under a divergence bound as large as 1e300: a
+  // geometric growth to 1e152 (its squares, not its values, overflow the
+  // one-pass sums: var_e read 0), alternating signs of 1e300 (Σe² read NaN),
+  // and a mean of 1e306 over many samples (Σx overflows, x̄ does not).
+  std::vector<std::pair<const char*, std::vector<double>>> series;
+  {
+    std::vector<double> g(400);
+    for (std::size_t i = 0; i < g.size(); ++i) g[i] = std::pow(10.0, 152.0 * double(i) / double(g.size() - 1));
+    series.emplace_back("growth to 1e152", g);
+  }
+  {
+    std::vector<double> alt(300);
+    for (std::size_t i = 0; i < alt.size(); ++i) alt[i] = (i % 2 ? -1e300 : 1e300) * (1.0 + 1e-3 * double(i % 7));
+    series.emplace_back("alternating 1e300", alt);
+  }
+  {
+    std::vector<double> big(5000);
+    for (std::size_t i = 0; i < big.size(); ++i) big[i] = 1e306 * (1.5 + std::sin(0.1 * double(i)));
+    series.emplace_back("mean 1e306", big);
+  }
+  for (const auto& [name, x] : series) {
+    INFO(name);
+    const std::size_t n = x.size();
+    const std::vector<double> zero(n, 0.0);
+    // x as y (so e = x), as u, and as the prediction error y(t) − ŷ(t)
+    const Trace tr = make(x, zero, x, zero);
+    const Metrics m = compute_metrics(tr, {0, long(n), 50, 0});
+    std::vector<double> du(n - 1);
+    for (std::size_t i = 1; i < n; ++i) du[i - 1] = x[i] - x[i - 1];
+    const Reference r = reference(x), rdu = reference(du);
+    for (const char* metric : {"var_e", "var_e_true", "ise", "iae", "offset", "var_u", "var_du", "var_pred", "mean_pred"}) {
+      INFO(metric << " = " << m.at(metric));
+      CHECK_FALSE(std::isnan(m.at(metric)));
+    }
+    const auto same = [](double value, long double ref) {
+      const double want = static_cast<double>(ref);  // +inf when it is past DBL_MAX
+      return std::isinf(want) ? value == want : relative_error(value, ref) < 1e-12;
+    };
+    CHECK(same(m.at("var_e"), r.variance));
+    CHECK(same(m.at("var_u"), r.variance));
+    CHECK(same(m.at("var_pred"), r.variance));
+    CHECK(same(m.at("mean_pred"), r.mean));
+    CHECK(same(m.at("ise"), r.sum_of_squares));
+    CHECK(same(m.at("var_du"), rdu.variance));
+    CHECK(m.at("var_e") > 0.0);
+  }
 }

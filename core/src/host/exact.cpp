@@ -119,16 +119,27 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
       if (t < K)
         for (int i = 0; i < M; ++i) acc += hkj(t, j)[i] * hkj(t, j)[i];
     }
+    // Each sum compensated, the mean's part in two passes (m̄ first, then
+    // Σ(m_t − m̄)²): a persistent mean (a set point, a load) cancelled the
+    // one-pass Σm²/n − m̄² down to 4e-7 relative at 10^6 samples (issue 23
+    // §4). The noises' parts are divided by n as they are summed, so that
+    // only a variance past the largest double overflows.
     const long n = b - lo;
-    double s1 = 0.0, m1 = 0.0, m2 = 0.0;
+    const double dn = static_cast<double>(n);
+    CompensatedSum s1, m1;  // Σ var z_t / n, Σ m_t
     for (long t = lo; t < b; ++t) {
-      s1 += r.var_t[static_cast<std::size_t>(t)];
-      const double mt = mean(t, j);
-      m1 += mt;
-      m2 += mt * mt;
+      s1.add(r.var_t[static_cast<std::size_t>(t)] / dn);
+      m1.add(mean(t, j));
     }
-    // var Σ_{t∈W} z_t = Σ_s |g_s|², g_s = H_{b−1−s} − H_{max(lo−1−s, 0)} + [s ≥ lo] Dn
-    double s2 = 0.0;
+    const double mbar = m1.total() / dn;
+    CompensatedSum deviation, m2;  // Σ (m_t − m̄), Σ (m_t − m̄)²
+    for (long t = lo; t < b; ++t) {
+      const double c = mean(t, j) - mbar;
+      deviation.add(c);
+      m2.add(c * c);
+    }
+    // var z̄ = var(Σ_{t∈W} z_t) / n² = Σ_s |g_s / n|², g_s = H_{b−1−s} − H_{max(lo−1−s, 0)} + [s ≥ lo] Dn
+    CompensatedSum s2;
     if (M > 0) {
       H.assign(static_cast<std::size_t>(b + 1) * M, 0.0);
       for (long k = 0; k < b; ++k)
@@ -138,13 +149,16 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
         const double* hi = &H[static_cast<std::size_t>(b - 1 - s) * M];
         const double* lo_h = &H[static_cast<std::size_t>(std::max<long>(lo - 1 - s, 0)) * M];
         for (int i = 0; i < M; ++i) {
-          const double g = hi[i] - lo_h[i] + (s >= lo ? cl.Dn(j, i) : 0.0);
-          s2 += g * g;
+          const double g = (hi[i] - lo_h[i] + (s >= lo ? cl.Dn(j, i) : 0.0)) / dn;
+          s2.add(g * g);
         }
       }
     }
-    const double dn = static_cast<double>(n), mbar = m1 / dn;
-    r.expected_variance = std::max(0.0, (m2 / dn - mbar * mbar) + s1 / dn - s2 / (dn * dn));
+    const double dev = deviation.total();
+    const double v = (m2.total() - dev * (dev / dn)) / dn + s1.total() - s2.total();
+    // a sum that overflowed is a variance past the largest double: +∞, not
+    // the 0 that max(0, ∞ − ∞) made (issue 24 §5)
+    r.expected_variance = std::isfinite(v) ? std::max(0.0, v) : std::numeric_limits<double>::infinity();
     return r;
   };
 
@@ -155,22 +169,23 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
   m["var_u"] = mu.expected_variance;
   m["var_du"] = mdu.expected_variance;
   m["var_pred"] = mp.expected_variance;
-  double iae = 0.0, ise = 0.0;
+  CompensatedSum iae, ise;
   for (long t = a; t < b; ++t) {
     const double mt = mean(t, Out::e), vt = me.var_t[static_cast<std::size_t>(t)];
-    iae += mean_abs_normal(mt, vt);
-    ise += mt * mt + vt;
+    iae.add(mean_abs_normal(mt, vt));
+    ise.add(mt * mt + vt);
   }
-  m["iae"] = iae;
-  m["ise"] = ise;
+  m["iae"] = iae.total();  // +∞ when it overflows: its terms are not negative
+  m["ise"] = ise.total();
   const long n_off = std::min<long>(w.offset_samples, b - a);
-  double off = 0.0;
-  for (long t = b - n_off; t < b; ++t) off += mean(t, Out::e);
-  m["offset"] = off / static_cast<double>(n_off);
+  CompensatedSum off;
+  for (long t = b - n_off; t < b; ++t) off.add(mean(t, Out::e) / static_cast<double>(n_off));
+  m["offset"] = off.total();
   if (a + w.delay < b) {
-    double mp_sum = 0.0;
-    for (long t = a + w.delay; t < b; ++t) mp_sum += mean(t, Out::pred);
-    m["mean_pred"] = mp_sum / static_cast<double>(b - a - w.delay);
+    CompensatedSum mp_sum;
+    const double count = static_cast<double>(b - a - w.delay);
+    for (long t = a + w.delay; t < b; ++t) mp_sum.add(mean(t, Out::pred) / count);
+    m["mean_pred"] = mp_sum.total();
   }
   return m;
 }

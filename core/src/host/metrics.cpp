@@ -63,55 +63,98 @@ Pair abs_pair(Pair x) noexcept {
   return std::bit_cast<Pair>(std::bit_cast<PairBits>(x) & PairBits{magnitude, magnitude});
 }
 
-// Mean and population variance of a series from Σ(x − k) and Σ(x − k)²
-// with k its first value, so that Σx² − (Σx)²/n does not cancel (the
-// shifted-data algorithm); the sums in two lanes, added at the end.
-struct Moments {
-  Pair shift = {0.0, 0.0};
-  Pair s = {0.0, 0.0}, s2 = {0.0, 0.0};
-  long n = 0;
-  // Over [from, to): the first value, and the count, known in advance.
-  void start(long from, long to, double first) noexcept {
-    if (to <= from) return;
-    shift = splat(first);
-    n = to - from;
+// A compensated (Kahan) running sum in each lane: what rounding drops from
+// each addition is carried into the next, so that 10^7 terms keep the sum to
+// a few units of rounding, where a plain sum drifts by up to n·ε.
+struct CompensatedPair {
+  Pair sum = {0.0, 0.0}, lost = {0.0, 0.0};
+  void add(Pair x) noexcept {
+    const Pair y = x - lost, t = sum + y;
+    lost = (t - sum) - y;
+    sum = t;
   }
-  void add(double x) noexcept {  // into lane 0
-    const double c = x - shift[0];
-    s[0] += c;
-    s2[0] += c * c;
-  }
-  void add(Pair x) noexcept {  // one value into each lane
-    const Pair c = x - shift;
-    s += c;
-    s2 += c * c;
-  }
-  double sum() const noexcept { return s[0] + s[1]; }
-  double sum2() const noexcept { return s2[0] + s2[1]; }
-  double mean() const noexcept { return n ? shift[0] + sum() / double(n) : nan; }
-  // +∞ when the sums overflowed: a run whose values grew past what a double
-  // holds has no finite variance (std::max(0, NaN) would say 0)
-  double variance() const noexcept {
-    const double m = sum(), m2 = sum2();
-    if (!n) return nan;
-    if (!std::isfinite(m) || !std::isfinite(m2)) return std::numeric_limits<double>::infinity();
-    return std::max(0.0, (m2 - m * m / double(n)) / double(n));
-  }
-  double sum_of_squares() const noexcept {
-    const double k = shift[0];
-    return sum2() + k * (2.0 * sum() + double(n) * k);
-  }
+  double total() const noexcept { return (sum[0] + sum[1]) - (lost[0] + lost[1]); }
 };
 
-// x(t) for t in [from, to) into m, two samples at a time (`pair(t)` gives
-// x(t) and x(t + 1)), the last one alone when the count is odd.
+// One series' moments over [from, to) by two passes (issue 23 §4): the mean
+// first, then Σ(x − x̄)² with its correction −(Σ(x − x̄))²/n, so that a
+// persistent mean far from the first value (a set point, a load) does not
+// cancel the variance away, as Σx²/n − x̄² and its shifted form did (7e-8
+// relative at 10^6 samples). Each pass takes two samples at a time, one in
+// each lane.
+struct Moments {
+  double mean = nan, variance = nan;
+  double sum_abs = nan, sum_squares = nan;  // Σ|x|, Σx²
+};
+
+// The same two passes in long double, whose exponent reaches past any sum of
+// doubles: only for a series whose double sums overflowed (|x| up to the
+// divergence bound, 1e300 say). What is past the largest double is then +∞,
+// and the rest exact: never the 0 or NaN that ∞ − ∞ made.
+template <class ValueAt>
+Moments extended_moments(long from, long to, ValueAt value) {
+  static_assert(std::numeric_limits<long double>::max_exponent > std::numeric_limits<double>::max_exponent,
+                "the fallback needs a wider exponent than double's");
+  long double sum = 0, sum_abs = 0, sum_squares = 0;
+  for (long t = from; t < to; ++t) {
+    const long double x = value(t);
+    sum += x;
+    sum_abs += x < 0 ? -x : x;
+    sum_squares += x * x;
+  }
+  const long double n = static_cast<long double>(to - from), mean = sum / n;
+  long double deviations = 0;
+  for (long t = from; t < to; ++t) deviations += (value(t) - mean) * (value(t) - mean);
+  return {static_cast<double>(mean), static_cast<double>(deviations / n), static_cast<double>(sum_abs),
+          static_cast<double>(sum_squares)};
+}
+
+// x(t) for t in [from, to) (`pair(t)` gives x(t) and x(t + 1), `value(t)`
+// x(t)); NaN for an empty range. A series holding a NaN or ±∞ keeps it.
 template <class PairAt, class ValueAt>
-void accumulate(Moments& m, long from, long to, PairAt pair, ValueAt value) {
-  if (to <= from) return;
-  m.start(from, to, value(from));
+Moments moments_of(long from, long to, PairAt pair, ValueAt value) {
+  Moments m;
+  if (to <= from) return m;
+  const double n = static_cast<double>(to - from);
+  CompensatedPair sum, sum_abs, sum_squares;
   long t = from;
-  for (; t + 1 < to; t += 2) m.add(pair(t));
-  if (t < to) m.add(value(t));
+  for (; t + 1 < to; t += 2) {
+    const Pair x = pair(t);
+    sum.add(x);
+    sum_abs.add(abs_pair(x));
+    sum_squares.add(x * x);
+  }
+  if (t < to) {
+    const double x = value(t);
+    sum.add(Pair{x, 0.0});
+    sum_abs.add(Pair{std::fabs(x), 0.0});
+    sum_squares.add(Pair{x * x, 0.0});
+  }
+  m.mean = sum.total() / n;
+  m.sum_abs = sum_abs.total();
+  m.sum_squares = sum_squares.total();
+  const Pair mean = splat(m.mean);
+  CompensatedPair deviation, squares;
+  for (t = from; t + 1 < to; t += 2) {
+    const Pair c = pair(t) - mean;
+    deviation.add(c);
+    squares.add(c * c);
+  }
+  if (t < to) {
+    const double c = value(t) - m.mean;
+    deviation.add(Pair{c, 0.0});
+    squares.add(Pair{c * c, 0.0});
+  }
+  const double dev = deviation.total(), sq = squares.total();
+  m.variance = std::max(0.0, (sq - dev * (dev / n)) / n);
+  const bool finite = std::isfinite(m.mean) && std::isfinite(m.sum_abs) && std::isfinite(m.sum_squares) &&
+                      std::isfinite(dev) && std::isfinite(sq);
+  if (!finite) {
+    // an overflow, or a value that is not finite (kept: the long double
+    // passes give NaN or ∞ for it as well)
+    m = extended_moments(from, to, value);
+  }
+  return m;
 }
 
 // After the set-point step at t (sp[t] ≠ sp[t − 1]), over the samples up
@@ -159,49 +202,32 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   const double* yhat = tr.columns[Trace::c_yhat].data();
   const int d = w.delay;
 
-  // e, |e|, e_true and u share [a, b) and their loads: one loop. du needs
-  // u(t − 1) and pred keeps t + d inside the window: a loop each, over its
-  // own range. (One loop for all five needs more registers than there are,
-  // and its spills cost more than the second pass over u.)
-  Moments e, et, uu, du, pred;
-  Pair abs_e = {0.0, 0.0};
-  e.start(a, b, y[a] - sp[a]);
-  et.start(a, b, yt[a] - sp[a]);
-  uu.start(a, b, u[a]);
-  long t = a;
-  for (; t + 1 < b; t += 2) {
-    const Pair s = load_pair(sp + t), err = load_pair(y + t) - s;
-    e.add(err);
-    abs_e += abs_pair(err);
-    et.add(load_pair(yt + t) - s);
-    uu.add(load_pair(u + t));
-  }
-  if (t < b) {
-    const double err = y[t] - sp[t];
-    e.add(err);
-    abs_e[0] += std::fabs(err);
-    et.add(yt[t] - sp[t]);
-    uu.add(u[t]);
-  }
-  accumulate(
-      du, std::max<long>(a, 1), b, [&](long i) { return load_pair(u + i) - load_pair(u + i - 1); },
+  // a series at a time, two passes each (moments_of): the trace is in
+  // memory, and a grid's metrics cost little beside its runs
+  const Moments e = moments_of(
+      a, b, [&](long i) { return load_pair(y + i) - load_pair(sp + i); }, [&](long i) { return y[i] - sp[i]; });
+  const Moments et = moments_of(
+      a, b, [&](long i) { return load_pair(yt + i) - load_pair(sp + i); }, [&](long i) { return yt[i] - sp[i]; });
+  const Moments uu = moments_of(a, b, [&](long i) { return load_pair(u + i); }, [&](long i) { return u[i]; });
+  const Moments du = moments_of(
+      std::max<long>(a, 1), b, [&](long i) { return load_pair(u + i) - load_pair(u + i - 1); },
       [&](long i) { return u[i] - u[i - 1]; });
-  accumulate(
-      pred, a, b - d, [&](long i) { return load_pair(y + i + d) - load_pair(yhat + i); },
+  const Moments pred = moments_of(
+      a, b - d, [&](long i) { return load_pair(y + i + d) - load_pair(yhat + i); },
       [&](long i) { return y[i + d] - yhat[i]; });
-
-  m[std::size_t{0}] = e.variance();
-  m[std::size_t{1}] = et.variance();
-  m[std::size_t{2}] = abs_e[0] + abs_e[1];
-  m[std::size_t{3}] = e.sum_of_squares();
   const long n_off = std::min<long>(w.offset_samples, b - a);
-  double off = 0.0;
-  for (long i = b - n_off; i < b; ++i) off += sp[i] - y[i];
-  m[std::size_t{4}] = off / static_cast<double>(n_off);
-  m[std::size_t{5}] = uu.variance();
-  m[std::size_t{6}] = du.variance();
-  m[std::size_t{7}] = pred.variance();
-  m[std::size_t{8}] = pred.mean();
+  const Moments off = moments_of(
+      b - n_off, b, [&](long i) { return load_pair(sp + i) - load_pair(y + i); }, [&](long i) { return sp[i] - y[i]; });
+
+  m[std::size_t{0}] = e.variance;
+  m[std::size_t{1}] = et.variance;
+  m[std::size_t{2}] = e.sum_abs;
+  m[std::size_t{3}] = e.sum_squares;
+  m[std::size_t{4}] = off.mean;
+  m[std::size_t{5}] = uu.variance;
+  m[std::size_t{6}] = du.variance;
+  m[std::size_t{7}] = pred.variance;
+  m[std::size_t{8}] = pred.mean;
 
   // the first set-point step inside the window
   for (long i = std::max<long>(a, 1); i < b; ++i)

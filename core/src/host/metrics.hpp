@@ -16,6 +16,7 @@
 #include "engine.hpp"
 
 #include <array>
+#include <cmath>
 #include <map>
 #include <string_view>
 #include <string>
@@ -46,6 +47,21 @@ class Metrics {
 
  private:
   std::array<double, count> values_;
+};
+
+// A compensated (Kahan) sum: what rounding drops from each addition is
+// carried into the next, so that 10^7 terms keep their sum to a few units of
+// rounding where a plain sum drifts by up to n·ε (the windowed metrics here,
+// their expected values in exact.cpp). A sum that overflows stays ±∞ (the
+// compensation of ∞ would be ∞ − ∞, a NaN); a NaN term makes it NaN.
+struct CompensatedSum {
+  double sum = 0.0, lost = 0.0;
+  void add(double x) noexcept {
+    const double y = x - lost, t = sum + y;
+    lost = std::isfinite(t) ? (t - sum) - y : 0.0;
+    sum = t;
+  }
+  double total() const noexcept { return sum - lost; }
 };
 
 // `trace` has the engine's layout (Trace::Column).
