@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <fstream>
+#include <sstream>
 
 using Catch::Matchers::Contains;
 namespace fs = std::filesystem;
@@ -164,4 +165,119 @@ TEST_CASE("exact cli: a loop stable only to rounding has no stationary variance 
   CHECK(r.exit_code != 2);
   const auto m = summary(out)["cells"][0]["metrics"];
   CHECK((!m.contains("exact_var_e") || m["exact_var_e"]["mean"].is_null()));
+}
+
+TEST_CASE("exact cli: a 10^6-sample noise-free window keeps its digits on both sides of the check", "[exact]") {
+  // Issue 23 §4: with a set point and a load that stay, the one-pass formula
+  // lost 7e-8 (Monte Carlo) and 4e-7 (expected) of var_u, differently on each side
+  const fs::path out = itest::fresh_dir("exact_long_window") / "out";
+  const auto r = itest::delaylab({"run", example("smith-pi.toml").string(), "--set", "experiment.samples=1000000",
+                                  "--set", "plant.process_noise_variance=0", "--set", "plant.measurement_noise_variance=0",
+                                  "--set", "experiment.method=both", "--out", out.string(), "--quiet"});
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto s = summary(out);
+  const auto& m = s["metrics"];
+  for (const char* metric : {"var_e", "var_u", "var_du", "var_pred", "ise"}) {
+    const double mc = m[metric].get<double>(), expected = m[std::string("expected_") + metric].get<double>();
+    INFO(metric << ": Monte Carlo " << mc << ", expected " << expected);
+    CHECK(std::fabs(mc - expected) <= 1e-11 * std::fabs(expected));
+  }
+  CHECK(s["exact"]["check"]["compared"].get<int>() >= 8);
+  CHECK(s["exact"]["check"]["outside"] == 0);
+}
+
+TEST_CASE("exact cli: a metric whose sums overflow is +inf or its value, never 0 or NaN", "[exact]") {
+  // Issue 24 §5: a white load of variance 1e306 made expected_var_e/u/du 0
+  // (the check compared nothing); 1e308 made the runs' ise NaN in runs marked ok
+  const fs::path dir = itest::fresh_dir("exact_overflow");
+  for (const char* variance : {"1e306", "1e308"}) {
+    INFO("white load of variance " << variance);
+    const fs::path file = dir / (std::string("white") + variance + ".toml");
+    std::ofstream(file) << "[experiment]\nname = \"white\"\nsamples = 300\nmethod = \"both\"\nreplicates = 3\n"
+                           "[plant]\nplugin = \"arx\"\na = [-0.9321]\nb = [-0.1717]\ndelay = 3\n"
+                           "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = -1.36\nti = 14.2\n"
+                           "[[disturbance]]\nplugin = \"white\"\nvariance = "
+                        << variance << "\n";
+    const fs::path out = dir / (std::string("out") + variance);
+    const auto r = itest::delaylab({"run", file.string(), "--out", out.string(), "--quiet"});
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    // cells.csv writes every value, ∞ as "inf": no run's metric is NaN or 0
+    const std::string cells = itest::read_text(out / "cells.csv");
+    std::istringstream lines(cells);
+    std::string header, row;
+    std::getline(lines, header);
+    std::vector<std::string> names;
+    for (std::istringstream h(header); std::getline(h, row, ',');) names.push_back(row);
+    while (std::getline(lines, row)) {
+      std::vector<std::string> fields;
+      for (std::istringstream f(row); std::getline(f, header, ',');) fields.push_back(header);
+      for (std::size_t i = 0; i < fields.size() && i < names.size(); ++i) {
+        const std::string& name = names[i];
+        const bool variance_like = name.rfind("var_", 0) == 0 || name == "ise" || name.rfind("expected_var", 0) == 0 ||
+                                   name == "expected_ise";
+        if (!variance_like) continue;
+        INFO(name << " = " << fields[i]);
+        CHECK(fields[i] != "nan");
+        CHECK((fields[i] == "inf" || std::stod(fields[i]) > 1e300));
+      }
+    }
+  }
+}
+
+TEST_CASE("exact cli: a continuous plant that cannot be sampled to double precision is refused; a fast lag is sampled right", "[exact]") {
+  // Issue 24 §5: tf 1/(s+1)^40 sampled to a static gain of 1.038, 1/(s+1)^60
+  // to a plant that never responds; fopdt τ = 1e-17 s at Ts = 1 s to 0.27 for K = 2
+  const fs::path dir = itest::fresh_dir("sampling_check");
+  const std::string loop = "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = 0.2\nti = 3\n"
+                           "[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n";
+  for (int order : {40, 60}) {
+    std::vector<double> den = {1.0};  // (s + 1)^order
+    for (int k = 0; k < order; ++k) {
+      std::vector<double> next(den.size() + 1, 0.0);
+      for (std::size_t i = 0; i < den.size(); ++i) {
+        next[i] += den[i];
+        next[i + 1] += den[i];
+      }
+      den = next;
+    }
+    std::ostringstream text;
+    text.precision(17);
+    text << "[experiment]\nname = \"tf\"\nsamples = 400\n[plant]\nplugin = \"tf\"\nts = 1.0\nden = [";
+    for (std::size_t i = 0; i < den.size(); ++i) text << (i ? ", " : "") << den[i];
+    text << "]\n" << loop;
+    const fs::path file = dir / ("tf" + std::to_string(order) + ".toml");
+    std::ofstream(file) << text.str();
+    for (const char* command : {"validate", "run"}) {
+      INFO(command << " 1/(s+1)^" << order);
+      std::vector<std::string> args = {command, file.string()};
+      if (std::string(command) == "run") args.insert(args.end(), {"--out", (dir / ("out" + std::to_string(order))).string(), "--quiet"});
+      const auto r = itest::delaylab(args);
+      INFO(r.err);
+      CHECK(r.exit_code == 2);
+      CHECK_THAT(r.err, Contains(file.filename().string() + ":7:") && Contains("plant.den") && Contains("double precision"));
+    }
+    CHECK_FALSE(fs::exists(dir / ("out" + std::to_string(order))));
+  }
+  const fs::path fast = dir / "fast.toml";
+  std::ofstream(fast) << "[experiment]\nname = \"fast\"\nsamples = 300\n[plant]\nplugin = \"fopdt\"\ngain = 2.0\ntau = 1e-17\n"
+                         "theta = 3.0\nts = 1.0\n"
+                      << loop;
+  const auto r = itest::delaylab({"run", fast.string(), "--out", (dir / "fast").string(), "--quiet"});
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  // at rest after the unit set-point step, u = y*/K = 0.5
+  const std::string trace = itest::read_text(dir / "fast" / "trace.csv");
+  std::istringstream lines(trace);
+  std::string header, row, last;
+  std::getline(lines, header);
+  while (std::getline(lines, row))
+    if (!row.empty()) last = row;
+  std::vector<std::string> names, fields;
+  for (std::istringstream h(header); std::getline(h, row, ',');) names.push_back(row);
+  for (std::istringstream f(last); std::getline(f, row, ',');) fields.push_back(row);
+  const auto u = std::find(names.begin(), names.end(), "u");
+  REQUIRE(u != names.end());
+  CHECK(std::stod(fields[std::size_t(u - names.begin())]) == Approx(0.5).epsilon(1e-9));
 }

@@ -272,3 +272,72 @@ TEST_CASE("an unstable process: a loop rejects a load at its input; ξ at its ou
   CHECK_FALSE(output.stable);
   CHECK(output.spectral_radius == Approx(std::exp(1.0 / 20.0)).epsilon(1e-9));  // the plant's own pole, e^{Ts/|τ|}
 }
+
+namespace {
+// B'(1) / A(1): the sampled model's static gain (for a model without a pole at 1)
+double static_gain(const ArxModel& m) {
+  double a = 1.0, b = 0.0;
+  for (double c : m.a) a += c;
+  for (double c : m.b) b += c;
+  return b / a;
+}
+std::vector<double> repeated_pole_den(int order) {  // (s + 1)^order, highest power first
+  std::vector<double> den = {1.0};
+  for (int k = 0; k < order; ++k) {
+    std::vector<double> next(den.size() + 1, 0.0);
+    for (std::size_t i = 0; i < den.size(); ++i) {
+      next[i] += den[i];
+      next[i + 1] += den[i];
+    }
+    den = next;
+  }
+  return den;
+}
+}  // namespace
+
+TEST_CASE("a model that cannot be sampled to double precision is refused, naming the parameter, never silently wrong") {
+  // Issue 24 §5: 1/(s+1)^40 sampled to a static gain of 1.038, 1/(s+1)^60 to
+  // a plant that never responds, fopdt τ = 1e-17 at Ts = 1 s to a gain of 0.27
+  // (τ = 1e-20: 0). Each is either sampled right (its static gain K to 1e-9)
+  // or refused with a ParamError naming the parameter that sets the lag.
+  struct Case {
+    std::string form;
+    std::vector<std::pair<std::string, ParamValue>> given;
+    double gain;
+    std::string param;
+  };
+  std::vector<Case> cases = {
+      {"fopdt", {{"gain", 2.0}, {"tau", 1e-17}}, 2.0, "tau"},
+      {"fopdt", {{"gain", 2.0}, {"tau", 1e-20}}, 2.0, "tau"},
+      {"fopdt", {{"gain", 2.0}, {"tau", 1e-17}, {"theta", 2.5}}, 2.0, "tau"},
+      {"sopdt", {{"gain", 1.5}, {"tau1", 1e-18}, {"tau2", 3.0}}, 1.5, "tau1"},
+  };
+  for (int order : {40, 60, 100}) cases.push_back({"tf", {{"den", repeated_pole_den(order)}}, 1.0, "den"});
+  for (const Case& c : cases) {
+    INFO(c.form << " " << c.param << (c.form == "tf" ? " of order " + std::to_string(std::get<std::vector<double>>(c.given[0].second).size() - 1) : ""));
+    try {
+      const ArxModel m = sampled(c.form, c.given, 1.0);
+      const double g = static_gain(m);
+      INFO("accepted with static gain " << g);
+      CHECK(std::fabs(g - c.gain) <= 1e-9 * std::fabs(c.gain));
+    } catch (const ParamError& e) {
+      INFO("refused: " << e.what());
+      CHECK(e.param() == c.param);
+      CHECK_THAT(std::string(e.what()), Catch::Matchers::Contains("Ts = 1.0 s") && Catch::Matchers::Contains("double precision"));
+    }
+  }
+}
+
+TEST_CASE("the sampling check accepts the models that sample well: moderate orders, integrators, unstable lags") {
+  for (int order = 1; order <= 8; ++order) {
+    INFO("1/(s+1)^" << order);
+    const ArxModel m = sampled("tf", {{"den", repeated_pole_den(order)}, {"theta", 0.5}}, 1.0);
+    CHECK(std::fabs(static_gain(m) - 1.0) < 1e-9);
+  }
+  CHECK_NOTHROW(sampled("ipdt", {{"gain", 0.1}, {"theta", 4.0}}, 1.0));
+  CHECK_NOTHROW(sampled("ipdt", {{"gain", 0.1}, {"tau", 3.0}, {"theta", 4.5}}, 1.0));
+  CHECK_NOTHROW(sampled("tf", {{"den", std::vector<double>{1.0, 0.0, 0.0}}}, 0.5));  // a double integrator
+  CHECK_NOTHROW(sampled("fopdt", {{"gain", 1.0}, {"tau", -5.0}}, 1.0));
+  CHECK_NOTHROW(sampled("fopdt", {{"gain", 1.0}, {"tau", 1e-3}}, 1.0));
+  CHECK_NOTHROW(sampled("sopdt", {{"gain", 1.0}, {"zeta", 0.05}, {"omega_n", 2.0}}, 0.1));
+}

@@ -50,6 +50,9 @@ struct ContinuousModel {
   std::vector<double> num = {1.0};  // N(s) = n0 s^m + … + nm
   std::vector<double> den;          // D(s) = d0 s^n + … + dn, d0 ≠ 0
   double dead_time = 0.0;           // θ ≥ 0, seconds
+  // The parameter that sets the lags, named when the model cannot be
+  // sampled at a Ts (sample_zoh): "den", or a form's tau, tau1, omega_n.
+  std::string lag_parameter = "den";
 
   // Throws ParamError naming gain, num, den or theta when the model is unusable.
   void validate() const;
@@ -66,8 +69,16 @@ DeadTimeSplit split_dead_time(double theta, double ts);
 // The model sampled with a zero-order hold at `ts` seconds (above). Throws
 // ParamError: "ts" when ts is not positive, "theta" when the dead time is
 // more than max_dead_time_samples samples, "den" when the order is beyond
-// max_order (<delaylab/limits.hpp>: what the loop's state space can hold).
+// max_order (<delaylab/limits.hpp>: what the loop's state space can hold),
+// and lag_parameter when the sampled model does not hold in double precision:
+// its coefficients not finite, its static gain B'(1)/Ã(1) not K·N(0)/D̃(0)·Tsʳ
+// (r integrators, Ã and D̃ without them; their poles at 1 must be there), or
+// its poles' product det Φ not e^{Ts·Σp} (Σp = −d1/d0), each to
+// sampling_tolerance relative. A lag far faster than Ts (τ = 1e-17 s at 1 s)
+// or a high order of repeated poles ((s + 1)^40: its A(q⁻¹) needs more digits
+// than a double has) fails this.
 ArxModel sample_zoh(const ContinuousModel& model, double ts);
+inline constexpr double sampling_tolerance = 1e-6;
 inline constexpr long max_dead_time_samples = max_delay;
 
 // "fopdt", "sopdt", "ipdt", "tf".

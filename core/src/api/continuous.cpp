@@ -63,8 +63,79 @@ Hold hold(const Realization& r, double tau) {
   Eigen::MatrixXd m = Eigen::MatrixXd::Zero(n + 1, n + 1);
   m.topLeftCorner(n, n) = r.A * tau;
   m.topRightCorner(n, 1) = r.B * tau;
-  const Eigen::MatrixXd e = m.exp();
+  // Scaling and squaring of our own before Eigen's: its Padé approximant
+  // is taken at a norm ≤ 1/2, however stiff the lag (‖Aτ‖ = 1e17 for τ = 1e-17 s
+  // at Ts = 1 s, where Eigen's exp() alone gave e^{−2} for e^{−1e17}); the
+  // squarings of [e^{Aτ} Γ; 0 1] then carry Γ along exactly as they would Φ.
+  int squarings = 0;
+  if (const double norm = m.cwiseAbs().colwise().sum().maxCoeff(); norm > 0.5 && std::isfinite(norm))
+    squarings = std::min(1100, static_cast<int>(std::ceil(std::log2(norm / 0.5))));
+  Eigen::MatrixXd e = (m * std::ldexp(1.0, -squarings)).exp();
+  for (int k = 0; k < squarings; ++k) e = (e * e).eval();
   return {e.topLeftCorner(n, n), e.topRightCorner(n, 1)};
+}
+
+// Refuses a sampled model that does not hold in double precision
+// (continuous.hpp: sample_zoh), naming model.lag_parameter.
+void check_sampled(const ContinuousModel& model, const ArxModel& sampled, double ts) {
+  const std::string at = " when sampled at Ts = " + num_text(ts) + " s";
+  const std::string advice =
+      ": the model cannot be sampled to double precision at this Ts. A lag far faster than Ts can be left out of "
+      "the model; a high order of repeated poles cannot be written as A(q⁻¹), B'(q⁻¹) in double precision: use "
+      "a lower-order model, or a larger Ts";
+  for (const std::vector<double>* coefficients : {&sampled.a, &sampled.b})
+    for (double c : *coefficients)
+      if (!std::isfinite(c)) throw ParamError(model.lag_parameter, "the sampled model's coefficients are not finite" + at + advice);
+  const auto relative_error = [](double value, double want) { return std::fabs(value - want) / std::fabs(want); };
+  // r integrators: D(s) = sʳ D̃(s); each is a factor (1 − q⁻¹) of A(q⁻¹),
+  // divided out here (A = (1 − q⁻¹) Ã + A(1): ã_k = a_k + ã_{k−1})
+  const std::vector<double>& den = model.den;
+  std::size_t integrators = 0;
+  while (integrators + 1 < den.size() && den[den.size() - 1 - integrators] == 0.0) ++integrators;
+  std::vector<double> a = {1.0};
+  a.insert(a.end(), sampled.a.begin(), sampled.a.end());
+  for (std::size_t k = 0; k < integrators; ++k) {
+    double scale = 0.0;
+    for (double c : a) scale += std::fabs(c);
+    std::vector<double> quotient(a.size() - 1);
+    double running = 0.0;
+    for (std::size_t i = 0; i + 1 < a.size(); ++i) {
+      running += a[i];
+      quotient[i] = running;
+    }
+    const double remainder = running + a.back();  // A(1)
+    if (!(std::fabs(remainder) <= sampling_tolerance * scale))
+      throw ParamError(model.lag_parameter, "the sampled model has lost the pole at z = 1 of its integrator" + at +
+                                                " (A(1) = " + num_text(remainder) + ")" + advice);
+    a = std::move(quotient);
+  }
+  // the static gain (of the model without its integrators): ZOH sampling
+  // keeps G(s) at s → 0, and (z − 1)ʳ G(z) → Tsʳ K N(0)/D̃(0)
+  double a1 = 0.0, b1 = 0.0;
+  for (double c : a) a1 += c;
+  for (double c : sampled.b) b1 += c;
+  const double n0 = model.num.back(), d0 = den[den.size() - 1 - integrators];
+  if (n0 != 0.0) {
+    const double want = model.gain * n0 / d0 * std::pow(ts, static_cast<double>(integrators)), got = b1 / a1;
+    if (!(relative_error(got, want) <= sampling_tolerance))
+      throw ParamError(model.lag_parameter,
+                       "the sampled model's static gain B'(1)/A(1) is " + num_text(got) + ", not " + num_text(want) +
+                           (integrators ? " (Tsʳ K N(0)/D̃(0), r = " + std::to_string(integrators) + " integrators)"
+                                        : " (K N(0)/D(0))") +
+                           at + ", a relative error of " + num_text(relative_error(got, want)) + " > " +
+                           num_text(sampling_tolerance) + advice);
+  }
+  // the poles' product: det Φ = e^{Ts·trace A} = e^{−Ts d1/d0} (Liouville), and
+  // (−1)ⁿ aₙ = det Φ; an absolute floor of 1e-15 where it underflows to rounding
+  const std::size_t order = den.size() - 1;
+  if (order > 0) {
+    const double want = std::exp(-ts * den[1] / den[0]);
+    const double got = (order % 2 ? -1.0 : 1.0) * (order <= sampled.a.size() ? sampled.a[order - 1] : 0.0);
+    if (!(std::fabs(got - want) <= sampling_tolerance * want + 1e-15))
+      throw ParamError(model.lag_parameter, "the sampled model's poles are not e^{p·Ts}: their product is " +
+                                                num_text(got) + ", not e^{Ts·Σp} = " + num_text(want) + at +
+                                                " (its static gain is not to be trusted)" + advice);
+  }
 }
 
 }  // namespace
@@ -154,6 +225,7 @@ ArxModel sample_zoh(const ContinuousModel& model, double ts) {
   out.b = std::move(b);
   out.delay = static_cast<int>(split.samples);
   out.ts = ts;
+  check_sampled(model, out, ts);
   return out;
 }
 
@@ -212,6 +284,7 @@ ContinuousModel continuous_form_model(std::string_view form, const Params& p) {
     const double tau = p.number("tau");
     if (tau == 0.0) throw ParamError("tau", "the time constant τ must not be 0 (a process without lag is tf with den = [1])");
     m.den = {tau, 1.0};
+    m.lag_parameter = "tau";
   } else if (form == "sopdt") {
     const double t1 = p.number("tau1"), t2 = p.number("tau2"), zeta = p.number("zeta"), wn = p.number("omega_n");
     if (wn > 0.0) {
@@ -219,16 +292,19 @@ ContinuousModel continuous_form_model(std::string_view form, const Params& p) {
         throw ParamError(t1 != 0.0 ? "tau1" : "tau2",
                          "give either tau1 and tau2, or zeta and omega_n (the underdamped form), not both");
       m.den = {1.0 / (wn * wn), 2.0 * zeta / wn, 1.0};
+      m.lag_parameter = "omega_n";
     } else {
       if (zeta != 0.0) throw ParamError("omega_n", "zeta is given: the form K ωn²/(s² + 2ζωn s + ωn²) needs omega_n > 0");
       if (t1 == 0.0 || t2 == 0.0)
         throw ParamError(t1 == 0.0 ? "tau1" : "tau2",
                          "a second-order model needs two time constants τ1, τ2 ≠ 0, or zeta and omega_n > 0");
       m.den = {t1 * t2, t1 + t2, 1.0};
+      m.lag_parameter = std::fabs(t1) <= std::fabs(t2) ? "tau1" : "tau2";  // the faster lag
     }
   } else if (form == "ipdt") {
     const double tau = p.number("tau");
     m.den = tau > 0.0 ? std::vector<double>{tau, 1.0, 0.0} : std::vector<double>{1.0, 0.0};
+    m.lag_parameter = tau > 0.0 ? "tau" : "gain";
   } else if (form == "tf") {
     m.num = p.numbers("num");
     m.den = p.numbers("den");

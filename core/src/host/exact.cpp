@@ -77,11 +77,14 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
     std::vector<double> v(static_cast<std::size_t>(N) * M), next(v.size());  // Aᵏ Bn, row-major
     for (int r = 0; r < N; ++r)
       for (int i = 0; i < M; ++i) v[static_cast<std::size_t>(r) * M + i] = cl.Bn(r, i);
-    double total = 0.0;
+    // sizes relative to the largest entry of Bn: Σ x² itself overflows for a
+    // noise of variance 1e308, and ∞ ≤ 1e-34·∞ ended the sum at its first term
+    double total = 0.0, unit = 0.0;
+    for (double x : v) unit = std::max(unit, std::fabs(x));
     h.reserve(static_cast<std::size_t>(std::min<long>(b, 4096)) * P * M);
-    for (; K < b; ++K) {
+    for (; K < b && unit > 0.0; ++K) {  // Bn = 0: no response to sum
       double size = 0.0;
-      for (double x : v) size += x * x;
+      for (double x : v) size += (x / unit) * (x / unit);
       total += size;
       if (size <= 1e-34 * total) break;  // the rest is below rounding
       for (int o = 0; o < P; ++o)
