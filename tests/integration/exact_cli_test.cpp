@@ -203,6 +203,8 @@ TEST_CASE("exact cli: a metric whose sums overflow is +inf or its value, never 0
     const auto r = itest::delaylab({"run", file.string(), "--out", out.string(), "--quiet"});
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
+    // the cell's ise is +∞ (null in JSON) over all its 3 runs: none left out
+    CHECK(summary(out)["cells"][0]["metrics"]["ise"]["n"] == 3);
     // cells.csv writes every value, ∞ as "inf": no run's metric is NaN or 0
     const std::string cells = itest::read_text(out / "cells.csv");
     std::istringstream lines(cells);

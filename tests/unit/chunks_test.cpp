@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <random>
 #include <unistd.h>
 #include <vector>
@@ -185,4 +186,33 @@ TEST_CASE("result store: another tool, plugin version or grid is named as the re
   CHECK(loaded[1].runs.size() == expected[5].runs.size());
   CHECK(same_bits(loaded[1].runs[4].metrics[2], expected[5].runs[4].metrics[2]));
   fs::remove_all(dir);
+}
+
+TEST_CASE("chunks: a run whose metric overflowed to +inf makes its cell's mean +inf, in any chunking") {
+  // Issue 24 §5: runs' +∞ were left out of the cell's moments like NaNs, so
+  // a cell of overflowed runs had no mean (n = 0) and a cell with one had
+  // the small mean of the others. NaN (undefined) is still left out.
+  std::vector<RunRecord> runs = made_up_runs();
+  for (std::size_t r = 0; r < 50; ++r) runs[r].metrics[1] = std::numeric_limits<double>::infinity();  // cell 0: all
+  runs[50 + 20].metrics[1] = std::numeric_limits<double>::infinity();                                 // cell 1: one
+  runs[100 + 7].metrics[2] = -std::numeric_limits<double>::infinity();                                // cell 2: ±∞
+  runs[100 + 30].metrics[2] = std::numeric_limits<double>::infinity();
+  for (const std::size_t per : {1, 7, 50, 150}) {
+    INFO("runs a chunk: " << per);
+    const ChunkPlan plan(3, 50, per);
+    GridAccumulator acc(plan, false);
+    for (auto& c : chunks_of(plan, runs)) acc.add(std::move(c));
+    REQUIRE(acc.complete());
+    const auto ok_runs = [&](std::size_t cell) {
+      std::uint64_t n = 0;
+      for (std::size_t r = 0; r < 50; ++r) n += runs[cell * 50 + r].status.ok();
+      return n;
+    };
+    CHECK(acc.totals()[0].metrics[1].n == ok_runs(0));
+    CHECK(acc.totals()[0].metrics[1].mean == std::numeric_limits<double>::infinity());
+    CHECK(acc.totals()[1].metrics[1].mean == std::numeric_limits<double>::infinity());
+    CHECK(acc.totals()[1].metrics[1].n == ok_runs(1));
+    CHECK(std::isnan(acc.totals()[2].metrics[2].mean));  // +∞ and −∞: no mean
+    CHECK(std::isfinite(acc.totals()[1].metrics[0].mean));  // the other metrics as before
+  }
 }

@@ -6,11 +6,28 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 namespace delaylab {
 
+namespace {
+// The mean of values one of which is ±∞ (a run whose sums overflowed,
+// metrics.hpp) is that ∞, not the mean of the others; +∞ and −∞ together
+// have none (NaN). Their spread is then ∞.
+double infinite_mean(double a, double b) noexcept {
+  if (std::isfinite(a)) return b;
+  if (std::isfinite(b) || a == b) return a;
+  return std::numeric_limits<double>::quiet_NaN();
+}
+}  // namespace
+
 void Moments::add(double x) noexcept {
   ++n;
+  if (!std::isfinite(x) || !std::isfinite(mean)) {
+    mean = infinite_mean(mean, x);
+    m2 = std::numeric_limits<double>::infinity();
+    return;
+  }
   const double delta = x - mean;
   mean += delta / double(n);
   m2 += delta * (x - mean);
@@ -21,6 +38,11 @@ Moments Moments::combine(const Moments& a, const Moments& b) noexcept {
   if (b.n == 0) return a;
   Moments out;
   out.n = a.n + b.n;
+  if (!std::isfinite(a.mean) || !std::isfinite(b.mean)) {
+    out.mean = infinite_mean(a.mean, b.mean);
+    out.m2 = std::numeric_limits<double>::infinity();
+    return out;
+  }
   const double delta = b.mean - a.mean;
   const double nb_over_n = double(b.n) / double(out.n);
   out.mean = a.mean + delta * nb_over_n;
@@ -59,7 +81,7 @@ std::vector<CellPartial> fold_runs(const std::vector<RunRecord>& records) {
     p.failed += r.status.failed();
     if (!r.status.ok()) continue;
     for (std::size_t m = 0; m < Metrics::count; ++m)
-      if (std::isfinite(r.metrics[m])) p.metrics[m].add(r.metrics[m]);
+      if (!std::isnan(r.metrics[m])) p.metrics[m].add(r.metrics[m]);  // ±∞ included: an overflow is not left out
   }
   return out;
 }

@@ -34,8 +34,10 @@ struct RunRecord {
   Metrics metrics;
 };
 
-// Count, mean and sum of squared deviations of the finite values of one
-// metric over some runs of one cell.
+// Count, mean and sum of squared deviations of the values of one metric
+// over some runs of one cell, NaN (undefined) left out. A run's ±∞ (its sums
+// overflowed) makes the mean that ∞ and the spread ∞: an overflow never
+// drops out of a cell's mean and leaves it small.
 struct Moments {
   std::uint64_t n = 0;
   double mean = 0.0, m2 = 0.0;
