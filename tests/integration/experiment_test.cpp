@@ -110,6 +110,11 @@ TEST_CASE("experiment: out of range, alpha = 1.5", "[experiment]") {
   check_refused({"out_of_range.toml", "alpha = 1.5", "predictor.alpha", {"1.5 is out of range", "expected a number in [0"}});
 }
 
+TEST_CASE("experiment: a continuous plant that cannot be sampled to double precision, naming den", "[experiment]") {
+  check_refused({"tf_not_sampleable.toml", "den = [", "plant.den",
+                 {"static gain", "when sampled at Ts = 1.0 s", "double precision"}});
+}
+
 TEST_CASE("experiment: missing required parameter kp, reported at [controller]", "[experiment]") {
   check_refused({"missing_required_parameter.toml", "[controller]", "controller.kp",
                  {"missing required parameter of controller 'pid'", "a finite number"}});
