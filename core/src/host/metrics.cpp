@@ -3,6 +3,8 @@
 #include <delaylab/errors.hpp>
 
 #include <algorithm>
+#include <array>
+#include <initializer_list>
 #include <bit>
 #include <cassert>
 #include <cmath>
@@ -63,34 +65,55 @@ Pair abs_pair(Pair x) noexcept {
   return std::bit_cast<Pair>(std::bit_cast<PairBits>(x) & PairBits{magnitude, magnitude});
 }
 
-// A compensated (Kahan) running sum in each lane: what rounding drops from
-// each addition is carried into the next, so that 10^7 terms keep the sum to
-// a few units of rounding, where a plain sum drifts by up to n·ε.
-struct CompensatedPair {
-  Pair sum = {0.0, 0.0}, lost = {0.0, 0.0};
-  void add(Pair x) noexcept {
-    const Pair y = x - lost, t = sum + y;
-    lost = (t - sum) - y;
-    sum = t;
+// Sums in blocks: each block of 256 samples summed from zero, two samples at
+// a time (one in each lane), then added to the total, so that a sum of n
+// terms is off by about (256 + n/256)·ε of its terms' magnitudes, 5e-13 at
+// 10^6 samples, where one running sum drifts by up to n·ε; and the additions
+// of a block stay independent vector additions, as fast as a plain loop.
+// `pair_terms(t, acc)` adds the K terms of samples t and t + 1 into acc, one
+// sample in each lane; `value_terms(t, acc)` those of sample t alone.
+template <std::size_t K, class PairTerms, class ValueTerms>
+std::array<double, K> blocked_sums(long from, long to, PairTerms pair_terms, ValueTerms value_terms) {
+  constexpr long block = 256;
+  std::array<Pair, K> total;
+  total.fill(Pair{0.0, 0.0});
+  long t = from;
+  while (t + 1 < to) {
+    std::array<Pair, K> part;
+    part.fill(Pair{0.0, 0.0});
+    for (const long end = std::min(to - 1, t + block); t < end; t += 2) pair_terms(t, part);
+    for (std::size_t k = 0; k < K; ++k) total[k] += part[k];
   }
-  double total() const noexcept { return (sum[0] + sum[1]) - (lost[0] + lost[1]); }
-};
+  std::array<double, K> out;
+  for (std::size_t k = 0; k < K; ++k) out[k] = total[k][0] + total[k][1];
+  if (t < to) {
+    std::array<double, K> last;
+    last.fill(0.0);
+    value_terms(t, last);
+    for (std::size_t k = 0; k < K; ++k) out[k] += last[k];
+  }
+  return out;
+}
 
-// One series' moments over [from, to) by two passes (issue 23 §4): the mean
+// One series' moments over [from, to), by two passes (issue 23 §4): the mean
 // first, then Σ(x − x̄)² with its correction −(Σ(x − x̄))²/n, so that a
 // persistent mean far from the first value (a set point, a load) does not
 // cancel the variance away, as Σx²/n − x̄² and its shifted form did (7e-8
-// relative at 10^6 samples). Each pass takes two samples at a time, one in
-// each lane.
+// relative at 10^6 samples).
 struct Moments {
   double mean = nan, variance = nan;
-  double sum_abs = nan, sum_squares = nan;  // Σ|x|, Σx²
+  double sum_abs = nan, sum_squares = nan;  // Σ|x|, Σx², where asked for
 };
+
+double two_pass_variance(double deviations, double squares, long count) noexcept {
+  const double n = static_cast<double>(count);
+  return std::max(0.0, (squares - deviations * (deviations / n)) / n);
+}
 
 // The same two passes in long double, whose exponent reaches past any sum of
 // doubles: only for a series whose double sums overflowed (|x| up to the
 // divergence bound, 1e300 say). What is past the largest double is then +∞,
-// and the rest exact: never the 0 or NaN that ∞ − ∞ made.
+// and the rest exact: never the 0 or NaN that ∞ − ∞ made (issue 24 §5).
 template <class ValueAt>
 Moments extended_moments(long from, long to, ValueAt value) {
   static_assert(std::numeric_limits<long double>::max_exponent > std::numeric_limits<double>::max_exponent,
@@ -109,51 +132,35 @@ Moments extended_moments(long from, long to, ValueAt value) {
           static_cast<double>(sum_squares)};
 }
 
+bool all_finite(std::initializer_list<double> xs) noexcept {
+  return std::all_of(xs.begin(), xs.end(), [](double x) { return std::isfinite(x); });
+}
+
 // x(t) for t in [from, to) (`pair(t)` gives x(t) and x(t + 1), `value(t)`
-// x(t)); NaN for an empty range. A series holding a NaN or ±∞ keeps it.
+// x(t)): its mean and variance; NaN for an empty range. A series holding a
+// NaN or ±∞ keeps it (the long double passes give NaN or ∞ as well).
 template <class PairAt, class ValueAt>
 Moments moments_of(long from, long to, PairAt pair, ValueAt value) {
   Moments m;
   if (to <= from) return m;
-  const double n = static_cast<double>(to - from);
-  CompensatedPair sum, sum_abs, sum_squares;
-  long t = from;
-  for (; t + 1 < to; t += 2) {
-    const Pair x = pair(t);
-    sum.add(x);
-    sum_abs.add(abs_pair(x));
-    sum_squares.add(x * x);
-  }
-  if (t < to) {
-    const double x = value(t);
-    sum.add(Pair{x, 0.0});
-    sum_abs.add(Pair{std::fabs(x), 0.0});
-    sum_squares.add(Pair{x * x, 0.0});
-  }
-  m.mean = sum.total() / n;
-  m.sum_abs = sum_abs.total();
-  m.sum_squares = sum_squares.total();
+  const auto [sum] = blocked_sums<1>(
+      from, to, [&](long t, auto& acc) { acc[0] += pair(t); }, [&](long t, auto& acc) { acc[0] += value(t); });
+  m.mean = sum / static_cast<double>(to - from);
   const Pair mean = splat(m.mean);
-  CompensatedPair deviation, squares;
-  for (t = from; t + 1 < to; t += 2) {
-    const Pair c = pair(t) - mean;
-    deviation.add(c);
-    squares.add(c * c);
-  }
-  if (t < to) {
-    const double c = value(t) - m.mean;
-    deviation.add(Pair{c, 0.0});
-    squares.add(Pair{c * c, 0.0});
-  }
-  const double dev = deviation.total(), sq = squares.total();
-  m.variance = std::max(0.0, (sq - dev * (dev / n)) / n);
-  const bool finite = std::isfinite(m.mean) && std::isfinite(m.sum_abs) && std::isfinite(m.sum_squares) &&
-                      std::isfinite(dev) && std::isfinite(sq);
-  if (!finite) {
-    // an overflow, or a value that is not finite (kept: the long double
-    // passes give NaN or ∞ for it as well)
-    m = extended_moments(from, to, value);
-  }
+  const auto [dev, sq] = blocked_sums<2>(
+      from, to,
+      [&](long t, auto& acc) {
+        const Pair c = pair(t) - mean;
+        acc[0] += c;
+        acc[1] += c * c;
+      },
+      [&](long t, auto& acc) {
+        const double c = value(t) - m.mean;
+        acc[0] += c;
+        acc[1] += c * c;
+      });
+  m.variance = two_pass_variance(dev, sq, to - from);
+  if (!all_finite({m.mean, dev, sq})) m = extended_moments(from, to, value);
   return m;
 }
 
@@ -202,13 +209,63 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   const double* yhat = tr.columns[Trace::c_yhat].data();
   const int d = w.delay;
 
-  // a series at a time, two passes each (moments_of): the trace is in
-  // memory, and a grid's metrics cost little beside its runs
-  const Moments e = moments_of(
-      a, b, [&](long i) { return load_pair(y + i) - load_pair(sp + i); }, [&](long i) { return y[i] - sp[i]; });
-  const Moments et = moments_of(
-      a, b, [&](long i) { return load_pair(yt + i) - load_pair(sp + i); }, [&](long i) { return yt[i] - sp[i]; });
-  const Moments uu = moments_of(a, b, [&](long i) { return load_pair(u + i); }, [&](long i) { return u[i]; });
+  // e, |e|, e², e_true and u share [a, b) and their loads: one loop a pass
+  // (Moments, above). du needs u(t − 1) and pred keeps t + d inside the
+  // window: two passes each, over their own ranges.
+  const long n = b - a;
+  const auto first = blocked_sums<5>(
+      a, b,
+      [&](long i, auto& acc) {
+        const Pair s = load_pair(sp + i), err = load_pair(y + i) - s;
+        acc[0] += err;
+        acc[1] += abs_pair(err);
+        acc[2] += err * err;
+        acc[3] += load_pair(yt + i) - s;
+        acc[4] += load_pair(u + i);
+      },
+      [&](long i, auto& acc) {
+        const double err = y[i] - sp[i];
+        acc[0] += err;
+        acc[1] += std::fabs(err);
+        acc[2] += err * err;
+        acc[3] += yt[i] - sp[i];
+        acc[4] += u[i];
+      });
+  Moments e, et, uu;
+  e.mean = first[0] / double(n);
+  e.sum_abs = first[1];
+  e.sum_squares = first[2];
+  et.mean = first[3] / double(n);
+  uu.mean = first[4] / double(n);
+  const Pair me = splat(e.mean), met = splat(et.mean), mu = splat(uu.mean);
+  const auto second = blocked_sums<6>(
+      a, b,
+      [&](long i, auto& acc) {
+        const Pair s = load_pair(sp + i), ce = load_pair(y + i) - s - me, ct = load_pair(yt + i) - s - met,
+                   cu = load_pair(u + i) - mu;
+        acc[0] += ce;
+        acc[1] += ce * ce;
+        acc[2] += ct;
+        acc[3] += ct * ct;
+        acc[4] += cu;
+        acc[5] += cu * cu;
+      },
+      [&](long i, auto& acc) {
+        const double ce = y[i] - sp[i] - e.mean, ct = yt[i] - sp[i] - et.mean, cu = u[i] - uu.mean;
+        acc[0] += ce;
+        acc[1] += ce * ce;
+        acc[2] += ct;
+        acc[3] += ct * ct;
+        acc[4] += cu;
+        acc[5] += cu * cu;
+      });
+  e.variance = two_pass_variance(second[0], second[1], n);
+  et.variance = two_pass_variance(second[2], second[3], n);
+  uu.variance = two_pass_variance(second[4], second[5], n);
+  if (!all_finite({first[0], first[1], first[2], second[0], second[1]}))
+    e = extended_moments(a, b, [&](long i) { return y[i] - sp[i]; });
+  if (!all_finite({first[3], second[2], second[3]})) et = extended_moments(a, b, [&](long i) { return yt[i] - sp[i]; });
+  if (!all_finite({first[4], second[4], second[5]})) uu = extended_moments(a, b, [&](long i) { return u[i]; });
   const Moments du = moments_of(
       std::max<long>(a, 1), b, [&](long i) { return load_pair(u + i) - load_pair(u + i - 1); },
       [&](long i) { return u[i] - u[i - 1]; });

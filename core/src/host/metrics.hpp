@@ -51,8 +51,8 @@ class Metrics {
 
 // A compensated (Kahan) sum: what rounding drops from each addition is
 // carried into the next, so that 10^7 terms keep their sum to a few units of
-// rounding where a plain sum drifts by up to n·ε (the windowed metrics here,
-// their expected values in exact.cpp). A sum that overflows stays ±∞ (the
+// rounding where a plain sum drifts by up to n·ε (the expected windowed
+// metrics, exact.cpp; the Monte Carlo ones sum in blocks, metrics.cpp). A sum that overflows stays ±∞ (the
 // compensation of ∞ would be ∞ − ∞, a NaN); a NaN term makes it NaN.
 struct CompensatedSum {
   double sum = 0.0, lost = 0.0;
