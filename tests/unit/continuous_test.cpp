@@ -341,3 +341,21 @@ TEST_CASE("the sampling check accepts the models that sample well: moderate orde
   CHECK_NOTHROW(sampled("fopdt", {{"gain", 1.0}, {"tau", 1e-3}}, 1.0));
   CHECK_NOTHROW(sampled("sopdt", {{"gain", 1.0}, {"zeta", 0.05}, {"omega_n", 2.0}}, 0.1));
 }
+
+TEST_CASE("lags far apart are sampled right, as a cascade, where the companion form cannot be") {
+  // sopdt τ1 = 1e-18 s beside τ2 = 3 s at Ts = 1 s: the companion form's
+  // coefficients are 1e18 and 3e17, and its sampled static gain came out
+  // inf; the cascade's triangular A keeps each pole apart. The step
+  // response is the continuous one in closed form at every sample.
+  for (const auto& [t1, t2] : std::vector<std::pair<double, double>>{{1e-18, 3.0}, {3.0, 1e-15}, {1e-12, -4.0}}) {
+    for (const double theta : {0.0, 2.5}) {
+      INFO("tau1 = " << t1 << ", tau2 = " << t2 << ", theta = " << theta);
+      const ArxModel m = sampled("sopdt", {{"gain", 1.5}, {"tau1", t1}, {"tau2", t2}, {"theta", theta}}, 1.0);
+      CHECK(std::fabs(static_gain(m) - 1.5) < 1e-9 * 1.5);
+      const double slow = std::fabs(t1) > std::fabs(t2) ? t1 : t2;
+      // the fast lag settles within 1e-12 s: what is left is K(1 − e^{−t/τ_slow})
+      const StepResponse s = [&](double tau) { return 1.5 * (1.0 - std::exp(-tau / slow)); };
+      CHECK(worst_error(sampled_step(m, 40), s, 1.0, theta) < 1e-12);
+    }
+  }
+}

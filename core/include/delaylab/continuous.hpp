@@ -53,6 +53,11 @@ struct ContinuousModel {
   // The parameter that sets the lags, named when the model cannot be
   // sampled at a Ts (sample_zoh): "den", or a form's tau, tau1, omega_n.
   std::string lag_parameter = "den";
+  // The time constants τᵢ when the model is K / Π (τᵢ s + 1) (fopdt, sopdt
+  // by tau1 and tau2; empty otherwise): sample_zoh samples it again as a
+  // cascade of lags when the companion form does not hold, as with lags far
+  // apart (τ1 = 1e-18 s beside τ2 = 3 s at Ts = 1 s).
+  std::vector<double> lags;
 
   // Throws ParamError naming gain, num, den or theta when the model is unusable.
   void validate() const;

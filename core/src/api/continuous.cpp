@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 namespace delaylab {
 
@@ -29,6 +30,7 @@ struct Realization {
   Eigen::VectorXd B;
   Eigen::RowVectorXd C;
   double D0 = 0.0;
+  bool cascade = false;  // realize_cascade: A upper bidiagonal, B in the last state only
 };
 
 Realization realize(const ContinuousModel& m) {
@@ -53,6 +55,50 @@ Realization realize(const ContinuousModel& m) {
   return r;
 }
 
+// K / Π (τᵢ s + 1) as a cascade of lags, the output's first: ẋᵢ = (x_{i+1} − xᵢ)/τᵢ,
+// ẋ_m = (u − x_m)/τ_m, y = K x₁. Its A is triangular with the poles −1/τᵢ on
+// its diagonal, however far apart they are, where the companion form mixes
+// them into coefficients (τ1 = 1e-18 s beside τ2 = 3 s: 1e18 and 3e17).
+Realization realize_cascade(const ContinuousModel& m) {
+  const Eigen::Index n = static_cast<Eigen::Index>(m.lags.size());
+  Realization r;
+  r.A = Eigen::MatrixXd::Zero(n, n);
+  r.B = Eigen::VectorXd::Zero(n);
+  r.C = Eigen::RowVectorXd::Zero(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double rate = 1.0 / m.lags[static_cast<std::size_t>(i)];
+    r.A(i, i) = -rate;
+    if (i + 1 < n) r.A(i, i + 1) = rate;
+  }
+  r.B(n - 1) = 1.0 / m.lags.back();
+  r.C(0) = m.gain;
+  r.cascade = true;
+  return r;
+}
+
+// e^T of an upper triangular T whose diagonal entries are apart (Parlett's
+// recurrence: F_ii = e^{t_ii}, and F_ij from F T = T F), each exponential of
+// a pole taken exactly, where scaling and squaring scales the slow poles of a
+// stiff T below rounding. nullopt when two diagonal entries are within 1e-3
+// of each other (relative): the recurrence divides by their difference.
+std::optional<Eigen::MatrixXd> exp_triangular(const Eigen::MatrixXd& t) {
+  const Eigen::Index n = t.rows();
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = i + 1; j < n; ++j)
+      if (!(std::fabs(t(i, i) - t(j, j)) >= 1e-3 * std::max(std::fabs(t(i, i)), std::fabs(t(j, j)))))
+        return std::nullopt;
+  Eigen::MatrixXd f = Eigen::MatrixXd::Zero(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) f(i, i) = std::exp(t(i, i));
+  for (Eigen::Index p = 1; p < n; ++p)
+    for (Eigen::Index i = 0; i + p < n; ++i) {
+      const Eigen::Index j = i + p;
+      double s = t(i, j) * (f(j, j) - f(i, i));
+      for (Eigen::Index k = i + 1; k < j; ++k) s += t(i, k) * f(k, j) - f(i, k) * t(k, j);
+      f(i, j) = s / (t(j, j) - t(i, i));
+    }
+  return f;
+}
+
 // exp([A B; 0 0]·τ) = [e^{Aτ}  Γ(τ); 0 1]
 struct Hold {
   Eigen::MatrixXd phi;
@@ -67,6 +113,8 @@ Hold hold(const Realization& r, double tau) {
   // is taken at a norm ≤ 1/2, however stiff the lag (‖Aτ‖ = 1e17 for τ = 1e-17 s
   // at Ts = 1 s, where Eigen's exp() alone gave e^{−2} for e^{−1e17}); the
   // squarings of [e^{Aτ} Γ; 0 1] then carry Γ along exactly as they would Φ.
+  if (r.cascade)
+    if (const auto e = exp_triangular(m)) return {e->topLeftCorner(n, n), e->topRightCorner(n, 1)};
   int squarings = 0;
   if (const double norm = m.cwiseAbs().colwise().sum().maxCoeff(); norm > 0.5 && std::isfinite(norm))
     squarings = std::min(1100, static_cast<int>(std::ceil(std::log2(norm / 0.5))));
@@ -77,6 +125,8 @@ Hold hold(const Realization& r, double tau) {
 
 // Refuses a sampled model that does not hold in double precision
 // (continuous.hpp: sample_zoh), naming model.lag_parameter.
+ArxModel sample_realization(const Realization& r, const DeadTimeSplit& split, double ts);
+
 void check_sampled(const ContinuousModel& model, const ArxModel& sampled, double ts) {
   const std::string at = " when sampled at Ts = " + num_text(ts) + " s";
   const std::string advice =
@@ -180,8 +230,22 @@ ArxModel sample_zoh(const ContinuousModel& model, double ts) {
   if (const std::size_t order = model.den.size() - 1; order > static_cast<std::size_t>(max_order))
     throw ParamError("den", "D(s) has degree " + std::to_string(order) + "; delaylab simulates orders n ≤ " +
                                 std::to_string(max_order));
-  const Realization r = realize(model);
   const DeadTimeSplit split = split_dead_time(model.dead_time, ts);
+  ArxModel out = sample_realization(realize(model), split, ts);
+  try {
+    check_sampled(model, out, ts);
+  } catch (const ParamError&) {
+    // a product of lags far apart: sampled again as their cascade, which
+    // holds where the companion form does not; its own check decides
+    if (model.lags.empty()) throw;
+    out = sample_realization(realize_cascade(model), split, ts);
+    check_sampled(model, out, ts);
+  }
+  return out;
+}
+
+namespace {
+ArxModel sample_realization(const Realization& r, const DeadTimeSplit& split, double ts) {
   const double f = split.fraction;
   const Eigen::Index n = r.A.rows();
 
@@ -225,9 +289,9 @@ ArxModel sample_zoh(const ContinuousModel& model, double ts) {
   out.b = std::move(b);
   out.delay = static_cast<int>(split.samples);
   out.ts = ts;
-  check_sampled(model, out, ts);
   return out;
 }
+}  // namespace
 
 const std::vector<std::string>& continuous_forms() {
   static const std::vector<std::string> forms = {"fopdt", "sopdt", "ipdt", "tf"};
@@ -284,6 +348,7 @@ ContinuousModel continuous_form_model(std::string_view form, const Params& p) {
     const double tau = p.number("tau");
     if (tau == 0.0) throw ParamError("tau", "the time constant τ must not be 0 (a process without lag is tf with den = [1])");
     m.den = {tau, 1.0};
+    m.lags = {tau};
     m.lag_parameter = "tau";
   } else if (form == "sopdt") {
     const double t1 = p.number("tau1"), t2 = p.number("tau2"), zeta = p.number("zeta"), wn = p.number("omega_n");
@@ -299,6 +364,7 @@ ContinuousModel continuous_form_model(std::string_view form, const Params& p) {
         throw ParamError(t1 == 0.0 ? "tau1" : "tau2",
                          "a second-order model needs two time constants τ1, τ2 ≠ 0, or zeta and omega_n > 0");
       m.den = {t1 * t2, t1 + t2, 1.0};
+      m.lags = {t1, t2};
       m.lag_parameter = std::fabs(t1) <= std::fabs(t2) ? "tau1" : "tau2";  // the faster lag
     }
   } else if (form == "ipdt") {
