@@ -109,12 +109,12 @@ Hold hold(const Realization& r, double tau) {
   Eigen::MatrixXd m = Eigen::MatrixXd::Zero(n + 1, n + 1);
   m.topLeftCorner(n, n) = r.A * tau;
   m.topRightCorner(n, 1) = r.B * tau;
+  if (r.cascade)  // [A B; 0 0] is upper triangular too, its last pole 0
+    if (const auto e = exp_triangular(m)) return {e->topLeftCorner(n, n), e->topRightCorner(n, 1)};
   // Scaling and squaring of our own before Eigen's: its Padé approximant
   // is taken at a norm ≤ 1/2, however stiff the lag (‖Aτ‖ = 1e17 for τ = 1e-17 s
   // at Ts = 1 s, where Eigen's exp() alone gave e^{−2} for e^{−1e17}); the
   // squarings of [e^{Aτ} Γ; 0 1] then carry Γ along exactly as they would Φ.
-  if (r.cascade)
-    if (const auto e = exp_triangular(m)) return {e->topLeftCorner(n, n), e->topRightCorner(n, 1)};
   int squarings = 0;
   if (const double norm = m.cwiseAbs().colwise().sum().maxCoeff(); norm > 0.5 && std::isfinite(norm))
     squarings = std::min(1100, static_cast<int>(std::ceil(std::log2(norm / 0.5))));
@@ -123,10 +123,11 @@ Hold hold(const Realization& r, double tau) {
   return {e.topLeftCorner(n, n), e.topRightCorner(n, 1)};
 }
 
-// Refuses a sampled model that does not hold in double precision
-// (continuous.hpp: sample_zoh), naming model.lag_parameter.
+// Φ, Γa, Γb of a realization and the ArxModel they make (below sample_zoh).
 ArxModel sample_realization(const Realization& r, const DeadTimeSplit& split, double ts);
 
+// Refuses a sampled model that does not hold in double precision
+// (continuous.hpp: sample_zoh), naming model.lag_parameter.
 void check_sampled(const ContinuousModel& model, const ArxModel& sampled, double ts) {
   const std::string at = " when sampled at Ts = " + num_text(ts) + " s";
   const std::string advice =
