@@ -3,6 +3,8 @@
 #include <delaylab/errors.hpp>
 
 #include <algorithm>
+#include <array>
+#include <initializer_list>
 #include <bit>
 #include <cassert>
 #include <cmath>
@@ -63,55 +65,103 @@ Pair abs_pair(Pair x) noexcept {
   return std::bit_cast<Pair>(std::bit_cast<PairBits>(x) & PairBits{magnitude, magnitude});
 }
 
-// Mean and population variance of a series from Σ(x − k) and Σ(x − k)²
-// with k its first value, so that Σx² − (Σx)²/n does not cancel (the
-// shifted-data algorithm); the sums in two lanes, added at the end.
+// Sums in blocks: each block of 256 samples summed from zero, two samples at
+// a time (one in each lane), then added to the total, so that a sum of n
+// terms is off by about (256 + n/256)·ε of its terms' magnitudes, 5e-13 at
+// 10^6 samples, where one running sum drifts by up to n·ε; and the additions
+// of a block stay independent vector additions, as fast as a plain loop.
+// `pair_terms(t, acc)` adds the K terms of samples t and t + 1 into acc, one
+// sample in each lane; `value_terms(t, acc)` those of sample t alone.
+template <std::size_t K, class PairTerms, class ValueTerms>
+std::array<double, K> blocked_sums(long from, long to, PairTerms pair_terms, ValueTerms value_terms) {
+  constexpr long block = 256;
+  std::array<Pair, K> total;
+  total.fill(Pair{0.0, 0.0});
+  long t = from;
+  while (t + 1 < to) {
+    std::array<Pair, K> part;
+    part.fill(Pair{0.0, 0.0});
+    for (const long end = std::min(to - 1, t + block); t < end; t += 2) pair_terms(t, part);
+    for (std::size_t k = 0; k < K; ++k) total[k] += part[k];
+  }
+  std::array<double, K> out;
+  for (std::size_t k = 0; k < K; ++k) out[k] = total[k][0] + total[k][1];
+  if (t < to) {
+    std::array<double, K> last;
+    last.fill(0.0);
+    value_terms(t, last);
+    for (std::size_t k = 0; k < K; ++k) out[k] += last[k];
+  }
+  return out;
+}
+
+// One series' moments over [from, to), by two passes (issue 23 §4): the mean
+// first, then Σ(x − x̄)² with its correction −(Σ(x − x̄))²/n, so that a
+// persistent mean far from the first value (a set point, a load) does not
+// cancel the variance away, as Σx²/n − x̄² and its shifted form did (7e-8
+// relative at 10^6 samples).
 struct Moments {
-  Pair shift = {0.0, 0.0};
-  Pair s = {0.0, 0.0}, s2 = {0.0, 0.0};
-  long n = 0;
-  // Over [from, to): the first value, and the count, known in advance.
-  void start(long from, long to, double first) noexcept {
-    if (to <= from) return;
-    shift = splat(first);
-    n = to - from;
-  }
-  void add(double x) noexcept {  // into lane 0
-    const double c = x - shift[0];
-    s[0] += c;
-    s2[0] += c * c;
-  }
-  void add(Pair x) noexcept {  // one value into each lane
-    const Pair c = x - shift;
-    s += c;
-    s2 += c * c;
-  }
-  double sum() const noexcept { return s[0] + s[1]; }
-  double sum2() const noexcept { return s2[0] + s2[1]; }
-  double mean() const noexcept { return n ? shift[0] + sum() / double(n) : nan; }
-  // +∞ when the sums overflowed: a run whose values grew past what a double
-  // holds has no finite variance (std::max(0, NaN) would say 0)
-  double variance() const noexcept {
-    const double m = sum(), m2 = sum2();
-    if (!n) return nan;
-    if (!std::isfinite(m) || !std::isfinite(m2)) return std::numeric_limits<double>::infinity();
-    return std::max(0.0, (m2 - m * m / double(n)) / double(n));
-  }
-  double sum_of_squares() const noexcept {
-    const double k = shift[0];
-    return sum2() + k * (2.0 * sum() + double(n) * k);
-  }
+  double mean = nan, variance = nan;
+  double sum_abs = nan, sum_squares = nan;  // Σ|x|, Σx², where asked for
 };
 
-// x(t) for t in [from, to) into m, two samples at a time (`pair(t)` gives
-// x(t) and x(t + 1)), the last one alone when the count is odd.
+double two_pass_variance(double deviations, double squares, long count) noexcept {
+  const double n = static_cast<double>(count);
+  return std::max(0.0, (squares - deviations * (deviations / n)) / n);
+}
+
+// The same two passes in long double, whose exponent reaches past any sum of
+// doubles: only for a series whose double sums overflowed (|x| up to the
+// divergence bound, 1e300 say). What is past the largest double is then +∞,
+// and the rest exact: never the 0 or NaN that ∞ − ∞ made (issue 24 §5).
+template <class ValueAt>
+Moments extended_moments(long from, long to, ValueAt value) {
+  static_assert(std::numeric_limits<long double>::max_exponent > std::numeric_limits<double>::max_exponent,
+                "the fallback needs a wider exponent than double's");
+  long double sum = 0, sum_abs = 0, sum_squares = 0;
+  for (long t = from; t < to; ++t) {
+    const long double x = value(t);
+    sum += x;
+    sum_abs += x < 0 ? -x : x;
+    sum_squares += x * x;
+  }
+  const long double n = static_cast<long double>(to - from), mean = sum / n;
+  long double deviations = 0;
+  for (long t = from; t < to; ++t) deviations += (value(t) - mean) * (value(t) - mean);
+  return {static_cast<double>(mean), static_cast<double>(deviations / n), static_cast<double>(sum_abs),
+          static_cast<double>(sum_squares)};
+}
+
+bool all_finite(std::initializer_list<double> xs) noexcept {
+  return std::all_of(xs.begin(), xs.end(), [](double x) { return std::isfinite(x); });
+}
+
+// x(t) for t in [from, to) (`pair(t)` gives x(t) and x(t + 1), `value(t)`
+// x(t)): its mean and variance; NaN for an empty range. A series holding a
+// NaN or ±∞ keeps it (the long double passes give NaN or ∞ as well).
 template <class PairAt, class ValueAt>
-void accumulate(Moments& m, long from, long to, PairAt pair, ValueAt value) {
-  if (to <= from) return;
-  m.start(from, to, value(from));
-  long t = from;
-  for (; t + 1 < to; t += 2) m.add(pair(t));
-  if (t < to) m.add(value(t));
+Moments moments_of(long from, long to, PairAt pair, ValueAt value) {
+  Moments m;
+  if (to <= from) return m;
+  const auto [sum] = blocked_sums<1>(
+      from, to, [&](long t, auto& acc) { acc[0] += pair(t); }, [&](long t, auto& acc) { acc[0] += value(t); });
+  m.mean = sum / static_cast<double>(to - from);
+  const Pair mean = splat(m.mean);
+  const auto [dev, sq] = blocked_sums<2>(
+      from, to,
+      [&](long t, auto& acc) {
+        const Pair c = pair(t) - mean;
+        acc[0] += c;
+        acc[1] += c * c;
+      },
+      [&](long t, auto& acc) {
+        const double c = value(t) - m.mean;
+        acc[0] += c;
+        acc[1] += c * c;
+      });
+  m.variance = two_pass_variance(dev, sq, to - from);
+  if (!all_finite({m.mean, dev, sq})) m = extended_moments(from, to, value);
+  return m;
 }
 
 // After the set-point step at t (sp[t] ≠ sp[t − 1]), over the samples up
@@ -159,49 +209,82 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   const double* yhat = tr.columns[Trace::c_yhat].data();
   const int d = w.delay;
 
-  // e, |e|, e_true and u share [a, b) and their loads: one loop. du needs
-  // u(t − 1) and pred keeps t + d inside the window: a loop each, over its
-  // own range. (One loop for all five needs more registers than there are,
-  // and its spills cost more than the second pass over u.)
-  Moments e, et, uu, du, pred;
-  Pair abs_e = {0.0, 0.0};
-  e.start(a, b, y[a] - sp[a]);
-  et.start(a, b, yt[a] - sp[a]);
-  uu.start(a, b, u[a]);
-  long t = a;
-  for (; t + 1 < b; t += 2) {
-    const Pair s = load_pair(sp + t), err = load_pair(y + t) - s;
-    e.add(err);
-    abs_e += abs_pair(err);
-    et.add(load_pair(yt + t) - s);
-    uu.add(load_pair(u + t));
-  }
-  if (t < b) {
-    const double err = y[t] - sp[t];
-    e.add(err);
-    abs_e[0] += std::fabs(err);
-    et.add(yt[t] - sp[t]);
-    uu.add(u[t]);
-  }
-  accumulate(
-      du, std::max<long>(a, 1), b, [&](long i) { return load_pair(u + i) - load_pair(u + i - 1); },
+  // e, |e|, e², e_true and u share [a, b) and their loads: one loop a pass
+  // (Moments, above). du needs u(t − 1) and pred keeps t + d inside the
+  // window: two passes each, over their own ranges.
+  const long n = b - a;
+  const auto first = blocked_sums<5>(
+      a, b,
+      [&](long i, auto& acc) {
+        const Pair s = load_pair(sp + i), err = load_pair(y + i) - s;
+        acc[0] += err;
+        acc[1] += abs_pair(err);
+        acc[2] += err * err;
+        acc[3] += load_pair(yt + i) - s;
+        acc[4] += load_pair(u + i);
+      },
+      [&](long i, auto& acc) {
+        const double err = y[i] - sp[i];
+        acc[0] += err;
+        acc[1] += std::fabs(err);
+        acc[2] += err * err;
+        acc[3] += yt[i] - sp[i];
+        acc[4] += u[i];
+      });
+  Moments e, et, uu;
+  e.mean = first[0] / double(n);
+  e.sum_abs = first[1];
+  e.sum_squares = first[2];
+  et.mean = first[3] / double(n);
+  uu.mean = first[4] / double(n);
+  const Pair me = splat(e.mean), met = splat(et.mean), mu = splat(uu.mean);
+  const auto second = blocked_sums<6>(
+      a, b,
+      [&](long i, auto& acc) {
+        const Pair s = load_pair(sp + i), ce = load_pair(y + i) - s - me, ct = load_pair(yt + i) - s - met,
+                   cu = load_pair(u + i) - mu;
+        acc[0] += ce;
+        acc[1] += ce * ce;
+        acc[2] += ct;
+        acc[3] += ct * ct;
+        acc[4] += cu;
+        acc[5] += cu * cu;
+      },
+      [&](long i, auto& acc) {
+        const double ce = y[i] - sp[i] - e.mean, ct = yt[i] - sp[i] - et.mean, cu = u[i] - uu.mean;
+        acc[0] += ce;
+        acc[1] += ce * ce;
+        acc[2] += ct;
+        acc[3] += ct * ct;
+        acc[4] += cu;
+        acc[5] += cu * cu;
+      });
+  e.variance = two_pass_variance(second[0], second[1], n);
+  et.variance = two_pass_variance(second[2], second[3], n);
+  uu.variance = two_pass_variance(second[4], second[5], n);
+  if (!all_finite({first[0], first[1], first[2], second[0], second[1]}))
+    e = extended_moments(a, b, [&](long i) { return y[i] - sp[i]; });
+  if (!all_finite({first[3], second[2], second[3]})) et = extended_moments(a, b, [&](long i) { return yt[i] - sp[i]; });
+  if (!all_finite({first[4], second[4], second[5]})) uu = extended_moments(a, b, [&](long i) { return u[i]; });
+  const Moments du = moments_of(
+      std::max<long>(a, 1), b, [&](long i) { return load_pair(u + i) - load_pair(u + i - 1); },
       [&](long i) { return u[i] - u[i - 1]; });
-  accumulate(
-      pred, a, b - d, [&](long i) { return load_pair(y + i + d) - load_pair(yhat + i); },
+  const Moments pred = moments_of(
+      a, b - d, [&](long i) { return load_pair(y + i + d) - load_pair(yhat + i); },
       [&](long i) { return y[i + d] - yhat[i]; });
-
-  m[std::size_t{0}] = e.variance();
-  m[std::size_t{1}] = et.variance();
-  m[std::size_t{2}] = abs_e[0] + abs_e[1];
-  m[std::size_t{3}] = e.sum_of_squares();
   const long n_off = std::min<long>(w.offset_samples, b - a);
-  double off = 0.0;
-  for (long i = b - n_off; i < b; ++i) off += sp[i] - y[i];
-  m[std::size_t{4}] = off / static_cast<double>(n_off);
-  m[std::size_t{5}] = uu.variance();
-  m[std::size_t{6}] = du.variance();
-  m[std::size_t{7}] = pred.variance();
-  m[std::size_t{8}] = pred.mean();
+  const Moments off = moments_of(
+      b - n_off, b, [&](long i) { return load_pair(sp + i) - load_pair(y + i); }, [&](long i) { return sp[i] - y[i]; });
+
+  m[std::size_t{0}] = e.variance;
+  m[std::size_t{1}] = et.variance;
+  m[std::size_t{2}] = e.sum_abs;
+  m[std::size_t{3}] = e.sum_squares;
+  m[std::size_t{4}] = off.mean;
+  m[std::size_t{5}] = uu.variance;
+  m[std::size_t{6}] = du.variance;
+  m[std::size_t{7}] = pred.variance;
+  m[std::size_t{8}] = pred.mean;
 
   // the first set-point step inside the window
   for (long i = std::max<long>(a, 1); i < b; ++i)
