@@ -140,17 +140,25 @@ void print_closed_loop(const Experiment& e, const nlohmann::json& j) {
                            ? g(num("gain_margin"), "%.4g") + " (" + g(num("gain_margin_db"), "%.3g") + " dB) at ω = " +
                                  g(num("phase_crossover"), "%.4g") + " rad/sample"
                            : "∞ (no phase crossover)");
+    row("lower gain margin", num("gain_margin_lower") > 0.0
+                                 ? g(num("gain_margin_lower"), "%.5g") + " (" + g(num("gain_margin_lower_db"), "%.3g") +
+                                       " dB) at ω = " + g(num("gain_margin_lower_crossover"), "%.4g") +
+                                       " rad/sample: cutting the loop gain below it destabilises the loop"
+                                 : m["gain_margin_lower_note"].get<std::string>());
     row("phase margin", std::isfinite(num("phase_margin_deg"))
                             ? g(num("phase_margin_deg"), "%.4g") + "° at ω = " + g(num("gain_crossover"), "%.4g") + " rad/sample"
                             : "∞ (no gain crossover)");
-    std::string dm = "∞";
+    std::string dm = m.contains("delay_margin_note") ? m["delay_margin_note"].get<std::string>() : "∞";
     if (std::isfinite(num("delay_margin"))) {
-      dm = g(num("delay_margin"), "%.4g") + " samples: survives " + g(num("delay_margin_samples"), "%.0f") +
-           " extra sample(s) of plant delay";
+      dm = g(num("delay_margin"), "%.4g") + " samples" +
+           (m.contains("delay_margin_s") ? " (" + g(num("delay_margin_s"), "%.4g") + " s)" : std::string()) +
+           ": survives " + g(num("delay_margin_samples"), "%.0f") + " extra sample(s) of plant delay";
       if (m.contains("delay_margin_verified"))
         dm += m["delay_margin_verified"].get<bool>() ? " (checked on the eigenvalues)" : " (NOT confirmed by the eigenvalues)";
     }
     row("delay margin", dm);
+    row("Ms = max|S|", g(num("ms"), "%.10g") + " at ω = " + g(num("ms_omega"), "%.4g") + " rad/sample  (S = 1/(1 + L))");
+    row("Mt = max|T|", g(num("mt"), "%.10g") + " at ω = " + g(num("mt_omega"), "%.4g") + " rad/sample  (T = L/(1 + L))");
   }
   if (j.contains("expected")) {
     std::string x;

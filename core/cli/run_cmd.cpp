@@ -374,6 +374,9 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
         }
         std::cout << "  exact: stability changes along " << b["axis"].get<std::string>() << " " << b["where"].dump()
                   << " at " << (b.contains("boundary") ? b["boundary"].dump() : std::string("(not settable alone)"))
+                  << (b.contains("spectral_radius_at_boundary")
+                          ? ", spectral radius there " + b["spectral_radius_at_boundary"].dump()
+                          : std::string())
                   << " (stable at " << b["stable"] << ", unstable at " << b["unstable"] << ")\n";
       }
     if (exact_cells > 0)

@@ -165,3 +165,95 @@ TEST_CASE("exact cli: a loop stable only to rounding has no stationary variance 
   const auto m = summary(out)["cells"][0]["metrics"];
   CHECK((!m.contains("exact_var_e") || m["exact_var_e"]["mean"].is_null()));
 }
+
+// issue 23 §3: the margins a control engineer reads, as `analyze` prints them and a claim reads them
+TEST_CASE("exact cli: analyze reports both gain margins, Ms and Mt, and says when the delay margin is infinite", "[exact]") {
+  const fs::path dir = itest::fresh_dir("exact_margins");
+  // KFP (Rw/Rv = 0.01) + PI on the paper's first-order plant: no gain crossover
+  const auto j = itest::delaylab({"analyze", example("kfp-pi.toml").string(), "--json"});
+  INFO(j.err);
+  REQUIRE(j.exit_code == 0);
+  const auto m = nlohmann::json::parse(j.out)["closed_loop"]["margins"];
+  INFO(m.dump(2));
+  CHECK(m["ms"].get<double>() == Approx(1.1082122130).epsilon(0).margin(1e-9));
+  CHECK(m["ms_omega"].get<double>() == Approx(0.2297).epsilon(0).margin(1e-4));
+  CHECK(m["mt"].get<double>() > 0.0);  // |L| < 1 everywhere: no integrator in L, |T| < 1
+  CHECK(m.contains("mt_omega"));
+  CHECK(m["delay_margin"].is_null());
+  CHECK_THAT(m["delay_margin_note"].get<std::string>(), Contains("infinite"));
+  const auto h = itest::delaylab({"analyze", example("kfp-pi.toml").string()});
+  CHECK_THAT(h.out, Contains("Ms = max|S|") && Contains("1.108212213") && Contains("Mt = max|T|") &&
+                        Contains("infinite"));
+  // the Smith predictor (α = 1) + PI: Ms = 1.4883939153 at ω = 0.4643
+  const auto s = itest::delaylab({"analyze", example("smith-pi.toml").string(), "--json"});
+  REQUIRE(s.exit_code == 0);
+  const auto sm = nlohmann::json::parse(s.out)["closed_loop"]["margins"];
+  CHECK(sm["ms"].get<double>() == Approx(1.4883939153).epsilon(0).margin(1e-9));
+  CHECK(sm["ms_omega"].get<double>() == Approx(0.4643).epsilon(0).margin(1e-4));
+  // KFP + Eq. 31 on the second-order plant: conditionally stable, a lower gain margin of 0.76911
+  const fs::path file = dir / "kfp-eq31.toml";
+  {
+    std::ofstream(file) << "[experiment]\nname = \"kfp-eq31\"\nsamples = 300\n"
+                           "[plant]\nplugin = \"arx\"\na = [-1.8954, 0.8981]\nb = [0.7975, -0.7758]\ndelay = 3\n"
+                           "[predictor]\nplugin = \"kfp\"\nrw_over_rv = 1.0\n[controller]\nplugin = \"predictive\"\n"
+                           "[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n";
+  }
+  const auto c = itest::delaylab({"analyze", file.string(), "--json"});
+  INFO(c.err);
+  REQUIRE(c.exit_code == 0);
+  const auto cm = nlohmann::json::parse(c.out)["closed_loop"]["margins"];
+  CHECK(cm["gain_margin_lower"].get<double>() == Approx(0.76911).epsilon(1e-5));
+  CHECK(cm["gain_margin_lower_db"].get<double>() < 0.0);
+  const auto ch = itest::delaylab({"analyze", file.string()});
+  CHECK_THAT(ch.out, Contains("lower gain margin") && Contains("0.7691"));
+}
+
+TEST_CASE("exact cli: the new margins are metrics a claim can read", "[exact]") {
+  const fs::path dir = itest::fresh_dir("exact_margin_claims");
+  const std::string base = itest::read_text(example("kfp-pi.toml"));
+  const fs::path file = dir / "x.toml";
+  {
+    std::ofstream(file) << base << "\n[[expect]]\nname = \"robust\"\nleft = { metric = \"exact_ms\" }\nop = \"<\"\nvalue = 1.2\n"
+                        << "\n[[expect]]\nname = \"mt\"\nleft = { metric = \"exact_mt\" }\nop = \"<\"\nvalue = 2.0\n"
+                        << "\n[[expect]]\nname = \"lower\"\nleft = { metric = \"exact_gain_margin_lower\" }\nop = \"<\"\nvalue = 1.0\n";
+  }
+  const fs::path out = dir / "out";
+  const auto r = itest::delaylab({"run", file.string(), "--set", "experiment.method=\"exact\"", "--out", out.string(), "--quiet"});
+  INFO(r.out << r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto s = summary(out);
+  CHECK(s["cells"][0]["metrics"]["exact_ms"]["mean"].get<double>() == Approx(1.1082122130).epsilon(0).margin(1e-9));
+  CHECK(s["cells"][0]["metrics"].contains("exact_ms_omega"));
+  CHECK(s["cells"][0]["metrics"].contains("exact_delay_margin_s"));
+}
+
+// issue 23 §4: Figs. 16-17's boundary to the digits printed, with the radius at the printed value
+TEST_CASE("exact cli: a stability boundary is refined to 1e-12 and its radius is the one at the printed value", "[exact]") {
+  const fs::path out = itest::fresh_dir("exact_boundary_digits") / "out";
+  const auto r = itest::delaylab({"run", paper("fig17-stability-boundary.toml").string(), "--out", out.string()});
+  INFO(r.out << r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto s = summary(out);
+  double boundary = 0, radius = 0;
+  for (const auto& b : s["exact"]["boundaries"])
+    if (b["axis"] == "predictor.rw_over_rv" && b["where"]["predictor"] == "MKFP" && b["where"]["controller"] == "Eq32" &&
+        b["where"]["model.gain_factor"] == 0.8)
+      boundary = b["boundary"].get<double>(), radius = b["spectral_radius_at_boundary"].get<double>();
+  CHECK(boundary == Approx(0.544919886492).epsilon(0).margin(1e-9));
+  CHECK(radius == Approx(1.0).epsilon(0).margin(1e-10));
+  CHECK_THAT(r.out, Contains("spectral radius there"));
+  // the radius printed is the one `analyze` finds at the printed value
+  const fs::path file = out.parent_path() / "at.toml";
+  {
+    std::ofstream(file) << "[experiment]\nname = \"at\"\nsamples = 300\n"
+                           "[plant]\nplugin = \"arx\"\na = [-0.9321]\nb = [-0.1717]\ndelay = 3\ndisturbance_gain = 0.9329\n"
+                           "[model]\ngain_factor = 0.8\n[predictor]\nplugin = \"mkfp\"\nmode = \"steady-state\"\n"
+                           "[controller]\nplugin = \"incremental_predictive\"\n[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n";
+  }
+  char value[64];
+  std::snprintf(value, sizeof value, "predictor.rw_over_rv=%.17g", boundary);
+  const auto a = itest::delaylab({"analyze", file.string(), "--set", value, "--json"});
+  INFO(a.err);
+  REQUIRE(a.exit_code == 0);
+  CHECK(nlohmann::json::parse(a.out)["closed_loop"]["spectral_radius"].get<double>() == Approx(radius).epsilon(0).margin(1e-13));
+}

@@ -162,6 +162,11 @@ Experiment with_plant_gain(const std::string& toml, const Experiment& e, double 
     b += (i ? ", " : "") + std::to_string(g * e.design_model.b[i]);
     m += (i ? ", " : "") + std::to_string(e.design_model.b[i]);
   }
+  if (e.plant.entry->name != "arx") {  // a sampled continuous plant: its gain, the model as it was sampled
+    char gain[64];
+    std::snprintf(gain, sizeof gain, "plant.gain=%.17g", g * e.plant.params.number("gain"));
+    return resolve(toml, {gain, "model.b=" + m + "]"});
+  }
   return resolve(toml, {"plant.b=" + b + "]", "model.b=" + m + "]"});
 }
 }  // namespace

@@ -121,7 +121,17 @@ nlohmann::json closed_loop_json(const Experiment& e, const ExactAnalysis& a) {
                          {"phase_margin_deg", finite_or_null(m.phase_margin_deg)},
                          {"gain_crossover", finite_or_null(m.gain_crossover)},
                          {"delay_margin", finite_or_null(m.delay_margin)},
-                         {"delay_margin_samples", finite_or_null(m.delay_margin_samples)}};
+                         {"delay_margin_samples", finite_or_null(m.delay_margin_samples)},
+                         {"gain_margin_lower", m.gain_margin_lower},
+                         {"gain_margin_lower_db", finite_or_null(20.0 * std::log10(m.gain_margin_lower))},
+                         {"gain_margin_lower_crossover", finite_or_null(m.gain_margin_lower_crossover)},
+                         {"ms", finite_or_null(m.ms)},
+                         {"ms_omega", finite_or_null(m.ms_omega)},
+                         {"mt", finite_or_null(m.mt)},
+                         {"mt_omega", finite_or_null(m.mt_omega)}};
+    if (m.gain_margin_lower == 0.0) mj["gain_margin_lower_note"] = "none: no cut of the loop gain destabilises the loop";
+    if (a.sample_time_s > 0.0) mj["delay_margin_s"] = finite_or_null(m.delay_margin * a.sample_time_s);
+    if (!m.delay_margin_note.empty()) mj["delay_margin_note"] = m.delay_margin_note;
     // the whole-sample delay margin checked on the loop's eigenvalues
     if (std::isfinite(m.delay_margin_samples) && m.delay_margin_samples <= 200) {
       const int k = static_cast<int>(m.delay_margin_samples);

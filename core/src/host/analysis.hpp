@@ -41,7 +41,10 @@ struct ExactAnalysis;
 // (null where none exists, with not_stationary saying why), offsets:
 // {setpoint_step, load_step} (e(∞) per unit step), margins: {gain_margin,
 // gain_margin_db, phase_crossover, phase_margin_deg, gain_crossover,
-// delay_margin, delay_margin_samples, delay_margin_verified} (ω in
+// delay_margin, delay_margin_samples, delay_margin_verified,
+// gain_margin_lower (0: none, with gain_margin_lower_note), gain_margin_lower_db,
+// gain_margin_lower_crossover, ms, ms_omega, mt, mt_omega, delay_margin_s
+// (a plant with a sample time), delay_margin_note (why it is infinite)} (ω in
 // rad/sample, delays in samples), expected: {metric: value} over the
 // experiment's window}.
 nlohmann::json closed_loop_json(const Experiment& e, const ExactAnalysis& a);

@@ -234,6 +234,7 @@ ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth) {
   ExactAnalysis out;
   Composition comp = compose_closed_loop(e);
   out.not_linear = comp.not_linear;
+  out.sample_time_s = e.sample_time_s;
   if (!comp.loop) return out;
   const ClosedLoop& cl = out.loop.emplace(std::move(*comp.loop));
   out.noise_driven = !cl.Bn.isZero(0.0);
@@ -276,7 +277,9 @@ const std::vector<std::string>& exact_metric_names() {
                                   "exact_var_e_true",      "exact_var_u",           "exact_var_du",
                                   "exact_var_pred",        "exact_offset_setpoint", "exact_offset_load",
                                   "exact_gain_margin",     "exact_phase_margin",    "exact_delay_margin",
-                                  "exact_delay_margin_samples"};
+                                  "exact_delay_margin_samples", "exact_delay_margin_s",
+                                  "exact_gain_margin_lower", "exact_ms",              "exact_ms_omega",
+                                  "exact_mt",              "exact_mt_omega"};
     for (const auto& m : expected_of()) n.push_back("expected_" + m);
     return n;
   }();
@@ -299,7 +302,13 @@ std::vector<double> exact_metric_values(const ExactAnalysis& a) {
        m ? a.margins.gain_margin : nan,
        m ? a.margins.phase_margin_deg : nan,
        m ? a.margins.delay_margin : nan,
-       m ? a.margins.delay_margin_samples : nan};
+       m ? a.margins.delay_margin_samples : nan,
+       m && a.sample_time_s > 0.0 ? a.margins.delay_margin * a.sample_time_s : nan,
+       m ? a.margins.gain_margin_lower : nan,
+       m ? a.margins.ms : nan,
+       m ? a.margins.ms_omega : nan,
+       m ? a.margins.mt : nan,
+       m ? a.margins.mt_omega : nan};
   for (const auto& m : expected_of()) v.push_back(a.expected ? a.expected->at(m) : nan);
   return v;
 }
@@ -385,6 +394,65 @@ std::optional<std::pair<bool, double>> stable_at(const GridCell& cell, const std
     return std::nullopt;
   }
 }
+
+// The stability boundary between a stable value s and an unstable one u of
+// an axis: the root of ρ(v) − 1, ρ the spectral radius of the loop the
+// analysis judges (`at`: stability and radius at v, nullopt when v cannot be
+// set). Illinois' regula falsi on the bracket (in log v when both ends are
+// positive), with a bisection whenever a step does not halve it, to 1e-12 of
+// |v|: double precision's eigenvalues move ρ by about 1e-15 there. The value
+// returned is the end of the last bracket whose radius is nearer 1, with that
+// radius: the figure printed is where it was computed.
+struct Boundary {
+  double value, radius;
+  bool stable;
+};
+template <class At>
+std::optional<Boundary> refine_boundary(At at, double s, double rho_s, double u, double rho_u) {
+  const bool log = s > 0 && u > 0;
+  const auto to = [&](double v) { return log ? std::log(v) : v; };
+  const auto from = [&](double x) { return log ? std::exp(x) : x; };
+  // each end: where (x), its radius, and the f = ρ − 1 regula falsi weighs it by
+  struct End {
+    double x, radius, f;
+  };
+  const auto weight = [](double radius, bool stable) {  // the sign the verdict gives, should ρ disagree by rounding
+    const double f = radius - 1.0;
+    if (!std::isfinite(f)) return stable ? -1.0 : 1.0;
+    return stable ? std::min(f, -1e-300) : std::max(f, 1e-300);
+  };
+  End st{to(s), rho_s, weight(rho_s, true)}, un{to(u), rho_u, weight(rho_u, false)};
+  int last = 0;  // +1: the stable end moved last, −1: the unstable one
+  const auto step = [&](double x) {
+    const auto r = at(from(x));
+    if (!r) return false;
+    if (r->first) {
+      st = {x, r->second, weight(r->second, true)};
+      if (last == 1) un.f *= 0.5;  // Illinois: the end that stays has its weight halved
+      last = 1;
+    } else {
+      un = {x, r->second, weight(r->second, false)};
+      if (last == -1) st.f *= 0.5;
+      last = -1;
+    }
+    return true;
+  };
+  for (int k = 0; k < 100; ++k) {
+    const double vs = from(st.x), vu = from(un.x);
+    if (std::fabs(vu - vs) <= 1e-12 * std::max(std::fabs(vs), std::fabs(vu))) break;
+    const double width = std::fabs(un.x - st.x);
+    double x = st.x - st.f * (un.x - st.x) / (un.f - st.f);
+    if (!(x > std::min(st.x, un.x) && x < std::max(st.x, un.x))) x = 0.5 * (st.x + un.x);
+    if (!step(x)) return std::nullopt;
+    if (std::fabs(un.x - st.x) > 0.5 * width) {  // a slow step: one bisection
+      if (!step(0.5 * (st.x + un.x))) return std::nullopt;
+      last = 0;
+    }
+  }
+  // the end nearer the boundary, with the radius computed there
+  const End& e = std::fabs(st.radius - 1.0) <= std::fabs(un.radius - 1.0) ? st : un;
+  return Boundary{from(e.x), e.radius, &e == &st};
+}
 }  // namespace
 
 nlohmann::json stability_boundaries(const Grid& grid, const std::vector<ResolvedCell>& cells,
@@ -415,27 +483,17 @@ nlohmann::json stability_boundaries(const Grid& grid, const std::vector<Resolved
         const ExactAnalysis &lo = *cells[line[i].second].exact, &hi = *cells[line[i + 1].second].exact;
         if (lo.stable == hi.stable) continue;
         if (out.size() >= limit) return out;
-        double s = lo.stable ? line[i].first : line[i + 1].first, u = lo.stable ? line[i + 1].first : line[i].first;
-        const bool log = s > 0 && u > 0;
+        const bool lo_stable = lo.stable;
+        const double s = lo_stable ? line[i].first : line[i + 1].first, u = lo_stable ? line[i + 1].first : line[i].first;
         const GridCell& cell = grid.cells[line[i].second];
-        double radius = std::numeric_limits<double>::quiet_NaN();
-        bool settable = true;
-        for (int k = 0; k < 60 && std::fabs(u - s) > 1e-6 * std::max(std::fabs(s), std::fabs(u)); ++k) {
-          const double mid = log ? std::sqrt(s * u) : 0.5 * (s + u);
-          const auto r = stable_at(cell, axis, mid, registry);
-          if (!r) {
-            settable = false;
-            break;
-          }
-          (r->first ? s : u) = mid;
-          radius = r->second;
-        }
-        nlohmann::json b = {{"axis", axis}, {"where", nlohmann::json::parse(rest)},
-                            {"stable", lo.stable ? line[i].first : line[i + 1].first},
-                            {"unstable", lo.stable ? line[i + 1].first : line[i].first}};
-        if (settable) {
-          b["boundary"] = log ? std::sqrt(s * u) : 0.5 * (s + u);
-          b["spectral_radius_at_boundary"] = radius;
+        const std::optional<Boundary> found = refine_boundary(
+            [&](double v) { return stable_at(cell, axis, v, registry); }, s,
+            (lo_stable ? lo : hi).spectral_radius, u, (lo_stable ? hi : lo).spectral_radius);
+        nlohmann::json b = {{"axis", axis}, {"where", nlohmann::json::parse(rest)}, {"stable", s}, {"unstable", u}};
+        if (found) {
+          b["boundary"] = found->value;
+          b["spectral_radius_at_boundary"] = found->radius;
+          b["boundary_stable"] = found->stable;
         }
         out.push_back(std::move(b));
       }

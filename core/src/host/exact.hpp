@@ -73,6 +73,7 @@ struct ExactAnalysis {
   double offset_setpoint = nan, offset_load = nan;
   Margins margins;
   std::string margins_note;     // why margins are missing
+  double sample_time_s = 0.0;   // the plant's Ts (Experiment::sample_time_s): the delay margin in seconds
   std::optional<Metrics> expected;  // with_expected and a stable loop
 
   ExactAnalysis() { variance.fill(nan); }
@@ -103,11 +104,13 @@ void merge_exact(std::vector<std::map<std::string, Aggregate>>& aggregates, cons
 
 // Where the loop's stability changes along a numeric grid axis: for every
 // line of cells that differ only in that axis, each pair of neighbours one
-// stable and one unstable is narrowed by bisection on the exact spectral
-// radius (in log space when the axis is positive; the cell's experiment with
-// the axis set to each midpoint, resolved and analysed), to 1e-6 relative.
-// JSON: [{axis, where (the line's other coordinates), stable, unstable (the
-// grid's neighbours), boundary, spectral_radius_at_boundary}]; at most
+// stable and one unstable is narrowed on the exact spectral radius to the
+// root of ρ − 1 (regula falsi with bisection, in log space when the axis is
+// positive; the cell's experiment with the axis set to each point, resolved
+// and analysed), to 1e-12 relative. JSON: [{axis, where (the line's other
+// coordinates), stable, unstable (the grid's neighbours), boundary,
+// spectral_radius_at_boundary (at that very value), boundary_stable (the
+// verdict there)}]; at most
 // `limit` boundaries, the axes with the most values first.
 nlohmann::json stability_boundaries(const Grid& grid, const std::vector<ResolvedCell>& cells,
                                     const PluginRegistry& registry, std::size_t limit = 32);

@@ -113,7 +113,13 @@ std::string metric_label(const std::string& metric) {
       {"gain_margin", "gain margin"},
       {"phase_margin", "phase margin [°]"},
       {"delay_margin", "delay margin [samples]"},
-      {"delay_margin_samples", "extra delay survived [samples]"}};
+      {"delay_margin_samples", "extra delay survived [samples]"},
+      {"delay_margin_s", "delay margin [s]"},
+      {"gain_margin_lower", "lower gain margin"},
+      {"ms", "Ms = max |S|"},
+      {"ms_omega", "ω of Ms [rad/sample]"},
+      {"mt", "Mt = max |T|"},
+      {"mt_omega", "ω of Mt [rad/sample]"}};
   auto plain = [&](const std::string& m) -> std::string {
     for (const auto& [name, label] : names)
       if (m == name) return label;

@@ -3,10 +3,14 @@
 #include <delaylab/errors.hpp>
 #include <delaylab/innovation.hpp>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <complex>
 #include <numbers>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 namespace delaylab {
@@ -51,6 +55,62 @@ std::complex<double> at_unit_circle(const std::vector<double>& p, double c, doub
   }
   return {re, im};
 }
+
+// L(e^{jω}) = −(C (e^{jω} I − A)⁻¹ B + D) from the realization, on its
+// Hessenberg form H = Qᵀ A Q (O(N²) a frequency): where the open loop's poles
+// cluster near z = 1, its polynomials lose digits (2e-8 of |T| on the
+// second-order plant), the state space does not. For the peaks' refinement.
+class HessenbergLoop {
+ public:
+  explicit HessenbergLoop(const OpenLoop& open) : d_(open.D) {
+    const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(open.A);
+    h_ = hd.matrixH();
+    const Eigen::MatrixXd q = hd.matrixQ();
+    b_ = q.transpose() * open.B;
+    c_ = open.C * q;
+  }
+  std::complex<double> operator()(double w) const {
+    const Eigen::Index n = h_.rows();
+    const std::complex<double> z = std::polar(1.0, w);
+    Eigen::MatrixXcd m = -h_.cast<std::complex<double>>();
+    m.diagonal().array() += z;
+    Eigen::VectorXcd x = b_.cast<std::complex<double>>();
+    for (Eigen::Index k = 0; k + 1 < n; ++k) {  // one subdiagonal: eliminate it, pivoting between rows k and k + 1
+      if (std::norm(m(k + 1, k)) > std::norm(m(k, k))) {
+        m.row(k).tail(n - k).swap(m.row(k + 1).tail(n - k));
+        std::swap(x(k), x(k + 1));
+      }
+      const std::complex<double> f = m(k + 1, k) / m(k, k);
+      m.row(k + 1).tail(n - k) -= f * m.row(k).tail(n - k);
+      x(k + 1) -= f * x(k);
+    }
+    for (Eigen::Index k = n - 1; k >= 0; --k) {
+      x(k) -= (m.row(k).tail(n - 1 - k) * x.tail(n - 1 - k)).value();
+      x(k) /= m(k, k);
+    }
+    return -((c_.cast<std::complex<double>>() * x).value() + d_);
+  }
+
+ private:
+  Eigen::MatrixXd h_;
+  Eigen::VectorXd b_;
+  Eigen::RowVectorXd c_;
+  double d_;
+};
+
+// The maximum of f over [lo, hi] around a local maximum of the grid, by golden section.
+template <class F>
+std::pair<double, double> golden_maximum(F f, double lo, double hi) {
+  constexpr double r = 0.6180339887498949;  // (√5 − 1)/2
+  double x1 = hi - r * (hi - lo), x2 = lo + r * (hi - lo), f1 = f(x1), f2 = f(x2);
+  for (int i = 0; i < 80 && hi - lo > 1e-11; ++i) {  // ω to 1e-11: the peak's value to rounding
+    if (f1 < f2)
+      lo = x1, x1 = x2, f1 = f2, x2 = lo + r * (hi - lo), f2 = f(x2);
+    else
+      hi = x2, x2 = x1, f2 = f1, x1 = hi - r * (hi - lo), f1 = f(x1);
+  }
+  return f1 < f2 ? std::make_pair(x2, f2) : std::make_pair(x1, f1);
+}
 }  // namespace
 
 Margins loop_margins(const OpenLoop& open) {
@@ -62,6 +122,14 @@ Margins loop_margins(const OpenLoop& open) {
                                 -(n.imag() * d.real() - n.real() * d.imag()) / dd);
   };
   const auto loop = [&](double w) { return at(std::cos(w), -std::sin(w)); };  // L(e^{jω})
+  // |S|² and |T|² from the polynomials: 1 + L = (den − num)/den, so S = den/(den − num) and
+  // T = −num/(den − num), finite where the open loop has its integrator (S = 0, T = 1 at ω = 0)
+  const auto sensitivities = [&](double w) {
+    const double c = std::cos(w), s = -std::sin(w);
+    const std::complex<double> n = at_unit_circle(g.num, c, s), d = at_unit_circle(g.den, c, s);
+    const double dn = std::norm(d - n);
+    return std::make_pair(std::norm(d) / dn, std::norm(n) / dn);
+  };
   static const std::vector<double> grid = frequency_grid();
   static const std::vector<std::pair<double, double>> unit = [] {  // e^{−jω} on the grid
     std::vector<std::pair<double, double>> u;
@@ -69,6 +137,15 @@ Margins loop_margins(const OpenLoop& open) {
     return u;
   }();
   Margins m;
+  // a phase crossover at ω: the gain factor 1/|L| puts a closed-loop pole on the unit
+  // circle there; above 1 it bounds the gain from above, below 1 from below
+  const auto phase_crossover = [&](double w, std::complex<double> l) {
+    if (!(l.real() < 0)) return;
+    const double k = 1.0 / std::abs(l);
+    if (k > 1.0 && k < m.gain_margin) m.gain_margin = k, m.phase_crossover = w;
+    if (k < 1.0 && k > m.gain_margin_lower) m.gain_margin_lower = k, m.gain_margin_lower_crossover = w;
+  };
+  bool below_one = false, above_one = false;  // |L| on the grid, for a loop with no gain crossover
   std::complex<double> prev = at(unit.front().first, unit.front().second);
   for (std::size_t k = 1; k < grid.size(); ++k) {
     const double w0 = grid[k - 1], w1 = grid[k];
@@ -76,6 +153,7 @@ Margins loop_margins(const OpenLoop& open) {
     if (!std::isfinite(cur.real()) || !std::isfinite(cur.imag()))
       throw Error("margins: the loop broken at the plant input has a pole on the unit circle at ω ≈ " +
                   std::to_string(w1) + " rad/sample");
+    (std::norm(cur) < 1.0 ? below_one : above_one) = true;
     // gain crossover: |L| passes 1 (|L|² against 1: no hypot on the scan)
     if ((std::norm(prev) < 1.0) != (std::norm(cur) < 1.0)) {
       const double wc = bisect([&](double w) { return std::norm(loop(w)) - 1.0; }, w0, w1);
@@ -86,23 +164,56 @@ Margins loop_margins(const OpenLoop& open) {
       const double tau = (pm > 0 ? pm : pm + 360.0) * pi / 180.0 / wc;
       m.delay_margin = std::min(m.delay_margin, tau);
     }
-    // phase crossover: L crosses the negative real axis, inside the unit
-    // circle (the only crossings a gain margin is made of; where |L| is tiny
+    // phase crossover: L crosses the negative real axis (where |L| is tiny
     // Im L may change sign many times by rounding, and those are not looked at)
     if ((prev.imag() < 0) != (cur.imag() < 0) && (prev.real() < 0 || cur.real() < 0) &&
-        std::min(std::norm(prev), std::norm(cur)) < 1.0 && std::max(std::norm(prev), std::norm(cur)) > 1e-18) {
+        std::max(std::norm(prev), std::norm(cur)) > 1e-18) {
       const double wp = bisect([&](double w) { return loop(w).imag(); }, w0, w1);
-      const std::complex<double> l = loop(wp);
-      if (l.real() < 0 && std::abs(l) < 1.0 && 1.0 / std::abs(l) < m.gain_margin)
-        m.gain_margin = 1.0 / std::abs(l), m.phase_crossover = wp;
+      phase_crossover(wp, loop(wp));
     }
     prev = cur;
   }
-  // ω = π: L is real there
-  const std::complex<double> at_pi = loop(pi);
-  if (at_pi.real() < 0 && std::abs(at_pi) < 1.0 && 1.0 / std::abs(at_pi) < m.gain_margin)
-    m.gain_margin = 1.0 / std::abs(at_pi), m.phase_crossover = pi;
+  // ω = π and ω = 0: L is real there (at ω = 0 unless the open loop integrates,
+  // its denominator then zero to rounding)
+  phase_crossover(pi, loop(pi));
+  double den_size = 0.0, den_at_1 = 0.0;
+  for (double c : g.den) den_size += std::fabs(c), den_at_1 += c;
+  if (std::fabs(den_at_1) > 1e-9 * den_size) phase_crossover(0.0, loop(0.0));
   if (std::isfinite(m.delay_margin)) m.delay_margin_samples = std::max(0.0, std::ceil(m.delay_margin) - 1.0);
+  else
+    m.delay_margin_note = std::string("infinite: ") + (above_one ? "|L| > 1" : "|L| < 1") +
+                          " at every frequency (no gain crossover), so no extra delay puts a closed-loop pole on the "
+                          "unit circle";
+
+  // Ms and Mt: the largest local maxima of the grid (ω = 0 included) refined
+  std::vector<double> w = {0.0};
+  w.insert(w.end(), grid.begin(), grid.end());
+  std::vector<double> s2(w.size()), t2(w.size());
+  for (std::size_t k = 0; k < w.size(); ++k) std::tie(s2[k], t2[k]) = sensitivities(w[k]);
+  const HessenbergLoop accurate(open);
+  const auto accurate_sensitivities = [&](double x) {  // |S|², |T|²; the polynomials' where L is infinite (ω = 0)
+    const std::complex<double> l = accurate(x);
+    if (!std::isfinite(l.real()) || !std::isfinite(l.imag())) return sensitivities(x);
+    const double r = std::norm(1.0 + l);
+    return std::make_pair(1.0 / r, std::norm(l) / r);
+  };
+  const auto peak = [&](const std::vector<double>& v, bool of_s) {
+    const auto f = [&](double x) { const auto st = accurate_sensitivities(x); return of_s ? st.first : st.second; };
+    const double top = *std::max_element(v.begin(), v.end());
+    std::pair<double, double> best{w.front(), -1.0};
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      const bool local = (k == 0 || v[k] >= v[k - 1]) && (k + 1 == v.size() || v[k] >= v[k + 1]);
+      if (!local || v[k] < 0.25 * top) continue;  // |S| at least half the grid's largest
+      // the grid point itself first: a peak at an end (ω = 0, π) stays there, not a rounding away
+      std::pair<double, double> here{w[k], f(w[k])};
+      const auto refined = golden_maximum(f, w[k == 0 ? 0 : k - 1], w[std::min(k + 1, v.size() - 1)]);
+      if (refined.second > here.second * (1.0 + 1e-14)) here = refined;
+      if (here.second > best.second) best = here;
+    }
+    return std::make_pair(best.first, std::sqrt(best.second));
+  };
+  std::tie(m.ms_omega, m.ms) = peak(s2, true);
+  std::tie(m.mt_omega, m.mt) = peak(t2, false);
   return m;
 }
 

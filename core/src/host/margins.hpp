@@ -11,12 +11,22 @@
 //                  for every extra delay below it, and `delay_margin_samples`
 //                  (the largest whole number below it) is how many extra
 //                  samples of plant delay it survives.
-// No crossover of a kind leaves that margin infinite.
+//   lower gain     1/|L| at the phase crossovers where |L| > 1, the largest
+//   margin         below 1: how far the loop gain may be cut before a
+//                  conditionally stable loop goes unstable (0: no limit), as
+//                  MATLAB's allmargin lists it beside the upper one;
+//   Ms, Mt         max |S| and max |T| over 0 ≤ ω ≤ π, ends included, with
+//                  S = 1/(1 + L) and T = L/(1 + L) (1/Ms is the distance of
+//                  the Nyquist curve from −1): the local maxima of the
+//                  frequency grid refined by golden section.
+// No crossover of a kind leaves that margin infinite; a loop with no gain
+// crossover at all says why its delay margin is (`delay_margin_note`).
 #pragma once
 
 #include "closed_loop.hpp"
 
 #include <limits>
+#include <string>
 
 namespace delaylab {
 
@@ -28,6 +38,13 @@ struct Margins {
   double gain_crossover = std::numeric_limits<double>::quiet_NaN();   // ω, rad/sample
   double delay_margin = inf;             // samples (real)
   double delay_margin_samples = inf;     // whole samples survived
+  std::string delay_margin_note;         // why it is infinite, when it is
+  double gain_margin_lower = 0.0;        // factor (< 1); 0: the gain may be cut without limit
+  double gain_margin_lower_crossover = std::numeric_limits<double>::quiet_NaN();  // ω, rad/sample
+  double ms = std::numeric_limits<double>::quiet_NaN();        // max |S|
+  double ms_omega = std::numeric_limits<double>::quiet_NaN();  // where, rad/sample
+  double mt = std::numeric_limits<double>::quiet_NaN();        // max |T|
+  double mt_omega = std::numeric_limits<double>::quiet_NaN();
 };
 
 // Throws Error when the open loop has no finite frequency response on the
