@@ -980,14 +980,19 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
       h << "<table><tr><th>cell</th><th class=l>axes</th><th class=l>not analysed, or unstable</th></tr>\n"
         << rows.str() << "</table>\n";
     if (x.contains("boundaries") && !x["boundaries"].empty()) {
-      h << "<p>Where stability changes along a grid axis (bisected on the exact spectral radius):</p>\n"
+      h << "<p>Where stability changes along a grid axis (the root of the exact spectral radius − 1, to 1e-12):</p>\n"
            "<table><tr><th class=l>axis</th><th class=l>other coordinates</th><th>stable at</th><th>unstable at</th>"
-           "<th>boundary</th></tr>\n";
-      for (const auto& b : x["boundaries"])
+           "<th>boundary</th><th>spectral radius there</th></tr>\n";
+      for (const auto& b : x["boundaries"]) {
+        char radius[32] = "—";  // computed at the boundary as given (exact.hpp), to the digits that hold
+        if (b.contains("spectral_radius_at_boundary"))
+          std::snprintf(radius, sizeof radius, "%.13g", b["spectral_radius_at_boundary"].get<double>());
         h << "<tr><td class=l>" << html_escape(b["axis"].get<std::string>()) << "</td><td class=l>"
           << html_escape(b["where"].dump()) << "</td><td>" << num(b["stable"].get<double>()) << "</td><td>"
           << num(b["unstable"].get<double>()) << "</td><td>"
-          << (b.contains("boundary") ? num(b["boundary"].get<double>()) : std::string("—")) << "</td></tr>\n";
+          << (b.contains("boundary") ? num(b["boundary"].get<double>()) : std::string("—")) << "</td><td>" << radius
+          << "</td></tr>\n";
+      }
       h << "</table>\n";
     }
     if (x.contains("check")) {
