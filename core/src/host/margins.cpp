@@ -72,9 +72,11 @@ class HessenbergLoop {
   std::complex<double> operator()(double w) const {
     const Eigen::Index n = h_.rows();
     const std::complex<double> z = std::polar(1.0, w);
-    Eigen::MatrixXcd m = -h_.cast<std::complex<double>>();
+    Eigen::MatrixXcd& m = m_;  // the workspace: no allocation a frequency
+    Eigen::VectorXcd& x = x_;
+    m = -h_.cast<std::complex<double>>();
     m.diagonal().array() += z;
-    Eigen::VectorXcd x = b_.cast<std::complex<double>>();
+    x = b_.cast<std::complex<double>>();
     for (Eigen::Index k = 0; k + 1 < n; ++k) {  // one subdiagonal: eliminate it, pivoting between rows k and k + 1
       if (std::norm(m(k + 1, k)) > std::norm(m(k, k))) {
         m.row(k).tail(n - k).swap(m.row(k + 1).tail(n - k));
@@ -96,6 +98,8 @@ class HessenbergLoop {
   Eigen::VectorXd b_;
   Eigen::RowVectorXd c_;
   double d_;
+  mutable Eigen::MatrixXcd m_;
+  mutable Eigen::VectorXcd x_;
 };
 
 // The maximum of f over [lo, hi] around a local maximum of the grid, by golden section.
