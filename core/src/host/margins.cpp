@@ -68,29 +68,40 @@ class HessenbergLoop {
     const Eigen::MatrixXd q = hd.matrixQ();
     b_ = q.transpose() * open.B;
     c_ = open.C * q;
+    m_.resize(static_cast<std::size_t>(h_.rows() * h_.rows()));
+    x_.resize(static_cast<std::size_t>(h_.rows()));
   }
   std::complex<double> operator()(double w) const {
+    using C = std::complex<double>;
     const Eigen::Index n = h_.rows();
-    const std::complex<double> z = std::polar(1.0, w);
-    Eigen::MatrixXcd& m = m_;  // the workspace: no allocation a frequency
-    Eigen::VectorXcd& x = x_;
-    m = -h_.cast<std::complex<double>>();
-    m.diagonal().array() += z;
-    x = b_.cast<std::complex<double>>();
+    const C z = std::polar(1.0, w);
+    // zI − H, row-major, in the workspace: no allocation a frequency
+    C* m = m_.data();
+    C* x = x_.data();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      for (Eigen::Index j = 0; j < n; ++j) m[i * n + j] = -h_(i, j);
+      m[i * n + i] += z;
+      x[i] = b_(i);
+    }
     for (Eigen::Index k = 0; k + 1 < n; ++k) {  // one subdiagonal: eliminate it, pivoting between rows k and k + 1
-      if (std::norm(m(k + 1, k)) > std::norm(m(k, k))) {
-        m.row(k).tail(n - k).swap(m.row(k + 1).tail(n - k));
-        std::swap(x(k), x(k + 1));
+      C* rk = m + k * n;
+      C* r1 = rk + n;
+      if (std::norm(r1[k]) > std::norm(rk[k])) {
+        for (Eigen::Index j = k; j < n; ++j) std::swap(rk[j], r1[j]);
+        std::swap(x[k], x[k + 1]);
       }
-      const std::complex<double> f = m(k + 1, k) / m(k, k);
-      m.row(k + 1).tail(n - k) -= f * m.row(k).tail(n - k);
-      x(k + 1) -= f * x(k);
+      const C f = r1[k] / rk[k];
+      for (Eigen::Index j = k + 1; j < n; ++j) r1[j] -= f * rk[j];
+      x[k + 1] -= f * x[k];
     }
+    C y = d_;
     for (Eigen::Index k = n - 1; k >= 0; --k) {
-      x(k) -= (m.row(k).tail(n - 1 - k) * x.tail(n - 1 - k)).value();
-      x(k) /= m(k, k);
+      C acc = x[k];
+      for (Eigen::Index j = k + 1; j < n; ++j) acc -= m[k * n + j] * x[j];
+      x[k] = acc / m[k * n + k];
+      y += c_(k) * x[k];
     }
-    return -((c_.cast<std::complex<double>>() * x).value() + d_);
+    return -y;
   }
 
  private:
@@ -98,8 +109,7 @@ class HessenbergLoop {
   Eigen::VectorXd b_;
   Eigen::RowVectorXd c_;
   double d_;
-  mutable Eigen::MatrixXcd m_;
-  mutable Eigen::VectorXcd x_;
+  mutable std::vector<std::complex<double>> m_, x_;
 };
 
 // The maximum of f over [lo, hi] around a local maximum of the grid, by golden section.
@@ -202,17 +212,43 @@ Margins loop_margins(const OpenLoop& open) {
     return std::make_pair(1.0 / r, std::norm(l) / r);
   };
   const auto peak = [&](const std::vector<double>& v, bool of_s) {
+    const auto fast = [&](double x) { const auto st = sensitivities(x); return of_s ? st.first : st.second; };
     const auto f = [&](double x) { const auto st = accurate_sensitivities(x); return of_s ? st.first : st.second; };
     const double top = *std::max_element(v.begin(), v.end());
-    std::pair<double, double> best{w.front(), -1.0};
+    // each local maximum of the grid refined on the polynomials (cheap) ...
+    struct Found {
+      std::size_t k;
+      double omega, value;
+    };
+    std::vector<Found> found;
     for (std::size_t k = 0; k < v.size(); ++k) {
       const bool local = (k == 0 || v[k] >= v[k - 1]) && (k + 1 == v.size() || v[k] >= v[k + 1]);
       if (!local || v[k] < 0.25 * top) continue;  // |S| at least half the grid's largest
-      // the grid point itself first: a peak at an end (ω = 0, π) stays there, not a rounding away
-      std::pair<double, double> here{w[k], f(w[k])};
-      const auto refined = golden_maximum(f, w[k == 0 ? 0 : k - 1], w[std::min(k + 1, v.size() - 1)]);
-      if (refined.second > here.second * (1.0 + 1e-14)) here = refined;
-      if (here.second > best.second) best = here;
+      const auto r = golden_maximum(fast, w[k == 0 ? 0 : k - 1], w[std::min(k + 1, v.size() - 1)]);
+      found.push_back(r.second > v[k] ? Found{k, r.first, r.second} : Found{k, w[k], v[k]});
+    }
+    double largest = 0.0;
+    for (const auto& c : found) largest = std::max(largest, c.value);
+    // ... and those the polynomials' rounding (≲ 1e-7) cannot tell from the largest, on the state
+    // space: the vertex of the parabola through three points 1e-4 apart around it (its cubic
+    // term moves the value by ~1e-16), the grid point itself first (a peak at ω = 0 or π stays there)
+    std::pair<double, double> best{w.front(), -1.0};
+    const auto consider = [&](double x, double value) {
+      if (value > best.second * (1.0 + 1e-14) || best.second < 0) best = {x, value};
+    };
+    for (const auto& c : found) {
+      if (c.value < largest * (1.0 - 1e-6)) continue;
+      const double lo = w[c.k == 0 ? 0 : c.k - 1], hi = w[std::min(c.k + 1, v.size() - 1)];
+      consider(w[c.k], f(w[c.k]));
+      const double h = std::min(1e-4, 0.25 * (hi - lo));
+      const double b = std::clamp(c.omega, lo + h, hi - h), a = b - h, e = b + h;
+      const double fa = f(a), fb = f(b), fe = f(e);
+      consider(a, fa), consider(b, fb), consider(e, fe);
+      const double den = (b - a) * (fb - fe) - (b - e) * (fb - fa);
+      if (den != 0.0) {
+        const double x = b - 0.5 * ((b - a) * (b - a) * (fb - fe) - (b - e) * (b - e) * (fb - fa)) / den;
+        if (x > lo && x < hi && (fa + fe - 2 * fb) < 0) consider(x, f(x));
+      }
     }
     return std::make_pair(best.first, std::sqrt(best.second));
   };

@@ -18,7 +18,9 @@
 //   Ms, Mt         max |S| and max |T| over 0 ≤ ω ≤ π, ends included, with
 //                  S = 1/(1 + L) and T = L/(1 + L) (1/Ms is the distance of
 //                  the Nyquist curve from −1): the local maxima of the
-//                  frequency grid refined by golden section.
+//                  frequency grid refined by golden section on the
+//                  polynomials, then by a parabola on the realization
+//                  (the polynomials lose digits where poles cluster at 1).
 // No crossover of a kind leaves that margin infinite; a loop with no gain
 // crossover at all says why its delay margin is (`delay_margin_note`).
 #pragma once
