@@ -940,7 +940,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
   std::vector<std::string> shown = {"var_e", "var_e_true", "offset", "var_u", "var_du", "var_pred", "iae"};
   if (prov.contains("exact") && prov["exact"]["method"] != "monte-carlo")
     for (const char* m : {"exact_stable", "exact_var_e", "exact_var_u", "exact_offset_load", "exact_gain_margin",
-                          "exact_phase_margin", "exact_delay_margin"})
+                          "exact_gain_margin_lower", "exact_phase_margin", "exact_delay_margin", "exact_ms"})
       shown.push_back(m);
   for (const auto& m : shown) h << "<th>" << m << "</th>";
   h << "</tr>\n";
