@@ -240,6 +240,12 @@ TEST_CASE("exact cli: a stability boundary is refined to 1e-12 and its radius is
         b["where"]["model.gain_factor"] == 0.8)
       boundary = b["boundary"].get<double>(), radius = b["spectral_radius_at_boundary"].get<double>();
   CHECK(boundary == Approx(0.544919886492).epsilon(0).margin(1e-9));
+  // every boundary of the grid (32 of them): its radius is 1 to rounding where it is printed
+  CHECK(s["exact"]["boundaries"].size() == 32);
+  for (const auto& b : s["exact"]["boundaries"]) {
+    INFO(b.dump());
+    CHECK(std::fabs(b["spectral_radius_at_boundary"].get<double>() - 1.0) < 1e-11);
+  }
   CHECK(radius == Approx(1.0).epsilon(0).margin(1e-10));
   CHECK_THAT(r.out, Contains("spectral radius there"));
   // the radius printed is the one `analyze` finds at the printed value
