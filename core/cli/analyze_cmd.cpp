@@ -121,13 +121,28 @@ void print_closed_loop(const Experiment& e, const nlohmann::json& j) {
     row("as the outputs see it", std::to_string(j["observed_states"].get<int>()) + " states, spectral radius " +
                                      g(j["observed_spectral_radius"].get<double>()) +
                                      ": e, u, ŷ stay bounded; the figures below are theirs");
+  // the disturbances' own modes: not the loop's, whatever they are
+  for (const auto& x : j.value("exogenous_modes", nlohmann::json::array())) {
+    std::string modes;
+    for (const auto& z : x["poles"]) {
+      std::snprintf(b, sizeof b, "%s%.5g%+.5gj", modes.empty() ? "" : ", ", z[0].get<double>(), z[1].get<double>());
+      modes += b;
+    }
+    const std::string verdict = x["verdict"].get<std::string>();
+    row("exogenous modes", x["origin"].get<std::string>() + ": " + (modes.empty() ? "none" : modes) +
+                               (verdict == "stable"     ? "  (decays)"
+                                : verdict == "marginal" ? "  (marginal: the load persists; not a mode of the loop)"
+                                                        : "  (unstable: the load grows without bound; not a mode of the loop)"));
+  }
   if (!j["stable"].get<bool>() && !bounded) return;
   const auto& v = j["stationary_variance"];
   auto var = [&](const char* k) { return v[k].is_null() ? std::string("none") : g(v[k].get<double>()); };
-  if (j.contains("not_stationary")) row("stationary variances", "none: " + j["not_stationary"].get<std::string>());
-  else
+  const bool any = !v["e"].is_null() || !v["e_true"].is_null() || !v["u"].is_null() || !v["du"].is_null() || !v["pred"].is_null();
+  if (any)
     row("stationary variances", "e = y* − y: " + var("e") + ", e_true: " + var("e_true") + ", u: " + var("u") +
                                     ", Δu: " + var("du") + ", d-step prediction error: " + var("pred"));
+  if (j.contains("not_stationary") && !j["not_stationary"].get<std::string>().empty())
+    row(any ? "  where none" : "stationary variances", (any ? "" : "none: ") + j["not_stationary"].get<std::string>());
   const auto& o = j["offsets"];
   row("offset, unit y* step", o["setpoint_step"].is_null() ? "none" : g(o["setpoint_step"].get<double>()) + "  (e(∞))");
   row("offset, unit load step", o["load_step"].is_null() ? "none" : g(o["load_step"].get<double>()) + "  (e(∞) after ξ = 1)");

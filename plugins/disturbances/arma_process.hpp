@@ -14,11 +14,9 @@
 // ξ(t) is stationary from t = 0, with N draws before the first sample; A
 // must then be stable. Start at rest: x(0) = 0 (convention 1).
 //
-// The linear realization is (F, g, e1ᵀ, σ) from rest: LinearRealization has
-// no initial covariance, so for the stationary start the exact analysis's
-// stationary variances, poles, offsets and margins are exact, and its
-// expected windowed metrics (method = "both") are those of a start from rest,
-// which differ from the runs' by the start's transient, F^t P F^tᵀ.
+// The linear realization is (F, g, e1ᵀ, σ), with the initial covariance P
+// for the stationary start, so that the exact analysis's expected windowed
+// metrics (method = "both") start where the runs do.
 #pragma once
 
 #include <delaylab/errors.hpp>
@@ -103,6 +101,7 @@ class ArmaProcess {
     r.C = Eigen::MatrixXd::Zero(1, N);
     if (N > 0) r.C(0, 0) = 1.0;
     r.D = Eigen::MatrixXd::Constant(1, 1, sd_);
+    if (stationary_ && N > 0) r.initial_covariance = start_factor_ * start_factor_.transpose();
     return r;
   }
 

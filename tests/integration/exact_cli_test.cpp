@@ -165,3 +165,99 @@ TEST_CASE("exact cli: a loop stable only to rounding has no stationary variance 
   const auto m = summary(out)["cells"][0]["metrics"];
   CHECK((!m.contains("exact_var_e") || m["exact_var_e"]["mean"].is_null()));
 }
+
+// ---- issue 23, §§1-2: the loop's own modes, exogenous modes apart, every stationary variance that exists
+
+TEST_CASE("exact cli: an open-loop unstable plant has the loop's spectral radius, and a stable loop on it runs", "[exact]") {
+  // a = [−1.5]: the paper's output disturbance 0.9329/A ξ has a pole no controller moves
+  const std::vector<std::string> unstable_plant = {"--set", "plant.a=[-1.5]"};
+  auto analyze = [&](const std::string& kp) {
+    std::vector<std::string> args = {"analyze", example("kfp-pi.toml").string(), "--json", "--set", "controller.kp=" + kp};
+    args.insert(args.end(), unstable_plant.begin(), unstable_plant.end());
+    const auto r = itest::delaylab(args);
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    return nlohmann::json::parse(r.out)["closed_loop"];
+  };
+  const auto slow = analyze("-1.36"), fast = analyze("-5");
+  INFO(slow.dump(1));
+  CHECK(slow["spectral_radius"].get<double>() == Approx(1.125383).margin(1e-6));
+  CHECK(slow["stable"] == false);
+  CHECK(fast["spectral_radius"].get<double>() == Approx(0.800937).margin(1e-6));
+  CHECK(fast["stable"] == true);
+  // the load step's own mode is listed apart, by its origin, and is not the loop's
+  REQUIRE(fast.contains("exogenous_modes"));
+  CHECK_THAT(fast["exogenous_modes"].dump(), Contains("disturbance[0] 'step'") && Contains("marginal"));
+  // the simulation agrees: with kp = −5 every sample of the run is finite and the check passes
+  const fs::path out = itest::fresh_dir("exact_unstable_plant") / "out";
+  std::vector<std::string> args = {"run", example("kfp-pi.toml").string(), "--set", "controller.kp=-5",
+                                   "--set", "experiment.method=\"both\"", "--set", "experiment.samples=2000",
+                                   "--out", out.string(), "--quiet"};
+  args.insert(args.end(), unstable_plant.begin(), unstable_plant.end());
+  const auto r = itest::delaylab(args);
+  INFO(r.err);
+  CHECK(r.exit_code == 0);
+  CHECK_THAT(r.err, !Contains("diverged"));
+}
+
+TEST_CASE("exact cli: a random-walk load leaves e, Δu and the prediction error stationary, and says why u is not", "[exact]") {
+  // smith-pi.toml without its noises, its load step replaced by a random walk of 1e-3 per sample
+  const fs::path dir = itest::fresh_dir("exact_random_walk");
+  std::string text = itest::read_text(example("smith-pi.toml"));
+  text = text.substr(0, text.find("[[disturbance]]")) + "[[disturbance]]\nplugin = \"random_walk\"\nvariance = 1e-3\n";
+  const fs::path file = dir / "smith-pi-random-walk.toml";
+  std::ofstream(file) << text;
+  const std::vector<std::string> noise_free = {"--set", "plant.process_noise_variance=0", "--set",
+                                               "plant.measurement_noise_variance=0"};
+  std::vector<std::string> args = {"analyze", file.string(), "--json"};
+  args.insert(args.end(), noise_free.begin(), noise_free.end());
+  const auto a = itest::delaylab(args);
+  INFO(a.err);
+  REQUIRE(a.exit_code == 0);
+  const auto j = nlohmann::json::parse(a.out)["closed_loop"];
+  INFO(j.dump(1));
+  const auto& v = j["stationary_variance"];
+  CHECK(v["e"].get<double>() == Approx(0.260858).epsilon(1e-5));
+  CHECK(v["du"].get<double>() == Approx(0.0041911).epsilon(1e-4));
+  CHECK(v["pred"].get<double>() == Approx(0.056163).epsilon(1e-5));
+  CHECK(v["u"].is_null());
+  CHECK_THAT(j["not_stationary"].dump(), Contains("random_walk"));
+  CHECK_THAT(j["exogenous_modes"].dump(), Contains("random_walk") && Contains("marginal"));
+  args.erase(args.begin() + 2);  // the text report
+  const auto text_out = itest::delaylab(args);
+  CHECK_THAT(text_out.out, Contains("0.260858") && Contains("exogenous"));
+}
+
+TEST_CASE("exact cli: a load that grows without bound is named as such, and the loop's verdict is the loop's", "[exact]") {
+  const fs::path dir = itest::fresh_dir("exact_growing_load");
+  std::string text = itest::read_text(example("kfp-pi.toml"));
+  text = text.substr(0, text.find("[[disturbance]]")) +
+         "[[disturbance]]\nplugin = \"arma\"\na = [-1.01]\nnoise_variance = 1e-6\nstart = \"rest\"\n";
+  const fs::path file = dir / "growing.toml";
+  std::ofstream(file) << text;
+  const auto a = itest::delaylab({"analyze", file.string(), "--json"});
+  INFO(a.err);
+  REQUIRE(a.exit_code == 0);
+  const auto j = nlohmann::json::parse(a.out)["closed_loop"];
+  INFO(j.dump(1));
+  CHECK(j["stable"] == true);
+  CHECK_THAT(j["exogenous_modes"].dump(), Contains("disturbance[0] 'arma'") && Contains("unstable"));
+  const auto t = itest::delaylab({"analyze", file.string()});
+  CHECK_THAT(t.out, Contains("grows without bound"));
+}
+
+TEST_CASE("exact cli: Figs. 16-17's stable cells report their own loops' radii, not the plant's unobservable pole", "[exact]") {
+  const fs::path out = itest::fresh_dir("exact_fig17_radius") / "out";
+  const auto r = itest::delaylab({"run", paper("fig17-stability-boundary.toml").string(), "--out", out.string(), "--quiet"});
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  int stable = 0, at_plant_pole = 0;
+  const auto s = summary(out);
+  for (const auto& cell : s["cells"]) {
+    if (cell["exact"]["stable"] != true) continue;
+    ++stable;
+    at_plant_pole += std::fabs(cell["exact"]["spectral_radius"].get<double>() - 0.9321) < 1e-9;
+  }
+  CHECK(stable > 100);
+  CHECK(at_plant_pole == 0);
+}

@@ -24,7 +24,9 @@
 // their D columns of u must be zero (the host checks). Entries of ŷ below a
 // predictor's first_horizon() may be any value; no controller reads them.
 //
-// The state starts at rest, x(0) = 0 (convention 1), except for jumps: at
+// The state starts at rest, x(0) = 0 (convention 1), unless the realization
+// declares an initial covariance (x(0) ~ N(0, P0), drawn when the run
+// restarts), and except for jumps: at
 // sample `at`, before z(at) is read, x(at) += dx. That is how an exogenous
 // signal with an onset is an autonomous system: a step of size h at sample
 // k is A = 1, C = 1, one jump {k, [h]}; a ramp held after a duration is a
@@ -49,6 +51,10 @@ struct LinearRealization {
     Eigen::VectorXd dx;  // added to x(at)
   };
   std::vector<Jump> jumps;
+  // The covariance of x(0) for a state that starts random, with mean 0 (a
+  // disturbance that starts stationary: ar1, arma); empty: x(0) = 0. The
+  // exact analysis's expected windowed metrics start from it.
+  Eigen::MatrixXd initial_covariance;
 
   int states() const noexcept { return static_cast<int>(A.rows()); }
 };

@@ -25,7 +25,8 @@ inline constexpr const char* version_string = "0.1.0";
 // library's functions must agree on its layout).
 // 4: PluginBase::do_linearity (linear realizations), Predictor's extra-signal
 // labels, ParamDecl::symbol, ArxModel::ts.
-inline constexpr std::uint32_t plugin_abi_version = 4;
+// 5: LinearRealization::initial_covariance.
+inline constexpr std::uint32_t plugin_abi_version = 5;
 
 #define DELAYLAB_STR2(x) #x
 #define DELAYLAB_STR(x) DELAYLAB_STR2(x)

@@ -74,6 +74,12 @@ std::string check_realization(const LinearRealization& r, PluginKind kind, int d
     if (j.dx.size() != n) return "a jump of " + std::to_string(j.dx.size()) + " states, the realization has " + std::to_string(n);
     if (!j.dx.allFinite()) return "a jump has a non-finite entry";
   }
+  if (r.initial_covariance.size() > 0) {
+    const Eigen::MatrixXd& p0 = r.initial_covariance;
+    if (p0.rows() != n || p0.cols() != n) return "the initial covariance is " + dims(p0) + ", expected " + want(n, n);
+    if (!p0.allFinite()) return "the initial covariance has a non-finite entry";
+    if ((p0 - p0.transpose()).norm() > 1e-12 * std::max(1.0, p0.norm())) return "the initial covariance is not symmetric";
+  }
   // measured / updated before u(t) exists: no feed-through from u
   if (kind == PluginKind::plant && !r.D.col(0).isZero(0.0))
     return "D feeds u(t) through to y(t), but the engine measures the plant before u(t) is computed";

@@ -87,7 +87,7 @@ nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::js
 bool stable_with_extra_delay(const Experiment& e, int k) {
   const Composition c = compose_closed_loop(e, k);
   const Eigen::MatrixXd a = c.loop->loop_matrix();
-  return spectral_radius(a) < 1.0;
+  return asymptotically_stable(a, eigenvalues(a));
 }
 }  // namespace
 
@@ -106,6 +106,14 @@ nlohmann::json closed_loop_json(const Experiment& e, const ExactAnalysis& a) {
     j["observed_states"] = a.observed->loop_states;
     j["observed_spectral_radius"] = a.observed_spectral_radius;
   }
+  // the disturbances' own modes, apart from the loop's
+  nlohmann::json exo = nlohmann::json::array();
+  for (const auto& x : a.exogenous) {
+    const char* side = x.side == ModeSide::inside ? "stable" : x.side == ModeSide::marginal ? "marginal" : "unstable";
+    exo.push_back({{"origin", x.origin}, {"poles", complex_list(x.poles)},
+                   {"radius", spectral_radius(x.poles)}, {"verdict", side}});
+  }
+  j["exogenous_modes"] = exo;
   j["stationary_variance"] = {{"e", finite_or_null(a.variance[Out::e])},
                               {"e_true", finite_or_null(a.variance[Out::e_true])},
                               {"u", finite_or_null(a.variance[Out::u])},

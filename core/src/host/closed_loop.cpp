@@ -1,12 +1,14 @@
 #include "closed_loop.hpp"
 
 #include <delaylab/plugin.hpp>
+#include <delaylab/spectrum.hpp>
 
 #include <Eigen/QR>
 #include <Eigen/SVD>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace delaylab {
 
@@ -19,6 +21,10 @@ const std::vector<std::string>& ClosedLoop::output_names() {
 namespace {
 
 std::string who(const PluginSpec& s) { return std::string(to_string(s.entry->kind)) + " '" + s.entry->name + "'"; }
+// the k-th disturbance, by its place in the file: "disturbance[0] 'step'"
+std::string who(const PluginSpec& s, std::size_t k) {
+  return std::string(to_string(s.entry->kind)) + "[" + std::to_string(k) + "] '" + s.entry->name + "'";
+}
 
 // A plugin's realization (asked when the experiment was resolved), checked
 // against its kind; nullopt, with the reason appended to `not_linear`, when
@@ -87,7 +93,7 @@ Composition compose_closed_loop(const Experiment& e, int extra_delay) {
   const int xw = block("extra plant delay", extra_delay);
   cl.loop_states = offset;
   std::vector<int> xd;
-  for (std::size_t k = 0; k < dist.size(); ++k) xd.push_back(block(who(e.disturbances[k]), dist[k].states()));
+  for (std::size_t k = 0; k < dist.size(); ++k) xd.push_back(block(who(e.disturbances[k], k), dist[k].states()));
   const int Ns = offset;
 
   // noises, in order: the plant's, the predictor's, the controller's, each disturbance's
@@ -99,7 +105,7 @@ Composition compose_closed_loop(const Experiment& e, int extra_delay) {
   add_noises(*plant, who(e.plant));
   add_noises(*pred, who(e.predictor));
   add_noises(*ctrl, who(e.controller));
-  for (std::size_t k = 0; k < dist.size(); ++k) add_noises(dist[k], who(e.disturbances[k]));
+  for (std::size_t k = 0; k < dist.size(); ++k) add_noises(dist[k], who(e.disturbances[k], k));
 
   const Basis B{Ns, d + 2, static_cast<int>(cl.noises.size())};
   const int W = B.width();
@@ -198,6 +204,17 @@ Composition compose_closed_loop(const Experiment& e, int extra_delay) {
       cl.jumps.push_back({j.at, std::move(dx)});
     }
   std::stable_sort(cl.jumps.begin(), cl.jumps.end(), [](const auto& a, const auto& b) { return a.at < b.at; });
+  // the disturbances' random starts, each block's factor in its rows
+  std::vector<Eigen::MatrixXd> starts;
+  Eigen::Index start_columns = 0;
+  for (std::size_t k = 0; k < dist.size(); ++k) {
+    starts.push_back(dist[k].initial_covariance.size() > 0 ? covariance_factor(dist[k].initial_covariance)
+                                                           : Eigen::MatrixXd(dist[k].states(), 0));
+    start_columns += starts.back().cols();
+  }
+  cl.X0 = Eigen::MatrixXd::Zero(Ns, start_columns);
+  for (std::size_t k = 0, column = 0; k < dist.size(); column += static_cast<std::size_t>(starts[k].cols()), ++k)
+    cl.X0.block(xd[k], static_cast<Eigen::Index>(column), dist[k].states(), starts[k].cols()) = starts[k];
 
   // the loop broken at the plant input: the plant driven by v
   const Eigen::MatrixXd Xo = step(B.unit(B.v()));
@@ -212,28 +229,60 @@ Composition compose_closed_loop(const Experiment& e, int extra_delay) {
   return out;
 }
 
-std::optional<ClosedLoop> observed_part(const ClosedLoop& cl) {
-  const int Nl = cl.loop_states, N = cl.states(), Nd = N - Nl;
-  if (Nl == 0 || (Nd > 0 && !cl.A.bottomLeftCorner(Nd, Nl).isZero(0.0))) return std::nullopt;
-  const Eigen::MatrixXd All = cl.A.topLeftCorner(Nl, Nl);
-  // An orthonormal basis of the observable subspace, span{Cᵀ, AᵀCᵀ, (Aᵀ)²Cᵀ, …}
-  // grown one power at a time until it stops growing (at most Nl steps).
-  const double tol = 1e-10 * std::max(1.0, All.cwiseAbs().rowwise().sum().maxCoeff());
-  Eigen::MatrixXd basis(Nl, 0);
-  Eigen::MatrixXd grow = cl.C.leftCols(Nl).transpose();
+ModeSide mode_side(const Eigen::MatrixXd& a, std::complex<double> lambda) {
+  const double radius = std::abs(lambda);
+  // far from the circle, rounding cannot have put it on the other side
+  if (std::fabs(radius - 1.0) > 1e-6) return radius < 1.0 ? ModeSide::inside : ModeSide::outside;
+  const Eigen::Index n = a.rows();
+  const std::complex<double> mu = lambda / radius;
+  // A − μI as the real matrix [[A − Re μ, Im μ], [−Im μ, A − Re μ]]: the same smallest singular value
+  const bool real = mu.imag() == 0.0;
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(real ? n : 2 * n, real ? n : 2 * n);
+  m.topLeftCorner(n, n) = a - mu.real() * Eigen::MatrixXd::Identity(n, n);
+  if (!real) {
+    m.bottomRightCorner(n, n) = m.topLeftCorner(n, n);
+    m.topRightCorner(n, n) = mu.imag() * Eigen::MatrixXd::Identity(n, n);
+    m.bottomLeftCorner(n, n) = -mu.imag() * Eigen::MatrixXd::Identity(n, n);
+  }
+  const Eigen::BDCSVD<Eigen::MatrixXd> svd(m);
+  const double smallest = svd.singularValues().minCoeff();
+  const double rounding = 64.0 * static_cast<double>(n) * std::numeric_limits<double>::epsilon() * std::max(1.0, a.norm());
+  if (smallest <= rounding) return ModeSide::marginal;
+  return radius < 1.0 ? ModeSide::inside : ModeSide::outside;
+}
+
+bool asymptotically_stable(const Eigen::MatrixXd& a, const std::vector<std::complex<double>>& eigenvalues) {
+  for (const auto& l : eigenvalues)
+    if (mode_side(a, l) != ModeSide::inside) return false;
+  return true;
+}
+
+Eigen::MatrixXd observable_basis(const Eigen::MatrixXd& a, const Eigen::MatrixXd& c) {
+  const Eigen::Index N = a.rows();
+  const double tol = 1e-10 * std::max(1.0, a.cwiseAbs().rowwise().sum().maxCoeff());
+  Eigen::MatrixXd basis(N, 0);
+  Eigen::MatrixXd grow = c.transpose();
   grow /= std::max(1.0, grow.cwiseAbs().maxCoeff());
-  for (int k = 0; k <= Nl && basis.cols() < Nl && grow.cols() > 0; ++k) {
+  for (Eigen::Index k = 0; k <= N && basis.cols() < N && grow.cols() > 0; ++k) {
     for (int pass = 0; pass < 2 && basis.cols() > 0; ++pass) grow -= basis * (basis.transpose() * grow);
     const Eigen::JacobiSVD<Eigen::MatrixXd> svd(grow, Eigen::ComputeThinU);
     Eigen::Index r = 0;
     while (r < svd.singularValues().size() && svd.singularValues()(r) > tol) ++r;
     if (r == 0) break;
     const Eigen::MatrixXd fresh = svd.matrixU().leftCols(r);
-    Eigen::MatrixXd wider(Nl, basis.cols() + r);
+    Eigen::MatrixXd wider(N, basis.cols() + r);
     wider << basis, fresh;
     basis = std::move(wider);
-    grow = All.transpose() * fresh;
+    grow = a.transpose() * fresh;
   }
+  return basis;
+}
+
+std::optional<ClosedLoop> observed_part(const ClosedLoop& cl) {
+  const int Nl = cl.loop_states, N = cl.states(), Nd = N - Nl;
+  if (Nl == 0 || (Nd > 0 && !cl.A.bottomLeftCorner(Nd, Nl).isZero(0.0))) return std::nullopt;
+  const Eigen::MatrixXd All = cl.A.topLeftCorner(Nl, Nl);
+  const Eigen::MatrixXd basis = observable_basis(All, cl.C.leftCols(Nl));
   const int r = static_cast<int>(basis.cols());
   if (r == 0 || r == Nl) return std::nullopt;
   // Claim a hidden part only where it is one to rounding: the outputs do not
@@ -271,6 +320,7 @@ std::optional<ClosedLoop> observed_part(const ClosedLoop& cl) {
   o.Dxi = cl.Dxi;
   o.noises = cl.noises;
   for (const auto& j : cl.jumps) o.jumps.push_back({j.at, on_states(j.dx)});
+  o.X0 = on_states(cl.X0);
   o.loop_states = r;
   o.delay = cl.delay;
   o.blocks.push_back({"the loop as its outputs see it", 0, r});

@@ -14,8 +14,9 @@
 // n(t): every plugin's unit-variance white noises, independent;
 // X = [plant | predictor | controller | u(t−1) | ŷ(t−1+d|t−1) … ŷ(t|t−d) | disturbances];
 // the first `loop_states` are the loop, the disturbances' states after them
-// are exogenous (they receive nothing from the loop). X(0) = 0, then the
-// disturbances' jumps (X(at) += dx before z(at) is read).
+// are exogenous (they receive nothing from the loop). X(0) = 0 but for the
+// disturbances that start random (X0), then the disturbances' jumps
+// (X(at) += dx before z(at) is read).
 //
 // Outputs z (Output): y, y_true, u, Δu(t) = u(t) − u(t−1), ŷ(t+d|t), ξ, y*,
 // e = y* − y, e_true = y* − y_true, and the d-step prediction error
@@ -29,6 +30,7 @@
 
 #include <Eigen/Core>
 
+#include <complex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -45,6 +47,10 @@ struct ClosedLoop {
   Eigen::VectorXd Bxi, Dxi;
   std::vector<std::string> noises;             // "plant w", "disturbance[0] 'white' e", …
   std::vector<LinearRealization::Jump> jumps;  // in X, in time order
+  // X(0) = X0 ζ, ζ ~ N(0, I): the disturbances that start stationary
+  // (LinearRealization::initial_covariance), one column a direction; no
+  // columns when every state starts at rest
+  Eigen::MatrixXd X0;
   int loop_states = 0;
   int delay = 0;  // d of the design model
 
@@ -83,6 +89,22 @@ struct Composition {
 // Error naming the plugin. `extra_delay` adds that many samples of delay between the
 // controller and the plant (the delay margin's question).
 Composition compose_closed_loop(const Experiment& e, int extra_delay = 0);
+
+// Where a mode λ of a state matrix `a` lies against the unit circle. It is
+// `marginal` when it is on the circle to rounding: λ/|λ| is an eigenvalue of
+// a matrix within rounding of `a`, σ_min(a − (λ/|λ|) I) ≤ 64 N ε ‖a‖_F (a
+// backward-error test: an integrator at exactly 1 that the eigensolver
+// moved to 1 ± 1e-16 is marginal, whichever side rounding put it on).
+enum class ModeSide { inside, marginal, outside };
+ModeSide mode_side(const Eigen::MatrixXd& a, std::complex<double> lambda);
+// Every eigenvalue (of `a`, already computed) strictly inside and none marginal.
+bool asymptotically_stable(const Eigen::MatrixXd& a, const std::vector<std::complex<double>>& eigenvalues);
+
+// An orthonormal basis of the observable subspace of (a, c), span{cᵀ, aᵀcᵀ,
+// (aᵀ)²cᵀ, …}, grown one power at a time (each new block orthogonalized
+// against the basis, its rank from an SVD) until it stops growing. Its
+// complement, the unobservable subspace, is a-invariant and c maps it to 0.
+Eigen::MatrixXd observable_basis(const Eigen::MatrixXd& a, const Eigen::MatrixXd& c);
 
 // The loop as its outputs see it. The states no output observes (z = C x
 // for every output of ClosedLoop::Output) form an A-invariant subspace, so

@@ -6,12 +6,15 @@
 #include <delaylab/spectrum.hpp>
 
 #include <Eigen/LU>
+#include <Eigen/QR>
+#include <Eigen/SVD>
 
 #include <tbb/global_control.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <set>
 
@@ -101,6 +104,40 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
   }
   auto hkj = [&](long k, int j) { return h.data() + (static_cast<std::size_t>(k) * P + j) * M; };
 
+  // The random start's response z(t) = C Aᵗ X0 ζ (disturbances that start
+  // stationary): g_t = C Aᵗ X0 for t < K0, row-major by t as h is, stopping
+  // once Aᵗ X0 is negligible.
+  const int M0 = static_cast<int>(cl.X0.cols());
+  std::vector<double> g0;
+  long K0 = 0;
+  if (M0 > 0) {
+    Eigen::MatrixXd v = cl.X0;
+    double total = 0.0;
+    for (; K0 < b; ++K0) {
+      const double size = v.squaredNorm();
+      total += size;
+      if (size <= 1e-34 * total) break;
+      const Eigen::MatrixXd g = cl.C * v;  // P × M0
+      for (int o = 0; o < P; ++o)
+        for (int i = 0; i < M0; ++i) g0.push_back(g(o, i));
+      v = cl.A * v;
+    }
+  }
+  // adds the random start to output j's per-sample variances, and returns
+  // its part of var Σ_{t∈[lo, b)} z_t, |Σ_t g_t[j]|²
+  auto add_random_start = [&](int j, long lo, std::vector<double>& var_t) {
+    std::vector<double> window_sum(static_cast<std::size_t>(M0), 0.0);
+    for (long t = 0; t < K0; ++t)
+      for (int i = 0; i < M0; ++i) {
+        const double g = g0[(static_cast<std::size_t>(t) * P + j) * M0 + i];
+        var_t[static_cast<std::size_t>(t)] += g * g;
+        if (t >= lo) window_sum[static_cast<std::size_t>(i)] += g;
+      }
+    double s = 0.0;
+    for (double w : window_sum) s += w * w;
+    return s;
+  };
+
   // For output j over [lo, b): the expected windowed variance, and the
   // per-sample variances var z_t (t < b).
   struct Moments {
@@ -119,6 +156,7 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
       if (t < K)
         for (int i = 0; i < M; ++i) acc += hkj(t, j)[i] * hkj(t, j)[i];
     }
+    const double s2_start = M0 > 0 ? add_random_start(j, lo, r.var_t) : 0.0;
     const long n = b - lo;
     double s1 = 0.0, m1 = 0.0, m2 = 0.0;
     for (long t = lo; t < b; ++t) {
@@ -128,7 +166,7 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
       m2 += mt * mt;
     }
     // var Σ_{t∈W} z_t = Σ_s |g_s|², g_s = H_{b−1−s} − H_{max(lo−1−s, 0)} + [s ≥ lo] Dn
-    double s2 = 0.0;
+    double s2 = s2_start;
     if (M > 0) {
       H.assign(static_cast<std::size_t>(b + 1) * M, 0.0);
       for (long k = 0; k < b; ++k)
@@ -177,6 +215,123 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
 }  // namespace
 
 namespace {
+// The real invariant subspace of `a` for its eigenvalue λ (a basis, not
+// orthonormalized): the null space of a − λI, from the right singular
+// vectors of its real form ([[a − Re λ, Im λ], [−Im λ, a − Re λ]] for a
+// complex λ, whose null vectors [x; y] give the real pair x, y). At least
+// one vector (two for a complex λ), and every other one whose singular
+// value is at rounding (a mode of geometric multiplicity > 1).
+Eigen::MatrixXd invariant_subspace(const Eigen::MatrixXd& a, std::complex<double> lambda) {
+  const Eigen::Index n = a.rows();
+  const bool real = lambda.imag() == 0.0;
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(real ? n : 2 * n, real ? n : 2 * n);
+  m.topLeftCorner(n, n) = a - lambda.real() * Eigen::MatrixXd::Identity(n, n);
+  if (!real) {
+    m.bottomRightCorner(n, n) = m.topLeftCorner(n, n);
+    m.topRightCorner(n, n) = lambda.imag() * Eigen::MatrixXd::Identity(n, n);
+    m.bottomLeftCorner(n, n) = -lambda.imag() * Eigen::MatrixXd::Identity(n, n);
+  }
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(m, Eigen::ComputeFullV);
+  const Eigen::VectorXd& sv = svd.singularValues();
+  const double rounding = 64.0 * static_cast<double>(n) * std::numeric_limits<double>::epsilon() * std::max(1.0, a.norm());
+  Eigen::Index k = real ? 1 : 2;
+  while (k < sv.size() && sv(sv.size() - 1 - k) <= rounding) ++k;
+  const Eigen::MatrixXd null = svd.matrixV().rightCols(k);
+  if (real) return null;
+  Eigen::MatrixXd pairs(n, 2 * k);
+  pairs << null.topRows(n), null.bottomRows(n);
+  return pairs;
+}
+
+// Where a noise-driven load is not stationary (a random walk), output by
+// output, with per-mode PBH tests: each mode λ of (As, Bs) on or outside the
+// unit circle has an invariant subspace Q (As Q = Q Λ); output i sees it when
+// ‖Cᵢ Q‖ > 1e-8 ‖Cᵢ‖ ‖Q‖, and has no stationary variance then. An output
+// that sees none of them has the variance of the system deflated of them:
+// with W an orthonormal complement of their span, Wᵀ As Q = 0, so
+// b = Wᵀ x runs on its own, b(t+1) = Wᵀ As W b + Wᵀ Bs n, and zᵢ = Cᵢ W b.
+// A loop with integral action keeps e, Δu and the prediction error
+// stationary under a random walk (the walk's eigenvector gives e(∞) = 0),
+// while u follows the walk.
+void stationary_outputs(ExactAnalysis& out, const Eigen::MatrixXd& As, const Eigen::MatrixXd& Bs,
+                        const Eigen::MatrixXd& Cs, const Eigen::MatrixXd& Dn) {
+  // the origin of a mode: the exogenous block with that pole, or the loop
+  auto origin = [&](std::complex<double> l) -> std::string {
+    for (const auto& x : out.exogenous)
+      for (const auto& p : x.poles)
+        if (std::abs(p - l) <= 1e-6 * std::max(1.0, std::abs(l))) return x.origin;
+    return "the loop";
+  };
+  auto written = [](std::complex<double> l) {
+    char b[64];
+    if (l.imag() == 0.0) std::snprintf(b, sizeof b, "%.6g", l.real());
+    else std::snprintf(b, sizeof b, "%.6g%+.6gj", l.real(), l.imag());
+    return std::string(b);
+  };
+  // the modes on or outside the circle, one of each conjugate pair, with
+  // their invariant subspaces (a marginal mode taken on the circle, where it is)
+  struct Mode {
+    std::complex<double> lambda;
+    Eigen::MatrixXd subspace;
+  };
+  std::vector<Mode> modes;
+  for (const auto& l : eigenvalues(As)) {
+    const ModeSide side = mode_side(As, l);
+    if (side == ModeSide::inside || l.imag() < 0.0) continue;
+    const std::complex<double> at = side == ModeSide::marginal ? l / std::abs(l) : l;
+    bool known = false;
+    for (const auto& m : modes) known = known || std::abs(m.lambda - at) <= 1e-9;
+    if (!known) modes.push_back({at, invariant_subspace(As, std::complex<double>(at.real(), std::fabs(at.imag()) < 1e-14 ? 0.0 : at.imag()))});
+  }
+  Eigen::MatrixXd unseen_span(As.rows(), 0);
+  for (const auto& m : modes) {
+    Eigen::MatrixXd wider(As.rows(), unseen_span.cols() + m.subspace.cols());
+    wider << unseen_span, m.subspace;
+    unseen_span = std::move(wider);
+  }
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(unseen_span);
+  const Eigen::Index k = unseen_span.cols(), N = As.rows();
+  const Eigen::MatrixXd full = qr.householderQ();
+  const Eigen::MatrixXd Q = full.leftCols(k), W = full.rightCols(N - k);
+  // the deflation is exact to rounding only where the span is invariant
+  const bool invariant = k < N && (As * Q - Q * (Q.transpose() * As * Q)).norm() <= 1e-8 * std::max(1.0, As.norm());
+  const Eigen::MatrixXd Aw = W.transpose() * As * W, Bw = W.transpose() * Bs;
+  std::optional<Eigen::MatrixXd> Pw;
+  std::string no_lyapunov;
+  const std::vector<std::string>& names = ClosedLoop::output_names();
+  std::string why;
+  for (int i = 0; i < ClosedLoop::output_count; ++i) {
+    if (i == Out::y_sp) continue;
+    const Eigen::RowVectorXd ci = Cs.row(i);
+    std::string reason;
+    for (const auto& m : modes)
+      if ((ci * m.subspace).norm() > 1e-8 * std::max(1e-300, ci.norm() * m.subspace.norm())) {
+        reason = names[static_cast<std::size_t>(i)] + " sees the mode " + written(m.lambda) + " of " + origin(m.lambda) +
+                 " (" + (std::abs(m.lambda) > 1.0 ? "outside" : "on") + " the unit circle)";
+        break;
+      }
+    if (reason.empty() && !invariant)
+      reason = names[static_cast<std::size_t>(i)] + ": the modes on the unit circle could not be separated from the rest to rounding";
+    if (reason.empty() && !Pw && no_lyapunov.empty()) try {
+        Pw = solve_discrete_lyapunov(Aw, Bw * Bw.transpose());
+      } catch (const Error&) {
+        no_lyapunov = "the sum that is its variance does not converge in double precision";
+      }
+    if (reason.empty() && !Pw) reason = names[static_cast<std::size_t>(i)] + ": " + no_lyapunov;
+    double& variance = out.variance[static_cast<std::size_t>(i)];
+    if (reason.empty()) {
+      const Eigen::RowVectorXd cw = ci * W;
+      variance = cw.dot(*Pw * cw.transpose()) + Dn.row(i).squaredNorm();
+    } else {
+      variance = nan;
+      if (i == Out::e || i == Out::e_true || i == Out::u || i == Out::du || i == Out::pred)
+        why += (why.empty() ? "" : "; ") + reason;
+    }
+  }
+  out.variance[Out::y_sp] = 0.0;
+  out.not_stationary = why;
+}
+
 // The stationary variances, offsets, margins and expected metrics of a loop
 // whose outputs are stable (`cl`: the whole loop, or the part its outputs see).
 void analyze_stable(ExactAnalysis& out, const ClosedLoop& cl, const Composition& comp, const Experiment& e,
@@ -189,14 +344,14 @@ void analyze_stable(ExactAnalysis& out, const ClosedLoop& cl, const Composition&
   const Eigen::MatrixXd Bs = select_rows(cl.Bn, keep);
   const Eigen::MatrixXd Cs = select_cols(cl.C, keep);
   // the noise-driven disturbances' own modes (the loop's are known stable)
-  double noise_radius = 0.0;
+  bool loads_stationary = true;
   if (static_cast<int>(keep.size()) > Nl) {
     const Eigen::MatrixXd Ad = rows_cols(cl.A, std::vector<int>(keep.begin() + Nl, keep.end()),
                                          std::vector<int>(keep.begin() + Nl, keep.end()));
-    noise_radius = spectral_radius(Ad);
+    loads_stationary = asymptotically_stable(Ad, eigenvalues(Ad));
   }
-  if (noise_radius >= 1.0) {
-    out.not_stationary = "a noise-driven disturbance is not stationary (its own state has a mode on or outside the unit circle)";
+  if (!loads_stationary) {
+    stationary_outputs(out, As, Bs, Cs, cl.Dn);
   } else {
     try {
       const Eigen::MatrixXd P = solve_discrete_lyapunov(As, Bs * Bs.transpose());
@@ -242,17 +397,27 @@ ExactAnalysis analyze_exactly(const Experiment& e, ExactDepth depth) {
   const Eigen::MatrixXd Al = cl.loop_matrix();
   out.poles = eigenvalues(Al);
   out.spectral_radius = spectral_radius(out.poles);
-  out.stable = out.spectral_radius < 1.0;
+  out.stable = asymptotically_stable(Al, out.poles);
   if (!out.stable && (out.observed = observed_part(cl))) {
     const Eigen::MatrixXd Ao = out.observed->loop_matrix();
-    out.observed_spectral_radius = spectral_radius(Ao);
-    out.outputs_bounded = out.observed_spectral_radius < 1.0;
+    const std::vector<std::complex<double>> seen = eigenvalues(Ao);
+    out.observed_spectral_radius = spectral_radius(seen);
+    out.outputs_bounded = asymptotically_stable(Ao, seen);
+  }
+  // the disturbances' own modes, block by block
+  for (const auto& b : cl.blocks) {
+    if (b.offset < cl.loop_states || b.size == 0) continue;
+    const Eigen::MatrixXd Ab = cl.A.block(b.offset, b.offset, b.size, b.size);
+    ExactAnalysis::ExogenousModes x{b.name, eigenvalues(Ab), ModeSide::inside};
+    for (const auto& l : x.poles) x.side = std::max(x.side, mode_side(Ab, l));
+    out.exogenous.push_back(std::move(x));
   }
   if (depth == ExactDepth::stability) return out;
   if (!out.stable) {
     out.margins_note = "margins are given for a stable loop";
     if (!out.outputs_bounded) {
-      out.not_stationary = "the loop is unstable (spectral radius " + std::to_string(out.spectral_radius) + " ≥ 1)";
+      out.not_stationary = "the loop is unstable (spectral radius " + std::to_string(out.spectral_radius) +
+                           ": a pole its outputs see is on or outside the unit circle)";
       return out;
     }
   }

@@ -58,7 +58,19 @@ struct ExactAnalysis {
 
   std::vector<std::complex<double>> poles;
   double spectral_radius = nan;
+  // every pole strictly inside the unit circle; a pole on it to rounding is
+  // marginal (closed_loop.hpp: mode_side), never stable
   bool stable = false;
+  // The exogenous modes, apart from the loop's: each disturbance's own
+  // (a step's 1, a sine's e^{±jω}), by origin. The set point enters as the
+  // trajectory the file gives and has none. A marginal or unstable one is a
+  // load that persists or grows, not a loop that does.
+  struct ExogenousModes {
+    std::string origin;  // "disturbance[0] 'step'"
+    std::vector<std::complex<double>> poles;
+    ModeSide side = ModeSide::inside;  // of the outermost
+  };
+  std::vector<ExogenousModes> exogenous;
   // Not stable, but no output sees the modes on or outside the unit circle
   // (closed_loop.hpp: observed_part): e, u, ŷ stay bounded, the cell's runs
   // are averaged, and the variances, offsets and expected metrics below are
@@ -67,9 +79,11 @@ struct ExactAnalysis {
   bool outputs_bounded = false;
   std::optional<ClosedLoop> observed;
   double observed_spectral_radius = nan;
-  // indexed by ClosedLoop::Output; NaN where no stationary variance exists
+  // indexed by ClosedLoop::Output; NaN where no stationary variance exists:
+  // an output has one when it sees no mode on or outside the unit circle,
+  // even where a noise-driven load has one (a random walk the loop rejects)
   std::array<double, ClosedLoop::output_count> variance;
-  std::string not_stationary;  // why, when there is none
+  std::string not_stationary;  // why, for each reported output that has none
   double offset_setpoint = nan, offset_load = nan;
   Margins margins;
   std::string margins_note;     // why margins are missing
