@@ -129,7 +129,7 @@ PreparedRun prepare_run(ExperimentDocument document, const RunOptions& opt, cons
     std::size_t first = 0;
     while (!cells[first].exact->outputs_bounded) ++first;
     std::cerr << "delaylab: " << hidden << " of " << cells.size()
-              << " cell(s) are not internally stable, but no output sees their unstable modes (spectral radius "
+              << " cell(s) are not internally stable, but no output sees their modes on or outside the unit circle (spectral radius "
               << cells[first].exact->spectral_radius << ", as the outputs see it "
               << cells[first].exact->observed_spectral_radius << "); the first: cell " << first << " "
               << grid.cells[first].coords.dump() << "; their outputs are bounded and their runs averaged\n";

@@ -168,7 +168,7 @@ TEST_CASE("exact cli: a loop stable only to rounding has no stationary variance 
 
 // ---- issue 23, §§1-2: the loop's own modes, exogenous modes apart, every stationary variance that exists
 
-TEST_CASE("exact cli: an open-loop unstable plant has the loop's spectral radius, and a stable loop on it runs", "[exact]") {
+TEST_CASE("exact cli: an open-loop unstable plant has the loop's spectral radius and a stable loop on it runs", "[exact]") {
   // a = [−1.5]: the paper's output disturbance 0.9329/A ξ has a pole no controller moves
   const std::vector<std::string> unstable_plant = {"--set", "plant.a=[-1.5]"};
   auto analyze = [&](const std::string& kp) {
@@ -200,7 +200,7 @@ TEST_CASE("exact cli: an open-loop unstable plant has the loop's spectral radius
   CHECK_THAT(r.err, !Contains("diverged"));
 }
 
-TEST_CASE("exact cli: a random-walk load leaves e, Δu and the prediction error stationary, and says why u is not", "[exact]") {
+TEST_CASE("exact cli: a random-walk load leaves e and Δu and the prediction error stationary and says why u is not", "[exact]") {
   // smith-pi.toml without its noises, its load step replaced by a random walk of 1e-3 per sample
   const fs::path dir = itest::fresh_dir("exact_random_walk");
   std::string text = itest::read_text(example("smith-pi.toml"));
@@ -228,7 +228,7 @@ TEST_CASE("exact cli: a random-walk load leaves e, Δu and the prediction error 
   CHECK_THAT(text_out.out, Contains("0.260858") && Contains("exogenous"));
 }
 
-TEST_CASE("exact cli: a load that grows without bound is named as such, and the loop's verdict is the loop's", "[exact]") {
+TEST_CASE("exact cli: a load that grows without bound is named as such and the loop's verdict is the loop's", "[exact]") {
   const fs::path dir = itest::fresh_dir("exact_growing_load");
   std::string text = itest::read_text(example("kfp-pi.toml"));
   text = text.substr(0, text.find("[[disturbance]]")) +
@@ -246,7 +246,7 @@ TEST_CASE("exact cli: a load that grows without bound is named as such, and the 
   CHECK_THAT(t.out, Contains("grows without bound"));
 }
 
-TEST_CASE("exact cli: Figs. 16-17's stable cells report their own loops' radii, not the plant's unobservable pole", "[exact]") {
+TEST_CASE("exact cli: Figs. 16-17's stable cells report their own loops' radii and not the plant's unobservable pole", "[exact]") {
   const fs::path out = itest::fresh_dir("exact_fig17_radius") / "out";
   const auto r = itest::delaylab({"run", paper("fig17-stability-boundary.toml").string(), "--out", out.string(), "--quiet"});
   INFO(r.err);

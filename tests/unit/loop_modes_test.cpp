@@ -41,7 +41,7 @@ std::map<std::string, Aggregate> monte_carlo(const Experiment& e, long replicate
 }
 }  // namespace
 
-TEST_CASE("an open-loop unstable plant: the spectral radius is the loop's poles', not the disturbance filter's") {
+TEST_CASE("an open-loop unstable plant: the spectral radius is the loop's poles' and not the disturbance filter's") {
   // independent figures: the closed-loop poles 1.125022 ± 0.028532j (kp = −1.36) and radius 0.800937 (kp = −5)
   const ExactAnalysis slow = analyze_exactly(resolve(unstable_plant_kfp_pi("-1.36", 300)), ExactDepth::exact);
   REQUIRE(slow.linear());
@@ -56,7 +56,7 @@ TEST_CASE("an open-loop unstable plant: the spectral radius is the loop's poles'
   CHECK(std::isfinite(fast.offset_load));
 }
 
-TEST_CASE("a stable loop on an open-loop unstable plant stays bounded over 10^5 samples, where the analysis says") {
+TEST_CASE("a stable loop on an open-loop unstable plant stays bounded over 10^5 samples where the analysis says") {
   const Experiment e = resolve(unstable_plant_kfp_pi(
       "-5", 100000, "[setpoint]\nsteps = [{ at = 10, value = 1.0 }]\n[[disturbance]]\nplugin = \"step\"\nat = 100\nsize = 0.4\n"));
   const ExactAnalysis x = analyze_exactly(e, ExactDepth::exact);
@@ -75,7 +75,7 @@ TEST_CASE("a stable loop on an open-loop unstable plant stays bounded over 10^5 
   CHECK(largest < 100.0);
 }
 
-TEST_CASE("the Smith predictor's model of an integrating plant: a marginal mode, classified alike in every cell") {
+TEST_CASE("the Smith predictor's model of an integrating plant: a marginal mode classified alike in every cell") {
   // ipdt K = 0.1, θ = 4 s, Ts = 1 s: the SP cannot reject an input load on an
   // integrating plant; y settles at 1.2 after a 0.5 load with y* = 1, an
   // offset of −K θ = −0.4 per unit load, in each of the 16 PI settings
