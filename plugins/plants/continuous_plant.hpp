@@ -13,8 +13,9 @@
 //     processes too; this is what a load disturbance means to engineers.
 //   disturbance_entry = "output": c/A(q⁻¹) ξ(t) at the output, without
 //     delay, A the sampled denominator: the paper's form (its examples'
-//     y(t) − 0.9321 y(t−1) = … + 0.9329 ξ(t)). For an integrating or unstable
-//     process that is a mode of its own that no controller reaches.
+//     y(t) − 0.9321 y(t−1) = … + 0.9329 ξ(t)). The process runs as one
+//     difference equation, so ξ drives the same roots of A as u does, and a
+//     loop that stabilizes an integrating or unstable process rejects it too.
 //
 // A sample y(t) is the output at t·Ts just before u(t) is applied, so that
 // the sampled output equals the continuous one at every sampling instant.

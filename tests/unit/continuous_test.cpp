@@ -255,7 +255,7 @@ TEST_CASE("the plant plugins simulate the sampled model, with ξ at the input or
   }
 }
 
-TEST_CASE("an unstable process: a loop rejects a load at its input; ξ at its output is a mode no loop reaches") {
+TEST_CASE("an unstable process: a loop rejects a load at its input and at its output (one difference equation)") {
   // K/(τs + 1) with τ = −20 s: K is the static gain, the high-frequency gain
   // has the other sign, so a stabilizing PI has K·Kp < −1
   const std::string loop = experiment("[plant]\nplugin = \"fopdt\"\ngain = 1.0\ntau = -20.0\ntheta = 2.5\nts = 1.0\n",
@@ -268,7 +268,14 @@ TEST_CASE("an unstable process: a loop rejects a load at its input; ξ at its ou
   const RunResult run = test::run(resolve(loop));
   REQUIRE(run.status.ok());
   CHECK(std::fabs(run.trace.column("y").back() - 1.0) < 1e-6);  // back at the set point after the load
-  const ExactAnalysis output = analyze_exactly(resolve(loop, {"plant.disturbance_entry=output"}), ExactDepth::exact);
-  CHECK_FALSE(output.stable);
-  CHECK(output.spectral_radius == Approx(std::exp(1.0 / 20.0)).epsilon(1e-9));  // the plant's own pole, e^{Ts/|τ|}
+  // ξ through c/A at the output drives the same unstable root e^{Ts/|τ|} as u does (the process is one
+  // difference equation, issue 23): the loop that stabilizes the process rejects this load too
+  const Experiment at_output = resolve(loop, {"plant.disturbance_entry=output"});
+  const ExactAnalysis output = analyze_exactly(at_output, ExactDepth::exact);
+  CHECK(output.stable);
+  CHECK(output.spectral_radius == Approx(input.spectral_radius).epsilon(1e-12));  // the same loop
+  CHECK(std::fabs(output.offset_load) < 1e-9);
+  const RunResult run_output = test::run(at_output);
+  REQUIRE(run_output.status.ok());
+  CHECK(std::fabs(run_output.trace.column("y").back() - 1.0) < 1e-5);  // 200 samples after the load
 }

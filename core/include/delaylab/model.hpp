@@ -67,8 +67,10 @@ StateSpace disturbance_augmented_state_space(const ArxModel& model, std::span<co
 // above, in O(n) operations per step whatever d is. The process states (x_p
 // first for Eq. 28) are a vector; the delay chain is kept as what it is, the
 // history of x_n (x_{n+k}(t) = x_n(t−k)), contiguous in a buffer that moves
-// back to its start once every d + 64 steps. Plants and predictors run their
-// model with it, never a dense product.
+// back to its start once every d + 64 steps. Predictors run their model with
+// it, never a dense product. (The plants run their process as one difference
+// equation instead, plugins/plants/arx_process.hpp: Eqs. 6-7 beside the
+// output disturbance's filter would carry each root of A twice.)
 class StateSimulation {
  public:
   explicit StateSimulation(const StateSpace& ss);
