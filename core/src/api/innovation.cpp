@@ -1,5 +1,6 @@
 // Innovation-model transfer function G_F of the steady-state KFP (Eqs. 14-15).
 #include <delaylab/innovation.hpp>
+#include <delaylab/predictor_filters.hpp>  // polynomial_roots
 #include <delaylab/spectrum.hpp>
 
 #include <algorithm>
@@ -26,16 +27,6 @@ std::complex<double> horner(const std::vector<double>& p, std::complex<double> x
   std::complex<double> acc = 0.0;
   for (auto it = p.rbegin(); it != p.rend(); ++it) acc = acc * x + *it;
   return acc;
-}
-
-// Roots in q of den(q⁻¹) = 1 + a1 q⁻¹ + … + a_D q⁻ᴰ, i.e. of qᴰ + a1 qᴰ⁻¹ + … + a_D.
-std::vector<std::complex<double>> roots(const std::vector<double>& den) {
-  const int degree = static_cast<int>(den.size()) - 1;
-  if (degree <= 0) return {};
-  Eigen::MatrixXd companion = Eigen::MatrixXd::Zero(degree, degree);
-  for (int j = 0; j < degree; ++j) companion(0, j) = -den[static_cast<std::size_t>(j + 1)];
-  for (int i = 1; i < degree; ++i) companion(i, i - 1) = 1.0;
-  return eigenvalues(companion);
 }
 
 }  // namespace
@@ -91,14 +82,14 @@ FilterTransferFunction innovation_filter(const StateSpace& ss, const Eigen::Vect
     for (std::size_t i = 0; i <= j; ++i) tf.num[j] += tf.den[i] * impulse[j - i];
   trim(tf.num);
   trim(tf.den);
-  tf.poles = roots(tf.den);
+  tf.poles = polynomial_roots(tf.den);
   return tf;
 }
 
 FilterTransferFunction transfer_function(const Eigen::MatrixXd& a, const Eigen::VectorXd& b,
                                          const Eigen::RowVectorXd& c, double d) {
   FilterTransferFunction tf = transfer_function_coefficients(a, b, c, d);
-  tf.poles = roots(tf.den);
+  tf.poles = polynomial_roots(tf.den);
   return tf;
 }
 
@@ -135,7 +126,7 @@ FilterTransferFunction exponential_filter(double alpha) {
   tf.num = {alpha};
   tf.den = {1.0, -(1.0 - alpha)};  // convention 8: y_f(t) = α y_e(t) + (1 − α) y_f(t−1)
   trim(tf.den);
-  tf.poles = roots(tf.den);
+  tf.poles = polynomial_roots(tf.den);
   return tf;
 }
 
