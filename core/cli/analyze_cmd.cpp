@@ -65,6 +65,14 @@ void print_predictor(const Experiment& e, const nlohmann::json& out) {
   }
   row("G_F poles", poles.empty() ? "none" : poles);
   row("stable", gf.stable() ? "yes (all poles inside the unit circle)" : "NO");
+  if (out.contains("cancelled_poles")) {  // filtered_smith: G_F is its F_r
+    std::string c;
+    for (const auto& z : out["cancelled_poles"]) {
+      std::snprintf(b, sizeof b, "%s%.5g%+.5gj", c.empty() ? "" : ", ", z[0].get<double>(), z[1].get<double>());
+      c += b;
+    }
+    row("1 − q^-d G_F vanishes at", c + "  (the model's poles on or outside the unit circle, and q = 1)");
+  }
   if (!out["kalman_gain"].is_array()) return;
   std::string l;
   for (double v : out["kalman_gain"]) l += (l.empty() ? "" : ", ") + g(v);

@@ -60,3 +60,19 @@ TEST_CASE("analyze refuses a predictor without an innovation form") {
   const CliResult o = cli("analyze " + examples + "smith-pi.toml --set predictor.plugin=none --set predictor.alpha=1");
   CHECK(o.code == 2);
 }
+
+TEST_CASE("analyze: imc shows its designed G_F, filtered_smith its F_r and the poles it cancels") {
+  const CliResult o = cli("analyze " + examples + "imc-pi.toml --set predictor.plugin=imc --set predictor.lambda=0.5 "
+                          "--set predictor.order=2 --json");
+  REQUIRE(o.code == 0);
+  const auto j = nlohmann::json::parse(o.out);
+  CHECK(j["predictor"] == "imc");
+  CHECK(j["gf"]["num"] == nlohmann::json::array({0.25}));
+  CHECK(j["gf"]["den"] == nlohmann::json::array({1.0, -1.0, 0.25}));
+  const CliResult text = cli("analyze " + examples + "filtered-smith-level-loop.toml --set predictor.plugin=filtered_smith "
+                             "--set predictor.lambda=0.5");
+  REQUIRE(text.code == 0);
+  CHECK(text.out.find("(= 1: offset-free") != std::string::npos);
+  CHECK(text.out.find("vanishes at") != std::string::npos);
+  CHECK(text.out.find("(stable)") != std::string::npos);
+}

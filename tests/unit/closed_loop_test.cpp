@@ -113,6 +113,15 @@ TEST_CASE("each linear plugin's realization reproduces its own run, signal by si
       {"[plant]\nplugin = \"tf\"\ngain = 0.5\nnum = [2.0, 1.0]\nden = [6.0, 5.0, 1.0]\ntheta = 1.3\nts = 0.5\n"
        "[predictor]\nplugin = \"none\"\n",
        "[controller]\nplugin = \"pid\"\nkp = 0.5\nti = 10.0\n"},
+      // the designed IMC filter under Eq. 31; the filtered Smith predictor on an integrating and an unstable plant
+      {plant2 + "[predictor]\nplugin = \"imc\"\nlambda = 0.5\norder = 2\n",
+       "[controller]\nplugin = \"predictive\"\nlookahead = true\n"},
+      {"[plant]\nplugin = \"ipdt\"\ngain = 0.02\ntheta = 10.0\nts = 1.0\n[predictor]\nplugin = \"filtered_smith\"\n"
+       "lambda = 0.5\n",
+       "[controller]\nplugin = \"pid\"\nkp = 5.0\nti = 40.0\n"},
+      {"[plant]\nplugin = \"fopdt\"\ngain = 1.0\ntau = -10.0\ntheta = 3.0\nts = 1.0\n[predictor]\n"
+       "plugin = \"filtered_smith\"\nlambda = 0.3\n",
+       "[controller]\nplugin = \"pid\"\nkp = -3.0\nti = 15.0\n"},
   };
   const std::string rest = "[setpoint]\ninitial = 0.5\nsteps = [{ at = 10, value = 1.0 }, { at = 200, value = -1.0 }]\n"
                            "[[disturbance]]\nplugin = \"ramp\"\nat = 50\nslope = 0.01\nduration = 40\n"
@@ -136,8 +145,8 @@ TEST_CASE("each linear plugin's realization reproduces its own run, signal by si
     CHECK(worst(run.trace.column("yhat"), z, ClosedLoop::yhat) < 1e-9);
     CHECK(worst(run.trace.column("xi"), z, ClosedLoop::xi) < 1e-9);
   }
-  for (const char* name : {"none", "smith", "kfp", "mkfp", "pid", "predictive", "incremental_predictive", "ramp", "sine",
-                           "white", "step", "fopdt", "sopdt", "ipdt", "tf"})
+  for (const char* name : {"none", "smith", "imc", "filtered_smith", "kfp", "mkfp", "pid", "predictive",
+                           "incremental_predictive", "ramp", "sine", "white", "step", "fopdt", "sopdt", "ipdt", "tf"})
     CHECK(covered.count(name) == 1);
 }
 

@@ -5,6 +5,7 @@
 
 #include <delaylab/innovation.hpp>
 #include <delaylab/kalman.hpp>
+#include <delaylab/predictor_filters.hpp>
 #include <delaylab/spectrum.hpp>
 
 #include <cmath>
@@ -64,9 +65,36 @@ nlohmann::json analyze_predictor(const Experiment& e) {
     out["multiplications"] = {{"dense", all[mode]["dense"]["multiplications"]},
                               {"structured", all[mode]["structured"]["multiplications"]}};
     out["multiplications_all"] = all;
+  } else if (name == "imc") {  // the designed G_F, or the one given (plugins/predictors/imc)
+    const std::vector<double>& num = p.numbers("filter_num");
+    gf = num.empty() ? imc_filter(p.number("lambda"), static_cast<int>(p.integer("order")))
+                     : rational_filter(num, p.numbers("filter_den"));
+    if (num.empty()) {
+      out["lambda"] = p.number("lambda");
+      out["order"] = p.integer("order");
+    }
+    out["kalman_gain"] = nullptr;
+    out["riccati"] = nullptr;
+    out["filter_eigenvalues"] = complex_list(gf.poles);
+    out["multiplications"] = nullptr;
+  } else if (name == "filtered_smith") {  // G_F is the predictor filter F_r of horizon d
+    out["lambda"] = p.number("lambda");
+    if (m.delay == 0) {
+      gf.num = gf.den = {1.0};  // ŷ(t|t) = y(t)
+    } else {
+      const FilteredSmithDesign des = filtered_smith_design(m, p.number("lambda"), m.delay);
+      gf = des.filter;
+      out["cancelled_poles"] = complex_list(des.cancelled_poles);
+      out["s"] = {{"num", des.u_num}, {"den", des.den}};
+    }
+    out["kalman_gain"] = nullptr;
+    out["riccati"] = nullptr;
+    out["filter_eigenvalues"] = complex_list(gf.poles);
+    out["multiplications"] = nullptr;
   } else {
     throw Error("analysis: predictor '" + name +
-                "' declares no innovation form; the analysis covers smith, kfp and mkfp (Eqs. 14-15)");
+                "' declares no innovation form; the analysis covers smith, imc, filtered_smith, kfp and mkfp "
+                "(Eqs. 14-15)");
   }
   out["filter_poles"] = complex_list(gf.poles);
   out["stable"] = gf.stable();

@@ -6,15 +6,18 @@
 // this), G_F = e_kᵀ(I − Φ̄q⁻¹)⁻¹L, the eigenvalues of Φ̄ = Φ − LΘΦ, and the
 // multiplications per sample of the dense and structured implementations
 // (counted by running the filter on a counting scalar). smith: G_F is the
-// exponential filter α/(1 − (1−α)q⁻¹). Other predictors have no declared
-// innovation form.
+// exponential filter α/(1 − (1−α)q⁻¹). imc: its designed or given filter.
+// filtered_smith: G_F is its predictor filter F_r (horizon d), with the
+// poles 1 − q⁻ᵈF_r cancels and the stable S = G_p(1 − q⁻ᵈF_r) (predictor_filters.hpp).
+// Other predictors have no declared innovation form.
 //
 // JSON: {predictor, model: {a, b, delay}, rw_over_rv, kalman_gain (state
 // order of Eqs. 6-7 or 28, x_p first), riccati (row-major), filter_poles
 // ([re, im] of G_F's poles), filter_eigenvalues (of Φ̄), stable, gf: {num, den
 // (powers of q⁻¹, den[0] = 1), dc_gain}, multiplications: {dense, structured}
 // for the predictor's mode, multiplications_all: {mode: {implementation:
-// {multiplications, divisions, additions}}}}.
+// {multiplications, divisions, additions}}}; filtered_smith: cancelled_poles
+// ([re, im]), s: {num, den}}.
 #pragma once
 
 #include "config.hpp"

@@ -1,0 +1,1 @@
+delaylab_add_plugin(filtered_smith SOURCES filtered_smith.cpp)

@@ -1,0 +1,160 @@
+// filtered_smith — the filtered Smith predictor for stable, integrating and
+// unstable processes (Normey-Rico and Camacho, "Dead-time compensators: a
+// survey", Control Eng. Practice 16, 2008; "Unified approach for robust
+// dead-time compensator design", J. Process Control 19, 2009), in its
+// internally stable implementation, derived here in discrete time for the
+// design model G_m = q⁻⁽¹⁺ᵈ⁾ B'/A, G_p = q⁻¹ B'/A (convention 2):
+//
+//   ŷ(t+d|t) = G_p u(t) + F_r(q⁻¹) [y(t) − G_m u(t)] = S(q⁻¹) u(t) + F_r(q⁻¹) y(t)
+//   S = G_p (1 − q⁻ᵈ F_r)
+//
+// The Smith predictor runs G_p and G_m open loop, which an integrating or
+// unstable A cannot allow (its states drift or diverge even when ŷ does
+// not). Here F_r = N/(1 − λq⁻¹)^k is chosen so that 1 − q⁻ᵈ F_r vanishes at
+// every root of A at or outside the unit circle (A = A_u A_s) and once more
+// at q = 1 (F_r(1) = 1, an offset-free prediction; on an integrating model
+// the zero at q = 1 is then double, which lets a PI controller reject a step
+// load at the input without offset):
+//
+//   (1 − λq⁻¹)^k − q⁻ᵈ N = A_u (1 − q⁻¹) Q,   k = deg A_u + 1,  deg N = k − 1
+//
+// N solves q⁻ᵈ N ≡ (1 − λq⁻¹)^k mod A_u (1 − q⁻¹), and Q follows by exact
+// polynomial division, so that S = q⁻¹ B' (1 − q⁻¹) Q / (A_s (1 − λq⁻¹)^k)
+// has no unstable pole left; S and F_r are realised together, as the one
+// stable difference equation
+//
+//   A_s (1 − λq⁻¹)^k ŷ(t+d|t) = q⁻¹ B' (1 − q⁻¹) Q u(t) + A_s N y(t)
+//
+// (<delaylab/predictor_filters.hpp>, filtered_smith_design). λ in [0, 1),
+// the filter's pole, is the robustness knob: larger λ is slower and more
+// tolerant of model error. On a stable model F_r = (1 − λ)/(1 − λq⁻¹), the
+// Smith predictor with the exponential filter α = 1 − λ (convention 8).
+//
+// Our choices: the condition set (the unstable roots and q = 1, above), the
+// form of F_r, and the other horizons. Each ŷ(t+i|t), 1 ≤ i < d, is the
+// filtered Smith predictor of horizon i, q⁻⁽ᵈ⁻ⁱ⁾ G_p u + F_i [y − G_m u], with
+// F_i designed as F_r with the delay i (the d-step F_r would leave
+// q⁻⁽ᵈ⁻ⁱ⁾G_p(1 − q⁻ⁱF_r) unstable); ŷ(t|t) = y(t), which every horizon-0
+// Smith predictor gives. With a perfect model and no disturbance,
+// ŷ(t+i|t) = y(t+i) exactly, as for the Smith predictor.
+#include <delaylab/plugin.hpp>
+#include <delaylab/predictor_filters.hpp>
+
+#include <algorithm>
+#include <utility>
+
+namespace {
+using namespace delaylab;
+
+class FilteredSmithPredictor final : public Predictor {
+ public:
+  static constexpr PluginInfo info{"filtered_smith", "1.0.0",
+                                   "filtered Smith predictor, internally stable on integrating and unstable processes"};
+  static std::vector<ParamDecl> parameters() {
+    return {ParamDecl::number("lambda", 0.0).range(0.0, 1.0).written("λ").describe(
+        "pole of the predictor filter F_r = N/(1 − λq⁻¹)^k, 0 ≤ λ < 1: larger is slower and more robust")};
+  }
+  explicit FilteredSmithPredictor(const BuildContext& ctx) : Predictor(ctx.model->delay) {
+    const ArxModel& m = *ctx.model;
+    const int d = m.delay;
+    const double lambda = ctx.params.number("lambda");
+    std::vector<FilteredSmithDesign> designs;
+    for (int h = 1; h <= d; ++h) designs.push_back(filtered_smith_design(m, lambda, h));  // checks λ < 1
+    if (d == 0) return;  // ŷ(t|t) = y(t): no state
+    den_ = designs.front().den;  // A_s (1 − λq⁻¹)^k, the same for every horizon
+    for (const auto& des : designs) {
+      u_len_ = std::max(u_len_, static_cast<int>(des.u_num.size()) - 1);
+      y_len_ = std::max(y_len_, static_cast<int>(des.y_num.size()) - 1);
+    }
+    p_len_ = static_cast<int>(den_.size()) - 1;
+    u_coef_.assign(std::size_t(d) * std::size_t(u_len_), 0.0);
+    y_coef_.assign(std::size_t(d) * std::size_t(y_len_ + 1), 0.0);
+    for (int h = 1; h <= d; ++h) {
+      const FilteredSmithDesign& des = designs[std::size_t(h - 1)];
+      for (std::size_t j = 1; j < des.u_num.size(); ++j) u_coef_[u_at(h, int(j))] = des.u_num[j];
+      for (std::size_t j = 0; j < des.y_num.size(); ++j) y_coef_[y_at(h, int(j))] = des.y_num[j];
+    }
+    u_hist_.assign(std::size_t(u_len_), 0.0);
+    y_hist_.assign(std::size_t(y_len_), 0.0);
+    p_hist_.assign(std::size_t(d) * std::size_t(p_len_), 0.0);
+  }
+
+ protected:
+  // For each horizon h: den ŷ_h = u_num u + y_num y, from the histories
+  // u(t−1 …), y(t−1 …) and ŷ_h(t−1 …).
+  void do_update(double y, std::span<double> yhat, std::span<double>) override {
+    yhat[0] = y;
+    const int d = delay();
+    for (int h = 1; h <= d; ++h) {
+      double v = y_coef_[y_at(h, 0)] * y;
+      for (int j = 1; j <= u_len_; ++j) v += u_coef_[u_at(h, j)] * u_hist_[std::size_t(j - 1)];
+      for (int j = 1; j <= y_len_; ++j) v += y_coef_[y_at(h, j)] * y_hist_[std::size_t(j - 1)];
+      double* past = p_hist_.data() + std::size_t(h - 1) * std::size_t(p_len_);
+      for (int j = 1; j <= p_len_; ++j) v -= den_[std::size_t(j)] * past[j - 1];
+      if (p_len_ > 0) {
+        std::copy_backward(past, past + p_len_ - 1, past + p_len_);
+        past[0] = v;
+      }
+      yhat[std::size_t(h)] = v;
+    }
+    push(y_hist_, y);
+  }
+  void do_advance(double u) override { push(u_hist_, u); }
+  // State [u(t−1 … t−L_u); y(t−1 … t−L_y); ŷ_1(t−1 … t−L_p); …; ŷ_d(…)];
+  // inputs y, u; outputs ŷ(t|t) = y(t), then ŷ_h(t) by the difference
+  // equation above. Its poles: 0 (the histories) and the roots of
+  // A_s (1 − λq⁻¹)^k, once per horizon, all inside the unit circle.
+  Linearity do_linearity() const override {
+    const int d = delay(), S = u_len_ + y_len_ + d * p_len_;
+    LinearRealization r;
+    r.A = Eigen::MatrixXd::Zero(S, S);
+    r.B = Eigen::MatrixXd::Zero(S, 2);
+    r.C = Eigen::MatrixXd::Zero(d + 1, S);
+    r.D = Eigen::MatrixXd::Zero(d + 1, 2);
+    r.D(0, 0) = 1.0;
+    const int y0 = u_len_, p0 = u_len_ + y_len_;
+    auto shift = [&](int first, int len) {
+      for (int j = 1; j < len; ++j) r.A(first + j, first + j - 1) = 1.0;
+    };
+    shift(0, u_len_);
+    if (u_len_ > 0) r.B(0, 1) = 1.0;
+    shift(y0, y_len_);
+    if (y_len_ > 0) r.B(y0, 0) = 1.0;
+    for (int h = 1; h <= d; ++h) {
+      const int ph = p0 + (h - 1) * p_len_;
+      for (int j = 1; j <= u_len_; ++j) r.C(h, j - 1) = u_coef_[u_at(h, j)];
+      for (int j = 1; j <= y_len_; ++j) r.C(h, y0 + j - 1) = y_coef_[y_at(h, j)];
+      for (int j = 1; j <= p_len_; ++j) r.C(h, ph + j - 1) = -den_[std::size_t(j)];
+      r.D(h, 0) = y_coef_[y_at(h, 0)];
+      if (p_len_ > 0) {
+        r.A.row(ph) = r.C.row(h);
+        r.B(ph, 0) = r.D(h, 0);
+        shift(ph, p_len_);
+      }
+    }
+    return Linearity::of(std::move(r));
+  }
+  bool do_restart(const RandomStream&) override {
+    std::fill(u_hist_.begin(), u_hist_.end(), 0.0);
+    std::fill(y_hist_.begin(), y_hist_.end(), 0.0);
+    std::fill(p_hist_.begin(), p_hist_.end(), 0.0);
+    return true;
+  }
+
+ private:
+  static void push(std::vector<double>& hist, double v) {
+    if (hist.empty()) return;
+    std::copy_backward(hist.begin(), hist.end() - 1, hist.end());
+    hist[0] = v;
+  }
+  std::size_t u_at(int h, int j) const { return std::size_t(h - 1) * std::size_t(u_len_) + std::size_t(j - 1); }
+  std::size_t y_at(int h, int j) const { return std::size_t(h - 1) * std::size_t(y_len_ + 1) + std::size_t(j); }
+
+  int u_len_ = 0, y_len_ = 0, p_len_ = 0;
+  std::vector<double> den_{1.0};
+  std::vector<double> u_coef_, y_coef_;  // per horizon h = 1 … d: u_num[1 … L_u], y_num[0 … L_y]
+  std::vector<double> u_hist_, y_hist_, p_hist_;
+};
+}  // namespace
+
+DELAYLAB_PLUGIN(FilteredSmithPredictor)
