@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -38,6 +39,14 @@ struct DescribeOptions {
   bool json = false, markdown = false;
 };
 
+struct CheckPluginOptions {
+  std::filesystem::path file;           // the plugin library
+  std::vector<std::string> overrides;   // --set: KEY=VALUE for the plugin, or SECTION.KEY=VALUE for the context
+  bool json = false;
+  long samples = 200;                   // of each driven run
+  std::uint64_t seed = 1;
+};
+
 // What one experiment run produced (for the suite's front page).
 struct RunOutcome {
   int exit_code = 0;
@@ -52,6 +61,8 @@ int command_run(const RunOptions& opt, const CommonOptions& common);
 int command_validate(const RunOptions& opt, const CommonOptions& common);
 int command_plugins(bool json, const CommonOptions& common);
 int command_describe(const DescribeOptions& opt, const CommonOptions& common);
+// `delaylab check-plugin FILE.so`: 0 every check passed (or was skipped), 1 one failed.
+int command_check_plugin(const CheckPluginOptions& opt, const CommonOptions& common);
 int command_examples(const CommonOptions& common);
 int command_analyze(const RunOptions& opt, bool json, const CommonOptions& common);
 int command_suite(const std::filesystem::path& dir, const RunOptions& opt, const CommonOptions& common);

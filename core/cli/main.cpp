@@ -123,6 +123,18 @@ int main(int argc, char** argv) {
   describe_cmd->add_flag("--markdown", describe.markdown, "a Markdown reference (docs/plugins.md)")->excludes(describe_json);
   add_common(describe_cmd);
 
+  CheckPluginOptions check;
+  auto* check_cmd = app.add_subcommand(
+      "check-plugin", "check that a plugin library does what the engine relies on (PASS / FAIL / SKIP per check)");
+  check_cmd->add_option("library", check.file, "the plugin's shared library (.so)")->required();
+  check_cmd->add_option("--set", check.overrides,
+                        "a parameter of the plugin: key=value; or of the context: plant.key=value, model.key=value, …");
+  check_cmd->add_flag("--json", check.json, "machine-readable output");
+  check_cmd->add_option("--samples", check.samples, "samples of each driven run (default 200)")
+      ->check(whole_number(10, 100000));
+  check_cmd->add_option("--seed", check.seed, "seed of the plugin's stream and of the random inputs (default 1)");
+  add_common(check_cmd);
+
   auto* examples_cmd = app.add_subcommand("examples", "list the example experiments that come with delaylab");
   add_common(examples_cmd);
 
@@ -216,6 +228,7 @@ int main(int argc, char** argv) {
     if (*validate_cmd) return command_validate(validate, common);
     if (*plugins_cmd) return command_plugins(plugins_json, common);
     if (*describe_cmd) return command_describe(describe, common);
+    if (*check_cmd) return command_check_plugin(check, common);
     if (*examples_cmd) return command_examples(common);
     if (*analyze_cmd) return command_analyze(analyze, analyze_json, common);
     if (*suite_cmd) return command_suite(suite_dir, suite, common);

@@ -9,11 +9,16 @@
 #   throwing/nan_at.cpp     disturbance test_nan_at:   ξ(t) = NaN at sample `at`
 #   throwing/bad_extra.cpp  predictor test_bad_extra:  extra signals (and ŷ) that turn NaN
 #   throwing/nan_control.cpp controller test_nan_control: u(t) = NaN at sample `at`
+#   conformance/wrong_realization.cpp predictor test_wrong_realization: a realization
+#                           whose gain is off by 1e-7 (check-plugin's realization check FAILs)
+#   conformance/crash_on_nan.cpp controller test_crash_on_nan: SIGSEGV on a NaN y(t)
+#                           (check-plugin's bad-inputs check FAILs; check-plugin does not crash)
 #   checking/owner_thread.cpp disturbance test_owner_thread: counts instances
 #                           destroyed on another thread than their builder's
 set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
 set(delaylab_test_plugin_targets "")
-foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control checking/owner_thread)
+foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control checking/owner_thread
+       conformance/wrong_realization conformance/crash_on_nan)
   get_filename_component(case ${source} NAME)
   set(target delaylab_test_plugin_${case})
   add_library(${target} MODULE ${source}.cpp)
