@@ -1,4 +1,5 @@
-# delaylab_add_plugin(NAME SOURCES src... [LIBRARIES lib...] [NO_INSTALL])
+# delaylab_add_plugin(NAME SOURCES src... [LIBRARIES lib...] [NO_INSTALL] [CHECK [CHECK_SET key=value...]])
+# delaylab_check_plugin(NAME [TEST test-name] [SET key=value...])
 #
 # Builds one delaylab plugin as a shared library. The same function builds the
 # in-tree plugins and a user's out-of-tree ones. The library exports exactly one
@@ -25,7 +26,7 @@ function(_delaylab_check_compiler name)
 endfunction()
 
 function(delaylab_add_plugin name)
-  cmake_parse_arguments(ARG "NO_INSTALL" "" "SOURCES;LIBRARIES" ${ARGN})
+  cmake_parse_arguments(ARG "NO_INSTALL;CHECK" "" "SOURCES;LIBRARIES;CHECK_SET" ${ARGN})
   if(NOT ARG_SOURCES)
     message(FATAL_ERROR "delaylab_add_plugin(${name}): SOURCES is required")
   endif()
@@ -48,4 +49,38 @@ function(delaylab_add_plugin name)
       install(TARGETS ${name} LIBRARY DESTINATION ${DELAYLAB_PLUGIN_SUBDIR})
     endif()
   endif()
+  if(ARG_CHECK)
+    delaylab_check_plugin(${name} SET ${ARG_CHECK_SET})
+  endif()
+endfunction()
+
+# Registers a test (ctest) that runs `delaylab check-plugin` on the plugin
+# target's library: its parameters, determinism, restart, its linear
+# realization against its own run, NaN and huge inputs (docs/plugin-guide.md,
+# "Checking a plugin"). SET passes --set key=value for required parameters or
+# another context; TEST names the test (default "check-plugin: NAME"). The
+# caller's project must call enable_testing() (or include(CTest)) first.
+# In-tree the build's delaylab runs it; out of tree, the installed one
+# (DELAYLAB_EXECUTABLE, set by the package).
+function(delaylab_check_plugin name)
+  cmake_parse_arguments(ARG "" "TEST" "SET" ${ARGN})
+  if(NOT TARGET ${name})
+    message(FATAL_ERROR "delaylab_check_plugin(${name}): no target ${name}; call delaylab_add_plugin(${name} ...) first")
+  endif()
+  if(TARGET delaylab)
+    set(cli $<TARGET_FILE:delaylab>)
+  elseif(DEFINED DELAYLAB_EXECUTABLE)
+    set(cli ${DELAYLAB_EXECUTABLE})
+  else()
+    message(FATAL_ERROR "delaylab_check_plugin(${name}): no delaylab executable (DELAYLAB_EXECUTABLE is set by "
+      "find_package(delaylab))")
+  endif()
+  if(NOT ARG_TEST)
+    set(ARG_TEST "check-plugin: ${name}")
+  endif()
+  set(sets "")
+  foreach(assignment IN LISTS ARG_SET)
+    list(APPEND sets --set ${assignment})
+  endforeach()
+  add_test(NAME "${ARG_TEST}" COMMAND ${cli} check-plugin $<TARGET_FILE:${name}> ${sets})
 endfunction()

@@ -448,13 +448,17 @@ int command_check_plugin(const CheckPluginOptions& opt, const CommonOptions& com
   ExperimentDocument doc = ExperimentDocument::parse_string(toml, "check-plugin context");
   static const std::vector<std::string> sections = {"experiment", "plant", "model", "predictor", "controller",
                                                     "disturbance", "setpoint", "metrics"};
+  std::string context_changes;
   for (const auto& assignment : opt.overrides) {
     const std::string key = assignment.substr(0, assignment.find('='));
     const std::string head = key.substr(0, std::min(key.find('.'), key.find('[')));
     const bool qualified = key.find('.') != std::string::npos &&
                            std::find(sections.begin(), sections.end(), head) != sections.end();
     doc.set(qualified ? assignment : section + "." + assignment);
+    if (qualified) context_changes += (context_changes.empty() ? "" : ", ") + assignment;
   }
+  const std::string context = std::string(context_words) +
+                              (context_changes.empty() ? "" : "; changed by --set: " + context_changes);
   // a required parameter has no default to check with: the user gives it (the built-in fillers have the context's)
   std::string missing;
   for (const auto& d : tested.params) {
@@ -517,13 +521,13 @@ int command_check_plugin(const CheckPluginOptions& opt, const CommonOptions& com
     for (const auto& v : verdicts) checks.push_back({{"check", v.name}, {"verdict", v.verdict}, {"detail", v.detail}});
     const nlohmann::json out{{"plugin", tested.name},   {"kind", std::string(to_string(kind))},
                              {"version", tested.version}, {"file", opt.file.string()},
-                             {"context", context_words}, {"samples", opt.samples},
+                             {"context", context}, {"samples", opt.samples},
                              {"seed", opt.seed},         {"checks", checks},
                              {"passed", failed == 0}};
     std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
   } else {
     std::cout << "check-plugin: " << to_string(kind) << " '" << tested.name << "' " << tested.version << " ("
-              << opt.file.string() << ")\ncontext: " << context_words << "; " << opt.samples << " samples, seed "
+              << opt.file.string() << ")\ncontext: " << context << "; " << opt.samples << " samples, seed "
               << opt.seed << "\n";
     for (const auto& v : verdicts) std::cout << v.verdict << " " << v.name << ": " << v.detail << '\n';
     std::cout << (failed == 0 ? "all " + std::to_string(verdicts.size()) + " checks passed or were skipped"

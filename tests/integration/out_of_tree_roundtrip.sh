@@ -162,6 +162,15 @@ cmp -s "$scratch/out-flag/trace.csv" "$scratch/out-env/trace.csv" || fail "the t
 step "the plugin path may name the library file itself"
 run_expect 0 "$o" "$e" "$installed" describe my_gain --plugin-path "$lib"
 
+step "the SDK's check-plugin test (delaylab_add_plugin(... CHECK)) passes, run by the installed delaylab"
+ctest=$(dirname "$(command -v "$cmake")")/ctest
+run_expect 0 "$o" "$e" "$ctest" --test-dir "$plugin_build" -V
+contains "$o" "check-plugin: predictor 'my_gain'"
+contains "$o" "PASS determinism"
+contains "$o" "Test command: $installed"
+run_expect 0 "$o" "$e" "$installed" check-plugin "$lib" --json
+contains "$o" "\"passed\": true"
+
 [[ -z $(ls -A "$work") ]] || { ls -la "$work"; fail "the CLI wrote into its working folder"; }
 echo
 echo "out-of-tree round trip: ok"

@@ -13,12 +13,14 @@
 #                           whose gain is off by 1e-7 (check-plugin's realization check FAILs)
 #   conformance/crash_on_nan.cpp controller test_crash_on_nan: SIGSEGV on a NaN y(t)
 #                           (check-plugin's bad-inputs check FAILs; check-plugin does not crash)
+#   conformance/unrepeatable.cpp disturbance test_unrepeatable: a shared counter, so
+#                           check-plugin's determinism and restart checks FAIL
 #   checking/owner_thread.cpp disturbance test_owner_thread: counts instances
 #                           destroyed on another thread than their builder's
 set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
 set(delaylab_test_plugin_targets "")
 foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control checking/owner_thread
-       conformance/wrong_realization conformance/crash_on_nan)
+       conformance/wrong_realization conformance/crash_on_nan conformance/unrepeatable)
   get_filename_component(case ${source} NAME)
   set(target delaylab_test_plugin_${case})
   add_library(${target} MODULE ${source}.cpp)
@@ -37,7 +39,7 @@ set(DELAYLAB_TEST_PLUGIN_DIR ${DELAYLAB_TEST_PLUGIN_DIR} PARENT_SCOPE)
 # The unit tests that use these plugins (and the CLI) are defined after this
 # folder is read; wire them up once tests/CMakeLists.txt is finished.
 function(delaylab_wire_test_plugins)
-  foreach(test test_runner test_expect test_report test_restart)
+  foreach(test test_runner test_expect test_report test_restart test_check_plugin)
     if(TARGET ${test})
       target_compile_definitions(${test} PRIVATE DELAYLAB_TEST_PLUGIN_DIR="${DELAYLAB_TEST_PLUGIN_DIR}")
       # these tests run the CLI: it must be built before they run

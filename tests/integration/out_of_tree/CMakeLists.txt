@@ -4,4 +4,6 @@ cmake_minimum_required(VERSION 3.25)
 project(my_gain_predictor LANGUAGES CXX)
 
 find_package(delaylab CONFIG REQUIRED)
-delaylab_add_plugin(my_gain_predictor SOURCES my_gain_predictor.cpp)
+enable_testing()
+# CHECK: a ctest that runs `delaylab check-plugin` on the built library
+delaylab_add_plugin(my_gain_predictor SOURCES my_gain_predictor.cpp CHECK)

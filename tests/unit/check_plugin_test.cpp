@@ -1,0 +1,136 @@
+// `delaylab check-plugin`: the verdicts on the built-in plugins, on test
+// plugins that break what the engine relies on (a realization that lies by
+// 1e-7, a crash on a NaN input), and the refusal of bad input (exit 2).
+#include "cli_support.hpp"
+
+#include <catch2/catch.hpp>
+
+using namespace delaylab::test;
+
+namespace {
+
+std::string plugin(const std::string& name) { return "'" + std::string(DELAYLAB_PLUGIN_DIR) + "/delaylab_" + name + ".so'"; }
+std::string test_plugin(const std::string& name) {
+  return "'" + std::string(DELAYLAB_TEST_PLUGIN_DIR) + "/delaylab_test_" + name + ".so'";
+}
+
+// The verdict of each check, from --json.
+std::map<std::string, std::string> verdicts(const CliResult& r) {
+  std::map<std::string, std::string> v;
+  const nlohmann::json report = nlohmann::json::parse(r.out);  // kept: the loop reads into it
+  for (const auto& c : report.at("checks")) v[c.at("check").get<std::string>()] = c.at("verdict").get<std::string>();
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("a linear built-in passes every check, with its realization compared", "[check-plugin]") {
+  Scratch s("check-plugin-smith");
+  const CliResult r = run_cli(s, "check-plugin " + plugin("smith") + " --set alpha=0.4");
+  INFO(r.out << r.err);
+  CHECK(r.code == 0);
+  for (const char* line : {"PASS parameters:", "PASS determinism:", "PASS restart:", "PASS realization:", "PASS bad-inputs:"})
+    CHECK(r.out.find(line) != std::string::npos);
+  CHECK(r.out.find("alpha = 0.4") != std::string::npos);  // the --set value applied
+  CHECK(r.out.find("first-order plant") != std::string::npos);  // the context is stated
+  const CliResult j = run_cli(s, "check-plugin " + plugin("smith") + " --json");
+  REQUIRE(j.code == 0);
+  CHECK(nlohmann::json::parse(j.out).at("passed") == true);
+  CHECK(verdicts(j) == std::map<std::string, std::string>{{"parameters", "PASS"}, {"determinism", "PASS"},
+                                                          {"restart", "PASS"}, {"realization", "PASS"},
+                                                          {"bad-inputs", "PASS"}});
+}
+
+TEST_CASE("a noisy plant's realization is compared by differencing two runs of one seed", "[check-plugin]") {
+  Scratch s("check-plugin-arx");
+  const CliResult r = run_cli(s, "check-plugin " + plugin("arx") +
+                                     " --set process_noise_variance=0.1 --set measurement_noise_variance=0.2 --json");
+  INFO(r.out << r.err);
+  REQUIRE(r.code == 0);
+  CHECK(verdicts(r).at("realization") == "PASS");
+  CHECK(r.out.find("differencing") != std::string::npos);
+}
+
+TEST_CASE("a realization off by 1e-7 fails the realization check, and only it (exit 1)", "[check-plugin]") {
+  Scratch s("check-plugin-wrong");
+  const CliResult r = run_cli(s, "check-plugin " + test_plugin("wrong_realization"));
+  INFO(r.out << r.err);
+  CHECK(r.code == 1);
+  CHECK(r.out.find("FAIL realization:") != std::string::npos);
+  CHECK(r.out.find("1 of 5 checks failed") != std::string::npos);
+  const CliResult j = run_cli(s, "check-plugin " + test_plugin("wrong_realization") + " --json");
+  CHECK(j.code == 1);
+  const auto v = verdicts(j);
+  CHECK(v.at("realization") == "FAIL");
+  CHECK(v.at("determinism") == "PASS");
+  CHECK(v.at("bad-inputs") == "PASS");
+  CHECK(nlohmann::json::parse(j.out).at("passed") == false);
+}
+
+TEST_CASE("a plugin that crashes on NaN is a FAIL naming the input, not a crash of check-plugin",
+          "[check-plugin]") {
+  Scratch s("check-plugin-crash");
+  const CliResult r = run_cli(s, "check-plugin " + test_plugin("crash_on_nan"));
+  INFO(r.out << r.err);
+  CHECK(r.code == 1);
+  CHECK(r.out.find("FAIL bad-inputs: the plugin crashed (") != std::string::npos);
+  CHECK(r.out.find("on NaN in y at sample") != std::string::npos);
+  CHECK(r.out.find("1 of 5 checks failed") != std::string::npos);  // it went on to its summary
+}
+
+TEST_CASE("a plugin that does not repeat itself fails determinism and restart (exit 1)", "[check-plugin]") {
+  Scratch s("check-plugin-unrepeatable");
+  const CliResult r = run_cli(s, "check-plugin " + test_plugin("unrepeatable") + " --json");
+  INFO(r.out << r.err);
+  CHECK(r.code == 1);
+  const auto v = verdicts(r);
+  CHECK(v.at("parameters") == "PASS");
+  CHECK(v.at("determinism") == "FAIL");
+  CHECK(v.at("restart") == "FAIL");
+  CHECK(v.at("realization") == "SKIP");  // no realization claimed
+  CHECK(v.at("bad-inputs") == "SKIP");   // a disturbance reads no input
+  CHECK(r.out.find("xi at sample 0") != std::string::npos);  // where the runs first differ
+}
+
+TEST_CASE("--set model.KEY changes the context's design model", "[check-plugin]") {
+  Scratch s("check-plugin-context");
+  const CliResult r = run_cli(s, "check-plugin " + plugin("kfp") + " --set model.delay=6 --set rw_over_rv=1.0");
+  INFO(r.out << r.err);
+  CHECK(r.code == 0);
+  CHECK(r.out.find("changed by --set: model.delay=6") != std::string::npos);
+  CHECK(r.out.find("PASS realization:") != std::string::npos);
+}
+
+TEST_CASE("bad input is refused with exit 2, naming what is wrong", "[check-plugin]") {
+  Scratch s("check-plugin-bad");
+  SECTION("a missing file") {
+    const CliResult r = run_cli(s, "check-plugin '" + (s.dir / "nothing.so").string() + "'");
+    CHECK(r.code == 2);
+    CHECK(r.err.find("nothing.so: no such file") != std::string::npos);
+  }
+  SECTION("a file that is not a delaylab plugin") {
+    const fs::path text = s.write("text.so", "not a library\n");
+    const CliResult r = run_cli(s, "check-plugin '" + text.string() + "'");
+    CHECK(r.code == 2);
+    CHECK(r.err.find("text.so") != std::string::npos);
+    CHECK(r.out.empty());
+  }
+  SECTION("an unknown parameter") {
+    const CliResult r = run_cli(s, "check-plugin " + plugin("smith") + " --set alfa=0.4");
+    CHECK(r.code == 2);
+    CHECK(r.err.find("alfa") != std::string::npos);
+    CHECK(r.err.find("alpha") != std::string::npos);  // did you mean
+  }
+  SECTION("a value outside its range") {
+    const CliResult r = run_cli(s, "check-plugin " + plugin("smith") + " --set alpha=2.0");
+    CHECK(r.code == 2);
+    CHECK(r.err.find("predictor.alpha") != std::string::npos);
+  }
+  SECTION("a required parameter not given") {
+    const CliResult r = run_cli(s, "check-plugin " + plugin("fopdt"));
+    CHECK(r.code == 2);
+    CHECK(r.err.find("'gain'") == std::string::npos);
+    CHECK(r.err.find("gain (a finite number)") != std::string::npos);
+    CHECK(r.err.find("--set NAME=VALUE") != std::string::npos);
+  }
+}
