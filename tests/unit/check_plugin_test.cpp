@@ -92,7 +92,7 @@ TEST_CASE("a plugin that does not repeat itself fails determinism and restart (e
   CHECK(r.out.find("xi at sample 0") != std::string::npos);  // where the runs first differ
 }
 
-TEST_CASE("--set model.KEY changes the context's design model", "[check-plugin]") {
+TEST_CASE("the context's design model changes with --set model.KEY", "[check-plugin]") {
   Scratch s("check-plugin-context");
   const CliResult r = run_cli(s, "check-plugin " + plugin("kfp") + " --set model.delay=6 --set rw_over_rv=1.0");
   INFO(r.out << r.err);
