@@ -101,6 +101,7 @@ while IFS=$'\t' read -r n marker lang; do
     contains "$scratch/out.$n" "pid 1.0.0 (controller)"
     contains "$scratch/out.$n" "Exit codes: 0 ok"
     contains "$scratch/out.$n" "DELAYLAB_PLUGIN_PATH"
+    contains "$scratch/out.$n" "PASS realization"
     ;;
   "part of "*)
     file=${marker#part of }
