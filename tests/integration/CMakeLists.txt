@@ -41,6 +41,8 @@ delaylab_itest_plugin(throwing_parameters SOURCES plugins/throwing_parameters/th
 delaylab_itest_plugin(partial_horizon SOURCES plugins/partial_horizon/partial_horizon.cpp)
 # the worked example of docs/plugin-guide.md, built as the guide tells
 delaylab_itest_plugin(smoothed SOURCES ${PROJECT_SOURCE_DIR}/docs/examples/smoothed/smoothed.cpp)
+# the plugin guide's example passes the check the guide tells its reader to run
+delaylab_check_plugin(itest_plugin_smoothed TEST "check-plugin: the plugin guide's example, smoothed")
 
 # A library that is no plugin, whose constructor leaves a marker file: its
 # code must never run when it lies in a plugin folder or the working folder.

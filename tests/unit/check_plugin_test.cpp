@@ -115,6 +115,14 @@ TEST_CASE("bad input is refused with exit 2, naming what is wrong", "[check-plug
     CHECK(r.err.find("text.so") != std::string::npos);
     CHECK(r.out.empty());
   }
+  SECTION("a library that is not a delaylab plugin") {
+    const fs::path core = fs::path(DELAYLAB_PLUGIN_DIR).parent_path().parent_path() / "libdelaylab_core.so";
+    REQUIRE(fs::exists(core));
+    const CliResult r = run_cli(s, "check-plugin '" + core.string() + "'");
+    CHECK(r.code == 2);
+    CHECK(r.err.find("not a delaylab plugin") != std::string::npos);
+    CHECK(r.out.empty());
+  }
   SECTION("an unknown parameter") {
     const CliResult r = run_cli(s, "check-plugin " + plugin("smith") + " --set alfa=0.4");
     CHECK(r.code == 2);
