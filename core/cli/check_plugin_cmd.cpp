@@ -24,6 +24,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <set>
 #include <limits>
 #include <optional>
 #include <sstream>
@@ -233,18 +234,23 @@ std::string first_bit_difference(const Eigen::MatrixXd& a, const Eigen::MatrixXd
 
 Verdict check_parameters(const PluginEntry& entry, const PluginSpec& spec) {
   std::vector<std::string> problems;
+  std::set<std::string> names;
   for (const auto& d : entry.params) {
     if (d.name.empty()) problems.push_back("a parameter has no name");
+    if (!names.insert(d.name).second) problems.push_back("two parameters are named '" + d.name + "'");
     if (d.default_value)
       if (const std::string bad = d.check(*d.default_value); !bad.empty())
         problems.push_back(d.name + ": its default " + format_value(*d.default_value) + " is outside its declaration (" +
                            bad + ")");
   }
-  // describe renders: every declaration's text, as `delaylab describe` writes it
-  std::ostringstream described;
-  for (const auto& d : entry.params)
-    described << d.display() << " (" << to_string(d.type) << ") " << d.valid_description()
-              << (d.default_value ? " = " + format_value(*d.default_value) : std::string(" required")) << '\n';
+  // describe renders: the text and the JSON of `delaylab describe`
+  std::size_t rendered = 0;
+  try {
+    rendered = describe_text(entry).size() +
+               describe_json(entry).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).size();
+  } catch (const std::exception& e) {
+    problems.push_back(std::string("describe does not render: ") + e.what());
+  }
   if (!problems.empty()) {
     std::string all;
     for (const auto& p : problems) all += (all.empty() ? "" : "; ") + p;
@@ -254,7 +260,8 @@ Verdict check_parameters(const PluginEntry& entry, const PluginSpec& spec) {
   for (const auto& [name, value] : spec.params.entries()) used += (used.empty() ? "" : ", ") + name + " = " + format_value(value);
   return {"parameters", "PASS",
           std::to_string(entry.params.size()) + " declared, defaults within their declarations, describe renders (" +
-              std::to_string(described.str().size()) + " bytes); built with " + (used.empty() ? "no parameters" : used)};
+              std::to_string(rendered) + " bytes of text and JSON); built with " +
+              (used.empty() ? "no parameters" : used)};
 }
 
 Verdict check_realization_run(Driven& plugin, const PluginSpec& spec, const Eigen::MatrixXd& s,

@@ -11,6 +11,8 @@
 #include "plots.hpp"
 #include "runner.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <cstddef>
 #include <utility>
 #include <vector>
@@ -18,6 +20,10 @@
 namespace delaylab::cli {
 
 PluginRegistry load_registry(const CommonOptions& common);
+
+// What `delaylab describe NAME` prints, and its --json (plugins_cmd.cpp).
+std::string describe_text(const PluginEntry& e);
+nlohmann::json describe_json(const PluginEntry& e);
 ExperimentDocument load_document(const RunOptions& opt);
 
 // An experiment checked as far as it can be without running it.

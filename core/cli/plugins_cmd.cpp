@@ -97,12 +97,12 @@ void markdown_sections() {
   std::cout << out.str();
 }
 
-void text_plugin(const PluginEntry& e) {
-  std::cout << e.name << " " << e.version << " (" << to_string(e.kind) << ")\n  " << e.summary << "\n  file: "
+void text_plugin(std::ostream& out, const PluginEntry& e) {
+  out << e.name << " " << e.version << " (" << to_string(e.kind) << ")\n  " << e.summary << "\n  file: "
             << e.file.string() << "\n\nparameters:\n";
-  if (e.params.empty()) std::cout << "  (none)\n";
+  if (e.params.empty()) out << "  (none)\n";
   for (const auto& p : e.params) {
-    std::cout << "  " << p.name << (p.symbol.empty() ? "" : " [" + p.symbol + "]") << " (" << to_string(p.type)
+    out << "  " << p.name << (p.symbol.empty() ? "" : " [" + p.symbol + "]") << " (" << to_string(p.type)
               << (p.unit.empty() ? "" : ", " + p.unit) << ")"
               << (p.default_value ? " = " + format_value(*p.default_value) : std::string(" required")) << "\n"
               << "      " << p.doc << "\n      valid: " << p.valid_description() << '\n';
@@ -110,6 +110,14 @@ void text_plugin(const PluginEntry& e) {
 }
 
 }  // namespace
+
+std::string describe_text(const PluginEntry& e) {
+  std::ostringstream out;
+  text_plugin(out, e);
+  return out.str();
+}
+
+nlohmann::json describe_json(const PluginEntry& e) { return plugin_json(e); }
 
 int command_plugins(bool json, const CommonOptions& common) {
   const PluginRegistry reg = load_registry(common);
@@ -152,7 +160,7 @@ int command_describe(const DescribeOptions& opt, const CommonOptions& common) {
         for (const PluginEntry* e : reg.of_kind(k)) {
           if (!first) std::cout << '\n';
           first = false;
-          text_plugin(*e);
+          text_plugin(std::cout, *e);
         }
     }
     return exit_ok;
@@ -176,7 +184,7 @@ int command_describe(const DescribeOptions& opt, const CommonOptions& common) {
     markdown_params(out, e->params);
     std::cout << out.str();
   } else {
-    text_plugin(*e);
+    text_plugin(std::cout, *e);
   }
   return exit_ok;
 }
