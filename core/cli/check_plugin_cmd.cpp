@@ -196,20 +196,24 @@ Eigen::MatrixXd random_inputs(PluginKind kind, int d, int columns, long T, std::
   return s;
 }
 
-// The realization driven by the signal inputs `s` with its noises at zero,
-// from rest, with its jumps or without.
-Eigen::MatrixXd simulate(const LinearRealization& r, const Eigen::MatrixXd& s, bool with_jumps) {
+// The realization driven by the signal inputs `s` and the noises `n` (one row
+// a sample; none: zero), from rest, with its jumps or without.
+Eigen::MatrixXd simulate(const LinearRealization& r, const Eigen::MatrixXd& s, bool with_jumps,
+                         const Eigen::MatrixXd* n = nullptr) {
   const long T = s.rows();
-  const int ns = static_cast<int>(r.B.cols()) - static_cast<int>(r.noises.size());
+  const long nn = static_cast<long>(r.noises.size());
+  const long ns = r.B.cols() - nn;
   Eigen::VectorXd x = Eigen::VectorXd::Zero(r.states());
   Eigen::MatrixXd z(T, r.C.rows());
   for (long t = 0; t < T; ++t) {
     if (with_jumps)
       for (const auto& j : r.jumps)
         if (j.at == t) x += j.dx;
-    const Eigen::VectorXd in = s.row(t).head(ns).transpose();
-    z.row(t) = (r.C * x + r.D.leftCols(ns) * in).transpose();
-    x = r.A * x + r.B.leftCols(ns) * in;
+    Eigen::VectorXd in(ns + nn);
+    in.head(ns) = s.row(t).head(ns).transpose();
+    in.tail(nn) = n ? Eigen::VectorXd(n->row(t).transpose()) : Eigen::VectorXd::Zero(nn);
+    z.row(t) = (r.C * x + r.D * in).transpose();
+    x = r.A * x + r.B * in;
   }
   return z;
 }
@@ -294,9 +298,21 @@ Verdict check_realization_run(Driven& plugin, const PluginSpec& spec, const Eige
     how = "its noises (" + std::to_string(r.noises.size()) +
           ") cancelled by differencing two runs of one seed, with and without the random inputs";
   } else {
-    return {"realization", "SKIP",
-            "a disturbance with noise: its draws cannot be matched sample for sample, and it has no input to "
-            "difference; set its noise to zero with --set (variance=0) to check the rest"};
+    // A disturbance's noise has no input to difference it away with: try the
+    // draws the plugin most likely made, one normal of its stream per noise
+    // per sample, in order. A match is a PASS; no match says nothing.
+    RandomStream stream(seed);
+    Eigen::MatrixXd draws(s.rows(), nn);
+    for (long t = 0; t < s.rows(); ++t)
+      for (long k = 0; k < nn; ++k) draws(t, k) = stream.normal();
+    plugin.build(seed);
+    own = plugin.run(s);
+    theirs = simulate(r, s, true, &draws);
+    how = "its noise driven by the plugin's own draws (one normal of its stream per noise and sample)";
+    if (!((own - theirs).cwiseAbs().maxCoeff() <= realization_tolerance * std::max(1.0, theirs.cwiseAbs().maxCoeff())))
+      return {"realization", "SKIP",
+              "a disturbance with noise that draws its noise otherwise than one normal a sample: its draws cannot be "
+              "matched; set its noise to zero with --set (variance=0) to check the rest"};
   }
   const int first = plugin.first_compared();
   double worst = 0.0;

@@ -51,6 +51,15 @@ TEST_CASE("a noisy plant's realization is compared by differencing two runs of o
   CHECK(r.out.find("differencing") != std::string::npos);
 }
 
+TEST_CASE("a noisy disturbance's realization is driven by the plugin's own draws", "[check-plugin]") {
+  Scratch s("check-plugin-white");
+  const CliResult r = run_cli(s, "check-plugin " + plugin("white") + " --set variance=2.0 --set mean=0.3 --json");
+  INFO(r.out << r.err);
+  REQUIRE(r.code == 0);
+  CHECK(verdicts(r).at("realization") == "PASS");
+  CHECK(r.out.find("the plugin's own draws") != std::string::npos);
+}
+
 TEST_CASE("a realization off by 1e-7 fails the realization check, and only it (exit 1)", "[check-plugin]") {
   Scratch s("check-plugin-wrong");
   const CliResult r = run_cli(s, "check-plugin " + test_plugin("wrong_realization"));
