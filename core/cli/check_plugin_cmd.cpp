@@ -144,8 +144,10 @@ class Driven {
         }
         case PluginKind::controller: {
           auto& c = static_cast<Controller&>(*instance_);
-          std::vector<double> sp(std::size_t(d) + 2), yhat(std::size_t(d) + 1);
-          const Prediction pr{yhat, {}};
+          // the context predictor's extra signals, at zero: a linear controller reads none (its realization
+          // has no such input), but one may look at them
+          std::vector<double> sp(std::size_t(d) + 2), yhat(std::size_t(d) + 1), extra(e_.predictor.extra_signals.size());
+          const Prediction pr{yhat, extra};
           for (long t = 0; t < T; ++t) {
             for (int i = 0; i <= d + 1; ++i) sp[std::size_t(i)] = s(t, i);
             for (int i = 0; i <= d; ++i) yhat[std::size_t(i)] = s(t, d + 2 + i);
@@ -437,20 +439,22 @@ int command_check_plugin(const CheckPluginOptions& opt, const CommonOptions& com
   const PluginEntry& tested = *reg.entries().front();
   const PluginKind kind = tested.kind;
 
-  // the context's other plugins, from the plugin path (built-ins first)
+  // the context's other plugins: every plugin on the plugin path but one of the tested plugin's name (the
+  // tested library itself, or a version of it being replaced), so that --set can switch them too
   const PluginRegistry available = PluginRegistry::discover(PluginRegistry::search_path(common.plugin_path));
+  for (const auto& e : available.entries())
+    if (e->name != tested.name) reg.load_file(e->file);
   for (PluginKind k : {PluginKind::plant, PluginKind::predictor, PluginKind::controller}) {
     if (k == kind) continue;
     const char* name = filler_of(k);
-    const PluginEntry* e = available.find_any(name);
+    const PluginEntry* e = reg.find_any(name);
+    if (tested.name == name)
+      throw PluginLoadError("check-plugin: " + opt.file.string() + ": a " + std::string(to_string(kind)) + " named '" +
+                            name + "' takes the name of the context's " + std::string(to_string(k)) + " '" + name +
+                            "'; rename the plugin");
     if (!e || e->kind != k)
       throw PluginLoadError(std::string("check-plugin: the context needs the built-in ") + std::string(to_string(k)) +
                             " '" + name + "', which is not on the plugin path");
-    if (tested.name == name)
-      throw PluginLoadError("check-plugin: " + opt.file.string() + ": a " + std::string(to_string(kind)) + " named '" +
-                            name + "' clashes with the context's " + std::string(to_string(k)) + " '" + name +
-                            "'; rename the plugin");
-    reg.load_file(e->file);
   }
 
   // the context experiment, with the plugin in its kind's place
@@ -475,8 +479,9 @@ int command_check_plugin(const CheckPluginOptions& opt, const CommonOptions& com
   for (const auto& assignment : opt.overrides) {
     const std::string key = assignment.substr(0, assignment.find('='));
     const std::string head = key.substr(0, std::min(key.find('.'), key.find('[')));
-    const bool qualified = key.find('.') != std::string::npos &&
-                           std::find(sections.begin(), sections.end(), head) != sections.end();
+    // "model.delay=6", "predictor={plugin = \"kfp\"}": the context's; anything else the plugin's own
+    const bool qualified = std::find(sections.begin(), sections.end(), head) != sections.end() &&
+                           (key.find('.') != std::string::npos || key == head || key.find('[') != std::string::npos);
     doc.set(qualified ? assignment : section + "." + assignment);
     if (qualified) context_changes += (context_changes.empty() ? "" : ", ") + assignment;
   }
