@@ -15,12 +15,15 @@
 #                           (check-plugin's bad-inputs check FAILs; check-plugin does not crash)
 #   conformance/unrepeatable.cpp disturbance test_unrepeatable: a shared counter, so
 #                           check-plugin's determinism and restart checks FAIL
+#   conformance/bad_default.cpp predictor test_bad_default: a default outside its range
+#                           (check-plugin's parameters check FAILs)
 #   checking/owner_thread.cpp disturbance test_owner_thread: counts instances
 #                           destroyed on another thread than their builder's
 set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
 set(delaylab_test_plugin_targets "")
 foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control checking/owner_thread
-       conformance/wrong_realization conformance/crash_on_nan conformance/unrepeatable)
+       conformance/wrong_realization conformance/crash_on_nan conformance/unrepeatable
+       conformance/bad_default)
   get_filename_component(case ${source} NAME)
   set(target delaylab_test_plugin_${case})
   add_library(${target} MODULE ${source}.cpp)

@@ -101,6 +101,19 @@ TEST_CASE("a plugin that does not repeat itself fails determinism and restart (e
   CHECK(r.out.find("xi at sample 0") != std::string::npos);  // where the runs first differ
 }
 
+TEST_CASE("a default outside its own declaration fails the parameters check, naming it", "[check-plugin]") {
+  Scratch s("check-plugin-bad-default");
+  const CliResult r = run_cli(s, "check-plugin " + test_plugin("bad_default"));
+  INFO(r.out << r.err);
+  if (r.code == 2) {
+    // a loader that checks declarations when it loads a library refuses it first: bad input, naming the parameter
+    CHECK(r.err.find("gain") != std::string::npos);
+  } else {
+    CHECK(r.code == 1);
+    CHECK(r.out.find("FAIL parameters: gain: its default 2.0 is outside its declaration") != std::string::npos);
+  }
+}
+
 TEST_CASE("the context's design model changes with --set model.KEY", "[check-plugin]") {
   Scratch s("check-plugin-context");
   const CliResult r = run_cli(s, "check-plugin " + plugin("kfp") + " --set model.delay=6 --set rw_over_rv=1.0");
