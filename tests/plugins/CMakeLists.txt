@@ -13,12 +13,22 @@
 #                           std::exception from its constructor, restart or update
 #   checking/many_states.cpp disturbance test_many_states: claims a linear realization
 #                           of `states` states (the bound on the exact analysis)
+#   conformance/wrong_realization.cpp predictor test_wrong_realization: a realization
+#                           whose gain is off by 1e-7 (check-plugin's realization check FAILs)
+#   conformance/crash_on_nan.cpp controller test_crash_on_nan: SIGSEGV on a NaN y(t)
+#                           (check-plugin's bad-inputs check FAILs; check-plugin does not crash)
+#   conformance/unrepeatable.cpp disturbance test_unrepeatable: a shared counter, so
+#                           check-plugin's determinism and restart checks FAIL
+#   conformance/bad_default.cpp predictor test_bad_default: a default outside its range
+#                           (check-plugin's parameters check FAILs)
 #   checking/owner_thread.cpp disturbance test_owner_thread: counts instances
 #                           destroyed on another thread than their builder's
 set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
 set(delaylab_test_plugin_targets "")
 foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control throwing/throw_any
-       checking/owner_thread checking/many_states)
+       checking/owner_thread checking/many_states
+       conformance/wrong_realization conformance/crash_on_nan conformance/unrepeatable
+       conformance/bad_default)
   get_filename_component(case ${source} NAME)
   set(target delaylab_test_plugin_${case})
   add_library(${target} MODULE ${source}.cpp)
@@ -37,7 +47,7 @@ set(DELAYLAB_TEST_PLUGIN_DIR ${DELAYLAB_TEST_PLUGIN_DIR} PARENT_SCOPE)
 # The unit tests that use these plugins (and the CLI) are defined after this
 # folder is read; wire them up once tests/CMakeLists.txt is finished.
 function(delaylab_wire_test_plugins)
-  foreach(test test_runner test_expect test_report test_restart)
+  foreach(test test_runner test_expect test_report test_restart test_check_plugin)
     if(TARGET ${test})
       target_compile_definitions(${test} PRIVATE DELAYLAB_TEST_PLUGIN_DIR="${DELAYLAB_TEST_PLUGIN_DIR}")
       # these tests run the CLI: it must be built before they run
