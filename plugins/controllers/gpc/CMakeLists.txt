@@ -1,0 +1,1 @@
+delaylab_add_plugin(gpc SOURCES gpc.cpp)

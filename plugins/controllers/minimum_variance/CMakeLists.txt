@@ -1,0 +1,1 @@
+delaylab_add_plugin(minimum_variance SOURCES minimum_variance.cpp)
