@@ -32,7 +32,7 @@ std::vector<fs::path> suite_files() {
 }
 
 // The cell made noise-free and time-invariant: no plant noise, white
-// disturbances of variance 0, the Kalman filters in their steady-state mode.
+// disturbances and random walks of variance 0, the Kalman filters in their steady-state mode.
 Experiment linear_noise_free(const GridCell& cell) {
   ExperimentDocument doc = cell.document();
   const Experiment as_is = doc.resolve(registry());
@@ -41,7 +41,7 @@ Experiment linear_noise_free(const GridCell& cell) {
   const std::string p = as_is.predictor.entry->name;
   if (p == "kfp" || p == "mkfp") doc.set_value("predictor.mode", std::string("steady-state"), "test");
   for (std::size_t k = 0; k < as_is.disturbances.size(); ++k)
-    if (as_is.disturbances[k].entry->name == "white")
+    if (as_is.disturbances[k].entry->name == "white" || as_is.disturbances[k].entry->name == "random_walk")
       doc.set_value("disturbance[" + std::to_string(k) + "].variance", 0.0, "test");
   return doc.resolve(registry());
 }
