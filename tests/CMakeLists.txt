@@ -25,7 +25,10 @@ function(delaylab_add_test_file file)
     DELAYLAB_CLI="$<TARGET_FILE:delaylab>")
   delaylab_warnings(test_${name})
   delaylab_use_pch(test_${name} test)
-  catch_discover_tests(test_${name} TEST_PREFIX "${name}: " PROPERTIES LABELS unit)
+  # -w NoTests: a ctest entry whose name Catch's filter does not match (a
+  # test name with ';' or '[' is split or merged on its way through CMake's
+  # lists) fails, instead of passing with no test run
+  catch_discover_tests(test_${name} TEST_PREFIX "${name}: " EXTRA_ARGS -w NoTests PROPERTIES LABELS unit)
 endfunction()
 
 add_subdirectory(plugins)

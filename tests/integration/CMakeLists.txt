@@ -88,7 +88,7 @@ function(delaylab_itest_executable name)
   add_dependencies(itest_${name} delaylab ${itest_plugin_targets})
   delaylab_warnings(itest_${name})
   delaylab_use_pch(itest_${name} test)
-  catch_discover_tests(itest_${name} TEST_PREFIX "integration/"
+  catch_discover_tests(itest_${name} TEST_PREFIX "integration/" EXTRA_ARGS -w NoTests  # as tests/CMakeLists.txt says
     PROPERTIES LABELS integration ENVIRONMENT_MODIFICATION "DELAYLAB_PLUGIN_PATH=unset:")
 endfunction()
 

@@ -184,7 +184,8 @@ TEST_CASE("exact cli: a 10^6-sample noise-free window keeps its digits on both s
     CHECK(std::fabs(mc - expected) <= 1e-11 * std::fabs(expected));
   }
   CHECK(s["exact"]["check"]["compared"].get<int>() >= 8);
-  CHECK(s["exact"]["check"]["outside"] == 0);
+  CHECK(s["exact"]["check"]["flagged"] == 0);
+  CHECK(s["exact"]["check"]["outside_own_interval"] == 0);
 }
 
 TEST_CASE("exact cli: a metric whose sums overflow is +inf or its value, never 0 or NaN", "[exact]") {
@@ -228,7 +229,7 @@ TEST_CASE("exact cli: a metric whose sums overflow is +inf or its value, never 0
   }
 }
 
-TEST_CASE("exact cli: a continuous plant that cannot be sampled to double precision is refused; a fast lag is sampled right", "[exact]") {
+TEST_CASE("exact cli: a continuous plant that cannot be sampled to double precision is refused, and a fast lag is sampled right", "[exact]") {
   // Issue 24 §5: tf 1/(s+1)^40 sampled to a static gain of 1.038, 1/(s+1)^60
   // to a plant that never responds; fopdt τ = 1e-17 s at Ts = 1 s to 0.27 for K = 2
   const fs::path dir = itest::fresh_dir("sampling_check");

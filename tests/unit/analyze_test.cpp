@@ -62,15 +62,19 @@ TEST_CASE("analyze refuses a predictor without an innovation form") {
 }
 
 TEST_CASE("analyze: imc shows its designed G_F, filtered_smith its F_r and the poles it cancels") {
-  const CliResult o = cli("analyze " + examples + "imc-pi.toml --set predictor.plugin=imc --set predictor.lambda=0.5 "
-                          "--set predictor.order=2 --json");
+  const CliResult o = cli("analyze " + examples + "imc-pi.toml --where predictor=IMC --where predictor.lambda=0.4 --json");
   REQUIRE(o.code == 0);
   const auto j = nlohmann::json::parse(o.out);
   CHECK(j["predictor"] == "imc");
-  CHECK(j["gf"]["num"] == nlohmann::json::array({0.25}));
-  CHECK(j["gf"]["den"] == nlohmann::json::array({1.0, -1.0, 0.25}));
-  const CliResult text = cli("analyze " + examples + "filtered-smith-level-loop.toml --set predictor.plugin=filtered_smith "
-                             "--set predictor.lambda=0.5");
+  // order 2, λ = 0.4: (1 − λ)² / (1 − 2λ q⁻¹ + λ² q⁻²)
+  REQUIRE(j["gf"]["num"].size() == 1);
+  CHECK(j["gf"]["num"][0].get<double>() == Approx(0.36).epsilon(1e-15));
+  REQUIRE(j["gf"]["den"].size() == 3);
+  CHECK(j["gf"]["den"][0].get<double>() == 1.0);
+  CHECK(j["gf"]["den"][1].get<double>() == Approx(-0.8).epsilon(1e-15));
+  CHECK(j["gf"]["den"][2].get<double>() == Approx(0.16).epsilon(1e-15));
+  const CliResult text = cli("analyze " + examples + "filtered-smith-level-loop.toml --where predictor=FSP "
+                             "--where predictor.lambda=0.5");
   REQUIRE(text.code == 0);
   CHECK(text.out.find("(= 1: offset-free") != std::string::npos);
   CHECK(text.out.find("vanishes at") != std::string::npos);

@@ -104,7 +104,7 @@ TEST_CASE("imc with lambda = 0 is smith with alpha = 1, bit for bit, over a nois
   }
 }
 
-TEST_CASE("imc of order 1 is smith with alpha = 1 - lambda; given polynomials are the designed filter") {
+TEST_CASE("imc of order 1 is smith with alpha = 1 - lambda, and given polynomials are the designed filter") {
   for (double lambda : {0.3, 0.8}) {
     const std::string alpha = "plugin = \"smith\"\nalpha = " + std::to_string(1.0 - lambda) + "\n";
     const RunResult s = run(resolve(experiment(noisy_first, alpha, pi_controller, setpoint_step + load_step, 2000)));

@@ -171,7 +171,7 @@ Experiment with_plant_gain(const std::string& toml, const Experiment& e, double 
 }
 }  // namespace
 
-TEST_CASE("margins: the loop survives delay_margin_samples extra samples of delay and not one more; the gain margin is where it goes unstable") {
+TEST_CASE("margins: the loop survives delay_margin_samples extra samples of delay and not one more, and the gain margin is where it goes unstable") {
   int with_delay_margin = 0, with_gain_margin = 0;
   for (const auto& loop : noisy_loops()) {
     const std::string toml = "[experiment]\nname = \"t\"\nsamples = 300\n" + loop.toml;

@@ -103,7 +103,7 @@ TEST_CASE("the state space reproduces G_m = q^-(1+d) B'/A") {
   for (int t = 0; t < 40; ++t) CHECK(y_ss[static_cast<std::size_t>(t)] == Approx(y_de[static_cast<std::size_t>(t)]).margin(1e-12));
 }
 
-TEST_CASE("StateSimulation: a copy runs on its own history; step(u) is the step without noise") {
+TEST_CASE("StateSimulation: a copy runs on its own history, and step(u) is the step without noise") {
   for (const ArxModel& m : {first, second}) {
     for (bool augmented : {false, true}) {
       INFO("n = " << m.order() << (augmented ? ", Eq. 28" : ", Eq. 7"));

@@ -186,7 +186,7 @@ TEST_CASE("what is not a delaylab folder is refused before anything is written",
   CHECK(listing(s.dir) == std::set<std::string>{"file", "papers/", "papers/draft.tex", "papers/summary.json"});
 }
 
-TEST_CASE("an empty folder, or one whose marker lists all of it, is replaced; nothing else is", "[output]") {
+TEST_CASE("an empty folder, or one whose marker lists all of it, is replaced, and nothing else is", "[output]") {
   Scratch s("outgen_ownership");
   fs::create_directories(s.dir / "empty");
   write_generation(s.dir / "empty", 1, "g");
@@ -354,7 +354,7 @@ TEST_CASE("SIGKILL at any moment leaves one complete generation", "[output][sign
   CHECK(seen["a later one"] > 0);
 }
 
-TEST_CASE("a name must be UTF-8 text; bytes that are not are shown as \\xNN", "[output][utf8]") {
+TEST_CASE("a name must be UTF-8 text, and bytes that are not are shown as backslash-x and two hex digits", "[output][utf8]") {
   using delaylab::is_utf8;
   using delaylab::output_name_problem;
   using delaylab::shown_bytes;

@@ -63,7 +63,7 @@ TEST_CASE("Fig. 5 / Eq. 26 vs 30: MKFP + PI removes the offset of a 0.4 load ste
   CHECK(std::fabs(mk2.at("offset")) > 0.01);
 }
 
-TEST_CASE("Eq. 32 with the MKFP is offset-free after a load step; Eq. 31 is not") {
+TEST_CASE("Eq. 32 with the MKFP is offset-free after a load step, and Eq. 31 is not") {
   const std::string mkfp = "plugin = \"mkfp\"\nrw_over_rv = 0.01\n";
   const std::string rest = setpoint + load + "[metrics]\noffset_samples = 50\n";
   const Experiment inc = resolve(experiment(first_order_plant, mkfp, "plugin = \"incremental_predictive\"\n", rest, 400));

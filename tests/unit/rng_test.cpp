@@ -11,7 +11,7 @@
 
 using delaylab::RandomStream;
 
-TEST_CASE("same key, same sequence; different keys, different sequences") {
+TEST_CASE("same key, same sequence, and different keys, different sequences") {
   RandomStream a(42), b(42), c(43);
   for (int i = 0; i < 100; ++i) {
     const auto x = a.next_u64();
@@ -30,7 +30,7 @@ TEST_CASE("derived keys differ for every path and are stable") {
   CHECK(RandomStream(7).substream(0).next_u64() != RandomStream(7).substream(1).next_u64());
 }
 
-TEST_CASE("uniform is in [0, 1) with mean 1/2") {
+TEST_CASE("uniform is in the interval from 0 to 1 (1 excluded) with mean 1/2") {
   RandomStream r(3);
   double s = 0.0;
   const int n = 200000;

@@ -549,7 +549,7 @@ TEST_CASE("the CLI: a grid with failing runs exits 1, reports the first failure,
 }
 
 TEST_CASE("the CLI: a plugin that throws anything (an int, a C string) from update, restart or its constructor fails "
-          "its runs, named; the grid finishes and exits 1") {
+          "its runs, named, and the grid finishes and exits 1") {
   const Scratch s("throw_any");
   for (const std::string in : {"update", "restart", "constructor"}) {
     for (const std::string thrown : {"int", "text"}) {

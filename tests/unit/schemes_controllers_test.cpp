@@ -262,7 +262,7 @@ TEST_CASE("lqg: its exact J = var(y) + rho var(u) is the lowest of every built-i
   }
 }
 
-TEST_CASE("lqg: its gain is the (n+d)-state LQ gain, by plain Riccati iteration on Eqs. 6-7; the delay states get none") {
+TEST_CASE("lqg: its gain is the (n+d)-state LQ gain, by plain Riccati iteration on Eqs. 6-7, and the delay states get none") {
   // the first-order plant: u = u_ss y* − k ŷ(t+d|t), so the realization's D holds −k
   for (double rho : {0.01, 0.1, 1.0}) {
     const Experiment e = resolve(header + first_order_plant + "[predictor]\nplugin = \"kfp\"\n[controller]\nplugin = \"lqg\"\nrho = " +
@@ -290,7 +290,7 @@ TEST_CASE("lqg: its gain is the (n+d)-state LQ gain, by plain Riccati iteration 
   }
 }
 
-TEST_CASE("lqg: the incremental form (rho = 0, rho_du > 0) removes a load with the mkfp; the positional form keeps an offset") {
+TEST_CASE("lqg: the incremental form (rho = 0, rho_du > 0) removes a load with the mkfp, and the positional form keeps an offset") {
   const std::string base = header + first_order_plant + "[predictor]\nplugin = \"mkfp\"\nrw_over_rv = 0.1\n";
   const ExactAnalysis incremental = analyze_exactly(resolve(base + "[controller]\nplugin = \"lqg\"\nrho = 0\nrho_du = 0.1\n"), ExactDepth::exact);
   REQUIRE(incremental.stable);

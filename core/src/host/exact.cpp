@@ -635,23 +635,29 @@ std::optional<Boundary> refine_boundary(At at, double s, double rho_s, double u,
   // each end: where (x), its radius, and the f = ρ − 1 regula falsi weighs it by
   struct End {
     double x, radius, f;
+    bool stable;  // the analysis's verdict there: a radius within rounding of 1 is marginal, not stable
   };
   const auto weight = [](double radius, bool stable) {  // the sign the verdict gives, should ρ disagree by rounding
     const double f = radius - 1.0;
     if (!std::isfinite(f)) return stable ? -1.0 : 1.0;
     return stable ? std::min(f, -1e-300) : std::max(f, 1e-300);
   };
-  End st{to(s), rho_s, weight(rho_s, true)}, un{to(u), rho_u, weight(rho_u, false)};
+  End st{to(s), rho_s, weight(rho_s, true), true}, un{to(u), rho_u, weight(rho_u, false), false};
   int last = 0;  // +1: the stable end moved last, −1: the unstable one
   const auto step = [&](double x) {
     const auto r = at(from(x));
     if (!r) return false;
-    if (r->first) {
-      st = {x, r->second, weight(r->second, true)};
+    // the side of the root of ρ − 1 that x is on: its radius, where it has one.
+    // Not the verdict, which calls a radius within rounding of 1 marginal
+    // (docs/exact-analysis.md), so that the bracket would close on the edge
+    // of that band instead of on the boundary.
+    const bool below = std::isfinite(r->second) ? r->second < 1.0 : r->first;
+    if (below) {
+      st = {x, r->second, weight(r->second, true), r->first};
       if (last == 1) un.f *= 0.5;  // Illinois: the end that stays has its weight halved
       last = 1;
     } else {
-      un = {x, r->second, weight(r->second, false)};
+      un = {x, r->second, weight(r->second, false), r->first};
       if (last == -1) st.f *= 0.5;
       last = -1;
     }
@@ -671,7 +677,7 @@ std::optional<Boundary> refine_boundary(At at, double s, double rho_s, double u,
   }
   // the end nearer the boundary, with the radius computed there
   const End& e = std::fabs(st.radius - 1.0) <= std::fabs(un.radius - 1.0) ? st : un;
-  return Boundary{from(e.x), e.radius, &e == &st};
+  return Boundary{from(e.x), e.radius, e.stable};
 }
 }  // namespace
 
