@@ -3,6 +3,7 @@
 // variances and for the expected windowed metrics, long noise-free runs for
 // the offsets, and the composed loop's eigenvalues with extra plant delay or
 // gain for the margins.
+#include "monte_carlo.hpp"
 #include "test_support.hpp"
 
 #include "closed_loop.hpp"
@@ -108,17 +109,7 @@ std::vector<Loop> noisy_loops() {
   };
 }
 
-// Monte Carlo means and 95% half-widths of the metrics over `replicates` runs.
-std::map<std::string, Aggregate> monte_carlo(const Experiment& e, long replicates) {
-  Grid grid;
-  grid.cells.push_back(GridCell{0, nlohmann::json::object(), ExperimentDocument::parse_string("", "unused")});
-  std::vector<ResolvedCell> cells(1);
-  cells[0].cell = &grid.cells[0];
-  cells[0].experiment = std::make_unique<Experiment>(e);
-  cells[0].engine = std::make_unique<Engine>(*cells[0].experiment);
-  const GridResult result = run_grid(cells, replicates, RunnerOptions{});
-  return aggregate(result, 1)[0];
-}
+using delaylab::test::monte_carlo;
 }  // namespace
 
 TEST_CASE("exact stationary variances agree with long Monte Carlo runs (2 × 10^5 samples)") {

@@ -5,6 +5,7 @@
 // an integrating plant classified alike over a grid of PI settings, the
 // stationary variances of the outputs a random-walk load leaves stationary,
 // and the expected windowed metrics of a disturbance that starts stationary.
+#include "monte_carlo.hpp"
 #include "test_support.hpp"
 
 #include "closed_loop.hpp"
@@ -30,15 +31,7 @@ std::string unstable_plant_kfp_pi(const std::string& kp, long samples, const std
          kp + "\nti = 14.2\n" + rest;
 }
 
-std::map<std::string, Aggregate> monte_carlo(const Experiment& e, long replicates) {
-  Grid grid;
-  grid.cells.push_back(GridCell{0, nlohmann::json::object(), ExperimentDocument::parse_string("", "unused")});
-  std::vector<ResolvedCell> cells(1);
-  cells[0].cell = &grid.cells[0];
-  cells[0].experiment = std::make_unique<Experiment>(e);
-  cells[0].engine = std::make_unique<Engine>(*cells[0].experiment);
-  return aggregate(run_grid(cells, replicates, RunnerOptions{}), 1)[0];
-}
+using delaylab::test::monte_carlo;
 }  // namespace
 
 TEST_CASE("an open-loop unstable plant: the spectral radius is the loop's poles' and not the disturbance filter's") {

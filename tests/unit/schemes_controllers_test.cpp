@@ -3,6 +3,7 @@
 // impulse response of C/A, summed), the paper's own laws (Eqs. 31, 32) run
 // by their own plugins, every other built-in controller's exact cost, long
 // Monte Carlo runs, and each realization against its own run.
+#include "monte_carlo.hpp"
 #include "test_support.hpp"
 
 #include "closed_loop.hpp"
@@ -47,16 +48,7 @@ double worst(const std::vector<double>& a, const std::vector<double>& b) {
   return w;
 }
 
-std::map<std::string, Aggregate> monte_carlo(const Experiment& e, long replicates) {
-  Grid grid;
-  grid.cells.push_back(GridCell{0, nlohmann::json::object(), ExperimentDocument::parse_string("", "unused")});
-  std::vector<ResolvedCell> cells(1);
-  cells[0].cell = &grid.cells[0];
-  cells[0].experiment = std::make_unique<Experiment>(e);
-  cells[0].engine = std::make_unique<Engine>(*cells[0].experiment);
-  const GridResult result = run_grid(cells, replicates, RunnerOptions{});
-  return aggregate(result, 1)[0];
-}
+using delaylab::test::monte_carlo;
 
 const std::string header = "[experiment]\nname = \"t\"\nsamples = 400\n";
 

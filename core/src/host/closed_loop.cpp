@@ -251,22 +251,26 @@ Composition compose_closed_loop(const Experiment& e, int extra_delay) {
   return out;
 }
 
+Eigen::MatrixXd shifted_real_form(const Eigen::MatrixXd& a, std::complex<double> lambda) {
+  const Eigen::Index n = a.rows();
+  const bool real = lambda.imag() == 0.0;
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(real ? n : 2 * n, real ? n : 2 * n);
+  m.topLeftCorner(n, n) = a - lambda.real() * Eigen::MatrixXd::Identity(n, n);
+  if (!real) {
+    m.bottomRightCorner(n, n) = m.topLeftCorner(n, n);
+    m.topRightCorner(n, n) = lambda.imag() * Eigen::MatrixXd::Identity(n, n);
+    m.bottomLeftCorner(n, n) = -lambda.imag() * Eigen::MatrixXd::Identity(n, n);
+  }
+  return m;
+}
+
 ModeSide mode_side(const Eigen::MatrixXd& a, std::complex<double> lambda) {
   const double radius = std::abs(lambda);
   // far from the circle, rounding cannot have put it on the other side
   if (std::fabs(radius - 1.0) > 1e-6) return radius < 1.0 ? ModeSide::inside : ModeSide::outside;
   const Eigen::Index n = a.rows();
   const std::complex<double> mu = lambda / radius;
-  // A − μI as the real matrix [[A − Re μ, Im μ], [−Im μ, A − Re μ]]: the same smallest singular value
-  const bool real = mu.imag() == 0.0;
-  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(real ? n : 2 * n, real ? n : 2 * n);
-  m.topLeftCorner(n, n) = a - mu.real() * Eigen::MatrixXd::Identity(n, n);
-  if (!real) {
-    m.bottomRightCorner(n, n) = m.topLeftCorner(n, n);
-    m.topRightCorner(n, n) = mu.imag() * Eigen::MatrixXd::Identity(n, n);
-    m.bottomLeftCorner(n, n) = -mu.imag() * Eigen::MatrixXd::Identity(n, n);
-  }
-  const Eigen::BDCSVD<Eigen::MatrixXd> svd(m);
+  const Eigen::BDCSVD<Eigen::MatrixXd> svd(shifted_real_form(a, mu));  // the smallest singular value of A − μI
   const double smallest = svd.singularValues().minCoeff();
   const double rounding = 64.0 * static_cast<double>(n) * std::numeric_limits<double>::epsilon() * std::max(1.0, a.norm());
   if (smallest <= rounding) return ModeSide::marginal;

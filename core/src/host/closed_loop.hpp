@@ -95,6 +95,12 @@ Composition compose_closed_loop(const Experiment& e, int extra_delay = 0);
 // a matrix within rounding of `a`, σ_min(a − (λ/|λ|) I) ≤ 64 N ε ‖a‖_F (a
 // backward-error test: an integrator at exactly 1 that the eigensolver
 // moved to 1 ± 1e-16 is marginal, whichever side rounding put it on).
+// A − λI as a real matrix with the same singular values (each twice for a
+// complex λ): A − λI itself for a real λ, else
+// [[A − Re λ, Im λ], [−Im λ, A − Re λ]], whose null vectors [x; y] give the
+// real pair x, y of a complex one.
+Eigen::MatrixXd shifted_real_form(const Eigen::MatrixXd& a, std::complex<double> lambda);
+
 enum class ModeSide { inside, marginal, outside };
 ModeSide mode_side(const Eigen::MatrixXd& a, std::complex<double> lambda);
 // Every eigenvalue (of `a`, already computed) strictly inside and none marginal.

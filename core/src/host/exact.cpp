@@ -245,14 +245,7 @@ namespace {
 Eigen::MatrixXd invariant_subspace(const Eigen::MatrixXd& a, std::complex<double> lambda) {
   const Eigen::Index n = a.rows();
   const bool real = lambda.imag() == 0.0;
-  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(real ? n : 2 * n, real ? n : 2 * n);
-  m.topLeftCorner(n, n) = a - lambda.real() * Eigen::MatrixXd::Identity(n, n);
-  if (!real) {
-    m.bottomRightCorner(n, n) = m.topLeftCorner(n, n);
-    m.topRightCorner(n, n) = lambda.imag() * Eigen::MatrixXd::Identity(n, n);
-    m.bottomLeftCorner(n, n) = -lambda.imag() * Eigen::MatrixXd::Identity(n, n);
-  }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(m, Eigen::ComputeFullV);
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(shifted_real_form(a, lambda), Eigen::ComputeFullV);
   const Eigen::VectorXd& sv = svd.singularValues();
   const double rounding = 64.0 * static_cast<double>(n) * std::numeric_limits<double>::epsilon() * std::max(1.0, a.norm());
   Eigen::Index k = real ? 1 : 2;
