@@ -83,22 +83,20 @@ foreach(file ${example_experiments})
 endforeach()
 
 # Every plugin of the build passes `delaylab check-plugin` (docs/plugin-guide.md,
-# "Checking a plugin"): one test a plugin target, "check-plugin: NAME", so a
-# plugin added to plugins/ is checked without a line here. Those with required
-# parameters get them below (a plugin that needs one and has none here fails
-# its test with exit 2, naming the parameter); the noisy ones are checked once
-# more with their noise off or on, so that their realization is compared too
-# (a disturbance with noise has no input to difference the noise away with).
-set(check_plugin_set_arma "a=[-0.8]" "c=[0.3]")
-set(check_plugin_set_fopdt gain=2.0 tau=10.0 theta=7.5 ts=1.0)
-set(check_plugin_set_ipdt gain=0.05 tau=2.0 theta=4.2 ts=1.0)
-set(check_plugin_set_sopdt gain=1.0 zeta=0.5 omega_n=0.3 theta=2.5 ts=1.0)
-set(check_plugin_set_tf gain=0.5 "num=[2.0, 1.0]" "den=[6.0, 5.0, 1.0]" theta=1.3 ts=0.5)
+# "Checking a plugin") as it stands, as a plugin author runs it: one test a
+# plugin target, "check-plugin: NAME", so a plugin added to plugins/ is checked
+# without a line here. A required parameter is built with its declared example
+# (ParamDecl::example; one that has none fails its test with exit 2, naming
+# it). Some are checked once more with other values given by --set: the noisy
+# ones with their noise off or on, so that their realization is compared too
+# (a disturbance with noise has no input to difference the noise away with),
+# and the continuous forms away from their examples.
 foreach(target ${plugin_targets})
-  delaylab_check_plugin(${target} SET ${check_plugin_set_${target}})
+  delaylab_check_plugin(${target})
 endforeach()
 foreach(variant "white;variance=0.0;mean=0.3" "arx;process_noise_variance=0.1;measurement_noise_variance=0.2"
-                "fopdt;gain=-1.0;tau=-8.0;theta=3.0;ts=1.0" "kfp;mode=\"steady-state\";rw_over_rv=1.0")
+                "fopdt;gain=-1.0;tau=-8.0;theta=3.0;ts=1.0" "kfp;mode=\"steady-state\";rw_over_rv=1.0"
+                "tf;gain=0.5;num=[2.0, 1.0];den=[6.0, 5.0, 1.0];theta=1.3;ts=0.5" "arma;a=[-0.8];c=[0.3]")
   list(POP_FRONT variant target)
   if(TARGET ${target})
     string(JOIN " " words ${variant})

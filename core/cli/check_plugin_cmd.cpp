@@ -485,17 +485,26 @@ int command_check_plugin(const CheckPluginOptions& opt, const CommonOptions& com
     doc.set(qualified ? assignment : section + "." + assignment);
     if (qualified) context_changes += (context_changes.empty() ? "" : ", ") + assignment;
   }
-  const std::string context = std::string(context_words) +
-                              (context_changes.empty() ? "" : "; changed by --set: " + context_changes);
-  // a required parameter has no default to check with: the user gives it (the built-in fillers have the context's)
-  std::string missing;
+  // a parameter the user does not give takes its declared example, where it
+  // has one (ParamDecl::example), else its default; a required parameter
+  // without either is the user's to give (the built-in fillers have the context's)
+  std::string missing, examples;
   for (const auto& d : tested.params) {
-    if (!d.required() || is_filler) continue;
+    if (is_filler) continue;
     bool given = false;
     for (const auto& a : opt.overrides)
       given = given || a.rfind(d.name + "=", 0) == 0 || a.rfind(section + "." + d.name + "=", 0) == 0;
-    if (!given) missing += (missing.empty() ? "" : ", ") + d.name + " (" + d.valid_description() + ")";
+    if (given) continue;
+    if (d.example) {
+      doc.set(section + "." + d.name + "=" + format_value(*d.example));
+      examples += (examples.empty() ? "" : ", ") + d.name + " = " + format_value(*d.example);
+    } else if (d.required()) {
+      missing += (missing.empty() ? "" : ", ") + d.name + " (" + d.valid_description() + ")";
+    }
   }
+  const std::string context = std::string(context_words) +
+                              (examples.empty() ? "" : "; its declared examples: " + examples) +
+                              (context_changes.empty() ? "" : "; changed by --set: " + context_changes);
   if (!missing.empty())
     throw ConfigError("check-plugin: " + std::string(to_string(kind)) + " '" + tested.name +
                       "' has required parameters without a default: " + missing + "; give each with --set NAME=VALUE");

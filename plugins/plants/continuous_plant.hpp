@@ -36,7 +36,7 @@ class ContinuousPlant : public Plant {
   // disturbance entry shared by every continuous plant.
   static std::vector<ParamDecl> parameters_of(std::string_view form) {
     std::vector<ParamDecl> p = continuous_form_parameters(form);
-    p.push_back(ParamDecl::number("ts").above(0.0).in_unit("s").written("T_s").describe(
+    p.push_back(ParamDecl::number("ts").above(0.0).in_unit("s").written("T_s").for_example(1.0).describe(
         "sample time Ts: u is held over each sample; times may then be given in seconds (at_s, …)"));
     p.push_back(ParamDecl::string("disturbance_entry", "input", {"input", "output"})
                     .written("disturbance entry")

@@ -21,6 +21,8 @@
 #                           check-plugin's determinism and restart checks FAIL
 #   conformance/bad_default.cpp predictor test_bad_default: a default outside its range
 #                           (check-plugin's parameters check FAILs)
+#   conformance/needs_gain.cpp controller test_needs_gain: a required parameter without
+#                           an example (check-plugin asks for it, exit 2)
 #   checking/owner_thread.cpp disturbance test_owner_thread: counts instances
 #                           destroyed on another thread than their builder's
 set(DELAYLAB_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins)
@@ -28,7 +30,7 @@ set(delaylab_test_plugin_targets "")
 foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control throwing/throw_any
        checking/owner_thread checking/many_states
        conformance/wrong_realization conformance/crash_on_nan conformance/unrepeatable
-       conformance/bad_default)
+       conformance/bad_default conformance/needs_gain)
   get_filename_component(case ${source} NAME)
   set(target delaylab_test_plugin_${case})
   add_library(${target} MODULE ${source}.cpp)

@@ -156,11 +156,22 @@ TEST_CASE("bad input is refused with exit 2, naming what is wrong", "[check-plug
     CHECK(r.code == 2);
     CHECK(r.err.find("predictor.alpha") != std::string::npos);
   }
-  SECTION("a required parameter not given") {
-    const CliResult r = run_cli(s, "check-plugin " + plugin("fopdt"));
+  SECTION("a required parameter without an example, not given") {
+    const CliResult r = run_cli(s, "check-plugin " + test_plugin("needs_gain"));
     CHECK(r.code == 2);
-    CHECK(r.err.find("'gain'") == std::string::npos);
     CHECK(r.err.find("gain (a finite number)") != std::string::npos);
     CHECK(r.err.find("--set NAME=VALUE") != std::string::npos);
+  }
+  SECTION("required parameters with examples: built with them, as it stands") {
+    const CliResult r = run_cli(s, "check-plugin " + plugin("fopdt"));
+    INFO(r.out << r.err);
+    CHECK(r.code == 0);
+    CHECK(r.out.find("its declared examples: gain = 2.0, tau = ") != std::string::npos);
+    CHECK(r.out.find(", theta = 7.5, ts = 1.0;") != std::string::npos);
+    // a value given wins over the example
+    const CliResult given = run_cli(s, "check-plugin " + plugin("fopdt") + " --set tau=4.0");
+    CHECK(given.code == 0);
+    CHECK(given.out.find("tau = 4.0") != std::string::npos);
+    CHECK(given.out.find("examples: gain = 2.0, theta = 7.5, ts = 1.0") != std::string::npos);
   }
 }

@@ -29,6 +29,10 @@ struct ParamDecl {
   std::string name;
   ParamType type = ParamType::number;
   std::optional<ParamValue> default_value;  // none: the parameter is required
+  // A typical value, where the default alone builds no working plugin (a
+  // required parameter, or one whose default means "use another"): what
+  // `delaylab check-plugin` builds the plugin with when not told otherwise.
+  std::optional<ParamValue> example;
   std::optional<double> min, max;           // inclusive bounds (each element of a list)
   bool min_exclusive = false;               // min is a strict bound
   std::size_t min_items = 0;                // lists: fewest elements
@@ -52,6 +56,7 @@ struct ParamDecl {
   ParamDecl&& in_unit(std::string u) &&;
   ParamDecl&& describe(std::string d) &&;
   ParamDecl&& written(std::string symbol) &&;  // ParamDecl::number("alpha", 1.0).written("α")
+  ParamDecl&& for_example(ParamValue value) &&;  // ParamDecl::number("tau").for_example(10.0)
 
   // The symbol, or the name when none is declared.
   const std::string& display() const noexcept { return symbol.empty() ? name : symbol; }

@@ -312,23 +312,27 @@ ParamDecl time_constant(std::string name, std::string symbol, std::optional<doub
 }
 }  // namespace
 
+// Each form's examples (ParamDecl::example) make a plant that check-plugin
+// can build as it stands: a lag-dominant process with a dead time of a few samples.
 std::vector<ParamDecl> continuous_form_parameters(std::string_view form) {
   if (form == "fopdt")
-    return {gain_decl(std::nullopt), time_constant("tau", "τ", std::nullopt, "time constant τ ≠ 0 (τ < 0: unstable)"),
-            theta_decl()};
+    return {gain_decl(std::nullopt).for_example(2.0),
+            time_constant("tau", "τ", std::nullopt, "time constant τ ≠ 0 (τ < 0: unstable)").for_example(10.0),
+            theta_decl().for_example(7.5)};
   if (form == "sopdt")
-    return {gain_decl(std::nullopt),
+    return {gain_decl(std::nullopt).for_example(1.0),
             time_constant("tau1", "τ1", 0.0, "first time constant (0: use zeta and omega_n)"),
             time_constant("tau2", "τ2", 0.0, "second time constant"),
             ParamDecl::number("zeta", 0.0).at_least(0.0).written("ζ").describe(
-                "damping ratio ζ of the form K ωn² / (s² + 2ζωn s + ωn²)"),
+                "damping ratio ζ of the form K ωn² / (s² + 2ζωn s + ωn²)").for_example(0.5),
             ParamDecl::number("omega_n", 0.0).at_least(0.0).in_unit("rad/s").written("ω_n").describe(
-                "natural frequency ωn (0: use tau1 and tau2)"),
-            theta_decl()};
+                "natural frequency ωn (0: use tau1 and tau2)").for_example(0.3),
+            theta_decl().for_example(2.5)};
   if (form == "ipdt")
-    return {gain_decl(std::nullopt, "gain K ≠ 0 of the integrator: the rate of change of y per unit of u, per second"),
-            time_constant("tau", "τ", 0.0, "lag τ ≥ 0 of K e^(−θs)/(s(τs + 1)); 0: K e^(−θs)/s").at_least(0.0),
-            theta_decl()};
+    return {gain_decl(std::nullopt, "gain K ≠ 0 of the integrator: the rate of change of y per unit of u, per second")
+                .for_example(0.05),
+            time_constant("tau", "τ", 0.0, "lag τ ≥ 0 of K e^(−θs)/(s(τs + 1)); 0: K e^(−θs)/s").at_least(0.0).for_example(2.0),
+            theta_decl().for_example(4.2)};
   if (form == "tf")
     return {gain_decl(1.0, "K ≠ 0, multiplying N(s)/D(s)"),
             ParamDecl::number_list("num", std::vector<double>{1.0}, 1)
@@ -336,8 +340,9 @@ std::vector<ParamDecl> continuous_form_parameters(std::string_view form) {
                 .describe("N(s) by its coefficients, highest power of s first: [n0, …, nm]"),
             ParamDecl::number_list("den", std::nullopt, 1)
                 .written("D")
-                .describe("D(s) by its coefficients, highest power of s first: [d0, …, dn], deg N ≤ deg D"),
-            theta_decl()};
+                .describe("D(s) by its coefficients, highest power of s first: [d0, …, dn], deg N ≤ deg D")
+                .for_example(std::vector<double>{6.0, 5.0, 1.0}),
+            theta_decl().for_example(1.3)};
   throw Error("unknown continuous model form '" + std::string(form) + "' (valid: fopdt, sopdt, ipdt, tf)");
 }
 

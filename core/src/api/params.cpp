@@ -122,6 +122,11 @@ ParamDecl&& ParamDecl::written(std::string s) && {
   return std::move(*this);
 }
 
+ParamDecl&& ParamDecl::for_example(ParamValue value) && {
+  example = std::move(value);
+  return std::move(*this);
+}
+
 namespace {
 // The declaration's default when it is an infinite number, else 0.
 double infinite_default(const ParamDecl& d) {

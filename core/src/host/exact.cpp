@@ -686,7 +686,8 @@ nlohmann::json stability_boundaries(const Grid& grid, const std::vector<Resolved
     axes.emplace_back(values.size(), axis);
   }
   std::stable_sort(axes.begin(), axes.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  for (const auto& [count, axis] : axes) {
+  for (const auto& count_and_axis : axes) {
+    const std::string& axis = count_and_axis.second;  // a name, not a binding: clang 14 cannot capture a structured binding
     // lines: the cells with a numeric value on the axis, grouped by their other coordinates
     std::map<std::string, std::vector<std::pair<double, std::size_t>>> lines;
     for (std::size_t c = 0; c < cells.size(); ++c) {

@@ -148,6 +148,9 @@ std::string declaration_problem(const PluginEntry& entry) {
     if (p.default_value)
       if (const std::string why = p.check(*p.default_value); !why.empty())
         return at + ": its default " + format_value(*p.default_value) + " does not fit its own declaration (" + why + ")";
+    if (p.example)
+      if (const std::string why = p.check(*p.example); !why.empty())
+        return at + ": its example " + format_value(*p.example) + " does not fit its own declaration (" + why + ")";
   }
   return "";
 }

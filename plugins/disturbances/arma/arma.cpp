@@ -14,7 +14,7 @@ class ArmaDisturbance final : public disturbances::ArmaDisturbanceBase {
  public:
   static constexpr PluginInfo info{"arma", "1.0.0", "coloured noise A(q⁻¹) ξ = C(q⁻¹) σ e, stationary"};
   static std::vector<ParamDecl> parameters() {
-    return {ParamDecl::number_list("a", std::nullopt, 1).written("a₁ … a_n").describe("A(q⁻¹) = 1 + a1 q⁻¹ + … + an q⁻ⁿ: [a1, …, an]"),
+    return {ParamDecl::number_list("a", std::nullopt, 1).written("a₁ … a_n").for_example(std::vector<double>{-0.8}).describe("A(q⁻¹) = 1 + a1 q⁻¹ + … + an q⁻ⁿ: [a1, …, an]"),
             ParamDecl::number_list("c", std::vector<double>{}).written("c₁ … c_m").describe("C(q⁻¹) = 1 + c1 q⁻¹ + … + cm q⁻ᵐ: [c1, …, cm]"),
             ParamDecl::number("noise_variance", 0.01).at_least(0.0).written("σ²").describe(
                 "variance σ² of the white noise e the filter is driven by"),
