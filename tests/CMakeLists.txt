@@ -81,6 +81,14 @@ foreach(file ${example_experiments})
   add_test(NAME "example: ${stem}" COMMAND delaylab run ${file} --out ${CMAKE_BINARY_DIR}/examples/${stem} -q)
   set_tests_properties("example: ${stem}" PROPERTIES LABELS example ENVIRONMENT "DELAYLAB_PLUGIN_PATH=")
 endforeach()
+# The process batch and the comparison studies run too (docs/studies.md); their claims gate CI.
+file(GLOB study_experiments CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/experiments/batch/*.toml
+     ${PROJECT_SOURCE_DIR}/experiments/studies/*.toml)
+foreach(file ${study_experiments})
+  get_filename_component(stem ${file} NAME_WE)
+  add_test(NAME "study: ${stem}" COMMAND delaylab run ${file} --reduced --out ${CMAKE_BINARY_DIR}/studies/${stem} -q)
+  set_tests_properties("study: ${stem}" PROPERTIES LABELS study ENVIRONMENT "DELAYLAB_PLUGIN_PATH=")
+endforeach()
 
 # Every plugin of the build passes `delaylab check-plugin` (docs/plugin-guide.md,
 # "Checking a plugin"): one test a plugin target, "check-plugin: NAME", so a
