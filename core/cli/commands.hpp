@@ -57,6 +57,8 @@ struct RunOutcome {
   std::vector<std::string> pngs;
   nlohmann::json expectations;  // the summary's verdicts
   std::size_t failed_runs = 0, runs = 0;
+  // "exact: stability changes along …": what run prints, and suite beneath its experiment's line
+  std::vector<std::string> boundary_lines;
 };
 
 int command_run(const RunOptions& opt, const CommonOptions& common);
@@ -66,6 +68,8 @@ int command_describe(const DescribeOptions& opt, const CommonOptions& common);
 // `delaylab check-plugin FILE.so`: 0 every check passed (or was skipped), 1 one failed.
 int command_check_plugin(const CheckPluginOptions& opt, const CommonOptions& common);
 int command_examples(const CommonOptions& common);
+// <prefix>/share/delaylab/examples of the running program (the build tree has a copy).
+std::filesystem::path examples_folder();
 // analyze on a grid: the cell(s) to analyse in full (none: a line for every cell).
 struct AnalyzeSelection {
   std::optional<long> cell;        // --cell N

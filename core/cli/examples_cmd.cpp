@@ -20,22 +20,41 @@ std::filesystem::path data_folder() {
   return exe.parent_path().parent_path() / DELAYLAB_DATA_SUBDIR;
 }
 
-// The file's first comment line, which says what it shows.
-std::string first_comment(const std::filesystem::path& file) {
+// The first sentence of the file's opening comment, which says what it
+// shows: the comment's lines joined, up to the first '.' that ends a
+// sentence outside parentheses ("(Fig. 7, …)" does not end one), so that a
+// sentence running over several lines is not cut.
+std::string first_sentence(const std::filesystem::path& file) {
   std::ifstream in(file);
+  std::string text;
   for (std::string line; std::getline(in, line);) {
-    if (line.rfind('#', 0) != 0) continue;
+    if (line.rfind('#', 0) != 0) {
+      if (text.empty()) continue;
+      break;
+    }
     line.erase(0, line.find_first_not_of("# "));
-    return line;
+    if (line.empty() || line.rfind("---", 0) == 0) {
+      if (text.empty()) continue;
+      break;  // the end of the opening paragraph
+    }
+    text += (text.empty() ? "" : " ") + line;
   }
-  return "";
+  int depth = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '(') ++depth;
+    if (text[i] == ')' && depth > 0) --depth;
+    if (text[i] == '.' && depth == 0 && (i + 1 == text.size() || text[i + 1] == ' ')) return text.substr(0, i + 1);
+  }
+  return text;
 }
 
 }  // namespace
 
+std::filesystem::path examples_folder() { return data_folder() / "examples"; }
+
 int command_examples(const CommonOptions&) {
   const std::filesystem::path data = data_folder();
-  const std::filesystem::path dir = data / "examples";
+  const std::filesystem::path dir = examples_folder();
   std::vector<std::filesystem::path> files;
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator(dir, ec))
@@ -49,7 +68,7 @@ int command_examples(const CommonOptions&) {
   for (const auto& f : files) {
     std::string stem = f.stem().string();
     stem.resize(width, ' ');
-    std::cout << "  " << stem << "  " << first_comment(f) << '\n';
+    std::cout << "  " << stem << "  " << first_sentence(f) << '\n';
   }
   std::cout << "\nRun one: delaylab run " << (dir / (files.front().filename())).string()
             << "\n  (outputs go to out/<name>/ in the working folder; open out/<name>/index.html)\n";

@@ -67,6 +67,30 @@ void hand_run_to_mpi(int argc, char** argv) {
   std::exit(2);
 }
 
+// For an option the command does not have (`run x.toml --ot out/x`), the
+// first such word with the command's nearest option, as for a mistyped
+// command; empty when no word is near one (CLI11's own message is kept).
+std::string nearest_option(const CLI::App& app, int argc, char** argv) {
+  const CLI::App* command = argc > 1 ? find_subcommand(app, argv[1]) : nullptr;
+  if (command == nullptr) return {};
+  std::vector<std::string> names;
+  for (const CLI::Option* opt : command->get_options()) {
+    for (const std::string& n : opt->get_lnames()) names.push_back("--" + n);
+    for (const std::string& n : opt->get_snames()) names.push_back("-" + n);
+  }
+  for (int i = 2; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--") break;
+    if (arg.size() < 2 || arg[0] != '-') continue;
+    const std::string word = arg.substr(0, arg.find('='));
+    if (std::find(names.begin(), names.end(), word) != names.end()) continue;
+    const std::string near = delaylab::did_you_mean(word, names);
+    if (near.empty()) continue;
+    return "`" + std::string(argv[1]) + "` has no option '" + word + "'; did you mean '" + near + "'?";
+  }
+  return {};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -85,7 +109,7 @@ int main(int argc, char** argv) {
 
   RunOptions run;
   auto* run_cmd = add_run_command(app, "run an experiment (grid): DIR/summary.json, cells.csv, trace(s), plots, index.html",
-                                  "parallel runs (default: all cores)", run, common);
+                                  "parallel runs (0 or none given: one a core)", run, common);
 
   RunOptions merge;
   std::filesystem::path merge_out;
@@ -94,7 +118,7 @@ int main(int argc, char** argv) {
       "merge", "combine the result stores of a grid's shards (run --shard K/N) into the grid's outputs");
   merge_cmd->add_option("out", merge_out, "output folder, e.g. out/NAME")->required();
   merge_cmd->add_option("stores", merge_stores, "the shards' results.sqlite files")->required();
-  merge_cmd->add_option("--jobs,-j", merge.jobs, "threads for the exact analysis (default: all cores)")
+  merge_cmd->add_option("--jobs,-j", merge.jobs, "threads for the exact analysis (0 or none given: one a core)")
       ->check(whole_number(0, delaylab::max_jobs));
   merge_cmd->add_flag("--quiet,-q", merge.quiet, "no progress output");
   add_common(merge_cmd);
@@ -146,7 +170,7 @@ int main(int argc, char** argv) {
   suite_cmd->add_option("--out", suite.out, "output folder (default: out/<folder name>)");
   suite_cmd->add_option("--title", suite.title, "the front page's heading (default: the folder name)");
   suite_cmd->add_flag("--reduced", suite.reduced, "apply each file's [reduced] overrides (fewer samples, for CI)");
-  suite_cmd->add_option("--jobs,-j", suite.jobs, "parallel runs (default: all cores)")
+  suite_cmd->add_option("--jobs,-j", suite.jobs, "parallel runs (0 or none given: one a core)")
       ->check(whole_number(0, delaylab::max_jobs));
   suite_cmd->add_flag("--quiet,-q", suite.quiet, "no progress output");
   add_common(suite_cmd);
@@ -173,7 +197,15 @@ int main(int argc, char** argv) {
   // A word that is no subcommand is named, with the subcommands (CLI11 alone
   // says only "A subcommand is required").
   if (argc < 2) {
-    std::cerr << "delaylab: a command is needed, e.g. `delaylab run experiments/examples/smith-pi.toml`\n\n"
+    // an example of this delaylab's own (installed or build) tree: a source-tree path means nothing installed
+    std::error_code ec;
+    std::filesystem::path example = "experiments/examples/smith-pi.toml";
+    try {
+      if (std::filesystem::exists(examples_folder() / "smith-pi.toml", ec)) example = examples_folder() / "smith-pi.toml";
+    } catch (const std::exception&) {
+    }
+    std::cerr << "delaylab: a command is needed, e.g. `delaylab run " << example.string()
+              << "` (`delaylab examples` lists the others)\n\n"
               << subcommand_list(app) << "\n`delaylab --help` says more.\n";
     return exit_bad_input;
   }
@@ -195,6 +227,14 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const CLI::ExtrasError& e) {
+    const std::string near = nearest_option(app, argc, argv);
+    if (near.empty()) {
+      app.exit(e);
+    } else {
+      std::cerr << "delaylab: error: " << near << "\n`delaylab help " << argv[1] << "` lists its options.\n";
+    }
+    return exit_bad_input;
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return exit_bad_input;

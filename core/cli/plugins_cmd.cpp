@@ -174,7 +174,8 @@ int command_describe(const DescribeOptions& opt, const CommonOptions& common) {
     for (const auto& x : reg.entries()) names.push_back(x->name);
     const std::string near = did_you_mean(opt.name, names);
     throw UnknownPluginError("unknown plugin '" + opt.name + "'" +
-                             (near.empty() ? "" : "; did you mean '" + near + "'?") + " (available: " + all + ")");
+                             (near.empty() ? "" : "; did you mean '" + near + "'?") + "; available: " + all +
+                             reg.where_searched());
   }
   if (opt.json) {
     std::cout << plugin_json(*e).dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';

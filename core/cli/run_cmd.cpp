@@ -30,6 +30,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -76,9 +77,22 @@ int command_validate(const RunOptions& opt, const CommonOptions& common) {
   const CheckedExperiment checked = check_experiment(opt, reg);  // what `run` checks before it starts
   const Experiment& e = checked.base();
   const Grid& grid = checked.grid;
+  // the plugins the cells use: a choice axis replaces the file's own [predictor] (or other section)
+  const auto used = [&](auto plugin_of, const char* kind) {
+    std::vector<std::string> names;
+    for (const auto& cell : checked.cells) {
+      const std::string name = "'" + plugin_of(*cell.experiment).entry->name + "'";
+      if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+    }
+    std::string text = std::string(kind) + (names.size() > 1 ? "s " : " ");
+    for (std::size_t i = 0; i < names.size(); ++i) text += (i ? ", " : "") + names[i];
+    return text;
+  };
   std::cout << opt.file.string() << ": ok (" << e.name << ": " << grid.cells.size() << " cell(s) × " << e.replicates
-            << " replicate(s) of " << e.samples << " samples; plant '" << e.plant.entry->name << "', predictor '"
-            << e.predictor.entry->name << "', controller '" << e.controller.entry->name << "')\n";
+            << " replicate(s) of " << e.samples << " samples; "
+            << used([](const Experiment& x) -> const PluginSpec& { return x.plant; }, "plant") << ", "
+            << used([](const Experiment& x) -> const PluginSpec& { return x.predictor; }, "predictor") << ", "
+            << used([](const Experiment& x) -> const PluginSpec& { return x.controller; }, "controller") << ")\n";
   return exit_ok;
 }
 
@@ -123,7 +137,7 @@ PreparedRun prepare_run(ExperimentDocument document, const RunOptions& opt, cons
   if (notes && unstable > 0) {
     std::size_t first = 0;
     while (!is_unstable(first)) ++first;
-    std::cerr << "delaylab: " << unstable << " of " << cells.size()
+    std::cerr << "delaylab: " << base.name << ": " << unstable << " of " << cells.size()
               << " cell(s) are unstable (exact analysis: a closed-loop pole on or outside the unit circle); the first: cell "
               << first << " " << grid.cells[first].coords.dump() << ", spectral radius "
               << cells[first].exact->spectral_radius
@@ -132,7 +146,7 @@ PreparedRun prepare_run(ExperimentDocument document, const RunOptions& opt, cons
   if (notes && hidden > 0) {
     std::size_t first = 0;
     while (!cells[first].exact->outputs_bounded) ++first;
-    std::cerr << "delaylab: " << hidden << " of " << cells.size()
+    std::cerr << "delaylab: " << base.name << ": " << hidden << " of " << cells.size()
               << " cell(s) are not internally stable, but no output sees their modes on or outside the unit circle (spectral radius "
               << cells[first].exact->spectral_radius << ", as the outputs see it "
               << cells[first].exact->observed_spectral_radius << "); the first: cell " << first << " "
@@ -141,7 +155,7 @@ PreparedRun prepare_run(ExperimentDocument document, const RunOptions& opt, cons
   if (notes && !opt.quiet && base.method != Experiment::Method::monte_carlo && not_linear > 0) {
     std::size_t first = 0;
     while (cells[first].exact->linear()) ++first;
-    std::cerr << "delaylab: " << not_linear << " cell(s) are not linear and are simulated only; the first: cell "
+    std::cerr << "delaylab: " << base.name << ": " << not_linear << " cell(s) are not linear and are simulated only; the first: cell "
               << first << ": " << cells[first].exact->not_linear.front() << '\n';
   }
 
@@ -247,7 +261,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
       std::cout << base.name << ": shard " << shard.str() << ": " << ran.chunks_run + ran.chunks_resumed << " of "
                 << ran.chunks_total << " chunk(s) of the grid -> " << shown.string() << "/" << store_file_name
                 << "\n  combine the shards with: delaylab merge OUT " << "<each shard's " << store_file_name << ">\n";
-    return RunOutcome{exit_ok, base.name, base.figure, base.caption, shown, {}, nlohmann::json::array(), 0, runs};
+    return RunOutcome{exit_ok, base.name, base.figure, base.caption, shown, {}, nlohmann::json::array(), 0, runs, {}};
   }
   throw_if_interrupted();
   RunOutcome outcome = write_run_outputs(p, opt, reg, *ran.result, dir, shown, generation ? &*generation : nullptr);
@@ -346,15 +360,31 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
   if (not_drawn) {
     // check_experiment() took every declaration: what failed runs left is not finite enough to draw,
     // and the failed runs are the cause (exit 1), not the input
-    std::cerr << "delaylab: " << *not_drawn << "\ndelaylab: " << result.failures() << " of " << runs
+    std::cerr << "delaylab: " << base.name << ": " << *not_drawn << "\ndelaylab: " << base.name << ": " << result.failures() << " of " << runs
               << " run(s) failed, so the plots above could not be drawn; the first: "
               << summary["failures"][0]["message"].get<std::string>() << " (cell " << summary["failures"][0]["cell"]
               << " " << summary["failures"][0]["axes"].dump() << "); the output folder is as it was\n";
-    return RunOutcome{exit_run_failed, base.name, base.figure, base.caption, shown, {}, exp, result.failures(), runs};
+    return RunOutcome{exit_run_failed, base.name, base.figure, base.caption, shown, {}, exp, result.failures(), runs, {}};
   }
   throw_if_interrupted();
   if (generation) generation->commit();
 
+  std::vector<std::string> boundary_lines;
+  if (exact_json.contains("boundaries"))
+    for (std::size_t i = 0; i < exact_json["boundaries"].size(); ++i) {
+      const auto& b = exact_json["boundaries"][i];
+      if (i == 3) {
+        boundary_lines.push_back("exact: … " + std::to_string(exact_json["boundaries"].size() - 3) +
+                                 " more stability boundaries in summary.json");
+        break;
+      }
+      boundary_lines.push_back(
+          "exact: stability changes along " + b["axis"].get<std::string>() + " " + b["where"].dump() + " at " +
+          (b.contains("boundary") ? b["boundary"].dump() : std::string("(not settable alone)")) +
+          (b.contains("spectral_radius_at_boundary") ? ", spectral radius there " + b["spectral_radius_at_boundary"].dump()
+                                                     : std::string()) +
+          " (stable at " + b["stable"].dump() + ", unstable at " + b["unstable"].dump() + ")");
+    }
   if (!opt.quiet) {
     const double in_all = std::chrono::duration<double>(std::chrono::steady_clock::now() - p.started).count();
     std::cout << base.name << ": " << runs << " run(s) in " << format_duration(result.seconds) << " ("
@@ -372,20 +402,7 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
                    "each other; "
                 << ck["outside_own_interval"] << " lie outside their own 95% interval)\n";
     }
-    if (exact_json.contains("boundaries"))
-      for (std::size_t i = 0; i < exact_json["boundaries"].size(); ++i) {
-        const auto& b = exact_json["boundaries"][i];
-        if (i == 3) {
-          std::cout << "  exact: … " << exact_json["boundaries"].size() - 3 << " more stability boundaries in summary.json\n";
-          break;
-        }
-        std::cout << "  exact: stability changes along " << b["axis"].get<std::string>() << " " << b["where"].dump()
-                  << " at " << (b.contains("boundary") ? b["boundary"].dump() : std::string("(not settable alone)"))
-                  << (b.contains("spectral_radius_at_boundary")
-                          ? ", spectral radius there " + b["spectral_radius_at_boundary"].dump()
-                          : std::string())
-                  << " (stable at " << b["stable"] << ", unstable at " << b["unstable"] << ")\n";
-      }
+    for (const std::string& line : boundary_lines) std::cout << "  " << line << '\n';
     if (exact_cells > 0)
       std::cout << "  exact: " << exact_cells << " linear cell(s) analysed in " << format_duration(exact_seconds)
                 << ", not simulated\n";
@@ -393,14 +410,15 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
       std::cout << "  " << (v.pass ? "PASS " : (v.json.contains("deviation") ? "DEVIATION " : "FAIL ")) << v.json["name"].get<std::string>()
                 << ": " << v.detail << '\n';
   }
-  RunOutcome outcome{exit_ok, base.name, base.figure, base.caption, shown, pngs, exp, result.failures(), runs};
+  RunOutcome outcome{exit_ok, base.name, base.figure, base.caption, shown, pngs, exp, result.failures(), runs,
+                     boundary_lines};
   if (result.failures() > 0) {
-    std::cerr << "delaylab: " << result.failures() << " of " << runs << " run(s) failed; the first: "
+    std::cerr << "delaylab: " << base.name << ": " << result.failures() << " of " << runs << " run(s) failed; the first: "
               << summary["failures"][0]["message"].get<std::string>() << " (cell " << summary["failures"][0]["cell"]
               << " " << summary["failures"][0]["axes"].dump() << ")\n";
     outcome.exit_code = exit_run_failed;
   } else if (failed_claims > 0) {
-    std::cerr << "delaylab: " << failed_claims << " expectation(s) failed\n";
+    std::cerr << "delaylab: " << base.name << ": " << failed_claims << " expectation(s) failed\n";
     outcome.exit_code = exit_expectation_failed;
   }
   return outcome;

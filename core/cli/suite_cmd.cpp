@@ -106,6 +106,7 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
       std::size_t pass = 0;
       for (const auto& v : e.outcome.expectations) pass += v["pass"].get<bool>();
       std::printf("  %zu/%zu claims hold\n", pass, e.outcome.expectations.size());
+      for (const std::string& line : e.outcome.boundary_lines) std::printf("      %s\n", line.c_str());
       for (const auto& v : e.outcome.expectations)
         if (!v["pass"].get<bool>())
           std::printf("      %s %s: %s\n", v.contains("deviation") ? "DEVIATION" : "FAIL",

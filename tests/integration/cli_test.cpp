@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <sstream>
 
 using Catch::Matchers::Contains;
 using Catch::Matchers::StartsWith;
@@ -25,6 +26,9 @@ TEST_CASE("cli: delaylab alone lists the commands and exits 2", "[cli]") {
   for (const char* c : {"run ", "validate ", "suite ", "analyze ", "plugins ", "describe ", "examples ", "help "})
     CHECK_THAT(r.err, Contains(std::string("\n  ") + c));
   CHECK_THAT(r.err, !Contains("A subcommand is required"));
+  // the example named is this delaylab's own copy (share/delaylab/examples), not a path of the source tree
+  const fs::path own = itest::cli_path().parent_path().parent_path() / "share" / "delaylab" / "examples" / "smith-pi.toml";
+  CHECK_THAT(r.err, Contains("`delaylab run " + own.string() + "`"));
 }
 
 TEST_CASE("cli: an unknown command is named, with a near miss and the commands", "[cli]") {
@@ -271,4 +275,124 @@ TEST_CASE("cli: a suite file whose outputs would collide with the suite's own fi
   CHECK(bytes.exit_code == 2);
   CHECK_THAT(bytes.err, Contains("is not UTF-8 text") && Contains("nothing was run"));
   CHECK_FALSE(fs::exists(work / "out"));
+}
+
+TEST_CASE("cli: a mistyped option is named with the command's nearest option, as a mistyped command is", "[cli]") {
+  auto r = itest::delaylab({"run", example("smith-pi.toml").string(), "--ot", "out/x"});
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, StartsWith("delaylab: error: `run` has no option '--ot'; did you mean '--out'?\n"));
+  CHECK_THAT(r.err, Contains("`delaylab help run`"));
+  CHECK_THAT(r.err, !Contains("were not expected"));
+  r = itest::delaylab({"suite", "experiments", "--quite"});
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, StartsWith("delaylab: error: `suite` has no option '--quite'; did you mean '--quiet'?"));
+  r = itest::delaylab({"validate", example("smith-pi.toml").string(), "--reduce=1"});
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains("`validate` has no option '--reduce'; did you mean '--reduced'?"));
+  // nothing near: CLI11's own message stays
+  r = itest::delaylab({"run", example("smith-pi.toml").string(), "--frobnicate"});
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains("--frobnicate"));
+}
+
+TEST_CASE("cli: --jobs 0 has a stated meaning: one a core, as without --jobs", "[cli]") {
+  for (const char* cmd : {"run", "suite", "merge"}) {
+    const auto r = itest::delaylab({"help", cmd});
+    INFO(cmd << ": " << r.out);
+    REQUIRE(r.exit_code == 0);
+    CHECK_THAT(r.out, Contains("0 or none given: one a core"));
+  }
+}
+
+TEST_CASE("cli: a near miss that swaps two letters is suggested before one that adds two", "[cli]") {
+  const auto r = itest::delaylab({"describe", "pdi"});
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains("unknown plugin 'pdi'; did you mean 'pid'?"));
+}
+
+TEST_CASE("cli: an unknown plugin's error names the folders searched and how to add one", "[cli][loader]") {
+  const fs::path extra = itest::fresh_dir("cli_unknown_plugin_path");
+  const fs::path env_dir = itest::fresh_dir("cli_unknown_plugin_env");
+  const itest::EnvChanges env{{"DELAYLAB_PLUGIN_PATH", env_dir.string()}};
+  const auto d = itest::delaylab({"describe", "smiht", "--plugin-path", extra.string()}, env);
+  INFO("stderr: " << d.err);
+  CHECK(d.exit_code == 2);
+  const fs::path file = itest::bad_experiment("unknown_plugin.toml");
+  const auto v = itest::delaylab({"validate", file.string(), "--plugin-path", extra.string()}, env);
+  INFO("stderr: " << v.err);
+  CHECK(v.exit_code == 2);
+  for (const std::string& err : {d.err, v.err}) {
+    CHECK_THAT(err, Contains("; searched "));
+    CHECK_THAT(err, Contains(env_dir.string() + ", " + extra.string()));
+    CHECK_THAT(err, Contains("DELAYLAB_PLUGIN_PATH=DIR"));
+    CHECK_THAT(err, Contains("--plugin-path DIR"));
+  }
+}
+
+TEST_CASE("cli: examples gives each example's first sentence whole, however many comment lines it spans", "[cli]") {
+  const auto r = itest::delaylab({"examples"});
+  REQUIRE(r.exit_code == 0);
+  // sentences that run over two to four comment lines of their files
+  CHECK_THAT(r.out, Contains("under PI alone, the Smith predictor and the KFP, when the model's dead time is wrong by "
+                             "−30 % … +30 %: the classical weak point of dead-time compensation.\n"));
+  CHECK_THAT(r.out, Contains("under the Smith predictor and the filtered Smith predictor of Normey-Rico and Camacho.\n"));
+  // "(Fig. 7, …)" does not end the sentence; the second comment line (the plant's equation) is not shown
+  CHECK_THAT(r.out, Contains("  The paper's first-order plant under the Smith predictor + PI (Fig. 7, with noise and a load "
+                             "step).\n"));
+  CHECK_THAT(r.out, !Contains("0.9321"));
+  std::istringstream lines(r.out);
+  for (std::string line; std::getline(lines, line) && !line.empty();)
+    if (line.rfind("  ", 0) == 0) CHECK_THAT(line, Catch::Matchers::EndsWith("."));
+}
+
+// issue 28 §5: on an experiment analysed exactly (fig17: unstable cells,
+// stability boundaries, no run simulated), the messages say whose they are,
+// the progress agrees with the count of runs, and suite prints the boundaries.
+TEST_CASE("cli: run's notes name their experiment, and its progress counts the runs it simulates", "[cli][exact]") {
+  const fs::path file = itest::source_dir() / ".." / ".." / "experiments" / "walgama1989" / "fig17-stability-boundary.toml";
+  const fs::path out = itest::fresh_dir("cli_notes_named") / "out";
+  const auto r = itest::delaylab({"run", file.string(), "--out", out.string()});
+  INFO(r.out << r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.err, Contains("delaylab: fig17-stability-boundary: ") && Contains(" cell(s) are unstable"));
+  CHECK_THAT(r.err, !Contains("delaylab: 1") && !Contains("delaylab: 2") && !Contains("delaylab: 3"));
+  CHECK_THAT(r.out, Contains("fig17-stability-boundary: 0 run(s) in "));
+  CHECK_THAT(r.err, !Contains("runs done"));  // no "264/264 runs done" for the 0 runs simulated
+  CHECK_THAT(r.out, Contains("\n  exact: stability changes along "));
+  // the same notes in -q: still named
+  const auto q = itest::delaylab({"run", file.string(), "--out", out.string(), "-q"});
+  CHECK_THAT(q.err, Contains("delaylab: fig17-stability-boundary: ") && Contains(" cell(s) are unstable"));
+}
+
+TEST_CASE("cli: suite prints the stability boundaries that run prints, beneath their experiment", "[cli][suite][exact]") {
+  const fs::path dir = itest::fresh_dir("cli_suite_boundaries");
+  fs::create_directories(dir / "in");
+  fs::copy_file(itest::source_dir() / ".." / ".." / "experiments" / "walgama1989" / "fig17-stability-boundary.toml",
+                dir / "in" / "fig17-stability-boundary.toml");
+  const auto run = itest::delaylab({"run", (dir / "in" / "fig17-stability-boundary.toml").string(), "--out",
+                                    (dir / "run").string()});
+  REQUIRE(run.exit_code == 0);
+  std::vector<std::string> boundaries;
+  std::istringstream run_lines(run.out);
+  for (std::string line; std::getline(run_lines, line);)
+    if (line.rfind("  exact: stability changes along ", 0) == 0 || line.rfind("  exact: … ", 0) == 0)
+      boundaries.push_back(line.substr(2));
+  REQUIRE_FALSE(boundaries.empty());
+  const auto s = itest::delaylab({"suite", (dir / "in").string(), "--out", (dir / "suite").string()});
+  INFO(s.out << s.err);
+  REQUIRE(s.exit_code == 0);
+  const auto at = s.out.find("  fig17-stability-boundary ");
+  REQUIRE(at != std::string::npos);
+  for (const auto& b : boundaries) CHECK_THAT(s.out.substr(at), Contains("\n      " + b + "\n"));
+}
+
+TEST_CASE("cli: validate on a choice grid names the plugins of its choices, not only the file's base ones", "[cli]") {
+  const fs::path file = itest::source_dir() / ".." / ".." / "experiments" / "walgama1989" / "fig17-stability-boundary.toml";
+  const auto r = itest::delaylab({"validate", file.string()});
+  INFO(r.out << r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Contains("; plant 'arx', predictors 'mkfp', 'kfp', controllers 'incremental_predictive', "
+                             "'predictive')"));
+  const auto one = itest::delaylab({"validate", example("smith-pi.toml").string()});
+  CHECK_THAT(one.out, Contains("predictor 'smith', controller 'pid')"));
 }

@@ -381,7 +381,8 @@ TEST_CASE("api: an unknown name lists the plugins of that kind, a name of anothe
   for (const auto& n : predictors) list += (list.empty() ? "" : ", ") + n;
 
   const std::string msg = message_of<UnknownPluginError>([&] { reg.find(PluginKind::predictor, "smtih"); });
-  CHECK(msg == "unknown predictor plugin 'smtih'; available predictor plugins: " + list);
+  CHECK_THAT(msg, StartsWith("unknown predictor plugin 'smtih'; available predictor plugins: " + list +
+                             "; searched " + itest::builtin_plugin_dir().string() + " (add a folder or library with "));
 
   const std::string other = message_of<UnknownPluginError>([&] { reg.find(PluginKind::predictor, "pid"); });
   CHECK_THAT(other, StartsWith("unknown predictor plugin 'pid' ('pid' is a controller plugin)"));

@@ -42,6 +42,24 @@ run_block() {
     fail "README block $n ($(sed -n "${n}p" "$scratch/manifest" | cut -f2)) exited $rc"
   fi
 }
+# promised_lines BLOCK OUTPUT: each "# -> TEXT" line of a block is a line the block printed (OUTPUT holds
+# its stdout and stderr), "…" standing for text that varies (times, thread counts)
+promised_lines() {
+  local text line piece rest ok
+  while IFS= read -r text; do
+    ok=0
+    while IFS= read -r line; do
+      rest=$line ok=1
+      while IFS= read -r piece; do
+        [[ -z $piece ]] && continue
+        [[ $rest == *"$piece"* ]] || { ok=0; break; }
+        rest=${rest#*"$piece"}
+      done <<< "${text//…/$'\n'}"
+      (( ok )) && break
+    done < "$2"
+    (( ok )) || { echo "--- $2"; cat "$2"; fail "the README promises the line '$text', which was not printed"; }
+  done < <(sed -n 's/^# -> //p' "$1")
+}
 json_has() {  # json_has FILE TEXT: a line of the pretty-printed JSON
   contains "$1" "$2"
 }
@@ -117,6 +135,8 @@ while IFS=$'\t' read -r n marker lang; do
     contains "$scratch/out.$n" "3200 run(s)"
     contains "$scratch/out.$n" "PASS"
     contains "$scratch/err.$n" "80 cell(s) × 40 replicate(s)"
+    cat "$scratch/out.$n" "$scratch/err.$n" > "$scratch/printed.$n"
+    promised_lines "$scratch/blocks/$n.txt" "$scratch/printed.$n"
     # one line per model gain factor: the plot's data has the gain factor as a column
     [[ $(head -1 "$d/variance.csv") == series,x_axis,x,model.gain_factor,* ]] || fail "variance.csv: $(head -1 "$d/variance.csv")"
     ;;

@@ -36,18 +36,21 @@ const SourceLocation& PluginSpec::where(const std::string& key) const {
 }
 
 std::string did_you_mean(std::string_view word, const std::vector<std::string>& candidates) {
+  // Edit distance counting a swap of two neighbours as one edit (optimal
+  // string alignment): `pdi` is one edit from `pid`, two from `ipdt`.
   std::string best;
   std::size_t best_d = std::max<std::size_t>(2, word.size() / 3) + 1;
   for (const auto& c : candidates) {
-    std::vector<std::size_t> row(c.size() + 1);
+    std::vector<std::size_t> before(c.size() + 1), prev(c.size() + 1), row(c.size() + 1);
     for (std::size_t j = 0; j <= c.size(); ++j) row[j] = j;
     for (std::size_t i = 1; i <= word.size(); ++i) {
-      std::size_t prev = row[0];
+      before.swap(prev);
+      prev.swap(row);
       row[0] = i;
       for (std::size_t j = 1; j <= c.size(); ++j) {
-        const std::size_t cur = row[j];
-        row[j] = std::min({row[j] + 1, row[j - 1] + 1, prev + (word[i - 1] == c[j - 1] ? 0u : 1u)});
-        prev = cur;
+        row[j] = std::min({prev[j] + 1, row[j - 1] + 1, prev[j - 1] + (word[i - 1] == c[j - 1] ? 0u : 1u)});
+        if (i > 1 && j > 1 && word[i - 1] == c[j - 2] && word[i - 2] == c[j - 1])
+          row[j] = std::min(row[j], before[j - 2] + 1);
       }
     }
     if (row[c.size()] < best_d) {

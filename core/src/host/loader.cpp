@@ -156,6 +156,7 @@ std::string declaration_problem(const PluginEntry& entry) {
 
 PluginRegistry PluginRegistry::discover(const std::vector<fs::path>& path) {
   PluginRegistry reg;
+  reg.searched_ = path;
   std::set<fs::path> seen;
   auto warn = [&](const std::string& msg) {  // once, though a folder be given twice
     if (std::find(reg.warnings_.begin(), reg.warnings_.end(), msg) == reg.warnings_.end())
@@ -314,7 +315,14 @@ const PluginEntry& PluginRegistry::find(PluginKind kind, std::string_view name) 
     msg += "; available " + std::string(to_string(kind)) + " plugins: ";
     for (std::size_t i = 0; i < names.size(); ++i) msg += (i ? ", " : "") + names[i]->name;
   }
-  throw UnknownPluginError(msg);
+  throw UnknownPluginError(msg + where_searched());
+}
+
+std::string PluginRegistry::where_searched() const {
+  std::string folders;
+  for (const auto& p : searched_) folders += (folders.empty() ? "" : ", ") + p.string();
+  return "; searched " + (folders.empty() ? std::string("no folder") : folders) +
+         " (add a folder or library with DELAYLAB_PLUGIN_PATH=DIR[:DIR…] or --plugin-path DIR)";
 }
 
 PluginBase* PluginRegistry::construct(const PluginEntry& entry, const BuildContext& ctx) {

@@ -71,11 +71,14 @@ class PluginRegistry {
   // What discover() skipped, one message a file or folder, each naming it.
   const std::vector<std::string>& warnings() const noexcept { return warnings_; }
 
-  // Throws UnknownPluginError listing the plugins of that kind.
+  // Throws UnknownPluginError listing the plugins of that kind and where_searched().
   const PluginEntry& find(PluginKind kind, std::string_view name) const;
   const PluginEntry* find_any(std::string_view name) const;
   std::vector<const PluginEntry*> of_kind(PluginKind kind) const;
   const std::vector<std::unique_ptr<PluginEntry>>& entries() const noexcept { return entries_; }
+  // For a message about a missing plugin: the folders and libraries
+  // discover() searched, and how to add one.
+  std::string where_searched() const;
 
   // Builds an instance; an exception from the plugin's constructor is copied
   // into a core-owned one (ParamError keeps its parameter name).
@@ -93,6 +96,7 @@ class PluginRegistry {
   void add(std::unique_ptr<PluginEntry> entry);
   std::vector<std::unique_ptr<PluginEntry>> entries_;  // stable addresses
   std::vector<std::string> warnings_;
+  std::vector<std::filesystem::path> searched_;
 };
 
 // What the exception being handled (call it in a catch block) says: its

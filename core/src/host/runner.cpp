@@ -173,8 +173,9 @@ std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells,
             std::lock_guard<std::mutex> lock(traces_mutex);
             out.traces.push_back({{c, rep}, trace});
           }
+          // runs simulated, as the progress total counts them (a cell analysed exactly has none)
+          if (counted) counted->store(counted->load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer
         }
-        if (counted) counted->store(counted->load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer
       }
     });
   });
@@ -212,8 +213,13 @@ void run_chunks(const std::vector<ResolvedCell>& cells, const ChunkPlan& plan, c
                 const RunnerOptions& opt, const std::function<void(ChunkResult&&)>& on_chunk) {
   const auto t0 = std::chrono::steady_clock::now();
   const unsigned jobs = jobs_of(opt);
+  // the runs to simulate: the runs of cells analysed exactly are not run,
+  // and a progress line that counted them would contradict the result's count
   std::size_t total = 0;
-  for (const std::size_t k : chunks) total += static_cast<std::size_t>(plan.range(k).second - plan.range(k).first);
+  const auto R = static_cast<std::size_t>(plan.replicates());
+  for (const std::size_t k : chunks)
+    for (auto i = static_cast<std::size_t>(plan.range(k).first); i < static_cast<std::size_t>(plan.range(k).second); ++i)
+      total += opt.skip_cells.empty() || !opt.skip_cells[i / R];
   std::vector<Count> done(jobs);
   const auto runs_done = [&done] {
     std::size_t n = 0;
@@ -234,7 +240,7 @@ void run_chunks(const std::vector<ResolvedCell>& cells, const ChunkPlan& plan, c
   };
 
   tbb::task_arena arena(static_cast<int>(jobs));
-  if (opt.progress == Progress::none) {
+  if (opt.progress == Progress::none || total == 0) {
     arena.execute(work);
     return;
   }
