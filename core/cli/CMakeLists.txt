@@ -38,24 +38,30 @@ delaylab_warnings(delaylab)
 delaylab_runpath(delaylab "$ORIGIN/${DELAYLAB_BIN_TO_LIB}")
 install(TARGETS delaylab RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-# The example experiments and the docs, under <prefix>/share/delaylab: the
-# build tree gets a copy, so that `delaylab examples` works in both trees.
+# The example experiments, the paper's experiments (walgama1989/, for
+# `delaylab suite`), the docs and the README they link to (../README.md),
+# under <prefix>/share/delaylab: the build tree gets a copy, so that
+# `delaylab examples` works in both trees.
 set(DELAYLAB_DATA_SUBDIR ${CMAKE_INSTALL_DATADIR}/delaylab)
 target_compile_definitions(delaylab_cli PRIVATE DELAYLAB_DATA_SUBDIR="${DELAYLAB_DATA_SUBDIR}")
 set(share_dir ${PROJECT_BINARY_DIR}/${DELAYLAB_DATA_SUBDIR})
 file(GLOB share_examples CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/experiments/examples/*.toml)
+file(GLOB share_paper CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/experiments/walgama1989/*)
 file(GLOB_RECURSE share_docs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*)
 add_custom_command(OUTPUT ${share_dir}/.copied
-  COMMAND ${CMAKE_COMMAND} -E rm -rf ${share_dir}/examples ${share_dir}/docs
+  COMMAND ${CMAKE_COMMAND} -E rm -rf ${share_dir}/examples ${share_dir}/walgama1989 ${share_dir}/docs
   COMMAND ${CMAKE_COMMAND} -E copy_directory ${PROJECT_SOURCE_DIR}/experiments/examples ${share_dir}/examples
+  COMMAND ${CMAKE_COMMAND} -E copy_directory ${PROJECT_SOURCE_DIR}/experiments/walgama1989 ${share_dir}/walgama1989
   COMMAND ${CMAKE_COMMAND} -E copy_directory ${PROJECT_SOURCE_DIR}/docs ${share_dir}/docs
+  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/README.md ${share_dir}/README.md
   COMMAND ${CMAKE_COMMAND} -E touch ${share_dir}/.copied
-  DEPENDS ${share_examples} ${share_docs}
-  COMMENT "Copying the examples and docs into ${DELAYLAB_DATA_SUBDIR}")
+  DEPENDS ${share_examples} ${share_paper} ${share_docs} ${PROJECT_SOURCE_DIR}/README.md
+  COMMENT "Copying the examples, the paper's experiments, the docs and the README into ${DELAYLAB_DATA_SUBDIR}")
 add_custom_target(delaylab_share DEPENDS ${share_dir}/.copied)
 add_dependencies(delaylab delaylab_share)
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/experiments/examples ${PROJECT_SOURCE_DIR}/docs
-  DESTINATION ${DELAYLAB_DATA_SUBDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/experiments/examples ${PROJECT_SOURCE_DIR}/experiments/walgama1989
+  ${PROJECT_SOURCE_DIR}/docs DESTINATION ${DELAYLAB_DATA_SUBDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/README.md DESTINATION ${DELAYLAB_DATA_SUBDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/LICENSE DESTINATION ${DELAYLAB_DATA_SUBDIR})
 
 # delaylab-mpi, where MPI is found (scripts/deps.sh installs OpenMPI).

@@ -72,6 +72,8 @@ int command_examples(const CommonOptions&) {
   }
   std::cout << "\nRun one: delaylab run " << (dir / (files.front().filename())).string()
             << "\n  (outputs go to out/<name>/ in the working folder; open out/<name>/index.html)\n";
+  if (std::filesystem::is_directory(data / "walgama1989", ec))
+    std::cout << "The paper's experiments, in one report: delaylab suite " << (data / "walgama1989").string() << '\n';
   if (std::filesystem::exists(data / "docs" / "README.md", ec))
     std::cout << "Documentation: " << (data / "docs" / "README.md").string() << '\n';
   return exit_ok;

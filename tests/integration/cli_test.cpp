@@ -396,3 +396,21 @@ TEST_CASE("cli: validate on a choice grid names the plugins of its choices, not 
   const auto one = itest::delaylab({"validate", example("smith-pi.toml").string()});
   CHECK_THAT(one.out, Contains("predictor 'smith', controller 'pid')"));
 }
+
+TEST_CASE("cli: this delaylab's share folder has the README its docs link to and the paper's experiments", "[cli]") {
+  const fs::path share = itest::cli_path().parent_path().parent_path() / "share" / "delaylab";
+  // docs/*.md link ../README.md: it is there, the one of the source tree
+  CHECK(itest::read_text(share / "README.md") == itest::read_text(itest::source_dir() / ".." / ".." / "README.md"));
+  // every experiment of the paper, for `delaylab suite`
+  std::size_t paper = 0;
+  for (const auto& e : fs::directory_iterator(itest::source_dir() / ".." / ".." / "experiments" / "walgama1989")) {
+    INFO(e.path().filename());
+    CHECK(fs::exists(share / "walgama1989" / e.path().filename()));
+    ++paper;
+  }
+  CHECK(paper > 10);
+  const auto r = itest::delaylab({"examples"});
+  CHECK_THAT(r.out, Contains("The paper's experiments, in one report: delaylab suite " + (share / "walgama1989").string() + "\n"));
+  const auto v = itest::delaylab({"validate", (share / "walgama1989" / "fig17-stability-boundary.toml").string()});
+  CHECK(v.exit_code == 0);
+}
