@@ -73,15 +73,14 @@ void hand_run_to_mpi(int argc, char** argv) {
 std::string nearest_option(const CLI::App& app, int argc, char** argv) {
   const CLI::App* command = argc > 1 ? find_subcommand(app, argv[1]) : nullptr;
   if (command == nullptr) return {};
+  // long options only: every one-letter option is one edit from any other
   std::vector<std::string> names;
-  for (const CLI::Option* opt : command->get_options()) {
+  for (const CLI::Option* opt : command->get_options())
     for (const std::string& n : opt->get_lnames()) names.push_back("--" + n);
-    for (const std::string& n : opt->get_snames()) names.push_back("-" + n);
-  }
   for (int i = 2; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--") break;
-    if (arg.size() < 2 || arg[0] != '-') continue;
+    if (arg.size() < 3 || arg.rfind("--", 0) != 0) continue;
     const std::string word = arg.substr(0, arg.find('='));
     if (std::find(names.begin(), names.end(), word) != names.end()) continue;
     const std::string near = delaylab::did_you_mean(word, names);

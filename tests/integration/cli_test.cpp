@@ -289,10 +289,12 @@ TEST_CASE("cli: a mistyped option is named with the command's nearest option, as
   r = itest::delaylab({"validate", example("smith-pi.toml").string(), "--reduce=1"});
   CHECK(r.exit_code == 2);
   CHECK_THAT(r.err, Contains("`validate` has no option '--reduce'; did you mean '--reduced'?"));
-  // nothing near: CLI11's own message stays
-  r = itest::delaylab({"run", example("smith-pi.toml").string(), "--frobnicate"});
-  CHECK(r.exit_code == 2);
-  CHECK_THAT(r.err, Contains("--frobnicate"));
+  // nothing near, or a one-letter option (one edit from every other): CLI11's own message stays
+  for (const char* word : {"--frobnicate", "-x"}) {
+    r = itest::delaylab({"run", example("smith-pi.toml").string(), word});
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains(word) && !Contains("did you mean"));
+  }
 }
 
 TEST_CASE("cli: --jobs 0 has a stated meaning: one a core, as without --jobs", "[cli]") {
