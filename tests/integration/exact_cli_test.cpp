@@ -478,3 +478,36 @@ TEST_CASE("exact cli: Figs. 16-17's stable cells report their own loops' radii a
   CHECK(stable > 100);
   CHECK(at_plant_pole == 0);
 }
+
+// The margins of a loop whose open-loop poles cluster near z = 1 (the process batch samples lags of 1-10 s at
+// 0.1 s, with a dead time of 10 samples): its transfer-function polynomials were wrong outright there, and
+// filtered_smith on FO-T1 read Ms = 0.0106 and a phase margin of −180°. On a stable plant filtered_smith with
+// λ is, on a first-order plant, the Smith predictor with α = 1 − λ (F_r = (1 − λ)/(1 − λq⁻¹)), another
+// realization of the same loop: the two agree; and every stable loop has Ms ≥ 1 (Bode's sensitivity
+// integral, for an L with a delay).
+TEST_CASE("exact cli: margins of a loop with many poles near 1 are the loop's, whatever its realization", "[exact]") {
+  const fs::path batch = itest::source_dir() / "../../experiments/batch/astrom-hagglund-batch.toml";
+  for (const char* member : {"FO-T0.1", "FO-T1", "FO-T10"}) {
+    INFO(member);
+    const auto margins_of = [&](std::vector<std::string> sets) {
+      std::vector<std::string> args = {"analyze", batch.string(), "--where", std::string("plant=") + member, "--json"};
+      for (auto& s : sets) args.insert(args.end(), {"--set", s});
+      const auto r = itest::delaylab(args);
+      INFO(r.err);
+      REQUIRE(r.exit_code == 0);
+      return nlohmann::json::parse(r.out)["closed_loop"]["margins"];
+    };
+    const auto fsp = margins_of({}), sp = margins_of({"predictor={plugin = \"smith\", alpha = 0.5}"});
+    for (const char* key : {"ms", "mt", "phase_margin_deg", "gain_margin"}) {
+      INFO(key);
+      CHECK(fsp[key].get<double>() == Approx(sp[key].get<double>()).epsilon(1e-6));
+    }
+    CHECK(fsp["ms"].get<double>() >= 1.0);
+  }
+  const auto all = itest::delaylab({"analyze", batch.string(), "--json"});
+  REQUIRE(all.exit_code == 0);
+  for (const auto& cell : nlohmann::json::parse(all.out)["cells"]) {
+    INFO(cell["axes"].dump());
+    if (cell["closed_loop"]["stable"].get<bool>()) CHECK(cell["closed_loop"]["margins"]["ms"].get<double>() >= 1.0);
+  }
+}

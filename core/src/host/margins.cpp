@@ -135,21 +135,49 @@ Margins loop_margins(const OpenLoop& open) {
     return std::complex<double>(-(n.real() * d.real() + n.imag() * d.imag()) / dd,
                                 -(n.imag() * d.real() - n.real() * d.imag()) / dd);
   };
-  const auto loop = [&](double w) { return at(std::cos(w), -std::sin(w)); };  // L(e^{jω})
-  // |S|² and |T|² from the polynomials: 1 + L = (den − num)/den, so S = den/(den − num) and
-  // T = −num/(den − num), finite where the open loop has its integrator (S = 0, T = 1 at ω = 0)
-  const auto sensitivities = [&](double w) {
-    const double c = std::cos(w), s = -std::sin(w);
-    const std::complex<double> n = at_unit_circle(g.num, c, s), d = at_unit_circle(g.den, c, s);
-    const double dn = std::norm(d - n);
-    return std::make_pair(std::norm(d) / dn, std::norm(n) / dn);
-  };
   static const std::vector<double> grid = frequency_grid();
   static const std::vector<std::pair<double, double>> unit = [] {  // e^{−jω} on the grid
     std::vector<std::pair<double, double>> u;
     for (double w : frequency_grid()) u.emplace_back(std::cos(w), -std::sin(w));
     return u;
   }();
+  // The polynomials are fast (O(N) a frequency) but can be wrong outright
+  // where many poles cluster near z = 1 (a long dead time sampled fast, a
+  // predictor that cancels the plant's poles): there their L differed from
+  // the realization's by orders of magnitude and gave Ms < 1, which Bode's
+  // sensitivity integral rules out. So they are checked against the
+  // realization on every 16th frequency of the grid, and where they do not
+  // hold to 1e-6 every value below comes from the realization.
+  const HessenbergLoop accurate(open);
+  bool polynomials_hold = true;
+  for (std::size_t k = 0; k < grid.size() && polynomials_hold; k += 16) {
+    const std::complex<double> exact = accurate(grid[k]), fast = at(unit[k].first, unit[k].second);
+    if (std::isfinite(exact.real()) && std::isfinite(exact.imag()))
+      polynomials_hold = std::abs(fast - exact) <= 1e-6 * std::max(1.0, std::abs(exact));
+  }
+  const auto loop = [&](double w) {  // L(e^{jω})
+    return polynomials_hold ? at(std::cos(w), -std::sin(w)) : accurate(w);
+  };
+  const auto on_grid = [&](std::size_t k) {
+    return polynomials_hold ? at(unit[k].first, unit[k].second) : accurate(grid[k]);
+  };
+  // |S|² and |T|² from the polynomials: 1 + L = (den − num)/den, so S = den/(den − num) and
+  // T = −num/(den − num), finite where the open loop has its integrator (S = 0, T = 1 at ω = 0)
+  const auto polynomial_sensitivities = [&](double w) {
+    const double c = std::cos(w), s = -std::sin(w);
+    const std::complex<double> n = at_unit_circle(g.num, c, s), d = at_unit_circle(g.den, c, s);
+    const double dn = std::norm(d - n);
+    return std::make_pair(std::norm(d) / dn, std::norm(n) / dn);
+  };
+  const auto accurate_sensitivities = [&](double x) {  // |S|², |T|²; the polynomials' where L is infinite (ω = 0)
+    const std::complex<double> l = accurate(x);
+    if (!std::isfinite(l.real()) || !std::isfinite(l.imag())) return polynomial_sensitivities(x);
+    const double r = std::norm(1.0 + l);
+    return std::make_pair(1.0 / r, std::norm(l) / r);
+  };
+  const auto sensitivities = [&](double w) {
+    return polynomials_hold ? polynomial_sensitivities(w) : accurate_sensitivities(w);
+  };
   Margins m;
   // a phase crossover at ω: the gain factor 1/|L| puts a closed-loop pole on the unit
   // circle there; above 1 it bounds the gain from above, below 1 from below
@@ -160,10 +188,10 @@ Margins loop_margins(const OpenLoop& open) {
     if (k < 1.0 && k > m.gain_margin_lower) m.gain_margin_lower = k, m.gain_margin_lower_crossover = w;
   };
   bool below_one = false, above_one = false;  // |L| on the grid, for a loop with no gain crossover
-  std::complex<double> prev = at(unit.front().first, unit.front().second);
+  std::complex<double> prev = on_grid(0);
   for (std::size_t k = 1; k < grid.size(); ++k) {
     const double w0 = grid[k - 1], w1 = grid[k];
-    const std::complex<double> cur = at(unit[k].first, unit[k].second);
+    const std::complex<double> cur = on_grid(k);
     if (!std::isfinite(cur.real()) || !std::isfinite(cur.imag()))
       throw Error("margins: the loop broken at the plant input has a pole on the unit circle at ω ≈ " +
                   std::to_string(w1) + " rad/sample");
@@ -204,13 +232,6 @@ Margins loop_margins(const OpenLoop& open) {
   w.insert(w.end(), grid.begin(), grid.end());
   std::vector<double> s2(w.size()), t2(w.size());
   for (std::size_t k = 0; k < w.size(); ++k) std::tie(s2[k], t2[k]) = sensitivities(w[k]);
-  const HessenbergLoop accurate(open);
-  const auto accurate_sensitivities = [&](double x) {  // |S|², |T|²; the polynomials' where L is infinite (ω = 0)
-    const std::complex<double> l = accurate(x);
-    if (!std::isfinite(l.real()) || !std::isfinite(l.imag())) return sensitivities(x);
-    const double r = std::norm(1.0 + l);
-    return std::make_pair(1.0 / r, std::norm(l) / r);
-  };
   const auto peak = [&](const std::vector<double>& v, bool of_s) {
     const auto fast = [&](double x) { const auto st = sensitivities(x); return of_s ? st.first : st.second; };
     const auto f = [&](double x) { const auto st = accurate_sensitivities(x); return of_s ? st.first : st.second; };

@@ -21,6 +21,9 @@
 //                  frequency grid refined by golden section on the
 //                  polynomials, then by a parabola on the realization
 //                  (the polynomials lose digits where poles cluster at 1).
+// Every value comes from the realization instead of the polynomials where
+// these are found wrong, on a sample of the grid, by more than 1e-6: many
+// poles near z = 1 made them wrong outright (Ms = 0.01 on a loop whose Ms is 1.15).
 // No crossover of a kind leaves that margin infinite; a loop with no gain
 // crossover at all says why its delay margin is (`delay_margin_note`).
 #pragma once
