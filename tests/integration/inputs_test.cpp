@@ -153,6 +153,27 @@ TEST_CASE("inputs: an unknown key in a section a choice axis replaces is refused
                         Contains("predictor.bogus_key") && Contains("unknown parameter"));
 }
 
+// ... while a parameter's time in seconds (ti_s for the PID's ti, in samples) is a key of its plugin there too
+TEST_CASE("inputs: a time in seconds in a section a choice axis replaces is the plugin's key", "[inputs][grid]") {
+  const fs::path root = itest::fresh_dir("inputs_choice_seconds");
+  const std::string plant = "[plant]\nplugin = \"fopdt\"\ngain = 1.0\ntau = 10.0\ntheta = 5.0\nts = 1.0\n";
+  const std::string choices = "[[grid.controller]]\nlabel = \"PI\"\nplugin = \"pid\"\nkp = 0.5\nti_s = 10.0\n"
+                              "[[grid.controller]]\nlabel = \"slow\"\nplugin = \"pid\"\nkp = 0.3\nti_s = 12.0\n";
+  const auto file_with = [&](const std::string& name, const std::string& key) {
+    return write(root, name, "[experiment]\nname = \"s\"\nsamples = 200\n" + plant +
+                                 "[predictor]\nplugin = \"smith\"\n[controller]\nplugin = \"pid\"\nkp = 0.5\n" + key +
+                                 " = 10.0\n" + choices);
+  };
+  const auto ok = itest::delaylab({"validate", file_with("seconds.toml", "ti_s").string()});
+  INFO(ok.err);
+  CHECK(ok.exit_code == 0);
+  const fs::path typo = file_with("typo.toml", "tix_s");
+  const auto bad = itest::delaylab({"validate", typo.string()});
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.err, Contains("typo.toml:" + std::to_string(itest::line_of(typo, "tix_s")) + ":") &&
+                          Contains("controller.tix_s"));
+}
+
 TEST_CASE("inputs: a grid axis set from the command line, its key quoted", "[inputs][grid]") {
   const fs::path root = itest::fresh_dir("inputs_grid_set");
   const fs::path file = write(root, "one.toml", "[experiment]\nname = \"one\"\nsamples = 200\nmethod = \"exact\"\n" +

@@ -622,9 +622,11 @@ class Resolver {
                              "]], and its keys are checked all the same)";
     try {
       refuse_unknown_keys(tbl, path, entry->params, std::string(to_string(kind)) + " '" + entry->name + "'", {"plugin"},
-                          [&](std::string_view key) {
-                            return key == "plugin" || std::any_of(entry->params.begin(), entry->params.end(),
-                                                                  [&](const ParamDecl& d) { return d.name == key; });
+                          [&](std::string_view key) {  // a parameter, or its time in seconds (ti_s)
+                            return key == "plugin" ||
+                                   std::any_of(entry->params.begin(), entry->params.end(), [&](const ParamDecl& d) {
+                                     return d.name == key || (!key.empty() && seconds_key_of(d) == key);
+                                   });
                           });
     } catch (const ConfigError& e) {
       throw ConfigError(e.what() + note);

@@ -43,6 +43,16 @@ toml::table* table_at(toml::table& root, const std::string& path) {
   return v ? v.as_table() : nullptr;
 }
 
+}  // namespace
+
+std::string seconds_key_of(const ParamDecl& d) {
+  if (d.unit == "samples" && (d.type == ParamType::integer || d.type == ParamType::number)) return seconds_name(d.name);
+  if (d.unit == "per sample" && d.type == ParamType::number) return d.name + "_per_s";
+  return {};
+}
+
+namespace {
+
 // The time keys a table may hold, given what it is.
 void plugin_keys(const PluginRegistry& reg, PluginKind kind, const std::string& path, const toml::table& t,
                  std::vector<TimeKey>& out) {

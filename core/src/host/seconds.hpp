@@ -24,6 +24,10 @@
 
 namespace delaylab {
 
+// The key in seconds a parameter may be given by ("ti_s" for ti, declared in
+// samples; "slope_per_s" for a slope per sample), or "" when it has none.
+std::string seconds_key_of(const ParamDecl& d);
+
 // The document with its times in seconds converted, or nullopt when it has none.
 std::optional<ExperimentDocument::Impl> with_times_in_samples(const ExperimentDocument::Impl& doc,
                                                              const PluginRegistry& registry);
