@@ -174,6 +174,17 @@ TEST_CASE("inputs: a time in seconds in a section a choice axis replaces is the 
                           Contains("controller.tix_s"));
 }
 
+// A cell that cannot be built is named by its coordinates: the message's key may be the base section's
+TEST_CASE("inputs: a grid cell whose plugins cannot be built is named by its coordinates", "[inputs][grid]") {
+  const fs::path root = itest::fresh_dir("inputs_cell_named");
+  const fs::path file = write(root, "g.toml", itest::read_text(itest::source_dir() / "../../experiments/examples/smith-pi.toml") +
+                                                  "\n[grid]\n\"predictor.alpha\" = [0.5, 0.0]\n");
+  const auto r = itest::delaylab({"validate", file.string()});
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains("alpha = 0 never updates the filter") &&
+                        Contains("(in grid cell 1 of 2, {\"predictor.alpha\":0.0})"));
+}
+
 TEST_CASE("inputs: a grid axis set from the command line, its key quoted", "[inputs][grid]") {
   const fs::path root = itest::fresh_dir("inputs_grid_set");
   const fs::path file = write(root, "one.toml", "[experiment]\nname = \"one\"\nsamples = 200\nmethod = \"exact\"\n" +

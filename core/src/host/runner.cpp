@@ -34,8 +34,17 @@ std::vector<ResolvedCell> resolve_cells(const Grid& grid, const PluginRegistry& 
       errors[i] = std::current_exception();
     }
   });
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  for (std::size_t i = 0; i < errors.size(); ++i) {
+    if (!errors[i]) continue;
+    if (grid.cells.size() < 2) std::rethrow_exception(errors[i]);
+    try {  // a grid's: say which of its cells, since the message speaks of the base sections and their keys
+      std::rethrow_exception(errors[i]);
+    } catch (const ConfigError& e) {
+      throw ConfigError(std::string(e.what()) + " (in grid cell " + std::to_string(i) + " of " +
+                        std::to_string(grid.cells.size()) + ", " +
+                        grid.cells[i].coords.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + ")");
+    }
+  }
   return out;
 }
 
