@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # `make demo`: regenerates the paper's figures (experiments/walgama1989) into
-# out/walgama1989/index.html, then runs the examples into out/<name>/.
+# out/walgama1989/index.html, then runs the examples into out/<name>/ and the
+# studies of every scheme on the process batch (experiments/studies) into out/studies/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cli=build/bin/delaylab
@@ -12,5 +13,7 @@ echo "demo: running the examples (experiments/examples) into out/<name>/"
 for e in experiments/examples/*.toml; do
   "$cli" run "$e" -q || status=$?
 done
-echo "demo: the paper's report is out/walgama1989/index.html; the examples' are out/<name>/index.html"
+echo "demo: running the studies of every scheme on the process batch (experiments/studies) into out/studies/"
+"$cli" suite experiments/studies --out out/studies --title "Every scheme on the Åström–Hägglund process batch" || status=$?
+echo "demo: the paper's report is out/walgama1989/index.html; the studies' out/studies/index.html; the examples' out/<name>/index.html"
 exit $status
