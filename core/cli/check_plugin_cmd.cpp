@@ -360,6 +360,9 @@ Verdict check_bad_inputs(Driven& plugin, const PluginSpec& spec, std::uint64_t s
   if (child < 0) throw Error(std::string("check-plugin: cannot start a child process: ") + std::strerror(errno));
   if (child == 0) {
     ::close(fds[0]);
+    // a crash is the plugin's, reported by its signal: a sanitizer's own
+    // handler (ASan turns SIGSEGV into a report and exit 1) would hide which
+    for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL}) std::signal(sig, SIG_DFL);
     ::alarm(timeout_seconds);
     auto say = [&](const std::string& line) {
       const std::string text = line + "\n";

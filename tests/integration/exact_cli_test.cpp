@@ -506,7 +506,8 @@ TEST_CASE("exact cli: margins of a loop with many poles near 1 are the loop's, w
   }
   const auto all = itest::delaylab({"analyze", batch.string(), "--json"});
   REQUIRE(all.exit_code == 0);
-  for (const auto& cell : nlohmann::json::parse(all.out)["cells"]) {
+  const nlohmann::json analysed = nlohmann::json::parse(all.out);
+  for (const auto& cell : analysed["cells"]) {
     INFO(cell["axes"].dump());
     if (cell["closed_loop"]["stable"].get<bool>()) CHECK(cell["closed_loop"]["margins"]["ms"].get<double>() >= 1.0);
   }

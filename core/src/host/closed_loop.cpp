@@ -236,7 +236,8 @@ Composition compose_closed_loop(const Experiment& e, int extra_delay) {
   }
   cl.X0 = Eigen::MatrixXd::Zero(Ns, start_columns);
   for (std::size_t k = 0, column = 0; k < dist.size(); column += static_cast<std::size_t>(starts[k].cols()), ++k)
-    cl.X0.block(xd[k], static_cast<Eigen::Index>(column), dist[k].states(), starts[k].cols()) = starts[k];
+    if (starts[k].cols() > 0)  // a block of no columns of a matrix of none: no data pointer to offset (UBSan)
+      cl.X0.block(xd[k], static_cast<Eigen::Index>(column), dist[k].states(), starts[k].cols()) = starts[k];
 
   // the loop broken at the plant input: the plant driven by v
   const Eigen::MatrixXd Xo = step(B.unit(B.v()));
