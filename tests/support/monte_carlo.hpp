@@ -11,15 +11,25 @@
 
 namespace delaylab::test {
 
+// One experiment as a grid of one cell, its engine built: what run_grid and
+// analyze_cells take. Held by pointer, since the cell points into the grid.
+struct OneCellGrid {
+  Grid grid;
+  std::vector<ResolvedCell> cells;
+};
+inline std::unique_ptr<OneCellGrid> one_cell_grid(const Experiment& e) {
+  auto g = std::make_unique<OneCellGrid>();
+  g->grid.cells.push_back(GridCell{0, nlohmann::json::object(), ExperimentDocument::parse_string("", "unused")});
+  g->cells.resize(1);
+  g->cells[0].cell = &g->grid.cells[0];
+  g->cells[0].experiment = std::make_unique<Experiment>(e);
+  g->cells[0].engine = std::make_unique<Engine>(*g->cells[0].experiment);
+  return g;
+}
+
 // Monte Carlo means and 95% half-widths of the metrics over `replicates` runs.
 inline std::map<std::string, Aggregate> monte_carlo(const Experiment& e, long replicates) {
-  Grid grid;
-  grid.cells.push_back(GridCell{0, nlohmann::json::object(), ExperimentDocument::parse_string("", "unused")});
-  std::vector<ResolvedCell> cells(1);
-  cells[0].cell = &grid.cells[0];
-  cells[0].experiment = std::make_unique<Experiment>(e);
-  cells[0].engine = std::make_unique<Engine>(*cells[0].experiment);
-  return aggregate(run_grid(cells, replicates, RunnerOptions{}), 1)[0];
+  return aggregate(run_grid(one_cell_grid(e)->cells, replicates, RunnerOptions{}), 1)[0];
 }
 
 }  // namespace delaylab::test

@@ -251,12 +251,8 @@ TEST_CASE("method = both: the replicates of a noise-free cell match their expect
   const Experiment e = resolve("[experiment]\nname = \"t\"\nsamples = 300\nmethod = \"both\"\n" +
                                std::string(first_order_plant) + "[predictor]\nplugin = \"smith\"\n[controller]\n" +
                                pi_controller + setpoint_step + "[[disturbance]]\nplugin = \"step\"\nat = 100\nsize = 0.4\n");
-  Grid grid;
-  grid.cells.push_back(GridCell{0, nlohmann::json::object(), ExperimentDocument::parse_string("", "unused")});
-  std::vector<ResolvedCell> cells(1);
-  cells[0].cell = &grid.cells[0];
-  cells[0].experiment = std::make_unique<Experiment>(e);
-  cells[0].engine = std::make_unique<Engine>(*cells[0].experiment);
+  const auto one = delaylab::test::one_cell_grid(e);
+  std::vector<ResolvedCell>& cells = one->cells;
   analyze_cells(cells, 1);
   auto aggregates = aggregate(run_grid(cells, 40, RunnerOptions{}), 1);
   merge_exact(aggregates, cells);
@@ -277,11 +273,8 @@ TEST_CASE("method = both: the check controls its family-wise error, whatever the
                                std::string(first_order_plant) +
                                "process_noise_variance = 0.001\nmeasurement_noise_variance = 0.1\n[predictor]\nplugin = \"smith\"\n"
                                "[controller]\n" + pi_controller + setpoint_step);
-  Grid grid;
-  grid.cells.push_back(GridCell{0, nlohmann::json::object(), ExperimentDocument::parse_string("", "unused")});
-  std::vector<ResolvedCell> one(1);
-  one[0].cell = &grid.cells[0];
-  one[0].experiment = std::make_unique<Experiment>(e);
+  const auto g = delaylab::test::one_cell_grid(e);
+  std::vector<ResolvedCell>& one = g->cells;
   analyze_cells(one, 1);
   REQUIRE(one[0].exact->expected);
   REQUIRE(one[0].exact->noise_driven);
@@ -289,7 +282,7 @@ TEST_CASE("method = both: the check controls its family-wise error, whatever the
   std::vector<ResolvedCell> cells(count);
   std::vector<std::map<std::string, Aggregate>> aggregates(count);
   for (std::size_t c = 0; c < count; ++c) {
-    cells[c].cell = &grid.cells[0];
+    cells[c].cell = &g->grid.cells[0];
     cells[c].experiment = std::make_unique<Experiment>(e);
     cells[c].exact = one[0].exact;
     for (const char* m : {"var_e", "var_u", "offset"}) {
