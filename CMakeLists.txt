@@ -28,7 +28,7 @@ endif()
 # so that each target has one RUNPATH, relative to itself, in both (delaylab_runpath).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_BINDIR})
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR})
-# The one plugin folder of a build; the CLI finds it relative to itself (core/src/host/loader.cpp).
+# The one plugin folder of a build; the CLI finds it relative to itself (core/src/host/loading/loader.cpp).
 set(DELAYLAB_PLUGIN_SUBDIR ${CMAKE_INSTALL_LIBDIR}/delaylab/plugins)
 set(DELAYLAB_PLUGIN_OUTPUT_DIR ${PROJECT_BINARY_DIR}/${DELAYLAB_PLUGIN_SUBDIR})
 
@@ -54,7 +54,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc freetype)
 find_package(PNG 1.6 REQUIRED)
-find_package(SQLite3 3.31 REQUIRED)   # result stores (core/src/host/result_store.hpp)
+find_package(SQLite3 3.31 REQUIRED)   # result stores (core/src/host/grid/result_store.hpp)
 include(cmake/delaylab_pch.cmake)
 
 # Warnings are errors in our own code, set per target.

@@ -17,25 +17,20 @@ delaylab_use_pch(delaylab_plugin_api api)
 delaylab_runpath(delaylab_plugin_api)
 
 # delaylab::core — the host: plugin loader, experiment files, engine loop,
-# grid runner, metrics. Its headers (core/src/host) are for in-tree users only.
-file(GLOB host_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/host/*.cpp)
-add_library(delaylab_core SHARED ${host_sources})
-delaylab_cold_sources(
-  src/host/atomic_file.cpp src/host/chunks.cpp src/host/elf_symbols.cpp src/host/expect.cpp src/host/human.cpp
-  src/host/labels.cpp src/host/loader.cpp src/host/output_generation.cpp src/host/plots.cpp src/host/result_store.cpp)
+# grid runner, metrics, in the rooms of src/host (src/host/CMakeLists.txt).
+# Its headers are for in-tree users only (the CLI, the reports, the tests).
+add_subdirectory(src/host)
+file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/core/empty.cpp CONTENT "// delaylab_core is its rooms' objects\n")
+add_library(delaylab_core SHARED ${PROJECT_BINARY_DIR}/core/empty.cpp)
 add_library(delaylab::core ALIAS delaylab_core)
-target_include_directories(delaylab_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src/host>)
-target_link_libraries(delaylab_core
-  PUBLIC delaylab_plugin_api nlohmann_json::nlohmann_json
-  PRIVATE tomlplusplus::tomlplusplus TBB::tbb SQLite::SQLite3 ${CMAKE_DL_LIBS})
-target_compile_definitions(delaylab_core PRIVATE
-  BOOST_DLL_USE_STD_FS
-  DELAYLAB_INSTALL_PLUGIN_DIR="${CMAKE_INSTALL_PREFIX}/${DELAYLAB_PLUGIN_SUBDIR}"
-  DELAYLAB_PLUGIN_SUBDIR="${DELAYLAB_PLUGIN_SUBDIR}")
+get_property(delaylab_rooms GLOBAL PROPERTY DELAYLAB_ROOMS)
+foreach(room IN LISTS delaylab_rooms)
+  target_link_libraries(delaylab_core PRIVATE ${room})
+  target_include_directories(delaylab_core PUBLIC $<TARGET_PROPERTY:${room},INTERFACE_INCLUDE_DIRECTORIES>)
+endforeach()
+target_link_libraries(delaylab_core PUBLIC delaylab_plugin_api nlohmann_json::nlohmann_json)
 set_target_properties(delaylab_core PROPERTIES
   OUTPUT_NAME delaylab_core VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
-delaylab_warnings(delaylab_core)
-delaylab_use_pch(delaylab_core host)
 delaylab_runpath(delaylab_core "$ORIGIN")
 
 add_subdirectory(cli)

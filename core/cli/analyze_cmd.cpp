@@ -1,5 +1,5 @@
 // `delaylab analyze`: prints the predictor's innovation model
-// (analyze_predictor, core/src/host/analysis.hpp) and the exact closed-loop
+// (analyze_predictor, core/src/host/analysis/analysis.hpp) and the exact closed-loop
 // analysis (closed_loop_json, exact.hpp) as an aligned report, or as JSON
 // with --json (the predictor's keys, and "closed_loop"). On a grid: one line
 // for each cell's closed loop (--json: a "cells" list), or one cell in full,

@@ -1,6 +1,7 @@
 #include "common.hpp"
 
 #include "exact.hpp"
+#include "exact_cells.hpp"
 #include "report_library.hpp"
 #include "sizes.hpp"
 

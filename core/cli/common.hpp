@@ -38,7 +38,7 @@ struct CheckedExperiment {
   // and not drawn by a timeseries plot (a trace needs a run)
   std::vector<char> analysed;
   std::size_t runs = 0;                                // cells × replicates
-  double exact_seconds = 0;                            // analyze_cells() (exact.hpp), which fills cells[c].exact
+  double exact_seconds = 0;                            // analyze_cells() (exact_cells.hpp), which fills cells[c].exact
   const Experiment& base() const { return *cells.front().experiment; }
 };
 

@@ -15,6 +15,7 @@
 #include "atomic_file.hpp"
 #include "engine.hpp"
 #include "exact.hpp"
+#include "exact_cells.hpp"
 #include "expect.hpp"
 #include "grid.hpp"
 #include "human.hpp"

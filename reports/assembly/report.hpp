@@ -17,7 +17,7 @@
 //
 // Figures read without the experiment file: axes and legends write
 // parameters by their declared symbols and signals as quantities
-// (core/src/host/labels.hpp); a legend names what differs between its lines
+// (core/src/host/output/labels.hpp); a legend names what differs between its lines
 // ("Rw/Rv = 0.01"). A metric_vs_param line joins only cells that agree on
 // every axis but its x axis (one line per combination of the others, which
 // its label names; more than the palette can tell apart is an error saying

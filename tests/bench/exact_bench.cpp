@@ -1,4 +1,4 @@
-// The exact analysis (core/src/host/exact.hpp) of the paper's first-order
+// The exact analysis (core/src/host/analysis/exact.hpp) of the paper's first-order
 // loop, KFP (steady state, Rw/Rv = 0.01) + PI, with the noise of Figs. 3-4:
 //
 //   BM_exact_cell/stability   composition and poles
@@ -12,6 +12,7 @@
 #include "test_support.hpp"
 
 #include "exact.hpp"
+#include "exact_cells.hpp"
 #include "grid.hpp"
 #include "runner.hpp"
 

@@ -20,7 +20,7 @@ function(delaylab_fuzz_target name)
   delaylab_warnings(${name})
 endfunction()
 
-# fuzz_store_*: the store reader alone (core/src/host/result_store.cpp)
+# fuzz_store_*: the store reader alone (core/src/host/grid/result_store.cpp)
 function(delaylab_store_fuzz_target name)
   add_executable(${name} ${ARGN} store_fuzzer.cpp)
   target_link_libraries(${name} PRIVATE delaylab::core nlohmann_json::nlohmann_json)

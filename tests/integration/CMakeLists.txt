@@ -206,6 +206,15 @@ set_tests_properties("docs: plugins.md and the experiment-file tables are curren
   "docs: a source shown in a page is the file" "docs: links resolve and docs/README.md lists every page"
   "docs: nothing cites a document outside the repository" PROPERTIES LABELS "docs;integration")
 
+# The host's layering (docs/architecture.md, "Where each part lives"): the
+# rooms' include folders make the build refuse most wrong includes; this
+# refuses the rest (an include with a folder in it, a USES that breaks a
+# stated rule, a file outside any room, core including the reports).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME "layering: each host room includes only what its rules allow"
+  COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/layering_check.py ${PROJECT_SOURCE_DIR})
+set_tests_properties("layering: each host room includes only what its rules allow" PROPERTIES LABELS "docs;integration")
+
 # The README's code blocks, run in a scratch folder as a reader would (the
 # tour, the grid, the out-of-tree plugin, which installs this build with
 # `make install` into the scratch folder's $HOME/delaylab).

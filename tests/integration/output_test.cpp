@@ -1,5 +1,5 @@
 // The output folder through the CLI, with real signals: a run's outputs
-// appear as one generation or not at all (core/src/host/output_generation.hpp),
+// appear as one generation or not at all (core/src/host/output/output_generation.hpp),
 // SIGINT and SIGTERM stop a grid and leave the previous outputs as they were
 // (exit 130, 143), a second run on one folder is refused, an experiment's
 // name is never a path, and an --out that cannot hold the outputs is refused

@@ -8,6 +8,7 @@
 
 #include "closed_loop.hpp"
 #include "exact.hpp"
+#include "exact_cells.hpp"
 #include "lyapunov.hpp"
 #include "metrics.hpp"
 #include "runner.hpp"

@@ -1,4 +1,4 @@
-// OutputGeneration (core/src/host/output_generation.hpp): a folder holds one
+// OutputGeneration (core/src/host/output/output_generation.hpp): a folder holds one
 // generation, complete or untouched, whatever moment a writer is killed at;
 // what killed writers leave is cleaned up by the next one; a second writer is
 // refused; folders that delaylab did not write, and places that are not

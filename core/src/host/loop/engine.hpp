@@ -72,8 +72,8 @@ struct RunStatus {
 // a grid) takes them by index, anything else by name.
 struct Trace {
   enum Column : std::size_t { c_t, c_y, c_y_true, c_y_sp, c_u, c_xi, c_yhat, c_fixed };
-  static constexpr std::array<std::string_view, c_fixed> fixed_names = {"t",  "y",  "y_true", "y_sp",
-                                                                        "u",  "xi", "yhat"};
+  static constexpr auto fixed_names = loop_signal_names;
+  static_assert(fixed_names.size() == c_fixed, "one name a Column");
   // Whether the first columns are those of Column.
   bool has_engine_layout() const noexcept;
 

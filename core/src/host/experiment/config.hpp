@@ -15,12 +15,14 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <map>
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace delaylab {
@@ -47,6 +49,10 @@ struct PluginSpec {
 
 // "predictor 'kfp'": the plugin as messages name it.
 std::string who(const PluginSpec& spec);
+
+// The signals every run records first, in this order (the engine's trace
+// columns, loop/engine.hpp: Trace::Column); a predictor's own follow them.
+inline constexpr std::array<std::string_view, 7> loop_signal_names = {"t", "y", "y_true", "y_sp", "u", "xi", "yhat"};
 
 struct SetpointStep {
   long at = 0;

@@ -2,9 +2,7 @@
 #include "utf8.hpp"
 
 #include "document.hpp"
-
-#include "engine.hpp"
-#include "output_generation.hpp"
+#include "output_name.hpp"
 #include "seconds.hpp"
 #include "sizes.hpp"
 
@@ -921,7 +919,7 @@ Experiment Resolver::resolve() const {
         spec.extra_signals = inst->extra_signals();
         spec.extra_labels = inst->extra_labels();
         // they become trace columns and CSV headers beside the engine's own: each name once
-        std::set<std::string> names(Trace::fixed_names.begin(), Trace::fixed_names.end());
+        std::set<std::string> names(loop_signal_names.begin(), loop_signal_names.end());
         for (const std::string& name : spec.extra_signals)
           if (name.empty() || !names.insert(name).second)
             throw Error(who(spec) + ": its extra signal '" + name + "' is " +
@@ -945,7 +943,7 @@ Experiment Resolver::resolve() const {
   for (auto& d : e.disturbances) probe_build(d, D{});
   auto pred = probe_build(e.predictor, P{});
   auto ctrl = probe_build(e.controller, C{});
-  for (const auto& name : Trace::fixed_names) e.signals.emplace_back(name);
+  for (const auto& name : loop_signal_names) e.signals.emplace_back(name);
   for (const auto& name : pred->extra_signals()) e.signals.push_back(name);
   const int need = ctrl->needs_horizon_from(e.design_model.delay);
   if (pred->first_horizon() > need)

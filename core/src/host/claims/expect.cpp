@@ -5,8 +5,9 @@
 #include "analysis.hpp"
 #include "document.hpp"
 #include "exact.hpp"
+#include "exact_cells.hpp"
 
-#include "outputs.hpp"
+#include "json_number.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -197,18 +197,6 @@ int open_lock_file(const fs::path& lock_file, const std::string& at) {
 
 }  // namespace
 
-std::string output_name_problem(std::string_view name) {
-  if (name.empty()) return "it is empty";
-  if (name.find_first_of("/\\") != std::string_view::npos) return "it contains a path separator (/ or \\)";
-  for (const char c : name)
-    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) return "it contains a control character";
-  if (name == "." || name == "..") return "it is '" + std::string(name) + "'";
-  if (name.front() == '.') return "it starts with a dot";
-  if (name.size() > 100) return "it is longer than 100 bytes";
-  if (!is_utf8(name)) return "it is not UTF-8 text (summary.json records it as text)";
-  return "";
-}
-
 OutputGeneration::OutputGeneration(const fs::path& target, const std::string& what, bool resume)
     : shown_(target), what_(what) {
   const std::string at = shown_.string() + ": ";

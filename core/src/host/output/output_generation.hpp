@@ -59,6 +59,8 @@
 // working folder that has been deleted.
 #pragma once
 
+#include "output_name.hpp"
+
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -111,10 +113,5 @@ inline constexpr const char* output_marker_format = "delaylab-output 2";
 inline constexpr const char* working_folder_gone =
     "the working folder no longer exists (it was removed after this shell entered it); cd into a folder that "
     "exists, or give every path as an absolute one";
-
-// Why `name` cannot be the name of an output folder (out/<name>), or "" if
-// it can: a name is empty, starts with '.' (., .., hidden), holds / or \ or
-// a control character, is longer than 100 bytes, or is not UTF-8.
-std::string output_name_problem(std::string_view name);
 
 }  // namespace delaylab

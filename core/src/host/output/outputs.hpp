@@ -2,7 +2,7 @@
 // object (both written atomically by the caller).
 #pragma once
 
-#include "expect.hpp"
+#include "json_number.hpp"
 #include "runner.hpp"
 
 #include <nlohmann/json.hpp>
@@ -51,8 +51,5 @@ std::string dump_summary(nlohmann::json summary, const std::vector<std::string>&
 
 // Failed runs with their coordinates and messages (without keep_runs, the first of each cell).
 nlohmann::json failures_json(const Grid& grid, const GridResult& result);
-
-// A finite number, or null (JSON has no NaN).
-nlohmann::json number_or_null(double v);
 
 }  // namespace delaylab

@@ -1,4 +1,6 @@
-// Metrics of one run over the experiment's window [start, end).
+// What a run is measured by: the names and values of the metrics of one run
+// over the experiment's window (loop/metrics.hpp computes them from a trace;
+// the exact analysis gives their expected values).
 //
 //   var_e        variance of e = y − y* (measured y)
 //   var_e_true   the same with y_true (no measurement noise)
@@ -13,13 +15,11 @@
 // Undefined values (no step in the window) are NaN.
 #pragma once
 
-#include "engine.hpp"
+#include "config.hpp"
 
 #include <array>
-#include <cmath>
-#include <map>
-#include <string_view>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace delaylab {
@@ -54,18 +54,6 @@ class Metrics {
 // rounding where a plain sum drifts by up to n·ε (the expected windowed
 // metrics, exact.cpp; the Monte Carlo ones sum in blocks, metrics.cpp). A sum that overflows stays ±∞ (the
 // compensation of ∞ would be ∞ − ∞, a NaN); a NaN term makes it NaN.
-struct CompensatedSum {
-  double sum = 0.0, lost = 0.0;
-  void add(double x) noexcept {
-    const double y = x - lost, t = sum + y;
-    lost = std::isfinite(t) ? (t - sum) - y : 0.0;
-    sum = t;
-  }
-  double total() const noexcept { return sum - lost; }
-};
-
-// `trace` has the engine's layout (Trace::Column).
-Metrics compute_metrics(const Trace& trace, const MetricsWindow& window);
 MetricsWindow metrics_window(const Experiment& e);
 
 }  // namespace delaylab
