@@ -66,6 +66,12 @@ endforeach()
 if(TARGET test_report)
   target_link_libraries(test_report PRIVATE delaylab_report PNG::PNG)
 endif()
+# The figure tests decode PNGs and read the layout they carry (reports/include/delaylab/reports/plot.hpp).
+foreach(t test_figures test_figure_fit)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE delaylab_reports PNG::PNG)
+  endif()
+endforeach()
 
 # The paper's suite in reduced mode (fewer samples and replicates, the same
 # claims): a change that breaks a result of the paper fails here.

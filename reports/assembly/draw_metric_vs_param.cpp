@@ -4,6 +4,7 @@
 #include "draw_plots.hpp"
 
 #include "csv.hpp"
+#include "exact.hpp"
 #include "labels.hpp"
 #include "plot_lines.hpp"
 #include "plot_options.hpp"
@@ -12,11 +13,11 @@
 #include <delaylab/reports/plot.hpp>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <optional>
+#include <set>
 
 namespace delaylab::reports::assembly {
 
@@ -37,6 +38,28 @@ std::optional<ExactCurve> exact_curve(const ReportInput& in, const std::vector<s
   return std::nullopt;
 }
 
+// An exact metric is a value, not an estimate: it has no interval.
+bool is_exact_metric(const std::string& metric) { return metric.starts_with("exact_") || metric.starts_with("expected_"); }
+
+// A point of a line: x, the metric's mean and 95% half-width, its exact
+// counterpart, and why the cell has no value where it has none.
+struct Point {
+  double x, mean, ci95, exact;
+  std::string missing;
+};
+
+// Why cell c has no finite value of `metric` where it could have one; empty
+// where it has one, or could not (an exact metric of a loop that is not linear).
+std::string missing_value(const ReportInput& in, std::size_t c, const Aggregate* a, bool exact_metric) {
+  const ExactAnalysis* x = (*in.cells)[c].exact.get();
+  if (x && x->linear() && !x->stable && !x->outputs_bounded)
+    return "unstable: spectral radius " + num(x->spectral_radius) + " ≥ 1";
+  if (a && std::isinf(a->mean)) return "infinite";
+  if (a && std::isnan(a->mean)) return "not a number";
+  if (!a && !exact_metric) return "no run finished";
+  return {};
+}
+
 }  // namespace
 
 void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv) {
@@ -45,15 +68,17 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
   const auto xs = x_axes(p);
   const auto selected = select_cells(g, where(p));
   const auto exact = exact_curve(in, selected, metric);
+  const bool exact_metric = is_exact_metric(metric);
   constexpr double none = std::numeric_limits<double>::quiet_NaN();
   // A line joins the cells of one series that agree on every axis but its
   // x axis: a line never runs across another axis (five gain factors drawn
-  // as one saw-tooth). Points are (x, mean, ci95, exact).
+  // as one saw-tooth). A cell that could have a value but has none (an
+  // unstable loop, a failed run) is a point too, marked on the axis.
   struct Line {
     std::string series, axis;
     nlohmann::json fixed;  // the cells' other coordinates
     std::size_t first_cell = 0;
-    std::vector<std::array<double, 4>> pts;
+    std::vector<Point> pts;
   };
   std::vector<Line> lines;
   for (auto c : selected) {
@@ -62,14 +87,19 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
     if (!key) continue;  // no x axis declared for its series, or no number on it
     const Aggregate* a = find_metric(in, c, metric);
     const Aggregate* x = exact ? find_metric(in, c, exact->metric) : nullptr;
-    if (!a && !x) continue;
+    std::string missing = missing_value(in, c, a, exact_metric);
+    if (!a && !x && missing.empty()) continue;
     auto line = std::find_if(lines.begin(), lines.end(), [&](const Line& l) {
       return l.series == key->series && l.axis == key->axis && l.fixed == key->fixed;
     });
     if (line == lines.end()) line = lines.insert(lines.end(), Line{key->series, key->axis, key->fixed, c, {}});
-    line->pts.push_back({co[key->axis].get<double>(), a ? a->mean : none, a ? a->ci95 : none, x ? x->mean : none});
+    line->pts.push_back(
+        {co[key->axis].get<double>(), a ? a->mean : none, a ? a->ci95 : none, x ? x->mean : none, std::move(missing)});
   }
-  if (lines.empty())
+  const bool any_value = std::any_of(lines.begin(), lines.end(), [](const Line& l) {
+    return std::any_of(l.pts.begin(), l.pts.end(), [](const Point& q) { return std::isfinite(q.mean) || std::isfinite(q.exact); });
+  });
+  if (!any_value)
     throw PlotError(p.name, "no cell has a value of '" + metric + "' and a numeric value on the x axis" +
                                 (metric.starts_with("exact_") || metric.starts_with("expected_")
                                      ? " (exact metrics need [experiment] method = \"exact\" or \"both\")"
@@ -90,7 +120,7 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
   for (const auto& axis : axes_used)
     most_in_a_subplot = std::max<std::size_t>(
         most_in_a_subplot, std::count_if(lines.begin(), lines.end(), [&](const Line& l) { return l.axis == axis; }));
-  const bool band = flag(p, "band", most_in_a_subplot <= 2);
+  const bool band = flag(p, "band", !exact_metric && most_in_a_subplot <= 2);
   // a line's colour follows the values of the other axes, so that "gain factor = 0.8" has one colour in every subplot
   std::map<std::string, std::size_t> colour_of;
   auto colour_key = [&](const Line& l) {
@@ -134,7 +164,7 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
       if (xl.is_string() && axes_used.size() == 1) ax.x_label = xl.get<std::string>();
       if (xl.is_object() && xl.contains(axis) && xl[axis].is_string()) ax.x_label = xl[axis].get<std::string>();
     }
-    ax.y_label = str(p, "y_label", metric_label(metric) + (band ? " (mean, 95% CI)" : " (mean)"));
+    ax.y_label = str(p, "y_label", metric_label(metric) + (exact_metric ? "" : band ? " (mean, 95% CI)" : " (mean)"));
     ax.log_y = log_for(p, "log_y", axis);
     if (p.options.contains("y_range")) {  // one y range for every subplot, to compare across x axes
       const auto& r = p.options["y_range"];
@@ -142,10 +172,11 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
         throw PlotError(p.name, "y_range must be [lo, hi]");
       ax.y_range = Range{r[0].get<double>(), r[1].get<double>()};
     }
+    double x_lo = std::numeric_limits<double>::infinity(), x_hi = -x_lo;  // the subplot's x extent
     for (const auto& l : lines) {
       if (l.axis != axis) continue;
       auto v = l.pts;
-      std::sort(v.begin(), v.end());
+      std::sort(v.begin(), v.end(), [](const Point& a, const Point& b) { return a.x < b.x; });
       const std::string label = label_of(l);
       Series s;
       s.label = label;
@@ -157,29 +188,54 @@ void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesy
       ex.style = LineStyle::dashed;
       ex.width = 1.5;
       bool has_mc = false;
+      std::set<std::string> why;  // the reasons of the points without a value
       std::vector<std::string> fixed;  // the other axes' values on this line, one field each
       for (const auto& o : others) fixed.push_back(l.fixed.contains(o) ? csv_coord(l.fixed[o]) : std::string());
       for (const auto& q : v) {
-        s.x.push_back(q[0]);
-        s.y.push_back(q[1]);
-        has_mc = has_mc || std::isfinite(q[1]);
+        s.x.push_back(q.x);
+        s.y.push_back(q.mean);
+        has_mc = has_mc || std::isfinite(q.mean);
         if (band) {
-          s.band_lo.push_back(q[1] - q[2]);
-          s.band_hi.push_back(q[1] + q[2]);
+          s.band_lo.push_back(q.mean - q.ci95);
+          s.band_hi.push_back(q.mean + q.ci95);
         }
-        ex.x.push_back(q[0]);
-        ex.y.push_back(q[3]);
-        std::vector<std::string> row = {l.series, axis, num(q[0])};
+        ex.x.push_back(q.x);
+        ex.y.push_back(q.exact);
+        if (!q.missing.empty()) why.insert(q.missing);
+        x_lo = std::min(x_lo, q.x);
+        x_hi = std::max(x_hi, q.x);
+        std::vector<std::string> row = {l.series, axis, num(q.x)};
         row.insert(row.end(), fixed.begin(), fixed.end());
-        row.push_back(num(q[1]));
-        row.push_back(num(q[2]));
-        if (exact) row.push_back(num(q[3]));
+        row.push_back(num(q.mean));
+        row.push_back(num(q.ci95));
+        if (exact) row.push_back(num(q.exact));
         csv += csv_line(row);
       }
+      std::string reasons;
+      for (const auto& w : why) reasons += (reasons.empty() ? "" : "; ") + w;
+      const bool has_exact = exact && std::any_of(ex.y.begin(), ex.y.end(), [](double y) { return std::isfinite(y); });
+      // the points without a value are marked on the line that is drawn: the Monte Carlo one, else the exact one
+      (has_mc ? s : ex).mark_missing = !why.empty();
+      (has_mc ? s : ex).missing_reason = reasons;
       if (has_mc) ax.series.push_back(std::move(s));
-      if (exact && std::any_of(ex.y.begin(), ex.y.end(), [](double y) { return std::isfinite(y); }))
-        ax.series.push_back(std::move(ex));
+      if (has_exact) ax.series.push_back(std::move(ex));
+      if (!has_mc && !has_exact)
+        fig.notes.push_back("'" + label + "' has no finite value at any point" +
+                            (reasons.empty() ? std::string() : " (" + reasons + ")") + ": it is not drawn.");
     }
+    // a spectral radius is read against 1, where the loop becomes unstable
+    if (metric.ends_with("spectral_radius") && std::isfinite(x_lo) && !ax.series.empty()) {
+      Series limit;
+      limit.label = "1: the stability limit";
+      limit.x = {x_lo, x_hi};
+      limit.y = {1.0, 1.0};
+      limit.color = Color{0x55, 0x55, 0x55};
+      limit.style = LineStyle::dashed;
+      limit.width = 1.2;
+      ax.series.push_back(std::move(limit));
+    }
+    if (ax.series.empty())
+      throw PlotError(p.name, "no cell over x = " + axis + " has a finite value of '" + metric + "'");
     fig.subplots.push_back(std::move(ax));
   }
   write_png(fig, png);

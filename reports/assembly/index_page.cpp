@@ -26,7 +26,13 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
        "#ccc}table{border-collapse:collapse;font-size:.9em}td,th{border:1px solid #ccc;padding:.25em .5em;"
        "text-align:right}th{background:#f3f3f3}td.l,th.l{text-align:left}.pass{color:#0a6b2e;font-weight:bold}"
        ".fail{color:#b00020;font-weight:bold}.dev{color:#a05a00;font-weight:bold}img{max-width:100%;border:1px "
-       "solid #ddd;margin:.5em 0}.n{white-space:nowrap}pre{background:#f7f7f7;padding:1em;overflow:auto;font-size:.85em}</style></head>"
+       "solid #ddd;margin:.5em 0}.n{white-space:nowrap}"
+       // a table wider than the page scrolls within itself, the metrics table's cell and first axis columns held
+       ".wide{overflow-x:auto;max-width:100%;margin:.5em 0}table.metrics td:nth-child(-n+2),table.metrics "
+       "th:nth-child(-n+2){position:sticky;background:#fff;z-index:1}table.metrics th:nth-child(-n+2){background:"
+       "#f3f3f3}table.metrics td:first-child,table.metrics th:first-child{left:0;box-sizing:border-box;width:4em;"
+       "min-width:4em;max-width:4em}table.metrics td:nth-child(2),table.metrics th:nth-child(2){left:4em}"
+       "pre{background:#f7f7f7;padding:1em;overflow:auto;font-size:.85em}</style></head>"
        "<body>\n";
   h << "<h1>" << html_escape(in.title) << "</h1>\n";
   const auto& prov = in.provenance;
@@ -34,7 +40,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
     << prov["status"]["failed"].get<std::size_t>() << " failed run(s); the runs took "
     << format_duration(prov["timings"]["seconds"].get<double>()) << ".</p>\n";
   if (!in.expectations->empty()) {
-    h << "<h2>Expectations</h2>\n<table><tr><th class=l>claim</th><th>verdict</th><th class=l>values</th></tr>\n";
+    h << "<h2>Expectations</h2>\n<div class=wide><table><tr><th class=l>claim</th><th>verdict</th><th class=l>values</th></tr>\n";
     for (const auto& v : *in.expectations) {
       const bool dev = v.json.contains("deviation");
       const std::string cls = v.pass ? "pass" : (dev ? "dev" : "fail");
@@ -45,7 +51,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
       if (dev) h << "<br><i>Deviation: " << html_escape(v.json["deviation"].get<std::string>()) << "</i>";
       h << "</td></tr>\n";
     }
-    h << "</table>\n";
+    h << "</table></div>\n";
   }
   if (!pngs.empty()) {
     h << "<h2>Plots</h2>\n";
@@ -56,7 +62,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
         << html_escape(stem) << ".csv</a></figcaption></figure>\n";
     }
   }
-  h << "<h2>Metrics (mean ± 95% CI over replicates)</h2>\n<table><tr><th>cell</th>";
+  h << "<h2>Metrics (mean ± 95% CI over replicates)</h2>\n<div class=wide><table class=metrics><tr><th>cell</th>";
   for (const auto& a : g.axes) {  // as plots write it, and the path [[expect]] and `where` use
     std::size_t c = 0;  // a cell that has the axis (a choice's sub-axis is in its cells only)
     while (c + 1 < g.cells.size() && !g.cells[c].coords.contains(a)) ++c;
@@ -81,7 +87,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
     }
     h << "</tr>\n";
   }
-  h << "</table>\n<p>All runs: <a href=\"cells.csv\">cells.csv</a>; machine-readable summary: <a "
+  h << "</table></div>\n<p>All runs: <a href=\"cells.csv\">cells.csv</a>; machine-readable summary: <a "
        "href=\"summary.json\">summary.json</a>.</p>\n";
   if (prov.contains("exact")) {  // what the exact analysis found (exact.hpp)
     const auto& x = prov["exact"];
@@ -103,11 +109,11 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
            << "</td></tr>\n";
     }
     if (!rows.str().empty())
-      h << "<table><tr><th>cell</th><th class=l>axes</th><th class=l>not analysed, or unstable</th></tr>\n"
-        << rows.str() << "</table>\n";
+      h << "<div class=wide><table><tr><th>cell</th><th class=l>axes</th><th class=l>not analysed, or unstable</th></tr>\n"
+        << rows.str() << "</table></div>\n";
     if (x.contains("boundaries") && !x["boundaries"].empty()) {
       h << "<p>Where stability changes along a grid axis (the root of the exact spectral radius − 1, to 1e-12):</p>\n"
-           "<table><tr><th class=l>axis</th><th class=l>other coordinates</th><th>stable at</th><th>unstable at</th>"
+           "<div class=wide><table><tr><th class=l>axis</th><th class=l>other coordinates</th><th>stable at</th><th>unstable at</th>"
            "<th>boundary</th><th>spectral radius there</th></tr>\n";
       for (const auto& b : x["boundaries"]) {
         char radius[32] = "—";  // computed at the boundary as given (exact.hpp), to the digits that hold
@@ -119,7 +125,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
           << (b.contains("boundary") ? num(b["boundary"].get<double>()) : std::string("—")) << "</td><td>" << radius
           << "</td></tr>\n";
       }
-      h << "</table>\n";
+      h << "</table></div>\n";
     }
     if (x.contains("check")) {
       const auto& ck = x["check"];
@@ -131,7 +137,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
         << ck["outside_own_interval"] << " lie outside their own 95% interval, which correlated cells can do "
            "together.</p>\n";
       if (!ck["cells"].empty()) {
-        h << "<table><tr><th>cell</th><th class=l>axes</th><th class=l>metric</th><th>Monte Carlo</th><th>±95%</th>"
+        h << "<div class=wide><table><tr><th>cell</th><th class=l>axes</th><th class=l>metric</th><th>Monte Carlo</th><th>±95%</th>"
              "<th>exact</th><th>p</th></tr>\n";
         for (const auto& f : ck["cells"])
           h << "<tr><td>" << f["cell"] << "</td><td class=l>" << html_escape(g.cells[f["cell"].get<std::size_t>()].coords.dump())
@@ -139,7 +145,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
             << num(f["monte_carlo"].get<double>()) << "</td><td>" << num(f["ci95"].get<double>()) << "</td><td>"
             << num(f["expected"].get<double>()) << "</td><td>"
             << (f["p_value"].is_null() ? std::string("noise-free") : num(f["p_value"].get<double>())) << "</td></tr>\n";
-        h << "</table>\n";
+        h << "</table></div>\n";
       }
     }
   }
@@ -150,7 +156,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
         << ": " << html_escape(f["message"].get<std::string>()) << "</li>\n";
     h << "</ul>\n";
   }
-  h << "<h2>Provenance</h2>\n<table>";
+  h << "<h2>Provenance</h2>\n<div class=wide><table>";
   h << "<tr><th class=l>delaylab</th><td class=l>" << html_escape(prov["tool"]["version"].get<std::string>())
     << " (plugin ABI " << prov["tool"]["plugin_abi"] << ")</td></tr>";
   if (prov.contains("git_revision"))
@@ -161,7 +167,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
     h << "<tr><th class=l>" << html_escape(p["kind"].get<std::string>()) << "</th><td class=l>"
       << html_escape(p["name"].get<std::string>()) << " " << html_escape(p["version"].get<std::string>()) << "</td></tr>";
   for (const auto& o : prov["overrides"]) h << "<tr><th class=l>--set</th><td class=l>" << html_escape(o.get<std::string>()) << "</td></tr>";
-  h << "</table>\n<h2>Experiment file</h2>\n<pre>" << html_escape(in.document->source_text()) << "</pre>\n</body></html>\n";
+  h << "</table></div>\n<h2>Experiment file</h2>\n<pre>" << html_escape(in.document->source_text()) << "</pre>\n</body></html>\n";
   write_file_atomically(in.out_dir / "index.html", h.str());
 }
 

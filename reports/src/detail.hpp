@@ -51,12 +51,16 @@ class Text {
   [[nodiscard]] int width(const std::string& s, const Font& f) const;
   [[nodiscard]] static int cap_height(const Font& f) { return (f.height_px * 73 + 50) / 100; }
   [[nodiscard]] static int descent(const Font& f) { return (f.height_px * 24 + 50) / 100; }
+  /// DejaVu Sans's ascender (0.93 em): the top of "(", "Å" and "ŷ".
+  [[nodiscard]] static int ascent(const Font& f) { return (f.height_px * 93 + 50) / 100; }
 
-  /// Draws s with its alignment point at `at`.
-  void draw(cv::Mat& img, const std::string& s, cv::Point at, const Font& f, HAlign h, VAlign v) const;
-  /// Draws s rotated 90° counter-clockwise (reading upwards), centred on `at`.
-  /// Dark text on a light background only (it is merged by per-channel minimum).
-  void draw_vertical(cv::Mat& img, const std::string& s, cv::Point at, const Font& f) const;
+  /// Draws s with its alignment point at `at`; returns its box (ascender to
+  /// descender, first to last advance) in img's pixels.
+  cv::Rect draw(cv::Mat& img, const std::string& s, cv::Point at, const Font& f, HAlign h, VAlign v) const;
+  /// Draws s rotated 90° counter-clockwise (reading upwards), centred on `at`;
+  /// returns its box. Dark text on a light background only (it is merged by
+  /// per-channel minimum).
+  cv::Rect draw_vertical(cv::Mat& img, const std::string& s, cv::Point at, const Font& f) const;
 
   Text(cv::Ptr<cv::freetype::FreeType2> regular, cv::Ptr<cv::freetype::FreeType2> bold)
       : regular_(std::move(regular)), bold_(std::move(bold)) {}
@@ -65,6 +69,17 @@ class Text {
   [[nodiscard]] cv::freetype::FreeType2& face(Weight w) const { return w == Weight::bold ? *bold_ : *regular_; }
   cv::Ptr<cv::freetype::FreeType2> regular_, bold_;
 };
+
+/// A text fitted into a width (plot.hpp: shortened, else wrapped onto at
+/// most max_lines lines, else smaller down to min_px, else cut with "…").
+struct FittedText {
+  std::vector<std::string> lines;
+  Font font;
+};
+FittedText fit_text(const Text& text, const std::string& s, const Font& f, int max_width, int max_lines,
+                    int min_px = 11);
+/// The height a fitted text's lines take, line_gap pixels apart.
+int fitted_height(const FittedText& t, int line_gap);
 
 // ---- drawing ----------------------------------------------------------------
 

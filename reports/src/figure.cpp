@@ -4,7 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <optional>
+#include <string>
+#include <vector>
 
 namespace delaylab::reports {
 
@@ -31,12 +35,15 @@ using detail::title_font;
 // Type sizes in pixels; the others are shared with the heat map (detail.hpp).
 const Font axes_title_font{17, Weight::bold};
 const Font legend_font{14};
+const Font note_font{14};
 
 constexpr int tick_len = 5;
 constexpr int tick_gap = 5;   // tick mark to tick label
 constexpr int label_gap = 9;  // tick labels to axis label
 constexpr int right_margin = 34;
 constexpr int outer = 14;     // image edge to the outermost text
+constexpr int line_gap = 4;   // between the lines of a wrapped text
+constexpr int legend_gap = 24;  // plot area to a legend outside it (room for the last x tick label)
 
 std::string subplot_name(std::size_t i, const Axes& ax) {
   std::string s = "subplot " + std::to_string(i + 1);
@@ -131,7 +138,7 @@ Extent x_extent(const Axes& ax) {
   Extent e;
   for (const Series& s : ax.series)
     for (std::size_t j = 0; j < s.x.size(); ++j)
-      if (std::isfinite(s.y[j]) ||
+      if (std::isfinite(s.y[j]) || s.mark_missing ||  // a point marked on the axis is in view
           (!s.band_lo.empty() && std::isfinite(s.band_lo[j]) && std::isfinite(s.band_hi[j])))
         e.add(s.x[j]);
   return e;
@@ -178,11 +185,14 @@ Range limits(Extent e, bool log, double pad) {
 struct Geometry {
   int width = 0, height = 0;
   int title_band = 0;
+  detail::FittedText title;
   std::vector<PlotArea> areas;
+  std::vector<cv::Rect> panels;
   std::vector<AxisTicks> xt, yt;
   std::vector<bool> x_labels_shown;  // tick labels under this subplot
-  std::vector<std::string> x_label;  // axis label under this subplot
-  int y_label_x = 0;                 // centre column of the rotated y labels
+  std::vector<detail::FittedText> x_label, y_label, axes_title;
+  int y_label_x = 0;                 // left edge of the rotated y labels' band
+  int legend_column = 0;             // width kept right of the plot areas for legends outside them
 };
 
 int max_width(const Text& text, const std::vector<std::string>& labels, const Font& f) {
@@ -218,12 +228,17 @@ AxisTicks fitting_y_ticks(double lo, double hi, bool log, int px) {
   }
 }
 
-// fig must have passed validate().
-Geometry compute(const Figure& fig, const Text& text) {
+int line_height(const Font& f) { return Text::cap_height(f) + Text::descent(f); }
+
+// fig must have passed validate(). x_label_lines: the lines each subplot's x
+// label takes (1 until a first pass finds that one needs 2).
+Geometry compute(const Figure& fig, const Text& text, int legend_column, const std::vector<int>& x_label_lines) {
   const std::size_t n = fig.subplots.size();
   Geometry g;
   g.width = fig.width_px;
-  g.title_band = fig.title.empty() ? 10 : outer + Text::cap_height(title_font) + Text::descent(title_font) + 12;
+  g.legend_column = legend_column;
+  g.title = detail::fit_text(text, fig.title, title_font, fig.width_px - 2 * outer, 2);
+  g.title_band = fig.title.empty() ? 10 : outer + detail::fitted_height(g.title, line_gap) + 12;
   g.height = g.title_band + static_cast<int>(n) * fig.subplot_height_px;
 
   // x limits.
@@ -263,19 +278,22 @@ Geometry compute(const Figure& fig, const Text& text) {
   for (auto it = fig.subplots.rbegin(); it != fig.subplots.rend() && shared_label.empty(); ++it)
     shared_label = it->x_label;
   g.x_labels_shown.resize(n);
-  g.x_label.resize(n);
+  std::vector<std::string> x_label(n);
   std::vector<int> top(n), bottom(n);
-  const int tick_text = Text::cap_height(tick_font) + Text::descent(tick_font);
-  const int label_text = Text::cap_height(label_font) + Text::descent(label_font);
+  const int tick_text = line_height(tick_font);
+  const int label_text = line_height(label_font);
   int chrome = 0;
+  g.axes_title.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const Axes& ax = fig.subplots[i];
     const bool last = i + 1 == n;
     g.x_labels_shown[i] = !fig.share_x || last;
-    g.x_label[i] = fig.share_x ? (last ? shared_label : std::string()) : ax.x_label;
-    top[i] = ax.title.empty() ? 12 : 12 + Text::cap_height(axes_title_font) + Text::descent(axes_title_font) + 10;
+    x_label[i] = fig.share_x ? (last ? shared_label : std::string()) : ax.x_label;
+    // an axes title: one line over the plot area (at most the figure's width less its margins)
+    g.axes_title[i] = detail::fit_text(text, ax.title, axes_title_font, fig.width_px - 2 * outer - 120, 1);
+    top[i] = ax.title.empty() ? 12 : 12 + line_height(g.axes_title[i].font) + 10;
     bottom[i] = g.x_labels_shown[i] ? tick_len + tick_gap + tick_text + 10 : 10;
-    if (!g.x_label[i].empty()) bottom[i] += label_gap + label_text - 4;
+    if (!x_label[i].empty()) bottom[i] += label_gap + x_label_lines[i] * (label_text + line_gap) - line_gap - 4;
     chrome += top[i] + bottom[i];
   }
   const int plot_h = (static_cast<int>(n) * fig.subplot_height_px - chrome) / static_cast<int>(n);
@@ -283,26 +301,31 @@ Geometry compute(const Figure& fig, const Text& text) {
     throw PlotError(fig.name, "subplot_height_px " + std::to_string(fig.subplot_height_px) +
                                   " leaves no room for the plot area; use at least 160");
 
-  // y ticks (they only need the height), then the left margin that fits
-  // their labels, the same for every subplot so the axes line up.
+  // y labels fit the side of their own plot area (so that none runs into the
+  // next panel), then the y ticks (they only need the height), then the left
+  // margin that fits both, the same for every subplot so the axes line up.
   g.yt.resize(n);
-  int widest = 0;
-  bool any_y_label = false;
+  g.y_label.resize(n);
+  int widest = 0, label_lines = 0;
   for (std::size_t i = 0; i < n; ++i) {
     g.yt[i] = fitting_y_ticks(yr[i].first, yr[i].second, fig.subplots[i].log_y, plot_h);
     widest = std::max(widest, max_width(text, g.yt[i].labels, tick_font));
-    any_y_label = any_y_label || !fig.subplots[i].y_label.empty();
+    g.y_label[i] = detail::fit_text(text, fig.subplots[i].y_label, label_font, plot_h, 2);
+    if (!fig.subplots[i].y_label.empty())
+      label_lines = std::max(label_lines, static_cast<int>(g.y_label[i].lines.size()));
   }
-  const int label_band = any_y_label ? label_text + label_gap : 0;
+  const int label_band = label_lines > 0 ? label_lines * (label_text + line_gap) - line_gap + label_gap : 0;
   const int left = outer + label_band + widest + tick_gap + tick_len;
-  g.y_label_x = outer + label_text / 2;
-  const int plot_w = fig.width_px - left - right_margin;
+  g.y_label_x = outer;
+  const int plot_w = fig.width_px - left - right_margin - legend_column;
   if (plot_w < 60) throw PlotError(fig.name, "width_px " + std::to_string(fig.width_px) + " leaves no room for the plot area");
 
   g.xt.resize(n);
+  g.x_label.resize(n);
   int y = g.title_band;
   for (std::size_t i = 0; i < n; ++i) {
     const Axes& ax = fig.subplots[i];
+    const int band_top = y;
     y += top[i];
     PlotArea a;
     a.rect = {left, y, plot_w, plot_h};
@@ -314,7 +337,9 @@ Geometry compute(const Figure& fig, const Text& text) {
     a.log_y = ax.log_y;
     g.areas.push_back(a);
     g.xt[i] = fitting_x_ticks(text, a.x0, a.x1, a.log_x, plot_w);
+    g.x_label[i] = detail::fit_text(text, x_label[i], label_font, plot_w + right_margin / 2, 2);
     y += plot_h + bottom[i];
+    g.panels.emplace_back(0, band_top, fig.width_px, y - band_top);
   }
   return g;
 }
@@ -383,8 +408,28 @@ void draw_grid(cv::Mat& img, const PlotArea& a, const AxisTicks& xt, const AxisT
   for (double v : yt.major) hline(v, detail::grid_color);
 }
 
-void draw_frame_and_ticks(cv::Mat& img, const Text& text, const PlotArea& a, const AxisTicks& xt, const AxisTicks& yt,
-                          bool x_labels) {
+// The drawing surface: the image, and the box of every text drawn on it.
+struct Canvas {
+  cv::Mat img;
+  FigureLayout layout;
+  void text(const Text& t, const std::string& s, cv::Point at, const Font& f, HAlign h, VAlign v, int panel) {
+    if (!s.empty()) layout.texts.push_back({s, t.draw(img, s, at, f, h, v), panel});
+  }
+  void vertical(const Text& t, const std::string& s, cv::Point at, const Font& f, int panel) {
+    if (!s.empty()) layout.texts.push_back({s, t.draw_vertical(img, s, at, f), panel});
+  }
+  // A fitted text's lines, centred on x, the first line's top at y.
+  void lines(const Text& t, const detail::FittedText& ft, int x, int y, int panel) {
+    for (const auto& l : ft.lines) {
+      text(t, l, {x, y}, ft.font, HAlign::center, VAlign::top, panel);
+      y += line_height(ft.font) + line_gap;
+    }
+  }
+};
+
+void draw_frame_and_ticks(Canvas& cv_, const Text& text, const PlotArea& a, const AxisTicks& xt, const AxisTicks& yt,
+                          bool x_labels, int panel) {
+  cv::Mat& img = cv_.img;
   const cv::Rect& r = a.rect;
   const int bottom = r.y + r.height - 1, right = r.x + r.width - 1;
   cv::rectangle(img, {r.x - 1, r.y - 1}, {right + 1, bottom + 1}, detail::frame_color, 1, cv::LINE_8);
@@ -403,16 +448,17 @@ void draw_frame_and_ticks(cv::Mat& img, const Text& text, const PlotArea& a, con
   for (std::size_t i = 0; i < xt.major.size(); ++i) {
     const int px = x_tick(xt.major[i], tick_len);
     if (x_labels)
-      text.draw(img, xt.labels[i], {px, bottom + 1 + tick_len + tick_gap}, tick_font, HAlign::center, VAlign::top);
+      cv_.text(text, xt.labels[i], {px, bottom + 1 + tick_len + tick_gap}, tick_font, HAlign::center, VAlign::top,
+               panel);
   }
   for (std::size_t i = 0; i < yt.major.size(); ++i) {
     const int py = y_tick(yt.major[i], tick_len);
-    text.draw(img, yt.labels[i], {r.x - 1 - tick_len - tick_gap, py}, tick_font, HAlign::right, VAlign::middle);
+    cv_.text(text, yt.labels[i], {r.x - 1 - tick_len - tick_gap, py}, tick_font, HAlign::right, VAlign::middle, panel);
   }
 }
 
 struct LegendEntry {
-  std::string label;
+  detail::FittedText label;
   cv::Scalar color;
   LineStyle style;
   double width;
@@ -420,78 +466,197 @@ struct LegendEntry {
   double band_alpha;
 };
 
-// How many sampled points of the drawn paths fall in box.
-int covered(const std::vector<std::vector<cv::Point2d>>& paths, const cv::Rect& box) {
-  int count = 0;
-  const cv::Rect2d b(box.x, box.y, box.width, box.height);
-  for (const auto& path : paths)
-    for (std::size_t j = 1; j < path.size(); ++j) {
-      const cv::Point2d p = path[j - 1], q = path[j];
-      const double len = std::hypot(q.x - p.x, q.y - p.y);
-      if (!std::isfinite(len)) continue;  // a gap, or a point at infinity
-      // in double until clamped: a segment 1e300 px long has no int length
-      const int steps = static_cast<int>(std::clamp(len / 4.0, 1.0, 400.0));
-      for (int s = 0; s < steps; ++s)
-        if (b.contains(p + (q - p) * (static_cast<double>(s) / steps))) ++count;
-    }
-  return count;
+constexpr int legend_pad = 9, legend_swatch = 30, legend_text_gap = 8, legend_inset = 10;
+int legend_row(const LegendEntry& e) {
+  const int n = static_cast<int>(e.label.lines.size());
+  return e.label.font.height_px + 8 + (n - 1) * (e.label.font.height_px + 2);
 }
+cv::Size legend_size(const Text& text, const std::vector<LegendEntry>& entries) {
+  int label_w = 0, h = 2 * legend_pad - 6;
+  for (const auto& e : entries) {
+    for (const auto& l : e.label.lines) label_w = std::max(label_w, text.width(l, e.label.font));
+    h += legend_row(e);
+  }
+  return {legend_pad + legend_swatch + legend_text_gap + label_w + legend_pad, h};
+}
+// The widest a legend's labels may be, for a legend `room` pixels wide at most.
+int legend_label_room(int room) { return room - 2 * legend_pad - legend_swatch - legend_text_gap; }
 
-void draw_legend(cv::Mat& img, const Text& text, const PlotArea& a, LegendPos pos,
-                 const std::vector<LegendEntry>& entries, const std::vector<std::vector<cv::Point2d>>& paths) {
-  if (pos == LegendPos::none || entries.empty()) return;
-  constexpr int pad = 9, swatch = 30, gap = 8, inset = 10;
-  const int row = legend_font.height_px + 8;
-  int label_w = 0;
-  for (const auto& e : entries) label_w = std::max(label_w, text.width(e.label, legend_font));
-  const int w = pad + swatch + gap + label_w + pad;
-  const int h = 2 * pad + static_cast<int>(entries.size()) * row - 6;
-  const cv::Rect& r = a.rect;
-  auto box_at = [&](LegendPos p) {
-    const bool right = p == LegendPos::upper_right || p == LegendPos::lower_right;
-    const bool upper = p == LegendPos::upper_right || p == LegendPos::upper_left;
-    return cv::Rect(right ? r.x + r.width - inset - w : r.x + inset, upper ? r.y + inset : r.y + r.height - inset - h,
-                    w, h);
+// Where a `best` legend of `size` covers no drawn pixel of the plot area:
+// a corner if one is free, else the free place nearest a corner; none if
+// there is no such place. `drawn` marks the data's pixels (the plot area's).
+std::optional<cv::Rect> free_place(const cv::Mat& drawn, const cv::Rect& area, cv::Size size) {
+  const int w = size.width, h = size.height;
+  if (w + 2 * legend_inset > area.width || h + 2 * legend_inset > area.height) return std::nullopt;
+  cv::Mat grown, sums;
+  cv::dilate(drawn, grown, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));  // keep 2 px clear of every line
+  cv::integral(grown, sums, CV_32S);
+  auto clear = [&](int x, int y) {  // x, y relative to the area
+    const int s = sums.at<int>(y + h, x + w) - sums.at<int>(y, x + w) - sums.at<int>(y + h, x) + sums.at<int>(y, x);
+    return s == 0;
   };
-  if (pos == LegendPos::best) {
-    int best = std::numeric_limits<int>::max();
-    for (LegendPos p : {LegendPos::upper_right, LegendPos::upper_left, LegendPos::lower_left, LegendPos::lower_right}) {
-      const int c = covered(paths, box_at(p));
-      if (c < best) {
-        best = c;
-        pos = p;
+  const int x_lo = legend_inset, x_hi = area.width - legend_inset - w;
+  const int y_lo = legend_inset, y_hi = area.height - legend_inset - h;
+  // the corners, in the order a reader looks for a legend
+  for (const cv::Point p : {cv::Point{x_hi, y_lo}, cv::Point{x_lo, y_lo}, cv::Point{x_lo, y_hi}, cv::Point{x_hi, y_hi}})
+    if (clear(p.x, p.y)) return cv::Rect(area.x + p.x, area.y + p.y, w, h);
+  std::optional<cv::Rect> best;
+  long best_distance = std::numeric_limits<long>::max();
+  constexpr int step = 3;
+  for (int y = y_lo; y <= y_hi; y += step)
+    for (int x = x_lo; x <= x_hi; x += step) {
+      const long dx = std::min(x - x_lo, x_hi - x), dy = std::min(y - y_lo, y_hi - y);
+      const long d = dx * dx + dy * dy;
+      if (d < best_distance && clear(x, y)) {
+        best_distance = d;
+        best = cv::Rect(area.x + x, area.y + y, w, h);
       }
     }
-  }
-  const cv::Rect box = box_at(pos);
+  return best;
+}
+
+cv::Rect corner_box(const cv::Rect& r, LegendPos p, cv::Size size) {
+  const bool right = p == LegendPos::upper_right || p == LegendPos::lower_right;
+  const bool upper = p == LegendPos::upper_right || p == LegendPos::upper_left;
+  return {right ? r.x + r.width - legend_inset - size.width : r.x + legend_inset,
+          upper ? r.y + legend_inset : r.y + r.height - legend_inset - size.height, size.width, size.height};
+}
+
+void draw_legend(Canvas& c, const Text& text, const cv::Rect& box, const std::vector<LegendEntry>& entries, int panel,
+                 bool outside) {
+  cv::Mat& img = c.img;
   detail::fill_rect(img, box, detail::background, 0.88);
   cv::rectangle(img, box, cv::Scalar(200, 200, 200), 1, cv::LINE_8);
-  for (std::size_t i = 0; i < entries.size(); ++i) {
-    const LegendEntry& e = entries[i];
-    const int cy = box.y + pad + static_cast<int>(i) * row + (row - 6) / 2;
-    const int x0 = box.x + pad, x1 = x0 + swatch;
-    if (e.band) detail::fill_rect(img, {x0, cy - 6, swatch, 13}, e.color, e.band_alpha);
+  LegendBox drawn{box, {}, panel, outside};
+  int row_top = box.y + legend_pad;
+  for (const LegendEntry& e : entries) {
+    const int row = legend_row(e);
+    const int first_line = e.label.font.height_px + 8;
+    const int cy = row_top + (first_line - 6) / 2;
+    const int x0 = box.x + legend_pad, x1 = x0 + legend_swatch;
+    if (e.band) detail::fill_rect(img, {x0, cy - 6, legend_swatch, 13}, e.color, e.band_alpha);
     detail::draw_path(img, box, {{double(x0), double(cy)}, {double(x1), double(cy)}}, e.color, e.width, e.style);
     if (e.markers) cv::circle(img, {(x0 + x1) / 2, cy}, 3, e.color, cv::FILLED, cv::LINE_AA);
-    text.draw(img, e.label, {x1 + gap, cy}, legend_font, HAlign::left, VAlign::middle);
+    const int reach = static_cast<int>(std::ceil(e.width / 2.0)) + 2;  // a line's caps and its anti-aliasing
+    drawn.entries.emplace_back(x0 - reach, cy - std::max(7, reach), legend_swatch + 2 * reach, 2 * std::max(7, reach) + 1);
+    for (std::size_t k = 0; k < e.label.lines.size(); ++k) {
+      const int y = cy + static_cast<int>(k) * (e.label.font.height_px + 2);
+      c.text(text, e.label.lines[k], {x1 + legend_text_gap, y}, e.label.font, HAlign::left, VAlign::middle, panel);
+      drawn.entries.push_back(c.layout.texts.back().box);
+    }
+    row_top += row;
+  }
+  c.layout.legends.push_back(std::move(drawn));
+}
+
+// Series k and m (k < m) lie on each other: the same x, and y within half a
+// pixel wherever either is drawn.
+bool coincide(const PlotArea& a, const Series& p, const Series& q) {
+  if (p.x.size() != q.x.size() || p.step != q.step) return false;
+  std::size_t shared = 0;
+  for (std::size_t j = 0; j < p.x.size(); ++j) {
+    const bool pf = std::isfinite(p.x[j]) && std::isfinite(p.y[j]), qf = std::isfinite(q.x[j]) && std::isfinite(q.y[j]);
+    if (pf != qf) return false;
+    if (!pf) continue;
+    if (p.x[j] != q.x[j]) return false;
+    const cv::Point2d u = a.to_pixel(p.x[j], p.y[j]), v = a.to_pixel(q.x[j], q.y[j]);
+    if (!(std::abs(u.y - v.y) <= 0.5)) return false;
+    ++shared;
+  }
+  return shared >= 2;
+}
+
+std::string quoted(const Series& s, std::size_t k) { return s.label.empty() ? "series " + std::to_string(k + 1) : "'" + s.label + "'"; }
+
+// The figure as drawn: coincident series restyled so that both show, and the
+// caption's notes (the figure's, then these and the marked points').
+Figure as_drawn(const Figure& fig, const std::vector<PlotArea>& areas) {
+  Figure out = fig;
+  for (std::size_t i = 0; i < out.subplots.size(); ++i) {
+    auto& series = out.subplots[i].series;
+    for (std::size_t m = 1; m < series.size(); ++m)
+      for (std::size_t k = 0; k < m; ++k) {
+        if (!coincide(areas[i], fig.subplots[i].series[k], fig.subplots[i].series[m])) continue;
+        Series& upper = series[m];
+        const LineStyle under = series[k].style;
+        if (upper.style == under || upper.style == LineStyle::solid)
+          upper.style = under == LineStyle::dashed ? LineStyle::dotted : LineStyle::dashed;
+        out.notes.push_back(quoted(upper, m) + " lies on " + quoted(series[k], k) +
+                            " (within half a pixel at every point): drawn " +
+                            (upper.style == LineStyle::dotted ? "dotted" : "dashed") + " over it.");
+        break;
+      }
+    for (std::size_t k = 0; k < series.size(); ++k) {
+      const Series& s = series[k];
+      if (!s.mark_missing) continue;
+      std::vector<std::string> at;
+      bool top = false, bottom = false;
+      for (std::size_t j = 0; j < s.x.size(); ++j)
+        if (std::isfinite(s.x[j]) && !std::isfinite(s.y[j])) {
+          at.push_back(detail::format_value(s.x[j], 4));
+          (s.y[j] > 0 ? top : bottom) = true;
+        }
+      if (at.empty()) continue;
+      std::string where;
+      for (std::size_t j = 0; j < at.size() && j < 6; ++j) where += (j ? ", " : "") + at[j];
+      if (at.size() > 6) where += " and " + std::to_string(at.size() - 6) + " more";
+      const std::string mark = top && bottom ? "× (bottom edge) or ▲ (top edge)" : top ? "▲ on the top edge" : "× on the bottom edge";
+      out.notes.push_back(mark + ": " + quoted(s, k) + " has no finite value at x = " + where + " (" +
+                          (s.missing_reason.empty() ? std::string("NaN or infinite") : s.missing_reason) + ").");
+    }
+  }
+  return out;
+}
+
+void draw_missing_marks(cv::Mat& img, const PlotArea& a, const Series& s, const cv::Scalar& color) {
+  const cv::Rect& r = a.rect;
+  for (std::size_t j = 0; j < s.x.size(); ++j) {
+    if (!std::isfinite(s.x[j]) || std::isfinite(s.y[j])) continue;
+    const double px = a.to_pixel(s.x[j], a.y0).x;
+    if (!(px >= r.x - 0.5 && px <= r.x + r.width - 0.5)) continue;
+    const int x = static_cast<int>(std::lround(px));
+    if (s.y[j] > 0) {  // +inf: a triangle pointing up, at the top edge
+      const std::vector<cv::Point> tri{{x, r.y + 2}, {x - 6, r.y + 12}, {x + 6, r.y + 12}};
+      cv::fillConvexPoly(img, tri, color, cv::LINE_AA);
+    } else {  // NaN or −inf: a cross on the bottom edge
+      const int y = r.y + r.height - 8;
+      cv::line(img, {x - 6, y - 6}, {x + 6, y + 6}, color, 2, cv::LINE_AA);
+      cv::line(img, {x - 6, y + 6}, {x + 6, y - 6}, color, 2, cv::LINE_AA);
+    }
   }
 }
 
-void draw_subplot(cv::Mat& img, const Text& text, const Geometry& g, std::size_t i, const Axes& ax) {
+// The legend of a subplot as its entries, fitted to `room` pixels.
+std::vector<LegendEntry> legend_entries(const Text& text, const Axes& ax, int room) {
+  std::vector<LegendEntry> entries;
+  for (std::size_t k = 0; k < ax.series.size(); ++k) {
+    const Series& s = ax.series[k];
+    if (s.label.empty()) continue;
+    entries.push_back({detail::fit_text(text, s.label, legend_font, legend_label_room(room), 2), series_color(s, k),
+                       s.style, s.width, !s.band_lo.empty(), s.markers, s.band_alpha});
+  }
+  return entries;
+}
+
+int outside_room(const Figure& fig) { return std::min(380, fig.width_px / 3); }
+
+// Draws subplot i; false when its `best` legend has no free place inside
+// the plot area and no column outside it to go to.
+bool draw_subplot(Canvas& c, const Text& text, const Geometry& g, std::size_t i, const Axes& ax, int outside_w) {
+  cv::Mat& img = c.img;
   const PlotArea& a = g.areas[i];
+  const int panel = static_cast<int>(i);
   draw_grid(img, a, g.xt[i], g.yt[i]);
+  const cv::Mat before = img(a.rect).clone();  // to tell the data's pixels from the grid's
 
   for (std::size_t k = 0; k < ax.series.size(); ++k) {
     const Series& s = ax.series[k];
     if (!s.band_lo.empty()) detail::fill_polygons(img, a.rect, band_polygons(a, s), series_color(s, k), s.band_alpha);
   }
-  std::vector<std::vector<cv::Point2d>> paths;
-  std::vector<LegendEntry> entries;
   for (std::size_t k = 0; k < ax.series.size(); ++k) {
     const Series& s = ax.series[k];
     const cv::Scalar color = series_color(s, k);
-    auto& path = paths.emplace_back(pixel_path(a, s.x, s.y, s.step));
-    detail::draw_path(img, a.rect, path, color, s.width, s.style);
+    detail::draw_path(img, a.rect, pixel_path(a, s.x, s.y, s.step), color, s.width, s.style);
     if (s.markers) {
       cv::Mat roi = img(a.rect);
       const int radius = std::max(2, static_cast<int>(std::lround(s.width * 1.3)));
@@ -501,47 +666,189 @@ void draw_subplot(cv::Mat& img, const Text& text, const Geometry& g, std::size_t
         if (p.x < a.rect.x - radius || p.x > a.rect.x + a.rect.width + radius || p.y < a.rect.y - radius ||
             p.y > a.rect.y + a.rect.height + radius)
           continue;
-        const cv::Point c(static_cast<int>(std::lround((p.x - a.rect.x) * 16)),
-                          static_cast<int>(std::lround((p.y - a.rect.y) * 16)));
-        cv::circle(roi, c, radius * 16, color, cv::FILLED, cv::LINE_AA, 4);
+        const cv::Point cc(static_cast<int>(std::lround((p.x - a.rect.x) * 16)),
+                           static_cast<int>(std::lround((p.y - a.rect.y) * 16)));
+        cv::circle(roi, cc, radius * 16, color, cv::FILLED, cv::LINE_AA, 4);
       }
     }
-    if (!s.label.empty())
-      entries.push_back({s.label, color, s.style, s.width, !s.band_lo.empty(), s.markers, s.band_alpha});
+    if (s.mark_missing) draw_missing_marks(img, a, s, color);
+  }
+  cv::Mat drawn;
+  {
+    cv::Mat diff;
+    cv::absdiff(img(a.rect), before, diff);
+    cv::cvtColor(diff, drawn, cv::COLOR_BGR2GRAY);
+    cv::threshold(drawn, drawn, 0, 1, cv::THRESH_BINARY);
   }
 
-  draw_frame_and_ticks(img, text, a, g.xt[i], g.yt[i], g.x_labels_shown[i]);
+  draw_frame_and_ticks(c, text, a, g.xt[i], g.yt[i], g.x_labels_shown[i], panel);
 
   const cv::Rect& r = a.rect;
-  if (!ax.title.empty())
-    text.draw(img, ax.title, {r.x + r.width / 2, r.y - 1 - 10}, axes_title_font, HAlign::center, VAlign::bottom);
-  if (!g.x_label[i].empty()) {
-    const int y = r.y + r.height + tick_len + tick_gap + Text::cap_height(tick_font) + Text::descent(tick_font) +
-                  label_gap;
-    text.draw(img, g.x_label[i], {r.x + r.width / 2, y}, label_font, HAlign::center, VAlign::top);
+  if (!ax.title.empty()) {
+    const detail::FittedText& t = g.axes_title[i];
+    c.text(text, t.lines.front(), {r.x + r.width / 2, r.y - 1 - 10}, t.font, HAlign::center, VAlign::bottom, panel);
   }
-  if (!ax.y_label.empty()) text.draw_vertical(img, ax.y_label, {g.y_label_x, r.y + r.height / 2}, label_font);
+  if (!g.x_label[i].lines.empty() && !g.x_label[i].lines.front().empty()) {
+    const int y = r.y + r.height + tick_len + tick_gap + line_height(tick_font) + label_gap;
+    c.lines(text, g.x_label[i], r.x + r.width / 2, y, panel);
+  }
+  if (!ax.y_label.empty()) {
+    const detail::FittedText& t = g.y_label[i];
+    int x = g.y_label_x + line_height(t.font) / 2;
+    for (const auto& l : t.lines) {
+      c.vertical(text, l, {x, r.y + r.height / 2}, t.font, panel);
+      x += line_height(t.font) + line_gap;
+    }
+  }
 
-  draw_legend(img, text, a, ax.legend, entries, paths);
+  if (ax.legend == LegendPos::none) return true;
+  if (ax.legend != LegendPos::best) {
+    const auto entries = legend_entries(text, ax, r.width - 2 * legend_inset);
+    if (!entries.empty()) draw_legend(c, text, corner_box(r, ax.legend, legend_size(text, entries)), entries, panel, false);
+    return true;
+  }
+  if (outside_w > 0) {  // a column beside the plot areas: every best legend goes there
+    const auto entries = legend_entries(text, ax, outside_w);
+    if (!entries.empty())
+      draw_legend(c, text, {r.x + r.width + legend_gap, r.y, legend_size(text, entries).width, legend_size(text, entries).height},
+                  entries, panel, true);
+    return true;
+  }
+  const auto entries = legend_entries(text, ax, r.width - 2 * legend_inset);
+  if (entries.empty()) return true;
+  const cv::Size size = legend_size(text, entries);
+  const auto place = free_place(drawn, r, size);
+  if (!place) return false;
+  draw_legend(c, text, *place, entries, panel, false);
+  return true;
+}
+
+// The width a column of legends outside the plot areas needs.
+int legend_column_width(const Figure& fig, const Text& text) {
+  int w = 0;
+  for (const Axes& ax : fig.subplots)
+    if (ax.legend == LegendPos::best) {
+      const auto entries = legend_entries(text, ax, outside_room(fig));
+      if (!entries.empty()) w = std::max(w, legend_size(text, entries).width);
+    }
+  return w == 0 ? 0 : w + legend_gap;
+}
+
+// One pass of render(): nullopt when a legend found no free place and there
+// is no column outside the plot areas yet.
+std::optional<RenderedFigure> render_pass(const Figure& fig, const Text& text, int legend_column) {
+  std::vector<int> x_lines(fig.subplots.size(), 1);
+  Geometry g = compute(fig, text, legend_column, x_lines);
+  for (std::size_t i = 0; i < g.x_label.size(); ++i) x_lines[i] = std::max<int>(1, static_cast<int>(g.x_label[i].lines.size()));
+  if (std::any_of(x_lines.begin(), x_lines.end(), [](int n) { return n > 1; })) g = compute(fig, text, legend_column, x_lines);
+  const Figure drawn = as_drawn(fig, g.areas);
+  // the caption under the subplots
+  std::vector<detail::FittedText> notes;
+  int caption = 0;
+  for (const auto& note : drawn.notes) {
+    notes.push_back(detail::fit_text(text, note, note_font, fig.width_px - 2 * outer, 1000));
+    caption += detail::fitted_height(notes.back(), line_gap) + 6;
+  }
+  const int subplots_bottom = g.height;
+  if (caption > 0) g.height += caption + outer;
+  Canvas c{cv::Mat(g.height, g.width, CV_8UC3, detail::background), {}};
+  c.layout.size = {g.width, g.height};
+  c.layout.areas = g.areas;
+  c.layout.panels = g.panels;
+  c.layout.notes = drawn.notes;
+  if (!fig.title.empty()) c.lines(text, g.title, g.width / 2, outer, -1);
+  const int outside_w = legend_column > 0 ? legend_column - legend_gap : 0;
+  for (std::size_t i = 0; i < drawn.subplots.size(); ++i)
+    if (!draw_subplot(c, text, g, i, drawn.subplots[i], outside_w)) return std::nullopt;
+  int y = subplots_bottom + 2;
+  for (const auto& note : notes) {
+    for (const auto& l : note.lines) {
+      c.text(text, l, {outer, y}, note.font, HAlign::left, VAlign::top, -1);
+      y += line_height(note.font) + line_gap;
+    }
+    y += 6 - line_gap;
+  }
+  return RenderedFigure{c.img, std::move(c.layout)};
+}
+
+void add_box(std::string& s, const cv::Rect& r) {
+  s += "[" + std::to_string(r.x) + "," + std::to_string(r.y) + "," + std::to_string(r.width) + "," +
+       std::to_string(r.height) + "]";
+}
+void add_string(std::string& s, const std::string& t) {
+  s += '"';
+  for (char ch : t) {
+    if (ch == '"' || ch == '\\') s += '\\';
+    if (static_cast<unsigned char>(ch) < 0x20) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04x", static_cast<unsigned char>(ch));
+      s += b;
+      continue;
+    }
+    s += ch;
+  }
+  s += '"';
 }
 
 }  // namespace
 
-std::vector<PlotArea> layout(const Figure& fig) {
-  validate(fig);  // before the fonts, so data errors come first
-  return compute(fig, Text::get(fig.name)).areas;
+std::string layout_json(const FigureLayout& l) {
+  std::string s = "{\"size\":[" + std::to_string(l.size.width) + "," + std::to_string(l.size.height) + "],\"panels\":[";
+  for (std::size_t i = 0; i < l.panels.size(); ++i) {
+    if (i) s += ",";
+    add_box(s, l.panels[i]);
+  }
+  s += "],\"areas\":[";
+  for (std::size_t i = 0; i < l.areas.size(); ++i) {
+    if (i) s += ",";
+    add_box(s, l.areas[i].rect);
+  }
+  s += "],\"texts\":[";
+  for (std::size_t i = 0; i < l.texts.size(); ++i) {
+    s += i ? ",{\"text\":" : "{\"text\":";
+    add_string(s, l.texts[i].text);
+    s += ",\"box\":";
+    add_box(s, l.texts[i].box);
+    s += ",\"panel\":" + std::to_string(l.texts[i].panel) + "}";
+  }
+  s += "],\"legends\":[";
+  for (std::size_t i = 0; i < l.legends.size(); ++i) {
+    s += i ? ",{\"box\":" : "{\"box\":";
+    add_box(s, l.legends[i].box);
+    s += ",\"entries\":[";
+    for (std::size_t k = 0; k < l.legends[i].entries.size(); ++k) {
+      if (k) s += ",";
+      add_box(s, l.legends[i].entries[k]);
+    }
+    s += "],\"panel\":" + std::to_string(l.legends[i].panel) + ",\"outside\":" + (l.legends[i].outside ? "true" : "false") + "}";
+  }
+  s += "],\"notes\":[";
+  for (std::size_t i = 0; i < l.notes.size(); ++i) {
+    if (i) s += ",";
+    add_string(s, l.notes[i]);
+  }
+  return s + "]}";
 }
 
-cv::Mat render(const Figure& fig) {
+RenderedFigure render_with_layout(const Figure& fig) {
   validate(fig);
   const Text& text = Text::get(fig.name);
-  const Geometry g = compute(fig, text);
-  cv::Mat img(g.height, g.width, CV_8UC3, detail::background);
-  if (!fig.title.empty()) text.draw(img, fig.title, {g.width / 2, outer}, title_font, HAlign::center, VAlign::top);
-  for (std::size_t i = 0; i < fig.subplots.size(); ++i) draw_subplot(img, text, g, i, fig.subplots[i]);
-  return img;
+  if (auto first = render_pass(fig, text, 0)) return std::move(*first);
+  // a legend that covers data wherever it goes inside: every legend beside its plot area
+  return std::move(*render_pass(fig, text, legend_column_width(fig, text)));
 }
 
-void write_png(const Figure& fig, const std::filesystem::path& path) { write_png(render(fig), path, fig.name); }
+std::vector<PlotArea> layout(const Figure& fig) {
+  validate(fig);  // before the fonts, so data errors come first
+  (void)Text::get(fig.name);
+  return render_with_layout(fig).layout.areas;
+}
+
+cv::Mat render(const Figure& fig) { return render_with_layout(fig).image; }
+
+void write_png(const Figure& fig, const std::filesystem::path& path) {
+  const RenderedFigure r = render_with_layout(fig);
+  write_png(r.image, path, fig.name, layout_json(r.layout));
+}
 
 }  // namespace delaylab::reports

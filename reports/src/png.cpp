@@ -51,7 +51,8 @@ void append_png_bytes(png_structp png, png_bytep data, png_size_t size) {
 // by longjmp back into this frame, so nothing here has a destructor.
 // The settings are a fast encoder's (OpenCV's defaults): the SUB filter and
 // zlib's fastest level with run-length matching suit plots of flat colour.
-bool encode_rows(png_bytep* rows, png_uint_32 width, png_uint_32 height, int channels, PngSink& sink) {
+bool encode_rows(png_bytep* rows, png_uint_32 width, png_uint_32 height, int channels, const std::string& layout,
+                 PngSink& sink) {
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &sink, on_png_error, on_png_warning);
   if (png == nullptr) {
     std::strncpy(sink.error, "out of memory", sizeof sink.error - 1);
@@ -76,6 +77,15 @@ bool encode_rows(png_bytep* rows, png_uint_32 width, png_uint_32 height, int cha
   png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
   png_set_compression_level(png, Z_BEST_SPEED);
   png_set_compression_strategy(png, Z_RLE);
+  // the figure's layout (plot.hpp), UTF-8 text before the image data
+  png_text text{};
+  if (!layout.empty()) {
+    text.compression = PNG_ITXT_COMPRESSION_NONE;
+    text.key = const_cast<png_charp>(layout_png_keyword);
+    text.text = const_cast<png_charp>(layout.c_str());
+    text.itxt_length = layout.size();
+    png_set_text(png, info, &text, 1);
+  }
   png_write_info(png, info);
   if (channels > 1) png_set_bgr(png);  // OpenCV keeps blue first
   png_write_image(png, rows);
@@ -86,7 +96,7 @@ bool encode_rows(png_bytep* rows, png_uint_32 width, png_uint_32 height, int cha
 
 }  // namespace
 
-std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& plot_name) {
+std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& plot_name, const std::string& layout) {
   if (image.empty()) throw PlotError(plot_name, "cannot encode an empty image");
   if (image.depth() != CV_8U) throw PlotError(plot_name, "PNG output needs an 8-bit image");
   const int channels = image.channels();
@@ -97,14 +107,15 @@ std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& p
   std::vector<unsigned char> bytes;
   PngSink sink{&bytes};
   if (!encode_rows(rows.data(), static_cast<png_uint_32>(image.cols), static_cast<png_uint_32>(image.rows), channels,
-                   sink))
+                   layout, sink))
     throw PlotError(plot_name, std::string("PNG encoding failed: ") + sink.error);
   return bytes;
 }
 
-void write_png(const cv::Mat& image, const std::filesystem::path& path, const std::string& plot_name) {
+void write_png(const cv::Mat& image, const std::filesystem::path& path, const std::string& plot_name,
+               const std::string& layout) {
   namespace fs = std::filesystem;
-  const std::vector<unsigned char> bytes = encode_png(image, plot_name);
+  const std::vector<unsigned char> bytes = encode_png(image, plot_name, layout);
   if (path.filename().empty()) throw PlotError(plot_name, "output path '" + path.string() + "' names no file");
   std::error_code ec;
   const fs::path dir = path.parent_path();

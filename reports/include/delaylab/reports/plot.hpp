@@ -64,8 +64,10 @@ enum class LineStyle {
   none,    ///< no line: markers and/or band only
 };
 
-/// Where the legend box goes inside the plot area; `best` picks the corner
-/// that covers the fewest drawn points.
+/// Where the legend box goes. `best` puts it inside the plot area where it
+/// covers no drawn pixel (a corner if one is free, else the free place
+/// nearest a corner), and where there is none, outside the axes, to the
+/// right of every subplot's plot area. The corners are honoured as given.
 enum class LegendPos { best, upper_right, upper_left, lower_left, lower_right, none };
 
 /// Closed interval [first, second] with first < second.
@@ -83,6 +85,13 @@ struct Series {
   /// x.size(). A NaN in lo, hi or x breaks the band.
   std::vector<double> band_lo{}, band_hi{};
   double band_alpha = 0.22;   ///< opacity of the band, in (0, 1]
+  /// A point whose x is finite but whose y is not (an unstable cell, NaN,
+  /// ±inf) is marked on the axis instead of vanishing: "×" at the bottom
+  /// edge (NaN, −inf), "▲" at the top edge (+inf), and the caption says
+  /// where and why (missing_reason, e.g. "unstable"). Without it a NaN only
+  /// breaks the line.
+  bool mark_missing = false;
+  std::string missing_reason{};
 };
 
 struct Axes {
@@ -108,6 +117,11 @@ struct Figure {
   /// subplot must then have the same log_y.
   bool share_y = false;
   std::vector<Axes> subplots{};  ///< top to bottom
+  /// The caption, drawn under the subplots (each note wrapped to the width).
+  /// render() adds its own: series that lie on each other (the later one is
+  /// drawn dashed, or dotted over a dashed one, so that both show) and
+  /// points marked on an axis (Series::mark_missing).
+  std::vector<std::string> notes{};
 };
 
 /// Where one subplot's data lands in the image: the geometry render() uses.
@@ -121,14 +135,56 @@ struct PlotArea {
   [[nodiscard]] cv::Point2d to_pixel(double x, double y) const;
 };
 
+// Text that does not fit its space is shortened (trailing " (…)" groups
+// dropped), else wrapped (titles, axis labels, legend entries: up to two
+// lines; notes: as many as they need), else set smaller (down to 11 px),
+// in that order; only then is it cut with "…". An axis label fits the
+// side of its own plot area, a title the figure's width.
+
+/// Where render() put each text and legend, measured by the drawing code:
+/// for tests and tools that check a figure without reading its pixels.
+struct TextBox {
+  std::string text{};
+  cv::Rect box{};  ///< the line's ink extent: ascender to descender, first to last advance
+  int panel = -1;  ///< the subplot it belongs to; −1 for the figure's title and caption
+};
+struct LegendBox {
+  cv::Rect box{};
+  std::vector<cv::Rect> entries{};  ///< each entry's swatch and text, inside box
+  int panel = 0;
+  bool outside = false;  ///< beside the plot area rather than in it
+};
+struct FigureLayout {
+  cv::Size size{};
+  std::vector<PlotArea> areas{};  ///< as layout() returns them
+  std::vector<cv::Rect> panels{}; ///< each subplot's band: its title, plot area, ticks and labels
+  std::vector<TextBox> texts{};
+  std::vector<LegendBox> legends{};
+  std::vector<std::string> notes{};  ///< the caption, as drawn (the figure's notes and render()'s own)
+};
+/// The layout as JSON ({"size": [w, h], "panels": [[x, y, w, h], …], "areas": […], "texts":
+/// [{"text", "box", "panel"}], "legends": [{"box", "entries", "panel",
+/// "outside"}], "notes": […]}): write_png(Figure) stores it in the PNG as an
+/// iTXt chunk with the keyword layout_png_keyword.
+[[nodiscard]] std::string layout_json(const FigureLayout& layout);
+inline constexpr const char* layout_png_keyword = "delaylab:layout";
+
 /// The plot areas of fig's subplots, top to bottom. Validates like render().
 [[nodiscard]] std::vector<PlotArea> layout(const Figure& fig);
 
 /// Draws fig into an 8-bit 3-channel BGR image of width_px × (title band +
-/// subplots · subplot_height_px). Throws PlotError.
+/// subplots · subplot_height_px + caption). Throws PlotError.
 [[nodiscard]] cv::Mat render(const Figure& fig);
 
-/// render(fig), then write it as PNG atomically (parent folders are created).
+struct RenderedFigure {
+  cv::Mat image;
+  FigureLayout layout;
+};
+/// render(fig) and where it put everything.
+[[nodiscard]] RenderedFigure render_with_layout(const Figure& fig);
+
+/// render(fig), then write it as PNG atomically (parent folders are created),
+/// with its layout_json() in the file.
 void write_png(const Figure& fig, const std::filesystem::path& path);
 
 /// Ticks at nice numbers (1, 2 or 5 × 10^k apart) inside [lo, hi], as close to
@@ -144,12 +200,15 @@ void write_png(const Figure& fig, const std::filesystem::path& path);
 /// Minor log ticks m · 10^k, m = 2..9, inside [lo, hi] (lo > 0, else empty).
 [[nodiscard]] std::vector<double> log_minor_ticks(double lo, double hi);
 
-/// PNG bytes of an 8-bit image. Throws PlotError naming plot_name.
-[[nodiscard]] std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& plot_name);
+/// PNG bytes of an 8-bit image; a non-empty layout is stored as an iTXt chunk
+/// (layout_png_keyword) before the image data. Throws PlotError naming plot_name.
+[[nodiscard]] std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& plot_name,
+                                                    const std::string& layout = "");
 
 /// Writes image as PNG to path atomically: the bytes go to a temporary file in
 /// the same folder, which is then renamed over path; on failure no file is
 /// left behind. Parent folders are created. Throws PlotError naming plot_name.
-void write_png(const cv::Mat& image, const std::filesystem::path& path, const std::string& plot_name);
+void write_png(const cv::Mat& image, const std::filesystem::path& path, const std::string& plot_name,
+               const std::string& layout = "");
 
 }  // namespace delaylab::reports
