@@ -605,6 +605,11 @@ Figure as_drawn(const Figure& fig, const std::vector<PlotArea>& areas) {
                           (s.missing_reason.empty() ? std::string("NaN or infinite") : s.missing_reason) + ").");
     }
   }
+  // a note that holds for several panels is said once
+  std::vector<std::string> once;
+  for (auto& n : out.notes)
+    if (std::find(once.begin(), once.end(), n) == once.end()) once.push_back(std::move(n));
+  out.notes = std::move(once);
   return out;
 }
 

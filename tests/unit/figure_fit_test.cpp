@@ -135,6 +135,7 @@ TEST_CASE("series that lie on each other both show, and the caption says so", "[
   constexpr Color blue{0, 0, 255}, orange{255, 128, 0};
   ax.series.push_back({.label = "KFP", .x = x, .y = y, .color = blue});
   ax.series.push_back({.label = "KFP-ss", .x = x, .y = y, .color = orange});
+  fig.subplots.push_back(fig.subplots.front());  // the same in a second panel: said once
   const RenderedFigure r = render_with_layout(fig);
   // the lower line shows through the upper one's gaps: drawn alike, it would be hidden
   CHECK(count_colour(r.image, r.layout.areas[0].rect, blue) > 300);
