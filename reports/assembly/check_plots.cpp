@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 
 namespace delaylab::reports {
 
@@ -96,6 +97,29 @@ std::vector<std::pair<std::size_t, long>> check_plots(const std::vector<PlotSpec
       bool log_y_any = false;
       for (const auto& [label, axis] : xs) log_y_any = log_y_any || log_for(p, "log_y", axis);
       need_range(p, "y_range", log_y_any);
+    } else if (p.kind == "tradeoff") {
+      check_keys(p, {"x", "y", "series_by", "along", "where", "log_x", "log_y", "x_label", "y_label"});
+      need_metric(p, "x");
+      need_metric(p, "y");
+      std::string by;
+      if (p.options.contains("series_by")) need_axis(p, grid, "series_by", by = str(p, "series_by"));
+      const auto along = p.options.contains("along") ? x_axes(p, "along") : std::map<std::string, std::string>{};
+      for (const auto& [label, axis] : along) need_axis(p, grid, "along", axis);
+      const auto cells = select_cells(grid, where(p));
+      if (cells.empty()) bad(p, "where", "matches no grid cell: " + where(p).dump());
+      for (auto c : cells)
+        if (const auto line = line_of(grid.cells[c].coords, by, along))
+          need_numeric(p, grid, {c}, "along", line->axis, false);
+      need_log(p, "log_x", false);
+      need_log(p, "log_y", false);
+      need_label(p, "x_label", false);
+      need_label(p, "y_label", false);
+      // a line per series, as tradeoff() draws them: no more than the palette tells apart
+      std::set<std::string> series;
+      for (auto c : cells) series.insert(tradeoff_series_key(grid.cells[c].coords, by, along));
+      if (series.size() > most_lines)
+        bad(p, "series_by", std::to_string(series.size()) + " lines (at most " + std::to_string(most_lines) +
+                                " are told apart); select fewer cells with where = { … }");
     } else if (p.kind == "heatmap") {
       check_keys(p, {"metric", "x", "y", "where", "log_x", "log_y", "x_label", "y_label"});
       need_metric(p);

@@ -1,5 +1,5 @@
 // Drawing each kind of plot: one function per kind (draw_timeseries.cpp,
-// draw_metric_vs_param.cpp, draw_heatmap.cpp, draw_frequency_response.cpp),
+// draw_metric_vs_param.cpp, draw_tradeoff.cpp, draw_heatmap.cpp, draw_frequency_response.cpp),
 // each writing its PNG and returning the data behind it as CSV text, and the
 // cell lookups they share. write_plots() (write_plots.cpp) picks the kind.
 #pragma once
@@ -16,6 +16,8 @@ namespace delaylab::reports::assembly {
 // The plot `p` of `in` into `png`; `csv` receives the data drawn. Throw PlotError.
 void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv);
 void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv);
+// One metric against another, a line per series as its knob sweeps.
+void tradeoff(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv);
 void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv);
 // |G_F(e^{jω})| and its phase for every selected cell's predictor (Eq. 14).
 void frequency_response(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv);

@@ -30,6 +30,15 @@ std::optional<LineKey> line_of(const nlohmann::json& co, const std::string& by,
   return LineKey{std::move(series), it->second, std::move(fixed)};
 }
 
+std::string tradeoff_series_key(const nlohmann::json& co, const std::string& by,
+                                const std::map<std::string, std::string>& along) {
+  if (const auto line = line_of(co, by, along)) return nlohmann::json{line->series, line->fixed}.dump();
+  nlohmann::json fixed = co;  // a cell without the knob (a controller that has none) is a line of one point
+  std::string series = by.empty() ? "" : (co.contains(by) ? coord_text(co[by]) : "");
+  if (!by.empty()) fixed.erase(by);
+  return nlohmann::json{series, fixed}.dump();
+}
+
 std::string too_many_lines(std::size_t n, const std::string& axis, const std::vector<std::string>& others) {
   std::string which;
   for (const auto& o : others) which += (which.empty() ? "" : ", ") + o;

@@ -38,6 +38,11 @@ struct LineKey {
 std::optional<LineKey> line_of(const nlohmann::json& co, const std::string& by,
                                const std::map<std::string, std::string>& xs);
 
+// The line of a tradeoff plot a cell belongs to, as a key: its series and
+// every coordinate but the knob it follows (`along`, per series label).
+std::string tradeoff_series_key(const nlohmann::json& co, const std::string& by,
+                                const std::map<std::string, std::string>& along);
+
 // The message for more lines over one x axis than most_lines.
 std::string too_many_lines(std::size_t n, const std::string& axis, const std::vector<std::string>& others);
 

@@ -50,12 +50,13 @@ void need_axis(const PlotSpec& p, const Grid& g, const std::string& key, const s
     bad(p, key, "'" + axis + "' is not a grid axis (axes: " + (valid.empty() ? "none" : valid) + ")");
   }
 }
-void need_metric(const PlotSpec& p) {
-  const std::string m = str(p, "metric");
+void need_metric(const PlotSpec& p, const std::string& key) {
+  if (!p.options.contains(key)) bad(p, key, "missing: a metric, e.g. " + key + " = \"var_e\"");
+  const std::string m = str(p, key);
   const auto& names = expectation_metrics();  // the Monte Carlo metrics and the exact ones
   if (std::find(names.begin(), names.end(), m) == names.end()) {
     const std::string near = did_you_mean(m, names);
-    bad(p, "metric", "unknown metric '" + m + "'" + (near.empty() ? "" : "; did you mean '" + near + "'?"));
+    bad(p, key, "unknown metric '" + m + "'" + (near.empty() ? "" : "; did you mean '" + near + "'?"));
   }
 }
 // log_x = true (every subplot) or { <axis> = true } (the subplots of those x axes)
@@ -83,19 +84,19 @@ long replicate_of(const PlotSpec& p) {
   return p.options["replicate"].get<long>();
 }
 // x axis per series label: a string applies to all
-std::map<std::string, std::string> x_axes(const PlotSpec& p) {
+std::map<std::string, std::string> x_axes(const PlotSpec& p, const std::string& key) {
   std::map<std::string, std::string> out;
-  if (!p.options.contains("x")) bad(p, "x", "missing: the swept axis, e.g. x = \"predictor.alpha\"");
-  const auto& x = p.options["x"];
+  if (!p.options.contains(key)) bad(p, key, "missing: the swept axis, e.g. " + key + " = \"predictor.alpha\"");
+  const auto& x = p.options[key];
   if (x.is_string()) {
     out[""] = x.get<std::string>();
   } else if (x.is_object()) {
     for (auto it = x.begin(); it != x.end(); ++it) {
-      if (!it.value().is_string()) bad(p, "x." + it.key(), "expected an axis name");
+      if (!it.value().is_string()) bad(p, key + "." + it.key(), "expected an axis name");
       out[it.key()] = it.value().get<std::string>();
     }
   } else {
-    bad(p, "x", "expected an axis name or { <series label> = \"<axis>\", … }");
+    bad(p, key, "expected an axis name or { <series label> = \"<axis>\", … }");
   }
   return out;
 }

@@ -27,13 +27,13 @@ std::string str(const PlotSpec& p, const std::string& key, const std::string& de
 bool flag(const PlotSpec& p, const std::string& key, bool def = false);
 nlohmann::json where(const PlotSpec& p);
 void need_axis(const PlotSpec& p, const Grid& g, const std::string& key, const std::string& axis);
-void need_metric(const PlotSpec& p);
+void need_metric(const PlotSpec& p, const std::string& key = "metric");
 // log_x = true (every subplot) or { <axis> = true } (the subplots of those x axes)
 bool log_for(const PlotSpec& p, const std::string& key, const std::string& axis);
 std::vector<std::string> strings(const PlotSpec& p, const std::string& key, std::vector<std::string> def);
 long replicate_of(const PlotSpec& p);
 // x axis per series label: a string applies to all (key "")
-std::map<std::string, std::string> x_axes(const PlotSpec& p);
+std::map<std::string, std::string> x_axes(const PlotSpec& p, const std::string& key = "x");
 
 // A coordinate as a person writes it (labels.hpp); also the key of x = { <label> = … }.
 std::string coord_text(const nlohmann::json& v);

@@ -11,6 +11,9 @@
 //                    series_by = "<axis>", where, log_x, log_y (true, or { <axis> = true }
 //                    for the subplot of that x axis), band = true (95% CI),
 //                    y_range = [lo, hi], share_y = true, x_label = "…" or { <axis> = "…" }
+//   tradeoff         x = "<metric>", y = "<metric>" (e.g. var(Δu) and var(e)), series_by = "<axis>",
+//                    along = "<axis>" or { <series label> = "<axis>" } (the knob each line follows,
+//                    its points joined in the knob's order), where, log_x, log_y, x_label, y_label
 //   heatmap          metric, x = "<axis>", y = "<axis>", where, log_x, log_y
 //   frequency_response  where: the predictor's G_F(e^{jω}) magnitude and phase
 // A plot that cannot be drawn is an error naming the plot.

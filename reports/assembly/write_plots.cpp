@@ -23,6 +23,8 @@ std::vector<std::string> write_plots(const ReportInput& in) {
         timeseries(in, p, png, csv);
       else if (p.kind == "metric_vs_param")
         metric_vs_param(in, p, png, csv);
+      else if (p.kind == "tradeoff")
+        tradeoff(in, p, png, csv);
       else if (p.kind == "heatmap")
         heatmap(in, p, png, csv);
       else if (p.kind == "frequency_response")

@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -223,4 +224,52 @@ TEST_CASE("the metrics table of a wide grid scrolls within the page, its first c
   }
   CHECK(tables >= 2);
   CHECK(boxed == tables);
+}
+
+TEST_CASE("a tradeoff plot draws one metric against another, each line in its knob's order", "[figures][tradeoff]") {
+  Scratch s("tradeoff");
+  const std::string head =
+      std::string("[experiment]\nname = \"to\"\nsamples = 300\nmethod = \"exact\"\n") + first_order_plant +
+      "process_noise_variance = 0.001\nmeasurement_noise_variance = 0.01\n" +
+      "\n[predictor]\nplugin = \"smith\"\n\n[controller]\n" + pi_controller + "\n" + setpoint_step +
+      "\n[grid]\n\"controller.kp\" = [-1.36, -0.4, -1.0]\n"
+      "\n[[plot]]\nname = \"to\"\nkind = \"tradeoff\"\nx = \"exact_var_du\"\n";
+  const ExperimentRun r = run_experiment_text(s, "to", head + "y = \"exact_var_e\"\nalong = \"controller.kp\"\n");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  // the CSV: every cell once, in the knob's order, with the cell's own numbers of summary.json
+  std::istringstream csv(slurp(r.out / "to.csv"));
+  std::string line;
+  std::getline(csv, line);
+  CHECK(line == "series,knob,knob_value,exact_var_du,exact_var_e");
+  std::vector<double> knobs;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> f;
+    std::istringstream ls(line);
+    for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+    REQUIRE(f.size() == 5);
+    const double kp = std::stod(f[2]);
+    knobs.push_back(kp);
+    bool found = false;
+    for (const auto& c : r.summary["cells"])
+      if (c["axes"]["controller.kp"].get<double>() == kp) {
+        found = true;
+        CHECK(std::stod(f[3]) == Approx(c["metrics"]["exact_var_du"]["mean"].get<double>()).epsilon(1e-9));
+        CHECK(std::stod(f[4]) == Approx(c["metrics"]["exact_var_e"]["mean"].get<double>()).epsilon(1e-9));
+      }
+    CHECK(found);
+  }
+  CHECK(knobs == std::vector<double>{-1.36, -1.0, -0.4});
+  // the caption says which way the line runs
+  const json l = layout_of(r.out / "to.png");
+  REQUIRE_FALSE(l.is_null());
+  REQUIRE(l["notes"].size() == 1);
+  CHECK_THAT(l["notes"][0].get<std::string>(), Catch::Contains("runs from K_p = -1.36 to K_p = -0.4"));
+  // declarations that do not fit are refused before the runs, naming the plot and the key
+  const ExperimentRun typo = run_experiment_text(s, "typo", head + "y = \"exact_var_ee\"\n");
+  CHECK(typo.code == 2);
+  CHECK_THAT(typo.err, Catch::Contains("plot 'to'.y: unknown metric 'exact_var_ee'; did you mean 'exact_var_e'?"));
+  const ExperimentRun axis = run_experiment_text(s, "axis", head + "y = \"exact_var_e\"\nalong = \"controller.kq\"\n");
+  CHECK(axis.code == 2);
+  CHECK_THAT(axis.err, Catch::Contains("plot 'to'.along: 'controller.kq' is not a grid axis"));
 }

@@ -25,7 +25,8 @@ std::vector<PlotSpec> parse_plots(const ExperimentDocument& document) {
   const toml::array* arr = node->as_array();
   if (!arr || !arr->is_array_of_tables())
     throw ConfigError(origin_of(doc, "plot", node) + ": plot: expected [[plot]] entries");
-  static const std::set<std::string> kinds = {"timeseries", "metric_vs_param", "heatmap", "frequency_response"};
+  static const std::set<std::string> kinds = {"timeseries", "metric_vs_param", "tradeoff", "heatmap",
+                                                 "frequency_response"};
   // <name>.csv and <name>.png sit beside the run's own files
   static const std::set<std::string> reserved = {"cells", "trace"};
   std::set<std::string> names;
@@ -44,8 +45,8 @@ std::vector<PlotSpec> parse_plots(const ExperimentDocument& document) {
                         ".csv is the run's own file; name the plot otherwise");
     if (!names.insert(p.name).second) throw ConfigError(p.at + ": " + path + ".name: a second plot named '" + p.name + "'");
     if (!kinds.count(p.kind))
-      throw ConfigError(p.at + ": " + path + ".kind: expected one of timeseries, metric_vs_param, heatmap, "
-                                             "frequency_response");
+      throw ConfigError(p.at + ": " + path + ".kind: expected one of timeseries, metric_vs_param, tradeoff, "
+                                             "heatmap, frequency_response");
     p.options = toml_to_json(t);
     out.push_back(std::move(p));
   }

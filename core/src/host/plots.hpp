@@ -3,7 +3,7 @@
 //
 //   [[plot]]
 //   name = "fig4"                      file name of the PNG (letters, digits, - and _)
-//   kind = "timeseries" | "metric_vs_param" | "heatmap" | "frequency_response"
+//   kind = "timeseries" | "metric_vs_param" | "tradeoff" | "heatmap" | "frequency_response"
 //   title = "…"                         and the kind's own keys (see reports/report.hpp)
 #pragma once
 
