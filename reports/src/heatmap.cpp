@@ -124,6 +124,7 @@ int widest(const Text& text, const std::vector<std::string>& labels, const Font&
 struct Geometry {
   HeatmapLayout out;
   int title_band = 0;
+  detail::FittedText title, x_label, y_label, value_label;  // fitted to their space (plot.hpp)
   std::vector<double> bar_ticks;
   std::vector<std::string> bar_labels;
   std::vector<std::string> x_labels, y_labels;
@@ -137,7 +138,8 @@ Geometry compute(const Heatmap& m, const Text& text) {
   Geometry g;
   const int label_text = Text::cap_height(label_font) + Text::descent(label_font);
   const int tick_text = Text::cap_height(tick_font) + Text::descent(tick_font);
-  g.title_band = m.title.empty() ? 10 : outer + Text::cap_height(title_font) + Text::descent(title_font) + 12;
+  g.title = detail::fit_text(text, m.title, title_font, m.width_px - 2 * outer, 2);
+  g.title_band = m.title.empty() ? 10 : outer + detail::fitted_height(g.title, 4) + 12;
   g.x_labels = grid_labels(m.x);
   g.y_labels = grid_labels(m.y);
   g.nan = any_nan(m);
@@ -167,6 +169,10 @@ Geometry compute(const Heatmap& m, const Text& text) {
   if (plot_w < 60) throw PlotError(m.name, "width_px " + std::to_string(m.width_px) + " leaves no room for the cells");
 
   g.y_label_x = outer + label_text / 2;
+  // the labels on one line each: shortened, else smaller, beside their own side
+  g.x_label = detail::fit_text(text, m.x_label, label_font, plot_w, 1);
+  g.y_label = detail::fit_text(text, m.y_label, label_font, plot_h, 1);
+  g.value_label = detail::fit_text(text, m.value_label, label_font, bar_h, 1);
   g.value_label_x = m.width_px - outer - label_text / 2;
 
   const auto ex = edges(m.x, m.log_x), ey = edges(m.y, m.log_y);
@@ -212,15 +218,26 @@ HeatmapLayout layout(const Heatmap& m) {
   return compute(m, Text::get(m.name)).out;
 }
 
-cv::Mat render(const Heatmap& m) {
+RenderedFigure render_with_layout(const Heatmap& m) {
   validate(m);
   const Text& text = Text::get(m.name);
   const Geometry g = compute(m, text);
   const PlotArea& a = g.out.cells;
   const cv::Rect& r = a.rect;
-  cv::Mat img(m.height_px, m.width_px, CV_8UC3, detail::background);
-
-  if (!m.title.empty()) text.draw(img, m.title, {m.width_px / 2, outer}, title_font, HAlign::center, VAlign::top);
+  RenderedFigure out{cv::Mat(m.height_px, m.width_px, CV_8UC3, detail::background), {}};
+  cv::Mat& img = out.image;
+  FigureLayout& l = out.layout;
+  l.size = {m.width_px, m.height_px};
+  l.areas = {a};
+  l.panels = {{0, 0, m.width_px, m.height_px}};  // one panel: the whole image
+  auto record = [&](const std::string& s, const cv::Rect& box, int panel) {
+    if (!s.empty()) l.texts.push_back({s, box, panel});
+  };
+  int title_y = outer;
+  for (const auto& line : g.title.lines) {
+    record(line, text.draw(img, line, {m.width_px / 2, title_y}, g.title.font, HAlign::center, VAlign::top), -1);
+    title_y += Text::cap_height(g.title.font) + Text::descent(g.title.font) + 4;
+  }
 
   // Cells.
   const std::vector<int> px = pixel_edges(a, edges(m.x, m.log_x), true);
@@ -247,7 +264,7 @@ cv::Mat render(const Heatmap& m) {
       if (tw + 6 > cell.width || Text::cap_height(f) + Text::descent(f) + 4 > cell.height) continue;
       const double luma = 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b;
       f.color = luma > 130.0 ? detail::text_color : cv::Scalar(255, 255, 255);
-      text.draw(img, s, {cell.x + cell.width / 2, cell.y + cell.height / 2}, f, HAlign::center, VAlign::middle);
+      record(s, text.draw(img, s, {cell.x + cell.width / 2, cell.y + cell.height / 2}, f, HAlign::center, VAlign::middle), 0);
     }
   }
   cv::rectangle(img, {r.x - 1, r.y - 1}, {r.x + r.width, r.y + r.height}, detail::frame_color, 1, cv::LINE_8);
@@ -261,7 +278,7 @@ cv::Mat render(const Heatmap& m) {
     for (std::size_t i = 0; i < nx; i += stride) {
       const int x = static_cast<int>(std::lround(a.to_pixel(m.x[i], a.y0).x));
       cv::line(img, {x, bottom}, {x, bottom + tick_len}, detail::frame_color);
-      text.draw(img, g.x_labels[i], {x, bottom + tick_len + tick_gap}, tick_font, HAlign::center, VAlign::top);
+      record(g.x_labels[i], text.draw(img, g.x_labels[i], {x, bottom + tick_len + tick_gap}, tick_font, HAlign::center, VAlign::top), 0);
     }
   }
   {
@@ -271,14 +288,19 @@ cv::Mat render(const Heatmap& m) {
     for (std::size_t j = 0; j < ny; j += stride) {
       const int y = static_cast<int>(std::lround(a.to_pixel(a.x0, m.y[j]).y));
       cv::line(img, {r.x - 1 - tick_len, y}, {r.x - 1, y}, detail::frame_color);
-      text.draw(img, g.y_labels[j], {r.x - 1 - tick_len - tick_gap, y}, tick_font, HAlign::right, VAlign::middle);
+      record(g.y_labels[j],
+             text.draw(img, g.y_labels[j], {r.x - 1 - tick_len - tick_gap, y}, tick_font, HAlign::right, VAlign::middle), 0);
     }
   }
   if (!m.x_label.empty()) {
     const int y = bottom + tick_len + tick_gap + Text::cap_height(tick_font) + Text::descent(tick_font) + label_gap;
-    text.draw(img, m.x_label, {r.x + r.width / 2, y}, label_font, HAlign::center, VAlign::top);
+    const std::string& s = g.x_label.lines.front();
+    record(s, text.draw(img, s, {r.x + r.width / 2, y}, g.x_label.font, HAlign::center, VAlign::top), 0);
   }
-  if (!m.y_label.empty()) text.draw_vertical(img, m.y_label, {g.y_label_x, r.y + r.height / 2}, label_font);
+  if (!m.y_label.empty()) {
+    const std::string& s = g.y_label.lines.front();
+    record(s, text.draw_vertical(img, s, {g.y_label_x, r.y + r.height / 2}, g.y_label.font), 0);
+  }
 
   // Colour bar: v1 at the top row, v0 at the bottom row.
   const cv::Rect& bar = g.out.colorbar;
@@ -292,19 +314,28 @@ cv::Mat render(const Heatmap& m) {
     const double f = (g.bar_ticks[k] - g.out.v0) / span;
     const int y = bar.y + static_cast<int>(std::lround((1.0 - f) * (bar.height - 1)));
     cv::line(img, {bar_right, y}, {bar_right + tick_len, y}, detail::frame_color);
-    text.draw(img, g.bar_labels[k], {bar_right + tick_len + tick_gap, y}, tick_font, HAlign::left, VAlign::middle);
+    record(g.bar_labels[k],
+           text.draw(img, g.bar_labels[k], {bar_right + tick_len + tick_gap, y}, tick_font, HAlign::left, VAlign::middle), 0);
   }
   if (g.nan) {
     const cv::Rect& s = g.nan_rect;
     cv::rectangle(img, s, detail::bgr(heatmap_nan_color), cv::FILLED, cv::LINE_8);
     cv::rectangle(img, {s.x - 1, s.y - 1}, {s.x + s.width, s.y + s.height}, detail::frame_color, 1, cv::LINE_8);
-    text.draw(img, "NaN", {bar_right + tick_len + tick_gap, s.y + s.height / 2}, tick_font, HAlign::left, VAlign::middle);
+    record("NaN", text.draw(img, "NaN", {bar_right + tick_len + tick_gap, s.y + s.height / 2}, tick_font, HAlign::left,
+                            VAlign::middle), 0);
   }
-  if (!m.value_label.empty())
-    text.draw_vertical(img, m.value_label, {g.value_label_x, bar.y + bar.height / 2}, label_font);
-  return img;
+  if (!m.value_label.empty()) {
+    const std::string& s = g.value_label.lines.front();
+    record(s, text.draw_vertical(img, s, {g.value_label_x, bar.y + bar.height / 2}, g.value_label.font), 0);
+  }
+  return out;
 }
 
-void write_png(const Heatmap& m, const std::filesystem::path& path) { write_png(render(m), path, m.name); }
+cv::Mat render(const Heatmap& m) { return render_with_layout(m).image; }
+
+void write_png(const Heatmap& m, const std::filesystem::path& path) {
+  const RenderedFigure r = render_with_layout(m);
+  write_png(r.image, path, m.name, layout_json(r.layout));
+}
 
 }  // namespace delaylab::reports

@@ -6,6 +6,7 @@
 // panel. Checked by the pixels and by the layout the drawing code measures.
 #include "png_read.hpp"
 
+#include <delaylab/reports/heatmap.hpp>
 #include <delaylab/reports/plot.hpp>
 
 #include <catch2/catch.hpp>
@@ -209,4 +210,32 @@ TEST_CASE("write_png stores the layout in the PNG, where a test reads it back", 
   CHECK(j["legends"].size() == 1);
   CHECK(j["texts"].size() > 10);
   CHECK(text == layout_json(render_with_layout(lines_figure()).layout));
+}
+
+TEST_CASE("a heat map fits its title and labels and carries its layout", "[figure][heatmap]") {
+  Heatmap m;
+  m.name = "map";
+  m.title = "Integral of the absolute error after a load step over the model's dead time and gain, "
+            "for every predictor of the study (exact where linear)";
+  m.x_label = "model dead time θ_m [s], from −30 % to +30 % of the plant's own dead time of 7.5 s (mean)";
+  m.y_label = "gain factor of the design model against the plant's gain (mean, 95% CI)";
+  m.value_label = "IAE after a unit load step at the process input, summed over the window (mean)";
+  m.x = {1.0, 2.0, 3.0};
+  m.y = {0.8, 1.0, 1.2};
+  m.values = {{1.0, 2.0, 3.0}, {2.0, NaN, 4.0}, {3.0, 4.0, 5.0}};
+  const RenderedFigure r = render_with_layout(m);
+  CHECK(edge_ink(r.image) == 0);
+  const cv::Rect image(2, 2, r.image.cols - 4, r.image.rows - 4);
+  std::size_t title_lines = 0;
+  for (const TextBox& t : r.layout.texts) {
+    INFO(t.text);
+    CHECK((t.box & image) == t.box);
+    title_lines += t.panel == -1;
+  }
+  CHECK(title_lines == 2);
+  const fs::path file = fs::temp_directory_path() / ("delaylab-heatmap-" + std::to_string(::getpid()) + ".png");
+  write_png(m, file);
+  const std::string text = delaylab::test::read_png_itxt(file, layout_png_keyword);
+  fs::remove(file);
+  CHECK(text == layout_json(r.layout));
 }

@@ -93,6 +93,8 @@ std::vector<std::string> problems_of(const fs::path& png) {
   for (const auto& legend : l["legends"]) {
     const cv::Rect box = rect(legend["box"]);
     if ((box & inner) != box) out.push_back(name + ": a legend " + show(box) + " runs off the image");
+    const cv::Rect band = rect(l["panels"][legend["panel"].get<std::size_t>()]);
+    if ((box & band) != box) out.push_back(name + ": a legend " + show(box) + " runs out of its panel " + show(band));
     if (!legend["outside"].get<bool>()) {
       const cv::Rect area = rect(l["areas"][legend["panel"].get<std::size_t>()]);
       if ((box & area) != box) out.push_back(name + ": a legend " + show(box) + " leaves its plot area " + show(area));

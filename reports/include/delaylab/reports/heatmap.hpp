@@ -53,7 +53,13 @@ struct HeatmapLayout {
 /// strictly increasing, no finite value, a log axis over non-positive values.
 [[nodiscard]] cv::Mat render(const Heatmap& map);
 
-/// render(map), then write it as PNG atomically (see write_png in plot.hpp).
+/// render(map) and where it put each text (plot.hpp: FigureLayout; one panel,
+/// the whole image). The title is fitted to the width (shortened, wrapped,
+/// smaller), each axis label to its side on one line (shortened, smaller).
+[[nodiscard]] RenderedFigure render_with_layout(const Heatmap& map);
+
+/// render(map), then write it as PNG atomically (see write_png in plot.hpp),
+/// with its layout in the file.
 void write_png(const Heatmap& map, const std::filesystem::path& path);
 
 }  // namespace delaylab::reports
