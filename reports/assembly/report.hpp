@@ -27,6 +27,10 @@
 // which axis to fix), and its subplots share one y range unless share_y =
 // false. Over several cells, timeseries lines differ by colour and width
 // (wide under narrow); dashes mark the set point and predictions only.
+// A figure hides no data (plot.hpp): legends where they cover nothing,
+// coincident lines both shown, a cell without a value marked on the axis
+// with its reason in the caption, an exact metric drawn without an
+// interval, a spectral radius against 1.
 #pragma once
 
 #include "expect.hpp"

@@ -427,9 +427,9 @@ struct Canvas {
   }
 };
 
-void draw_frame_and_ticks(Canvas& cv_, const Text& text, const PlotArea& a, const AxisTicks& xt, const AxisTicks& yt,
+void draw_frame_and_ticks(Canvas& canvas, const Text& text, const PlotArea& a, const AxisTicks& xt, const AxisTicks& yt,
                           bool x_labels, int panel) {
-  cv::Mat& img = cv_.img;
+  cv::Mat& img = canvas.img;
   const cv::Rect& r = a.rect;
   const int bottom = r.y + r.height - 1, right = r.x + r.width - 1;
   cv::rectangle(img, {r.x - 1, r.y - 1}, {right + 1, bottom + 1}, detail::frame_color, 1, cv::LINE_8);
@@ -448,12 +448,12 @@ void draw_frame_and_ticks(Canvas& cv_, const Text& text, const PlotArea& a, cons
   for (std::size_t i = 0; i < xt.major.size(); ++i) {
     const int px = x_tick(xt.major[i], tick_len);
     if (x_labels)
-      cv_.text(text, xt.labels[i], {px, bottom + 1 + tick_len + tick_gap}, tick_font, HAlign::center, VAlign::top,
+      canvas.text(text, xt.labels[i], {px, bottom + 1 + tick_len + tick_gap}, tick_font, HAlign::center, VAlign::top,
                panel);
   }
   for (std::size_t i = 0; i < yt.major.size(); ++i) {
     const int py = y_tick(yt.major[i], tick_len);
-    cv_.text(text, yt.labels[i], {r.x - 1 - tick_len - tick_gap, py}, tick_font, HAlign::right, VAlign::middle, panel);
+    canvas.text(text, yt.labels[i], {r.x - 1 - tick_len - tick_gap, py}, tick_font, HAlign::right, VAlign::middle, panel);
   }
 }
 
@@ -836,18 +836,16 @@ std::string layout_json(const FigureLayout& l) {
 }
 
 RenderedFigure render_with_layout(const Figure& fig) {
-  validate(fig);
+  validate(fig);  // before the fonts, so data errors come first
   const Text& text = Text::get(fig.name);
   if (auto first = render_pass(fig, text, 0)) return std::move(*first);
   // a legend that covers data wherever it goes inside: every legend beside its plot area
   return std::move(*render_pass(fig, text, legend_column_width(fig, text)));
 }
 
-std::vector<PlotArea> layout(const Figure& fig) {
-  validate(fig);  // before the fonts, so data errors come first
-  (void)Text::get(fig.name);
-  return render_with_layout(fig).layout.areas;
-}
+// The plot areas depend on where the legends go (a column beside them when
+// none fits inside), so they are what a render finds.
+std::vector<PlotArea> layout(const Figure& fig) { return render_with_layout(fig).layout.areas; }
 
 cv::Mat render(const Figure& fig) { return render_with_layout(fig).image; }
 

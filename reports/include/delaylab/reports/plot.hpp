@@ -169,7 +169,8 @@ struct FigureLayout {
 [[nodiscard]] std::string layout_json(const FigureLayout& layout);
 inline constexpr const char* layout_png_keyword = "delaylab:layout";
 
-/// The plot areas of fig's subplots, top to bottom. Validates like render().
+/// The plot areas of fig's subplots, top to bottom, as render() draws them
+/// (a legend beside the axes narrows them). Validates like render().
 [[nodiscard]] std::vector<PlotArea> layout(const Figure& fig);
 
 /// Draws fig into an 8-bit 3-channel BGR image of width_px × (title band +
