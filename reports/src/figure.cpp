@@ -1,4 +1,5 @@
 #include "detail.hpp"
+#include "figure_parts.hpp"
 
 #include <opencv2/imgproc.hpp>
 
@@ -22,7 +23,22 @@ cv::Point2d PlotArea::to_pixel(double x, double y) const {
 
 namespace {
 
+using detail::as_drawn;
 using detail::AxisTicks;
+using detail::corner_box;
+using detail::draw_legend;
+using detail::draw_missing_marks;
+using detail::free_place;
+using detail::legend_entries;
+using detail::legend_size;
+using detail::Canvas;
+using detail::LegendEntry;
+using detail::line_gap;
+using detail::line_height;
+using detail::legend_gap;
+using detail::legend_inset;
+using detail::note_font;
+using detail::series_color;
 using detail::Font;
 using detail::HAlign;
 using detail::Text;
@@ -34,16 +50,12 @@ using detail::tick_font;
 using detail::title_font;
 // Type sizes in pixels; the others are shared with the heat map (detail.hpp).
 const Font axes_title_font{17, Weight::bold};
-const Font legend_font{14};
-const Font note_font{14};
 
 constexpr int tick_len = 5;
 constexpr int tick_gap = 5;   // tick mark to tick label
 constexpr int label_gap = 9;  // tick labels to axis label
 constexpr int right_margin = 34;
 constexpr int outer = 14;     // image edge to the outermost text
-constexpr int line_gap = 4;   // between the lines of a wrapped text
-constexpr int legend_gap = 24;  // plot area to a legend outside it (room for the last x tick label)
 
 std::string subplot_name(std::size_t i, const Axes& ax) {
   std::string s = "subplot " + std::to_string(i + 1);
@@ -228,8 +240,6 @@ AxisTicks fitting_y_ticks(double lo, double hi, bool log, int px) {
   }
 }
 
-int line_height(const Font& f) { return Text::cap_height(f) + Text::descent(f); }
-
 // fig must have passed validate(). x_label_lines: the lines each subplot's x
 // label takes (1 until a first pass finds that one needs 2).
 Geometry compute(const Figure& fig, const Text& text, int legend_column, const std::vector<int>& x_label_lines) {
@@ -346,7 +356,6 @@ Geometry compute(const Figure& fig, const Text& text, int legend_column, const s
 
 // ---- drawing one subplot ----------------------------------------------------
 
-cv::Scalar series_color(const Series& s, std::size_t k) { return detail::bgr(s.color ? *s.color : palette(k)); }
 
 std::vector<cv::Point2d> pixel_path(const PlotArea& a, const std::vector<double>& x, const std::vector<double>& y,
                                     bool step) {
@@ -408,25 +417,6 @@ void draw_grid(cv::Mat& img, const PlotArea& a, const AxisTicks& xt, const AxisT
   for (double v : yt.major) hline(v, detail::grid_color);
 }
 
-// The drawing surface: the image, and the box of every text drawn on it.
-struct Canvas {
-  cv::Mat img;
-  FigureLayout layout;
-  void text(const Text& t, const std::string& s, cv::Point at, const Font& f, HAlign h, VAlign v, int panel) {
-    if (!s.empty()) layout.texts.push_back({s, t.draw(img, s, at, f, h, v), panel});
-  }
-  void vertical(const Text& t, const std::string& s, cv::Point at, const Font& f, int panel) {
-    if (!s.empty()) layout.texts.push_back({s, t.draw_vertical(img, s, at, f), panel});
-  }
-  // A fitted text's lines, centred on x, the first line's top at y.
-  void lines(const Text& t, const detail::FittedText& ft, int x, int y, int panel) {
-    for (const auto& l : ft.lines) {
-      text(t, l, {x, y}, ft.font, HAlign::center, VAlign::top, panel);
-      y += line_height(ft.font) + line_gap;
-    }
-  }
-};
-
 void draw_frame_and_ticks(Canvas& canvas, const Text& text, const PlotArea& a, const AxisTicks& xt, const AxisTicks& yt,
                           bool x_labels, int panel) {
   cv::Mat& img = canvas.img;
@@ -455,192 +445,6 @@ void draw_frame_and_ticks(Canvas& canvas, const Text& text, const PlotArea& a, c
     const int py = y_tick(yt.major[i], tick_len);
     canvas.text(text, yt.labels[i], {r.x - 1 - tick_len - tick_gap, py}, tick_font, HAlign::right, VAlign::middle, panel);
   }
-}
-
-struct LegendEntry {
-  detail::FittedText label;
-  cv::Scalar color;
-  LineStyle style;
-  double width;
-  bool band, markers;
-  double band_alpha;
-};
-
-constexpr int legend_pad = 9, legend_swatch = 30, legend_text_gap = 8, legend_inset = 10;
-int legend_row(const LegendEntry& e) {
-  const int n = static_cast<int>(e.label.lines.size());
-  return e.label.font.height_px + 8 + (n - 1) * (e.label.font.height_px + 2);
-}
-cv::Size legend_size(const Text& text, const std::vector<LegendEntry>& entries) {
-  int label_w = 0, h = 2 * legend_pad - 6;
-  for (const auto& e : entries) {
-    for (const auto& l : e.label.lines) label_w = std::max(label_w, text.width(l, e.label.font));
-    h += legend_row(e);
-  }
-  return {legend_pad + legend_swatch + legend_text_gap + label_w + legend_pad, h};
-}
-// The widest a legend's labels may be, for a legend `room` pixels wide at most.
-int legend_label_room(int room) { return room - 2 * legend_pad - legend_swatch - legend_text_gap; }
-
-// Where a `best` legend of `size` covers no drawn pixel of the plot area:
-// a corner if one is free, else the free place nearest a corner; none if
-// there is no such place. `drawn` marks the data's pixels (the plot area's).
-std::optional<cv::Rect> free_place(const cv::Mat& drawn, const cv::Rect& area, cv::Size size) {
-  const int w = size.width, h = size.height;
-  if (w + 2 * legend_inset > area.width || h + 2 * legend_inset > area.height) return std::nullopt;
-  cv::Mat grown, sums;
-  cv::dilate(drawn, grown, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));  // keep 2 px clear of every line
-  cv::integral(grown, sums, CV_32S);
-  auto clear = [&](int x, int y) {  // x, y relative to the area
-    const int s = sums.at<int>(y + h, x + w) - sums.at<int>(y, x + w) - sums.at<int>(y + h, x) + sums.at<int>(y, x);
-    return s == 0;
-  };
-  const int x_lo = legend_inset, x_hi = area.width - legend_inset - w;
-  const int y_lo = legend_inset, y_hi = area.height - legend_inset - h;
-  // the corners, in the order a reader looks for a legend
-  for (const cv::Point p : {cv::Point{x_hi, y_lo}, cv::Point{x_lo, y_lo}, cv::Point{x_lo, y_hi}, cv::Point{x_hi, y_hi}})
-    if (clear(p.x, p.y)) return cv::Rect(area.x + p.x, area.y + p.y, w, h);
-  std::optional<cv::Rect> best;
-  long best_distance = std::numeric_limits<long>::max();
-  constexpr int step = 3;
-  for (int y = y_lo; y <= y_hi; y += step)
-    for (int x = x_lo; x <= x_hi; x += step) {
-      const long dx = std::min(x - x_lo, x_hi - x), dy = std::min(y - y_lo, y_hi - y);
-      const long d = dx * dx + dy * dy;
-      if (d < best_distance && clear(x, y)) {
-        best_distance = d;
-        best = cv::Rect(area.x + x, area.y + y, w, h);
-      }
-    }
-  return best;
-}
-
-cv::Rect corner_box(const cv::Rect& r, LegendPos p, cv::Size size) {
-  const bool right = p == LegendPos::upper_right || p == LegendPos::lower_right;
-  const bool upper = p == LegendPos::upper_right || p == LegendPos::upper_left;
-  return {right ? r.x + r.width - legend_inset - size.width : r.x + legend_inset,
-          upper ? r.y + legend_inset : r.y + r.height - legend_inset - size.height, size.width, size.height};
-}
-
-void draw_legend(Canvas& c, const Text& text, const cv::Rect& box, const std::vector<LegendEntry>& entries, int panel,
-                 bool outside) {
-  cv::Mat& img = c.img;
-  detail::fill_rect(img, box, detail::background, 0.88);
-  cv::rectangle(img, box, cv::Scalar(200, 200, 200), 1, cv::LINE_8);
-  LegendBox drawn{box, {}, panel, outside};
-  int row_top = box.y + legend_pad;
-  for (const LegendEntry& e : entries) {
-    const int row = legend_row(e);
-    const int first_line = e.label.font.height_px + 8;
-    const int cy = row_top + (first_line - 6) / 2;
-    const int x0 = box.x + legend_pad, x1 = x0 + legend_swatch;
-    if (e.band) detail::fill_rect(img, {x0, cy - 6, legend_swatch, 13}, e.color, e.band_alpha);
-    detail::draw_path(img, box, {{double(x0), double(cy)}, {double(x1), double(cy)}}, e.color, e.width, e.style);
-    if (e.markers) cv::circle(img, {(x0 + x1) / 2, cy}, 3, e.color, cv::FILLED, cv::LINE_AA);
-    const int reach = static_cast<int>(std::ceil(e.width / 2.0)) + 2;  // a line's caps and its anti-aliasing
-    drawn.entries.emplace_back(x0 - reach, cy - std::max(7, reach), legend_swatch + 2 * reach, 2 * std::max(7, reach) + 1);
-    for (std::size_t k = 0; k < e.label.lines.size(); ++k) {
-      const int y = cy + static_cast<int>(k) * (e.label.font.height_px + 2);
-      c.text(text, e.label.lines[k], {x1 + legend_text_gap, y}, e.label.font, HAlign::left, VAlign::middle, panel);
-      drawn.entries.push_back(c.layout.texts.back().box);
-    }
-    row_top += row;
-  }
-  c.layout.legends.push_back(std::move(drawn));
-}
-
-// Series k and m (k < m) lie on each other: the same x, and y within half a
-// pixel wherever either is drawn.
-bool coincide(const PlotArea& a, const Series& p, const Series& q) {
-  if (p.x.size() != q.x.size() || p.step != q.step) return false;
-  std::size_t shared = 0;
-  for (std::size_t j = 0; j < p.x.size(); ++j) {
-    const bool pf = std::isfinite(p.x[j]) && std::isfinite(p.y[j]), qf = std::isfinite(q.x[j]) && std::isfinite(q.y[j]);
-    if (pf != qf) return false;
-    if (!pf) continue;
-    if (p.x[j] != q.x[j]) return false;
-    const cv::Point2d u = a.to_pixel(p.x[j], p.y[j]), v = a.to_pixel(q.x[j], q.y[j]);
-    if (!(std::abs(u.y - v.y) <= 0.5)) return false;
-    ++shared;
-  }
-  return shared >= 2;
-}
-
-std::string quoted(const Series& s, std::size_t k) { return s.label.empty() ? "series " + std::to_string(k + 1) : "'" + s.label + "'"; }
-
-// The figure as drawn: coincident series restyled so that both show, and the
-// caption's notes (the figure's, then these and the marked points').
-Figure as_drawn(const Figure& fig, const std::vector<PlotArea>& areas) {
-  Figure out = fig;
-  for (std::size_t i = 0; i < out.subplots.size(); ++i) {
-    auto& series = out.subplots[i].series;
-    for (std::size_t m = 1; m < series.size(); ++m)
-      for (std::size_t k = 0; k < m; ++k) {
-        if (!coincide(areas[i], fig.subplots[i].series[k], fig.subplots[i].series[m])) continue;
-        Series& upper = series[m];
-        const LineStyle under = series[k].style;
-        if (upper.style == under || upper.style == LineStyle::solid)
-          upper.style = under == LineStyle::dashed ? LineStyle::dotted : LineStyle::dashed;
-        out.notes.push_back(quoted(upper, m) + " lies on " + quoted(series[k], k) +
-                            " (within half a pixel at every point): drawn " +
-                            (upper.style == LineStyle::dotted ? "dotted" : "dashed") + " over it.");
-        break;
-      }
-    for (std::size_t k = 0; k < series.size(); ++k) {
-      const Series& s = series[k];
-      if (!s.mark_missing) continue;
-      std::vector<std::string> at;
-      bool top = false, bottom = false;
-      for (std::size_t j = 0; j < s.x.size(); ++j)
-        if (std::isfinite(s.x[j]) && !std::isfinite(s.y[j])) {
-          at.push_back(detail::format_value(s.x[j], 4));
-          (s.y[j] > 0 ? top : bottom) = true;
-        }
-      if (at.empty()) continue;
-      std::string where;
-      for (std::size_t j = 0; j < at.size() && j < 6; ++j) where += (j ? ", " : "") + at[j];
-      if (at.size() > 6) where += " and " + std::to_string(at.size() - 6) + " more";
-      const std::string mark = top && bottom ? "× (bottom edge) or ▲ (top edge)" : top ? "▲ on the top edge" : "× on the bottom edge";
-      out.notes.push_back(mark + ": " + quoted(s, k) + " has no finite value at x = " + where + " (" +
-                          (s.missing_reason.empty() ? std::string("NaN or infinite") : s.missing_reason) + ").");
-    }
-  }
-  // a note that holds for several panels is said once
-  std::vector<std::string> once;
-  for (auto& n : out.notes)
-    if (std::find(once.begin(), once.end(), n) == once.end()) once.push_back(std::move(n));
-  out.notes = std::move(once);
-  return out;
-}
-
-void draw_missing_marks(cv::Mat& img, const PlotArea& a, const Series& s, const cv::Scalar& color) {
-  const cv::Rect& r = a.rect;
-  for (std::size_t j = 0; j < s.x.size(); ++j) {
-    if (!std::isfinite(s.x[j]) || std::isfinite(s.y[j])) continue;
-    const double px = a.to_pixel(s.x[j], a.y0).x;
-    if (!(px >= r.x - 0.5 && px <= r.x + r.width - 0.5)) continue;
-    const int x = static_cast<int>(std::lround(px));
-    if (s.y[j] > 0) {  // +inf: a triangle pointing up, at the top edge
-      const std::vector<cv::Point> tri{{x, r.y + 2}, {x - 6, r.y + 12}, {x + 6, r.y + 12}};
-      cv::fillConvexPoly(img, tri, color, cv::LINE_AA);
-    } else {  // NaN or −inf: a cross on the bottom edge
-      const int y = r.y + r.height - 8;
-      cv::line(img, {x - 6, y - 6}, {x + 6, y + 6}, color, 2, cv::LINE_AA);
-      cv::line(img, {x - 6, y + 6}, {x + 6, y - 6}, color, 2, cv::LINE_AA);
-    }
-  }
-}
-
-// The legend of a subplot as its entries, fitted to `room` pixels.
-std::vector<LegendEntry> legend_entries(const Text& text, const Axes& ax, int room) {
-  std::vector<LegendEntry> entries;
-  for (std::size_t k = 0; k < ax.series.size(); ++k) {
-    const Series& s = ax.series[k];
-    if (s.label.empty()) continue;
-    entries.push_back({detail::fit_text(text, s.label, legend_font, legend_label_room(room), 2), series_color(s, k),
-                       s.style, s.width, !s.band_lo.empty(), s.markers, s.band_alpha});
-  }
-  return entries;
 }
 
 int outside_room(const Figure& fig) { return std::min(380, fig.width_px / 3); }
@@ -776,64 +580,7 @@ std::optional<RenderedFigure> render_pass(const Figure& fig, const Text& text, i
   return RenderedFigure{c.img, std::move(c.layout)};
 }
 
-void add_box(std::string& s, const cv::Rect& r) {
-  s += "[" + std::to_string(r.x) + "," + std::to_string(r.y) + "," + std::to_string(r.width) + "," +
-       std::to_string(r.height) + "]";
-}
-void add_string(std::string& s, const std::string& t) {
-  s += '"';
-  for (char ch : t) {
-    if (ch == '"' || ch == '\\') s += '\\';
-    if (static_cast<unsigned char>(ch) < 0x20) {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\u%04x", static_cast<unsigned char>(ch));
-      s += b;
-      continue;
-    }
-    s += ch;
-  }
-  s += '"';
-}
-
 }  // namespace
-
-std::string layout_json(const FigureLayout& l) {
-  std::string s = "{\"size\":[" + std::to_string(l.size.width) + "," + std::to_string(l.size.height) + "],\"panels\":[";
-  for (std::size_t i = 0; i < l.panels.size(); ++i) {
-    if (i) s += ",";
-    add_box(s, l.panels[i]);
-  }
-  s += "],\"areas\":[";
-  for (std::size_t i = 0; i < l.areas.size(); ++i) {
-    if (i) s += ",";
-    add_box(s, l.areas[i].rect);
-  }
-  s += "],\"texts\":[";
-  for (std::size_t i = 0; i < l.texts.size(); ++i) {
-    s += i ? ",{\"text\":" : "{\"text\":";
-    add_string(s, l.texts[i].text);
-    s += ",\"box\":";
-    add_box(s, l.texts[i].box);
-    s += ",\"panel\":" + std::to_string(l.texts[i].panel) + "}";
-  }
-  s += "],\"legends\":[";
-  for (std::size_t i = 0; i < l.legends.size(); ++i) {
-    s += i ? ",{\"box\":" : "{\"box\":";
-    add_box(s, l.legends[i].box);
-    s += ",\"entries\":[";
-    for (std::size_t k = 0; k < l.legends[i].entries.size(); ++k) {
-      if (k) s += ",";
-      add_box(s, l.legends[i].entries[k]);
-    }
-    s += "],\"panel\":" + std::to_string(l.legends[i].panel) + ",\"outside\":" + (l.legends[i].outside ? "true" : "false") + "}";
-  }
-  s += "],\"notes\":[";
-  for (std::size_t i = 0; i < l.notes.size(); ++i) {
-    if (i) s += ",";
-    add_string(s, l.notes[i]);
-  }
-  return s + "]}";
-}
 
 RenderedFigure render_with_layout(const Figure& fig) {
   validate(fig);  // before the fonts, so data errors come first
