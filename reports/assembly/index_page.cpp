@@ -62,7 +62,11 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
         << html_escape(stem) << ".csv</a></figcaption></figure>\n";
     }
   }
-  h << "<h2>Metrics (mean ± 95% CI over replicates)</h2>\n<div class=wide><table class=metrics><tr><th>cell</th>";
+  // an exact value is not an estimate: the heading says which columns have intervals
+  const bool exact_columns = prov.contains("exact") && prov["exact"]["method"] != "monte-carlo";
+  h << "<h2>Metrics</h2>\n<p>Monte Carlo metrics: mean ± 95% CI over replicates"
+    << (exact_columns ? "; exact_* metrics: the exact value, which has no interval" : "")
+    << ".</p>\n<div class=wide><table class=metrics><tr><th>cell</th>";
   for (const auto& a : g.axes) {  // as plots write it, and the path [[expect]] and `where` use
     std::size_t c = 0;  // a cell that has the axis (a choice's sub-axis is in its cells only)
     while (c + 1 < g.cells.size() && !g.cells[c].coords.contains(a)) ++c;

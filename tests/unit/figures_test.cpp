@@ -218,6 +218,9 @@ TEST_CASE("the metrics table of a wide grid scrolls within the page, its first c
   CHECK_THAT(html, Catch::Contains("<div class=wide><table class=metrics>"));
   CHECK_THAT(html, Catch::Contains(".wide{overflow-x:auto"));
   CHECK_THAT(html, Catch::Contains("position:sticky"));
+  // the exact columns are not announced as estimates
+  CHECK_THAT(html, !Catch::Contains("Metrics (mean ± 95% CI over replicates)"));
+  CHECK_THAT(html, Catch::Contains("exact_* metrics: the exact value, which has no interval"));
   // every table is in a scrolling box
   std::size_t tables = 0, boxed = 0;
   for (std::size_t at = html.find("<table"); at != std::string::npos; at = html.find("<table", at + 1)) {
