@@ -10,6 +10,10 @@
 #include "outputs.hpp"
 #include "plot_options.hpp"
 
+#include <delaylab/reports/plot.hpp>
+
+#include <nlohmann/json.hpp>
+
 #include <cstdio>
 #include <sstream>
 
@@ -59,7 +63,13 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
       const std::string stem = p.substr(0, p.size() - 4);
       h << "<figure><img src=\"" << html_escape(p) << "\" alt=\"" << html_escape(stem)
         << "\"><figcaption>" << html_escape(stem) << " — data: <a href=\"" << html_escape(stem) << ".csv\">"
-        << html_escape(stem) << ".csv</a></figcaption></figure>\n";
+        << html_escape(stem) << ".csv</a>";
+      // the figure's own caption notes (coincident lines, points without a value), as text too
+      const auto layout = nlohmann::json::parse(read_layout_json(in.out_dir / p), nullptr, false);
+      if (layout.is_object() && layout.contains("notes") && layout["notes"].is_array())
+        for (const auto& note : layout["notes"])
+          if (note.is_string()) h << "<br><small>" << html_escape(note.get<std::string>()) << "</small>";
+      h << "</figcaption></figure>\n";
     }
   }
   // an exact value is not an estimate: the heading says which columns have intervals

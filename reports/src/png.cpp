@@ -11,7 +11,10 @@
 #include <system_error>
 #include <csetjmp>
 #include <cstring>
+#include <cstdint>
 #include <fstream>
+#include <iterator>
+#include <string_view>
 #include <functional>
 #include <new>
 #include <thread>
@@ -110,6 +113,33 @@ std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& p
                    layout, sink))
     throw PlotError(plot_name, std::string("PNG encoding failed: ") + sink.error);
   return bytes;
+}
+
+std::string read_layout_json(const std::filesystem::path& png) {
+  std::ifstream in(png, std::ios::binary);
+  const std::string b{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  auto be32 = [&](std::size_t i) {
+    std::uint32_t v = 0;
+    for (std::size_t k = 0; k < 4; ++k) v = v << 8 | static_cast<unsigned char>(b[i + k]);
+    return v;
+  };
+  // after the 8-byte signature, chunks of length, type, data and CRC; the layout is written before the image data
+  const std::string key = std::string(layout_png_keyword) + '\0';
+  for (std::size_t at = 8; at + 12 <= b.size();) {
+    const std::size_t length = be32(at);
+    if (at + 12 + length > b.size()) break;
+    const std::string_view type(b.data() + at + 4, 4), data(b.data() + at + 8, length);
+    if (type == "IDAT" || type == "IEND") break;
+    // iTXt: keyword NUL, compression flag (0) and method, language NUL, translated keyword NUL, text
+    if (type == "iTXt" && data.starts_with(key) && data.size() > key.size() + 2 && data[key.size()] == 0) {
+      const std::size_t language = key.size() + 2;
+      const std::size_t translated = data.find('\0', language);
+      const std::size_t text = translated == std::string_view::npos ? translated : data.find('\0', translated + 1);
+      if (text != std::string_view::npos) return std::string(data.substr(text + 1));
+    }
+    at += 12 + length;
+  }
+  return {};
 }
 
 void write_png(const cv::Mat& image, const std::filesystem::path& path, const std::string& plot_name,

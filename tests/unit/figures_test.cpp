@@ -165,6 +165,8 @@ TEST_CASE("an unstable cell's point is marked on the axis, its CSV row kept, and
       mark += p[0] > 140 && p[2] < 90;  // blue, not grey
     }
   CHECK(mark > 8);
+  // the page says it too, under the figure
+  CHECK_THAT(slurp(r.out / "index.html"), Catch::Contains("<br><small>× on the bottom edge: "));
   // and the caption is drawn
   bool drawn = false;
   for (const auto& t : l["texts"]) drawn = drawn || (t["panel"] == -1 && t["text"].get<std::string>().find("×") == 0);

@@ -168,6 +168,9 @@ struct FigureLayout {
 /// iTXt chunk with the keyword layout_png_keyword.
 [[nodiscard]] std::string layout_json(const FigureLayout& layout);
 inline constexpr const char* layout_png_keyword = "delaylab:layout";
+/// The layout JSON a PNG written by write_png carries; empty when it has none
+/// (or the file cannot be read).
+[[nodiscard]] std::string read_layout_json(const std::filesystem::path& png);
 
 /// The plot areas of fig's subplots, top to bottom, as render() draws them
 /// (a legend beside the axes narrows them). Validates like render().
