@@ -52,6 +52,7 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
   std::vector<std::pair<std::string, std::vector<double>>> columns;
   const std::vector<double>* t_col = nullptr;
   std::vector<double> t_seconds;
+  std::vector<double> longest_t;  // the CSV's time column: the longest trace's (a failed run's stops early)
   // One cell: a colour per signal. Several: a colour per cell, and the
   // cells drawn from wide to narrow, so that a line drawn over another
   // leaves its edges in view; a dash pattern only where it means something
@@ -80,7 +81,15 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
       for (double& t : t_seconds) t *= ts;
       t_col = &t_seconds;
     }
+    if (t_col->size() > longest_t.size()) longest_t = *t_col;
     const std::string who = several ? cell_text(in, cells[ci], told_by) : "";
+    // a run that failed stops early: the caption says where and why, so that its end is not read as data
+    if (in.provenance.contains("failures"))
+      for (const auto& f : in.provenance["failures"])
+        if (f.value("cell", std::size_t(-1)) == cells[ci] && f.value("replicate", -1L) == rep && !t_col->empty())
+          fig.notes.push_back((several ? "'" + who + "'" : std::string("The run")) + " stops at t = " +
+                              format_number(t_col->back()) + ": " + f.value("message", std::string("the run failed")) +
+                              ".");
     auto add = [&](Axes& ax, const std::string& sig, const std::vector<std::string>& shown) {
       const auto* col = tr.find(sig);
       if (!col) {
@@ -129,8 +138,8 @@ void timeseries(const ReportInput& in, const PlotSpec& p, const std::filesystem:
   std::vector<std::string> fields = {ts > 0.0 ? "t_s" : "t"};
   for (const auto& c : columns) fields.push_back(c.first);
   csv = csv_line(fields);
-  for (std::size_t i = 0; t_col && i < t_col->size(); ++i) {
-    fields = {num((*t_col)[i])};
+  for (std::size_t i = 0; i < longest_t.size(); ++i) {
+    fields = {num(longest_t[i])};
     for (const auto& c : columns) fields.push_back(i < c.second.size() ? num(c.second[i]) : std::string());
     csv += csv_line(fields);
   }

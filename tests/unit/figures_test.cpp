@@ -280,3 +280,25 @@ TEST_CASE("a tradeoff plot draws one metric against another, each line in its kn
   CHECK(axis.code == 2);
   CHECK_THAT(axis.err, Catch::Contains("plot 'to'.along: 'controller.kq' is not a grid axis"));
 }
+
+TEST_CASE("a timeseries over a run that failed: the caption says where it stops and why, and the CSV keeps every "
+          "sample of the others",
+          "[figures][failed]") {
+  Scratch s("failed-run");
+  const std::string text = std::string("[experiment]\nname = \"div\"\nsamples = 300\n") + first_order_plant +
+                           "\n[predictor]\nplugin = \"smith\"\n\n[controller]\n" + pi_controller + "\n" +
+                           setpoint_step + "\n[grid]\n\"controller.kp\" = [-1.36, -15.0]\n" +
+                           "\n[[plot]]\nname = \"ts\"\nkind = \"timeseries\"\n";
+  const ExperimentRun r = run_experiment_text(s, "div", text);
+  REQUIRE(r.code == 1);  // a run failed: it diverged
+  // header and 300 samples: the stable cell's trace is not cut at the failed one's end
+  std::istringstream csv(slurp(r.out / "ts.csv"));
+  std::size_t rows = 0;
+  for (std::string line; std::getline(csv, line);) ++rows;
+  CHECK(rows == 301);
+  const json l = layout_of(r.out / "ts.png");
+  REQUIRE_FALSE(l.is_null());
+  std::string notes;
+  for (const auto& n : l["notes"]) notes += n.get<std::string>() + "\n";
+  CHECK_THAT(notes, Catch::Contains("'K_p = -15' stops at t = 29: diverged at sample 30"));
+}
