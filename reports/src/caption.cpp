@@ -37,6 +37,9 @@ std::string quoted(const Series& s, std::size_t k) {
 
 Figure as_drawn(const Figure& fig, const std::vector<PlotArea>& areas) {
   Figure out = fig;
+  // "'A' lies on 'B'" per restyling, gathered into one note each (a figure of
+  // exact curves on their Monte Carlo lines would otherwise say it per line)
+  std::vector<std::string> dashed, dotted;
   for (std::size_t i = 0; i < out.subplots.size(); ++i) {
     auto& series = out.subplots[i].series;
     for (std::size_t m = 1; m < series.size(); ++m)
@@ -46,9 +49,9 @@ Figure as_drawn(const Figure& fig, const std::vector<PlotArea>& areas) {
         const LineStyle under = series[k].style;
         if (upper.style == under || upper.style == LineStyle::solid)
           upper.style = under == LineStyle::dashed ? LineStyle::dotted : LineStyle::dashed;
-        out.notes.push_back(quoted(upper, m) + " lies on " + quoted(series[k], k) +
-                            " (within half a pixel at every point): drawn " +
-                            (upper.style == LineStyle::dotted ? "dotted" : "dashed") + " over it.");
+        auto& pairs = upper.style == LineStyle::dotted ? dotted : dashed;
+        const std::string pair = quoted(upper, m) + " lies on " + quoted(series[k], k);
+        if (std::find(pairs.begin(), pairs.end(), pair) == pairs.end()) pairs.push_back(pair);
         break;
       }
     for (std::size_t k = 0; k < series.size(); ++k) {
@@ -69,6 +72,15 @@ Figure as_drawn(const Figure& fig, const std::vector<PlotArea>& areas) {
       out.notes.push_back(mark + ": " + quoted(s, k) + " has no finite value at x = " + where + " (" +
                           (s.missing_reason.empty() ? std::string("NaN or infinite") : s.missing_reason) + ").");
     }
+  }
+  for (const auto& [pairs, style] : {std::pair{&dashed, "dashed"}, std::pair{&dotted, "dotted"}}) {
+    if (pairs->empty()) continue;
+    std::string said;
+    for (std::size_t j = 0; j < pairs->size(); ++j)
+      said += (j == 0 ? "" : j + 1 == pairs->size() ? " and " : ", ") + (*pairs)[j];
+    out.notes.insert(out.notes.begin() + static_cast<long>(fig.notes.size()),
+                     said + " (within half a pixel at every point): " +
+                         (pairs->size() == 1 ? "drawn " : "each drawn ") + style + " over it.");
   }
   // a note that holds for several panels is said once
   std::vector<std::string> once;
