@@ -11,6 +11,9 @@
 //                    series_by = "<axis>", where, log_x, log_y (true, or { <axis> = true }
 //                    for the subplot of that x axis), band = true (95% CI),
 //                    y_range = [lo, hi], share_y = true, x_label = "…" or { <axis> = "…" }
+//   tradeoff         x = "<metric>", y = "<metric>" (e.g. var(Δu) and var(e)), series_by = "<axis>",
+//                    along = "<axis>" or { <series label> = "<axis>" } (the knob each line follows,
+//                    its points joined in the knob's order), where, log_x, log_y, x_label, y_label
 //   heatmap          metric, x = "<axis>", y = "<axis>", where, log_x, log_y
 //   frequency_response  where: the predictor's G_F(e^{jω}) magnitude and phase
 // A plot that cannot be drawn is an error naming the plot.
@@ -24,6 +27,10 @@
 // which axis to fix), and its subplots share one y range unless share_y =
 // false. Over several cells, timeseries lines differ by colour and width
 // (wide under narrow); dashes mark the set point and predictions only.
+// A figure hides no data (plot.hpp): legends where they cover nothing,
+// coincident lines both shown, a cell without a value marked on the axis
+// with its reason in the caption, an exact metric drawn without an
+// interval, a spectral radius against 1.
 #pragma once
 
 #include "expect.hpp"

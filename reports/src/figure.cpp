@@ -1,10 +1,15 @@
 #include "detail.hpp"
+#include "figure_parts.hpp"
 
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <optional>
+#include <string>
+#include <vector>
 
 namespace delaylab::reports {
 
@@ -18,7 +23,22 @@ cv::Point2d PlotArea::to_pixel(double x, double y) const {
 
 namespace {
 
+using detail::as_drawn;
 using detail::AxisTicks;
+using detail::corner_box;
+using detail::draw_legend;
+using detail::draw_missing_marks;
+using detail::free_place;
+using detail::legend_entries;
+using detail::legend_size;
+using detail::Canvas;
+using detail::LegendEntry;
+using detail::line_gap;
+using detail::line_height;
+using detail::legend_gap;
+using detail::legend_inset;
+using detail::note_font;
+using detail::series_color;
 using detail::Font;
 using detail::HAlign;
 using detail::Text;
@@ -30,7 +50,6 @@ using detail::tick_font;
 using detail::title_font;
 // Type sizes in pixels; the others are shared with the heat map (detail.hpp).
 const Font axes_title_font{17, Weight::bold};
-const Font legend_font{14};
 
 constexpr int tick_len = 5;
 constexpr int tick_gap = 5;   // tick mark to tick label
@@ -131,7 +150,7 @@ Extent x_extent(const Axes& ax) {
   Extent e;
   for (const Series& s : ax.series)
     for (std::size_t j = 0; j < s.x.size(); ++j)
-      if (std::isfinite(s.y[j]) ||
+      if (std::isfinite(s.y[j]) || s.mark_missing ||  // a point marked on the axis is in view
           (!s.band_lo.empty() && std::isfinite(s.band_lo[j]) && std::isfinite(s.band_hi[j])))
         e.add(s.x[j]);
   return e;
@@ -178,11 +197,14 @@ Range limits(Extent e, bool log, double pad) {
 struct Geometry {
   int width = 0, height = 0;
   int title_band = 0;
+  detail::FittedText title;
   std::vector<PlotArea> areas;
+  std::vector<cv::Rect> panels;
   std::vector<AxisTicks> xt, yt;
   std::vector<bool> x_labels_shown;  // tick labels under this subplot
-  std::vector<std::string> x_label;  // axis label under this subplot
-  int y_label_x = 0;                 // centre column of the rotated y labels
+  std::vector<detail::FittedText> x_label, y_label, axes_title;
+  int y_label_x = 0;                 // left edge of the rotated y labels' band
+  int legend_column = 0;             // width kept right of the plot areas for legends outside them
 };
 
 int max_width(const Text& text, const std::vector<std::string>& labels, const Font& f) {
@@ -218,12 +240,15 @@ AxisTicks fitting_y_ticks(double lo, double hi, bool log, int px) {
   }
 }
 
-// fig must have passed validate().
-Geometry compute(const Figure& fig, const Text& text) {
+// fig must have passed validate(). x_label_lines: the lines each subplot's x
+// label takes (1 until a first pass finds that one needs 2).
+Geometry compute(const Figure& fig, const Text& text, int legend_column, const std::vector<int>& x_label_lines) {
   const std::size_t n = fig.subplots.size();
   Geometry g;
   g.width = fig.width_px;
-  g.title_band = fig.title.empty() ? 10 : outer + Text::cap_height(title_font) + Text::descent(title_font) + 12;
+  g.legend_column = legend_column;
+  g.title = detail::fit_text(text, fig.title, title_font, fig.width_px - 2 * outer, 2);
+  g.title_band = fig.title.empty() ? 10 : outer + detail::fitted_height(g.title, line_gap) + 12;
   g.height = g.title_band + static_cast<int>(n) * fig.subplot_height_px;
 
   // x limits.
@@ -263,19 +288,22 @@ Geometry compute(const Figure& fig, const Text& text) {
   for (auto it = fig.subplots.rbegin(); it != fig.subplots.rend() && shared_label.empty(); ++it)
     shared_label = it->x_label;
   g.x_labels_shown.resize(n);
-  g.x_label.resize(n);
+  std::vector<std::string> x_label(n);
   std::vector<int> top(n), bottom(n);
-  const int tick_text = Text::cap_height(tick_font) + Text::descent(tick_font);
-  const int label_text = Text::cap_height(label_font) + Text::descent(label_font);
+  const int tick_text = line_height(tick_font);
+  const int label_text = line_height(label_font);
   int chrome = 0;
+  g.axes_title.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const Axes& ax = fig.subplots[i];
     const bool last = i + 1 == n;
     g.x_labels_shown[i] = !fig.share_x || last;
-    g.x_label[i] = fig.share_x ? (last ? shared_label : std::string()) : ax.x_label;
-    top[i] = ax.title.empty() ? 12 : 12 + Text::cap_height(axes_title_font) + Text::descent(axes_title_font) + 10;
+    x_label[i] = fig.share_x ? (last ? shared_label : std::string()) : ax.x_label;
+    // an axes title: one line over the plot area (at most the figure's width less its margins)
+    g.axes_title[i] = detail::fit_text(text, ax.title, axes_title_font, fig.width_px - 2 * outer - 120, 1);
+    top[i] = ax.title.empty() ? 12 : 12 + line_height(g.axes_title[i].font) + 10;
     bottom[i] = g.x_labels_shown[i] ? tick_len + tick_gap + tick_text + 10 : 10;
-    if (!g.x_label[i].empty()) bottom[i] += label_gap + label_text - 4;
+    if (!x_label[i].empty()) bottom[i] += label_gap + x_label_lines[i] * (label_text + line_gap) - line_gap - 4;
     chrome += top[i] + bottom[i];
   }
   const int plot_h = (static_cast<int>(n) * fig.subplot_height_px - chrome) / static_cast<int>(n);
@@ -283,26 +311,31 @@ Geometry compute(const Figure& fig, const Text& text) {
     throw PlotError(fig.name, "subplot_height_px " + std::to_string(fig.subplot_height_px) +
                                   " leaves no room for the plot area; use at least 160");
 
-  // y ticks (they only need the height), then the left margin that fits
-  // their labels, the same for every subplot so the axes line up.
+  // y labels fit the side of their own plot area (so that none runs into the
+  // next panel), then the y ticks (they only need the height), then the left
+  // margin that fits both, the same for every subplot so the axes line up.
   g.yt.resize(n);
-  int widest = 0;
-  bool any_y_label = false;
+  g.y_label.resize(n);
+  int widest = 0, label_lines = 0;
   for (std::size_t i = 0; i < n; ++i) {
     g.yt[i] = fitting_y_ticks(yr[i].first, yr[i].second, fig.subplots[i].log_y, plot_h);
     widest = std::max(widest, max_width(text, g.yt[i].labels, tick_font));
-    any_y_label = any_y_label || !fig.subplots[i].y_label.empty();
+    g.y_label[i] = detail::fit_text(text, fig.subplots[i].y_label, label_font, plot_h, 2);
+    if (!fig.subplots[i].y_label.empty())
+      label_lines = std::max(label_lines, static_cast<int>(g.y_label[i].lines.size()));
   }
-  const int label_band = any_y_label ? label_text + label_gap : 0;
+  const int label_band = label_lines > 0 ? label_lines * (label_text + line_gap) - line_gap + label_gap : 0;
   const int left = outer + label_band + widest + tick_gap + tick_len;
-  g.y_label_x = outer + label_text / 2;
-  const int plot_w = fig.width_px - left - right_margin;
+  g.y_label_x = outer;
+  const int plot_w = fig.width_px - left - right_margin - legend_column;
   if (plot_w < 60) throw PlotError(fig.name, "width_px " + std::to_string(fig.width_px) + " leaves no room for the plot area");
 
   g.xt.resize(n);
+  g.x_label.resize(n);
   int y = g.title_band;
   for (std::size_t i = 0; i < n; ++i) {
     const Axes& ax = fig.subplots[i];
+    const int band_top = y;
     y += top[i];
     PlotArea a;
     a.rect = {left, y, plot_w, plot_h};
@@ -314,14 +347,15 @@ Geometry compute(const Figure& fig, const Text& text) {
     a.log_y = ax.log_y;
     g.areas.push_back(a);
     g.xt[i] = fitting_x_ticks(text, a.x0, a.x1, a.log_x, plot_w);
+    g.x_label[i] = detail::fit_text(text, x_label[i], label_font, plot_w + right_margin / 2, 2);
     y += plot_h + bottom[i];
+    g.panels.emplace_back(0, band_top, fig.width_px, y - band_top);
   }
   return g;
 }
 
 // ---- drawing one subplot ----------------------------------------------------
 
-cv::Scalar series_color(const Series& s, std::size_t k) { return detail::bgr(s.color ? *s.color : palette(k)); }
 
 std::vector<cv::Point2d> pixel_path(const PlotArea& a, const std::vector<double>& x, const std::vector<double>& y,
                                     bool step) {
@@ -383,8 +417,9 @@ void draw_grid(cv::Mat& img, const PlotArea& a, const AxisTicks& xt, const AxisT
   for (double v : yt.major) hline(v, detail::grid_color);
 }
 
-void draw_frame_and_ticks(cv::Mat& img, const Text& text, const PlotArea& a, const AxisTicks& xt, const AxisTicks& yt,
-                          bool x_labels) {
+void draw_frame_and_ticks(Canvas& canvas, const Text& text, const PlotArea& a, const AxisTicks& xt, const AxisTicks& yt,
+                          bool x_labels, int panel) {
+  cv::Mat& img = canvas.img;
   const cv::Rect& r = a.rect;
   const int bottom = r.y + r.height - 1, right = r.x + r.width - 1;
   cv::rectangle(img, {r.x - 1, r.y - 1}, {right + 1, bottom + 1}, detail::frame_color, 1, cv::LINE_8);
@@ -403,95 +438,34 @@ void draw_frame_and_ticks(cv::Mat& img, const Text& text, const PlotArea& a, con
   for (std::size_t i = 0; i < xt.major.size(); ++i) {
     const int px = x_tick(xt.major[i], tick_len);
     if (x_labels)
-      text.draw(img, xt.labels[i], {px, bottom + 1 + tick_len + tick_gap}, tick_font, HAlign::center, VAlign::top);
+      canvas.text(text, xt.labels[i], {px, bottom + 1 + tick_len + tick_gap}, tick_font, HAlign::center, VAlign::top,
+               panel);
   }
   for (std::size_t i = 0; i < yt.major.size(); ++i) {
     const int py = y_tick(yt.major[i], tick_len);
-    text.draw(img, yt.labels[i], {r.x - 1 - tick_len - tick_gap, py}, tick_font, HAlign::right, VAlign::middle);
+    canvas.text(text, yt.labels[i], {r.x - 1 - tick_len - tick_gap, py}, tick_font, HAlign::right, VAlign::middle, panel);
   }
 }
 
-struct LegendEntry {
-  std::string label;
-  cv::Scalar color;
-  LineStyle style;
-  double width;
-  bool band, markers;
-  double band_alpha;
-};
+int outside_room(const Figure& fig) { return std::min(380, fig.width_px / 3); }
 
-// How many sampled points of the drawn paths fall in box.
-int covered(const std::vector<std::vector<cv::Point2d>>& paths, const cv::Rect& box) {
-  int count = 0;
-  const cv::Rect2d b(box.x, box.y, box.width, box.height);
-  for (const auto& path : paths)
-    for (std::size_t j = 1; j < path.size(); ++j) {
-      const cv::Point2d p = path[j - 1], q = path[j];
-      const double len = std::hypot(q.x - p.x, q.y - p.y);
-      if (!std::isfinite(len)) continue;  // a gap, or a point at infinity
-      // in double until clamped: a segment 1e300 px long has no int length
-      const int steps = static_cast<int>(std::clamp(len / 4.0, 1.0, 400.0));
-      for (int s = 0; s < steps; ++s)
-        if (b.contains(p + (q - p) * (static_cast<double>(s) / steps))) ++count;
-    }
-  return count;
-}
-
-void draw_legend(cv::Mat& img, const Text& text, const PlotArea& a, LegendPos pos,
-                 const std::vector<LegendEntry>& entries, const std::vector<std::vector<cv::Point2d>>& paths) {
-  if (pos == LegendPos::none || entries.empty()) return;
-  constexpr int pad = 9, swatch = 30, gap = 8, inset = 10;
-  const int row = legend_font.height_px + 8;
-  int label_w = 0;
-  for (const auto& e : entries) label_w = std::max(label_w, text.width(e.label, legend_font));
-  const int w = pad + swatch + gap + label_w + pad;
-  const int h = 2 * pad + static_cast<int>(entries.size()) * row - 6;
-  const cv::Rect& r = a.rect;
-  auto box_at = [&](LegendPos p) {
-    const bool right = p == LegendPos::upper_right || p == LegendPos::lower_right;
-    const bool upper = p == LegendPos::upper_right || p == LegendPos::upper_left;
-    return cv::Rect(right ? r.x + r.width - inset - w : r.x + inset, upper ? r.y + inset : r.y + r.height - inset - h,
-                    w, h);
-  };
-  if (pos == LegendPos::best) {
-    int best = std::numeric_limits<int>::max();
-    for (LegendPos p : {LegendPos::upper_right, LegendPos::upper_left, LegendPos::lower_left, LegendPos::lower_right}) {
-      const int c = covered(paths, box_at(p));
-      if (c < best) {
-        best = c;
-        pos = p;
-      }
-    }
-  }
-  const cv::Rect box = box_at(pos);
-  detail::fill_rect(img, box, detail::background, 0.88);
-  cv::rectangle(img, box, cv::Scalar(200, 200, 200), 1, cv::LINE_8);
-  for (std::size_t i = 0; i < entries.size(); ++i) {
-    const LegendEntry& e = entries[i];
-    const int cy = box.y + pad + static_cast<int>(i) * row + (row - 6) / 2;
-    const int x0 = box.x + pad, x1 = x0 + swatch;
-    if (e.band) detail::fill_rect(img, {x0, cy - 6, swatch, 13}, e.color, e.band_alpha);
-    detail::draw_path(img, box, {{double(x0), double(cy)}, {double(x1), double(cy)}}, e.color, e.width, e.style);
-    if (e.markers) cv::circle(img, {(x0 + x1) / 2, cy}, 3, e.color, cv::FILLED, cv::LINE_AA);
-    text.draw(img, e.label, {x1 + gap, cy}, legend_font, HAlign::left, VAlign::middle);
-  }
-}
-
-void draw_subplot(cv::Mat& img, const Text& text, const Geometry& g, std::size_t i, const Axes& ax) {
+// Draws subplot i; false when its `best` legend has no free place inside
+// the plot area and no column outside it to go to.
+bool draw_subplot(Canvas& c, const Text& text, const Geometry& g, std::size_t i, const Axes& ax, int outside_w) {
+  cv::Mat& img = c.img;
   const PlotArea& a = g.areas[i];
+  const int panel = static_cast<int>(i);
   draw_grid(img, a, g.xt[i], g.yt[i]);
+  const cv::Mat before = img(a.rect).clone();  // to tell the data's pixels from the grid's
 
   for (std::size_t k = 0; k < ax.series.size(); ++k) {
     const Series& s = ax.series[k];
     if (!s.band_lo.empty()) detail::fill_polygons(img, a.rect, band_polygons(a, s), series_color(s, k), s.band_alpha);
   }
-  std::vector<std::vector<cv::Point2d>> paths;
-  std::vector<LegendEntry> entries;
   for (std::size_t k = 0; k < ax.series.size(); ++k) {
     const Series& s = ax.series[k];
     const cv::Scalar color = series_color(s, k);
-    auto& path = paths.emplace_back(pixel_path(a, s.x, s.y, s.step));
-    detail::draw_path(img, a.rect, path, color, s.width, s.style);
+    detail::draw_path(img, a.rect, pixel_path(a, s.x, s.y, s.step), color, s.width, s.style);
     if (s.markers) {
       cv::Mat roi = img(a.rect);
       const int radius = std::max(2, static_cast<int>(std::lround(s.width * 1.3)));
@@ -501,47 +475,130 @@ void draw_subplot(cv::Mat& img, const Text& text, const Geometry& g, std::size_t
         if (p.x < a.rect.x - radius || p.x > a.rect.x + a.rect.width + radius || p.y < a.rect.y - radius ||
             p.y > a.rect.y + a.rect.height + radius)
           continue;
-        const cv::Point c(static_cast<int>(std::lround((p.x - a.rect.x) * 16)),
-                          static_cast<int>(std::lround((p.y - a.rect.y) * 16)));
-        cv::circle(roi, c, radius * 16, color, cv::FILLED, cv::LINE_AA, 4);
+        const cv::Point cc(static_cast<int>(std::lround((p.x - a.rect.x) * 16)),
+                           static_cast<int>(std::lround((p.y - a.rect.y) * 16)));
+        cv::circle(roi, cc, radius * 16, color, cv::FILLED, cv::LINE_AA, 4);
       }
     }
-    if (!s.label.empty())
-      entries.push_back({s.label, color, s.style, s.width, !s.band_lo.empty(), s.markers, s.band_alpha});
+    if (s.mark_missing) draw_missing_marks(img, a, s, color);
+  }
+  cv::Mat drawn;
+  {
+    cv::Mat diff;
+    cv::absdiff(img(a.rect), before, diff);
+    cv::cvtColor(diff, drawn, cv::COLOR_BGR2GRAY);
+    cv::threshold(drawn, drawn, 0, 1, cv::THRESH_BINARY);
   }
 
-  draw_frame_and_ticks(img, text, a, g.xt[i], g.yt[i], g.x_labels_shown[i]);
+  draw_frame_and_ticks(c, text, a, g.xt[i], g.yt[i], g.x_labels_shown[i], panel);
 
   const cv::Rect& r = a.rect;
-  if (!ax.title.empty())
-    text.draw(img, ax.title, {r.x + r.width / 2, r.y - 1 - 10}, axes_title_font, HAlign::center, VAlign::bottom);
-  if (!g.x_label[i].empty()) {
-    const int y = r.y + r.height + tick_len + tick_gap + Text::cap_height(tick_font) + Text::descent(tick_font) +
-                  label_gap;
-    text.draw(img, g.x_label[i], {r.x + r.width / 2, y}, label_font, HAlign::center, VAlign::top);
+  if (!ax.title.empty()) {
+    const detail::FittedText& t = g.axes_title[i];
+    c.text(text, t.lines.front(), {r.x + r.width / 2, r.y - 1 - 10}, t.font, HAlign::center, VAlign::bottom, panel);
   }
-  if (!ax.y_label.empty()) text.draw_vertical(img, ax.y_label, {g.y_label_x, r.y + r.height / 2}, label_font);
+  if (!g.x_label[i].lines.empty() && !g.x_label[i].lines.front().empty()) {
+    const int y = r.y + r.height + tick_len + tick_gap + line_height(tick_font) + label_gap;
+    c.lines(text, g.x_label[i], r.x + r.width / 2, y, panel);
+  }
+  if (!ax.y_label.empty()) {
+    const detail::FittedText& t = g.y_label[i];
+    int x = g.y_label_x + line_height(t.font) / 2;
+    for (const auto& l : t.lines) {
+      c.vertical(text, l, {x, r.y + r.height / 2}, t.font, panel);
+      x += line_height(t.font) + line_gap;
+    }
+  }
 
-  draw_legend(img, text, a, ax.legend, entries, paths);
+  if (ax.legend == LegendPos::none) return true;
+  if (ax.legend != LegendPos::best) {
+    const auto entries = legend_entries(text, ax, r.width - 2 * legend_inset);
+    if (!entries.empty()) draw_legend(c, text, corner_box(r, ax.legend, legend_size(text, entries)), entries, panel, false);
+    return true;
+  }
+  if (outside_w > 0) {  // a column beside the plot areas: every best legend goes there
+    const auto entries = legend_entries(text, ax, outside_w);
+    if (!entries.empty())
+      draw_legend(c, text, {r.x + r.width + legend_gap, r.y, legend_size(text, entries).width, legend_size(text, entries).height},
+                  entries, panel, true);
+    return true;
+  }
+  const auto entries = legend_entries(text, ax, r.width - 2 * legend_inset);
+  if (entries.empty()) return true;
+  const cv::Size size = legend_size(text, entries);
+  const auto place = free_place(drawn, r, size);
+  if (!place) return false;
+  draw_legend(c, text, *place, entries, panel, false);
+  return true;
+}
+
+// The width a column of legends outside the plot areas needs.
+int legend_column_width(const Figure& fig, const Text& text) {
+  int w = 0;
+  for (const Axes& ax : fig.subplots)
+    if (ax.legend == LegendPos::best) {
+      const auto entries = legend_entries(text, ax, outside_room(fig));
+      if (!entries.empty()) w = std::max(w, legend_size(text, entries).width);
+    }
+  return w == 0 ? 0 : w + legend_gap;
+}
+
+// One pass of render(): nullopt when a legend found no free place and there
+// is no column outside the plot areas yet.
+std::optional<RenderedFigure> render_pass(const Figure& fig, const Text& text, int legend_column) {
+  std::vector<int> x_lines(fig.subplots.size(), 1);
+  Geometry g = compute(fig, text, legend_column, x_lines);
+  for (std::size_t i = 0; i < g.x_label.size(); ++i) x_lines[i] = std::max<int>(1, static_cast<int>(g.x_label[i].lines.size()));
+  if (std::any_of(x_lines.begin(), x_lines.end(), [](int n) { return n > 1; })) g = compute(fig, text, legend_column, x_lines);
+  const Figure drawn = as_drawn(fig, g.areas);
+  // the caption under the subplots
+  std::vector<detail::FittedText> notes;
+  int caption = 0;
+  for (const auto& note : drawn.notes) {
+    notes.push_back(detail::fit_text(text, note, note_font, fig.width_px - 2 * outer, 1000));
+    caption += detail::fitted_height(notes.back(), line_gap) + 6;
+  }
+  const int subplots_bottom = g.height;
+  if (caption > 0) g.height += caption + outer;
+  Canvas c{cv::Mat(g.height, g.width, CV_8UC3, detail::background), {}};
+  c.layout.size = {g.width, g.height};
+  c.layout.areas = g.areas;
+  c.layout.panels = g.panels;
+  c.layout.notes = drawn.notes;
+  if (!fig.title.empty()) c.lines(text, g.title, g.width / 2, outer, -1);
+  const int outside_w = legend_column > 0 ? legend_column - legend_gap : 0;
+  for (std::size_t i = 0; i < drawn.subplots.size(); ++i)
+    if (!draw_subplot(c, text, g, i, drawn.subplots[i], outside_w)) return std::nullopt;
+  int y = subplots_bottom + 2;
+  for (const auto& note : notes) {
+    for (const auto& l : note.lines) {
+      c.text(text, l, {outer, y}, note.font, HAlign::left, VAlign::top, -1);
+      y += line_height(note.font) + line_gap;
+    }
+    y += 6 - line_gap;
+  }
+  return RenderedFigure{c.img, std::move(c.layout)};
 }
 
 }  // namespace
 
-std::vector<PlotArea> layout(const Figure& fig) {
+RenderedFigure render_with_layout(const Figure& fig) {
   validate(fig);  // before the fonts, so data errors come first
-  return compute(fig, Text::get(fig.name)).areas;
-}
-
-cv::Mat render(const Figure& fig) {
-  validate(fig);
   const Text& text = Text::get(fig.name);
-  const Geometry g = compute(fig, text);
-  cv::Mat img(g.height, g.width, CV_8UC3, detail::background);
-  if (!fig.title.empty()) text.draw(img, fig.title, {g.width / 2, outer}, title_font, HAlign::center, VAlign::top);
-  for (std::size_t i = 0; i < fig.subplots.size(); ++i) draw_subplot(img, text, g, i, fig.subplots[i]);
-  return img;
+  if (auto first = render_pass(fig, text, 0)) return std::move(*first);
+  // a legend that covers data wherever it goes inside: every legend beside its plot area
+  return std::move(*render_pass(fig, text, legend_column_width(fig, text)));
 }
 
-void write_png(const Figure& fig, const std::filesystem::path& path) { write_png(render(fig), path, fig.name); }
+// The plot areas depend on where the legends go (a column beside them when
+// none fits inside), so they are what a render finds.
+std::vector<PlotArea> layout(const Figure& fig) { return render_with_layout(fig).layout.areas; }
+
+cv::Mat render(const Figure& fig) { return render_with_layout(fig).image; }
+
+void write_png(const Figure& fig, const std::filesystem::path& path) {
+  const RenderedFigure r = render_with_layout(fig);
+  write_png(r.image, path, fig.name, layout_json(r.layout));
+}
 
 }  // namespace delaylab::reports

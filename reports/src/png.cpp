@@ -11,7 +11,10 @@
 #include <system_error>
 #include <csetjmp>
 #include <cstring>
+#include <cstdint>
 #include <fstream>
+#include <iterator>
+#include <string_view>
 #include <functional>
 #include <new>
 #include <thread>
@@ -51,7 +54,8 @@ void append_png_bytes(png_structp png, png_bytep data, png_size_t size) {
 // by longjmp back into this frame, so nothing here has a destructor.
 // The settings are a fast encoder's (OpenCV's defaults): the SUB filter and
 // zlib's fastest level with run-length matching suit plots of flat colour.
-bool encode_rows(png_bytep* rows, png_uint_32 width, png_uint_32 height, int channels, PngSink& sink) {
+bool encode_rows(png_bytep* rows, png_uint_32 width, png_uint_32 height, int channels, const std::string& layout,
+                 PngSink& sink) {
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &sink, on_png_error, on_png_warning);
   if (png == nullptr) {
     std::strncpy(sink.error, "out of memory", sizeof sink.error - 1);
@@ -76,6 +80,15 @@ bool encode_rows(png_bytep* rows, png_uint_32 width, png_uint_32 height, int cha
   png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
   png_set_compression_level(png, Z_BEST_SPEED);
   png_set_compression_strategy(png, Z_RLE);
+  // the figure's layout (plot.hpp), UTF-8 text before the image data
+  png_text text{};
+  if (!layout.empty()) {
+    text.compression = PNG_ITXT_COMPRESSION_NONE;
+    text.key = const_cast<png_charp>(layout_png_keyword);
+    text.text = const_cast<png_charp>(layout.c_str());
+    text.itxt_length = layout.size();
+    png_set_text(png, info, &text, 1);
+  }
   png_write_info(png, info);
   if (channels > 1) png_set_bgr(png);  // OpenCV keeps blue first
   png_write_image(png, rows);
@@ -86,7 +99,7 @@ bool encode_rows(png_bytep* rows, png_uint_32 width, png_uint_32 height, int cha
 
 }  // namespace
 
-std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& plot_name) {
+std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& plot_name, const std::string& layout) {
   if (image.empty()) throw PlotError(plot_name, "cannot encode an empty image");
   if (image.depth() != CV_8U) throw PlotError(plot_name, "PNG output needs an 8-bit image");
   const int channels = image.channels();
@@ -97,14 +110,42 @@ std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& p
   std::vector<unsigned char> bytes;
   PngSink sink{&bytes};
   if (!encode_rows(rows.data(), static_cast<png_uint_32>(image.cols), static_cast<png_uint_32>(image.rows), channels,
-                   sink))
+                   layout, sink))
     throw PlotError(plot_name, std::string("PNG encoding failed: ") + sink.error);
   return bytes;
 }
 
-void write_png(const cv::Mat& image, const std::filesystem::path& path, const std::string& plot_name) {
+std::string read_layout_json(const std::filesystem::path& png) {
+  std::ifstream in(png, std::ios::binary);
+  const std::string b{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  auto be32 = [&](std::size_t i) {
+    std::uint32_t v = 0;
+    for (std::size_t k = 0; k < 4; ++k) v = v << 8 | static_cast<unsigned char>(b[i + k]);
+    return v;
+  };
+  // after the 8-byte signature, chunks of length, type, data and CRC; the layout is written before the image data
+  const std::string key = std::string(layout_png_keyword) + '\0';
+  for (std::size_t at = 8; at + 12 <= b.size();) {
+    const std::size_t length = be32(at);
+    if (at + 12 + length > b.size()) break;
+    const std::string_view type(b.data() + at + 4, 4), data(b.data() + at + 8, length);
+    if (type == "IDAT" || type == "IEND") break;
+    // iTXt: keyword NUL, compression flag (0) and method, language NUL, translated keyword NUL, text
+    if (type == "iTXt" && data.starts_with(key) && data.size() > key.size() + 2 && data[key.size()] == 0) {
+      const std::size_t language = key.size() + 2;
+      const std::size_t translated = data.find('\0', language);
+      const std::size_t text = translated == std::string_view::npos ? translated : data.find('\0', translated + 1);
+      if (text != std::string_view::npos) return std::string(data.substr(text + 1));
+    }
+    at += 12 + length;
+  }
+  return {};
+}
+
+void write_png(const cv::Mat& image, const std::filesystem::path& path, const std::string& plot_name,
+               const std::string& layout) {
   namespace fs = std::filesystem;
-  const std::vector<unsigned char> bytes = encode_png(image, plot_name);
+  const std::vector<unsigned char> bytes = encode_png(image, plot_name, layout);
   if (path.filename().empty()) throw PlotError(plot_name, "output path '" + path.string() + "' names no file");
   std::error_code ec;
   const fs::path dir = path.parent_path();
