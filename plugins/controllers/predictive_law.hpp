@@ -1,17 +1,26 @@
 // What the predictive laws of Eqs. 31 and 32 share: the design model they
-// invert (A, B' with b1 ≠ 0, d) and the set point they aim at, y*(t+d+1)
-// with look-ahead or y*(t) without.
+// invert (A, B' with b1 ≠ 0, d), the set point they aim at, y*(t+d+1)
+// with look-ahead or y*(t) without, and the output limits [u_min, u_max]
+// (the laws' memories keep the applied u, or the applied Δu: their
+// anti-windup, as for the controllers of linear_law.hpp).
 #pragma once
+
+#include "linear_law.hpp"
 
 #include <delaylab/plugin.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
 namespace delaylab::plugins {
 
 inline std::vector<ParamDecl> predictive_law_parameters() {
-  return {ParamDecl::boolean("lookahead", false).written("look-ahead").describe("use y*(t+d+1) (known ahead) instead of y*(t)")};
+  std::vector<ParamDecl> p{
+      ParamDecl::boolean("lookahead", false).written("look-ahead").describe("use y*(t+d+1) (known ahead) instead of y*(t)")};
+  for (auto& decl : output_limit_parameters()) p.push_back(std::move(decl));
+  return p;
 }
 
 struct PredictiveLaw {
@@ -20,9 +29,14 @@ struct PredictiveLaw {
       : a(ctx.model->a),
         b(ctx.model->b_padded()),
         d(ctx.model->delay),
-        lookahead(ctx.params.boolean("lookahead")) {
+        lookahead(ctx.params.boolean("lookahead")),
+        u_min(ctx.params.number("u_min")),
+        u_max(ctx.params.number("u_max")) {
     if (b[0] == 0.0) throw ParamError("b", equation + " divides by b1; the design model has b1 = 0");
+    if (!(u_min < u_max)) throw ParamError("u_max", "u_max must be greater than u_min");
   }
+  bool limited() const { return std::isfinite(u_min) || std::isfinite(u_max); }
+  double limit(double u) const { return std::clamp(u, u_min, u_max); }
   // y*(t+d+1), or y*(t) without look-ahead.
   double target(const ControlInput& in) const {
     return in.setpoint[lookahead ? static_cast<std::size_t>(d) + 1 : 0];
@@ -31,6 +45,7 @@ struct PredictiveLaw {
   std::vector<double> a, b;  // a1 … an, b1 … bn
   int d;
   bool lookahead;
+  double u_min, u_max;
 };
 
 }  // namespace delaylab::plugins

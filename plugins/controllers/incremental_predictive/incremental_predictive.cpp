@@ -8,6 +8,9 @@
 // y(t+d−k) read as p(t−k). The integration in u makes it offset-free with the
 // MKFP for steps; with a noise-free perfect model y(t+d+1) = y*(t+d+1).
 // Without look-ahead, y*(t+d+1) is read as y*(t).
+// With limits, u(t) = u(t−1) + Δu(t) is clamped to [u_min, u_max] and the
+// law keeps the applied increment u(t) − u(t−1) and the applied u(t−1):
+// the integrator holds the input the plant got and does not wind up.
 #include "../predictive_law.hpp"
 
 #include <algorithm>
@@ -33,10 +36,10 @@ class IncrementalPredictive final : public Controller {
     double acc = law_.target(in) - p_past_[0];
     for (std::size_t i = 1; i <= a.size(); ++i) acc += a[i - 1] * (p_past_[i - 1] - p_past_[i]);
     for (std::size_t j = 1; j < b.size(); ++j) acc -= b[j] * du_past_[j - 1];  // b_{j+1} Δu(t−j)
-    const double du = acc / b[0];
+    const double u = law_.limit(u_ + acc / b[0]);
     std::rotate(du_past_.rbegin(), du_past_.rbegin() + 1, du_past_.rend());
-    du_past_[0] = du;
-    u_ += du;
+    du_past_[0] = u - u_;  // the applied Δu(t)
+    u_ = u;
     return u_;
   }
   bool do_restart(const RandomStream&) override {
@@ -48,6 +51,9 @@ class IncrementalPredictive final : public Controller {
   // Linear: state [u(t−1); p(t−1) … p(t−n); Δu(t−1) … Δu(t−n)]; inputs
   // y*(t … t+d+1), ŷ(t … t+d|t), y; p(t) = ŷ(t+d|t).
   Linearity do_linearity() const override {
+    if (law_.limited())
+      return Linearity::none(
+          "the output is limited to [u_min, u_max], the integrator keeping the applied u (anti-windup)");
     const std::vector<double>& a = law_.a;
     const std::vector<double>& b = law_.b;
     const int n = static_cast<int>(a.size()), nb = static_cast<int>(b.size()), d = law_.d;

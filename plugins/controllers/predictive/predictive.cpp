@@ -8,6 +8,9 @@
 // t+d+1−k < t use the past filtered outputs ŷ(s|s). A deadbeat law for a model
 // without disturbance: with a perfect model and no noise, y(t+d+1) = y*(t+d+1).
 // Without look-ahead, y*(t+d+1) is read as y*(t): y follows y* d+1 samples late.
+// With limits, u(t) is clamped to [u_min, u_max] and the history keeps the
+// applied u(t−j), so that the law's B' u term is the input the plant got
+// (our anti-windup; the law has no integrator to wind up otherwise).
 #include "../predictive_law.hpp"
 
 #include <algorithm>
@@ -37,7 +40,7 @@ class Predictive final : public Controller {
       acc += a[static_cast<std::size_t>(k - 1)] * (i >= 0 ? p.at(i) : y_past_[static_cast<std::size_t>(-i - 1)]);
     }
     for (std::size_t j = 1; j < b.size(); ++j) acc -= b[j] * u_past_[j - 1];  // b_{j+1} u(t−j)
-    const double u = acc / b[0];
+    const double u = law_.limit(acc / b[0]);
     // histories: u(t−1), u(t−2), …  and ŷ(t−1|t−1), ŷ(t−2|t−2), …
     std::rotate(u_past_.rbegin(), u_past_.rbegin() + 1, u_past_.rend());
     u_past_[0] = u;
@@ -53,6 +56,8 @@ class Predictive final : public Controller {
   // Linear: state [u(t−1) … u(t−n); ŷ(t−1|t−1) … ŷ(t−n|t−n)], the histories
   // above; inputs y*(t … t+d+1), ŷ(t … t+d|t), y.
   Linearity do_linearity() const override {
+    if (law_.limited())
+      return Linearity::none("the output is limited to [u_min, u_max], the history keeping the applied u (anti-windup)");
     const std::vector<double>& a = law_.a;
     const std::vector<double>& b = law_.b;
     const int n = static_cast<int>(a.size()), nu = static_cast<int>(b.size()), d = law_.d, S = nu + n;
