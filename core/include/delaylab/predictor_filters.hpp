@@ -56,7 +56,8 @@ FilterTransferFunction imc_filter(double lambda, int order);
 // circle (the predictor would diverge by itself).
 FilterTransferFunction rational_filter(std::vector<double> num, std::vector<double> den);
 
-// The filtered Smith predictor of horizon h (1 ≤ h ≤ d) for `model`, as one
+// The filtered Smith predictor of horizon h (1 ≤ h ≤ d, or h = 0 when d = 0:
+// the filtered estimate of y(t) itself) for `model`, as one
 // difference equation over the common denominator A_s (1 − λq⁻¹)^k:
 //   den ŷ(t+h|t) = u_num u(t) + y_num y(t),
 //   den = A_s (1 − λq⁻¹)^k,  u_num = q⁻⁽¹⁺ᵈ⁻ʰ⁾ B' (1 − q⁻¹) Q,  y_num = A_s N.

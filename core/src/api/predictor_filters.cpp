@@ -187,8 +187,8 @@ FilteredSmithDesign filtered_smith_design(const ArxModel& model, double lambda, 
   if (!(lambda >= 0.0 && lambda < 1.0))
     throw ParamError("lambda", "the filter pole λ must be in [0, 1), got " + number(lambda));
   model.validate();
-  if (horizon < 1 || horizon > model.delay)
-    throw Error("filtered Smith design: horizon " + std::to_string(horizon) + " is not in 1 … d = " +
+  if (horizon < (model.delay == 0 ? 0 : 1) || horizon > model.delay)
+    throw Error("filtered Smith design: horizon " + std::to_string(horizon) + " is not in 1 … d (0 for d = 0) = " +
                 std::to_string(model.delay));
   Poly a{1.0};
   a.insert(a.end(), model.a.begin(), model.a.end());

@@ -79,14 +79,10 @@ nlohmann::json analyze_predictor(const Experiment& e) {
     out["multiplications"] = nullptr;
   } else if (name == "filtered_smith") {  // G_F is the predictor filter F_r of horizon d
     out["lambda"] = p.number("lambda");
-    if (m.delay == 0) {
-      gf.num = gf.den = {1.0};  // ŷ(t|t) = y(t)
-    } else {
-      const FilteredSmithDesign des = filtered_smith_design(m, p.number("lambda"), m.delay);
-      gf = des.filter;
-      out["cancelled_poles"] = complex_list(des.cancelled_poles);
-      out["s"] = {{"num", des.u_num}, {"den", des.den}};
-    }
+    const FilteredSmithDesign des = filtered_smith_design(m, p.number("lambda"), m.delay);  // d = 0: horizon 0
+    gf = des.filter;
+    out["cancelled_poles"] = complex_list(des.cancelled_poles);
+    out["s"] = {{"num", des.u_num}, {"den", des.den}};
     out["kalman_gain"] = nullptr;
     out["riccati"] = nullptr;
     out["filter_eigenvalues"] = complex_list(gf.poles);

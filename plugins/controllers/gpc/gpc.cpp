@@ -26,6 +26,18 @@
 // not depend on it. So n1 = n2 = d + 1, nu = 1, λ = 0, T = 1 is Eq. 32,
 // sample for sample.
 //
+// The λ trade-off (a larger λ: smaller var(Δu), larger var(e)) is monotone
+// from λ = 0 where p is itself an output of the CARIMA model above: then
+// λ = 0 is the minimum-variance law of p, and e differs from p's error by a
+// term no controller changes, independent of it. So with a CARIMA load (ξ a
+// random walk through c/A: T = 1) and d = 0 with no predictor (p = y), or
+// any d with the Smith predictor (α = 1: p = G_p u + the load itself). Not
+// on the Kalman predictors' p: it moves by the filter gain times each
+// innovation, a coloured term that is not T ε, which the deadbeat λ = 0
+// passes into Δu and e, so var(e) first falls as λ grows (the MKFP at d = 3:
+// 0.282 at λ = 0, 0.245 at λ = 0.01) and rises after. Nor with measurement
+// noise in p. tests/unit/scheme_properties_test.cpp checks both.
+//
 // Targets: w(t+j) = y*(t) (look-ahead: y*(t+min(j, d+1)), the furthest the
 // engine gives). The memory keeps u(t−1) and the applied Δu (anti-windup
 // with limits: the next move starts from the limited u).

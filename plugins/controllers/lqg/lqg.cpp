@@ -56,6 +56,11 @@
 
 #include <Eigen/LU>
 
+#include <cmath>
+#include <sstream>
+#include <string>
+#include <vector>
+
 namespace {
 using namespace delaylab;
 
@@ -170,7 +175,9 @@ class Lqg final : public plugins::LinearLawController {
       sol = solve_filter_riccati(dual, KalmanNoise{1.0, input_weight});
     } catch (const RiccatiError& e) {
       throw ParamError(form_ == Form::incremental ? "rho_du" : "rho",
-                       std::string("no stabilizing LQ state feedback for this design model and weights: ") + e.what());
+                       "no stabilizing LQ state feedback for this design model and weights" +
+                           beyond_double_precision(model) + " (the control Riccati equation, solved as its dual: " +
+                           e.what() + ")");
     }
     gain_ = (sol.L.transpose() * A).transpose();  // K = (R + BᵀPB)⁻¹ BᵀPA = Lᵀ A
     if (form_ == Form::incremental) return;       // its target is x_n = w, Δx = 0
@@ -187,6 +194,39 @@ class Lqg final : public plugins::LinearLawController {
     const Eigen::VectorXd ss = lu.solve(rhs);
     x_ss_ = ss.head(n);
     u_ss_ = ss(n);
+  }
+
+  // Why the Riccati solution may be out of reach although LQ is defined (a
+  // stable model, which K = 0 already stabilizes): in the design model's
+  // observer-form states, the cost of a state is the energy of 1/A(q⁻¹)'s
+  // impulse response, and where A's roots cluster (a high-order lag sampled
+  // fast: (s + 1)⁸ at Ts = 0.1 s, eight roots at 0.905) that response peaks
+  // in the millions, so the solution spans more orders of magnitude than
+  // double precision resolves and every Riccati iteration (doubling or not)
+  // loses it. Empty when that is not the reason.
+  static std::string beyond_double_precision(const ArxModel& model) {
+    const std::vector<double>& a = model.a;
+    std::vector<double> h{1.0};
+    double peak = 1.0, energy = 1.0;
+    long at = 0;
+    for (long k = 1; k < 1'000'000; ++k) {  // h_k = −Σ a_i h_{k−i}
+      double v = 0.0;
+      for (std::size_t i = 1; i <= a.size() && i <= static_cast<std::size_t>(k); ++i) v -= a[i - 1] * h[static_cast<std::size_t>(k) - i];
+      h.push_back(v);
+      energy += v * v;
+      if (std::fabs(v) > peak) peak = std::fabs(v), at = k;
+      if (!std::isfinite(energy)) return "";                         // unstable: not this reason
+      if (k > at + 64 && std::fabs(v) < 1e-17 * peak) break;          // decayed
+    }
+    if (!(energy > 1e12)) return "";
+    std::ostringstream o;
+    o.precision(3);
+    o << ": LQ is defined for it (the model is stable), but not computable in double precision, since the roots of "
+         "A(q⁻¹) cluster (a multiple pole, as a high-order lag sampled fast has): the impulse response of 1/A peaks at "
+      << peak << " (sample " << at << ") and its squares sum to " << energy
+      << ", so the Riccati solution spans more orders of magnitude than double precision resolves; design on a "
+         "lower-order model ([model] from = \"fopdt\" or \"sopdt\") or sample more slowly";
+    return o.str();
   }
 
   // x̂1 … x̂n (t|t) from the memory and the predictions (the header's recursion).

@@ -34,9 +34,13 @@
 // form of F_r, and the other horizons. Each ŷ(t+i|t), 1 ≤ i < d, is the
 // filtered Smith predictor of horizon i, q⁻⁽ᵈ⁻ⁱ⁾ G_p u + F_i [y − G_m u], with
 // F_i designed as F_r with the delay i (the d-step F_r would leave
-// q⁻⁽ᵈ⁻ⁱ⁾G_p(1 − q⁻ⁱF_r) unstable); ŷ(t|t) = y(t), which every horizon-0
-// Smith predictor gives. With a perfect model and no disturbance,
-// ŷ(t+i|t) = y(t+i) exactly, as for the Smith predictor.
+// q⁻⁽ᵈ⁻ⁱ⁾G_p(1 − q⁻ⁱF_r) unstable); ŷ(t|t) = y(t) for d > 0. For d = 0 the
+// one prediction, ŷ(t|t) = ŷ(t+d|t), is the one the controller reads, and is
+// the filtered Smith predictor itself, G_p u + F_r [y − G_m u] (horizon 0):
+// on a stable model the Smith predictor with α = 1 − λ there too. (It read
+// y(t) before, ignoring λ: on the process batch's members without dead time
+// its margins differed from the Smith predictor's.) With a perfect model and
+// no disturbance, ŷ(t+i|t) = y(t+i) exactly, as for the Smith predictor.
 #include <delaylab/plugin.hpp>
 #include <delaylab/predictor_filters.hpp>
 
@@ -58,25 +62,26 @@ class FilteredSmithPredictor final : public Predictor {
     const ArxModel& m = *ctx.model;
     const int d = m.delay;
     const double lambda = ctx.params.number("lambda");
+    first_ = d == 0 ? 0 : 1;
     std::vector<FilteredSmithDesign> designs;
-    for (int h = 1; h <= d; ++h) designs.push_back(filtered_smith_design(m, lambda, h));  // checks λ < 1
-    if (d == 0) return;  // ŷ(t|t) = y(t): no state
+    for (int h = first_; h <= d; ++h) designs.push_back(filtered_smith_design(m, lambda, h));  // checks λ < 1
+    horizons_ = static_cast<int>(designs.size());
     den_ = designs.front().den;  // A_s (1 − λq⁻¹)^k, the same for every horizon
     for (const auto& des : designs) {
       u_len_ = std::max(u_len_, static_cast<int>(des.u_num.size()) - 1);
       y_len_ = std::max(y_len_, static_cast<int>(des.y_num.size()) - 1);
     }
     p_len_ = static_cast<int>(den_.size()) - 1;
-    u_coef_.assign(std::size_t(d) * std::size_t(u_len_), 0.0);
-    y_coef_.assign(std::size_t(d) * std::size_t(y_len_ + 1), 0.0);
-    for (int h = 1; h <= d; ++h) {
-      const FilteredSmithDesign& des = designs[std::size_t(h - 1)];
+    u_coef_.assign(std::size_t(horizons_) * std::size_t(u_len_), 0.0);
+    y_coef_.assign(std::size_t(horizons_) * std::size_t(y_len_ + 1), 0.0);
+    for (int h = first_; h <= d; ++h) {
+      const FilteredSmithDesign& des = designs[std::size_t(h - first_)];
       for (std::size_t j = 1; j < des.u_num.size(); ++j) u_coef_[u_at(h, int(j))] = des.u_num[j];
       for (std::size_t j = 0; j < des.y_num.size(); ++j) y_coef_[y_at(h, int(j))] = des.y_num[j];
     }
     u_hist_.assign(std::size_t(u_len_), 0.0);
     y_hist_.assign(std::size_t(y_len_), 0.0);
-    p_hist_.assign(std::size_t(d) * std::size_t(p_len_), 0.0);
+    p_hist_.assign(std::size_t(horizons_) * std::size_t(p_len_), 0.0);
   }
 
  protected:
@@ -85,11 +90,11 @@ class FilteredSmithPredictor final : public Predictor {
   void do_update(double y, std::span<double> yhat, std::span<double>) override {
     yhat[0] = y;
     const int d = delay();
-    for (int h = 1; h <= d; ++h) {
+    for (int h = first_; h <= d; ++h) {
       double v = y_coef_[y_at(h, 0)] * y;
       for (int j = 1; j <= u_len_; ++j) v += u_coef_[u_at(h, j)] * u_hist_[std::size_t(j - 1)];
       for (int j = 1; j <= y_len_; ++j) v += y_coef_[y_at(h, j)] * y_hist_[std::size_t(j - 1)];
-      double* past = p_hist_.data() + std::size_t(h - 1) * std::size_t(p_len_);
+      double* past = p_hist_.data() + std::size_t(h - first_) * std::size_t(p_len_);
       for (int j = 1; j <= p_len_; ++j) v -= den_[std::size_t(j)] * past[j - 1];
       if (p_len_ > 0) {
         std::copy_backward(past, past + p_len_ - 1, past + p_len_);
@@ -100,18 +105,18 @@ class FilteredSmithPredictor final : public Predictor {
     push(y_hist_, y);
   }
   void do_advance(double u) override { push(u_hist_, u); }
-  // State [u(t−1 … t−L_u); y(t−1 … t−L_y); ŷ_1(t−1 … t−L_p); …; ŷ_d(…)];
-  // inputs y, u; outputs ŷ(t|t) = y(t), then ŷ_h(t) by the difference
-  // equation above. Its poles: 0 (the histories) and the roots of
+  // State [u(t−1 … t−L_u); y(t−1 … t−L_y); ŷ_1(t−1 … t−L_p); …; ŷ_d(…)]
+  // (for d = 0: ŷ_0); inputs y, u; outputs ŷ(t|t) = y(t) (d > 0), then
+  // ŷ_h(t) by the difference equation above. Its poles: 0 (the histories) and the roots of
   // A_s (1 − λq⁻¹)^k, once per horizon, all inside the unit circle.
   Linearity do_linearity() const override {
-    const int d = delay(), S = u_len_ + y_len_ + d * p_len_;
+    const int d = delay(), S = u_len_ + y_len_ + horizons_ * p_len_;
     LinearRealization r;
     r.A = Eigen::MatrixXd::Zero(S, S);
     r.B = Eigen::MatrixXd::Zero(S, 2);
     r.C = Eigen::MatrixXd::Zero(d + 1, S);
     r.D = Eigen::MatrixXd::Zero(d + 1, 2);
-    r.D(0, 0) = 1.0;
+    if (first_ == 1) r.D(0, 0) = 1.0;
     const int y0 = u_len_, p0 = u_len_ + y_len_;
     auto shift = [&](int first, int len) {
       for (int j = 1; j < len; ++j) r.A(first + j, first + j - 1) = 1.0;
@@ -120,8 +125,8 @@ class FilteredSmithPredictor final : public Predictor {
     if (u_len_ > 0) r.B(0, 1) = 1.0;
     shift(y0, y_len_);
     if (y_len_ > 0) r.B(y0, 0) = 1.0;
-    for (int h = 1; h <= d; ++h) {
-      const int ph = p0 + (h - 1) * p_len_;
+    for (int h = first_; h <= d; ++h) {
+      const int ph = p0 + (h - first_) * p_len_;
       for (int j = 1; j <= u_len_; ++j) r.C(h, j - 1) = u_coef_[u_at(h, j)];
       for (int j = 1; j <= y_len_; ++j) r.C(h, y0 + j - 1) = y_coef_[y_at(h, j)];
       for (int j = 1; j <= p_len_; ++j) r.C(h, ph + j - 1) = -den_[std::size_t(j)];
@@ -147,12 +152,14 @@ class FilteredSmithPredictor final : public Predictor {
     std::copy_backward(hist.begin(), hist.end() - 1, hist.end());
     hist[0] = v;
   }
-  std::size_t u_at(int h, int j) const { return std::size_t(h - 1) * std::size_t(u_len_) + std::size_t(j - 1); }
-  std::size_t y_at(int h, int j) const { return std::size_t(h - 1) * std::size_t(y_len_ + 1) + std::size_t(j); }
+  std::size_t u_at(int h, int j) const { return std::size_t(h - first_) * std::size_t(u_len_) + std::size_t(j - 1); }
+  std::size_t y_at(int h, int j) const { return std::size_t(h - first_) * std::size_t(y_len_ + 1) + std::size_t(j); }
 
+  int first_ = 1;     // the first designed horizon: 1, or 0 when d = 0
+  int horizons_ = 0;  // designed horizons: first_ … d
   int u_len_ = 0, y_len_ = 0, p_len_ = 0;
   std::vector<double> den_{1.0};
-  std::vector<double> u_coef_, y_coef_;  // per horizon h = 1 … d: u_num[1 … L_u], y_num[0 … L_y]
+  std::vector<double> u_coef_, y_coef_;  // per horizon h = first_ … d: u_num[1 … L_u], y_num[0 … L_y]
   std::vector<double> u_hist_, y_hist_, p_hist_;
 };
 }  // namespace
