@@ -431,6 +431,26 @@ Verdict check_bad_inputs(Driven& plugin, const PluginSpec& spec, std::uint64_t s
 
 }  // namespace
 
+std::string plugin_context_section(PluginKind kind) { return section_of(kind); }
+
+ExperimentDocument plugin_context_document(const PluginEntry& tested, long samples) {
+  const PluginKind kind = tested.kind;
+  std::string toml = "[experiment]\nname = \"check-plugin\"\nsamples = " + std::to_string(samples) + "\n";
+  const std::string own = "plugin = \"" + tested.name + "\"\n";
+  const bool is_filler = filler_of(kind) != nullptr && tested.name == filler_of(kind);
+  auto place = [&](PluginKind k, const char* filler) {
+    // the built-in filler's own name keeps the context's parameters (pid with the paper's PI)
+    if (kind != k) return std::string(filler);
+    return is_filler ? std::string(filler) : own;
+  };
+  toml += "[plant]\n" + place(PluginKind::plant, context_plant);
+  if (kind == PluginKind::plant) toml += "[model]\n" + std::string(context_model);
+  toml += "[predictor]\n" + place(PluginKind::predictor, context_predictor);
+  toml += "[controller]\n" + place(PluginKind::controller, context_controller);
+  if (kind == PluginKind::disturbance) toml += "[[disturbance]]\n" + own;
+  return ExperimentDocument::parse_string(toml, "check-plugin context");
+}
+
 int command_check_plugin(const CheckPluginOptions& opt, const CommonOptions& common) {
   std::error_code ec;
   if (!fs::is_regular_file(opt.file, ec))
@@ -462,20 +482,8 @@ int command_check_plugin(const CheckPluginOptions& opt, const CommonOptions& com
 
   // the context experiment, with the plugin in its kind's place
   const std::string section = section_of(kind);
-  std::string toml = "[experiment]\nname = \"check-plugin\"\nsamples = " + std::to_string(opt.samples) + "\n";
-  const std::string own = "plugin = \"" + tested.name + "\"\n";
   const bool is_filler = filler_of(kind) != nullptr && tested.name == filler_of(kind);
-  auto place = [&](PluginKind k, const char* filler) {
-    // the built-in filler's own name keeps the context's parameters (pid with the paper's PI)
-    if (kind != k) return std::string(filler);
-    return is_filler ? std::string(filler) : own;
-  };
-  toml += "[plant]\n" + place(PluginKind::plant, context_plant);
-  if (kind == PluginKind::plant) toml += "[model]\n" + std::string(context_model);
-  toml += "[predictor]\n" + place(PluginKind::predictor, context_predictor);
-  toml += "[controller]\n" + place(PluginKind::controller, context_controller);
-  if (kind == PluginKind::disturbance) toml += "[[disturbance]]\n" + own;
-  ExperimentDocument doc = ExperimentDocument::parse_string(toml, "check-plugin context");
+  ExperimentDocument doc = plugin_context_document(tested, opt.samples);
   static const std::vector<std::string> sections = {"experiment", "plant", "model", "predictor", "controller",
                                                     "disturbance", "setpoint", "metrics"};
   std::string context_changes;

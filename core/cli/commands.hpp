@@ -38,6 +38,7 @@ struct DescribeOptions {
   std::string name;       // a plugin, or empty with `all`
   bool all = false;       // every plugin on the path
   bool sections = false;  // the declared sections of an experiment file ([experiment], [model], [metrics])
+  std::string docs;       // a generated table of the docs: plugins, sections, plugin-kinds, linearity, output-files
   bool json = false, markdown = false;
 };
 

@@ -26,6 +26,13 @@ std::string describe_text(const PluginEntry& e);
 nlohmann::json describe_json(const PluginEntry& e);
 ExperimentDocument load_document(const RunOptions& opt);
 
+// The context experiment check-plugin resolves a plugin in (check_plugin_cmd.cpp):
+// the paper's first-order plant and design model, the Smith predictor and the
+// paper's PI, with `tested` in its kind's place (its parameters not set), and
+// the section that place is ("plant", "predictor", "controller", "disturbance[0]").
+ExperimentDocument plugin_context_document(const PluginEntry& tested, long samples);
+std::string plugin_context_section(PluginKind kind);
+
 // An experiment checked as far as it can be without running it.
 struct CheckedExperiment {
   ExperimentDocument document;

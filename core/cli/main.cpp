@@ -142,6 +142,9 @@ int main(int argc, char** argv) {
   describe_cmd->add_flag("--all", describe.all, "every plugin on the plugin path");
   describe_cmd->add_flag("--sections", describe.sections,
                          "the declared keys of [experiment], [model] and [metrics] (with --markdown)");
+  describe_cmd->add_option("--docs", describe.docs,
+                           "a table the docs copy from the code, in Markdown: plugins, sections, plugin-kinds, "
+                           "linearity, output-files (scripts/generate_docs.sh)");
   auto* describe_json = describe_cmd->add_flag("--json", describe.json, "machine-readable output");
   describe_cmd->add_flag("--markdown", describe.markdown, "a Markdown reference (docs/plugins.md)")->excludes(describe_json);
   add_common(describe_cmd);

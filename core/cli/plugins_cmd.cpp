@@ -1,16 +1,23 @@
 // `delaylab plugins` and `delaylab describe`, both from the declarations.
 //
 // `describe --all --markdown` writes docs/plugins.md (a test fails when the
-// checked-in page differs), `describe --sections --markdown` the tables of
-// docs/experiment-file.md. Neither names a file or folder of this machine.
+// checked-in page differs), `describe --docs NAME` each other table the docs
+// copy from the code (docs_tables() below). None names a file or folder of
+// this machine.
 #include "common.hpp"
+#include "outputs.hpp"
 #include "utf8.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <sstream>
+#include <utility>
+#include <variant>
 
 namespace delaylab::cli {
 
@@ -90,11 +97,141 @@ void markdown_plugins(const PluginRegistry& reg) {
 void markdown_sections() {
   std::ostringstream out;
   for (const auto& s : section_declarations()) {
-    out << "### [" << s.name << "]\n\n" << s.doc << ".\n\n";
+    out << "### " << (s.heading.empty() ? "[" + s.name + "]" : s.heading) << "\n\n" << s.doc << ".\n\n";
     markdown_params(out, s.keys);
+    if (!s.seconds_keys.empty()) {
+      out << "\nWhen the plant has a sample time Ts (a sampled continuous plant: fopdt, sopdt, ipdt, tf), these "
+             "keys give the same times in seconds instead, each a whole number of samples:\n\n"
+             "| key in seconds | for the key in samples |\n|---|---|\n";
+      for (const auto& [seconds, samples] : s.seconds_keys)
+        out << "| `" << seconds << "` | `" << samples << "` = `" << seconds << "` / Ts |\n";
+    }
     out << '\n';
   }
   std::cout << out.str();
+}
+
+// ---- the other generated tables of the docs (describe --docs NAME) ----
+
+// docs/architecture.md: the four kinds, what the engine calls on each, and
+// the plugins of each kind on the plugin path.
+void markdown_plugin_kinds(const PluginRegistry& reg) {
+  struct KindRow {
+    PluginKind kind;
+    const char* called;
+    const char* what;
+  };
+  static const KindRow rows[] = {
+      {PluginKind::plant, "`measure(ξ)`, `advance(u)`", "the process: `y(t)` and `y_true(t)` from its state and ξ(t)"},
+      {PluginKind::disturbance, "`values(t0, out)` per block",
+       "an additive term of ξ(t); depends on nothing in the loop"},
+      {PluginKind::predictor, "`update(y)`, `advance(u)`", "`ŷ(t+i\\|t)` for `i = 0 … d` from the design model"},
+      {PluginKind::controller, "`compute(input)`", "`u(t)` from `y*(t … t+d+1)`, `y(t)` and the predictions"}};
+  std::ostringstream out;
+  out << "| kind | called per sample | what it is | ours |\n|---|---|---|---|\n";
+  for (const KindRow& r : rows) {
+    std::string ours;
+    for (const PluginEntry* e : reg.of_kind(r.kind)) ours += (ours.empty() ? "`" : ", `") + e->name + "`";
+    out << "| " << to_string(r.kind) << " | " << r.called << " | " << r.what << " | " << ours << " |\n";
+  }
+  std::cout << out.str();
+}
+
+// Whether `e`, resolved in check-plugin's context with its declared examples
+// and `changes` (KEY=VALUE of its own section), is linear, and why not; nullopt
+// when that combination does not build.
+std::optional<std::pair<bool, std::string>> linearity_in_context(const PluginRegistry& reg, const PluginEntry& e,
+                                                                 const std::vector<std::string>& changes) {
+  ExperimentDocument doc = plugin_context_document(e, 50);
+  const std::string section = plugin_context_section(e.kind);
+  try {
+    for (const auto& d : e.params)
+      if (d.example) doc.set(section + "." + d.name + "=" + format_value(*d.example));
+    for (const auto& c : changes) doc.set(section + "." + c);
+    const Experiment x = doc.resolve(reg);
+    const PluginSpec& spec = e.kind == PluginKind::plant       ? x.plant
+                             : e.kind == PluginKind::predictor ? x.predictor
+                             : e.kind == PluginKind::controller ? x.controller
+                                                                : x.disturbances.front();
+    if (!spec.linearity) return std::nullopt;
+    return std::pair{spec.linearity->is_linear(), spec.linearity->reason()};
+  } catch (const Error&) {
+    return std::nullopt;
+  }
+}
+
+// The values of a parameter that may change what a plugin says of its
+// linearity: every other choice, the other boolean, a finite value for an
+// infinite default (a limit), each as (assignment, words).
+std::vector<std::pair<std::string, std::string>> linearity_probes(const ParamDecl& d) {
+  std::vector<std::pair<std::string, std::string>> out;
+  if (!d.default_value) return out;
+  const ParamValue& v = *d.default_value;
+  if (const auto* text = std::get_if<std::string>(&v)) {
+    for (const auto& c : d.choices)
+      if (c != *text) out.push_back({d.name + "=\"" + c + "\"", "`" + d.name + " = \"" + c + "\"`"});
+  } else if (const auto* flag = std::get_if<bool>(&v)) {
+    out.push_back({d.name + "=" + (*flag ? "false" : "true"), "`" + d.name + " = " + (*flag ? "false" : "true") + "`"});
+  } else if (const auto* x = std::get_if<double>(&v); x && std::isinf(*x)) {
+    out.push_back({d.name + "=" + (*x > 0 ? "1.0" : "-1.0"), "a finite `" + d.name + "`"});
+  }
+  return out;
+}
+
+// docs/exact-analysis.md: which plugins are linear (their realization feeds
+// the exact analysis), asked of each plugin itself: with its defaults (and
+// declared examples), and with each value of a parameter that changes it.
+void markdown_linearity(const PluginRegistry& reg) {
+  std::ostringstream out;
+  out << "| plugin | kind | linear | why not |\n|---|---|---|---|\n";
+  for (PluginKind k : all_kinds) {
+    for (const PluginEntry* e : reg.of_kind(k)) {
+      const auto as_declared = linearity_in_context(reg, *e, {});
+      if (!as_declared) {
+        out << "| " << e->name << " | " << to_string(k) << " | (its defaults do not build in check-plugin's context) | |\n";
+        continue;
+      }
+      std::vector<std::string> flips, reasons;
+      if (!as_declared->first) reasons.push_back(as_declared->second);
+      for (const auto& d : e->params) {
+        for (const auto& [assignment, words] : linearity_probes(d)) {
+          const auto probed = linearity_in_context(reg, *e, {assignment});
+          if (!probed || probed->first == as_declared->first) continue;
+          flips.push_back(words);
+          if (!probed->first) reasons.push_back(probed->second);
+        }
+      }
+      std::string linear = as_declared->first ? "yes" : "no";
+      if (!flips.empty()) {
+        std::string list;
+        for (std::size_t i = 0; i < flips.size(); ++i)
+          list += (i == 0 ? "" : i + 1 == flips.size() ? " or " : ", ") + flips[i];
+        linear = as_declared->first ? "unless " + list + " is given" : "with " + list;
+      }
+      std::string why;
+      for (const auto& r : reasons)
+        if (why.find(r) == std::string::npos) why += (why.empty() ? "" : "; ") + r;
+      out << "| " << e->name << " | " << to_string(k) << " | " << cell(linear) << " | " << cell(why) << " |\n";
+    }
+  }
+  std::cout << out.str();
+}
+
+// docs/command-line.md: the files of a run's output folder (outputs.hpp).
+void markdown_output_files() {
+  std::ostringstream out;
+  out << "| file | what it holds |\n|---|---|\n";
+  for (const OutputFile& f : run_output_files()) out << "| `" << f.pattern << "` | " << f.what << " |\n";
+  std::cout << out.str();
+}
+
+// The tables `describe --docs NAME` prints, each between the markers
+// <!-- generated: delaylab describe --docs NAME --> and <!-- end generated -->
+// of its page (scripts/generate_docs.sh rewrites them; tests/integration/docs_check.sh
+// fails when one is stale).
+const std::vector<std::string>& docs_tables() {
+  static const std::vector<std::string> names = {"plugins", "sections", "plugin-kinds", "linearity", "output-files"};
+  return names;
 }
 
 void text_plugin(std::ostream& out, const PluginEntry& e) {
@@ -139,6 +276,29 @@ int command_plugins(bool json, const CommonOptions& common) {
 }
 
 int command_describe(const DescribeOptions& opt, const CommonOptions& common) {
+  if (!opt.docs.empty()) {
+    if (!opt.name.empty() || opt.all || opt.sections || opt.json)
+      throw ConfigError("describe --docs " + opt.docs + ": give the table's name alone");
+    const auto& names = docs_tables();
+    if (std::find(names.begin(), names.end(), opt.docs) == names.end()) {
+      std::string all;
+      for (const auto& n : names) all += (all.empty() ? "" : ", ") + n;
+      const std::string near = did_you_mean(opt.docs, names);
+      throw ConfigError("describe --docs: no table '" + opt.docs + "'" +
+                        (near.empty() ? "" : "; did you mean '" + near + "'?") + " (valid: " + all + ")");
+    }
+    if (opt.docs == "sections") {
+      markdown_sections();
+    } else if (opt.docs == "output-files") {
+      markdown_output_files();
+    } else {
+      const PluginRegistry reg = load_registry(common);
+      if (opt.docs == "plugins") markdown_plugins(reg);
+      else if (opt.docs == "plugin-kinds") markdown_plugin_kinds(reg);
+      else markdown_linearity(reg);
+    }
+    return exit_ok;
+  }
   if (opt.sections) {
     if (!opt.markdown) throw ConfigError("describe --sections: give --markdown too (the experiment-file tables)");
     markdown_sections();

@@ -287,7 +287,7 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
   const auto& traces = result.traces;
   for (const auto& [at, t] : traces) {
     write_trace_csv(t, dir / "traces" / ("cell" + std::to_string(at.first) + "_rep" + std::to_string(at.second) + ".csv"));
-    if (one_cell && at == std::pair<std::size_t, long>{0, 0}) write_trace_csv(t, dir / "trace.csv");
+    if (one_cell && at == std::pair<std::size_t, long>{0, 0}) write_trace_csv(t, dir / trace_file_name);
   }
   auto aggregates = aggregate(result, cells.size());
   merge_exact(aggregates, cells);
@@ -338,13 +338,13 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
   std::optional<std::string> not_drawn;  // the plots that could not be drawn
   parallel_invoke(
       [&] {
-        write_file_atomically(dir / "cells.csv",
+        write_file_atomically(dir / cells_file_name,
                               cells_csv(grid, result, aggregates,
                                         base.method == Experiment::Method::monte_carlo ? std::vector<std::string>{}
                                                                                        : exact_metric_names()));
         std::string text = dump_summary(summary, dumped_cells(grid, result, aggregates, skip, &cells));
         text += '\n';  // in place: the text of a 10 000-cell grid is 20 MB
-        write_file_atomically(dir / "summary.json", text);
+        write_file_atomically(dir / summary_file_name, text);
       },
       [&] {
         // a plot that cannot be drawn throws: the generation is discarded, the previous one stays

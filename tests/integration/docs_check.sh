@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The documentation stays true to the code (docs/README.md):
-#   docs_check.sh generated CLI ROOT  docs/plugins.md and the generated tables of
-#                                     docs/experiment-file.md are what `delaylab describe` prints now
+#   docs_check.sh generated CLI ROOT  docs/plugins.md and every generated block of docs/*.md
+#                                     (<!-- generated: delaylab describe --docs NAME -->) are what
+#                                     `delaylab describe` prints now (scripts/generate_docs.sh rewrites them)
 #   docs_check.sh sources ROOT        a block marked <!-- source: FILE --> is FILE, verbatim
 #   docs_check.sh links ROOT          every relative link of README.md and docs/*.md names a file,
 #                                     and docs/README.md lists every page
@@ -15,15 +16,34 @@ case $mode in
 generated)
   cli=$1 root=$2
   unset DELAYLAB_PLUGIN_PATH || true
+  regenerate="regenerate with 'scripts/generate_docs.sh build/bin/delaylab'"
   diff -u "$root/docs/plugins.md" <("$cli" describe --all --markdown) \
-    || fail "docs/plugins.md is stale: regenerate it with 'build/bin/delaylab describe --all --markdown > docs/plugins.md'"
-  # the part of experiment-file.md between the markers
-  awk '/^<!-- end generated -->/ { inside = 0 } inside { print } /^<!-- generated: delaylab describe --sections --markdown -->/ { inside = 1 }' \
-    "$root/docs/experiment-file.md" >"${TMPDIR:-/tmp}/delaylab-sections.$$"
-  trap 'rm -f "${TMPDIR:-/tmp}/delaylab-sections.$$"' EXIT
-  [[ -s ${TMPDIR:-/tmp}/delaylab-sections.$$ ]] || fail "docs/experiment-file.md has no generated block"
-  diff -u "${TMPDIR:-/tmp}/delaylab-sections.$$" <("$cli" describe --sections --markdown) \
-    || fail "the tables of docs/experiment-file.md are stale: replace the generated block with 'delaylab describe --sections --markdown'"
+    || fail "docs/plugins.md is stale: $regenerate"
+  # every block between <!-- generated: delaylab describe --docs NAME --> and <!-- end generated -->
+  scratch=${TMPDIR:-/tmp}/delaylab-generated.$$
+  trap 'rm -f "$scratch"' EXIT
+  blocks=0
+  for page in "$root"/docs/*.md; do
+    while IFS= read -r name; do
+      blocks=$((blocks + 1))
+      awk -v marker="<!-- generated: delaylab describe --docs $name -->" '
+        $0 == marker { inside = 1; next }
+        inside && /^<!-- end generated -->$/ { exit }
+        inside { print }' "$page" >"$scratch"
+      diff -u "$scratch" <("$cli" describe --docs "$name") \
+        || fail "$(basename "$page"): the generated table '$name' is stale: $regenerate"
+    done < <(sed -n 's/^<!-- generated: delaylab describe --docs \([a-z-]*\) -->$/\1/p' "$page")
+    [[ $(grep -c '^<!-- generated: ' "$page" || true) == $(grep -c '^<!-- end generated -->$' "$page" || true) ]] \
+      || fail "$(basename "$page"): a <!-- generated: … --> marker without its <!-- end generated --> (or the reverse)"
+  done
+  # the tables the docs copy from the code, each generated where it is shown
+  for expected in "experiment-file.md sections" "architecture.md plugin-kinds" "exact-analysis.md linearity" \
+                  "command-line.md output-files"; do
+    set -- $expected
+    grep -qxF "<!-- generated: delaylab describe --docs $2 -->" "$root/docs/$1" \
+      || fail "docs/$1 does not generate its table '$2' (<!-- generated: delaylab describe --docs $2 -->)"
+  done
+  [[ $blocks -gt 0 ]] || fail "no generated blocks found"
   ;;
 sources)
   root=$1

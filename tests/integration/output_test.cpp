@@ -18,6 +18,7 @@
 #include <random>
 #include <regex>
 #include <set>
+#include <sstream>
 #include <sys/wait.h>
 #include <thread>
 #include <unistd.h>
@@ -446,4 +447,58 @@ TEST_CASE("output: a file the user puts into the folder during a run is not lost
   CHECK_FALSE(fs::exists(root / ".out.partial"));
   CHECK_FALSE(fs::exists(root / ".out.lock"));
   CHECK(fs::exists(out / "cells.csv"));
+}
+
+TEST_CASE("output: a run's folder holds exactly the files the command-line reference lists", "[output][docs]") {
+  // the list is the code's (run_output_files, outputs.hpp), printed by describe --docs output-files for
+  // docs/command-line.md: a file a run writes and the list omits (results.sqlite once) fails here
+  const auto table = itest::delaylab({"describe", "--docs", "output-files"});
+  REQUIRE(table.exit_code == 0);
+  std::vector<std::pair<std::string, std::regex>> patterns;
+  const std::regex row("^\\| `([^`]+)` \\|");
+  std::istringstream lines(table.out);
+  for (std::string line; std::getline(lines, line);) {
+    std::smatch m;
+    if (!std::regex_search(line, m, row)) continue;
+    // <plot>, C and R stand for a plot's name, a cell and a replicate; the rest is literal
+    std::string re;
+    const std::string p = m[1];
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (p.compare(i, 6, "<plot>") == 0) {
+        re += "[A-Za-z0-9_-]+";
+        i += 5;
+      } else if (p.compare(i, 5, "cellC") == 0) {
+        re += "cell[0-9]+";
+        i += 4;
+      } else if (p.compare(i, 4, "repR") == 0) {
+        re += "rep[0-9]+";
+        i += 3;
+      } else {
+        if (std::string("\\^$.|?*+()[]{}").find(p[i]) != std::string::npos) re += '\\';
+        re += p[i];
+      }
+    }
+    patterns.emplace_back(p, std::regex(re));
+  }
+  REQUIRE(patterns.size() >= 8);
+  const fs::path root = itest::fresh_dir("output_files_listed");
+  const fs::path file = root / "listed.toml";
+  write_text(file, std::string("[experiment]\nsamples = 40\n") + minimal_experiment +
+                       "[[plot]]\nname = \"response_plot\"\nkind = \"timeseries\"\n");
+  const auto r = itest::delaylab({"run", file.string(), "--out", (root / "out").string(), "--quiet"});
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  std::set<std::string> matched;
+  for (const fs::path& f : itest::files_under(root / "out")) {
+    const std::string rel = fs::relative(f, root / "out").generic_string();
+    bool listed = false;
+    for (const auto& [p, re] : patterns)
+      if (std::regex_match(rel, re)) listed = true, matched.insert(p);
+    INFO(rel);
+    CHECK(listed);
+  }
+  for (const auto& [p, re] : patterns) {
+    INFO("listed, not written: " << p);
+    CHECK(matched.count(p) == 1);
+  }
 }

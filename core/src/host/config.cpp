@@ -736,14 +736,36 @@ const std::vector<ParamDecl>& metrics_decls() {
   return decls;
 }
 
+// [model] with from = "<form>": the keys every form shares; the form's own
+// follow (continuous_form_parameters, the plant plugin of that name's).
+std::vector<ParamDecl> model_from_decls() {
+  return {ParamDecl::string("from", std::nullopt, continuous_forms())
+              .written("model form")
+              .describe("a continuous model of the design's own, sampled like the plant"),
+          ParamDecl::number("gain_factor", 1.0).written("model gain factor").above(0.0).describe("design-model gain ÷ the form's gain K"),
+          ParamDecl::number("disturbance_gain", 0.0).written("model disturbance gain c").describe("override c (0: the plant's)"),
+          ParamDecl::number("ts", 0.0).written("model T_s").at_least(0.0).in_unit("s").describe(
+              "sample time (0: the plant's; needed when the plant has none)")};
+}
+
 }  // namespace
 
 std::vector<SectionDecl> section_declarations() {
-  return {{"experiment", "What to run: the horizon, the seed, the replicates, and how cells are evaluated",
-           experiment_decls()},
-          {"model", "The design model the predictor and controller see: the plant's, unless a mismatch is declared",
-           model_decls()},
-          {"metrics", "The window over which every run's metrics are computed", metrics_decls()}};
+  std::vector<SectionDecl> out = {
+      {"experiment", "What to run: the horizon, the seed, the replicates, and how cells are evaluated",
+       experiment_decls(), "", {}},
+      {"model", "The design model the predictor and controller see: the plant's, unless a mismatch is declared",
+       model_decls(), "", {}},
+      {"model",
+       "A design model of its own, sampled from a continuous form at the loop's sample time: these keys and the "
+       "form's own, which are the parameters of the plant plugin of that name ([plugins.md](plugins.md)); when the plant is of "
+       "the same form, its values are their defaults",
+       model_from_decls(), "[model] from = \"…\"", {}},
+      {"metrics", "The window over which every run's metrics are computed", metrics_decls(), "", {}}};
+  for (SectionDecl& s : out)
+    for (const HostTimeKey& k : host_time_keys())
+      if (s.heading.empty() && s.name == k.section) s.seconds_keys.emplace_back(k.seconds_key, k.key);
+  return out;
 }
 
 namespace {
@@ -980,20 +1002,13 @@ double Resolver::plant_sample_time() const {
 ArxModel Resolver::continuous_design_model(const toml::table& mt, const PluginSpec& plant,
                                            const std::optional<ArxModel>& plant_model) const {
   const toml::node* fn = mt.get("from");
-  const ParamDecl from_decl = ParamDecl::string("from", std::nullopt, continuous_forms())
-                                  .written("model form")
-                                  .describe("a continuous model of the design's own, sampled like the plant");
+  std::vector<ParamDecl> decls = model_from_decls();
+  const ParamDecl from_decl = decls.front();
   const std::optional<ParamValue> given = toml_to_value(*fn);
   if (const std::string problem = given ? from_decl.check(*given) : "expected " + from_decl.valid_description();
       !problem.empty())
     fail(loc("model.from", fn), "model.from", problem);
   const std::string form = std::get<std::string>(*given);
-  std::vector<ParamDecl> decls = {
-      from_decl,
-      ParamDecl::number("gain_factor", 1.0).written("model gain factor").above(0.0).describe("design-model gain ÷ the form's gain K"),
-      ParamDecl::number("disturbance_gain", 0.0).written("model disturbance gain c").describe("override c (0: the plant's)"),
-      ParamDecl::number("ts", 0.0).written("model T_s").at_least(0.0).in_unit("s").describe(
-          "sample time (0: the plant's; needed when the plant has none)")};
   for (ParamDecl d : continuous_form_parameters(form)) {
     if (plant.entry->name == form && plant.params.has(d.name)) d.default_value = plant.params.value(d.name);
     decls.push_back(std::move(d));

@@ -144,10 +144,14 @@ class ExperimentDocument {
 
 // The sections whose keys are declared like a plugin's parameters
 // ([experiment], [model], [metrics]), for validation and for the
-// experiment-file reference (`delaylab describe --sections`).
+// experiment-file reference (`delaylab describe --docs sections`).
 struct SectionDecl {
   std::string name, doc;
   std::vector<ParamDecl> keys;
+  std::string heading;  // the reference's heading when not "[name]" (`[model] from = "…"`)
+  // (key in seconds, key in samples) for the keys that may be given in
+  // seconds when the plant has a sample time (host_time_keys, seconds.hpp)
+  std::vector<std::pair<std::string, std::string>> seconds_keys;
 };
 std::vector<SectionDecl> section_declarations();
 

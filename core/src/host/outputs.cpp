@@ -1,5 +1,7 @@
 #include "outputs.hpp"
+#include "output_generation.hpp"
 #include "parallel.hpp"
+#include "result_store.hpp"
 
 #include "csv.hpp"
 #include "exact.hpp"
@@ -226,6 +228,26 @@ nlohmann::json failures_json(const Grid& grid, const GridResult& result) {
                      {"sample", r.status.sample},
                      {"message", shown_bytes(r.status.message)}});  // a plugin's what(): bytes
   return out;
+}
+
+const std::vector<OutputFile>& run_output_files() {
+  static const std::vector<OutputFile> files = {
+      {summary_file_name,
+       "the resolved experiment (every parameter, defaults too), plugin versions, per-cell mean, standard deviation "
+       "and 95% CI of every metric, the exact analysis, the claims with their values, failures, timings"},
+      {cells_file_name, "one row per cell × replicate: coordinates, seed, status, metrics"},
+      {trace_file_name, "a one-cell experiment's first run, one row per sample"},
+      {"traces/cellC_repR.csv", "every run a plot draws"},
+      {"<plot>.png", "each `[[plot]]`; `response.png` for a one-cell experiment without plots"},
+      {"<plot>.csv", "the data behind each plot"},
+      {"index.html",
+       "the report: claims, plots, the metrics table, the exact analysis, provenance, the experiment file; it works "
+       "opened from disk"},
+      {store_file_name,
+       "the result store (SQLite): every chunk of runs as it finished, what `--resume` continues from and "
+       "`delaylab merge` combines ([cluster.md](cluster.md))"},
+      {output_marker, "the marker that says delaylab wrote the folder, with the list of its files (below)"}};
+  return files;
 }
 
 }  // namespace delaylab

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <vector>
 
 namespace delaylab {
 
@@ -51,6 +52,20 @@ std::string dump_summary(nlohmann::json summary, const std::vector<std::string>&
 
 // Failed runs with their coordinates and messages (without keep_runs, the first of each cell).
 nlohmann::json failures_json(const Grid& grid, const GridResult& result);
+
+// Every file `delaylab run` writes into its output folder, as the
+// command-line reference lists them (`delaylab describe --docs output-files`
+// generates that table; a test checks that a run's folder holds nothing
+// else). In `pattern`, <plot>, C and R stand for a plot's name, a cell and a
+// replicate.
+struct OutputFile {
+  const char* pattern;
+  const char* what;
+};
+const std::vector<OutputFile>& run_output_files();
+inline constexpr const char* summary_file_name = "summary.json";
+inline constexpr const char* cells_file_name = "cells.csv";
+inline constexpr const char* trace_file_name = "trace.csv";
 
 // A finite number, or null (JSON has no NaN).
 nlohmann::json number_or_null(double v);

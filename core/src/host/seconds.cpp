@@ -7,6 +7,7 @@
 #include <cmath>
 #include <optional>
 #include <sstream>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -44,6 +45,15 @@ toml::table* table_at(toml::table& root, const std::string& path) {
 }
 
 }  // namespace
+
+const std::vector<HostTimeKey>& host_time_keys() {
+  static const std::vector<HostTimeKey> keys = {{"experiment", "horizon_s", "samples"},
+                                                {"metrics", "start_s", "start"},
+                                                {"metrics", "end_s", "end"},
+                                                {"metrics", "offset_s", "offset_samples"},
+                                                {"setpoint.steps", "at_s", "at"}};
+  return keys;
+}
 
 std::string seconds_key_of(const ParamDecl& d) {
   if (d.unit == "samples" && (d.type == ParamType::integer || d.type == ParamType::number)) return seconds_name(d.name);
@@ -86,19 +96,22 @@ struct TimeTable {
 std::vector<TimeTable> time_tables(const toml::table& root) {
   std::vector<TimeTable> out;
   const auto add = [&](std::string path, const toml::node* n, std::optional<PluginKind> kind,
-                       std::vector<std::pair<const char*, const char*>> host_keys) {
+                       std::string_view host_section) {
+    std::vector<std::pair<const char*, const char*>> host_keys;
+    for (const HostTimeKey& k : host_time_keys())
+      if (k.section == host_section) host_keys.emplace_back(k.seconds_key, k.key);
     if (const toml::table* t = n ? n->as_table() : nullptr) out.push_back({std::move(path), t, kind, std::move(host_keys)});
   };
-  add("experiment", root.get("experiment"), std::nullopt, {{"horizon_s", "samples"}});
-  add("metrics", root.get("metrics"), std::nullopt, {{"start_s", "start"}, {"end_s", "end"}, {"offset_s", "offset_samples"}});
+  add("experiment", root.get("experiment"), std::nullopt, "experiment");
+  add("metrics", root.get("metrics"), std::nullopt, "metrics");
   if (const toml::array* steps = root.at_path("setpoint.steps").as_array())
     for (std::size_t i = 0; i < steps->size(); ++i)
-      add("setpoint.steps[" + std::to_string(i) + "]", &(*steps)[i], std::nullopt, {{"at_s", "at"}});
-  add("predictor", root.get("predictor"), PluginKind::predictor, {});
-  add("controller", root.get("controller"), PluginKind::controller, {});
+      add("setpoint.steps[" + std::to_string(i) + "]", &(*steps)[i], std::nullopt, "setpoint.steps");
+  add("predictor", root.get("predictor"), PluginKind::predictor, "");
+  add("controller", root.get("controller"), PluginKind::controller, "");
   if (const toml::array* ds = root["disturbance"].as_array())
     for (std::size_t i = 0; i < ds->size(); ++i)
-      add("disturbance[" + std::to_string(i) + "]", &(*ds)[i], PluginKind::disturbance, {});
+      add("disturbance[" + std::to_string(i) + "]", &(*ds)[i], PluginKind::disturbance, "");
   return out;
 }
 

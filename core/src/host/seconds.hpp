@@ -21,8 +21,20 @@
 #include "document.hpp"
 
 #include <optional>
+#include <vector>
 
 namespace delaylab {
+
+// The host's own keys in seconds, one list for the conversion and the
+// experiment-file reference (a plugin's follow from its declarations,
+// seconds_key_of). Each stands for an integer key in samples of `section`
+// ("setpoint.steps": every step of the list).
+struct HostTimeKey {
+  const char* section;      // "experiment", "metrics", "setpoint.steps"
+  const char* seconds_key;  // "horizon_s"
+  const char* key;          // "samples"
+};
+const std::vector<HostTimeKey>& host_time_keys();
 
 // The key in seconds a parameter may be given by ("ti_s" for ti, declared in
 // samples; "slope_per_s" for a slope per sample), or "" when it has none.
