@@ -26,7 +26,7 @@ std::string controller(const std::string& law, const std::string& limits) {
 
 }  // namespace
 
-TEST_CASE("predictive laws: with limits they are not linear, say why, run, and stay within the limits") {
+TEST_CASE("predictive laws with limits: not linear, say why, run within the limits") {
   for (const char* plant : {first_order_plant, second_order_plant}) {
     for (const auto& law : predictive_laws) {
       const std::string toml = experiment(plant, "plugin = \"kfp\"\nrw_over_rv = 1.0\n", controller(law, ""),
@@ -51,7 +51,7 @@ TEST_CASE("predictive laws: with limits they are not linear, say why, run, and s
   }
 }
 
-TEST_CASE("predictive laws keep the applied input: after saturation the deadbeat law still gives y(t+d+1) = y*(t)") {
+TEST_CASE("predictive laws keep the applied input: deadbeat again right after a saturation") {
   // A perfect model and no noise: the Smith predictor's ŷ(t+i|t) are the true
   // future outputs, so whenever u(t) is inside the limits Eqs. 31 and 32 place
   // y(t+d+1) on the set point exactly, provided the u (or Δu) history they
@@ -83,7 +83,7 @@ TEST_CASE("predictive laws keep the applied input: after saturation the deadbeat
   }
 }
 
-TEST_CASE("incremental_predictive does not wind up: u leaves the limit as soon as the error reverses") {
+TEST_CASE("incremental_predictive does not wind up: u leaves the limit at once") {
   // The first-order plant's gain is −0.1717/(1 − 0.9321) ≈ −2.53: y* = 1 needs
   // u ≈ −0.395, beyond u_min = −0.2, so u sits on the limit with a persisting
   // error until y* returns to 0 at t = 200. An integrator of the unclamped Δu
