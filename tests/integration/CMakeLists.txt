@@ -202,9 +202,12 @@ add_test(NAME "docs: links resolve and docs/README.md lists every page"
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh links ${PROJECT_SOURCE_DIR})
 add_test(NAME "docs: nothing cites a document outside the repository"
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh references ${PROJECT_SOURCE_DIR})
+add_test(NAME "docs: a measured time says it was measured, or that it is an estimate"
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.sh figures ${PROJECT_SOURCE_DIR})
 set_tests_properties("docs: plugins.md and the experiment-file tables are current"
   "docs: a source shown in a page is the file" "docs: links resolve and docs/README.md lists every page"
-  "docs: nothing cites a document outside the repository" PROPERTIES LABELS "docs;integration")
+  "docs: nothing cites a document outside the repository"
+  "docs: a measured time says it was measured, or that it is an estimate" PROPERTIES LABELS "docs;integration")
 
 # The README's code blocks, run in a scratch folder as a reader would (the
 # tour, the grid, the out-of-tree plugin, which installs this build with

@@ -6,6 +6,7 @@
 #   docs_check.sh sources ROOT        a block marked <!-- source: FILE --> is FILE, verbatim
 #   docs_check.sh links ROOT          every relative link of README.md and docs/*.md names a file,
 #                                     and docs/README.md lists every page
+#   docs_check.sh figures ROOT        every paragraph quoting a time in ns, µs or ms says it was measured or estimated
 #   docs_check.sh references ROOT     no file cites a document outside the repository (a design note of the workshop)
 set -euo pipefail
 mode=$1
@@ -86,6 +87,18 @@ references)
     "$root/plugins" "$root/reports" "$root/experiments" "$root/tests" "$root/cmake" "$root/scripts" \
     "$root/CMakeLists.txt" "$root/Makefile" --exclude=docs_check.sh || true)
   [[ -z $hits ]] || { printf '%s\n' "$hits"; fail "files cite documents outside the repository; cite docs/ instead"; }
+  ;;
+figures)
+  # a measured time (a number of ns, µs or ms) is worthless without its conditions: every paragraph of
+  # docs/*.md that quotes one says it was measured (and then on what, how and when) or that it is an
+  # estimate; figures in seconds are not checked (too many are sample times). The README's Performance
+  # section states its conditions once, at its top.
+  root=$1
+  for page in "$root"/docs/*.md; do
+    bad=$(awk 'BEGIN { RS = "" } /^```/ { next } /[0-9] ?(ns|µs|ms)([^a-zA-Z]|$)/ && !/[Mm]easured|[Ee]stimate/ {
+                 print substr($0, 1, 120) "…" }' "$page")
+    [[ -z $bad ]] || fail "$(basename "$page") quotes a time without saying it was measured (when, on what) or estimated: $bad"
+  done
   ;;
 *)
   fail "unknown mode $mode"
