@@ -55,6 +55,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc freetype)
 find_package(PNG 1.6 REQUIRED)
 find_package(SQLite3 3.31 REQUIRED)   # result stores (core/src/host/result_store.hpp)
+find_package(NLopt 2.7 REQUIRED CONFIG)  # `delaylab tune` (core/src/host/tune/)
 include(cmake/delaylab_pch.cmake)
 
 # Warnings are errors in our own code, set per target.

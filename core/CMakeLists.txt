@@ -38,6 +38,7 @@ delaylab_warnings(delaylab_core)
 delaylab_use_pch(delaylab_core host)
 delaylab_runpath(delaylab_core "$ORIGIN")
 
+add_subdirectory(src/host/tune)  # `delaylab tune`: its files join delaylab_core
 add_subdirectory(cli)
 
 install(TARGETS delaylab_plugin_api EXPORT delaylabTargets

@@ -20,6 +20,7 @@ packages=(
   libopencv-dev libopencv-contrib-dev
   libpng-dev             # PNG encoding (reports), decoding in tests
   libsqlite3-dev         # result stores of grids (--resume, --shard, merge)
+  libnlopt-cxx-dev       # delaylab tune: COBYLA, the constrained derivative-free search
   libjemalloc-dev        # the delaylab command's allocator (core/cli/allocator.cpp)
   openmpi-bin libopenmpi-dev   # delaylab-mpi (mpirun -n N), built when MPI is found
   fonts-dejavu-core      # plot text

@@ -15,6 +15,7 @@ inline constexpr int exit_ok = 0;
 inline constexpr int exit_run_failed = 1;
 inline constexpr int exit_bad_input = 2;
 inline constexpr int exit_expectation_failed = 3;
+inline constexpr int exit_infeasible = 4;  // tune: no setting of a cell meets its constraints
 
 struct CommonOptions {
   std::vector<std::filesystem::path> plugin_path;
@@ -76,6 +77,8 @@ struct AnalyzeSelection {
   std::vector<std::string> where;  // --where axis=value, repeatable
 };
 int command_analyze(const RunOptions& opt, bool json, const AnalyzeSelection& select, const CommonOptions& common);
+// `delaylab tune EXP.toml`: the [tune] section on each cell (tune_cmd.cpp).
+int command_tune(const RunOptions& opt, const CommonOptions& common);
 int command_suite(const std::filesystem::path& dir, const RunOptions& opt, const CommonOptions& common);
 // `delaylab merge OUT STORE...`: the outputs of the grid whose shards' result stores are given.
 int command_merge(const std::filesystem::path& out, const std::vector<std::filesystem::path>& stores,

@@ -1,6 +1,7 @@
 // delaylab command line. Exit codes: 0 ok, 1 a run failed (diverged, non-finite,
 // plugin error), 2 bad input (experiment file, parameter, plugin, output
-// folder), 3 an expectation failed, 130 / 143 stopped by SIGINT / SIGTERM.
+// folder), 3 an expectation failed, 4 tune found no setting that meets the
+// constraints, 130 / 143 stopped by SIGINT / SIGTERM.
 #include "commands.hpp"
 #include "config.hpp"
 #include "interrupt.hpp"
@@ -26,7 +27,8 @@ namespace {
 // What --help ends with: what a script and a shell need to know.
 constexpr const char* help_footer =
     "Exit codes: 0 ok, 1 a run failed (diverged, non-finite value, plugin error), 2 bad input (experiment file,\n"
-    "--set, plugin, parameter, output folder), 3 an expectation failed, 130 / 143 stopped by SIGINT / SIGTERM.\n"
+    "--set, plugin, parameter, output folder), 3 an expectation failed, 4 tune: no setting meets the constraints,\n"
+    "130 / 143 stopped by SIGINT / SIGTERM.\n"
     "Plugins are searched in this delaylab's own plugin folder, then in DELAYLAB_PLUGIN_PATH (folders or\n"
     "libraries, ':'-separated), then in each --plugin-path. `delaylab help COMMAND` shows a command's options.";
 
@@ -188,6 +190,18 @@ int main(int argc, char** argv) {
                           "on a grid: analyse the cell(s) whose coordinates match axis=value (repeatable)");
   add_common(analyze_cmd);
 
+  RunOptions tune;
+  auto* tune_cmd = app.add_subcommand(
+      "tune", "the best setting of an experiment's [tune] knobs for its criterion under its constraints, per cell");
+  tune_cmd->add_option("experiment", tune.file, "experiment file (TOML) with a [tune] section")->required();
+  tune_cmd->add_option("--out", tune.out, "output folder (default: out/<experiment name>)");
+  tune_cmd->add_option("--set", tune.overrides, "override a parameter or a [tune] key: path=value");
+  tune_cmd->add_option("--jobs,-j", tune.jobs, "cells tuned in parallel (0 or none given: one a core)")
+      ->check(whole_number(0, delaylab::max_jobs));
+  tune_cmd->add_flag("--quiet,-q", tune.quiet, "print only what could not be met");
+  tune_cmd->add_flag("--reduced", tune.reduced, "apply the file's [reduced] overrides");
+  add_common(tune_cmd);
+
   auto* help_cmd = app.add_subcommand("help", "show this help, or a command's: delaylab help run");
   std::string help_topic;
   help_cmd->add_option("command", help_topic, "the command to explain");
@@ -276,6 +290,7 @@ int main(int argc, char** argv) {
     if (*examples_cmd) return command_examples(common);
     if (*analyze_cmd) return command_analyze(analyze, analyze_json, analyze_select, common);
     if (*suite_cmd) return command_suite(suite_dir, suite, common);
+    if (*tune_cmd) return command_tune(tune, common);
     if (*merge_cmd) return command_merge(merge_out, merge_stores, merge, common);
   } catch (const Interrupted& e) {
     if (::isatty(2)) std::cerr << '\n';  // below the progress bar

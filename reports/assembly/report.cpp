@@ -1045,8 +1045,37 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
 
 }  // namespace delaylab::reports
 
+namespace delaylab::reports {
+void write_line_figure(const LineFigure& figure, const std::filesystem::path& png) {
+  Figure fig;
+  fig.name = figure.name;
+  fig.title = figure.title;
+  Axes axes;
+  axes.x_label = figure.x_label;
+  axes.y_label = figure.y_label;
+  axes.log_x = figure.log_x;
+  axes.log_y = figure.log_y;
+  for (const auto& l : figure.lines) {
+    Series s;
+    s.label = l.label;
+    s.x = l.x;
+    s.y = l.y;
+    s.markers = l.markers;
+    s.step = l.step;
+    axes.series.push_back(std::move(s));
+  }
+  fig.subplots.push_back(std::move(axes));
+  try {
+    write_png(fig, png);
+  } catch (const std::exception& e) {
+    throw ConfigError(png.string() + ": figure '" + figure.name + "' could not be drawn: " + e.what());
+  }
+}
+}  // namespace delaylab::reports
+
 extern "C" const delaylab::reports::ReportFunctions* delaylab_report_functions() {
   using namespace delaylab::reports;
-  static constexpr ReportFunctions functions{&check_plots, &write_plots, &write_index_html, &html_escape, &html_numbers};
+  static constexpr ReportFunctions functions{&check_plots,  &write_plots,  &write_index_html,
+                                             &html_escape,  &html_numbers, &write_line_figure};
   return &functions;
 }

@@ -87,6 +87,22 @@ std::string html_numbers(const std::string& s);
 // their values, failures, the experiment file, provenance.
 void write_index_html(const ReportInput& in, const std::vector<std::string>& pngs);
 
+// A figure of lines that is no grid's plot (`delaylab tune`: the criterion
+// along the search, the trade-off curve): one subplot, each line with its
+// legend entry; a NaN breaks a line. Writes `png`; throws ConfigError naming it.
+struct LineFigure {
+  struct Line {
+    std::string label;
+    std::vector<double> x, y;
+    bool markers = false;
+    bool step = false;
+  };
+  std::string name, title, x_label, y_label;
+  bool log_x = false, log_y = false;
+  std::vector<Line> lines;
+};
+void write_line_figure(const LineFigure& figure, const std::filesystem::path& png);
+
 // The functions above, for a program that loads this library only when it
 // needs them (the CLI, core/cli/report_library.hpp): the library brings
 // OpenCV, FreeType and HarfBuzz with it.
@@ -96,6 +112,7 @@ struct ReportFunctions {
   decltype(&reports::write_index_html) write_index_html;
   decltype(&reports::html_escape) html_escape;
   decltype(&reports::html_numbers) html_numbers;
+  decltype(&reports::write_line_figure) write_line_figure;
 };
 
 }  // namespace delaylab::reports

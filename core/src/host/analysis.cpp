@@ -149,6 +149,7 @@ nlohmann::json closed_loop_json(const Experiment& e, const ExactAnalysis& a) {
                               {"pred", finite_or_null(a.variance[Out::pred])}};
   if (!a.not_stationary.empty()) j["not_stationary"] = a.not_stationary;
   j["offsets"] = {{"setpoint_step", finite_or_null(a.offset_setpoint)}, {"load_step", finite_or_null(a.offset_load)}};
+  j["ise"] = {{"setpoint_step", finite_or_null(a.ise_setpoint)}, {"load_step", finite_or_null(a.ise_load)}};
   if (a.stable && a.margins_note.empty()) {
     const Margins& m = a.margins;
     nlohmann::json mj = {{"gain_margin", finite_or_null(m.gain_margin)},

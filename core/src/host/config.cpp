@@ -689,7 +689,7 @@ class Resolver {
 
 const std::vector<std::string> known_sections = {"experiment", "plant",       "model",   "predictor", "controller",
                                                  "setpoint",   "disturbance", "metrics", "grid",      "plot",
-                                                 "expect",     "reduced"};
+                                                 "expect",     "reduced",     "tune"};
 
 // The declarations of the host's own sections, built once: every grid cell
 // resolves against them.
@@ -763,7 +763,7 @@ Experiment Resolver::resolve() const {
     const std::string near = did_you_mean(key, known_sections);
     if (!near.empty()) msg += "; did you mean [" + near + "]?";
     msg += " (valid: experiment, plant, model, predictor, controller, setpoint, [[disturbance]], metrics, grid, "
-           "[[plot]], [[expect]], reduced)";
+           "[[plot]], [[expect]], reduced, tune)";
     fail(loc(key, k, &v), key, msg);
   }
   Experiment e;

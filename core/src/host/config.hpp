@@ -140,6 +140,7 @@ class ExperimentDocument {
   friend std::optional<std::size_t> count_cells(const ExperimentDocument&);
   friend std::vector<struct Expectation> parse_expectations(const ExperimentDocument&, const struct Grid&);
   friend std::vector<struct PlotSpec> parse_plots(const ExperimentDocument&);
+  friend struct TuneAccess;  // tune/tune.cpp: reads [tune], writes tuned.toml
 };
 
 // The sections whose keys are declared like a plugin's parameters

@@ -390,6 +390,23 @@ void analyze_stable(ExactAnalysis& out, const ClosedLoop& cl, const Composition&
   const Eigen::VectorXd xl = lu.solve(cl.Bxi.head(Nl));
   out.offset_load = cl.C.row(Out::e).head(Nl).dot(xl) + cl.Dxi(Out::e);
 
+  // ISE of the same responses from rest: e(t) − e(∞) = −c Alᵗ x_s, so
+  // Σ_{t≥0} (e(t) − e(∞))² = x_sᵀ W x_s with W = Alᵀ W Al + cᵀ c; with an
+  // offset (|e(∞)| beyond rounding) the sum is infinite
+  try {
+    const Eigen::RowVectorXd ce = cl.C.row(Out::e).head(Nl);
+    const Eigen::MatrixXd gramian = solve_discrete_lyapunov(Al.transpose(), ce.transpose() * ce);
+    auto ise = [&](const Eigen::VectorXd& xs, double offset) {
+      const double scale = std::max(1.0, xs.cwiseAbs().maxCoeff());
+      if (!(std::fabs(offset) <= 1e-9 * scale)) return std::numeric_limits<double>::infinity();
+      return std::max(0.0, xs.dot(gramian * xs));
+    };
+    out.ise_setpoint = ise(xs, out.offset_setpoint);
+    out.ise_load = ise(xl, out.offset_load);
+  } catch (const Error&) {
+    // stable only to rounding: the sum does not converge in double precision; no value
+  }
+
   if (out.stable) try {
       out.margins = loop_margins(*comp.open);
     } catch (const Error& ex) {
@@ -458,7 +475,8 @@ const std::vector<std::string>& exact_metric_names() {
                                   "exact_gain_margin",     "exact_phase_margin",    "exact_delay_margin",
                                   "exact_delay_margin_samples", "exact_delay_margin_s",
                                   "exact_gain_margin_lower", "exact_ms",              "exact_ms_omega",
-                                  "exact_mt",              "exact_mt_omega"};
+                                  "exact_mt",              "exact_mt_omega",        "exact_ise_setpoint",
+                                  "exact_ise_load"};
     for (const auto& m : expected_of()) n.push_back("expected_" + m);
     return n;
   }();
@@ -487,7 +505,9 @@ std::vector<double> exact_metric_values(const ExactAnalysis& a) {
        m ? a.margins.ms : nan,
        m ? a.margins.ms_omega : nan,
        m ? a.margins.mt : nan,
-       m ? a.margins.mt_omega : nan};
+       m ? a.margins.mt_omega : nan,
+       a.ise_setpoint,
+       a.ise_load};
   for (const auto& m : expected_of()) v.push_back(a.expected ? a.expected->at(m) : nan);
   return v;
 }

@@ -12,6 +12,12 @@
 //                                       a unit step of ξ (Eqs. 26 and 30 at
 //                                       work: the KFP's G_F(1) ≠ 1 leaves an
 //                                       offset after a load, the MKFP's none)
+//   ISE                                 Σ e(t)², t ≥ 0, of the noise-free
+//                                       response to a unit step of y* and of
+//                                       ξ from rest: x_sᵀ W x_s with x_s the
+//                                       loop's steady state and W its
+//                                       observability Gramian of e (a
+//                                       Lyapunov sum); infinite with an offset
 //   margins                             margins.hpp
 //   expected metrics                    the expected value of each Monte Carlo
 //                                       metric (metrics.hpp) over the
@@ -85,6 +91,9 @@ struct ExactAnalysis {
   std::array<double, ClosedLoop::output_count> variance;
   std::string not_stationary;  // why, for each reported output that has none
   double offset_setpoint = nan, offset_load = nan;
+  // Σ e² of the noise-free unit-step responses (∞ with an offset): what
+  // `delaylab tune` minimises for a load or a set-point change
+  double ise_setpoint = nan, ise_load = nan;
   Margins margins;
   std::string margins_note;     // why margins are missing
   double sample_time_s = 0.0;   // the plant's Ts (Experiment::sample_time_s): the delay margin in seconds

@@ -44,7 +44,7 @@ GridCell::GridCell(std::size_t index_, nlohmann::json coords_, std::shared_ptr<c
     : index(index_), coords(std::move(coords_)), base_(std::move(base)), changes_(std::move(changes)) {}
 
 ExperimentDocument GridCell::document() const {
-  static const std::set<std::string> grid_tables = {"grid", "plot", "expect"};
+  static const std::set<std::string> grid_tables = {"grid", "plot", "expect", "tune"};  // tune: `delaylab tune`
   const ExperimentDocument::Impl& from = *base_->impl_;
   auto impl = std::make_unique<ExperimentDocument::Impl>();
   for (auto&& [k, v] : from.root)

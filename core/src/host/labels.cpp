@@ -110,6 +110,8 @@ std::string metric_label(const std::string& metric) {
       {"spectral_radius", "spectral radius of the loop"},
       {"offset_setpoint", "offset after a unit y* step"},
       {"offset_load", "offset after a unit load step"},
+      {"ise_setpoint", "Σ e² after a unit y* step (noise-free)"},
+      {"ise_load", "Σ e² after a unit load step (noise-free)"},
       {"gain_margin", "gain margin"},
       {"phase_margin", "phase margin [°]"},
       {"delay_margin", "delay margin [samples]"},
