@@ -108,6 +108,8 @@ delaylab_itest_executable(cli)
 add_dependencies(itest_cli delaylab_share)
 delaylab_itest_executable(hostile)
 delaylab_itest_executable(exact_cli)
+delaylab_itest_executable(tune_cli)
+add_dependencies(itest_tune_cli delaylab_report)  # tune draws its figures
 delaylab_itest_executable(inputs)
 # it runs grids whose reports are drawn: the report library must exist
 add_dependencies(itest_inputs delaylab_report)

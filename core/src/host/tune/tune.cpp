@@ -164,11 +164,14 @@ std::optional<TuneSpec> parse_tune(const ExperimentDocument& document) {
 
   // subject_to
   if (const toml::node* s = t->get("subject_to")) {
-    const toml::array* a = s->as_array();
-    if (!a) fail("subject_to", s, "expected a list of constraints, e.g. [\"exact_ms <= 1.4\"]");
+    // one constraint may be written alone (what --set tune.subject_to="…" gives)
+    toml::array one;
+    if (s->is_string()) one.push_back(*s->as_string());
+    const toml::array* a = s->is_string() ? &one : s->as_array();
+    if (!a) fail("subject_to", s, "expected a list of constraints, e.g. [\"exact_ms <= 1.4\"], or one of them");
     for (std::size_t i = 0; i < a->size(); ++i) {
-      const toml::node* c = a->get(i);
-      const std::string key = "subject_to[" + std::to_string(i) + "]";
+      const toml::node* c = s->is_string() ? s : a->get(i);
+      const std::string key = s->is_string() ? "subject_to" : "subject_to[" + std::to_string(i) + "]";
       const std::string form = "expected \"METRIC <= BOUND\" or \"METRIC >= BOUND\", e.g. \"exact_ms <= 1.4\"";
       if (!c->is_string()) fail(key, c, form);
       TuneConstraint con;

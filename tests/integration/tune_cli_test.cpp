@@ -1,0 +1,121 @@
+// `delaylab tune` as a user meets it (docs/tuning.md): the optimum printed
+// with its active constraint, tuned.toml that `delaylab run` runs to the
+// tuned criterion, a grid tuned cell by cell with the same bytes for any
+// --jobs, an infeasible bound (exit 4, naming the constraint), and bad input
+// (exit 2, naming file, line and what is valid).
+#include "cli_runner.hpp"
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <vector>
+
+using Catch::Matchers::Contains;
+namespace fs = std::filesystem;
+
+namespace {
+nlohmann::json json_of(const fs::path& file) { return nlohmann::json::parse(itest::read_text(file)); }
+
+// every file below `dir`, relative, in order
+std::vector<fs::path> files_below(const fs::path& dir) {
+  std::vector<fs::path> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) out.push_back(fs::relative(e.path(), dir));
+  std::sort(out.begin(), out.end());
+  return out;
+}
+}  // namespace
+
+TEST_CASE("tune cli: the optimum, its active constraint, and a tuned.toml that runs to the tuned criterion", "[tune]") {
+  const fs::path dir = itest::fresh_dir("tune_fopdt");
+  const auto r = itest::delaylab({"tune", itest::experiment("tune_fopdt.toml").string(), "--out", (dir / "t").string()});
+  INFO(r.out << r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Contains("minimised exact_ise_load subject to exact_ms <= 1.4") && Contains("controller.kp") &&
+                        Contains("controller.ti") && Contains("ACTIVE"));
+  const auto t = json_of(dir / "t" / "tune.json");
+  const auto& cell = t["cells"][0];
+  CHECK(cell["status"] == "optimum");
+  CHECK(cell["constraints"][0]["active"] == true);
+  CHECK(cell["constraints"][0]["value"].get<double>() <= 1.4);
+  CHECK(fs::exists(dir / "t" / "index.html"));
+  CHECK(fs::exists(dir / "t" / "search.png"));
+  const double tuned = cell["criterion"]["value"].get<double>();
+
+  const auto run = itest::delaylab({"run", (dir / "t" / "tuned.toml").string(), "--out", (dir / "run").string(), "-q"});
+  INFO(run.err);
+  REQUIRE(run.exit_code == 0);
+  const auto s = json_of(dir / "run" / "summary.json");
+  CHECK(s["metrics"]["exact_ise_load"].get<double>() == Approx(tuned).epsilon(1e-12));
+  CHECK(s["metrics"]["exact_ms"].get<double>() <= 1.4);
+}
+
+TEST_CASE("tune cli: a grid is tuned cell by cell, with the same bytes for --jobs 1 and 2", "[tune]") {
+  const fs::path dir = itest::fresh_dir("tune_grid");
+  for (const char* jobs : {"1", "2"}) {
+    const auto r = itest::delaylab(
+        {"tune", itest::experiment("tune_grid.toml").string(), "--out", (dir / jobs).string(), "--jobs", jobs, "-q"});
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+  }
+  const auto one = files_below(dir / "1");
+  REQUIRE(one == files_below(dir / "2"));
+  CHECK(std::count(one.begin(), one.end(), fs::path("tuned/cell-3.toml")) == 1);
+  CHECK(std::count(one.begin(), one.end(), fs::path("pareto-cell-0.png")) == 1);
+  for (const auto& f : one) {
+    if (f.filename() == ".delaylab-output") continue;  // the marker names its generation
+    INFO(f);
+    CHECK(itest::read_text(dir / "1" / f) == itest::read_text(dir / "2" / f));
+  }
+  const auto t = json_of(dir / "1" / "tune.json");
+  REQUIRE(t["cells"].size() == 4);
+  for (const auto& c : t["cells"]) {
+    CHECK(c["status"] == "optimum");
+    CHECK(c["pareto"]["curve"].size() == 4);
+  }
+  // each cell's tuned file runs that cell
+  const auto run = itest::delaylab({"run", (dir / "1" / "tuned" / "cell-2.toml").string(), "--out", (dir / "run").string(), "-q"});
+  REQUIRE(run.exit_code == 0);
+  CHECK(json_of(dir / "run" / "summary.json")["metrics"]["exact_ise_load"].get<double>() ==
+        Approx(t["cells"][2]["criterion"]["value"].get<double>()).epsilon(1e-12));
+}
+
+TEST_CASE("tune cli: a bound no loop can meet is infeasible: exit 4, naming the constraint and the best reached", "[tune]") {
+  const fs::path dir = itest::fresh_dir("tune_infeasible");
+  const auto r = itest::delaylab({"tune", itest::experiment("tune_fopdt.toml").string(), "--set",
+                                  "tune.subject_to=exact_ms <= 0.9", "--out", (dir / "t").string(), "-q"});
+  INFO(r.out << r.err);
+  CHECK(r.exit_code == 4);
+  CHECK_THAT(r.out, Contains("INFEASIBLE") && Contains("'exact_ms <= 0.9' cannot be met") && Contains("smallest exact_ms"));
+  const auto t = json_of(dir / "t" / "tune.json");
+  CHECK(t["cells"][0]["status"] == "infeasible");
+  CHECK_FALSE(fs::exists(dir / "t" / "tuned.toml"));  // no tuned loop to run
+}
+
+TEST_CASE("tune cli: bad input is exit 2 with file, line and what would be valid; nothing is written", "[tune]") {
+  const fs::path dir = itest::fresh_dir("tune_bad");
+  const std::string file = itest::experiment("tune_fopdt.toml").string();
+  auto tune = [&](const std::vector<std::string>& sets) {
+    std::vector<std::string> args = {"tune", file, "--out", (dir / "t").string()};
+    for (const auto& s : sets) args.insert(args.end(), {"--set", s});
+    return itest::delaylab(args);
+  };
+  const auto knob = tune({"tune.vary={\"controller.kpp\" = [0.1, 1.0]}"});
+  CHECK(knob.exit_code == 2);
+  CHECK_THAT(knob.err, Contains("tune.vary \"controller.kpp\"") && Contains("controller 'pid' has no parameter 'kpp'") &&
+                           Contains("did you mean 'kp'"));
+  const auto metric = tune({"tune.minimize=exact_ise"});
+  CHECK(metric.exit_code == 2);
+  CHECK_THAT(metric.err, Contains("--set tune.minimize=exact_ise") && Contains("is no metric") &&
+                             Contains("exact_ise_load"));
+  const auto line = tune({"tune.tolerance=1.0"});
+  CHECK(line.exit_code == 2);
+  CHECK_THAT(line.err, Contains("tune.tolerance") && Contains("1e-12 … 0.1"));
+  const auto none = itest::delaylab({"tune", itest::experiment("good.toml").string(), "--out", (dir / "t").string()});
+  CHECK(none.exit_code == 2);
+  CHECK_THAT(none.err, Contains("no [tune] section"));
+  CHECK_FALSE(fs::exists(dir / "t"));
+  // `run` and `validate` accept a file with [tune] (and ignore it)
+  CHECK(itest::delaylab({"validate", file}).exit_code == 0);
+}
