@@ -93,7 +93,7 @@ TEST_CASE("tune cli: a bound no loop can meet is infeasible: exit 4, naming the 
   CHECK_FALSE(fs::exists(dir / "t" / "tuned.toml"));  // no tuned loop to run
 }
 
-TEST_CASE("tune cli: bad input is exit 2 with file, line and what would be valid; nothing is written", "[tune]") {
+TEST_CASE("tune cli: bad input is exit 2 with file, line and what would be valid, and nothing is written", "[tune]") {
   const fs::path dir = itest::fresh_dir("tune_bad");
   const std::string file = itest::experiment("tune_fopdt.toml").string();
   auto tune = [&](const std::vector<std::string>& sets) {
