@@ -162,6 +162,13 @@ void print_closed_loop(const Experiment& e, const nlohmann::json& j) {
   const auto& o = j["offsets"];
   row("offset, unit y* step", o["setpoint_step"].is_null() ? "none" : g(o["setpoint_step"].get<double>()) + "  (e(∞))");
   row("offset, unit load step", o["load_step"].is_null() ? "none" : g(o["load_step"].get<double>()) + "  (e(∞) after ξ = 1)");
+  if (j.contains("ise")) {  // Σ e² of the noise-free step responses; null: infinite (an offset) or none
+    auto ise = [&](const char* step) {
+      if (!j["ise"][step].is_null()) return g(j["ise"][step].get<double>());
+      return !o[step].is_null() && std::fabs(o[step].get<double>()) > 0 ? std::string("∞ (the offset persists)") : std::string("none");
+    };
+    row("ISE, unit y* / load step", ise("setpoint_step") + " / " + ise("load_step") + "  (Σ e², noise-free, from rest)");
+  }
   if (j["margins"].is_null()) {
     row("margins", "none: " + j["margins_note"].get<std::string>());
   } else {
