@@ -43,11 +43,21 @@ void check_knobs(const TuneSpec& spec, const Grid& grid, const std::vector<Resol
   for (const auto& k : spec.knobs) {
     const PluginSpec* lacking = nullptr;
     bool applies = false;
+    bool selected = false;
     for (const auto& c : cells) {
+      if (!tune_knob_selects(k, c.cell->coords)) continue;
+      selected = true;
       const PluginSpec* p = tune_knob_applies(*c.experiment, k.path);
       applies = applies || p == nullptr;
       if (p && !lacking) lacking = p;
     }
+    if (!selected)
+      throw ConfigError(k.at + ": tune.vary \"" + k.path + "\": where = " + k.where.dump() +
+                        " matches no cell of the grid (its axes: " + [&] {
+                          std::string a;
+                          for (const auto& x : grid.axes) a += (a.empty() ? "" : ", ") + x;
+                          return a.empty() ? std::string("none") : a;
+                        }() + ")");
     if (applies || !lacking) continue;
     const std::string key = k.path.substr(k.path.rfind('.') + 1);
     std::vector<std::string> names;
@@ -63,7 +73,8 @@ void check_knobs(const TuneSpec& spec, const Grid& grid, const std::vector<Resol
   }
   for (std::size_t c = 0; c < cells.size(); ++c) {
     bool any = false;
-    for (const auto& k : spec.knobs) any = any || tune_knob_applies(*cells[c].experiment, k.path) == nullptr;
+    for (const auto& k : spec.knobs)
+      any = any || (tune_knob_selects(k, grid.cells[c].coords) && tune_knob_applies(*cells[c].experiment, k.path) == nullptr);
     if (!any)
       throw ConfigError(spec.at + ": tune.vary: grid cell " + std::to_string(c) + " " + grid.cells[c].coords.dump() +
                         " has none of the knobs (" + who(cells[c].experiment->predictor) + ", " +
@@ -152,6 +163,72 @@ reports::LineFigure search_figure(const TuneSpec& spec, const TuneResult& r, con
 
 std::string html(const std::string& s) { return report_library().html_escape(s); }
 
+// compare = {axis, reference, along}: checked against the grid before anything is tuned
+void check_compare(const TuneSpec& spec, const Grid& grid) {
+  if (spec.compare_axis.empty()) return;
+  auto has = [&](const std::string& a) { return std::find(grid.axes.begin(), grid.axes.end(), a) != grid.axes.end(); };
+  std::string axes;
+  for (const auto& a : grid.axes) axes += (axes.empty() ? "" : ", ") + a;
+  for (const auto* a : {&spec.compare_axis, &spec.compare_along})
+    if (!has(*a)) throw ConfigError(spec.at + ": tune.compare: '" + *a + "' is no axis of the grid (its axes: " + (axes.empty() ? "none" : axes) + ")");
+  bool found = false;
+  std::string values;
+  for (const auto& c : grid.cells) {
+    const auto& v = c.coords[spec.compare_axis];
+    found = found || (v.is_string() && v.get<std::string>() == spec.compare_reference);
+    const std::string text = v.is_string() ? v.get<std::string>() : v.dump();
+    if (values.find("'" + text + "'") == std::string::npos) values += (values.empty() ? "'" : ", '") + text + "'";
+  }
+  if (!found)
+    throw ConfigError(spec.at + ": tune.compare: reference '" + spec.compare_reference + "' is no value of " +
+                      spec.compare_axis + " (its values: " + values + ")");
+}
+
+// Each cell's criterion over its reference cell's, for the constraints as
+// given and for each bound of the trade-off curve.
+struct Ratio {
+  std::size_t cell, reference;
+  std::string label;    // the choice, and the other coordinates that differ
+  std::string setting;  // "subject_to", or the pareto bound
+  double along, criterion, reference_criterion;
+};
+
+std::vector<Ratio> comparison(const TuneSpec& spec, const Grid& grid, const std::vector<TuneResult>& results) {
+  std::vector<Ratio> out;
+  if (spec.compare_axis.empty()) return out;
+  std::string base_setting;
+  for (const auto& c : spec.constraints) base_setting += (base_setting.empty() ? "" : ", ") + c.text;
+  if (base_setting.empty()) base_setting = "stable";
+  for (std::size_t c = 0; c < grid.cells.size(); ++c) {
+    const auto& coords = grid.cells[c].coords;
+    if (coords[spec.compare_axis] == spec.compare_reference) continue;
+    for (std::size_t r = 0; r < grid.cells.size(); ++r) {
+      const auto& rc = grid.cells[r].coords;
+      if (rc[spec.compare_axis] != spec.compare_reference) continue;
+      bool same = true;
+      for (const auto& a : grid.axes)
+        if (a != spec.compare_axis) same = same && same_coordinate(rc[a], coords[a]);
+      if (!same) continue;
+      std::string label = coords[spec.compare_axis].is_string() ? coords[spec.compare_axis].get<std::string>()
+                                                                 : coords[spec.compare_axis].dump();
+      for (const auto& a : grid.axes)
+        if (a != spec.compare_axis && a != spec.compare_along) label += ", " + a + " = " + coords[a].dump();
+      const double along = coords[spec.compare_along].is_number() ? coords[spec.compare_along].get<double>() : std::nan("");
+      auto crit = [](bool ok, double v) { return ok ? v : std::nan(""); };
+      out.push_back({c, r, label, base_setting, along, crit(results[c].feasible, results[c].best.criterion),
+                     crit(results[r].feasible, results[r].best.criterion)});
+      for (std::size_t k = 0; k < results[c].pareto.size() && k < results[r].pareto.size(); ++k) {
+        const auto& p = results[c].pareto[k];
+        if (spec.pareto + " <= " + num(p.bound) == base_setting) continue;  // the constraints as given, above
+        out.push_back({c, r, label, spec.pareto + " <= " + num(p.bound), along, crit(p.feasible, p.best.criterion),
+                       crit(results[r].pareto[k].feasible, results[r].pareto[k].best.criterion)});
+      }
+      break;
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 int command_tune(const RunOptions& opt, const CommonOptions& common) {
@@ -171,6 +248,7 @@ int command_tune(const RunOptions& opt, const CommonOptions& common) {
                       " cells on its own; at most 10000");
   std::vector<ResolvedCell> cells = resolve_cells(grid, reg, false);
   check_knobs(spec, grid, cells);
+  check_compare(spec, grid);
   const Experiment& base = *cells.front().experiment;
 
   std::filesystem::path target = opt.out.empty() ? std::filesystem::path("out") / base.name : opt.out;
@@ -262,6 +340,56 @@ int command_tune(const RunOptions& opt, const CommonOptions& common) {
     if (!search.lines.empty()) rows += "<p><img src=\"search" + suffix + ".png\" alt=\"the criterion along the search\"></p>\n";
     if (!pareto_png.empty()) rows += "<p><img src=\"" + pareto_png + "\" alt=\"the trade-off curve\"></p>\n";
   }
+  // the comparison: each choice's criterion over the reference's, along an axis
+  const std::vector<Ratio> ratios = comparison(spec, grid, results);
+  if (!spec.compare_axis.empty()) {
+    nlohmann::json cmp = nlohmann::json::array();
+    std::string csv = "choice,setting," + spec.compare_along + ",criterion,reference_criterion,ratio\n";
+    std::string table = "<h2>" + html(spec.minimize) + " against " + html(spec.compare_reference) +
+                        "</h2>\n<table><tr><th>choice</th><th>under</th><th>" + html(spec.compare_along) +
+                        "</th><th>" + html(spec.minimize) + "</th><th>" + html(spec.compare_reference) +
+                        "</th><th>ratio</th></tr>\n";
+    reports::LineFigure f;
+    f.name = "compare";
+    f.title = spec.minimize + " of each scheme at its best, over " + spec.compare_reference + "'s at its best";
+    f.x_label = spec.compare_along;
+    f.y_label = spec.minimize + " / " + spec.compare_reference + "'s";
+    if (!opt.quiet) std::cout << spec.minimize << " against " << spec.compare_reference << " (each tuned on its own):\n";
+    for (const auto& r : ratios) {
+      const double ratio = r.criterion / r.reference_criterion;
+      cmp.push_back({{"cell", r.cell}, {"reference_cell", r.reference}, {"choice", r.label}, {"setting", r.setting},
+                     {spec.compare_along, r.along}, {"criterion", std::isfinite(r.criterion) ? nlohmann::json(r.criterion) : nlohmann::json()},
+                     {"reference_criterion", std::isfinite(r.reference_criterion) ? nlohmann::json(r.reference_criterion) : nlohmann::json()},
+                     {"ratio", std::isfinite(ratio) ? nlohmann::json(ratio) : nlohmann::json()}});
+      csv += "\"" + r.label + "\",\"" + r.setting + "\"," + num(r.along) + "," + num(r.criterion) + "," +
+             num(r.reference_criterion) + "," + num(ratio) + "\n";
+      table += "<tr><td>" + html(r.label) + "</td><td>" + html(r.setting) + "</td><td>" + num(r.along) + "</td><td>" +
+               num(r.criterion) + "</td><td>" + num(r.reference_criterion) + "</td><td>" + num(ratio) + "</td></tr>\n";
+      if (!opt.quiet)
+        std::printf("  %-24s %-22s %s = %-8s ratio %s\n", r.label.c_str(), r.setting.c_str(), spec.compare_along.c_str(),
+                    num(r.along).c_str(), num(ratio).c_str());
+      const std::string line = r.label + " (" + r.setting + ")";
+      auto it = std::find_if(f.lines.begin(), f.lines.end(), [&](const auto& l) { return l.label == line; });
+      if (it == f.lines.end()) it = f.lines.insert(f.lines.end(), {line, {}, {}, true, false});
+      it->x.push_back(r.along);
+      it->y.push_back(std::isfinite(ratio) ? ratio : std::nan(""));
+    }
+    out["comparison"] = {{"axis", spec.compare_axis}, {"reference", spec.compare_reference},
+                         {"along", spec.compare_along}, {"ratios", cmp}};
+    write_file_atomically(dir / "comparison.csv", csv);
+    std::erase_if(f.lines, [](const auto& l) { return std::none_of(l.y.begin(), l.y.end(), [](double v) { return std::isfinite(v); }); });
+    bool positive = !f.lines.empty();
+    for (const auto& l : f.lines)
+      for (double x : l.x) positive = positive && x > 0;
+    f.log_x = positive;
+    if (!f.lines.empty()) {
+      report_library().write_line_figure(f, dir / "compare.png");
+      table += "</table>\n<p><img src=\"compare.png\" alt=\"the comparison\"></p>\n";
+    } else {
+      table += "</table>\n";
+    }
+    rows = table + rows;
+  }
   write_file_atomically(dir / "tune.json", out.dump(2) + "\n");
   std::string under;
   for (const auto& c : spec.constraints) under += (under.empty() ? "" : ", ") + c.text;
@@ -269,8 +397,9 @@ int command_tune(const RunOptions& opt, const CommonOptions& common) {
                         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>tune " + html(base.name) +
                             "</title></head><body>\n<h1>Tuning " + html(base.name) + "</h1>\n<p>Minimised " +
                             html(spec.minimize) + " subject to " + html(under.empty() ? "a stable loop" : under + " and a stable loop") +
-                            ", by COBYLA (NLopt) from the best feasible points of a " + std::to_string(spec.grid_points) +
-                            "-point-per-knob grid (docs/tuning.md).</p>\n" + rows + "</body></html>\n");
+                            ", by COBYLA (NLopt) from the best feasible points of a coarse grid of " +
+                            (spec.grid_points ? std::to_string(spec.grid_points) : std::string("21, 11, 6, 4 or 3")) +
+                            " points per knob (docs/tuning.md).</p>\n" + rows + "</body></html>\n");
   generation.commit();
   if (!opt.quiet) std::cout << base.name << ": tune.json, " << (cells.size() == 1 ? "tuned.toml" : "tuned/") << ", index.html -> " << target.string() << '\n';
   return all_feasible ? exit_ok : exit_infeasible;

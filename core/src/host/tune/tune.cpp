@@ -47,8 +47,9 @@ std::string number(double v) {
 bool is_exact(const std::string& m) { return m.rfind("exact_", 0) == 0; }
 bool is_expected(const std::string& m) { return m.rfind("expected_", 0) == 0; }
 
-const std::vector<std::string> tune_keys = {"vary",  "minimize",  "subject_to", "pareto",          "pareto_bounds",
-                                            "grid_points", "starts", "tolerance", "max_evaluations", "fresh_seeds"};
+const std::vector<std::string> tune_keys = {"vary",        "minimize", "subject_to", "pareto",          "pareto_bounds",
+                                            "grid_points", "starts",   "tolerance",  "max_evaluations", "fresh_seeds",
+                                            "compare"};
 
 }  // namespace
 
@@ -60,6 +61,25 @@ const PluginSpec* tune_knob_applies(const Experiment& e, const std::string& path
   for (const PluginSpec* p : plugins)
     if (p->section == section) return p->entry && p->entry->param(key) != nullptr ? nullptr : p;
   return nullptr;
+}
+
+long tune_grid_points(const TuneSpec& spec, std::size_t knobs) {
+  if (spec.grid_points) return spec.grid_points;
+  return knobs <= 1 ? 21 : knobs == 2 ? 11 : knobs == 3 ? 6 : knobs == 4 ? 4 : 3;
+}
+
+bool tune_knob_selects(const TuneKnob& knob, const nlohmann::json& coords) {
+  for (auto it = knob.where.begin(); it != knob.where.end(); ++it) {
+    if (!coords.contains(it.key())) return false;
+    const nlohmann::json& have = coords[it.key()];
+    bool any = false;
+    if (it->is_array())
+      for (const auto& v : *it) any = any || same_coordinate(have, v);
+    else
+      any = same_coordinate(have, *it);
+    if (!any) return false;
+  }
+  return true;
 }
 
 bool TuneSpec::needs_expected() const {
@@ -138,8 +158,13 @@ std::optional<TuneSpec> parse_tune(const ExperimentDocument& document) {
       knob.max = number_of(key, a->get(1));
     } else if (const toml::table* r = v.as_table()) {
       for (auto&& [rk, rv] : *r)
-        if (rk.str() != "min" && rk.str() != "max" && rk.str() != "log")
-          fail(key + "." + std::string(rk.str()), &rv, "unknown key (valid: min, max, log)");
+        if (rk.str() != "min" && rk.str() != "max" && rk.str() != "log" && rk.str() != "where")
+          fail(key + "." + std::string(rk.str()), &rv, "unknown key (valid: min, max, log, where)");
+      if (const toml::node* w = r->get("where")) {
+        if (!w->is_table())
+          fail(key + ".where", w, "expected the coordinates of the cells the knob is varied in, e.g. { controller = \"PID\" }");
+        knob.where = toml_to_json(*w);
+      }
       knob.min = number_of(key + ".min", r->get("min"));
       knob.max = number_of(key + ".max", r->get("max"));
       if (const toml::node* l = r->get("log")) {
@@ -221,6 +246,21 @@ std::optional<TuneSpec> parse_tune(const ExperimentDocument& document) {
     fail("pareto_bounds", b, "needs pareto = \"METRIC\"");
   }
 
+  if (const toml::node* c = t->get("compare")) {
+    const toml::table* ct = c->as_table();
+    const std::string form = "expected { axis = \"predictor\", reference = \"PI\", along = \"plant.theta\" }: the "
+                             "choice axis, the choice every other is divided by, and the axis of the figure";
+    if (!ct) fail("compare", c, form);
+    for (auto&& [ck, cv] : *ct) {
+      if (ck.str() != "axis" && ck.str() != "reference" && ck.str() != "along")
+        fail("compare." + std::string(ck.str()), &cv, "unknown key (valid: axis, reference, along)");
+      if (!cv.is_string()) fail("compare." + std::string(ck.str()), &cv, "expected a string; " + form);
+    }
+    if (!ct->get("axis") || !ct->get("reference") || !ct->get("along")) fail("compare", c, form);
+    spec.compare_axis = ct->get("axis")->as_string()->get();
+    spec.compare_reference = ct->get("reference")->as_string()->get();
+    spec.compare_along = ct->get("along")->as_string()->get();
+  }
   if (auto v = integer_of("grid_points", 2, 1000)) spec.grid_points = *v;
   if (auto v = integer_of("starts", 1, 100)) spec.starts = *v;
   if (auto v = integer_of("max_evaluations", 10, 1000000)) spec.max_evaluations = *v;
@@ -229,16 +269,15 @@ std::optional<TuneSpec> parse_tune(const ExperimentDocument& document) {
     spec.tolerance = number_of("tolerance", n);
     if (!(spec.tolerance >= 1e-12 && spec.tolerance <= 0.1)) fail("tolerance", n, "expected a number in 1e-12 … 0.1");
   }
-  // the starting grid: about 20–120 candidates, whatever the number of knobs
+  // the starting grid, at most 10^6 candidates (by default 21 … 243: tune_grid_points)
   const std::size_t n = spec.knobs.size();
   std::uint64_t cells = 1;
-  const long per = spec.grid_points ? spec.grid_points : n == 1 ? 21 : n == 2 ? 11 : n == 3 ? 6 : n == 4 ? 4 : 3;
+  const long per = tune_grid_points(spec, n);
   for (std::size_t i = 0; i < n && cells <= 1000000; ++i) cells *= static_cast<std::uint64_t>(per);
-  if (cells > 1000000)
-    fail(t->get("grid_points") ? "grid_points" : "vary", t->get("grid_points") ? t->get("grid_points") : vary,
+  if (cells > 1000000 && spec.grid_points)
+    fail("grid_points", t->get("grid_points"),
          "the starting grid would have more than 10^6 candidates (" + std::to_string(per) + " per knob, " +
              std::to_string(n) + " knobs); lower grid_points");
-  spec.grid_points = per;
   return spec;
 }
 
@@ -278,7 +317,7 @@ class Evaluator {
     const Experiment base = doc_.resolve(registry_);
     seed_ = base.seed;
     for (std::size_t k = 0; k < spec.knobs.size(); ++k)
-      if (declared(base, spec.knobs[k].path)) knobs_.push_back(k);
+      if (declared(base, spec.knobs[k].path) && tune_knob_selects(spec.knobs[k], cell.coords)) knobs_.push_back(k);
     criterion_ = source_of(spec.minimize);
     for (const auto& c : spec.constraints) add_metric(c.metric);
     if (!spec.pareto.empty()) add_metric(spec.pareto);
@@ -427,7 +466,7 @@ class Search {
   TuneResult run() {
     TuneResult r;
     const std::size_t n = ev_.knobs().size();
-    const long m = spec_.grid_points;
+    const long m = grid_points_ = tune_grid_points(spec_, n);
     // the grid, in a fixed order (the first knob fastest)
     std::vector<std::vector<double>> grid;
     std::size_t total = 1;
@@ -483,7 +522,20 @@ class Search {
           feasible = h;
       if (feasible) starts.push_back(units_[*feasible - first_]);
     }
-    for (auto u : starts) r.searches.push_back(local(u, false));
+    // COBYLA's linear models can stall where a constraint is a maximum over
+    // frequency (Ms switches peaks) and stop short: each search is restarted
+    // from where it ended, with a fresh simplex, while that still improves
+    // the criterion (at most 5 times)
+    for (auto u : starts) {
+      std::string how = local(u, false);
+      for (int restart = 0; restart < 5; ++restart) {
+        const double before = best_criterion();
+        const std::string again = local(u, false);
+        if (!(best_criterion() < before - 1e-9 * std::fabs(before))) break;
+        how = again + " after " + std::to_string(restart + 1) + " restart(s)";
+      }
+      r.searches.push_back(how);
+    }
 
     // the best feasible candidate of all, the first of equals
     std::optional<std::size_t> best;
@@ -512,6 +564,14 @@ class Search {
   }
 
  private:
+  // the least criterion of this search's feasible candidates so far (∞: none)
+  double best_criterion() const {
+    double b = inf;
+    for (std::size_t h = first_; h < history_.size(); ++h)
+      if (history_[h].feasible() && std::isfinite(history_[h].criterion)) b = std::min(b, history_[h].criterion);
+    return b;
+  }
+
   // a is worse than b: unstable, or more violation (the first of equals kept)
   static bool worse(const TuneEvaluation& a, const TuneEvaluation& b) {
     if (a.stable != b.stable) return b.stable;
@@ -545,7 +605,7 @@ class Search {
     opt.set_upper_bounds(std::vector<double>(n, 1.0));
     opt.set_xtol_abs(spec_.tolerance);
     opt.set_maxeval(static_cast<int>(spec_.max_evaluations));
-    opt.set_initial_step(0.5 / static_cast<double>(spec_.grid_points - 1));
+    opt.set_initial_step(0.5 / static_cast<double>(grid_points_ - 1));
     struct Call {
       Search* search;
       std::size_t constraint;  // constraints_.size(): stability
@@ -657,6 +717,7 @@ class Search {
   std::vector<std::vector<double>> units_;  // u of each of this search's records
   std::size_t first_ = npos;                // this search's first entry of history_
   double penalty_ = 1.0;
+  long grid_points_ = 2;
   std::exception_ptr error_;
 };
 
@@ -810,7 +871,7 @@ nlohmann::json tune_spec_json(const TuneSpec& spec) {
                       {"minimize", spec.minimize},
                       {"subject_to", constraints},
                       {"method", "COBYLA (NLopt) from the best feasible points of a coarse grid"},
-                      {"grid_points", spec.grid_points},
+                      {"grid_points", spec.grid_points ? nlohmann::json(spec.grid_points) : nlohmann::json("by the number of knobs a cell varies")},
                       {"starts", spec.starts},
                       {"tolerance", spec.tolerance},
                       {"max_evaluations", spec.max_evaluations}};

@@ -42,6 +42,9 @@ struct TuneKnob {
   double min = 0.0, max = 1.0;
   bool log = false;  // searched on log10 of the value (min > 0)
   std::string at;    // file:line:column of its entry
+  // only in the grid cells whose coordinates match (as [[expect]] `where`
+  // matches them; empty: every cell that declares the knob)
+  nlohmann::json where = nlohmann::json::object();
 };
 
 struct TuneConstraint {
@@ -58,11 +61,15 @@ struct TuneSpec {
   std::vector<TuneConstraint> constraints;
   std::string pareto;                 // a constrained metric's trade-off curve, or empty
   std::vector<double> pareto_bounds;  // the bounds on it, in order
-  long grid_points = 0;               // per knob of the starting grid; 0: 21, 11, 6, 4, 3 for 1, 2, 3, 4, 5+ knobs
+  long grid_points = 0;               // per knob of the starting grid; 0: by the knobs a cell varies (tune_grid_points)
   long starts = 3;                    // local searches, from the best feasible grid points
   double tolerance = 1e-6;            // on each knob, as a fraction of its (log) range
   long max_evaluations = 1000;        // per local search
   long fresh_seeds = 5;               // Monte Carlo criteria: re-evaluations of the optimum with other seeds
+  // compare = { axis = "predictor", reference = "PI", along = "plant.theta" }: each
+  // cell's criterion as a ratio to the reference choice's in the cell that
+  // differs from it in `axis` alone, as a table and a figure over `along`
+  std::string compare_axis, compare_reference, compare_along;
   std::string at;                     // the section's file:line:column
   std::string file;                   // the experiment file, for messages
   // what the evaluation needs: exact metrics, expected ones, Monte Carlo runs
@@ -126,6 +133,11 @@ std::string tuned_toml(const GridCell& cell, const TuneSpec& spec, const TuneRes
 // host's sections (experiment, model, metrics, setpoint) have every key they
 // accept. nullptr when it applies; else the plugin section that lacks it.
 const PluginSpec* tune_knob_applies(const Experiment& e, const std::string& path);
+// Whether a cell's coordinates match a knob's `where`.
+// Points per knob of a cell's starting grid: grid_points, or 21, 11, 6, 4, 3
+// for a cell that varies 1, 2, 3, 4, 5+ knobs.
+long tune_grid_points(const TuneSpec& spec, std::size_t knobs);
+bool tune_knob_selects(const TuneKnob& knob, const nlohmann::json& coords);
 
 // The result as JSON (tune.json's entry of a cell).
 nlohmann::json tune_result_json(const TuneSpec& spec, const TuneResult& result);
