@@ -74,6 +74,25 @@ TEST_CASE("tune cli: a grid is tuned cell by cell, with the same bytes for --job
     CHECK(c["status"] == "optimum");
     CHECK(c["pareto"]["curve"].size() == 4);
   }
+  // the knob with `where` is varied in its one cell
+  for (std::size_t c = 0; c < 4; ++c) CHECK(t["cells"][c]["values"].contains("predictor.alpha") == (c == 3));
+  // the comparison: each SP cell's criterion over the PI cell of its dead time, under each bound
+  const auto& ratios = t["comparison"]["ratios"];
+  REQUIRE(ratios.size() == 2 * 4);  // two SP cells × (Ms ≤ 1.4 as given, and the curve's 1.2, 1.6, 1.8)
+  for (const auto& r : ratios) {
+    CHECK(r["choice"] == "SP");
+    const auto& cell = t["cells"][r["cell"].get<std::size_t>()];
+    const auto& ref = t["cells"][r["reference_cell"].get<std::size_t>()];
+    CHECK(ref["coords"]["predictor"] == "PI");
+    CHECK(ref["coords"]["plant.theta"] == cell["coords"]["plant.theta"]);
+    CHECK(r["ratio"].get<double>() == Approx(r["criterion"].get<double>() / r["reference_criterion"].get<double>()));
+    if (r["setting"] == "exact_ms <= 1.4") {
+      CHECK(r["criterion"].get<double>() == cell["criterion"]["value"].get<double>());
+      CHECK(r["reference_criterion"].get<double>() == ref["criterion"]["value"].get<double>());
+    }
+  }
+  CHECK(std::count(one.begin(), one.end(), fs::path("compare.png")) == 1);
+  CHECK(std::count(one.begin(), one.end(), fs::path("comparison.csv")) == 1);
   // each cell's tuned file runs that cell
   const auto run = itest::delaylab({"run", (dir / "1" / "tuned" / "cell-2.toml").string(), "--out", (dir / "run").string(), "-q"});
   REQUIRE(run.exit_code == 0);
@@ -112,6 +131,12 @@ TEST_CASE("tune cli: bad input is exit 2 with file, line and what would be valid
   const auto line = tune({"tune.tolerance=1.0"});
   CHECK(line.exit_code == 2);
   CHECK_THAT(line.err, Contains("tune.tolerance") && Contains("1e-12 … 0.1"));
+  const auto compare = tune({"tune.compare={axis = \"predictor\", reference = \"PI\", along = \"plant.theta\"}"});
+  CHECK(compare.exit_code == 2);
+  CHECK_THAT(compare.err, Contains("tune.compare: 'predictor' is no axis of the grid"));
+  const auto where = tune({"tune.vary={\"controller.kp\" = { min = 0.1, max = 1.0, where = { predictor = \"SP\" } }}"});
+  CHECK(where.exit_code == 2);
+  CHECK_THAT(where.err, Contains("matches no cell of the grid"));
   const auto none = itest::delaylab({"tune", itest::experiment("good.toml").string(), "--out", (dir / "t").string()});
   CHECK(none.exit_code == 2);
   CHECK_THAT(none.err, Contains("no [tune] section"));
