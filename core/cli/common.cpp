@@ -3,6 +3,7 @@
 #include "exact.hpp"
 #include "report_library.hpp"
 #include "sizes.hpp"
+#include "tune.hpp"
 
 #include <delaylab/limits.hpp>
 
@@ -101,6 +102,7 @@ CheckedExperiment check_document(ExperimentDocument doc, const RunOptions& opt, 
   out.expectations = parse_expectations(out.document, out.grid);
   check_analysis_expectations(out.expectations, out.grid, out.cells);
   out.plots = parse_plots(out.document);
+  (void)parse_tune(out.document);  // [tune] is `delaylab tune`'s, but a mistake in it is one of the file's
   // every first run draws a picture: one cell and no [[plot]] gets the response figure
   if (out.plots.empty() && out.cells.size() == 1) out.plots.push_back(default_response_plot(*out.cells.front().experiment));
   out.plotted = report_library().check_plots(out.plots, out.grid, out.cells);

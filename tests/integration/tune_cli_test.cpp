@@ -141,6 +141,9 @@ TEST_CASE("tune cli: bad input is exit 2 with file, line and what would be valid
   CHECK(none.exit_code == 2);
   CHECK_THAT(none.err, Contains("no [tune] section"));
   CHECK_FALSE(fs::exists(dir / "t"));
-  // `run` and `validate` accept a file with [tune] (and ignore it)
+  // `run` and `validate` accept a file with [tune], and check it
   CHECK(itest::delaylab({"validate", file}).exit_code == 0);
+  const auto checked = itest::delaylab({"validate", file, "--set", "tune.minimize=exact_ise"});
+  CHECK(checked.exit_code == 2);
+  CHECK_THAT(checked.err, Contains("tune.minimize") && Contains("is no metric"));
 }
