@@ -9,6 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <map>
+#include <string>
 #include <vector>
 
 using Catch::Matchers::Contains;
@@ -146,4 +148,37 @@ TEST_CASE("tune cli: bad input is exit 2 with file, line and what would be valid
   const auto checked = itest::delaylab({"validate", file, "--set", "tune.minimize=exact_ise"});
   CHECK(checked.exit_code == 2);
   CHECK_THAT(checked.err, Contains("tune.minimize") && Contains("is no metric"));
+}
+
+TEST_CASE("tune cli: the equal-robustness study, reduced to the shortest and longest dead time, shows what docs/studies.md says holds",
+          "[tune][study]") {
+  const fs::path dir = itest::fresh_dir("tune_study");
+  const auto r = itest::delaylab({"tune", (itest::source_dir() / "../../experiments/studies/tuned-at-equal-robustness.toml").string(),
+                                  "--reduced", "--out", (dir / "t").string(), "-q"});
+  INFO(r.out << r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto t = json_of(dir / "t" / "tune.json");
+  REQUIRE(t["cells"].size() == 10);
+  for (const auto& c : t["cells"]) CHECK(c["status"] == "optimum");
+  // ratio[scheme][θ][bound]
+  std::map<std::string, std::map<double, std::map<std::string, double>>> ratio;
+  for (const auto& x : t["comparison"]["ratios"]) {
+    const std::string scheme = x["choice"].get<std::string>().substr(0, x["choice"].get<std::string>().find(','));
+    ratio[scheme][x["plant.theta"].get<double>()][x["setting"].get<std::string>()] = x["ratio"].get<double>();
+  }
+  const std::string tight = "exact_ms <= 1.4", loose = "exact_ms <= 2";
+  for (const char* s : {"PID", "SP", "FSP", "MKFP"})
+    for (double theta : {0.1, 5.0})
+      for (const auto& b : {tight, loose}) {
+        INFO(s << " θ/τ = " << theta << " " << b);
+        CHECK(ratio[s][theta][b] < 1.0);  // at equal robustness every scheme beats PI
+      }
+  // PID's gain over PI shrinks as the dead time grows
+  CHECK(ratio["PID"][0.1][tight] < ratio["PID"][5.0][tight]);
+  // short dead time: PID beats the Smith predictor under either bound
+  CHECK(ratio["PID"][0.1][tight] < ratio["SP"][0.1][tight]);
+  CHECK(ratio["PID"][0.1][loose] < ratio["SP"][0.1][loose]);
+  // long dead time: the Smith predictor beats PID only where the bound leaves room (Ms ≤ 2, not Ms ≤ 1.4)
+  CHECK(ratio["SP"][5.0][loose] < ratio["PID"][5.0][loose]);
+  CHECK(ratio["PID"][5.0][tight] < ratio["SP"][5.0][tight]);
 }
