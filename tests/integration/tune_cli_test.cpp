@@ -102,6 +102,28 @@ TEST_CASE("tune cli: a grid is tuned cell by cell, with the same bytes for --job
         Approx(t["cells"][2]["criterion"]["value"].get<double>()).epsilon(1e-12));
 }
 
+TEST_CASE("tune cli: a Monte Carlo criterion: the same bytes for any --jobs, fresh seeds, a tuned file that runs to it",
+          "[tune]") {
+  const fs::path dir = itest::fresh_dir("tune_mc");
+  for (const char* jobs : {"1", "2"}) {
+    const auto r = itest::delaylab(
+        {"tune", itest::experiment("tune_mc.toml").string(), "--out", (dir / jobs).string(), "--jobs", jobs});
+    INFO(r.out << r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK_THAT(r.out, Contains("(95%) over the replicates") && Contains("with fresh seeds"));
+  }
+  for (const char* f : {"tune.json", "tuned/cell-0.toml", "tuned/cell-1.toml", "index.html", "search-cell-0.png"})
+    CHECK(itest::read_text(dir / "1" / f) == itest::read_text(dir / "2" / f));
+  const auto t = json_of(dir / "1" / "tune.json");
+  const auto& criterion = t["cells"][1]["criterion"];
+  CHECK(criterion["fresh_seeds"].size() == 5);
+  CHECK(criterion["ci95"].get<double>() > 0.0);
+  // common random numbers: the tuned file's run (the experiment's seed, cell 0) is the candidate the search saw
+  const auto run = itest::delaylab({"run", (dir / "1" / "tuned" / "cell-1.toml").string(), "--out", (dir / "run").string(), "-q"});
+  REQUIRE(run.exit_code == 0);
+  CHECK(json_of(dir / "run" / "summary.json")["metrics"]["var_e"].get<double>() == criterion["value"].get<double>());
+}
+
 TEST_CASE("tune cli: a bound no loop can meet is infeasible: exit 4, naming the constraint and the best reached", "[tune]") {
   const fs::path dir = itest::fresh_dir("tune_infeasible");
   const auto r = itest::delaylab({"tune", itest::experiment("tune_fopdt.toml").string(), "--set",
