@@ -25,19 +25,20 @@ import sys
 
 # The architecture's rules: a room never depends on these, directly or not.
 FORBIDDEN = {
-    "support": ({"loading", "experiment", "loop", "analysis", "grid", "claims", "output"},
+    "support": ({"loading", "experiment", "loop", "analysis", "grid", "claims", "output", "tune"},
                 "support is the ground floor: it uses no other room"),
-    "loading": ({"experiment", "loop", "analysis", "grid", "claims", "output"},
+    "loading": ({"experiment", "loop", "analysis", "grid", "claims", "output", "tune"},
                 "loading a plugin needs no experiment"),
-    "experiment": ({"loop", "analysis", "grid", "claims", "output"},
+    "experiment": ({"loop", "analysis", "grid", "claims", "output", "tune"},
                    "reading an experiment never depends on running or analysing one"),
-    "loop": ({"analysis", "grid", "claims", "output"},
+    "loop": ({"analysis", "grid", "claims", "output", "tune"},
              "one run of the loop knows nothing of grids, analyses or outputs"),
-    "analysis": ({"loop", "grid", "claims", "output"},
+    "analysis": ({"loop", "grid", "claims", "output", "tune"},
                  "the exact analysis never depends on the loop engine's run or the result store"),
-    "grid": ({"claims", "output"}, "running a grid never depends on the claims or the outputs"),
-    "claims": ({"output"}, "claims are checked on results, not on the files written"),
-    "output": ({"claims"}, "the outputs write what they are given; the claims are the caller's"),
+    "grid": ({"claims", "output", "tune"}, "running a grid never depends on the claims or the outputs"),
+    "claims": ({"output", "tune"}, "claims are checked on results, not on the files written"),
+    "output": ({"claims", "tune"}, "the outputs write what they are given; the claims are the caller's"),
+    "tune": ({"output"}, "a search evaluates cells; what it found is written by its command"),
 }
 
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')

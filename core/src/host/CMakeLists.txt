@@ -15,6 +15,7 @@
 #                the exact analysis over the cells
 #   claims       [[expect]] claims checked on a grid's results
 #   output       the output folder and what goes into it
+#   tune         `delaylab tune`: knobs searched under constraints (NLopt)
 #
 # delaylab_room(NAME [USES room…] [PRIVATE dependency…])
 function(delaylab_room name)
@@ -38,6 +39,7 @@ delaylab_room(analysis USES experiment support PRIVATE TBB::tbb)
 delaylab_room(grid USES loop analysis experiment support PRIVATE TBB::tbb SQLite::SQLite3 tomlplusplus::tomlplusplus)
 delaylab_room(claims USES grid analysis experiment support PRIVATE tomlplusplus::tomlplusplus)
 delaylab_room(output USES grid experiment support PRIVATE TBB::tbb)
+delaylab_room(tune USES claims grid analysis loop experiment support PRIVATE NLopt::nlopt TBB::tbb)
 
 target_compile_definitions(delaylab_room_loading PRIVATE
   BOOST_DLL_USE_STD_FS
