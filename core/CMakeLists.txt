@@ -37,6 +37,7 @@ set_target_properties(delaylab_core PROPERTIES
 delaylab_warnings(delaylab_core)
 delaylab_use_pch(delaylab_core host)
 delaylab_runpath(delaylab_core "$ORIGIN")
+add_subdirectory(src/host/compare)  # delaylab diff's readers (issue 28)
 
 add_subdirectory(cli)
 

@@ -32,6 +32,7 @@ struct RunOptions {
   bool resume = false;   // continue a killed run from its result store
   std::string shard;     // "K/N": run every N-th chunk from K into a store of its own
   std::vector<std::filesystem::path> plugin_path;  // run: the --plugin-path given, for the command that resumes it
+  std::filesystem::path junit;  // run, suite: --junit FILE (ci_formats.hpp)
 };
 
 struct DescribeOptions {
@@ -59,6 +60,8 @@ struct RunOutcome {
   std::size_t failed_runs = 0, runs = 0;
   // "exact: stability changes along …": what run prints, and suite beneath its experiment's line
   std::vector<std::string> boundary_lines;
+  double seconds = 0.0;       // the whole experiment, with its report
+  std::string first_failure{};  // of a failed run: its message and cell (ci_formats.hpp)
 };
 
 int command_run(const RunOptions& opt, const CommonOptions& common);
@@ -78,6 +81,15 @@ struct AnalyzeSelection {
 int command_analyze(const RunOptions& opt, bool json, const AnalyzeSelection& select, const CommonOptions& common);
 int command_suite(const std::filesystem::path& dir, const RunOptions& opt, const CommonOptions& common);
 // `delaylab merge OUT STORE...`: the outputs of the grid whose shards' result stores are given.
+// `delaylab diff BASELINE NEW` (diff_cmd.cpp): 0 no significant change, 1 changes within the
+// tolerances, 3 a claim flipped, a tolerance exceeded or a cell became unstable or failed.
+struct DiffOptions {
+  std::filesystem::path baseline, now, out;
+  std::vector<std::string> tolerances;  // METRIC=P%
+  double exact_tolerance = 1e-9;        // relative, for exact metrics
+  bool allow_different = false, quiet = false;
+};
+int command_diff(const DiffOptions& opt, const CommonOptions& common);
 int command_merge(const std::filesystem::path& out, const std::vector<std::filesystem::path>& stores,
                   const RunOptions& opt, const CommonOptions& common);
 

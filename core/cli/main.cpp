@@ -109,6 +109,7 @@ int main(int argc, char** argv) {
   RunOptions run;
   auto* run_cmd = add_run_command(app, "run an experiment (grid): DIR/summary.json, cells.csv, trace(s), plots, index.html",
                                   "parallel runs (0 or none given: one a core)", run, common);
+  run_cmd->add_option("--junit", run.junit, "also write the claims' verdicts as JUnit XML to FILE (for CI)");
 
   RunOptions merge;
   std::filesystem::path merge_out;
@@ -121,6 +122,22 @@ int main(int argc, char** argv) {
       ->check(whole_number(0, delaylab::max_jobs));
   merge_cmd->add_flag("--quiet,-q", merge.quiet, "no progress output");
   add_common(merge_cmd);
+
+  DiffOptions diff;
+  auto* diff_cmd = app.add_subcommand(
+      "diff", "what changed between two runs of one experiment (or two suites): cells, claims, figures; exit 0/1/3");
+  diff_cmd->add_option("baseline", diff.baseline, "the baseline: a run's or a suite's output folder, or a results.sqlite")
+      ->required();
+  diff_cmd->add_option("new", diff.now, "the run to compare with it, of the same kind")->required();
+  diff_cmd->add_option("--out", diff.out, "report folder (default: out/diff-<experiment or suite name>)");
+  diff_cmd->add_option("--tolerance", diff.tolerances,
+                       "METRIC=P%: a significant change of METRIC beyond P% of the baseline exits 3 (repeatable)");
+  diff_cmd->add_option("--exact-tolerance", diff.exact_tolerance,
+                       "relative change of an exact metric that counts as a change (default 1e-9)");
+  diff_cmd->add_flag("--allow-different", diff.allow_different,
+                     "compare runs of different experiments (another plant, other axes), listing what differs");
+  diff_cmd->add_flag("--quiet,-q", diff.quiet, "print nothing but errors");
+  add_common(diff_cmd);
 
   RunOptions validate;
   auto* validate_cmd = app.add_subcommand("validate", "check an experiment file without running it");
@@ -172,6 +189,7 @@ int main(int argc, char** argv) {
   suite_cmd->add_option("--jobs,-j", suite.jobs, "parallel runs (0 or none given: one a core)")
       ->check(whole_number(0, delaylab::max_jobs));
   suite_cmd->add_flag("--quiet,-q", suite.quiet, "no progress output");
+  suite_cmd->add_option("--junit", suite.junit, "also write every claim's verdict as JUnit XML to FILE (for CI)");
   add_common(suite_cmd);
 
   RunOptions analyze;
@@ -266,7 +284,7 @@ int main(int argc, char** argv) {
     return exit_bad_input;
   }
   // run and suite stop cleanly on SIGINT / SIGTERM; the other commands just end
-  if (*run_cmd || *suite_cmd || *merge_cmd) install_interrupt_handlers();
+  if (*run_cmd || *suite_cmd || *merge_cmd || *diff_cmd) install_interrupt_handlers();
   try {
     if (*run_cmd) return command_run(run, common);
     if (*validate_cmd) return command_validate(validate, common);
@@ -277,6 +295,7 @@ int main(int argc, char** argv) {
     if (*analyze_cmd) return command_analyze(analyze, analyze_json, analyze_select, common);
     if (*suite_cmd) return command_suite(suite_dir, suite, common);
     if (*merge_cmd) return command_merge(merge_out, merge_stores, merge, common);
+    if (*diff_cmd) return command_diff(diff, common);
   } catch (const Interrupted& e) {
     if (::isatty(2)) std::cerr << '\n';  // below the progress bar
     std::cerr << "delaylab: " << e.what() << '\n';

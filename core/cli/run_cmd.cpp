@@ -7,6 +7,7 @@
 // built beside DIR and swapped in at the end (output_generation.hpp). The
 // runs' results go, chunk by chunk, into DIR/results.sqlite as they finish
 // (grid_execution.hpp), from which --resume continues a killed run.
+#include "ci_formats.hpp"
 #include "common.hpp"
 #include "grid_execution.hpp"
 #include "interrupt.hpp"
@@ -99,7 +100,20 @@ int command_validate(const RunOptions& opt, const CommonOptions& common) {
 int command_run(const RunOptions& opt, const CommonOptions& common) {
   RunOptions with_plugins = opt;  // the command that resumes a stopped run names them too
   with_plugins.plugin_path = common.plugin_path;
-  return run_experiment(with_plugins, load_registry(common)).exit_code;
+  check_junit_file(opt.junit);
+  const auto started = std::chrono::steady_clock::now();
+  CiExperiment ci{{}, {}, opt.file};
+  try {
+    ci.outcome = run_experiment(with_plugins, load_registry(common));
+  } catch (const Error& e) {
+    // a refused experiment is a JUnit error, so that the CI's test view shows why nothing ran
+    ci.error = e.what();
+    ci.outcome.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    write_junit(opt.junit, junit_xml("delaylab run " + opt.file.string(), {ci}));
+    throw;
+  }
+  write_junit(opt.junit, junit_xml("delaylab run " + ci.outcome.name, {ci}));
+  return ci.outcome.exit_code;
 }
 
 PreparedRun prepare_run(const RunOptions& opt, const PluginRegistry& reg) {
@@ -366,6 +380,12 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
               << " " << summary["failures"][0]["axes"].dump() << "); the output folder is as it was\n";
     return RunOutcome{exit_run_failed, base.name, base.figure, base.caption, shown, {}, exp, result.failures(), runs, {}};
   }
+  RunOutcome outcome{exit_ok, base.name, base.figure, base.caption, shown, pngs, exp, result.failures(), runs, {}};
+  outcome.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - p.started).count();
+  if (result.failures() > 0)
+    outcome.first_failure = summary["failures"][0]["message"].get<std::string>() + " (cell " +
+                            summary["failures"][0]["cell"].dump() + " " + summary["failures"][0]["axes"].dump() + ")";
+  write_file_atomically(dir / "summary.md", run_summary_markdown({outcome, {}, opt.file}));  // beside index.html
   throw_if_interrupted();
   if (generation) generation->commit();
 
@@ -410,8 +430,7 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
       std::cout << "  " << (v.pass ? "PASS " : (v.json.contains("deviation") ? "DEVIATION " : "FAIL ")) << v.json["name"].get<std::string>()
                 << ": " << v.detail << '\n';
   }
-  RunOutcome outcome{exit_ok, base.name, base.figure, base.caption, shown, pngs, exp, result.failures(), runs,
-                     boundary_lines};
+  outcome.boundary_lines = boundary_lines;
   if (result.failures() > 0) {
     std::cerr << "delaylab: " << base.name << ": " << result.failures() << " of " << runs << " run(s) failed; the first: "
               << summary["failures"][0]["message"].get<std::string>() << " (cell " << summary["failures"][0]["cell"]

@@ -6,6 +6,7 @@
 // folder in it, and a stopped suite leaves the previous OUT as it was.
 // Exit code: the worst of the experiments' (2 bad input, 1 failed runs, 3
 // failed claims).
+#include "ci_formats.hpp"
 #include "common.hpp"
 #include "interrupt.hpp"
 
@@ -33,19 +34,7 @@ struct Entry {
   double seconds = 0;
 };
 
-// pass: every claim holds; deviation: only documented deviations fail;
-// fail: a claim or a run failed; error: the file was refused.
-std::string status_of(const Entry& e) {
-  if (!e.error.empty()) return "error";
-  if (e.outcome.failed_runs > 0) return "failed runs";
-  bool dev = false;
-  for (const auto& v : e.outcome.expectations) {
-    if (v["pass"].get<bool>()) continue;
-    if (!v.contains("deviation")) return "fail";
-    dev = true;
-  }
-  return dev ? "deviation" : "pass";
-}
+std::string status_of(const Entry& e) { return outcome_status(e.outcome, e.error); }
 
 int severity(int code) { return code == exit_bad_input ? 3 : code == exit_run_failed ? 2 : code == exit_expectation_failed ? 1 : 0; }
 
@@ -74,6 +63,7 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
   const std::string suite_name = std::filesystem::canonical(folder).filename().string();  // also of "dir/"
   const std::filesystem::path out = opt.out.empty() ? std::filesystem::path("out") / suite_name : opt.out;
   const PluginRegistry reg = load_registry(common);
+  check_junit_file(opt.junit);
   OutputGeneration generation(out, "suite " + suite_name);
 
   std::vector<Entry> entries;
@@ -100,6 +90,7 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
       std::cerr << "delaylab: error: " << err.what() << '\n';
     }
     e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    e.outcome.seconds = e.seconds;
     if (severity(e.outcome.exit_code) > severity(worst)) worst = e.outcome.exit_code;
     if (!opt.quiet) {
       std::printf("  %-34s %-12s %8s", f.stem().string().c_str(), status_of(e).c_str(), format_duration(e.seconds).c_str());
@@ -170,8 +161,13 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
   }
   h << "</body></html>\n";
   write_file_atomically(generation.staging() / "index.html", h.str());
+  std::vector<CiExperiment> ci;
+  for (const auto& e : entries) ci.push_back({e.outcome, e.error, e.file});
+  const std::string title = opt.title.empty() ? suite_name : opt.title;
+  write_file_atomically(generation.staging() / "summary.md", suite_summary_markdown(title, ci));
   throw_if_interrupted();
   generation.commit();
+  write_junit(opt.junit, junit_xml("delaylab suite " + title, ci));
   if (!opt.quiet)
     std::printf("suite: %zu experiments in %s -> %s\n", entries.size(), format_duration(total).c_str(),
                 (out / "index.html").c_str());

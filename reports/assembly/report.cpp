@@ -1047,6 +1047,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
 
 extern "C" const delaylab::reports::ReportFunctions* delaylab_report_functions() {
   using namespace delaylab::reports;
-  static constexpr ReportFunctions functions{&check_plots, &write_plots, &write_index_html, &html_escape, &html_numbers};
+  static constexpr ReportFunctions functions{&check_plots, &write_plots, &write_index_html, &html_escape, &html_numbers,
+                                              &write_overlay};
   return &functions;
 }

@@ -87,6 +87,13 @@ std::string html_numbers(const std::string& s);
 // their values, failures, the experiment file, provenance.
 void write_index_html(const ReportInput& in, const std::vector<std::string>& pngs);
 
+// `delaylab diff`: plot `name` of two runs of one experiment in one figure,
+// the baseline's data dashed and the new solid, from each run's <plot>.csv
+// text (overlay.cpp); false, and nothing written, for data that draw no
+// overlay (a heat map). Throws PlotError as write_png() does.
+bool write_overlay(const std::string& name, const std::string& baseline_csv, const std::string& new_csv,
+                   const std::filesystem::path& png);
+
 // The functions above, for a program that loads this library only when it
 // needs them (the CLI, core/cli/report_library.hpp): the library brings
 // OpenCV, FreeType and HarfBuzz with it.
@@ -96,6 +103,7 @@ struct ReportFunctions {
   decltype(&reports::write_index_html) write_index_html;
   decltype(&reports::html_escape) html_escape;
   decltype(&reports::html_numbers) html_numbers;
+  decltype(&reports::write_overlay) write_overlay;
 };
 
 }  // namespace delaylab::reports

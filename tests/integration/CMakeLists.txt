@@ -114,6 +114,13 @@ add_dependencies(itest_inputs delaylab_report)
 delaylab_itest_executable(cluster)
 delaylab_itest_executable(store)
 target_link_libraries(itest_store PRIVATE SQLite::SQLite3)  # it edits stores as a user with sqlite3 would
+# --junit and summary.md, and `delaylab diff`: its JUnit files are read by Python's XML parser
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  delaylab_itest_executable(ci)
+  target_compile_definitions(itest_ci PRIVATE DELAYLAB_PYTHON="${Python3_EXECUTABLE}")
+  add_dependencies(itest_ci delaylab_report)
+endif()
 if(TARGET delaylab-mpi)  # the MPI case, where MPI was found
   add_dependencies(itest_cluster delaylab-mpi)
   target_compile_definitions(itest_cluster PRIVATE
@@ -132,6 +139,9 @@ foreach(dir ${plugin_dirs})
     add_dependencies(itest_inputs ${targets})
     add_dependencies(itest_cluster ${targets})
     add_dependencies(itest_store ${targets})
+    if(TARGET itest_ci)
+      add_dependencies(itest_ci ${targets})
+    endif()
   endif()
 endforeach()
 
