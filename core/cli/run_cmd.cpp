@@ -378,7 +378,11 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
               << " run(s) failed, so the plots above could not be drawn; the first: "
               << summary["failures"][0]["message"].get<std::string>() << " (cell " << summary["failures"][0]["cell"]
               << " " << summary["failures"][0]["axes"].dump() << "); the output folder is as it was\n";
-    return RunOutcome{exit_run_failed, base.name, base.figure, base.caption, shown, {}, exp, result.failures(), runs, {}};
+    RunOutcome failed{exit_run_failed, base.name, base.figure, base.caption, shown, {}, exp, result.failures(), runs, {}};
+    failed.first_failure = summary["failures"][0]["message"].get<std::string>() + " (cell " +
+                           summary["failures"][0]["cell"].dump() + " " + summary["failures"][0]["axes"].dump() +
+                           "); the plots could not be drawn, so no report was written";
+    return failed;
   }
   RunOutcome outcome{exit_ok, base.name, base.figure, base.caption, shown, pngs, exp, result.failures(), runs, {}};
   outcome.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - p.started).count();

@@ -84,6 +84,21 @@ TEST_CASE("ci: run --junit on a refused experiment is a JUnit error, and a --jun
   CHECK_FALSE(fs::exists(root / "out2"));
 }
 
+TEST_CASE("ci: run --junit with failed runs: the experiment's runs case fails with the first failure", "[ci]") {
+  const fs::path root = itest::fresh_dir("ci_junit_failed_runs");
+  const fs::path xml = root / "junit.xml";
+  // the wrong sign of the gain: every run diverges
+  const auto r = itest::delaylab({"run", itest::experiment("ci_claims.toml").string(), "--out", (root / "out").string(),
+                                  "--quiet", "--set", "controller.kp=2", "--junit", xml.string()});
+  CHECK(r.exit_code == 1);
+  const nlohmann::json j = parsed_junit(xml);
+  const auto& runs = case_named(j["suites"][0], "ci-claims: runs");
+  CHECK(runs["result"] == "failure");
+  CHECK(runs["message"] == "36 of 36 run(s) failed");
+  CHECK(contains(runs["text"].get<std::string>(), "diverged at sample"));
+  CHECK(contains(runs["text"].get<std::string>(), "(cell 0 {\"predictor.alpha\":1.0})"));
+}
+
 TEST_CASE("ci: summary.md beside index.html: status, claims, figures, and in the folder's marker", "[ci]") {
   const fs::path root = itest::fresh_dir("ci_summary_md");
   const fs::path out = root / "out";
@@ -255,6 +270,23 @@ TEST_CASE("diff: a claim that flipped exits 3", "[ci][diff]") {
   REQUIRE(claims.size() == 1);
   CHECK(claims[0]["name"] == "bounded");
   CHECK(j["experiments"][0]["significant"] == 0);  // the runs themselves are the same
+}
+
+TEST_CASE("diff: a cell that became unstable exits 3 and is named", "[ci][diff]") {
+  const fs::path root = itest::fresh_dir("diff_unstable");
+  // a design model of half the plant's gain: a larger |kp| makes the cell without filter (α = 1) unstable
+  run_claims(root / "a", {"--set", "model.gain_factor=0.5"});
+  run_claims(root / "b", {"--set", "model.gain_factor=0.5", "--set", "controller.kp=-11"});
+  const auto r = itest::delaylab({"diff", (root / "a").string(), (root / "b").string(), "--out", (root / "d").string()});
+  INFO(r.out << r.err);
+  CHECK(r.exit_code == 3);
+  CHECK(contains(r.out, "cell 0 {\"predictor.alpha\":1.0}: ok → unstable"));
+  const nlohmann::json j = diff_json(root / "d");
+  const auto& statuses = j["experiments"][0]["status_changed"];
+  REQUIRE(statuses.size() == 1);
+  CHECK(statuses[0]["new"] == "unstable");
+  CHECK(statuses[0]["worse"] == true);
+  CHECK(contains(itest::read_text(root / "d" / "index.html"), "Cells whose status changed"));
 }
 
 TEST_CASE("diff: another plant is refused, naming the difference, unless --allow-different", "[ci][diff]") {
