@@ -1,7 +1,6 @@
 #include "ci_formats.hpp"
 
 #include "atomic_file.hpp"
-#include "human.hpp"
 #include "utf8.hpp"
 
 #include <delaylab/errors.hpp>
@@ -187,7 +186,7 @@ std::string run_summary_markdown(const CiExperiment& e) {
       << "*\n\n";
   m << o.runs << " run(s)";
   if (o.failed_runs > 0) m << ", **" << o.failed_runs << " failed**; the first: " << md_cell(o.first_failure);
-  m << "; " << format_duration(o.seconds) << " in all.\n\n";
+  m << ".\n\n";  // no timings: the file is the same for the same results, like the tables
   for (const std::string& line : o.boundary_lines) m << "- " << md_cell(line) << '\n';
   if (!o.boundary_lines.empty()) m << '\n';
   if (!o.expectations.empty()) {
@@ -216,14 +215,13 @@ std::string suite_summary_markdown(const std::string& title, const std::vector<C
   }
   std::ostringstream m;
   m << "## " << (passing == experiments.size() ? "✅ " : "❌ ") << md_cell(title) << ": " << passing << " of "
-    << experiments.size() << " experiment(s) pass\n\n| | experiment | status | claims | time |\n|---|---|---|---|---|\n";
+    << experiments.size() << " experiment(s) pass\n\n| | experiment | status | claims |\n|---|---|---|---|\n";
   for (const CiExperiment& e : experiments) {
     const std::string stem = e.file.stem().string(), status = outcome_status(e.outcome, e.error);
     std::size_t pass = 0;
     for (const auto& v : e.outcome.expectations) pass += v["pass"].get<bool>();
     m << "| " << badge(status) << " | " << (e.error.empty() ? "[" + md_cell(stem) + "](" + md_link(stem) + "/index.html)" : md_cell(stem))
-      << " | " << status << " | " << pass << "/" << e.outcome.expectations.size() << " | "
-      << format_duration(e.outcome.seconds) << " |\n";
+      << " | " << status << " | " << pass << "/" << e.outcome.expectations.size() << " |\n";
   }
   m << '\n';
   for (const CiExperiment& e : experiments) {

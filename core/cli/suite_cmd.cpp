@@ -54,7 +54,7 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
   for (const auto& f : files) {
     const std::string stem = f.stem().string();
     std::string why = output_name_problem(stem);
-    if (why.empty() && (stem == "index.html" || stem == output_marker))
+    if (why.empty() && (stem == "index.html" || stem == "summary.md" || stem == output_marker))
       why = "it is the name of the suite's own " + stem + " in the output folder";
     if (!why.empty())
       throw ConfigError(f.string() + ": its outputs would go to the folder '" + stem + "' of the suite's output, and " +

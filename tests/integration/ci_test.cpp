@@ -149,7 +149,7 @@ TEST_CASE("ci: suite --junit and the suite's summary.md: every experiment, the r
 
   const std::string md = itest::read_text(out / "summary.md");
   CHECK(contains(md, "1 of 3 experiment(s) pass"));
-  CHECK(contains(md, "[a_claims](a_claims/index.html) | fail | 1/3"));
+  CHECK(contains(md, "[a_claims](a_claims/index.html) | fail | 1/3 |"));
   CHECK(contains(md, "[b_good](b_good/index.html) | pass | 0/0"));
   CHECK(contains(md, "c_broken | error"));
   CHECK(contains(md, "**a_claims** FAIL impossible"));
@@ -334,4 +334,14 @@ TEST_CASE("diff: two suites, experiment by experiment", "[ci][diff]") {
   r = itest::delaylab({"diff", (root / "main").string(), (root / "new" / "a_claims").string()});
   CHECK(r.exit_code == 2);
   CHECK(contains(r.err, "is a suite's output"));
+}
+
+TEST_CASE("ci: a suite file whose outputs would be the suite's summary.md is refused before running", "[ci]") {
+  const fs::path root = itest::fresh_dir("ci_suite_summary_name");
+  fs::create_directories(root / "suite");
+  fs::copy_file(itest::experiment("good.toml"), root / "suite" / "summary.md.toml");
+  const auto r = itest::delaylab({"suite", (root / "suite").string(), "--out", (root / "out").string(), "-q"});
+  CHECK(r.exit_code == 2);
+  CHECK(contains(r.err, "its outputs would go to the folder 'summary.md'"));
+  CHECK_FALSE(fs::exists(root / "out"));
 }

@@ -270,7 +270,7 @@ TEST_CASE("output: a suite's folder is one generation, and a refused experiment 
   const auto first = itest::delaylab({"suite", suite.string(), "--out", out.string(), "--quiet"});
   INFO(first.err);
   REQUIRE(first.exit_code == 0);
-  CHECK(entries(out) == std::set<std::string>{".delaylab-output", "a-good", "b-old", "index.html"});
+  CHECK(entries(out) == std::set<std::string>{".delaylab-output", "a-good", "b-old", "index.html", "summary.md"});
 
   // the next generation: b-old is gone; c-bad fails when it draws its plot, after its runs
   fs::remove(suite / "b-old.toml");
@@ -279,7 +279,7 @@ TEST_CASE("output: a suite's folder is one generation, and a refused experiment 
   const auto second = itest::delaylab({"suite", suite.string(), "--out", out.string(), "--quiet"});
   INFO(second.err);
   CHECK(second.exit_code == 2);
-  CHECK(entries(out) == std::set<std::string>{".delaylab-output", "a-good", "index.html"});
+  CHECK(entries(out) == std::set<std::string>{".delaylab-output", "a-good", "index.html", "summary.md"});
   CHECK(entries(root / "out") == std::set<std::string>{"s"});
 }
 
