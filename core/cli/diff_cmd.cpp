@@ -11,9 +11,10 @@
 //                (cells.csv: t · sd(new_i − base_i) / √n over the runs of
 //                one seed, which share their noise), else combined,
 //                √(ci95_b² + ci95_n²), the two means taken as independent;
-//   exact:       |new − baseline| > ε · max(|new|, |baseline|), ε from
-//                --exact-tolerance (default 1e-9: the analysis is
-//                deterministic, so only rounding may differ).
+//   exact:       |new − baseline| > max(ε · max(|new|, |baseline|), 1e-12),
+//                ε from --exact-tolerance (default 1e-9: the analysis is
+//                deterministic, so only rounding may differ); so too a
+//                deterministic metric (one replicate: no interval).
 // A significant change beyond its --tolerance METRIC=P% (relative to the
 // baseline) exceeds it. Exit: 0 nothing significant; 1 significant changes
 // within the tolerances given (or none given for that metric), a cell that
@@ -54,6 +55,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr int diff_changed = 1, diff_beyond = 3;
+constexpr double absolute_rounding = 1e-12;  // below it, a difference of exact values is rounding
 
 // One experiment's results as diff reads them.
 struct Results {
@@ -368,7 +370,10 @@ ExperimentDiff compare(const std::string& key, const Results& base, const Result
       const double ca = value_of(mb, "ci95"), cb = value_of(m, "ci95");
       // an interval only where both runs give one (one replicate gives none)
       const bool intervals = !ch.exact && std::isfinite(ca) && std::isfinite(cb) && (ca > 0 || cb > 0);
-      const double rounding = exact_tolerance * std::max(std::abs(ch.baseline), std::abs(ch.now));
+      // rounding: relative to the larger value, and at least an absolute 1e-12, so that an exact value
+      // that is zero up to rounding (an offset of 2e-16 one time, 0 the next) does not change
+      const double rounding = std::max(exact_tolerance * std::max(std::abs(ch.baseline), std::abs(ch.now)),
+                                       absolute_rounding);
       const std::optional<double> paired =
           ch.exact ? std::nullopt
                    : paired_interval(base_runs, b.value("index", std::size_t{0}), new_runs, ch.cell, metric,

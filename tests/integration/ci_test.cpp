@@ -255,6 +255,35 @@ TEST_CASE("diff: a changed controller: significant changes (exit 1), a tolerance
   CHECK(contains(r.err, "METRIC=P%"));
 }
 
+TEST_CASE("diff: an exact metric changes beyond --exact-tolerance, relative to the larger value", "[ci][diff]") {
+  const fs::path root = itest::fresh_dir("diff_exact");
+  run_claims(root / "a", {"--set", "experiment.method=\"both\""});
+  run_claims(root / "b", {"--set", "experiment.method=\"both\"", "--set", "controller.kp=-1.3"});
+  // exact_var_e of each cell, as diff.json reports it
+  const auto exact_var_e = [&](const fs::path& report) {
+    std::vector<nlohmann::json> found;
+    const nlohmann::json j = diff_json(report);
+    for (const auto& c : j["experiments"][0]["changes"])
+      if (c["metric"] == "exact_var_e") found.push_back(c);
+    return found;
+  };
+  auto r = itest::delaylab({"diff", (root / "a").string(), (root / "b").string(), "--out", (root / "d").string(), "-q"});
+  CHECK(r.exit_code == 1);
+  auto found = exact_var_e(root / "d");
+  REQUIRE(found.size() == 3);
+  for (const auto& c : found) {
+    CHECK(c["kind"] == "exact");
+    CHECK(c["interval_kind"] == "relative tolerance");
+    CHECK(c["significant"] == true);  // kp −1.36 → −1.3 moves it by far more than 1e-9
+    const double larger = std::max(std::abs(c["baseline"].get<double>()), std::abs(c["new"].get<double>()));
+    CHECK(c["interval"].get<double>() == Approx(1e-9 * larger));
+  }
+  // a relative change of a few per cent is not one beyond 50%
+  r = itest::delaylab({"diff", (root / "a").string(), (root / "b").string(), "--out", (root / "d").string(), "-q",
+                       "--exact-tolerance", "0.5"});
+  for (const auto& c : exact_var_e(root / "d")) CHECK(c["significant"] == false);
+}
+
 TEST_CASE("diff: a claim that flipped exits 3", "[ci][diff]") {
   const fs::path root = itest::fresh_dir("diff_flipped");
   const std::string text = itest::read_text(itest::experiment("ci_claims.toml"));
