@@ -374,3 +374,23 @@ TEST_CASE("ci: a suite file whose outputs would be the suite's summary.md is ref
   CHECK(contains(r.err, "its outputs would go to the folder 'summary.md'"));
   CHECK_FALSE(fs::exists(root / "out"));
 }
+
+TEST_CASE("diff: a side that is no output is refused with exit 2, naming it and what would be valid", "[ci][diff]") {
+  const fs::path root = itest::fresh_dir("diff_bad_input");
+  run_claims(root / "a");
+  fs::create_directories(root / "empty");
+  fs::create_directories(root / "torn");
+  std::ofstream(root / "torn" / "summary.json") << "{\"experiment\": {";
+  for (const auto& [side, why] : std::vector<std::pair<fs::path, std::string>>{
+           {root / "missing", "does not exist"},
+           {root / "empty", "holds no summary.json"},
+           {root / "torn", "not the summary.json of a delaylab run"}}) {
+    const auto r = itest::delaylab({"diff", (root / "a").string(), side.string(), "--out", (root / "d").string()});
+    INFO(r.err);
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, side.string()));
+    CHECK(contains(r.err, why));
+    CHECK(contains(r.err, "a run's output folder"));
+    CHECK_FALSE(fs::exists(root / "d"));
+  }
+}
