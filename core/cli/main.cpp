@@ -109,7 +109,6 @@ int main(int argc, char** argv) {
   RunOptions run;
   auto* run_cmd = add_run_command(app, "run an experiment (grid): DIR/summary.json, cells.csv, trace(s), plots, index.html",
                                   "parallel runs (0 or none given: one a core)", run, common);
-  run_cmd->add_option("--junit", run.junit, "also write the claims' verdicts as JUnit XML to FILE (for CI)");
 
   RunOptions merge;
   std::filesystem::path merge_out;
@@ -137,6 +136,10 @@ int main(int argc, char** argv) {
   diff_cmd->add_flag("--allow-different", diff.allow_different,
                      "compare runs of different experiments (another plant, other axes), listing what differs");
   diff_cmd->add_flag("--quiet,-q", diff.quiet, "print nothing but errors");
+  diff_cmd->footer(
+      "Exit codes of diff: 0 no significant change, 1 significant changes within the tolerances (or cells, claims,\n"
+      "experiments on one side only), 2 bad input or not the same experiment, 3 a claim flipped, a tolerance is\n"
+      "exceeded, or a cell became unstable or had failed runs (docs/ci.md).");
   add_common(diff_cmd);
 
   RunOptions validate;

@@ -40,6 +40,7 @@ CLI::App* add_run_command(CLI::App& app, const std::string& description, const s
   cmd->add_option("--shard", run.shard,
                   "K/N: run every N-th chunk of the grid from K into out/NAME.shard-K-of-N/results.sqlite "
                   "(combine them with merge)");
+  cmd->add_option("--junit", run.junit, "also write the claims' verdicts as JUnit XML to FILE (for CI)");
   add_plugin_path_option(*cmd, common);
   return cmd;
 }

@@ -19,7 +19,7 @@ CLI::Validator whole_number(long lo, long hi);
 void add_plugin_path_option(CLI::App& command, CommonOptions& common);
 
 // The `run` subcommand and all its options (the experiment, --out, --set,
-// --jobs, --quiet, --reduced, --max-runs, --resume, --shard, --plugin-path).
+// --jobs, --quiet, --reduced, --max-runs, --resume, --shard, --junit, --plugin-path).
 // `jobs_help` says what --jobs counts where the binaries differ.
 CLI::App* add_run_command(CLI::App& app, const std::string& description, const std::string& jobs_help,
                           RunOptions& run, CommonOptions& common);
