@@ -47,6 +47,7 @@
 #include <set>
 #include <sstream>
 #include <tuple>
+#include <unordered_map>
 
 namespace delaylab::cli {
 
@@ -223,10 +224,17 @@ std::vector<std::string> setting_differences(const nlohmann::json& a, const nloh
   return out;
 }
 
-// Each cell's runs that ended well, from cells.csv: cell index → seed →
-// metric → value. Empty without per-run rows (keep_runs off, or a store
-// alone): the comparison then has the aggregates only.
-using RunValues = std::map<std::size_t, std::map<std::string, std::map<std::string, double>>>;
+// Each cell's runs that ended well, from cells.csv: per cell, seed → the
+// run's metrics (NaN where not finite), in the order of `metrics`. Empty
+// without per-run rows (keep_runs off, or a store alone): the comparison
+// then has the aggregates only.
+struct RunValues {
+  std::vector<std::string> metrics;  // cells.csv's metric columns
+  std::map<std::size_t, std::unordered_map<std::string, std::vector<double>>> cells;
+  std::size_t column(const std::string& metric) const {
+    return std::size_t(std::find(metrics.begin(), metrics.end(), metric) - metrics.begin());
+  }
+};
 
 RunValues runs_of(const Results& r) {
   RunValues out;
@@ -241,15 +249,18 @@ RunValues runs_of(const Results& r) {
   };
   const std::size_t cell = column("cell"), seed = column("seed"), status = column("status");
   if (cell != 0 || seed >= header.size() || status >= header.size() || column("replicate") >= header.size()) return out;
+  out.metrics.assign(header.begin() + std::ptrdiff_t(status) + 1, header.end());
   for (std::size_t i = 1; i < rows.size(); ++i) {
     const auto& row = rows[i];
     if (row.size() != header.size() || row[status] != "ok") continue;
-    auto& values = out[std::stoul(row[cell])][row[seed]];
-    for (std::size_t k = status + 1; k < header.size(); ++k) {
+    std::vector<double> values(out.metrics.size(), std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      const std::string& field = row[status + 1 + k];
       char* end = nullptr;
-      const double v = std::strtod(row[k].c_str(), &end);
-      if (end == row[k].c_str() + row[k].size() && std::isfinite(v)) values[header[k]] = v;
+      const double v = std::strtod(field.c_str(), &end);
+      if (end == field.c_str() + field.size() && std::isfinite(v)) values[k] = v;
     }
+    out.cells[std::stoul(row[cell])].emplace(row[seed], std::move(values));
   }
   return out;
 }
@@ -260,14 +271,16 @@ RunValues runs_of(const Results& r) {
 // sides share their noise, and the paired interval is the sharp one.
 std::optional<double> paired_interval(const RunValues& base, std::size_t base_cell, const RunValues& now,
                                       std::size_t now_cell, const std::string& metric, double n_base, double n_now) {
-  const auto b = base.find(base_cell), n = now.find(now_cell);
-  if (b == base.end() || n == now.end()) return std::nullopt;
+  const auto b = base.cells.find(base_cell), n = now.cells.find(now_cell);
+  const std::size_t kb = base.column(metric), kn = now.column(metric);
+  if (b == base.cells.end() || n == now.cells.end() || kb == base.metrics.size() || kn == now.metrics.size())
+    return std::nullopt;
   std::vector<double> d;
   for (const auto& [seed, values] : n->second) {
     const auto other = b->second.find(seed);
     if (other == b->second.end()) continue;
-    const auto x = values.find(metric), y = other->second.find(metric);
-    if (x != values.end() && y != other->second.end()) d.push_back(x->second - y->second);
+    const double x = values[kn], y = other->second[kb];
+    if (std::isfinite(x) && std::isfinite(y)) d.push_back(x - y);
   }
   if (d.size() < 2 || double(d.size()) != n_base || double(d.size()) != n_now) return std::nullopt;
   double mean = 0, ss = 0;
