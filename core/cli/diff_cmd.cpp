@@ -502,7 +502,7 @@ void draw_overlays(ExperimentDiff& d, const Results& base, const Results& now, c
     if (report_library().write_overlay(name, text_of(b), text_of(now.folder / (name + ".csv")), dir / png))
       d.overlays.push_back(png);
     else
-      d.no_overlay.push_back(name + ": a heat map (one value a cell: the table lists each cell's change)");
+      d.no_overlay.push_back(name + ": its data (" + name + ".csv) are of no plot kind diff knows");
   }
 }
 

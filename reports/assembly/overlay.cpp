@@ -1,11 +1,13 @@
 // `delaylab diff`'s figures: one plot of two runs of one experiment drawn
 // over each other, the baseline dashed and the new solid in the same colour,
 // from the data each run wrote beside its picture (<plot>.csv, whose header
-// tells the plot's kind: report.cpp writes it).
+// tells the plot's kind: report.cpp writes it); a heat map's change is a
+// heat map of each cell's relative change.
 #include "report.hpp"
 
 #include "csv_read.hpp"
 
+#include <delaylab/reports/heatmap.hpp>
 #include <delaylab/reports/palette.hpp>
 #include <delaylab/reports/plot.hpp>
 
@@ -162,6 +164,49 @@ void frequency_overlay(Figure& fig, const Rows* rows[2]) {
   fig.subplots.push_back(std::move(ph));
 }
 
+// heatmap: X, Y, M_mean. Two heat maps cannot lie over each other: the
+// picture of the change is the relative change of each cell, in per cent.
+void heatmap_change(const std::string& name, const Rows* rows[2], const std::filesystem::path& png) {
+  const auto& header = rows[1]->front();
+  std::map<std::pair<double, double>, double> base;
+  for (std::size_t r = 1; r < rows[0]->size(); ++r) {
+    const auto& row = (*rows[0])[r];
+    if (row.size() == 3) base[{number(row[0]), number(row[1])}] = number(row[2]);
+  }
+  std::vector<double> xs, ys;
+  std::map<std::pair<double, double>, double> change;
+  for (std::size_t r = 1; r < rows[1]->size(); ++r) {
+    const auto& row = (*rows[1])[r];
+    if (row.size() != 3) continue;
+    const std::pair<double, double> at{number(row[0]), number(row[1])};
+    const auto b = base.find(at);
+    const double v = number(row[2]);
+    change[at] = b == base.end() || b->second == 0 ? std::nan("") : 100.0 * (v - b->second) / std::abs(b->second);
+    xs.push_back(at.first), ys.push_back(at.second);
+  }
+  for (auto* v : {&xs, &ys}) {
+    std::sort(v->begin(), v->end());
+    v->erase(std::unique(v->begin(), v->end()), v->end());
+  }
+  Heatmap h;
+  h.name = name;
+  h.title = name + ": change from the baseline";
+  h.x_label = header[0];
+  h.y_label = header[1];
+  h.value_label = header[2].substr(0, header[2].size() - 5) + ": (new − baseline) / |baseline| [%]";
+  h.x = xs;
+  h.y = ys;
+  h.log_x = wants_log(xs);
+  h.log_y = wants_log(ys);
+  h.values.assign(ys.size(), std::vector<double>(xs.size(), std::nan("")));
+  for (const auto& [at, v] : change) {
+    const auto ix = std::size_t(std::find(xs.begin(), xs.end(), at.first) - xs.begin());
+    const auto iy = std::size_t(std::find(ys.begin(), ys.end(), at.second) - ys.begin());
+    h.values[iy][ix] = v;
+  }
+  write_png(h, png);
+}
+
 }  // namespace
 
 bool write_overlay(const std::string& name, const std::string& baseline_csv, const std::string& new_csv,
@@ -181,8 +226,11 @@ bool write_overlay(const std::string& name, const std::string& baseline_csv, con
     timeseries_overlay(fig, rows);
   else if (header == std::vector<std::string>{"cell", "label", "omega", "magnitude", "phase_deg"})
     frequency_overlay(fig, rows);
-  else
-    return false;  // a heat map: one value a cell, which the table of changes lists
+  else if (header.size() == 3 && header[2].ends_with("_mean")) {
+    heatmap_change(name, rows, png);
+    return true;
+  } else
+    return false;
   fig.subplots.erase(std::remove_if(fig.subplots.begin(), fig.subplots.end(),
                                     [](const Axes& ax) { return ax.series.empty(); }),
                      fig.subplots.end());

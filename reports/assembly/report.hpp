@@ -88,9 +88,10 @@ std::string html_numbers(const std::string& s);
 void write_index_html(const ReportInput& in, const std::vector<std::string>& pngs);
 
 // `delaylab diff`: plot `name` of two runs of one experiment in one figure,
-// the baseline's data dashed and the new solid, from each run's <plot>.csv
-// text (overlay.cpp); false, and nothing written, for data that draw no
-// overlay (a heat map). Throws PlotError as write_png() does.
+// the baseline's data dashed and the new solid (a heat map: each cell's
+// relative change), from each run's <plot>.csv text (overlay.cpp); false,
+// and nothing written, for data of no plot kind it knows. Throws PlotError
+// as write_png() does.
 bool write_overlay(const std::string& name, const std::string& baseline_csv, const std::string& new_csv,
                    const std::filesystem::path& png);
 

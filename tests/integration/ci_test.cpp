@@ -284,6 +284,23 @@ TEST_CASE("diff: an exact metric changes beyond --exact-tolerance, relative to t
   for (const auto& c : exact_var_e(root / "d")) CHECK(c["significant"] == false);
 }
 
+TEST_CASE("diff: a heat map's picture is the relative change of each cell", "[ci][diff]") {
+  const fs::path root = itest::fresh_dir("diff_heatmap");
+  const std::string text = itest::read_text(itest::experiment("ci_claims.toml"));
+  std::ofstream(root / "heat.toml") << with_replaced(text, "\"predictor.alpha\" = [1.0, 0.6, 0.3]",
+                                                      "\"predictor.alpha\" = [1.0, 0.6, 0.3]\n\"controller.kp\" = [-1.36, -1.0]")
+                                    << "\n[[plot]]\nname = \"heat\"\nkind = \"heatmap\"\nmetric = \"var_u\"\n"
+                                       "x = \"predictor.alpha\"\ny = \"controller.kp\"\n";
+  run_claims(root / "a", {}, 3, root / "heat.toml");
+  run_claims(root / "b", {"--set", "controller.ti=10"}, 3, root / "heat.toml");
+  const auto r = itest::delaylab({"diff", (root / "a").string(), (root / "b").string(), "--out", (root / "d").string()});
+  INFO(r.out << r.err);
+  CHECK(r.exit_code == 1);
+  const nlohmann::json j = diff_json(root / "d");
+  CHECK(j["experiments"][0]["overlays"] == nlohmann::json::array({"heat.png", "variance.png"}));
+  CHECK(fs::file_size(root / "d" / "heat.png") > 1000);
+}
+
 TEST_CASE("diff: a claim that flipped exits 3", "[ci][diff]") {
   const fs::path root = itest::fresh_dir("diff_flipped");
   const std::string text = itest::read_text(itest::experiment("ci_claims.toml"));
