@@ -376,6 +376,13 @@ TEST_CASE("diff: two suites, experiment by experiment", "[ci][diff]") {
   CHECK(j["experiments"][0]["folder"] == "a_claims");
   CHECK(fs::exists(root / "d" / "a_claims" / "variance.png"));
   CHECK(fs::exists(root / "d" / "b_good" / "response.png"));
+  // an experiment on one side only: listed, exit 1
+  fs::remove(folder / "b_good.toml");
+  REQUIRE(itest::delaylab({"suite", folder.string(), "--out", (root / "fewer").string(), "--quiet"}).exit_code == 3);
+  r = itest::delaylab({"diff", (root / "main").string(), (root / "fewer").string(), "--out", (root / "d2").string()});
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.out, "experiment b_good: in the baseline only"));
+  CHECK(diff_json(root / "d2")["experiments_only_in_baseline"] == nlohmann::json::array({"b_good"}));
   // a suite against one experiment is refused
   r = itest::delaylab({"diff", (root / "main").string(), (root / "new" / "a_claims").string()});
   CHECK(r.exit_code == 2);

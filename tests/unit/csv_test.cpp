@@ -24,3 +24,20 @@ TEST_CASE("a line joins its fields with commas and ends in a newline") {
   CHECK(csv_line({"cell", "SP, α = 1", "0.5"}) == "cell,\"SP, α = 1\",0.5\n");
   CHECK(csv_line({}) == "\n");
 }
+
+// csv_read.hpp (delaylab diff): what the writer wrote reads back field for field.
+#include "csv_read.hpp"
+
+#include <delaylab/errors.hpp>
+
+TEST_CASE("csv_rows reads back what csv_line writes, quotes, commas and line breaks included") {
+  const std::vector<std::vector<std::string>> rows = {
+      {"series", "x", "var_e_mean"}, {"SP, α = 1", "[-0.9,0.01]", "0.25"}, {"KFP \"steady\"", "two\nlines", ""}, {""}};
+  std::string text;
+  for (const auto& r : rows) text += csv_line(r);
+  CHECK(csv_rows(text, "t.csv") == rows);
+  CHECK(csv_rows("a,b\r\nc,d", "t.csv") == std::vector<std::vector<std::string>>{{"a", "b"}, {"c", "d"}});
+  CHECK(csv_rows("", "t.csv").empty());
+  CHECK_THROWS_AS(csv_rows("a,\"open\nb", "t.csv"), ConfigError);
+  CHECK_THROWS_WITH(csv_rows("a\nb,\"open", "t.csv"), Catch::Contains("t.csv: line 2"));
+}
