@@ -627,6 +627,16 @@ int command_diff(const DiffOptions& opt, const CommonOptions& common) {
   if (suite_folder.filename().empty()) suite_folder = suite_folder.parent_path();  // "out/suite/"
   const std::string name = base_suite ? suite_folder.filename().string() : diffs.front().name;
   const fs::path out = opt.out.empty() ? fs::path("out") / ("diff-" + (name.empty() ? std::string("suite") : name)) : opt.out;
+  // the report replaces its folder as a whole: never one of the runs it compares, nor a folder around one
+  for (const fs::path& side : {opt.baseline, opt.now}) {
+    const fs::path a = fs::weakly_canonical(fs::absolute(out)), b = fs::weakly_canonical(fs::absolute(side));
+    const auto [ia, ib] = std::mismatch(a.begin(), a.end(), b.begin(), b.end());
+    if (ia == a.end() || ib == b.end())
+      throw ConfigError("diff: --out " + shown_bytes(out.string()) + " would replace " +
+                        (ia == a.end() && ib == b.end() ? "" : ia == a.end() ? "a folder holding " : "a folder inside ") +
+                        shown_bytes(side.string()) +
+                        ", which it compares; name another folder for the report (nothing was written)");
+  }
   OutputGeneration generation(out, "diff " + name);
   const fs::path dir = generation.staging();
   int severity = 0;

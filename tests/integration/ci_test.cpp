@@ -417,4 +417,14 @@ TEST_CASE("diff: a side that is no output is refused with exit 2, naming it and 
     CHECK(contains(r.err, "a run's output folder"));
     CHECK_FALSE(fs::exists(root / "d"));
   }
+  // the report never replaces a run it compares, nor the folder around one
+  run_claims(root / "b");
+  for (const fs::path& out : {root / "b", root / "b" / "report", root}) {
+    const auto r = itest::delaylab({"diff", (root / "a").string(), (root / "b").string(), "--out", out.string()});
+    INFO(r.err);
+    CHECK(r.exit_code == 2);
+    CHECK(contains(r.err, "which it compares"));
+  }
+  CHECK(fs::exists(root / "b" / "summary.json"));
+  CHECK_FALSE(fs::exists(root / "b" / "report"));
 }
