@@ -550,7 +550,15 @@ void html_section(std::ostringstream& h, const ExperimentDiff& d, const Results&
   for (const auto& why : d.no_overlay) h << "<p><i>No overlay: " << esc(why) << "</i></p>\n";
   h << "<h3>Metrics, largest change first</h3><table><tr><th>cell</th><th>metric</th><th>baseline</th><th>new</th>"
        "<th>change</th><th>relative</th><th>± interval</th><th>verdict</th></tr>\n";
+  // every significant change, and the largest of the others up to a page's worth: a grid of 10 000 cells
+  // compares 150 000 values, which diff.json holds
+  constexpr std::size_t most_unchanged = 200;
+  std::size_t unchanged = 0, left_out = 0;
   for (const Change& c : d.changes) {
+    if (!c.significant && ++unchanged > most_unchanged) {
+      ++left_out;
+      continue;
+    }
     const std::string verdict = c.beyond        ? "beyond tolerance " + percent(*c.tolerance).substr(1)
                                 : c.significant ? (c.tolerance ? "within tolerance " + percent(*c.tolerance).substr(1)
                                                                : std::string("significant"))
@@ -562,7 +570,10 @@ void html_section(std::ostringstream& h, const ExperimentDiff& d, const Results&
       << "</td><td class=\"" << (c.beyond ? "fail" : c.significant ? "deviation" : "") << "\">" << esc(verdict)
       << "</td></tr>\n";
   }
-  h << "</table></section>\n";
+  h << "</table>\n";
+  if (left_out > 0)
+    h << "<p>" << left_out << " more value(s) without a significant change: see <a href=\"diff.json\">diff.json</a>.</p>\n";
+  h << "</section>\n";
 }
 
 }  // namespace
