@@ -147,7 +147,9 @@ std::string junit_xml(const std::string& name, const std::vector<CiExperiment>& 
     }
     body << "  <testsuite name=\"" << xml(suite) << "\" tests=\"" << t.tests << "\" failures=\"" << t.failures
          << "\" errors=\"" << t.errors << "\" skipped=\"" << t.skipped << "\" time=\"" << seconds_text(o.seconds)
-         << "\" file=\"" << xml(e.file.string()) << "\">\n"
+         << "\">\n    <properties>\n      <property name=\"experiment_file\" value=\"" << xml(e.file.string())
+         << "\"/>\n      <property name=\"report\" value=\"" << xml(e.error.empty() ? report : std::string()) << "\"/>\n"
+         << "    </properties>\n"
          << cases.str() << "  </testsuite>\n";
     all.tests += t.tests, all.failures += t.failures, all.errors += t.errors, all.skipped += t.skipped;
     all_seconds += o.seconds;

@@ -7,6 +7,7 @@
 // GitHub's test reporters read) gives it:
 //   <testsuites name tests failures errors skipped time>
 //     <testsuite name tests failures errors skipped time>   one per experiment
+//       <properties>: experiment_file, report (the index.html)
 //       <testcase name classname time>                      one per claim, and "runs"
 //         <failure message type>TEXT</failure>              a claim that failed, or failed runs
 //         <skipped message/>                                a documented deviation
