@@ -335,6 +335,20 @@ TEST_CASE("diff: a cell that became unstable exits 3 and is named", "[ci][diff]"
   CHECK(contains(itest::read_text(root / "d" / "index.html"), "Cells whose status changed"));
 }
 
+TEST_CASE("diff: cells whose runs failed exit 3 and are named", "[ci][diff]") {
+  const fs::path root = itest::fresh_dir("diff_failed_runs");
+  run_claims(root / "a");
+  // a divergence bound the set-point kick passes in some runs
+  run_claims(root / "b", {"--set", "experiment.divergence_bound=2.2"}, 1);
+  const auto r = itest::delaylab({"diff", (root / "a").string(), (root / "b").string(), "--out", (root / "d").string()});
+  INFO(r.out << r.err);
+  CHECK(r.exit_code == 3);
+  CHECK(contains(r.out, ": ok → failed runs ("));
+  const nlohmann::json j = diff_json(root / "d");
+  REQUIRE_FALSE(j["experiments"][0]["status_changed"].empty());
+  for (const auto& s : j["experiments"][0]["status_changed"]) CHECK(s["worse"] == true);
+}
+
 TEST_CASE("diff: another plant is refused, naming the difference, unless --allow-different", "[ci][diff]") {
   const fs::path root = itest::fresh_dir("diff_different");
   run_claims(root / "a");
