@@ -110,6 +110,14 @@ struct LineFigure {
 };
 void write_line_figure(const LineFigure& figure, const std::filesystem::path& png);
 
+// `delaylab diff`: plot `name` of two runs of one experiment in one figure,
+// the baseline's data dashed and the new solid (a heat map: each cell's
+// relative change), from each run's <plot>.csv text (overlay.cpp); false,
+// and nothing written, for data of no plot kind it knows. Throws PlotError
+// as write_png() does.
+bool write_overlay(const std::string& name, const std::string& baseline_csv, const std::string& new_csv,
+                   const std::filesystem::path& png);
+
 // The functions above, for a program that loads this library only when it
 // needs them (the CLI, core/cli/report_library.hpp): the library brings
 // OpenCV, FreeType and HarfBuzz with it.
@@ -120,6 +128,7 @@ struct ReportFunctions {
   decltype(&reports::html_escape) html_escape;
   decltype(&reports::html_numbers) html_numbers;
   decltype(&reports::write_line_figure) write_line_figure;
+  decltype(&reports::write_overlay) write_overlay;
 };
 
 }  // namespace delaylab::reports

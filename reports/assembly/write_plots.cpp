@@ -44,7 +44,7 @@ std::vector<std::string> write_plots(const ReportInput& in) {
 
 extern "C" const delaylab::reports::ReportFunctions* delaylab_report_functions() {
   using namespace delaylab::reports;
-  static constexpr ReportFunctions functions{&check_plots,  &write_plots,  &write_index_html,
-                                             &html_escape,  &html_numbers, &write_line_figure};
+  static constexpr ReportFunctions functions{&check_plots,  &write_plots,       &write_index_html, &html_escape,
+                                             &html_numbers, &write_line_figure, &write_overlay};
   return &functions;
 }

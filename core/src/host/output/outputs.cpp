@@ -241,6 +241,9 @@ const std::vector<OutputFile>& run_output_files() {
       {"index.html",
        "the report: claims, plots, the metrics table, the exact analysis, provenance, the experiment file; it works "
        "opened from disk"},
+      {"summary.md",
+       "status, claims and figures in Markdown, for a CI job's summary ([ci.md](ci.md#summarymd)); a suite's front "
+       "page has one too"},
       {store_file_name,
        "the result store (SQLite): every chunk of runs as it finished, what `--resume` continues from and "
        "`delaylab merge` combines ([cluster.md](cluster.md))"},
