@@ -107,7 +107,7 @@ std::vector<std::string> problems_of(const fs::path& png) {
 
 }  // namespace
 
-TEST_CASE("every shipped figure: no text touches an edge or another panel's, no legend covers data",
+TEST_CASE("every shipped figure: no text touches an edge or another panel's, no legend covers data; front-page tables scroll",
           "[figures][shipped]") {
   Scratch s("shipped-figures");
   std::size_t figures = 0;
@@ -118,6 +118,15 @@ TEST_CASE("every shipped figure: no text touches an edge or another panel's, no 
                                        "' --out '" + out.string() + "' -q");
     INFO(r.err);
     REQUIRE(r.code == 0);
+    // the front page's tables scroll within the page, as a run's do
+    const std::string front = slurp(out / "index.html");
+    std::size_t tables = 0, boxed = 0;
+    for (std::size_t at = front.find("<table"); at != std::string::npos; at = front.find("<table", at + 1)) {
+      ++tables;
+      boxed += at >= 16 && front.compare(at - 16, 16, "<div class=wide>") == 0;
+    }
+    CHECK(tables >= 1);
+    CHECK(boxed == tables);
     for (const auto& e : fs::recursive_directory_iterator(out))
       if (e.path().extension() == ".png") {
         ++figures;
