@@ -224,7 +224,7 @@ TEST_CASE("hostile: non-finite numbers are refused at their line, naming the par
 TEST_CASE("hostile: continuous plants and times in seconds stay within what is simulated", "[hostile]") {
   const fs::path f = repo_file("experiments/examples/level-loop-load.toml");
   REQUIRE(fs::exists(f));
-  check_refused({f, {"--set", "plant.theta=1000"}, "--set plant.theta=1000: plant.theta: ", {"1e+03 samples of Ts = 1.0 s", "at most 300 are simulated"}},
+  check_refused({f, {"--set", "plant.theta=1000"}, "--set plant.theta=1000: plant.theta: ", {"1000.0 samples of Ts = 1.0 s", "at most 300 are simulated"}},
                 "theta_1000");
   check_refused({f, {"--set", "plant.plugin=\"tf\"", "--set", "plant.den=" + [] {
                    std::string den = "[1.0";

@@ -107,7 +107,7 @@ std::vector<std::string> problems_of(const fs::path& png) {
 
 }  // namespace
 
-TEST_CASE("every shipped figure: no text touches an edge or another panel's, no legend covers data; front-page tables scroll",
+TEST_CASE("every shipped figure: no text touches an edge or another panel's, no legend covers data, and front-page tables scroll",
           "[figures][shipped]") {
   Scratch s("shipped-figures");
   std::size_t figures = 0;

@@ -2,8 +2,8 @@
 #include <delaylab/params.hpp>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
-#include <sstream>
 
 namespace delaylab {
 
@@ -20,20 +20,15 @@ std::string_view to_string(ParamType type) noexcept {
 
 namespace {
 std::string format_number(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  std::string s = os.str();
-  // shortest form that reads back exactly
-  for (int p = 1; p < 17; ++p) {
-    std::ostringstream t;
-    t.precision(p);
-    t << v;
-    if (std::stod(t.str()) == v) {
-      s = t.str();
-      break;
-    }
-  }
+  // the shortest digits that read back exactly, written as a person writes
+  // them: "10", "0.0001", "123456.5"; scientific only for very small or very
+  // large magnitudes ("1e-05", "1e+20"), never "1e+01"
+  const double magnitude = std::fabs(v);
+  const auto format = magnitude == 0.0 || (magnitude >= 1e-4 && magnitude < 1e16) ? std::chars_format::fixed
+                                                                                 : std::chars_format::scientific;
+  char buf[400];
+  const auto end = std::to_chars(buf, buf + sizeof buf, v, format).ptr;
+  std::string s(buf, end);
   if (std::isfinite(v) && s.find_first_of(".eE") == std::string::npos) s += ".0";
   return s;
 }
