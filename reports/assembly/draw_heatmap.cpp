@@ -39,6 +39,9 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
   h.y.assign(ys.begin(), ys.end());
   h.values.assign(h.y.size(), std::vector<double>(h.x.size(), std::nan("")));
   csv = csv_line({xa, ya, metric + "_mean"});
+  const bool exact_metric = metric.starts_with("exact_") || metric.starts_with("expected_");
+  std::vector<std::string> missing_at;  // the grey cells, and why (the caption)
+  std::set<std::string> reasons;
   for (auto c : cells) {
     const auto& co = g.cells[c].coords;
     if (!(co.contains(xa) && co[xa].is_number() && co.contains(ya) && co[ya].is_number())) continue;
@@ -47,7 +50,21 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
     const Aggregate* a = find_metric(in, c, metric);
     const double v = a ? a->mean : std::numeric_limits<double>::quiet_NaN();
     h.values[static_cast<std::size_t>(iy)][static_cast<std::size_t>(ix)] = v;
+    if (!std::isfinite(v)) {
+      missing_at.push_back("(" + num(co[xa].get<double>()) + ", " + num(co[ya].get<double>()) + ")");
+      // one reason a kind: the spectral radius differs from cell to cell
+      if (const std::string why = missing_value(in, c, a, exact_metric); !why.empty())
+        reasons.insert(why.starts_with("unstable") ? "unstable: spectral radius ≥ 1" : why);
+    }
     csv += csv_line({num(co[xa].get<double>()), num(co[ya].get<double>()), num(v)});
+  }
+  if (!missing_at.empty()) {
+    std::string at, why;
+    for (std::size_t j = 0; j < missing_at.size() && j < 6; ++j) at += (j ? ", " : "") + missing_at[j];
+    if (missing_at.size() > 6) at += " and " + std::to_string(missing_at.size() - 6) + " more";
+    for (const auto& r : reasons) why += (why.empty() ? "" : "; ") + r;
+    h.notes.push_back("Grey (NaN): no value of " + metric + " at (" + h.x_label + ", " + h.y_label + ") = " + at + " (" +
+                      (why.empty() ? std::string("NaN or infinite") : why) + ").");
   }
   write_png(h, png);
 }

@@ -48,18 +48,6 @@ struct Point {
   std::string missing;
 };
 
-// Why cell c has no finite value of `metric` where it could have one; empty
-// where it has one, or could not (an exact metric of a loop that is not linear).
-std::string missing_value(const ReportInput& in, std::size_t c, const Aggregate* a, bool exact_metric) {
-  const ExactAnalysis* x = (*in.cells)[c].exact.get();
-  if (x && x->linear() && !x->stable && !x->outputs_bounded)
-    return "unstable: spectral radius " + num(x->spectral_radius) + " ≥ 1";
-  if (a && std::isinf(a->mean)) return "infinite";
-  if (a && std::isnan(a->mean)) return "not a number";
-  if (!a && !exact_metric) return "no run finished";
-  return {};
-}
-
 }  // namespace
 
 void metric_vs_param(const ReportInput& in, const PlotSpec& p, const std::filesystem::path& png, std::string& csv) {

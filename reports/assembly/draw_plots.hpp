@@ -30,5 +30,9 @@ std::string cell_text(const ReportInput& in, std::size_t c, const std::vector<st
 // The aggregate of `metric` in cell c, or none (an exact metric of a cell the
 // exact analysis did not cover).
 const Aggregate* find_metric(const ReportInput& in, std::size_t c, const std::string& metric);
+// Why cell c has no finite value of a metric where it could have one ("unstable:
+// spectral radius 1.02 ≥ 1", "infinite", "no run finished"); empty where it has
+// one, or could not (an exact metric of a loop that is not linear).
+std::string missing_value(const ReportInput& in, std::size_t c, const Aggregate* a, bool exact_metric);
 
 }  // namespace delaylab::reports::assembly

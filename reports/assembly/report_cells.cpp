@@ -1,8 +1,13 @@
 // What the drawing code asks of a grid's cells: their experiment, the axes
-// that tell them apart and their text, their metrics (draw_plots.hpp).
+// that tell them apart and their text, their metrics and why one is missing
+// (draw_plots.hpp).
 #include "draw_plots.hpp"
 
+#include "exact.hpp"
 #include "labels.hpp"
+#include "plot_options.hpp"
+
+#include <cmath>
 
 #include <set>
 
@@ -32,6 +37,16 @@ const Aggregate* find_metric(const ReportInput& in, std::size_t c, const std::st
   const auto& m = (*in.aggregates)[c];
   const auto it = m.find(metric);
   return it == m.end() || it->second.n == 0 ? nullptr : &it->second;
+}
+
+std::string missing_value(const ReportInput& in, std::size_t c, const Aggregate* a, bool exact_metric) {
+  const ExactAnalysis* x = (*in.cells)[c].exact.get();
+  if (x && x->linear() && !x->stable && !x->outputs_bounded)
+    return "unstable: spectral radius " + num(x->spectral_radius) + " ≥ 1";
+  if (a && std::isinf(a->mean)) return "infinite";
+  if (a && std::isnan(a->mean)) return "not a number";
+  if (!a && !exact_metric) return "no run finished";
+  return {};
 }
 
 }  // namespace delaylab::reports::assembly

@@ -1,6 +1,7 @@
 #include "delaylab/reports/heatmap.hpp"
 
 #include "detail.hpp"
+#include "figure_parts.hpp"
 
 #include <opencv2/imgproc.hpp>
 
@@ -211,6 +212,31 @@ std::size_t label_stride(double spacing_px, double need_px) {
   return std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(need_px / spacing_px)));
 }
 
+// The caption: the notes, wrapped to the image's width, in a band added
+// below the map (as a line figure's, figure.cpp).
+void add_caption(RenderedFigure& out, const Heatmap& m, const Text& text) {
+  std::vector<detail::FittedText> notes;
+  int caption = 0;
+  for (const auto& note : m.notes) {
+    notes.push_back(detail::fit_text(text, note, detail::note_font, m.width_px - 2 * outer, 1000));
+    caption += detail::fitted_height(notes.back(), detail::line_gap) + 6;
+  }
+  cv::Mat img(m.height_px + caption + outer, m.width_px, CV_8UC3, detail::background);
+  out.image.copyTo(img(cv::Rect(0, 0, m.width_px, m.height_px)));
+  int y = m.height_px + 2;
+  for (const auto& note : notes) {
+    for (const auto& line : note.lines) {
+      const cv::Rect box = text.draw(img, line, {outer, y}, note.font, HAlign::left, VAlign::top);
+      out.layout.texts.push_back({line, box, -1});
+      y += detail::line_height(note.font) + detail::line_gap;
+    }
+    y += 6 - detail::line_gap;
+  }
+  out.image = img;
+  out.layout.size = {img.cols, img.rows};
+  out.layout.notes = m.notes;
+}
+
 }  // namespace
 
 HeatmapLayout layout(const Heatmap& m) {
@@ -328,6 +354,7 @@ RenderedFigure render_with_layout(const Heatmap& m) {
     const std::string& s = g.value_label.lines.front();
     record(s, text.draw_vertical(img, s, {g.value_label_x, bar.y + bar.height / 2}, g.value_label.font), 0);
   }
+  if (!m.notes.empty()) add_caption(out, m, text);
   return out;
 }
 

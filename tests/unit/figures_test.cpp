@@ -182,6 +182,40 @@ TEST_CASE("an unstable cell's point is marked on the axis, its CSV row kept, and
   CHECK(drawn);
 }
 
+TEST_CASE("a heat map's cells without a value are grey, and its caption says which and why", "[figures][missing]") {
+  Scratch s("unstable-heatmap");
+  const std::string text =
+      std::string("[experiment]\nname = \"map\"\nsamples = 300\nmethod = \"exact\"\n") + first_order_plant +
+      "process_noise_variance = 0.001\nmeasurement_noise_variance = 0.01\n" +
+      "\n[predictor]\nplugin = \"smith\"\n\n[controller]\n" + pi_controller + "\n" + setpoint_step +
+      "\n[grid]\n\"controller.kp\" = [-1.0, -3.0, -12.0]\n\"controller.ti\" = [5.0, 14.2]\n"
+      "\n[[plot]]\nname = \"map\"\nkind = \"heatmap\"\nmetric = \"exact_var_e\"\nx = \"controller.kp\"\n"
+      "y = \"controller.ti\"\n";
+  const ExperimentRun r = run_experiment_text(s, "map", text);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  REQUIRE(r.summary["exact"]["unstable_cells"] == 2);
+  const json l = layout_of(r.out / "map.png");
+  REQUIRE_FALSE(l.is_null());
+  REQUIRE(l["notes"].size() == 1);
+  const std::string note = l["notes"][0].get<std::string>();
+  CHECK_THAT(note, Catch::Contains("Grey (NaN)") && Catch::Contains("(-12, 5), (-12, 14.2)") &&
+                       Catch::Contains("unstable: spectral radius ≥ 1"));
+  // drawn under the map, inside the image, which grew to hold it
+  const cv::Mat img = read_png(r.out / "map.png");
+  CHECK(img.rows > 700);
+  bool drawn = false;
+  for (const auto& t : l["texts"])
+    if (t["panel"] == -1 && t["text"].get<std::string>().rfind("Grey (NaN)", 0) == 0) {
+      drawn = true;
+      const cv::Rect box = rect(t["box"]);
+      CHECK(box.y > 700 - 40);
+      CHECK(box.y + box.height < img.rows);
+      CHECK(box.x + box.width < img.cols);
+    }
+  CHECK(drawn);
+}
+
 TEST_CASE("an exact value is not labelled as an estimate, and a spectral radius is drawn against 1",
           "[figures][exact]") {
   Scratch s("exact-labels");

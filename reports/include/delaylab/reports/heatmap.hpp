@@ -32,6 +32,7 @@ struct Heatmap {
   bool log_x = false, log_y = false;
   std::optional<Range> value_range{};  ///< colour scale limits; default: from the data
   bool annotate = true;  ///< write each cell's value in it, where the text fits
+  std::vector<std::string> notes{};  ///< the caption under the map (why some cells have no value), wrapped to fit
   int width_px = 900, height_px = 700;
 };
 
