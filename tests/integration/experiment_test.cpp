@@ -166,6 +166,14 @@ TEST_CASE("experiment: a negative plant delay", "[experiment]") {
   check_refused({"negative_delay.toml", "delay = -1", "plant.delay", {"-1 is out of range", "an integer in [0, 300]"}});
 }
 
+TEST_CASE("experiment: integers written as floats far out of range (a sample count, a step's time)", "[experiment]") {
+  // refused with the range, and never converted: toml++'s float-to-integer
+  // conversion of 1e300 is undefined behaviour (the sanitizer stage runs this)
+  check_refused({"huge_float_samples.toml", "samples = 1e300", "experiment.samples", {"expected an integer in [1, "}});
+  check_refused({"huge_float_step_time.toml", "steps = [{ at = 1e300", "setpoint.steps[0].at",
+                 {"expected an integer sample index"}});
+}
+
 TEST_CASE("experiment: an unknown key in the second [[disturbance]]", "[experiment]") {
   check_refused({"disturbance_unknown_key.toml", "sise = -0.4", "disturbance[1].sise",
                  {"unknown parameter of disturbance 'step'; did you mean 'size'?"}});

@@ -72,13 +72,19 @@ ExperimentDocument::~ExperimentDocument() = default;
 
 const fs::path& ExperimentDocument::file() const noexcept { return impl_->file; }
 std::string ExperimentDocument::source_text() const { return *impl_->text; }
-std::optional<std::int64_t> ExperimentDocument::integer_at(const std::string& path) const {
-  const auto node = impl_->root.at_path(path);
-  if (const auto i = node.value_exact<std::int64_t>()) return i;
-  // a whole number written as 3.0 is an integer, as params() reads it
-  const auto x = node.value_exact<double>();
+std::optional<std::int64_t> whole_number(const toml::node* node) {
+  if (!node) return std::nullopt;
+  if (const auto i = node->value_exact<std::int64_t>()) return i;
+  // a whole number written as 3.0 is an integer, as params() reads it; never
+  // toml++'s value<int64_t>() on a float, which converts 1e300 with undefined
+  // behaviour
+  const auto x = node->value_exact<double>();
   if (x && *x == std::floor(*x) && std::fabs(*x) < 9e15) return static_cast<std::int64_t>(*x);
   return std::nullopt;
+}
+
+std::optional<std::int64_t> ExperimentDocument::integer_at(const std::string& path) const {
+  return whole_number(impl_->root.at_path(path).node());
 }
 
 namespace {
@@ -850,7 +856,7 @@ Experiment Resolver::resolve() const {
         const std::string p = "setpoint.steps[" + std::to_string(i) + "]";
         const toml::table* st = (*arr)[i].as_table();
         if (!st) fail(loc(p, &(*arr)[i]), p, "expected { at = <sample>, value = <number> }");
-        const auto at = (*st)["at"].value<std::int64_t>();
+        const auto at = (*st)["at"].value_exact<std::int64_t>();
         const auto* vn = st->get("value");
         for (auto&& [sk, sv] : *st) {
           const std::string key(sk.str());
@@ -980,7 +986,7 @@ Experiment Resolver::resolve() const {
 double Resolver::plant_sample_time() const {
   const PluginSpec plant = plugin_section(section("plant", true), "plant", PluginKind::plant);
   const RandomStream probe(0);
-  const long samples = static_cast<long>(section("experiment", false)["samples"].value<std::int64_t>().value_or(0));
+  const long samples = static_cast<long>(whole_number(section("experiment", false)["samples"].node()).value_or(0));
   try {
     const auto instance = PluginRegistry::create<Plant>(*plant.entry, BuildContext{plant.params, nullptr, probe, samples});
     const std::optional<ArxModel> m = instance->model();

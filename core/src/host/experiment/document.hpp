@@ -27,6 +27,9 @@ struct ExperimentDocument::Impl {
 // "file:line:column" of a node, or the --set / grid origin recorded for `path`.
 std::string origin_of(const ExperimentDocument::Impl& doc, const std::string& path, const toml::node* n);
 std::optional<ParamValue> toml_to_value(const toml::node& n);
+// The integer a node holds: an integer, or a float that is a whole number
+// (3.0) within ±9e15; none for anything else (and for no node).
+std::optional<std::int64_t> whole_number(const toml::node* node);
 // Any TOML node as JSON (tables, arrays and values), for [[plot]] and [[expect]].
 nlohmann::json toml_to_json(const toml::node& n);
 // The sample time in seconds the document's plant gives (0: none), from an

@@ -113,14 +113,14 @@ class Expander {
         fail(&n, key, "expected a list of values, { linspace = [from, to, count] } or { logspace = [from_exp, to_exp, count] }");
       const toml::array* a = (*t)[lin ? "linspace" : "logspace"].as_array();
       if (!a || a->size() != 3 || !(*a)[0].is_number() || !(*a)[1].is_number() || !(*a)[2].is_integer() ||
-          (*a)[2].value<std::int64_t>().value_or(0) < 1)
+          (*a)[2].value_exact<std::int64_t>().value_or(0) < 1)
         fail(&n, key, std::string(lin ? "linspace" : "logspace") + " takes [from, to, count] with count an integer ≥ 1");
       const double lo = (*a)[0].value<double>().value_or(0), hi = (*a)[1].value<double>().value_or(0);
       if (!std::isfinite(lo) || !std::isfinite(hi))
         fail(&n, key, std::string(lin ? "linspace" : "logspace") + " needs finite ends, got [" +
                           format_value(lo) + ", " + format_value(hi) + "]");
       // count_cells() has bounded the product of every axis's count before this allocates
-      const auto count = static_cast<std::size_t>((*a)[2].value<std::int64_t>().value_or(1));
+      const auto count = static_cast<std::size_t>((*a)[2].value_exact<std::int64_t>().value_or(1));
       for (std::size_t i = 0; i < count; ++i) {
         const double f = count == 1 ? 0.0 : double(i) / double(count - 1);
         const double x = i + 1 == count && count > 1 ? hi : lo + (hi - lo) * f;  // both ends exact
@@ -290,7 +290,7 @@ std::optional<std::uint64_t> count_values(const toml::node& n) {
   if (const toml::table* t = n.as_table(); t && t->size() == 1) {
     const toml::array* a = (*t)[t->contains("linspace") ? "linspace" : "logspace"].as_array();
     if (a && a->size() == 3 && (*a)[2].is_integer()) {
-      const std::int64_t c = (*a)[2].value<std::int64_t>().value_or(1);
+      const std::int64_t c = (*a)[2].value_exact<std::int64_t>().value_or(1);
       return c > 1 ? static_cast<std::uint64_t>(c) : 1;
     }
   }

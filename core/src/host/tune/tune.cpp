@@ -133,9 +133,9 @@ std::optional<TuneSpec> parse_tune(const ExperimentDocument& document) {
   auto integer_of = [&](const std::string& key, long lo, long hi) -> std::optional<long> {
     const toml::node* n = t->get(key);
     if (!n) return std::nullopt;
-    if (!n->is_integer() || n->value<std::int64_t>().value_or(lo - 1) < lo || n->value<std::int64_t>().value_or(lo) > hi)
+    if (!n->is_integer() || n->value_exact<std::int64_t>().value_or(lo - 1) < lo || n->value_exact<std::int64_t>().value_or(lo) > hi)
       fail(key, n, "expected a whole number in " + std::to_string(lo) + " … " + std::to_string(hi));
-    return static_cast<long>(n->value<std::int64_t>().value_or(lo));
+    return static_cast<long>(n->value_exact<std::int64_t>().value_or(lo));
   };
 
   // vary
@@ -235,7 +235,7 @@ std::optional<TuneSpec> parse_tune(const ExperimentDocument& document) {
       if (!a || a->size() != 3 || !a->get(2)->is_integer())
         fail("pareto_bounds", b, "expected [from, to, count], count a whole number ≥ 2");
       range = {number_of("pareto_bounds", a->get(0)), number_of("pareto_bounds", a->get(1))};
-      count = static_cast<long>(a->get(2)->value<std::int64_t>().value_or(0));
+      count = static_cast<long>(a->get(2)->value_exact<std::int64_t>().value_or(0));
       if (count < 2 || count > 1000) fail("pareto_bounds", b, "count must be 2 … 1000");
     } else if (spec.pareto != "exact_ms" && spec.pareto != "exact_mt") {
       fail("pareto", p, "give the bounds on " + spec.pareto + " the curve runs over: pareto_bounds = [from, to, count]");
