@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 using namespace delaylab::test;
@@ -105,6 +106,17 @@ std::vector<std::string> problems_of(const fs::path& png) {
   return out;
 }
 
+// The tables of a page, and how many of them sit in a scrolling box.
+std::pair<std::size_t, std::size_t> tables_in_scroll_boxes(const std::string& html) {
+  const std::string box = "<div class=wide>";
+  std::size_t tables = 0, boxed = 0;
+  for (std::size_t at = html.find("<table"); at != std::string::npos; at = html.find("<table", at + 1)) {
+    ++tables;
+    boxed += at >= box.size() && html.compare(at - box.size(), box.size(), box) == 0;
+  }
+  return {tables, boxed};
+}
+
 }  // namespace
 
 TEST_CASE("every shipped figure: no text touches an edge or another panel's, no legend covers data, and front-page tables scroll",
@@ -120,11 +132,7 @@ TEST_CASE("every shipped figure: no text touches an edge or another panel's, no 
     REQUIRE(r.code == 0);
     // the front page's tables scroll within the page, as a run's do
     const std::string front = slurp(out / "index.html");
-    std::size_t tables = 0, boxed = 0;
-    for (std::size_t at = front.find("<table"); at != std::string::npos; at = front.find("<table", at + 1)) {
-      ++tables;
-      boxed += at >= 16 && front.compare(at - 16, 16, "<div class=wide>") == 0;
-    }
+    const auto [tables, boxed] = tables_in_scroll_boxes(front);
     CHECK(tables >= 1);
     CHECK(boxed == tables);
     for (const auto& e : fs::recursive_directory_iterator(out))
@@ -267,11 +275,7 @@ TEST_CASE("the metrics table of a wide grid scrolls within the page, its first c
   CHECK_THAT(html, !Catch::Contains("Metrics (mean ± 95% CI over replicates)"));
   CHECK_THAT(html, Catch::Contains("exact_* metrics: the exact value, which has no interval"));
   // every table is in a scrolling box
-  std::size_t tables = 0, boxed = 0;
-  for (std::size_t at = html.find("<table"); at != std::string::npos; at = html.find("<table", at + 1)) {
-    ++tables;
-    boxed += at >= 16 && html.compare(at - 16, 16, "<div class=wide>") == 0;
-  }
+  const auto [tables, boxed] = tables_in_scroll_boxes(html);
   CHECK(tables >= 2);
   CHECK(boxed == tables);
 }
