@@ -25,3 +25,7 @@ if(TARGET bench_command)
   target_compile_definitions(bench_command PRIVATE DELAYLAB_CLI="$<TARGET_FILE:delaylab>")
   add_dependencies(bench_command delaylab delaylab_report)
 endif()
+# W1's fused loop as a process of its own (issue 29's whole-process yardstick).
+add_executable(w1_fused w1_fused.cpp)
+target_link_libraries(w1_fused PRIVATE delaylab::plugin_api)
+delaylab_warnings(w1_fused)
