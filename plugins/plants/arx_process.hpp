@@ -133,6 +133,11 @@ class ArxProcess {
     s_[head_] = 0.0;  // s1(t) leaves; its slot is the new s_N, which receives nothing from s
     head_ = head_ + 1 < N ? head_ + 1 : 0;
     const double* a = model_.a.data();
+    if (n == 1) {  // first order, the paper's plant: the loops below without their index arithmetic
+      s_[head_] -= a[0] * y_true_;
+      s_[at(d + 1)] += b_[0] * u + noise_gain_[0] * w;
+      return;
+    }
     for (std::size_t k = 1; k <= n; ++k) s_[at(k)] -= a[k - 1] * y_true_;
     for (std::size_t k = 1; k <= n; ++k) s_[at(d + k)] += b_[k - 1] * u + noise_gain_[k - 1] * w;
   }
