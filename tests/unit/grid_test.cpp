@@ -227,6 +227,66 @@ TEST_CASE("plugin-choice axes: label, plugin, fixed parameters and per-choice su
   }
 }
 
+TEST_CASE("a choice that sets another section `with` it: one axis of (predictor, controller) schemes") {
+  const std::string schemes =
+      "[[grid.controller]]\nlabel = \"SP+PI\"\nplugin = \"pid\"\nti = 14.2\ngrid = { kp = [-0.5, -1.0] }\n"
+      "with = { predictor = { plugin = \"smith\", alpha = 1.0 } }\n"
+      "[[grid.controller]]\nlabel = \"IMC+PI\"\nplugin = \"pid\"\nkp = -0.5\nti = 14.2\n"
+      "with = { predictor = { plugin = \"imc\" } }\n"
+      "grid = { \"predictor.lambda\" = [0.0, 0.5, 0.9] }\n"
+      "[[grid.controller]]\nlabel = \"MV\"\nplugin = \"minimum_variance\"\n";
+  SECTION("each scheme's cells have its predictor and its own knob; a choice without `with` keeps [predictor]") {
+    const Grid g = expand(with_grid("[grid]\n" + schemes));
+    REQUIRE(g.cells.size() == 6);  // 2 + 3 + 1: the schemes, not every pairing
+    REQUIRE(g.axes == std::vector<std::string>{"controller", "controller.kp", "predictor.lambda"});
+    for (std::size_t i = 0; i < 2; ++i) {
+      const Experiment e = g.cells[i].document().resolve(registry());
+      CHECK(g.cells[i].coords["controller"] == "SP+PI");
+      CHECK(e.predictor.entry->name == "smith");
+      CHECK(e.predictor.params.number("alpha") == 1.0);  // the choice's, not the base file's 0.7
+      CHECK(e.controller.params.number("kp") == coord(g.cells[i], "controller.kp"));
+    }
+    const double lambda[] = {0.0, 0.5, 0.9};
+    for (std::size_t i = 0; i < 3; ++i) {
+      const GridCell& c = g.cells[2 + i];
+      CHECK(c.coords == nlohmann::json{{"controller", "IMC+PI"}, {"predictor.lambda", lambda[i]}});
+      const Experiment e = c.document().resolve(registry());
+      CHECK(e.predictor.entry->name == "imc");
+      CHECK(e.predictor.params.number("lambda") == lambda[i]);
+      CHECK(e.controller.params.number("kp") == -0.5);
+    }
+    const Experiment mv = g.cells[5].document().resolve(registry());
+    CHECK(mv.controller.entry->name == "minimum_variance");
+    CHECK(mv.predictor.entry->name == "smith");
+    CHECK(mv.predictor.params.number("alpha") == 0.7);  // the file's [predictor]
+  }
+  SECTION("a bad key of the companion section names the choice's line") {
+    const std::string text = with_grid(
+        "[[grid.controller]]\nlabel = \"SP+PI\"\nplugin = \"pid\"\nkp = -1.0\nti = 14.2\n"
+        "with = { predictor = { plugin = \"smith\", alhpa = 1.0 } }\n");
+    const std::string msg = config_error([&] { resolve_cells(expand(text), registry()); });
+    CHECK_THAT(msg, Catch::Contains("alhpa"));
+    CHECK_THAT(msg, Catch::Contains("did you mean 'alpha'"));
+    CHECK_THAT(msg, Catch::Contains(at_line(text, "[[grid.controller]]")));  // the choice that sets it
+  }
+  SECTION("refused: its own section, a section that is no plugin's, a table without plugin, a section another axis varies") {
+    const std::string own = with_grid(
+        "[[grid.controller]]\nplugin = \"pid\"\nwith = { controller = { plugin = \"pid\" } }\n");
+    CHECK_THAT(config_error([&] { expand(own); }), Catch::Contains("controller[0].with.controller") &&
+                                                     Catch::Contains("not 'controller'"));
+    const std::string model = with_grid("[[grid.controller]]\nplugin = \"pid\"\nwith = { model = { gain_factor = 0.8 } }\n");
+    CHECK_THAT(config_error([&] { expand(model); }), Catch::Contains("controller[0].with.model") &&
+                                                       Catch::Contains(at_line(model, "with = {")));
+    const std::string bare = with_grid("[[grid.controller]]\nplugin = \"pid\"\nwith = { predictor = { alpha = 0.5 } }\n");
+    CHECK_THAT(config_error([&] { expand(bare); }), Catch::Contains("with its plugin"));
+    const std::string twice = with_grid(
+        "[[grid.predictor]]\nplugin = \"none\"\n"
+        "[[grid.controller]]\nplugin = \"pid\"\nwith = { predictor = { plugin = \"smith\" } }\n");
+    CHECK_THAT(config_error([&] { expand(twice); }), Catch::Contains("controller[0].with.predictor") &&
+                                                       Catch::Contains("[[grid.predictor]]"));
+  }
+}
+
 TEST_CASE("cartesian product: counts multiply and the first axis varies slowest") {
   const Grid g = expand(with_grid("[grid]\n\"controller.kp\" = [-1.0, -1.36]\n"
                                    "\"model.gain_factor\" = { linspace = [0.8, 1.2, 3] }\n"

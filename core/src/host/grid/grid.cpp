@@ -209,9 +209,7 @@ class Expander {
   }
 
   Axis choice_axis(const std::string& section, const toml::array& entries) const {
-    static const std::vector<std::string> sections = {"plant", "predictor", "controller"};
-    if (std::find(sections.begin(), sections.end(), section) == sections.end())
-      fail(&entries, section, "plugin-choice axes are for plant, predictor or controller");
+    if (!is_choice_section(section)) fail(&entries, section, "plugin-choice axes are for plant, predictor or controller");
     Axis axis;
     std::map<std::string, std::string> labelled;  // label → where its choice is
     for (std::size_t i = 0; i < entries.size(); ++i) {
@@ -229,7 +227,8 @@ class Expander {
                                          "): each choice needs a label of its own (label = \"...\")");
       toml::table replacement;
       for (auto&& [k, v] : *entry)
-        if (k.str() != "label" && k.str() != "grid") replacement.insert(k, v);
+        if (k.str() != "label" && k.str() != "grid" && k.str() != "with") replacement.insert(k, v);
+      const auto companions = companion_sections(*entry, section, key);
       // the choice itself, then its own sub-axes
       Axis sub(1);
       sub[0].coords[section] = label;
@@ -246,6 +245,12 @@ class Expander {
             impl.overrides[section] = "grid choice at " + origin;
             for (const auto& [path, from] : set_here) impl.overrides[path] = from;
           }}));
+      for (const auto& [other, table] : companions)
+        sub[0].apply.push_back(std::make_shared<const GridChange>(GridChange{
+            other, "choose " + key + " with " + other, [other, table, origin](ExperimentDocument::Impl& impl, ExperimentDocument&) {
+              impl.root.insert_or_assign(other, table);
+              impl.overrides[other] = "grid choice at " + origin;
+            }}));
       if (const toml::node* g = entry->get("grid")) {
         const toml::table* gt = g->as_table();
         if (!gt) fail(g, key + ".grid", "expected a table of sub-axes, e.g. grid = { alpha = [1.0, 0.5] }");
@@ -259,6 +264,39 @@ class Expander {
     }
     if (axis.empty()) fail(&entries, section, "a choice axis needs at least one [[grid." + section + "]] entry");
     return axis;
+  }
+
+  // The sections a choice sets besides its own, from its `with` table: a
+  // scheme that is a (predictor, controller) pair is one choice,
+  //   [[grid.controller]]  label = "SP+PI"  plugin = "pid" …  with = { predictor = { plugin = "smith" } }
+  // so that a study's cells are the schemes it compares, not every pairing.
+  std::vector<std::pair<std::string, toml::table>> companion_sections(const toml::table& entry, const std::string& section,
+                                                                      const std::string& key) const {
+    std::vector<std::pair<std::string, toml::table>> out;
+    const toml::node* w = entry.get("with");
+    if (!w) return out;
+    const toml::table* wt = w->as_table();
+    if (!wt)
+      fail(w, key + ".with", "expected a table of the sections this choice sets too, e.g. with = { predictor = "
+                             "{ plugin = \"smith\" } }");
+    for (auto&& [k, v] : *wt) {
+      const std::string other(k.str());
+      const std::string here = key + ".with." + other;
+      if (other == section || !is_choice_section(other))
+        fail(&v, here, "a choice sets with it another of plant, predictor, controller (its own section [" + section +
+                           "] is the choice itself), not '" + other + "'");
+      const toml::table* t = v.as_table();
+      if (!t || !t->contains("plugin") || !(*t)["plugin"].is_string())
+        fail(&v, here, "expected the section as a table with its plugin, e.g. " + other +
+                           " = { plugin = \"...\", <its parameters> }");
+      out.emplace_back(other, *t);
+    }
+    return out;
+  }
+
+  static bool is_choice_section(const std::string& section) {
+    static const std::vector<std::string> sections = {"plant", "predictor", "controller"};
+    return std::find(sections.begin(), sections.end(), section) != sections.end();
   }
 
   static Axis product(const Axis& a, const Axis& b) {
@@ -387,6 +425,20 @@ Grid expand_grid(const ExperimentDocument& document) {
                 "a grid key is a parameter path (\"predictor.alpha\"), [grid.zip.NAME], or [[grid.<section>]] "
                 "plugin choices");
       }
+    }
+    // A section that one axis's choices set `with` them and another axis
+    // varies would be set twice, and a cell's coordinates would lie about it.
+    for (const auto& [key, node] : entries) {
+      const toml::array* arr = node->as_array();
+      if (!arr || !arr->is_array_of_tables()) continue;
+      for (std::size_t i = 0; i < arr->size(); ++i)
+        if (const toml::table* with = (*(*arr)[i].as_table())["with"].as_table())
+          for (auto&& [k, v] : *with)
+            if (const toml::node* other = grid->get(k.str()); other && other->is_array_of_tables())
+              ex.fail(&v, key + "[" + std::to_string(i) + "].with." + std::string(k.str()),
+                      "[" + std::string(k.str()) + "] is varied by the axis [[grid." + std::string(k.str()) +
+                          "]] already; a choice cannot set it too (make the schemes one axis: give each [[grid." +
+                          key + "]] entry its own with = { " + std::string(k.str()) + " = { … } })");
     }
     // choices first (they vary slowest), so that parameter axes apply on top of the chosen plugin
     for (const auto& a : choices) cells = Expander::product(cells, a);

@@ -11,6 +11,8 @@
 //   label = "SP"                                          (default: the plugin name; unique)
 //   plugin = "smith"                                      the section is replaced by
 //   grid = { alpha = [1.0, 0.6, 0.2] }                    these keys; sub-axes per choice
+//   with = { controller = { plugin = "pid", kp = 0.3 } }  other sections the choice sets
+//                                                         (a scheme: a predictor and its controller)
 //
 // Cells are the cartesian product of the axes: plugin choices vary slowest,
 // then parameter paths, then zips. Each cell has coordinates (axis → value, a
