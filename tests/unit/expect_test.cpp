@@ -296,6 +296,26 @@ TEST_CASE("monotonic trends along an axis, with tolerance") {
   CHECK_FALSE(check_one(trend("SP", "increasing", 1.0), hole).pass);
 }
 
+TEST_CASE("monotonic: the trend is checked along each line of cells that agree on the other coordinates") {
+  // both predictors: SP 0.1, 0.2, 0.4 and none 0.5, 0.6, 0.7 each increase along the gain, but the six
+  // values taken as one sequence in x (0.1, 0.5, 0.2, …) do not
+  const std::string both = "kind = \"monotonic\"\nleft = { where = {}, metric = \"var_du\" }\n"
+                           "along = \"model.gain_factor\"\ntrend = \"increasing\"\n";
+  Table rising;
+  rising.set("var_du", {0.1, 0.2, 0.4, 0.5, 0.6, 0.7});
+  const auto r = check_one(both, rising);
+  CHECK(r.pass);
+  REQUIRE(r.json["checks"].size() == 6);
+  CHECK(r.json["checks"][0]["line"] == nlohmann::json{{"predictor", "SP"}});
+  CHECK_THAT(r.detail, Catch::Contains("{\"predictor\":\"none\"}: 0.8→0.5 1→0.6 1.2→0.7"));
+  Table one_falls;  // none falls: the claim fails and names that line
+  one_falls.set("var_du", {0.1, 0.2, 0.4, 0.7, 0.6, 0.5});
+  const auto f = check_one(both, one_falls);
+  CHECK_FALSE(f.pass);
+  CHECK_THAT(f.detail, Catch::Contains("1.2→0.5 ✗"));
+  CHECK_THAT(f.detail, !Catch::Contains("0.4 ✗"));
+}
+
 TEST_CASE("a claim marked as a deviation is evaluated and recorded, not hidden") {
   const auto r = check_one(
       "name = \"paper\"\nclaim = \"SP beats none at every gain by 2x\"\n"

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
 
 namespace delaylab {
@@ -389,22 +390,34 @@ std::vector<ExpectationResult> evaluate_expectations(const std::vector<Expectati
     }
     const Values L = side(e.left, grid, agg);
     if (e.kind == "monotonic") {
-      std::vector<std::pair<double, double>> pts;
+      // one line per combination of the other coordinates (a plant, a load, …):
+      // the trend must hold along each, never across two
+      std::map<std::string, std::vector<std::pair<double, double>>> lines;
       for (std::size_t i = 0; i < L.cells.size(); ++i) {
-        const auto& c = grid.cells[L.cells[i]].coords;
-        if (c.contains(e.along) && c[e.along].is_number()) pts.emplace_back(c[e.along].get<double>(), L.v[i]);
+        nlohmann::json others = grid.cells[L.cells[i]].coords;
+        if (!others.contains(e.along) || !others[e.along].is_number()) continue;
+        const double x = others[e.along].get<double>();
+        others.erase(e.along);
+        lines[others.dump()].emplace_back(x, L.v[i]);
       }
-      std::sort(pts.begin(), pts.end());
-      for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
-        const bool ok = e.trend == "increasing" ? pts[i + 1].second >= pts[i].second - e.tolerance
-                                                : pts[i + 1].second <= pts[i].second + e.tolerance;
-        r.pass = r.pass && ok && std::isfinite(pts[i].second) && std::isfinite(pts[i + 1].second);
-      }
-      if (pts.size() < 2) r.pass = false;
+      if (lines.empty()) r.pass = false;
       detail << e.left.metric << " along " << e.along << ":";
-      for (const auto& [x, y] : pts) {
-        detail << " " << fmt(x) << "→" << fmt(y);
-        checks.push_back({{"x", x}, {"value", y}});
+      for (auto& [others, pts] : lines) {
+        std::sort(pts.begin(), pts.end());
+        bool line_holds = pts.size() >= 2;
+        for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+          const bool ok = e.trend == "increasing" ? pts[i + 1].second >= pts[i].second - e.tolerance
+                                                  : pts[i + 1].second <= pts[i].second + e.tolerance;
+          line_holds = line_holds && ok && std::isfinite(pts[i].second) && std::isfinite(pts[i + 1].second);
+        }
+        r.pass = r.pass && line_holds;
+        if (lines.size() > 1) detail << (others == lines.begin()->first ? " " : "; ") << others << ":";
+        for (const auto& [x, y] : pts) {
+          detail << " " << fmt(x) << "→" << fmt(y);
+          checks.push_back(lines.size() > 1 ? nlohmann::json{{"x", x}, {"value", y}, {"line", nlohmann::json::parse(others)}}
+                                            : nlohmann::json{{"x", x}, {"value", y}});
+        }
+        if (lines.size() > 1 && !line_holds) detail << " ✗";
       }
       detail << " (" << e.trend << (e.tolerance > 0 ? ", to within " + fmt(e.tolerance) : std::string())
              << (r.pass ? ")" : ": does not hold)");
