@@ -39,7 +39,7 @@ void heatmap(const ReportInput& in, const PlotSpec& p, const std::filesystem::pa
   h.y.assign(ys.begin(), ys.end());
   h.values.assign(h.y.size(), std::vector<double>(h.x.size(), std::nan("")));
   csv = csv_line({xa, ya, metric + "_mean"});
-  const bool exact_metric = metric.starts_with("exact_") || metric.starts_with("expected_");
+  const bool exact_metric = is_exact_metric(metric);
   std::vector<std::string> missing_at;  // the grey cells, and why (the caption)
   std::set<std::string> reasons;
   for (auto c : cells) {

@@ -38,9 +38,6 @@ std::optional<ExactCurve> exact_curve(const ReportInput& in, const std::vector<s
   return std::nullopt;
 }
 
-// An exact metric is a value, not an estimate: it has no interval.
-bool is_exact_metric(const std::string& metric) { return metric.starts_with("exact_") || metric.starts_with("expected_"); }
-
 // A point of a line: x, the metric's mean and 95% half-width, its exact
 // counterpart, and why the cell has no value where it has none.
 struct Point {

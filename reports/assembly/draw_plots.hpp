@@ -34,5 +34,7 @@ const Aggregate* find_metric(const ReportInput& in, std::size_t c, const std::st
 // spectral radius 1.02 ≥ 1", "infinite", "no run finished"); empty where it has
 // one, or could not (an exact metric of a loop that is not linear).
 std::string missing_value(const ReportInput& in, std::size_t c, const Aggregate* a, bool exact_metric);
+// An exact metric (exact_*, expected_*) is a value, not an estimate: it has no interval.
+bool is_exact_metric(const std::string& metric);
 
 }  // namespace delaylab::reports::assembly

@@ -93,13 +93,17 @@ void tradeoff(const ReportInput& in, const PlotSpec& p, const std::filesystem::p
     s.markers = true;
     s.style = l.pts.size() > 1 ? LineStyle::solid : LineStyle::none;
     s.color = palette(colour++);
-    std::vector<std::string> without;  // the knob values of the cells without a value
+    std::vector<std::string> without;  // the cells without a value: the knob's value (if any) and why
     for (const auto& q : l.pts) {
       s.x.push_back(q.x);
       s.y.push_back(q.y);
-      if (!std::isfinite(q.x) || !std::isfinite(q.y))
-        without.push_back(l.knob_axis.empty() ? "cell " + std::to_string(q.cell)
-                                              : coordinate_label(e, l.knob_axis, g.cells[q.cell].coords[l.knob_axis]));
+      if (!std::isfinite(q.x) || !std::isfinite(q.y)) {
+        const std::string& metric = std::isfinite(q.x) ? my : mx;
+        const std::string why = missing_value(in, q.cell, find_metric(in, q.cell, metric), is_exact_metric(metric));
+        const std::string at =
+            l.knob_axis.empty() ? std::string() : coordinate_label(e, l.knob_axis, g.cells[q.cell].coords[l.knob_axis]);
+        without.push_back(why.empty() ? at : at.empty() ? "(" + why + ")" : at + " (" + why + ")");
+      }
       csv += csv_line({l.series, l.knob_axis, l.knob_axis.empty() ? std::string() : num(q.knob), num(q.x), num(q.y)});
     }
     const bool drawn = std::any_of(l.pts.begin(), l.pts.end(),
@@ -108,8 +112,9 @@ void tradeoff(const ReportInput& in, const PlotSpec& p, const std::filesystem::p
     if (!without.empty()) {
       std::string at;
       for (const auto& w : without) at += (at.empty() ? "" : ", ") + w;
-      fig.notes.push_back("'" + s.label + "' has no finite " + metric_label(mx) + " or " + metric_label(my) + " at " +
-                          at + (drawn ? "" : ": it is not drawn") + ".");
+      const bool a_point = at.empty() || at.front() == '(';  // a cell of its own: no knob value to name
+      fig.notes.push_back("'" + s.label + "' has no finite " + metric_label(mx) + " or " + metric_label(my) +
+                          (at.empty() ? "" : a_point ? " " : " at ") + at + (drawn ? "" : ": it is not drawn") + ".");
     }
     if (l.pts.size() > 1 && drawn)  // where the knob starts and ends, for reading the line's direction
       fig.notes.push_back("'" + s.label + "' runs from " +

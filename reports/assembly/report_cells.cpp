@@ -49,4 +49,6 @@ std::string missing_value(const ReportInput& in, std::size_t c, const Aggregate*
   return {};
 }
 
+bool is_exact_metric(const std::string& metric) { return metric.starts_with("exact_") || metric.starts_with("expected_"); }
+
 }  // namespace delaylab::reports::assembly

@@ -328,6 +328,30 @@ TEST_CASE("a tradeoff plot draws one metric against another, each line in its kn
   CHECK_THAT(axis.err, Catch::Contains("plot 'to'.along: 'controller.kq' is not a grid axis"));
 }
 
+TEST_CASE("a tradeoff plot's caption says why a point has no place: its knob value and the reason", "[figures][tradeoff]") {
+  Scratch s("tradeoff-unstable");
+  const std::string text =
+      std::string("[experiment]\nname = \"tu\"\nsamples = 300\nmethod = \"exact\"\n") + first_order_plant +
+      "process_noise_variance = 0.001\n\n[predictor]\nplugin = \"smith\"\n\n[controller]\n" + pi_controller +
+      "\n[[grid.controller]]\nlabel = \"PI\"\nplugin = \"pid\"\nti = 14.2\ngrid = { kp = [-1.0, -15.0] }\n"
+      "[[grid.controller]]\nlabel = \"P\"\nplugin = \"pid\"\nkp = -15.0\n"
+      "\n[[plot]]\nname = \"tu\"\nkind = \"tradeoff\"\nx = \"exact_var_du\"\ny = \"exact_var_e\"\n"
+      "series_by = \"controller\"\nalong = { PI = \"controller.kp\" }\n";
+  const ExperimentRun r = run_experiment_text(s, "tu", text);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const json l = layout_of(r.out / "tu.png");
+  REQUIRE_FALSE(l.is_null());
+  std::string notes;
+  for (const auto& n : l["notes"]) notes += n.get<std::string>() + "\n";
+  INFO(notes);
+  // a line's point: its knob value and why; a cell of its own: why, not its index
+  CHECK_THAT(notes, Catch::Contains("'PI' has no finite") && Catch::Contains("at K_p = -15 (unstable: spectral radius"));
+  CHECK_THAT(notes, Catch::Contains("'P' has no finite") && Catch::Contains("(unstable: spectral radius") &&
+                        Catch::Contains("it is not drawn"));
+  CHECK_THAT(notes, !Catch::Contains("at cell "));
+}
+
 TEST_CASE("a timeseries over a run that failed: the caption says where it stops and why, and the CSV keeps every "
           "sample of the others",
           "[figures][failed]") {
