@@ -131,6 +131,27 @@ TEST_CASE("inputs: --set on a section a choice axis replaces is refused, naming 
   CHECK_THAT(no_label.err, Contains("MKFP") && Contains("SP, KFP"));
 }
 
+TEST_CASE("inputs: a key of a section a choice sets `with` it, set from the command line", "[inputs][grid]") {
+  const fs::path root = itest::fresh_dir("inputs_with_set");
+  const fs::path file = write(root, "schemes.toml",
+                              "[experiment]\nname = \"schemes\"\nsamples = 200\nmethod = \"exact\"\n" + first_order_loop +
+                                  "[predictor]\nplugin = \"none\"\n"
+                                  "[[grid.controller]]\nlabel = \"SP+PI\"\nplugin = \"pid\"\nkp = -1.0\nti = 14.2\n"
+                                  "with = { predictor = { plugin = \"smith\", alpha = 1.0 } }\n"
+                                  "[[grid.controller]]\nlabel = \"PI\"\nplugin = \"pid\"\nkp = -0.5\nti = 14.2\n");
+  const fs::path plain = root / "plain", changed = root / "changed";
+  REQUIRE(itest::delaylab({"run", file.string(), "--out", plain.string(), "--quiet"}).exit_code == 0);
+  const auto set = itest::delaylab({"run", file.string(), "--out", changed.string(), "--quiet", "--set",
+                                    "grid.controller[SP+PI].with.predictor.alpha=0.5"});
+  INFO(set.err);
+  REQUIRE(set.exit_code == 0);
+  CHECK(itest::read_text(changed / "cells.csv") != itest::read_text(plain / "cells.csv"));
+  const auto typo = itest::delaylab({"validate", file.string(), "--set", "grid.controller[SP+PI].with.predictor.alpah=0.5"});
+  CHECK(typo.exit_code == 2);
+  CHECK_THAT(typo.err, Contains("--set grid.controller[SP+PI].with.predictor.alpah=0.5") &&
+                           Contains("did you mean 'alpha'"));
+}
+
 TEST_CASE("inputs: an entry named by a label two entries share is refused, naming their indices", "[inputs][grid]") {
   const fs::path root = itest::fresh_dir("inputs_label_twice");
   const fs::path file = write(root, "two.toml",

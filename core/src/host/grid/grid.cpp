@@ -245,12 +245,20 @@ class Expander {
             impl.overrides[section] = "grid choice at " + origin;
             for (const auto& [path, from] : set_here) impl.overrides[path] = from;
           }}));
-      for (const auto& [other, table] : companions)
+      for (const auto& [other, table] : companions) {
+        std::map<std::string, std::string> other_set_here;  // grid.controller[SP].with.predictor.alpha=… by --set
+        for (auto&& [k, v] : table)
+          if (const auto it = doc_.overrides.find("grid." + key + ".with." + other + "." + std::string(k.str()));
+              it != doc_.overrides.end())
+            other_set_here[other + "." + std::string(k.str())] = it->second;
         sub[0].apply.push_back(std::make_shared<const GridChange>(GridChange{
-            other, "choose " + key + " with " + other, [other, table, origin](ExperimentDocument::Impl& impl, ExperimentDocument&) {
+            other, "choose " + key + " with " + other,
+            [other, table, origin, other_set_here](ExperimentDocument::Impl& impl, ExperimentDocument&) {
               impl.root.insert_or_assign(other, table);
               impl.overrides[other] = "grid choice at " + origin;
+              for (const auto& [path, from] : other_set_here) impl.overrides[path] = from;
             }}));
+      }
       if (const toml::node* g = entry->get("grid")) {
         const toml::table* gt = g->as_table();
         if (!gt) fail(g, key + ".grid", "expected a table of sub-axes, e.g. grid = { alpha = [1.0, 0.5] }");
