@@ -10,8 +10,9 @@
 
 namespace delaylab::reports::detail {
 
-// Series k and m (k < m) lie on each other: the same x, and y within half a
-// pixel wherever either is drawn.
+// Series k and m (k < m) lie on each other: their points within half a pixel
+// of each other wherever either is drawn (x too: in a trade-off figure x is a
+// metric, and two schemes that are one law agree in it only to rounding).
 namespace {
 
 bool coincide(const PlotArea& a, const Series& p, const Series& q) {
@@ -21,9 +22,8 @@ bool coincide(const PlotArea& a, const Series& p, const Series& q) {
     const bool pf = std::isfinite(p.x[j]) && std::isfinite(p.y[j]), qf = std::isfinite(q.x[j]) && std::isfinite(q.y[j]);
     if (pf != qf) return false;
     if (!pf) continue;
-    if (p.x[j] != q.x[j]) return false;
     const cv::Point2d u = a.to_pixel(p.x[j], p.y[j]), v = a.to_pixel(q.x[j], q.y[j]);
-    if (!(std::abs(u.y - v.y) <= 0.5)) return false;
+    if (!(std::abs(u.x - v.x) <= 0.5 && std::abs(u.y - v.y) <= 0.5)) return false;
     ++shared;
   }
   return shared >= 2;

@@ -145,6 +145,28 @@ TEST_CASE("series that lie on each other both show, and the caption says so", "[
   CHECK_THAT(r.layout.notes[0], Catch::Contains("dashed"));
 }
 
+TEST_CASE("two curves whose x are metrics that agree to rounding lie on each other too", "[figure][coincident]") {
+  // a trade-off figure: x = var(Δu) of two schemes that are one law on this
+  // plant (IMC and the filtered Smith predictor on a stable one), computed
+  // from two realizations and so equal only to rounding
+  Figure fig;
+  fig.name = "tradeoff";
+  Axes& ax = fig.subplots.emplace_back();
+  ax.legend = LegendPos::none;
+  ax.log_x = true;
+  const std::vector<double> x = {4.165e-7, 5.786e-7, 7.384e-7, 9.115e-7, 1.0208e-6};
+  const std::vector<double> y = {5.41e-3, 4.77e-3, 4.39e-3, 4.14e-3, 4.05e-3};
+  std::vector<double> x2 = x;
+  for (double& v : x2) v *= 1.0 + 4e-16;
+  constexpr Color green{0, 160, 0}, pink{200, 100, 160};
+  ax.series.push_back({.label = "IMC+PI", .x = x, .y = y, .color = green, .markers = true});
+  ax.series.push_back({.label = "FSP+PI", .x = x2, .y = y, .color = pink, .markers = true});
+  const RenderedFigure r = render_with_layout(fig);
+  REQUIRE(r.layout.notes.size() == 1);
+  CHECK_THAT(r.layout.notes[0], Catch::Contains("'FSP+PI' lies on 'IMC+PI'"));
+  CHECK(count_colour(r.image, r.layout.areas[0].rect, green) > 50);
+}
+
 TEST_CASE("a point without a finite value is marked on the axis, and the caption says where and why",
           "[figure][missing]") {
   Figure fig;
