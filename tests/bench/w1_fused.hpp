@@ -72,7 +72,7 @@ struct RunMetrics {
 template <class Predictor>
 RunMetrics run(std::uint64_t key, Predictor& predictor, const double* setpoint, double gamma) {
   RandomStream rng = RandomStream(key).substream(0);
-  const double sw = std::sqrt(process_var), sv = std::sqrt(measurement_var);
+  const double sw = std::sqrt(process_var), sv = std::sqrt(measurement_var), inv_ti = 1.0 / ti;
   double s[N] = {};
   double integral = 0, u_prev = 0;
   double yhat_ring[d + 1] = {};  // ŷ(t+d|t) of the last d + 1 samples, for var_pred
@@ -84,7 +84,7 @@ RunMetrics run(std::uint64_t key, Predictor& predictor, const double* setpoint, 
     const double yhat = predictor.predict(y);
     const double err = setpoint[t] - yhat;
     const double next = integral + err;
-    const double u = kp * (err + next / ti);
+    const double u = kp * (err + next * inv_ti);  // a product, not the plugin's division: the loop waits on u
     integral = next;
     predictor.advance(u);
     const double w = sw * rng.normal();
