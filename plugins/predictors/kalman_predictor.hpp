@@ -33,6 +33,7 @@ class KalmanPredictor : public Predictor {
   KalmanPredictor(const BuildContext& ctx, StateSpace ss, std::vector<std::string> extra_signals = {},
                   std::vector<std::string> extra_labels = {})
       : Predictor(ctx.model->delay, std::move(extra_signals), std::move(extra_labels)),
+        prediction_index_(prediction_indices(ss)),
         filter_(make(std::move(ss), ctx.params)) {}
 
   template <class F>
@@ -45,7 +46,9 @@ class KalmanPredictor : public Predictor {
     return visit([&](auto& k) -> const Eigen::VectorXd& {
       k.measurement_update(y);
       const Eigen::VectorXd& x = k.x_hat();
-      for (std::size_t i = 0; i < yhat.size(); ++i) yhat[i] = x(k.model().prediction_index(static_cast<int>(i)));
+      const double* v = x.data();
+      // the indices kept, not asked of the model each sample: four calls into the library a sample otherwise
+      for (std::size_t i = 0; i < yhat.size(); ++i) yhat[i] = v[prediction_index_[i]];
       return x;
     });
   }
@@ -73,6 +76,13 @@ class KalmanPredictor : public Predictor {
   }
 
  private:
+  // x̂'s index of ŷ(t+i|t), i = 0 … d (convention 4)
+  static std::vector<Eigen::Index> prediction_indices(const StateSpace& ss) {
+    std::vector<Eigen::Index> out;
+    for (int i = 0; i <= ss.d; ++i) out.push_back(ss.prediction_index(i));
+    return out;
+  }
+  std::vector<Eigen::Index> prediction_index_;
   using Filter = std::variant<KalmanFilter, SteadyStateKalmanFilter>;
   static Filter make(StateSpace ss, const Params& p) {
     const KalmanNoise noise{p.number("rw_over_rv") * p.number("rv"), p.number("rv")};
