@@ -10,17 +10,20 @@
 #include <delaylab/errors.hpp>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
-#include <cstdio>
 
 namespace delaylab {
 
 namespace {
+// Ten significant digits, as printf's "%.10g" writes them: std::to_chars with
+// a precision is specified to give printf's text, at a fraction of its cost
+// (cells.csv holds a number per run and metric: 30 000 of them for Fig. 4).
 std::string num(double v) {
   if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
+  const auto end = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 10).ptr;
+  return std::string(buf, end);
 }
 std::string coord(const nlohmann::json& j) {
   if (j.is_null()) return "";
