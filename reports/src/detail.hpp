@@ -8,6 +8,7 @@
 #include <opencv2/freetype.hpp>
 
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 namespace delaylab::reports::detail {
@@ -68,6 +69,11 @@ class Text {
  private:
   [[nodiscard]] cv::freetype::FreeType2& face(Weight w) const { return w == Weight::bold ? *bold_ : *regular_; }
   cv::Ptr<cv::freetype::FreeType2> regular_, bold_;
+  // Widths measured so far, by weight, size and text: fitting a figure's
+  // texts measures the same strings again and again (each candidate size
+  // and wrapping, each layout pass), and every measurement shapes the text
+  // and loads its glyphs anew. The Text is the thread's own (get()).
+  mutable std::unordered_map<std::string, int> widths_;
 };
 
 /// A text fitted into a width (plot.hpp: shortened, else wrapped onto at

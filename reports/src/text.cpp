@@ -56,8 +56,13 @@ const Text& Text::get(const std::string& plot_name) {
 
 int Text::width(const std::string& s, const Font& f) const {
   if (s.empty()) return 0;
+  std::string key = std::to_string(f.height_px) + (f.weight == Weight::bold ? 'b' : 'r') + s;
+  if (const auto it = widths_.find(key); it != widths_.end()) return it->second;
   int baseline = 0;
-  return face(f.weight).getTextSize(s, f.height_px, -1, &baseline).width;
+  const int w = face(f.weight).getTextSize(s, f.height_px, -1, &baseline).width;
+  if (widths_.size() >= 100000) widths_.clear();  // a long suite's texts: bounded memory
+  widths_.emplace(std::move(key), w);
+  return w;
 }
 
 cv::Rect Text::draw(cv::Mat& img, const std::string& s, cv::Point at, const Font& f, HAlign h, VAlign v) const {
