@@ -6,6 +6,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <system_error>
@@ -116,26 +117,39 @@ std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& p
 }
 
 std::string read_layout_json(const std::filesystem::path& png) {
-  std::ifstream in(png, std::ios::binary);
-  const std::string b{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  auto be32 = [&](std::size_t i) {
+  // chunk by chunk, up to the image data: the layout is written before it, and
+  // the image is most of the file (index.html reads every plot's layout)
+  std::ifstream in(png, std::ios::binary | std::ios::ate);
+  if (!in) return {};
+  const std::uint64_t size = static_cast<std::uint64_t>(std::max<std::streamoff>(0, in.tellg()));
+  in.seekg(0);
+  auto be32 = [](const char* p) {
     std::uint32_t v = 0;
-    for (std::size_t k = 0; k < 4; ++k) v = v << 8 | static_cast<unsigned char>(b[i + k]);
+    for (std::size_t k = 0; k < 4; ++k) v = v << 8 | static_cast<unsigned char>(p[k]);
     return v;
   };
-  // after the 8-byte signature, chunks of length, type, data and CRC; the layout is written before the image data
+  // after the 8-byte signature, chunks of length, type, data and CRC
   const std::string key = std::string(layout_png_keyword) + '\0';
-  for (std::size_t at = 8; at + 12 <= b.size();) {
-    const std::size_t length = be32(at);
-    if (at + 12 + length > b.size()) break;
-    const std::string_view type(b.data() + at + 4, 4), data(b.data() + at + 8, length);
+  std::string chunk;
+  for (std::uint64_t at = 8; at + 12 <= size;) {
+    char head[8];
+    in.seekg(static_cast<std::streamoff>(at));
+    if (!in.read(head, sizeof head)) break;
+    const std::uint64_t length = be32(head);
+    if (at + 12 + length > size) break;
+    const std::string_view type(head + 4, 4);
     if (type == "IDAT" || type == "IEND") break;
-    // iTXt: keyword NUL, compression flag (0) and method, language NUL, translated keyword NUL, text
-    if (type == "iTXt" && data.starts_with(key) && data.size() > key.size() + 2 && data[key.size()] == 0) {
-      const std::size_t language = key.size() + 2;
-      const std::size_t translated = data.find('\0', language);
-      const std::size_t text = translated == std::string_view::npos ? translated : data.find('\0', translated + 1);
-      if (text != std::string_view::npos) return std::string(data.substr(text + 1));
+    if (type == "iTXt") {
+      chunk.resize(static_cast<std::size_t>(length));
+      if (!in.read(chunk.data(), static_cast<std::streamsize>(length))) break;
+      const std::string_view data(chunk);
+      // iTXt: keyword NUL, compression flag (0) and method, language NUL, translated keyword NUL, text
+      if (data.starts_with(key) && data.size() > key.size() + 2 && data[key.size()] == 0) {
+        const std::size_t language = key.size() + 2;
+        const std::size_t translated = data.find('\0', language);
+        const std::size_t text = translated == std::string_view::npos ? translated : data.find('\0', translated + 1);
+        if (text != std::string_view::npos) return std::string(data.substr(text + 1));
+      }
     }
     at += 12 + length;
   }
