@@ -32,7 +32,8 @@ file(GLOB assembly_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/assembl
 add_library(delaylab_report SHARED ${assembly_sources})
 delaylab_cold_sources(${assembly_sources})  # once per run: the plots' data and index.html
 add_library(delaylab::report ALIAS delaylab_report)
-target_link_libraries(delaylab_report PUBLIC delaylab_reports delaylab_core)
+# TBB: the plots of a run are drawn in parallel (write_plots.cpp, parallel.hpp)
+target_link_libraries(delaylab_report PUBLIC delaylab_reports delaylab_core PRIVATE TBB::tbb)
 target_include_directories(delaylab_report PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/assembly>)
 set_target_properties(delaylab_report PROPERTIES
   OUTPUT_NAME delaylab_report VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})

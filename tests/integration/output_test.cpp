@@ -502,3 +502,31 @@ TEST_CASE("output: a run's folder holds exactly the files the command-line refer
     CHECK(matched.count(p) == 1);
   }
 }
+
+TEST_CASE("output: the plots, drawn in parallel, are the same bytes on one thread or two", "[output]") {
+  // three plots of three kinds: write_plots() draws them at once, each with the fonts of its own
+  // thread; what it writes (PNGs, their CSVs, index.html) must not depend on which thread drew what
+  const fs::path root = itest::fresh_dir("output_plots_any_jobs");
+  std::map<std::string, std::string> first;
+  for (const char* jobs : {"1", "2", "1", "2"}) {
+    const fs::path out = root / (std::string("jobs") + jobs);
+    fs::remove_all(out);
+    const auto r = itest::delaylab({"run", exp_file("csv_quoting.toml"), "--out", out.string(), "--quiet", "--jobs", jobs});
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    const auto files = generation_of(out);
+    REQUIRE(files.count("response.png") == 1);
+    REQUIRE(files.count("variance.png") == 1);
+    REQUIRE(files.count("filters.png") == 1);
+    if (first.empty()) {
+      first = files;
+      continue;
+    }
+    REQUIRE(files.size() == first.size());
+    for (const auto& [name, bytes] : files) {
+      INFO(name << " with --jobs " << jobs);
+      REQUIRE(first.count(name) == 1);
+      CHECK(bytes == first.at(name));
+    }
+  }
+}
