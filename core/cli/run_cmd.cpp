@@ -238,17 +238,20 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
     first.run_into(first.run_key(simulated, 1), probe);
     (void)compute_metrics(probe.trace(), metrics_window(first.experiment()));
     const double one = seconds_since(t);
-    t = clock::now();
-    const std::filesystem::path scratch = dir / ".estimate-trace.csv";
-    write_trace_csv(probe.trace(), scratch);
-    const double trace_csv = seconds_since(t);
-    std::filesystem::remove(scratch);
-    const unsigned jobs = opt.jobs ? opt.jobs : std::max(1u, std::thread::hardware_concurrency());
-    const std::size_t workers = std::min<std::size_t>(jobs, runs);
-    const std::size_t builds = std::min(runs, cells.size() - p.exact_cells + workers - 1);
     std::set<std::pair<std::size_t, long>> kept(p.plotted.begin(), p.plotted.end());  // traces/*.csv
     if (cells.size() == 1) kept.insert({0, 0});
     const std::size_t written = kept.size() + (cells.size() == 1 ? 1 : 0);  // and trace.csv
+    double trace_csv = 0.0;
+    if (written > 0) {  // a grid that keeps no trace writes none: nothing to time
+      t = clock::now();
+      const std::filesystem::path scratch = dir / ".estimate-trace.csv";
+      write_trace_csv(probe.trace(), scratch);
+      trace_csv = seconds_since(t);
+      std::filesystem::remove(scratch);
+    }
+    const unsigned jobs = opt.jobs ? opt.jobs : std::max(1u, std::thread::hardware_concurrency());
+    const std::size_t workers = std::min<std::size_t>(jobs, runs);
+    const std::size_t builds = std::min(runs, cells.size() - p.exact_cells + workers - 1);
     const double estimate = (double(runs) * one + double(builds) * std::max(0.0, built_and_run - one)) / double(workers) +
                             double(written) * trace_csv;
     std::cerr << base.name << ": " << cells.size() << " cell(s) × " << R << " replicate(s) = " << runs
