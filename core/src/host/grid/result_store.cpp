@@ -238,8 +238,12 @@ ResultStore ResultStore::create(const fs::path& file, const StoreIdentity& ident
   ResultStore s;
   s.file_ = file;
   s.db_ = open_db(file, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
-  // 64 kB pages: a chunk's records (about 140 kB with keep_runs) in a few pages, not 35 writes
-  exec(s.db_, "PRAGMA page_size = 65536; PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL;", file);
+  // 64 kB pages: a chunk's records (about 140 kB with keep_runs) in a few pages, not 35 writes.
+  // Made without waiting for the disk (synchronous = OFF: six syncs of the file, its journals and
+  // its folder, 4 ms of W1's 340): a kill loses nothing the process wrote, and a store that a
+  // power cut tore before its first chunk was ever synced is no work lost; it is refused as
+  // damaged or found to hold nothing. The chunks are committed with synchronous = NORMAL.
+  exec(s.db_, "PRAGMA synchronous = OFF; PRAGMA page_size = 65536; PRAGMA journal_mode = WAL;", file);
   exec(s.db_,
        "BEGIN;"
        "CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
@@ -270,7 +274,7 @@ ResultStore ResultStore::create(const fs::path& file, const StoreIdentity& ident
   meta("source", origin.source);
   meta("overrides", nlohmann::json(origin.overrides).dump());
   meta("reduced", origin.reduced ? "1" : "0");
-  exec(s.db_, "COMMIT;", file);
+  exec(s.db_, "COMMIT; PRAGMA synchronous = NORMAL;", file);
   s.identity_ = identity;
   s.origin_ = origin;
   s.shard_ = shard;
