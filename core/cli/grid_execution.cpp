@@ -156,7 +156,12 @@ GridExecution execute_grid(const std::vector<ResolvedCell>& cells, long replicat
       } else if (request->resume) {
         std::cerr << "delaylab: --resume: no unfinished run to continue in " << kept << "; running the whole grid\n";
       }
-      store.emplace(ResultStore::create(file, identity, request->origin, request->shard));
+      // A plain run's store is for a run that was stopped or killed: it need not wait for the disk
+      // (two to three syncs, 3-7 ms of W1's time here). A shard's, and a run's that --resume was
+      // asked for, also survive a power cut (result_store.hpp).
+      const StoreDurability durability =
+          request->resume || request->shard.count > 1 ? StoreDurability::power_cut : StoreDurability::process_kill;
+      store.emplace(ResultStore::create(file, identity, request->origin, request->shard, durability));
       generation.keep_staging();  // from now on, what is done is kept for --resume
     }
   }

@@ -233,7 +233,7 @@ StoreIdentity identity_of(const std::vector<ResolvedCell>& cells, const ChunkPla
 }
 
 ResultStore ResultStore::create(const fs::path& file, const StoreIdentity& identity, const StoreOrigin& origin,
-                                const ShardSpec& shard) {
+                                const ShardSpec& shard, StoreDurability durability) {
   if (fs::exists(fs::symlink_status(file))) throw Error(file.string() + ": result store exists already");
   ResultStore s;
   s.file_ = file;
@@ -242,7 +242,7 @@ ResultStore ResultStore::create(const fs::path& file, const StoreIdentity& ident
   // Made without waiting for the disk (synchronous = OFF: six syncs of the file, its journals and
   // its folder, 4 ms of W1's 340): a kill loses nothing the process wrote, and a store that a
   // power cut tore before its first chunk was ever synced is no work lost; it is refused as
-  // damaged or found to hold nothing. The chunks are committed with synchronous = NORMAL.
+  // damaged or found to hold nothing. The chunks then wait for the disk as `durability` says.
   exec(s.db_, "PRAGMA synchronous = OFF; PRAGMA page_size = 65536; PRAGMA journal_mode = WAL;", file);
   exec(s.db_,
        "BEGIN;"
@@ -274,7 +274,8 @@ ResultStore ResultStore::create(const fs::path& file, const StoreIdentity& ident
   meta("source", origin.source);
   meta("overrides", nlohmann::json(origin.overrides).dump());
   meta("reduced", origin.reduced ? "1" : "0");
-  exec(s.db_, "COMMIT; PRAGMA synchronous = NORMAL;", file);
+  exec(s.db_, "COMMIT;", file);
+  if (durability == StoreDurability::power_cut) exec(s.db_, "PRAGMA synchronous = NORMAL;", file);
   s.identity_ = identity;
   s.origin_ = origin;
   s.shard_ = shard;

@@ -1,7 +1,7 @@
 // The result store of a grid: one SQLite file (results.sqlite) into which a
 // run commits each finished chunk (chunks.hpp) in a transaction of its own
-// (WAL, synchronous = NORMAL), so that a kill, even SIGKILL, loses at most the
-// chunks in flight. `delaylab run --resume` continues from it, `--shard K/N`
+// (WAL; synchronous as StoreDurability below says), so that a kill, even
+// SIGKILL, loses at most the chunks in flight. `delaylab run --resume` continues from it, `--shard K/N`
 // fills one with every N-th chunk, and `delaylab merge` reads several.
 //
 // Schema (format 1; docs/cluster.md):
@@ -69,11 +69,21 @@ struct ShardSpec {
   std::string str() const { return std::to_string(index) + "/" + std::to_string(count); }
 };
 
+// What a committed chunk survives. `power_cut`: the store waits for the disk
+// when the WAL is folded into the file (synchronous = NORMAL), so that a
+// power cut or an OS crash leaves it consistent, at most its last chunks
+// lost. `process_kill`: it never waits (synchronous = OFF); a killed process
+// (SIGKILL included) loses nothing it committed, but a power cut may tear
+// the store, which is then refused as damaged. Either way the empty store
+// is made without waiting: before its first chunk there is nothing to lose.
+enum class StoreDurability { process_kill, power_cut };
+
 class ResultStore {
  public:
   // A new store at `file` (which must not exist).
   static ResultStore create(const std::filesystem::path& file, const StoreIdentity& identity,
-                            const StoreOrigin& origin, const ShardSpec& shard);
+                            const StoreOrigin& origin, const ShardSpec& shard,
+                            StoreDurability durability = StoreDurability::power_cut);
   // An existing store; throws ConfigError naming the file when it is not one.
   // Read-only (`writable` false) opens it with SQLite's mode=ro, and as
   // immutable when no writer's -wal file lies beside it, so that a store on
