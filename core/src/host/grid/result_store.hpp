@@ -1,8 +1,9 @@
 // The result store of a grid: one SQLite file (results.sqlite) into which a
 // run commits each finished chunk (chunks.hpp) in a transaction of its own
 // (WAL; synchronous as StoreDurability below says), so that a kill, even
-// SIGKILL, loses at most the chunks in flight. `delaylab run --resume` continues from it, `--shard K/N`
-// fills one with every N-th chunk, and `delaylab merge` reads several.
+// SIGKILL, loses at most the chunks in flight. `delaylab run --resume`
+// continues from it, `--shard K/N` fills one with every N-th chunk, and
+// `delaylab merge` reads several.
 //
 // Schema (format 1; docs/cluster.md):
 //   meta(key TEXT PRIMARY KEY, value TEXT)  format, tool, plugin_abi,
