@@ -245,7 +245,10 @@ class Expander {
             impl.overrides[section] = "grid choice at " + origin;
             for (const auto& [path, from] : set_here) impl.overrides[path] = from;
           }}));
-      for (const auto& [other, table] : companions) {
+      for (const auto& companion : companions) {
+        // not a structured binding: the lambda below captures both, which clang 14 refuses of a binding
+        const auto& other = companion.first;
+        const auto& table = companion.second;
         std::map<std::string, std::string> other_set_here;  // grid.controller[SP].with.predictor.alpha=… by --set
         for (auto&& [k, v] : table)
           if (const auto it = doc_.overrides.find("grid." + key + ".with." + other + "." + std::string(k.str()));
