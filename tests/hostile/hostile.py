@@ -16,7 +16,7 @@ random (seeded, so a run is repeatable). Each case runs `validate` and then
 address-space limit (so that an unbounded allocation fails instead of
 swapping the machine; with --sanitized, for an ASan build whose shadow memory
 needs more address space than that, ASan's own 4 GB resident-memory limit
-instead), and is classified by the worse of its two outcomes:
+instead, and six times the time limit), and is classified by the worse of its two outcomes:
 
   ran            exit 0, 1 or 3, as a mutant may (a valid file, a failed run or claim)
   clear error    exit 2, one message naming the file (or the --set or flag at fault)
@@ -55,6 +55,7 @@ import tempfile
 HERE = pathlib.Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 SUITE = sorted((REPO / "experiments").rglob("*.toml"))
+SANITIZED_SLOWDOWN = 6  # the time limits' factor for a sanitized build (--sanitized)
 GOOD = REPO / "tests" / "integration" / "experiments" / "good.toml"
 
 BAD = ("crash", "hang", "partial output", "wrong exit", "lost file")
@@ -558,6 +559,10 @@ def main():
     if a.sanitized:
         asan = os.environ.get("ASAN_OPTIONS", "")
         os.environ["ASAN_OPTIONS"] = (asan + ":" if asan else "") + "hard_rss_limit_mb=4096"
+        # ASan and UBSan run our code 10-25 times slower: the exact analysis of the largest
+        # study (tradeoff-on-the-batch, 1290 cells, 4 s in release) takes 95 s there, which a
+        # release build's limit would call a hang
+        a.timeout *= SANITIZED_SLOWDOWN
     else:
         resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
