@@ -26,6 +26,7 @@ struct RunOptions {
   std::filesystem::path out;
   std::vector<std::string> overrides;
   unsigned jobs = 0;  // 0: all cores
+  bool lanes = true;  // --lanes off: every run alone (RunnerOptions::lanes)
   bool quiet = false;
   long max_runs = 100000;
   bool reduced = false;  // apply the file's [reduced] overrides (CI)

@@ -197,6 +197,7 @@ int main(int argc, char** argv) {
   suite_cmd->add_option("--jobs,-j", suite.jobs, "parallel runs (0 or none given: one a core)")
       ->check(whole_number(0, delaylab::max_jobs));
   suite_cmd->add_flag("--quiet,-q", suite.quiet, "no progress output");
+  add_lanes_option(*suite_cmd, suite);
   suite_cmd->add_option("--junit", suite.junit, "also write every claim's verdict as JUnit XML to FILE (for CI)");
   add_common(suite_cmd);
 

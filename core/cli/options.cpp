@@ -20,6 +20,15 @@ CLI::Validator whole_number(long lo, long hi) {
       range);
 }
 
+void add_lanes_option(CLI::App& command, RunOptions& run) {
+  command
+      .add_option_function<std::string>(
+          "--lanes", [&run](const std::string& v) { run.lanes = v == "on"; },
+          "on (the default): replicates of a cell run four at a time in SIMD lanes, bit for bit as alone; "
+          "off: every run alone (the same numbers, for checking)")
+      ->check(CLI::IsMember({"on", "off"}));
+}
+
 void add_plugin_path_option(CLI::App& command, CommonOptions& common) {
   command.add_option("--plugin-path", common.plugin_path, "extra plugin folder or library (repeatable)");
 }
@@ -32,6 +41,7 @@ CLI::App* add_run_command(CLI::App& app, const std::string& description, const s
   cmd->add_option("--set", run.overrides, "override a parameter: path=value, e.g. predictor.alpha=0.5");
   cmd->add_option("--jobs,-j", run.jobs, jobs_help)->check(whole_number(0, delaylab::max_jobs));
   cmd->add_flag("--quiet,-q", run.quiet, "no progress output");
+  add_lanes_option(*cmd, run);
   cmd->add_flag("--reduced", run.reduced, "apply the file's [reduced] overrides (fewer samples, for CI)");
   cmd->add_option("--max-runs", run.max_runs, "refuse grids with more runs than this (default 100000)")
       ->check(whole_number(1, std::numeric_limits<long>::max()));

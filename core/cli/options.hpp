@@ -21,6 +21,9 @@ void add_plugin_path_option(CLI::App& command, CommonOptions& common);
 // The `run` subcommand and all its options (the experiment, --out, --set,
 // --jobs, --quiet, --reduced, --max-runs, --resume, --shard, --junit, --plugin-path).
 // `jobs_help` says what --jobs counts where the binaries differ.
+// --lanes on|off into run.lanes
+void add_lanes_option(CLI::App& command, RunOptions& run);
+
 CLI::App* add_run_command(CLI::App& app, const std::string& description, const std::string& jobs_help,
                           RunOptions& run, CommonOptions& common);
 

@@ -185,6 +185,7 @@ PreparedRun prepare_run(ExperimentDocument document, const RunOptions& opt, cons
 RunnerOptions runner_options(const PreparedRun& p, const RunOptions& opt) {
   RunnerOptions ro;
   ro.jobs = opt.jobs;
+  ro.lanes = opt.lanes;
   ro.progress = progress_mode(opt.quiet);
   ro.stop = &interrupt_flag();
   std::set<std::pair<std::size_t, long>> wanted(p.plotted.begin(), p.plotted.end());

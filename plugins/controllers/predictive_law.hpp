@@ -37,10 +37,13 @@ struct PredictiveLaw {
   }
   bool limited() const { return std::isfinite(u_min) || std::isfinite(u_max); }
   double limit(double u) const { return std::clamp(u, u_min, u_max); }
-  // y*(t+d+1), or y*(t) without look-ahead.
-  double target(const ControlInput& in) const {
-    return in.setpoint[lookahead ? static_cast<std::size_t>(d) + 1 : 0];
+  // limit() lane by lane (<delaylab/lanes.hpp>); without limits std::clamp gives u itself
+  LaneDouble limit(LaneDouble u) const {
+    return limited() ? LaneDouble::of(limit(u[0]), limit(u[1]), limit(u[2]), limit(u[3])) : u;
   }
+  // y*(t+d+1), or y*(t) without look-ahead.
+  double target(std::span<const double> setpoint) const { return setpoint[lookahead ? static_cast<std::size_t>(d) + 1 : 0]; }
+  double target(const ControlInput& in) const { return target(in.setpoint); }
 
   std::vector<double> a, b;  // a1 … an, b1 … bn
   int d;

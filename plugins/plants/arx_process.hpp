@@ -31,8 +31,10 @@
 // shifts s).
 #pragma once
 
+#include <delaylab/lanes.hpp>
 #include <delaylab/linear.hpp>
 #include <delaylab/model.hpp>
+#include <delaylab/random_lanes.hpp>
 #include <delaylab/rng.hpp>
 #include <delaylab/signals.hpp>
 
@@ -42,6 +44,8 @@
 #include <vector>
 
 namespace delaylab::plants {
+
+class ArxProcessLanes;
 
 class ArxProcess {
  public:
@@ -118,6 +122,7 @@ class ArxProcess {
   }
 
  private:
+  friend class ArxProcessLanes;
   // s_k, k = 1 … N, lives at s_[head_ + k − 1] (wrapped)
   std::size_t at(std::size_t k) const noexcept {
     const std::size_t i = head_ + k - 1;
@@ -152,6 +157,76 @@ class ArxProcess {
   double load_ = 0.0;  // c ξ(t), with the input entry
   Entry entry_;
   double input_gain_, output_gain_;  // c at the entry, 0 at the other
+};
+
+// lane_width copies of an ArxProcess in lockstep, for a plant plugin's lanes
+// (<delaylab/lanes.hpp>): the states lane by lane with one ring head for all
+// (every lane advances at once), the normals drawn from the lanes' streams in
+// the order the scalar process draws them, and each lane's arithmetic that of
+// ArxProcess's measured() and step(), operation for operation.
+class ArxProcessLanes final : public PlantLanes {
+ public:
+  // `output_only`: ξ at the output, as ArxProcess::measure_output (arx);
+  // else at the process's entry, as measure and advance_loaded (the continuous plants).
+  ArxProcessLanes(const ArxProcess& process, bool output_only)
+      : p_(process), output_only_(output_only), s_(process.s_.size()) {}
+
+  void restart(std::span<const RandomStream, lane_width> streams) override {
+    rng_ = RandomLanes<lane_width>(streams);
+    std::fill(s_.begin(), s_.end(), LaneDouble(0.0));
+    head_ = 0;
+    y_true_ = load_ = LaneDouble(0.0);
+  }
+  void measure(const double* xi_in, double* y, double* y_true) override {
+    const LaneDouble xi = LaneDouble::load(xi_in);
+    LaneDouble c_xi;
+    if (output_only_) {
+      c_xi = p_.model_.disturbance_gain * xi;
+    } else {
+      load_ = p_.input_gain_ * xi;
+      c_xi = p_.output_gain_ * xi;
+    }
+    y_true_ = (s_.empty() ? LaneDouble(0.0) : s_[head_]) + c_xi;
+    y_true_.store(y_true);
+    if (p_.sv_ > 0.0) {
+      (y_true_ + p_.sv_ * rng_.normals()).store(y);
+    } else {
+      y_true_.store(y);
+    }
+  }
+  void advance(const double* u_in) override {
+    LaneDouble u = LaneDouble::load(u_in);
+    if (!output_only_) u = u + load_;
+    LaneDouble w(0.0);
+    if (p_.sw_ > 0.0) w = p_.sw_ * rng_.normals();
+    step(u, w);
+  }
+
+ private:
+  std::size_t at(std::size_t k) const noexcept {
+    const std::size_t i = head_ + k - 1;
+    return i < s_.size() ? i : i - s_.size();
+  }
+  void step(LaneDouble u, LaneDouble w) {  // ArxProcess::step
+    const std::size_t N = s_.size(), n = p_.b_.size(), d = N - n;
+    s_[head_] = LaneDouble(0.0);
+    head_ = head_ + 1 < N ? head_ + 1 : 0;
+    const double* a = p_.model_.a.data();
+    if (n == 1) {
+      s_[head_] -= a[0] * y_true_;
+      s_[at(d + 1)] += p_.b_[0] * u + p_.noise_gain_[0] * w;
+      return;
+    }
+    for (std::size_t k = 1; k <= n; ++k) s_[at(k)] -= a[k - 1] * y_true_;
+    for (std::size_t k = 1; k <= n; ++k) s_[at(d + k)] += p_.b_[k - 1] * u + p_.noise_gain_[k - 1] * w;
+  }
+
+  const ArxProcess p_;  // the coefficients; its own state is not used
+  bool output_only_;
+  RandomLanes<lane_width> rng_;
+  std::vector<LaneDouble> s_;
+  std::size_t head_ = 0;
+  LaneDouble y_true_, load_;
 };
 
 }  // namespace delaylab::plants

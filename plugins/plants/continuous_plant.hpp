@@ -63,6 +63,9 @@ class ContinuousPlant : public Plant {
   Linearity do_linearity() const override { return Linearity::of(process_.realization()); }
   Measurement do_measure(double xi) override { return process_.measure(xi, rng_); }
   void do_advance(double u) override { process_.advance_loaded(u, rng_); }
+  std::unique_ptr<PlantLanes> do_lanes() const override {
+    return std::make_unique<plants::ArxProcessLanes>(process_, false);
+  }
   bool do_restart(const RandomStream& rng) override {
     rng_ = rng;
     process_.restart();

@@ -69,6 +69,16 @@ class KalmanPredictor : public Predictor {
         "mode = \"time-varying\": the Kalman gain L(t) of Eqs. 8-12 changes from sample to sample (not "
         "time-invariant); mode = \"steady-state\" is the linear time-invariant limit");
   }
+  // The filter_update of every lane at once (<delaylab/lanes.hpp>), the states
+  // `extra_states` read out as extra signals; null for the dense filter,
+  // whose products are Eigen's.
+  std::unique_ptr<PredictorLanes> lanes_of(std::vector<int> extra_states) const {
+    if (std::visit([](const auto& k) { return k.implementation(); }, filter_) != Implementation::structured)
+      return nullptr;
+    return std::visit([&](const auto& k) -> std::unique_ptr<PredictorLanes> {
+      return std::make_unique<Lanes>(KalmanFilterLanes(k), prediction_index_, std::move(extra_states));
+    }, filter_);
+  }
   // x̄ = x̂ = 0 and, time-varying, M = M(0): the filter as built.
   bool do_restart(const RandomStream&) override {
     visit([](auto& k) { k.reset(); });
@@ -76,6 +86,25 @@ class KalmanPredictor : public Predictor {
   }
 
  private:
+  class Lanes final : public PredictorLanes {
+   public:
+    Lanes(KalmanFilterLanes filter, std::vector<Eigen::Index> prediction_index, std::vector<int> extra_states)
+        : filter_(std::move(filter)), prediction_index_(std::move(prediction_index)), extra_states_(std::move(extra_states)) {}
+    void restart(std::span<const RandomStream, lane_width>) override { filter_.reset(); }
+    void update(const double* y, double* yhat, double* extra) override {
+      filter_.measurement_update(LaneDouble::load(y));
+      const LaneDouble* x = filter_.x_hat();
+      for (std::size_t i = 0; i < prediction_index_.size(); ++i) x[prediction_index_[i]].store(yhat + i * lane_width);
+      for (std::size_t j = 0; j < extra_states_.size(); ++j) x[extra_states_[j]].store(extra + j * lane_width);
+    }
+    void advance(const double* u) override { filter_.time_update(LaneDouble::load(u)); }
+
+   private:
+    KalmanFilterLanes filter_;
+    std::vector<Eigen::Index> prediction_index_;
+    std::vector<int> extra_states_;
+  };
+
   // x̂'s index of ŷ(t+i|t), i = 0 … d (convention 4)
   static std::vector<Eigen::Index> prediction_indices(const StateSpace& ss) {
     std::vector<Eigen::Index> out;

@@ -46,9 +46,10 @@ const Prepared& fig04() {
   return *p;
 }
 
-GridResult grid_once() {
+GridResult grid_once(bool lanes = true) {
   RunnerOptions opt;
   opt.jobs = 1;
+  opt.lanes = lanes;
   GridResult r = run_grid(fig04().cells, w1::replicates, opt);
   if (r.failures() != 0) throw std::runtime_error("bench_w1: a run failed");
   return r;
@@ -71,6 +72,14 @@ void BM_w1_grid(benchmark::State& state) {
   samples_counter(state);
 }
 BENCHMARK(BM_w1_grid)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same with each run alone (--lanes off)
+void BM_w1_grid_alone(benchmark::State& state) {
+  fig04();
+  for (auto _ : state) benchmark::DoNotOptimize(grid_once(false).totals.data());
+  samples_counter(state);
+}
+BENCHMARK(BM_w1_grid_alone)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_w1_fused(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(w1::run_all().data());

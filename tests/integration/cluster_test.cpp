@@ -160,6 +160,37 @@ TEST_CASE("cluster: shards run one after the other and merged give the outputs o
   CHECK(!fs::exists(bad));
 }
 
+TEST_CASE("cluster: --lanes off gives the outputs of lanes on, byte for byte, on one thread and two and in shards",
+          "[cluster][lanes]") {
+  const fs::path root = itest::fresh_dir("cluster_lanes");
+  for (const std::string jobs : {"1", "2"}) {
+    INFO("--jobs " << jobs);
+    const fs::path out = root / ("off-j" + jobs);
+    const auto r = itest::delaylab({"run", grid_file, "--out", out.string(), "--quiet", "--jobs", jobs, "--lanes", "off"});
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(generation_of(out) == reference().outputs);
+  }
+  // shards, one with lanes and one without, merged
+  std::vector<std::string> stores;
+  for (int k = 0; k < 2; ++k) {
+    const fs::path dir = root / ("s" + std::to_string(k));
+    const auto r = itest::delaylab({"run", grid_file, "--shard", std::to_string(k) + "/2", "--out", dir.string(), "--quiet",
+                                    "--lanes", k == 0 ? "off" : "on"});
+    REQUIRE(r.exit_code == 0);
+    stores.push_back((dir / "results.sqlite").string());
+  }
+  const auto m = itest::delaylab({"merge", (root / "merged").string(), stores[0], stores[1], "--quiet"});
+  INFO(m.err);
+  REQUIRE(m.exit_code == 0);
+  CHECK(generation_of(root / "merged") == reference().outputs);
+  // a value --lanes does not take
+  const auto bad = itest::delaylab({"run", grid_file, "--out", (root / "bad").string(), "--lanes", "4"});
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.err, Catch::Contains("--lanes"));
+  CHECK(!fs::exists(root / "bad"));
+}
+
 TEST_CASE("cluster: without keep_runs, cells.csv has a row per cell, the same from shards as from one process",
           "[cluster]") {
   const fs::path root = itest::fresh_dir("cluster_aggregates");

@@ -3,7 +3,9 @@
 // in a reused workspace gives the same trace, bit for bit, as the same run in
 // a new one. Checked for every cell of every experiment file we ship, for
 // every plugin of ours (the test fails when a plugin is not covered), and for
-// a plugin that does not restart (built anew every run).
+// a plugin that does not restart (built anew every run). Runs in lanes
+// (Engine::run_lanes, <delaylab/lanes.hpp>) are checked the same way: each
+// lane bit for bit the same run alone, for every shipped cell and plugin.
 #include "test_support.hpp"
 
 #include "grid.hpp"
@@ -12,6 +14,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <filesystem>
 #include <set>
@@ -43,11 +46,36 @@ std::vector<fs::path> experiment_files() {
   return files;
 }
 
+// Replicates 0 … 3, then 4 … 7, in lanes in `lanes` (reused from cell to
+// cell): run_lanes runs them when every one of them runs well alone, and then
+// each lane's trace is bit for bit its run's alone.
+void check_lanes(const Engine& engine, std::size_t c, LaneWorkspace& lanes) {
+  for (const std::uint64_t first : {0u, 4u}) {
+    std::array<std::uint64_t, lane_width> keys;
+    std::vector<RunResult> alone;
+    bool all_ok = true;
+    for (std::size_t k = 0; k < lane_width; ++k) {
+      keys[k] = engine.run_key(c, first + k);
+      alone.push_back(engine.run(keys[k]));
+      all_ok = all_ok && alone.back().status.ok();
+    }
+    INFO("replicates " << first << " … " << first + lane_width - 1);
+    const bool ran = engine.run_lanes(keys, lanes);
+    CHECK(ran == all_ok);
+    if (!ran) continue;
+    for (std::size_t k = 0; k < lane_width; ++k) {
+      INFO("lane " << k);
+      CHECK(same_bits(lanes.trace(k), alone[k].trace));
+    }
+  }
+}
+
 // Each cell's replicate 1 three ways: in a new workspace; after replicate 0 in
 // the same workspace (restarted plugins); after another cell's run (plugins
 // of another experiment in the workspace). Records the plugins seen.
 void check_cells(const std::vector<ResolvedCell>& cells, std::set<std::string>& seen, const std::string& what) {
   Workspace reused;
+  LaneWorkspace lanes;
   for (std::size_t c = 0; c < cells.size(); ++c) {
     const Engine& engine = *cells[c].engine;
     const Experiment& e = engine.experiment();
@@ -63,6 +91,7 @@ void check_cells(const std::vector<ResolvedCell>& cells, std::set<std::string>& 
     REQUIRE((first.ok() || first.code == RunStatus::Code::diverged));
     CHECK(engine.run_into(engine.run_key(c, 1), reused).code == fresh.status.code);
     CHECK(same_bits(reused.trace(), fresh.trace));
+    check_lanes(engine, c, lanes);
   }
   // and once more for the first cell, whose plugins are no longer in the workspace
   if (cells.size() > 1) {
@@ -75,7 +104,7 @@ void check_cells(const std::vector<ResolvedCell>& cells, std::set<std::string>& 
 
 }  // namespace
 
-TEST_CASE("a reused workspace gives the same runs as a new one, for every shipped experiment and plugin") {
+TEST_CASE("a reused workspace, and runs in lanes, give the same runs as a new one, for every shipped experiment and plugin") {
   std::set<std::string> seen;
   for (const fs::path& file : experiment_files()) {
     ExperimentDocument doc = ExperimentDocument::parse_file(file);

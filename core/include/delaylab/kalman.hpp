@@ -45,6 +45,7 @@
 #pragma once
 
 #include <delaylab/errors.hpp>
+#include <delaylab/lanes.hpp>
 #include <delaylab/linear.hpp>
 #include <delaylab/model.hpp>
 
@@ -112,6 +113,7 @@ class KalmanFilter {
   Implementation implementation() const noexcept;
 
  private:
+  friend class KalmanFilterLanes;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -147,8 +149,33 @@ class SteadyStateKalmanFilter {
   LinearRealization realization(const std::vector<int>& outputs) const;
 
  private:
+  friend class KalmanFilterLanes;
   struct Impl;
   explicit SteadyStateKalmanFilter(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// lane_width copies of a structured filter in lockstep (<delaylab/lanes.hpp>):
+// the structured steps above run on LaneDouble, so lane k computes exactly
+// what the filter it was made from computes on lane k's y and u. Made as
+// that filter stands after reset(), and reset() puts it back there.
+class KalmanFilterLanes {
+ public:
+  // Throws Error for a dense filter (its products are Eigen's, in an order of their own).
+  explicit KalmanFilterLanes(const KalmanFilter& filter);
+  explicit KalmanFilterLanes(const SteadyStateKalmanFilter& filter);
+  ~KalmanFilterLanes();
+  KalmanFilterLanes(KalmanFilterLanes&&) noexcept;
+  KalmanFilterLanes& operator=(KalmanFilterLanes&&) noexcept;
+
+  void measurement_update(LaneDouble y);
+  void time_update(LaneDouble u);
+  void reset();
+  // x̂(t): x_hat()[i] is state i of every lane
+  const LaneDouble* x_hat() const noexcept;
+
+ private:
+  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -17,7 +17,10 @@
 //   x_p(t+1) = x_p(t) + w(t);  the process states receive Γ1 x_p(t).
 #pragma once
 
+#include <delaylab/lanes.hpp>
+
 #include <Eigen/Core>
+#include <algorithm>
 #include <span>
 #include <vector>
 
@@ -95,6 +98,7 @@ class StateSimulation {
   void set_state(const Eigen::VectorXd& x);
 
  private:
+  friend class StateSimulationLanes;
   struct Row {  // of x_p, x1 … xn in Φ, Λ, Γ
     double companion = 0.0;  // the column of x_n: [−an … −a1]
     double lambda = 0.0, gamma = 0.0;
@@ -102,6 +106,8 @@ class StateSimulation {
   };
   template <bool Noise>
   void step(double u, double w);
+  template <bool Noise, class S>
+  static S advance_states(const Row* row, S* v, int off, int n, bool first_order, S u, S w);
   void compact() noexcept;           // moves the window back to the buffer's start
   std::vector<Row> rows_;
   std::vector<double> x_;            // x_p, x1 … xn
@@ -114,40 +120,87 @@ class StateSimulation {
   bool first_order_ = false;  // n = 1 without x_p
 };
 
-template <bool Noise>
-inline void StateSimulation::step(double u, double w) {
-  double* v = x_.data();
-  const Row* row = rows_.data();
-  const int off = offset_, rows = off + n_;
+// x_p, x1 … xn one step on, the delay chain aside; returns x_n(t+1). On a
+// double for StateSimulation, on a LaneDouble for StateSimulationLanes: one
+// definition of the arithmetic, so the lanes are the scalar runs bit for bit.
+template <bool Noise, class S>
+inline S StateSimulation::advance_states(const Row* row, S* v, int off, int n, bool first_order, S u, S w) {
+  const int rows = off + n;
   // x_k(t+1) = x_{k−1}(t) + companion_k x_n(t) + γ_k w + λ_k u, upwards from x1,
   // carrying the old x_{k−1} (a plain scalar loop: n is small). u is added
   // last: in a closed loop it arrives last, so nothing waits on it but one
   // product and one sum. The new x_n goes to the delay chain from a register,
   // not read back from v: in a closed loop that round trip through memory
   // would lengthen the path from u(t) to u(t+1).
-  double xn_next;
-  if (first_order_) {  // Eq. 7 with n = 1: the common case needs no loop
+  S xn_next;
+  if (first_order) {  // Eq. 7 with n = 1: the common case needs no loop
     xn_next = v[0] = (Noise ? row[0].companion * v[0] + row[0].gamma * w : row[0].companion * v[0]) + row[0].lambda * u;
   } else {
-    const double xn = v[rows - 1];
-    double below = 0.0;
-    xn_next = 0.0;
+    const S xn = v[rows - 1];
+    S below(0.0);
+    xn_next = S(0.0);
     for (int k = off; k < rows; ++k) {
-      const double old = v[k];
+      const S old = v[k];
       xn_next = v[k] = (Noise ? below + row[k].companion * xn + row[k].gamma * w : below + row[k].companion * xn) + row[k].lambda * u;
       below = old;
     }
   }
-  if (!first_order_ && off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
-    const double xp = v[0];
+  if (!first_order && off == 1) {  // Eq. 28: x_p(t+1) = x_p(t) + w(t); the process states receive Γ1 x_p(t)
+    const S xp = v[0];
     for (int k = 1; k < rows; ++k) v[k] += row[k].xp_gain * xp;
     v[0] = Noise ? xp + row[0].gamma * w : xp;
     xn_next = v[rows - 1];
   }
+  return xn_next;
+}
+
+template <bool Noise>
+inline void StateSimulation::step(double u, double w) {
+  const double xn_next = advance_states<Noise>(rows_.data(), x_.data(), offset_, n_, first_order_, u, w);
   // the delay chain: x_{n+1}(t+1) = x_n(t), …, so the window moves by one
   if (window_ == last_window_) compact();
   window_[d_ + 1] = xn_next;
   ++window_;
 }
+
+// lane_width copies of a StateSimulation in lockstep (<delaylab/lanes.hpp>),
+// each lane the scalar simulation's arithmetic; for a predictor's lanes.
+class StateSimulationLanes {
+ public:
+  // As `sim` stands after reset().
+  explicit StateSimulationLanes(const StateSimulation& sim)
+      : rows_(sim.rows_), x_(sim.x_.size()), history_(sim.history_.size()), n_(sim.n_), d_(sim.d_),
+        offset_(sim.offset_), first_order_(sim.first_order_) {
+    reset();
+  }
+  StateSimulationLanes(const StateSimulationLanes&) = delete;
+  StateSimulationLanes& operator=(const StateSimulationLanes&) = delete;
+
+  // x ← Φ x + Λ u, as StateSimulation::step(u)
+  void step(LaneDouble u) {
+    const LaneDouble xn_next =
+        StateSimulation::advance_states<false>(rows_.data(), x_.data(), offset_, n_, first_order_, u, LaneDouble(0.0));
+    if (window_ == history_.data() + history_.size() - static_cast<std::size_t>(d_) - 1) {  // StateSimulation::compact
+      std::copy(window_, window_ + d_ + 1, history_.data());
+      window_ = history_.data();
+    }
+    window_[d_ + 1] = xn_next;
+    ++window_;
+  }
+  void reset() {
+    std::fill(x_.begin(), x_.end(), LaneDouble(0.0));
+    std::fill(history_.begin(), history_.end(), LaneDouble(0.0));
+    window_ = history_.data();
+  }
+  // as StateSimulation::outputs, lane by lane
+  const LaneDouble* outputs() const noexcept { return window_; }
+
+ private:
+  std::vector<StateSimulation::Row> rows_;
+  std::vector<LaneDouble> x_, history_;
+  LaneDouble* window_ = nullptr;
+  int n_, d_, offset_;
+  bool first_order_;
+};
 
 }  // namespace delaylab

@@ -25,6 +25,7 @@
 #pragma once
 
 #include <delaylab/errors.hpp>
+#include <delaylab/lanes.hpp>
 #include <delaylab/linear.hpp>
 #include <delaylab/model.hpp>
 #include <delaylab/params.hpp>
@@ -119,10 +120,14 @@ class DELAYLAB_API Plant : public PluginBase {
   void advance(double u) { do_advance(u); }
   // The model the plant simulates, if it is an ARX model: the default design model.
   virtual std::optional<ArxModel> model() const { return std::nullopt; }
+  // lane_width copies of this instance in lockstep (<delaylab/lanes.hpp>), or
+  // null: the engine then runs lane_width instances one by one. Optional.
+  std::unique_ptr<PlantLanes> lanes() const { return do_lanes(); }
 
  protected:
   virtual Measurement do_measure(double xi) = 0;
   virtual void do_advance(double u) = 0;
+  virtual std::unique_ptr<PlantLanes> do_lanes() const;
 };
 
 // An additive disturbance term of ξ(t); the engine sums all of them. A
@@ -162,8 +167,11 @@ class DELAYLAB_API Predictor : public PluginBase {
   const std::vector<std::string>& extra_labels() const noexcept { return extra_labels_; }
   // Smallest i for which ŷ(t+i|t) is provided; d when only ŷ(t+d|t) is.
   virtual int first_horizon() const { return 0; }
+  // lane_width copies in lockstep, or null (as Plant::lanes).
+  std::unique_ptr<PredictorLanes> lanes() const { return do_lanes(); }
 
  protected:
+  virtual std::unique_ptr<PredictorLanes> do_lanes() const;
   // Write ŷ(t+i|t) into yhat[i] (i = first_horizon() … d) and the extra signals.
   virtual void do_update(double y, std::span<double> yhat, std::span<double> extra) = 0;
   virtual void do_advance(double u) = 0;
@@ -185,9 +193,12 @@ class DELAYLAB_API Controller : public PluginBase {
   // Smallest i of ŷ(t+i|t) this controller reads; the engine refuses a
   // predictor whose first_horizon() is larger. Default: only ŷ(t+d|t).
   virtual int needs_horizon_from(int delay) const { return delay; }
+  // lane_width copies in lockstep, or null (as Plant::lanes).
+  std::unique_ptr<ControllerLanes> lanes() const { return do_lanes(); }
 
  protected:
   virtual double do_compute(const ControlInput& in) = 0;
+  virtual std::unique_ptr<ControllerLanes> do_lanes() const;
 };
 
 // Name, version and summary of a plugin class: `static constexpr PluginInfo info{...}`.

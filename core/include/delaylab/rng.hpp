@@ -12,10 +12,14 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <initializer_list>
 
 namespace delaylab {
+
+template <std::size_t K>
+class RandomLanes;  // K streams in lockstep (random_lanes.hpp)
 
 namespace detail {
 // Ziggurat tables, computed once on first use: x[i] layer edges (x[0] the base
@@ -75,6 +79,9 @@ class RandomStream {
   double normal(double mean, double stddev) noexcept { return mean + stddev * normal(); }
 
  private:
+  template <std::size_t K>
+  friend class RandomLanes;
+
   static std::uint64_t rotl(std::uint64_t x, int k) noexcept { return (x << k) | (x >> (64 - k)); }
   // The rare path: the tail (layer 0) or the wedge test, and a new draw when
   // that rejects x.

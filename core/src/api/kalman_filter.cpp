@@ -57,6 +57,18 @@ struct NumTraits<delaylab::kalman_detail::Counted> : GenericNumTraits<delaylab::
   static Counted dummy_precision() { return NumTraits<double>::dummy_precision(); }
   static int digits10() { return NumTraits<double>::digits10(); }
 };
+template <>
+struct NumTraits<delaylab::LaneDouble> : GenericNumTraits<delaylab::LaneDouble> {
+  using Lane = delaylab::LaneDouble;
+  using Real = Lane;
+  using NonInteger = Lane;
+  using Nested = Lane;
+  using Literal = Lane;
+  enum { IsComplex = 0, IsInteger = 0, IsSigned = 1, RequireInitialization = 1, ReadCost = 1, AddCost = 1, MulCost = 1 };
+  static Lane epsilon() { return NumTraits<double>::epsilon(); }
+  static Lane dummy_precision() { return NumTraits<double>::dummy_precision(); }
+  static int digits10() { return NumTraits<double>::digits10(); }
+};
 }  // namespace Eigen
 
 namespace delaylab {
@@ -681,6 +693,75 @@ const Eigen::VectorXd& SteadyStateKalmanFilter::x_bar() const noexcept { return 
 const Eigen::VectorXd& SteadyStateKalmanFilter::gain() const noexcept { return impl_->gain; }
 const StateSpace& SteadyStateKalmanFilter::model() const noexcept { return impl_->ss; }
 Implementation SteadyStateKalmanFilter::implementation() const noexcept { return impl_->impl; }
+
+// ---- KalmanFilterLanes ------------------------------------------------------
+
+struct KalmanFilterLanes::Impl {
+  Structure structure;
+  bool time_varying = true;
+  Eigen::MatrixXd m0;     // time-varying: M(0)
+  Eigen::VectorXd gain;   // steady state: L
+  FilterState<LaneDouble> st;
+};
+
+KalmanFilterLanes::KalmanFilterLanes(const KalmanFilter& filter) : impl_(std::make_unique<Impl>()) {
+  const KalmanFilter::Impl& f = *filter.impl_;
+  if (f.impl != Implementation::structured) throw Error("KalmanFilterLanes: only the structured filter runs in lanes");
+  impl_->structure = f.structure;
+  impl_->m0 = f.m0;
+  reset();
+}
+
+KalmanFilterLanes::KalmanFilterLanes(const SteadyStateKalmanFilter& filter) : impl_(std::make_unique<Impl>()) {
+  const SteadyStateKalmanFilter::Impl& f = *filter.impl_;
+  if (f.impl != Implementation::structured) throw Error("KalmanFilterLanes: only the structured filter runs in lanes");
+  impl_->structure = f.structure;
+  impl_->time_varying = false;
+  impl_->gain = f.gain;
+  reset();
+}
+
+KalmanFilterLanes::~KalmanFilterLanes() = default;
+KalmanFilterLanes::KalmanFilterLanes(KalmanFilterLanes&&) noexcept = default;
+KalmanFilterLanes& KalmanFilterLanes::operator=(KalmanFilterLanes&&) noexcept = default;
+
+void KalmanFilterLanes::measurement_update(LaneDouble y) {  // KalmanFilter's and SteadyStateKalmanFilter's
+  Impl& p = *impl_;
+  with_static_size(p.structure.n, [&](auto nc) {
+    constexpr int N = decltype(nc)::value;
+    if (p.time_varying)
+      structured_measurement<LaneDouble, N>(p.structure, p.st, y);
+    else
+      structured_ss_measurement<LaneDouble, N>(p.structure, p.st, y);
+  });
+}
+
+void KalmanFilterLanes::time_update(LaneDouble u) {
+  Impl& p = *impl_;
+  with_static_size(p.structure.n, [&](auto nc) {
+    constexpr int N = decltype(nc)::value;
+    if (!p.time_varying)
+      structured_state_time<LaneDouble, N>(p.structure, p.st, u);
+    else if (N > 0 && p.structure.companion)
+      structured_companion_time<LaneDouble, N>(p.structure, p.st, u);
+    else
+      structured_time<LaneDouble, N>(p.structure, p.st, u);
+  });
+}
+
+void KalmanFilterLanes::reset() {
+  Impl& p = *impl_;
+  const Eigen::Index n = p.structure.n;
+  if (p.time_varying) {
+    init_state(p.st, p.m0, n);
+  } else {  // SteadyStateKalmanFilter::reset
+    p.st.x_bar = Vec<LaneDouble>::Zero(n);
+    p.st.x_hat = Vec<LaneDouble>::Zero(n);
+    p.st.L = p.gain.cast<LaneDouble>();
+  }
+}
+
+const LaneDouble* KalmanFilterLanes::x_hat() const noexcept { return impl_->st.x_hat.data(); }
 
 // ---- operation counts -------------------------------------------------------
 

@@ -38,4 +38,10 @@ Linearity PluginBase::do_linearity() const {
   return Linearity::none("the plugin provides no linear realization (Monte Carlo only)");
 }
 Error::~Error() = default;
+PlantLanes::~PlantLanes() = default;
+PredictorLanes::~PredictorLanes() = default;
+ControllerLanes::~ControllerLanes() = default;
+std::unique_ptr<PlantLanes> Plant::do_lanes() const { return nullptr; }
+std::unique_ptr<PredictorLanes> Predictor::do_lanes() const { return nullptr; }
+std::unique_ptr<ControllerLanes> Controller::do_lanes() const { return nullptr; }
 }  // namespace delaylab

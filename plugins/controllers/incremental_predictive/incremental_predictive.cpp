@@ -48,6 +48,7 @@ class IncrementalPredictive final : public Controller {
     u_ = 0.0;
     return true;
   }
+  std::unique_ptr<ControllerLanes> do_lanes() const override { return std::make_unique<Lanes>(law_); }
   // Linear: state [u(t−1); p(t−1) … p(t−n); Δu(t−1) … Δu(t−n)]; inputs
   // y*(t … t+d+1), ŷ(t … t+d|t), y; p(t) = ŷ(t+d|t).
   Linearity do_linearity() const override {
@@ -90,6 +91,37 @@ class IncrementalPredictive final : public Controller {
   }
 
  private:
+  // do_compute on every lane at once (<delaylab/lanes.hpp>)
+  class Lanes final : public ControllerLanes {
+   public:
+    explicit Lanes(const plugins::PredictiveLaw& law) : law_(law), du_past_(law.b.size()), p_past_(law.a.size() + 1) {}
+    void restart(std::span<const RandomStream, lane_width>) override {
+      std::fill(du_past_.begin(), du_past_.end(), LaneDouble(0.0));
+      std::fill(p_past_.begin(), p_past_.end(), LaneDouble(0.0));
+      u_ = LaneDouble(0.0);
+    }
+    void compute(long, const double*, std::span<const double> setpoint, const double* yhat, const double*,
+                 double* out) override {
+      std::rotate(p_past_.rbegin(), p_past_.rbegin() + 1, p_past_.rend());
+      p_past_[0] = LaneDouble::load(yhat + static_cast<std::size_t>(law_.d) * lane_width);
+      const std::vector<double>& a = law_.a;
+      const std::vector<double>& b = law_.b;
+      LaneDouble acc = law_.target(setpoint) - p_past_[0];
+      for (std::size_t i = 1; i <= a.size(); ++i) acc += a[i - 1] * (p_past_[i - 1] - p_past_[i]);
+      for (std::size_t j = 1; j < b.size(); ++j) acc -= b[j] * du_past_[j - 1];
+      const LaneDouble u = law_.limit(u_ + acc / b[0]);
+      std::rotate(du_past_.rbegin(), du_past_.rbegin() + 1, du_past_.rend());
+      du_past_[0] = u - u_;
+      u_ = u;
+      u.store(out);
+    }
+
+   private:
+    plugins::PredictiveLaw law_;
+    std::vector<LaneDouble> du_past_, p_past_;
+    LaneDouble u_;
+  };
+
   plugins::PredictiveLaw law_;
   std::vector<double> du_past_, p_past_;
   double u_ = 0.0;

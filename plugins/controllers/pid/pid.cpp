@@ -76,6 +76,7 @@ class PidController final : public Controller {
     integral_ = e_prev_ = deriv_ = 0.0;
     return true;
   }
+  std::unique_ptr<ControllerLanes> do_lanes() const override { return std::make_unique<Lanes>(*this); }
   // Without limits the law is linear: state [I(t−1), D(t−1), e(t−1)] (the
   // parts in use), inputs y*(t … t+d+1), ŷ(t … t+d|t), y, and
   //   e = y*(t or t+d) − ŷ(t+d|t),  u = Kp [e + (I(t−1) + e)/Ti + (Tf D(t−1) + Td (e − e(t−1)))/(Tf + 1)].
@@ -114,6 +115,58 @@ class PidController final : public Controller {
   }
 
  private:
+  // do_compute on every lane at once (<delaylab/lanes.hpp>): the law's
+  // arithmetic on LaneDouble, the limits and the conditional integration
+  // lane by lane, where a lane's u may leave [u_min, u_max]
+  class Lanes final : public ControllerLanes {
+   public:
+    explicit Lanes(const PidController& c) : c_{c.kp_, c.ti_, c.td_, c.tf_, c.u_min_, c.u_max_, c.setpoint_index_, c.delay_} {}
+    void restart(std::span<const RandomStream, lane_width>) override { integral_ = e_prev_ = deriv_ = LaneDouble(0.0); }
+    void compute(long, const double*, std::span<const double> setpoint, const double* yhat, const double*,
+                 double* out) override {
+      const LaneDouble e =
+          setpoint[c_.setpoint_index] - LaneDouble::load(yhat + static_cast<std::size_t>(c_.delay) * lane_width);
+      if (c_.td > 0.0) {
+        deriv_ = (c_.tf * deriv_ + c_.td * (e - e_prev_)) / (c_.tf + 1.0);
+        e_prev_ = e;
+      }
+      const LaneDouble integral = integral_ + e;
+      LaneDouble v = c_.ti > 0.0 ? e + integral / c_.ti : e;
+      if (c_.td > 0.0) v += deriv_;
+      const LaneDouble u = c_.kp * v;
+      if (!c_.limited) {  // u never passes ±∞: the unlimited branch of do_compute in every lane
+        integral_ = integral;
+        u.store(out);
+        return;
+      }
+      double kept[lane_width];
+      integral_.store(kept);
+      for (std::size_t k = 0; k < lane_width; ++k) {
+        const double uk = u[k], ek = e[k];
+        if (uk > c_.u_max) {
+          if (c_.kp * ek <= 0.0) kept[k] = integral[k];
+          out[k] = c_.u_max;
+        } else if (uk < c_.u_min) {
+          if (c_.kp * ek >= 0.0) kept[k] = integral[k];
+          out[k] = c_.u_min;
+        } else {
+          kept[k] = integral[k];
+          out[k] = uk;
+        }
+      }
+      integral_ = LaneDouble::load(kept);
+    }
+
+   private:
+    struct Law {
+      double kp, ti, td, tf, u_min, u_max;
+      std::size_t setpoint_index;
+      int delay;
+      bool limited = std::isfinite(u_min) || std::isfinite(u_max);
+    } c_;
+    LaneDouble integral_, e_prev_, deriv_;
+  };
+
   double kp_, ti_, td_, tf_, u_min_, u_max_;
   std::size_t setpoint_index_;  // 0: y*(t); d: y*(t+d) (lookahead)
   int delay_;

@@ -53,6 +53,7 @@ class Predictive final : public Controller {
     std::fill(y_past_.begin(), y_past_.end(), 0.0);
     return true;
   }
+  std::unique_ptr<ControllerLanes> do_lanes() const override { return std::make_unique<Lanes>(law_); }
   // Linear: state [u(t−1) … u(t−n); ŷ(t−1|t−1) … ŷ(t−n|t−n)], the histories
   // above; inputs y*(t … t+d+1), ŷ(t … t+d|t), y.
   Linearity do_linearity() const override {
@@ -88,6 +89,39 @@ class Predictive final : public Controller {
   }
 
  private:
+  // do_compute on every lane at once (<delaylab/lanes.hpp>)
+  class Lanes final : public ControllerLanes {
+   public:
+    explicit Lanes(const plugins::PredictiveLaw& law) : law_(law), u_past_(law.b.size()), y_past_(law.a.size()) {}
+    void restart(std::span<const RandomStream, lane_width>) override {
+      std::fill(u_past_.begin(), u_past_.end(), LaneDouble(0.0));
+      std::fill(y_past_.begin(), y_past_.end(), LaneDouble(0.0));
+    }
+    void compute(long, const double*, std::span<const double> setpoint, const double* yhat, const double*,
+                 double* out) override {
+      const std::vector<double>& a = law_.a;
+      const std::vector<double>& b = law_.b;
+      const int n = static_cast<int>(a.size());
+      LaneDouble acc = law_.target(setpoint);
+      for (int k = 1; k <= n; ++k) {
+        const int i = law_.d + 1 - k;
+        acc += a[static_cast<std::size_t>(k - 1)] *
+               (i >= 0 ? LaneDouble::load(yhat + static_cast<std::size_t>(i) * lane_width) : y_past_[static_cast<std::size_t>(-i - 1)]);
+      }
+      for (std::size_t j = 1; j < b.size(); ++j) acc -= b[j] * u_past_[j - 1];
+      const LaneDouble u = law_.limit(acc / b[0]);
+      std::rotate(u_past_.rbegin(), u_past_.rbegin() + 1, u_past_.rend());
+      u_past_[0] = u;
+      std::rotate(y_past_.rbegin(), y_past_.rbegin() + 1, y_past_.rend());
+      y_past_[0] = LaneDouble::load(yhat);
+      u.store(out);
+    }
+
+   private:
+    plugins::PredictiveLaw law_;
+    std::vector<LaneDouble> u_past_, y_past_;
+  };
+
   plugins::PredictiveLaw law_;
   std::vector<double> u_past_, y_past_;
 };

@@ -17,6 +17,7 @@ class Kfp final : public plugins::KalmanPredictor {
  protected:
   void do_update(double y, std::span<double> yhat, std::span<double>) override { filter_update(y, yhat); }
   Linearity do_linearity() const override { return linearity_of({}); }
+  std::unique_ptr<PredictorLanes> do_lanes() const override { return lanes_of({}); }
 };
 }  // namespace
 

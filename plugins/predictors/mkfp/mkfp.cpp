@@ -23,6 +23,7 @@ class Mkfp final : public plugins::KalmanPredictor {
     extra[0] = filter_update(y, yhat)(0);  // x̂_p: x_p is the first state of Eq. 28
   }
   Linearity do_linearity() const override { return linearity_of({0}); }
+  std::unique_ptr<PredictorLanes> do_lanes() const override { return lanes_of({0}); }
 };
 }  // namespace
 

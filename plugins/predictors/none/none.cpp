@@ -8,6 +8,20 @@ namespace {
 using namespace delaylab;
 
 class NoPredictor final : public Predictor {
+  // ŷ(t+i|t) = y(t) in every lane (<delaylab/lanes.hpp>)
+  class Lanes final : public PredictorLanes {
+   public:
+    explicit Lanes(int d) : d_(static_cast<std::size_t>(d)) {}
+    void restart(std::span<const RandomStream, lane_width>) override {}
+    void update(const double* y, double* yhat, double*) override {
+      for (std::size_t i = 0; i <= d_; ++i) std::copy(y, y + lane_width, yhat + i * lane_width);
+    }
+    void advance(const double*) override {}
+
+   private:
+    std::size_t d_;
+  };
+
  public:
   static constexpr PluginInfo info{"none", "1.0.0", "no delay compensation: ŷ(t+i|t) = y(t)"};
   static std::vector<ParamDecl> parameters() { return {}; }
@@ -18,6 +32,7 @@ class NoPredictor final : public Predictor {
     std::fill(yhat.begin(), yhat.end(), y);
   }
   void do_advance(double) override {}
+  std::unique_ptr<PredictorLanes> do_lanes() const override { return std::make_unique<Lanes>(delay()); }
   bool do_restart(const RandomStream&) override { return true; }  // no state
   Linearity do_linearity() const override {  // no state: ŷ(t+i|t) = y(t)
     const int P = delay() + 1;

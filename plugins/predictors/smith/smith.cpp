@@ -42,6 +42,7 @@ class SmithPredictor final : public Predictor {
     y_f_ = extra[0] = y_f;
   }
   void do_advance(double u) override { sim_.step(u); }
+  std::unique_ptr<PredictorLanes> do_lanes() const override { return std::make_unique<Lanes>(*this); }
   // State [x_m (the design model's Eqs. 6-7, run open loop); y_f(t−1)];
   // inputs y, u. With y_e = y − Θx_m and y_f = α y_e + (1 − α) y_f(t−1):
   // ŷ(t+i|t) = x_m[k_i] + y_f (k_i = prediction_index(i)), extra y_f.
@@ -75,6 +76,31 @@ class SmithPredictor final : public Predictor {
   }
 
  private:
+  // do_update and do_advance on every lane at once (<delaylab/lanes.hpp>)
+  class Lanes final : public PredictorLanes {
+   public:
+    explicit Lanes(const SmithPredictor& p) : sim_(p.sim_), alpha_(p.alpha_), d_(static_cast<std::size_t>(p.delay())) {}
+    void restart(std::span<const RandomStream, lane_width>) override {
+      sim_.reset();
+      y_f_ = LaneDouble(0.0);
+    }
+    void update(const double* y_in, double* yhat, double* extra) override {
+      const LaneDouble* y_p = sim_.outputs();
+      const LaneDouble y_e = LaneDouble::load(y_in) - y_p[0];
+      const LaneDouble y_f = alpha_ == 1.0 ? y_e : alpha_ * y_e + (1.0 - alpha_) * y_f_;
+      for (std::size_t i = 0; i <= d_; ++i) (y_p[i] + y_f).store(yhat + i * lane_width);
+      y_f_ = y_f;
+      y_f.store(extra);
+    }
+    void advance(const double* u) override { sim_.step(LaneDouble::load(u)); }
+
+   private:
+    StateSimulationLanes sim_;
+    double alpha_;
+    std::size_t d_;
+    LaneDouble y_f_;
+  };
+
   StateSpace model_ss_;
   StateSimulation sim_;
   double alpha_, y_f_ = 0.0;

@@ -7,6 +7,7 @@
 #include <tbb/global_control.h>
 #include <tbb/task_arena.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -110,6 +111,10 @@ Workspace& thread_workspace() {
   thread_local Workspace ws;
   return ws;
 }
+LaneWorkspace& thread_lane_workspace() {
+  thread_local LaneWorkspace ws;
+  return ws;
+}
 
 void print_progress(Progress mode, std::size_t done, std::size_t total, double elapsed) {
   const double rate = elapsed > 0 ? double(done) / elapsed : 0.0;
@@ -152,38 +157,73 @@ std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells,
   std::mutex traces_mutex;
   ChunkResult out;
   out.index = k;
+  // What the threads share out: a group of lane_width replicates of one cell
+  // (run in lanes), or one run (a cell's last replicates, a cell analysed
+  // exactly, or lanes off): items [begin, begin + count) of `records`.
+  struct Item {
+    std::size_t begin, count;
+  };
+  std::vector<Item> items;
+  items.reserve(records.size());
+  for (std::size_t j = 0; j < records.size();) {
+    const std::size_t c = (static_cast<std::size_t>(first) + j) / R;
+    std::size_t same = 1;  // runs from j on in cell c
+    while (j + same < records.size() && (static_cast<std::size_t>(first) + j + same) / R == c) ++same;
+    const bool simulated = opt.skip_cells.empty() || !opt.skip_cells[c];
+    const std::size_t group = opt.lanes && simulated ? lane_width : 1;
+    for (; same >= group; same -= group, j += group) items.push_back({j, group});
+    for (; same > 0; --same, ++j) items.push_back({j, 1});
+  }
   tbb::this_task_arena::isolate([&] {
-    parallel_for_ranges(tbb::blocked_range<std::size_t>(0, records.size()), [&](const tbb::blocked_range<std::size_t>& range) {
+    parallel_for_ranges(tbb::blocked_range<std::size_t>(0, items.size()), [&](const tbb::blocked_range<std::size_t>& range) {
       Workspace& ws = thread_workspace();  // reused from run to run
-      const Trace& trace = ws.trace();
       std::atomic<std::size_t>* counted =
           done ? &(*done)[static_cast<std::size_t>(tbb::this_task_arena::current_thread_index())].runs : nullptr;
-      for (std::size_t j = range.begin(); j != range.end(); ++j) {
+      // A run's record from its status and trace (a failed run has no metrics,
+      // NaN, not those of the part that ran), and the trace if it is wanted.
+      const auto record = [&](RunRecord& rec, const Engine& engine, const Trace& trace) {
+        static const Trace no_trace;
+        rec.metrics = compute_metrics(rec.status.ok() ? trace : no_trace, metrics_window(engine.experiment()));
+        if (opt.keep_trace && opt.keep_trace(rec.cell, rec.replicate)) {
+          if (opt.on_trace) opt.on_trace(rec.cell, rec.replicate, trace);
+          std::lock_guard<std::mutex> lock(traces_mutex);
+          out.traces.push_back({{rec.cell, rec.replicate}, trace});
+        }
+        // runs simulated, as the progress total counts them (a cell analysed exactly has none)
+        if (counted) counted->store(counted->load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer
+      };
+      for (std::size_t it = range.begin(); it != range.end(); ++it) {
         if (opt.stop && opt.stop->load(std::memory_order_relaxed)) {
           stopped.store(true, std::memory_order_relaxed);
           return;
         }
-        const std::size_t i = static_cast<std::size_t>(first) + j;
-        const std::size_t c = i / R;
-        const long rep = static_cast<long>(i % R);
-        RunRecord& rec = records[j];
-        rec.cell = c;
-        rec.replicate = rep;
-        rec.key = run_key(*cells[c].experiment, c, static_cast<std::uint64_t>(rep));
+        const Item item = items[it];
+        for (std::size_t j = item.begin; j < item.begin + item.count; ++j) {
+          const std::size_t i = static_cast<std::size_t>(first) + j;
+          RunRecord& rec = records[j];
+          rec.cell = i / R;
+          rec.replicate = static_cast<long>(i % R);
+          rec.key = run_key(*cells[rec.cell].experiment, rec.cell, static_cast<std::uint64_t>(rec.replicate));
+        }
+        const std::size_t c = records[item.begin].cell;
         if (!opt.skip_cells.empty() && opt.skip_cells[c]) {  // analysed exactly instead
-          rec.status.code = RunStatus::Code::not_run;
-        } else {
-          const Engine& engine = *cells[c].engine;
-          rec.status = engine.run_into(rec.key, ws);
-          static const Trace no_trace;  // a failed run has no metrics (NaN), not those of the part that ran
-          rec.metrics = compute_metrics(rec.status.ok() ? trace : no_trace, metrics_window(engine.experiment()));
-          if (opt.keep_trace && opt.keep_trace(c, rep)) {
-            if (opt.on_trace) opt.on_trace(c, rep, trace);
-            std::lock_guard<std::mutex> lock(traces_mutex);
-            out.traces.push_back({{c, rep}, trace});
+          records[item.begin].status.code = RunStatus::Code::not_run;
+          continue;
+        }
+        const Engine& engine = *cells[c].engine;
+        if (item.count == lane_width) {
+          LaneWorkspace& lanes = thread_lane_workspace();
+          std::array<std::uint64_t, lane_width> keys;
+          for (std::size_t k = 0; k < lane_width; ++k) keys[k] = records[item.begin + k].key;
+          if (engine.run_lanes(keys, lanes)) {
+            for (std::size_t k = 0; k < lane_width; ++k) record(records[item.begin + k], engine, lanes.trace(k));
+            continue;
           }
-          // runs simulated, as the progress total counts them (a cell analysed exactly has none)
-          if (counted) counted->store(counted->load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer
+          // a lane failed: each run alone says what happened, and where
+        }
+        for (std::size_t j = item.begin; j < item.begin + item.count; ++j) {
+          records[j].status = engine.run_into(records[j].key, ws);
+          record(records[j], engine, ws.trace());
         }
       }
     });

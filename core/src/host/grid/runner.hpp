@@ -49,6 +49,9 @@ enum class Progress { none, bar, lines };
 
 struct RunnerOptions {
   unsigned jobs = 0;  // 0: every core
+  // Replicates of a cell run lane_width at a time (Engine::run_lanes), every
+  // number bit for bit as when each runs alone (false: each alone).
+  bool lanes = true;
   Progress progress = Progress::none;
   std::function<bool(std::size_t cell, long replicate)> keep_trace;
   std::function<void(std::size_t cell, long replicate, const Trace&)> on_trace;  // called from workers

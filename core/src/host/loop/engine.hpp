@@ -42,6 +42,8 @@
 #include <array>
 #include <bit>
 #include <cstdint>
+#include <memory>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -114,6 +116,27 @@ class Workspace {
   std::vector<double*> extra_columns;  // the trace's columns of the predictor's extra signals
 };
 
+struct LaneInstances;  // lanes.cpp
+
+// What one worker keeps from a lanes run to the next (Engine::run_lanes):
+// each lane's trace, and the lane objects of the last engine it ran.
+class LaneWorkspace {
+ public:
+  LaneWorkspace();
+  ~LaneWorkspace();
+  LaneWorkspace(const LaneWorkspace&) = delete;
+  LaneWorkspace& operator=(const LaneWorkspace&) = delete;
+  // Lane k's trace after a run_lanes that returned true.
+  const Trace& trace(std::size_t k) const noexcept { return lanes_[k].trace(); }
+
+ private:
+  friend class Engine;
+  std::array<Workspace, lane_width> lanes_;  // their traces only
+  std::uint64_t engine_id = 0;              // whose lane objects these are; 0: none
+  std::unique_ptr<LaneInstances> instances;
+  std::vector<double> buffers;  // one sample's values of every lane, one block of ξ
+};
+
 // The key of replicate `replicate` of grid cell `cell`: derived from
 // (seed, cell, replicate), or (seed, replicate) with common random numbers.
 // A cell analysed instead of simulated has a key too (cells.csv), and no Engine.
@@ -132,6 +155,12 @@ class Engine {
   // The same, recording into workspace.trace() and reusing what the workspace
   // kept from its last run (a grid worker keeps one per thread).
   RunStatus run_into(std::uint64_t key, Workspace& workspace) const;
+  // lane_width runs at once (<delaylab/lanes.hpp>; docs/architecture.md,
+  // "Lanes"), each recorded into workspace.trace(k) bit for bit as run_into
+  // records it. Only for runs that end well: false when any lane meets a
+  // non-finite value, a divergence or an exception, and the caller then runs
+  // each key with run_into, which says what happened.
+  bool run_lanes(std::span<const std::uint64_t, lane_width> keys, LaneWorkspace& workspace) const;
 
   const Experiment& experiment() const noexcept { return experiment_; }
 

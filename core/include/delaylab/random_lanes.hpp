@@ -1,0 +1,162 @@
+// K random streams drawn in lockstep: the generator of replicates run in
+// SIMD lanes (K replicates of one cell, one lane each).
+//
+// Lane k continues the RandomStream it was built from, draw for draw: its
+// next_u64(), uniform() and normal() give exactly what that stream's would
+// have given, bit for bit, so a replicate's numbers do not depend on whether
+// it ran alone or in a lane. xoshiro256++'s four state words are held as
+// vectors (GCC and Clang vector extensions), so one step advances every
+// lane at once; the ziggurat's fast path (about 99% of draws)
+// is the same arithmetic per lane as RandomStream::normal(), and a lane
+// whose draw falls outside its layer's rectangle takes the scalar rare path
+// on its own state, which draws further words from that lane only.
+#pragma once
+
+#include <delaylab/lanes.hpp>
+#include <delaylab/rng.hpp>
+
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+namespace delaylab {
+
+// K streams as K/2 vectors of two 64-bit words each (one SSE2 register):
+// the x86-64 baseline every build targets has no wider ones, and wider
+// vectors are there taken apart through memory.
+template <std::size_t K>
+class RandomLanes {
+  static_assert(K == 2 || K == 4 || K == 8, "2, 4 or 8 lanes");
+  static constexpr std::size_t H = K / 2;  // vectors a state word
+  using Pair = std::uint64_t __attribute__((vector_size(16)));
+
+ public:
+  RandomLanes() noexcept : tables_(&detail::ziggurat_tables()) {}
+  // Lane k continues streams[k] from where it stands.
+  explicit RandomLanes(std::span<const RandomStream, K> streams) noexcept : tables_(streams[0].tables_) {
+    for (std::size_t k = 0; k < K; ++k) {
+      set(k, streams[k]);
+      keys_[k] = streams[k].key_;
+    }
+  }
+
+  // Lane k's stream, where it stands now.
+  RandomStream lane(std::size_t k) const noexcept {
+    RandomStream s(keys_[k]);
+    for (int w = 0; w < 4; ++w) s.s_[w] = s_[w][k / 2][k % 2];
+    return s;
+  }
+
+  // out[k]: lane k's next 64-bit word (RandomStream::next_u64).
+  void next_u64(std::uint64_t* out) noexcept {
+    Pair bits[H];
+    step(bits);
+    for (std::size_t k = 0; k < K; ++k) out[k] = bits[k / 2][k % 2];
+  }
+
+  // out[k]: lane k's next uniform on [0, 1) (RandomStream::uniform).
+  void uniform(double* out) noexcept {
+    Pair bits[H];
+    step(bits);
+    for (std::size_t k = 0; k < K; ++k) out[k] = static_cast<double>(bits[k / 2][k % 2] >> 11) * 0x1.0p-53;
+  }
+
+  // out[k]: lane k's next standard normal (RandomStream::normal).
+  void normal(double* out) noexcept {
+    const auto& z = *tables_;
+    Pair bits[H];
+    step(bits);
+    for (std::size_t k = 0; k < K; ++k) {
+      const std::uint64_t b = bits[k / 2][k % 2];
+      const unsigned i = static_cast<unsigned>(b & 0xffu);
+      const double u = static_cast<double>(static_cast<std::int64_t>(b >> 11) - (std::int64_t{1} << 52)) * 0x1.0p-52;
+      const double x = u * z.x[i];
+      if (std::fabs(u) < z.inner[i]) [[likely]] {
+        out[k] = x;
+      } else {
+        out[k] = rejected(k, i, u, x);
+      }
+    }
+  }
+
+  // The same, lane k of the result, for a plugin's lanes: in registers,
+  // two lanes a vector, and the rare path only when a lane needs it.
+  // RandomStream::normal's u = (v − 2⁵²)·2⁻⁵² (v the draw's top 53 bits)
+  // is formed without an integer conversion, which the baseline has only
+  // for one lane at a time: with v = h·2⁵² + r, u = (1 + r·2⁻⁵²) − (2 − h),
+  // both terms doubles made from bits and their difference exact (Sterbenz),
+  // so u is the scalar u, bit for bit (+0 included).
+  LaneDouble normals() noexcept
+    requires(K == lane_width)
+  {
+    using Half = LaneDouble::Half;
+    const auto& z = *tables_;
+    Pair bits[H];
+    step(bits);
+    Half x[H], u[H];
+    bool rare = false;
+    for (std::size_t h = 0; h < H; ++h) {
+      const Pair v = bits[h] >> 11;
+      const Pair one_plus = (v & Pair{(1ull << 52) - 1, (1ull << 52) - 1}) | Pair{0x3ff0000000000000ull, 0x3ff0000000000000ull};
+      const Pair two_minus = Pair{0x4000000000000000ull, 0x4000000000000000ull} - (v & Pair{1ull << 52, 1ull << 52});
+      u[h] = std::bit_cast<Half>(one_plus) - std::bit_cast<Half>(two_minus);
+      const unsigned i0 = static_cast<unsigned>(bits[h][0] & 0xffu), i1 = static_cast<unsigned>(bits[h][1] & 0xffu);
+      x[h] = u[h] * Half{z.x[i0], z.x[i1]};
+      const Half magnitude = std::bit_cast<Half>(std::bit_cast<Pair>(u[h]) & Pair{~0ull >> 1, ~0ull >> 1});
+      const auto inside = magnitude < Half{z.inner[i0], z.inner[i1]};  // each lane all ones or zero
+      rare |= !(inside[0] && inside[1]);
+    }
+    if (rare) [[unlikely]] {
+      double out[K];
+      for (std::size_t k = 0; k < K; ++k) {
+        const unsigned i = static_cast<unsigned>(bits[k / 2][k % 2] & 0xffu);
+        const double uk = u[k / 2][k % 2];
+        out[k] = std::fabs(uk) < z.inner[i] ? x[k / 2][k % 2] : rejected(k, i, uk, x[k / 2][k % 2]);
+      }
+      return LaneDouble::load(out);
+    }
+    return LaneDouble::halves(x[0], x[1]);
+  }
+
+ private:
+  void set(std::size_t k, const RandomStream& s) noexcept {
+    for (int w = 0; w < 4; ++w) s_[w][k / 2][k % 2] = s.s_[w];
+  }
+
+  // One xoshiro256++ step in every lane (RandomStream::next_u64).
+  void step(Pair* result) noexcept {
+    for (std::size_t h = 0; h < H; ++h) {
+      Pair& s0 = s_[0][h];
+      Pair& s1 = s_[1][h];
+      Pair& s2 = s_[2][h];
+      Pair& s3 = s_[3][h];
+      const Pair sum = s0 + s3;
+      result[h] = ((sum << 23) | (sum >> 41)) + s0;
+      const Pair t = s1 << 17;
+      s2 ^= s0;
+      s3 ^= s1;
+      s1 ^= s2;
+      s0 ^= s3;
+      s2 ^= t;
+      s3 = (s3 << 45) | (s3 >> 19);
+    }
+  }
+
+  // The rare path on lane k alone: its state out, RandomStream's own rare
+  // path (which may draw again from it), its state back.
+  [[gnu::cold]] double rejected(std::size_t k, unsigned layer, double u, double x) noexcept {
+    RandomStream s = lane(k);
+    const double value = s.normal_rejected(layer, u, x);
+    set(k, s);
+    return value;
+  }
+
+  Pair s_[4][H] = {};  // word w of lanes 2h, 2h + 1 at s_[w][h]
+  std::array<std::uint64_t, K> keys_{};
+  const detail::ZigguratTables* tables_;
+};
+
+}  // namespace delaylab

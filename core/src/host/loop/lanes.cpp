@@ -1,0 +1,290 @@
+// Runs in lanes (<delaylab/lanes.hpp>; docs/architecture.md, "Lanes"): the
+// loop of engine.hpp for lane_width replicates of one cell at once, each
+// plugin call serving every lane. A plugin without lanes runs as lane_width
+// instances of itself (the adapters below). Only the clean case runs here:
+// the first non-finite value, divergence or exception in any lane ends the
+// lanes' run, and the caller runs each replicate with Engine::run_into, the
+// definition of a run, which then reports what happened exactly as it always
+// does. A lane's arithmetic is the scalar run's, so a clean lane records bit
+// for bit what run_into records.
+#include "engine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace delaylab {
+
+namespace {
+constexpr long xi_block = 256;  // as engine.cpp: disturbances are asked for blocks of this many samples
+constexpr std::size_t W = lane_width;
+
+using Streams = std::array<RandomStream, W>;
+
+Streams lane_streams(std::span<const std::uint64_t, W> keys, std::uint64_t slot) {
+  return {RandomStream(keys[0]).substream(slot), RandomStream(keys[1]).substream(slot),
+          RandomStream(keys[2]).substream(slot), RandomStream(keys[3]).substream(slot)};
+}
+
+// lane_width scalar instances of a plugin, restarted (or built) with each lane's stream.
+template <class Interface>
+struct ScalarLanes {
+  std::array<Instance<Interface>, W> instances;
+  const PluginSpec* spec = nullptr;
+  const ArxModel* model = nullptr;
+  long samples = 0;
+  void restart_all(const Streams& streams) {
+    for (std::size_t k = 0; k < W; ++k) {
+      Instance<Interface>& slot = instances[k];
+      if (slot.get() && slot->restart(streams[k])) continue;
+      slot = PluginRegistry::create<Interface>(*spec->entry, BuildContext{spec->params, model, streams[k], samples});
+    }
+  }
+};
+
+class ScalarPlantLanes final : public PlantLanes, public ScalarLanes<Plant> {
+ public:
+  void restart(std::span<const RandomStream, W> streams) override {
+    restart_all(Streams{streams[0], streams[1], streams[2], streams[3]});
+  }
+  void measure(const double* xi, double* y, double* y_true) override {
+    for (std::size_t k = 0; k < W; ++k) {
+      const Measurement m = instances[k]->measure(xi[k]);
+      y[k] = m.y, y_true[k] = m.y_true;
+    }
+  }
+  void advance(const double* u) override {
+    for (std::size_t k = 0; k < W; ++k) instances[k]->advance(u[k]);
+  }
+};
+
+class ScalarPredictorLanes final : public PredictorLanes, public ScalarLanes<Predictor> {
+ public:
+  void restart(std::span<const RandomStream, W> streams) override {
+    restart_all(Streams{streams[0], streams[1], streams[2], streams[3]});
+  }
+  void update(const double* y, double* yhat, double* extra) override {
+    for (std::size_t k = 0; k < W; ++k) {
+      const Prediction& p = instances[k]->update(y[k]);
+      for (std::size_t i = 0; i < p.yhat.size(); ++i) yhat[i * W + k] = p.yhat[i];
+      for (std::size_t j = 0; j < p.extra.size(); ++j) extra[j * W + k] = p.extra[j];
+    }
+  }
+  void advance(const double* u) override {
+    for (std::size_t k = 0; k < W; ++k) instances[k]->advance(u[k]);
+  }
+};
+
+class ScalarControllerLanes final : public ControllerLanes, public ScalarLanes<Controller> {
+ public:
+  std::size_t predictions = 0, extras = 0;  // d + 1 and E
+  void restart(std::span<const RandomStream, W> streams) override {
+    restart_all(Streams{streams[0], streams[1], streams[2], streams[3]});
+  }
+  void compute(long t, const double* y, std::span<const double> setpoint, const double* yhat, const double* extra,
+               double* u) override {
+    lane_values_.resize(W * (predictions + extras));
+    for (std::size_t k = 0; k < W; ++k) {  // lane k's ŷ and extra signals, as its own Prediction
+      double* mine = lane_values_.data() + k * (predictions + extras);
+      for (std::size_t i = 0; i < predictions; ++i) mine[i] = yhat[i * W + k];
+      for (std::size_t j = 0; j < extras; ++j) mine[predictions + j] = extra[j * W + k];
+      const Prediction p{std::span<const double>(mine, predictions), std::span<const double>(mine + predictions, extras)};
+      u[k] = instances[k]->compute(ControlInput{t, y[k], setpoint, &p});
+    }
+  }
+
+ private:
+  std::vector<double> lane_values_;
+};
+
+// One role's lane object: the plugin's own, or the scalar adapter; `prototype`
+// keeps the plugin's library loaded while its lane object lives.
+template <class Interface, class Lanes, class Adapter>
+struct Role {
+  Instance<Interface> prototype;
+  std::unique_ptr<Lanes> own;  // from Interface::lanes
+  Adapter adapter;
+  Lanes& lanes() noexcept { return own ? *own : static_cast<Lanes&>(adapter); }
+
+  void build(const PluginSpec& spec, const ArxModel* model, long samples, const RandomStream& stream) {
+    prototype = PluginRegistry::create<Interface>(*spec.entry, BuildContext{spec.params, model, stream, samples});
+    own = prototype->lanes();
+    adapter.spec = &spec;
+    adapter.model = model;
+    adapter.samples = samples;
+  }
+};
+}  // namespace
+
+struct LaneInstances {
+  Role<Plant, PlantLanes, ScalarPlantLanes> plant;
+  Role<Predictor, PredictorLanes, ScalarPredictorLanes> predictor;
+  Role<Controller, ControllerLanes, ScalarControllerLanes> controller;
+  std::vector<Instance<Disturbance>> disturbances;  // lane_width a disturbance: lane k's of disturbance j at j·W + k
+  int delay = 0;
+  std::size_t extras = 0;
+};
+
+LaneWorkspace::LaneWorkspace() = default;
+LaneWorkspace::~LaneWorkspace() = default;
+
+bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws) const {
+  const Experiment& e = experiment_;
+  const long T = e.samples;
+  const int d = e.design_model.delay;
+  const std::size_t D = e.disturbances.size();
+  const bool fresh = ws.engine_id != id_ || !ws.instances;
+  ws.engine_id = 0;  // until this run ends well
+  // each lane's trace, laid out as run_into lays it out
+  struct Columns {
+    double *y, *y_true, *u, *xi, *yhat;
+    std::vector<double*> extra;
+    bool same_engine;  // t and y* are there from the lane's last run
+  };
+  std::array<Columns, W> col{};
+  try {
+    if (fresh) {
+      ws.instances = std::make_unique<LaneInstances>();
+      LaneInstances& in = *ws.instances;
+      in.plant.build(e.plant, nullptr, T, RandomStream(keys[0]).substream(0));
+      in.predictor.build(e.predictor, &e.design_model, T, RandomStream(keys[0]).substream(1));
+      in.controller.build(e.controller, &e.design_model, T, RandomStream(keys[0]).substream(2));
+      in.delay = in.predictor.prototype->delay();
+      in.extras = in.predictor.prototype->extra_signals().size();
+      in.controller.adapter.predictions = static_cast<std::size_t>(in.delay) + 1;
+      in.controller.adapter.extras = in.extras;
+    }
+    LaneInstances& in = *ws.instances;
+    if (in.delay != d) return false;  // run_into names the mismatch
+    in.plant.lanes().restart(lane_streams(keys, 0));
+    in.predictor.lanes().restart(lane_streams(keys, 1));
+    in.controller.lanes().restart(lane_streams(keys, 2));
+    in.disturbances.resize(D * W);
+    for (std::size_t j = 0; j < D; ++j) {
+      const Streams streams = lane_streams(keys, 3 + j);
+      for (std::size_t k = 0; k < W; ++k) {
+        Instance<Disturbance>& slot = in.disturbances[j * W + k];
+        if (slot.get() && slot->restart(streams[k])) continue;
+        slot = PluginRegistry::create<Disturbance>(*e.disturbances[j].entry,
+                                                    BuildContext{e.disturbances[j].params, nullptr, streams[k], T});
+      }
+    }
+    PlantLanes& plant = in.plant.lanes();
+    PredictorLanes& predictor = in.predictor.lanes();
+    ControllerLanes& controller = in.controller.lanes();
+    const std::size_t E = in.extras, P = static_cast<std::size_t>(d) + 1;
+
+    for (std::size_t k = 0; k < W; ++k) {
+      Workspace& lw = ws.lanes_[k];
+      Trace& tr = lw.trace_;
+      col[k].same_engine = lw.engine_id == id_ && tr.names.size() == Trace::c_fixed + E && tr.samples == T;
+      lw.engine_id = 0;
+      if (!col[k].same_engine) {
+        tr.names.assign(Trace::fixed_names.begin(), Trace::fixed_names.end());
+        for (const auto& name : in.predictor.prototype->extra_signals()) tr.names.push_back(name);
+      }
+      tr.columns.resize(tr.names.size());
+      for (auto& c : tr.columns) c.resize(static_cast<std::size_t>(T));
+      col[k].y = tr.columns[Trace::c_y].data();
+      col[k].y_true = tr.columns[Trace::c_y_true].data();
+      col[k].u = tr.columns[Trace::c_u].data();
+      col[k].xi = tr.columns[Trace::c_xi].data();
+      col[k].yhat = tr.columns[Trace::c_yhat].data();
+      col[k].extra.resize(E);
+      for (std::size_t j = 0; j < E; ++j) col[k].extra[j] = tr.columns[Trace::c_fixed + j].data();
+    }
+    // one sample's values of every lane (ŷ below the first horizon NaN, as
+    // Predictor leaves them), and one block of one disturbance's values
+    ws.buffers.assign(W * (4 + P + E) + static_cast<std::size_t>(xi_block), std::numeric_limits<double>::quiet_NaN());
+    double* const y = ws.buffers.data();
+    double* const y_true = y + W;
+    double* const u = y_true + W;
+    double* const xi = u + W;
+    double* const yhat = xi + W;
+    double* const extra = yhat + W * P;
+    double* const part = extra + W * E;
+    const double* const setpoint = setpoint_.data();
+    std::array<double, W> scale;
+    scale.fill(setpoint_scale_);
+
+    for (long t0 = 0; t0 < T; t0 += xi_block) {
+      const long t1 = std::min(T, t0 + xi_block);
+      const std::size_t len = static_cast<std::size_t>(t1 - t0);
+      std::array<double, W> bound;
+      for (std::size_t k = 0; k < W; ++k) {  // ξ of lane k for the block, as run_into sums it
+        double* const x = col[k].xi + t0;
+        if (D == 1) {
+          in.disturbances[k]->values(t0, std::span<double>(x, len));
+        } else {
+          std::fill(x, x + len, 0.0);
+          for (std::size_t j = 0; j < D; ++j) {
+            in.disturbances[j * W + k]->values(t0, std::span<double>(part, len));
+            for (std::size_t i = 0; i < len; ++i) x[i] += part[i];
+          }
+        }
+        double lane_scale = scale[k];  // in a register: through the array, each max waits for the last one's store
+        bool bad = false;
+        for (std::size_t i = 0; i < len; ++i) {
+          bad |= non_finite_value(x[i]);
+          lane_scale = std::max(lane_scale, std::fabs(x[i]));
+        }
+        if (bad) return false;
+        scale[k] = lane_scale;
+        bound[k] = e.divergence_bound > 0.0 ? e.divergence_bound : 1e6 * lane_scale;
+      }
+      for (long s = t0; s < t1; ++s) {
+        const std::size_t i = static_cast<std::size_t>(s);
+        bool bad = false;
+        // assembled in registers: four stores read back as vectors would wait for the stores
+        LaneDouble::of(col[0].xi[i], col[1].xi[i], col[2].xi[i], col[3].xi[i]).store(xi);
+        plant.measure(xi, y, y_true);
+        for (std::size_t k = 0; k < W; ++k) {
+          col[k].y[i] = y[k], col[k].y_true[i] = y_true[k];
+          bad |= non_finite_value(y[k]) | non_finite_value(y_true[k]);
+        }
+        if (bad) return false;
+        predictor.update(y, yhat, extra);
+        const double* const compensated = yhat + static_cast<std::size_t>(d) * W;  // ŷ(t+d|t) of each lane
+        for (std::size_t k = 0; k < W; ++k) {
+          col[k].yhat[i] = compensated[k];
+          bad |= non_finite_value(compensated[k]);
+          for (std::size_t j = 0; j < E; ++j) {
+            const double x = extra[j * W + k];
+            col[k].extra[j][i] = x;
+            bad |= non_finite_value(x);
+          }
+        }
+        if (bad) return false;
+        controller.compute(s, y, std::span<const double>(setpoint + i, P + 1), yhat, extra, u);
+        for (std::size_t k = 0; k < W; ++k) {
+          col[k].u[i] = u[k];
+          bad |= non_finite_value(u[k]);
+        }
+        if (bad) return false;
+        predictor.advance(u);
+        plant.advance(u);
+      }
+      // a lane that passed its divergence bound in the block: run_into tells where
+      for (std::size_t k = 0; k < W; ++k)
+        for (long s = t0; s < t1; ++s)
+          if (std::fabs(col[k].y[s]) > bound[k] || std::fabs(col[k].u[s]) > bound[k]) return false;
+    }
+  } catch (...) {
+    return false;  // the runs again, one by one: run_into says which plugin threw and where
+  }
+  // t and y*(t), the same in every run of this engine, where a lane's last run was not one of them
+  for (std::size_t k = 0; k < W; ++k) {
+    Workspace& lw = ws.lanes_[k];
+    Trace& tr = lw.trace_;
+    if (!col[k].same_engine) {
+      for (long s = 0; s < T; ++s) tr.columns[Trace::c_t][static_cast<std::size_t>(s)] = static_cast<double>(s);
+      std::copy(setpoint_.begin(), setpoint_.begin() + T, tr.columns[Trace::c_y_sp].begin());
+    }
+    tr.samples = T;
+    lw.engine_id = id_;
+  }
+  ws.engine_id = id_;
+  return true;
+}
+
+}  // namespace delaylab
