@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cerrno>
 #include <cmath>
@@ -344,6 +345,79 @@ Verdict check_realization_run(Driven& plugin, const PluginSpec& spec, const Eige
 
 // NaN and huge values in each signal input, in a child process, so that a
 // crash or a hang is a verdict, not the end of check-plugin.
+// The plugin's lanes (<delaylab/lanes.hpp>) against four instances of it:
+// lane k, restarted with the stream of seed + 10 + k and driven by inputs
+// of its own (a controller's set point the same in every lane, as the
+// engine hands it), must give bit for bit what an instance built with that
+// stream gives from the same inputs.
+Verdict check_lanes(const PluginSpec& spec, const Experiment& e, long samples, std::uint64_t seed) {
+  constexpr std::size_t W = lane_width;
+  const PluginKind kind = spec.entry->kind;
+  if (kind == PluginKind::disturbance)
+    return {"lanes", "SKIP", "a disturbance has no lanes (the engine asks it for blocks of samples)"};
+  Driven proto(spec, e, seed);
+  std::unique_ptr<PlantLanes> plant;
+  std::unique_ptr<PredictorLanes> predictor;
+  std::unique_ptr<ControllerLanes> controller;
+  guard_plugin_call(proto.where(), [&] {
+    if (kind == PluginKind::plant) plant = static_cast<Plant&>(proto.instance()).lanes();
+    if (kind == PluginKind::predictor) predictor = static_cast<Predictor&>(proto.instance()).lanes();
+    if (kind == PluginKind::controller) controller = static_cast<Controller&>(proto.instance()).lanes();
+  });
+  if (!plant && !predictor && !controller)
+    return {"lanes", "SKIP", "no lanes of its own (do_lanes): a grid runs it as four instances of itself"};
+  const int d = proto.delay(), first = proto.first_compared();
+  const std::size_t P = static_cast<std::size_t>(d) + 1, E = spec.extra_signals.size();
+  const std::size_t Ec = e.predictor.extra_signals.size();  // a controller's context predictor's
+  std::array<RandomStream, W> streams{RandomStream(seed + 10), RandomStream(seed + 11), RandomStream(seed + 12),
+                                      RandomStream(seed + 13)};
+  std::vector<Eigen::MatrixXd> in, alone, lanes;
+  for (std::size_t k = 0; k < W; ++k) {
+    in.push_back(random_inputs(kind, d, proto.inputs(), samples, seed + 20 + k));
+    if (kind == PluginKind::controller) in[k].leftCols(d + 2) = in[0].leftCols(d + 2);  // one set point
+    Driven twin(spec, e, seed + 10 + k);
+    alone.push_back(twin.run(in[k]));
+    lanes.push_back(Eigen::MatrixXd::Zero(samples, proto.outputs()));
+  }
+  guard_plugin_call(proto.where(), [&] {
+    std::array<double, W> a{}, b{}, c{};
+    std::vector<double> yhat(W * P, std::numeric_limits<double>::quiet_NaN()), extra(W * std::max(E, Ec), 0.0), sp(P + 1);
+    if (plant) plant->restart(streams);
+    if (predictor) predictor->restart(streams);
+    if (controller) controller->restart(streams);
+    for (long t = 0; t < samples; ++t) {
+      if (plant) {  // measure(ξ), advance(u)
+        for (std::size_t k = 0; k < W; ++k) a[k] = in[k](t, 1);
+        plant->measure(a.data(), b.data(), c.data());
+        for (std::size_t k = 0; k < W; ++k) a[k] = in[k](t, 0), lanes[k](t, 0) = b[k], lanes[k](t, 1) = c[k];
+        plant->advance(a.data());
+      } else if (predictor) {  // update(y), advance(u)
+        for (std::size_t k = 0; k < W; ++k) a[k] = in[k](t, 0);
+        predictor->update(a.data(), yhat.data(), extra.data());
+        for (std::size_t k = 0; k < W; ++k) {
+          a[k] = in[k](t, 1);
+          for (std::size_t i = 0; i < P; ++i) lanes[k](t, long(i)) = yhat[i * W + k];
+          for (std::size_t j = 0; j < E; ++j) lanes[k](t, long(P + j)) = extra[j * W + k];
+        }
+        predictor->advance(a.data());
+      } else {  // compute({t, y, y*(t … t+d+1), ŷ})
+        for (std::size_t i = 0; i <= P; ++i) sp[i] = in[0](t, long(i));
+        for (std::size_t k = 0; k < W; ++k) {
+          a[k] = in[k](t, 2 * d + 3);
+          for (std::size_t i = 0; i < P; ++i) yhat[i * W + k] = in[k](t, long(P + 1 + i));
+        }
+        controller->compute(t, a.data(), sp, yhat.data(), extra.data(), b.data());
+        for (std::size_t k = 0; k < W; ++k) lanes[k](t, 0) = b[k];
+      }
+    }
+  });
+  for (std::size_t k = 0; k < W; ++k)
+    if (const std::string diff = first_bit_difference(lanes[k], alone[k], proto, spec, first); !diff.empty())
+      return {"lanes", "FAIL", "lane " + std::to_string(k) + " differs from an instance run alone: " + diff};
+  return {"lanes", "PASS",
+          "each of its four lanes gives bit for bit an instance's run alone over " + std::to_string(samples) + " samples"};
+}
+
 Verdict check_bad_inputs(Driven& plugin, const PluginSpec& spec, std::uint64_t seed) {
   const PluginKind kind = spec.entry->kind;
   const int d = plugin.delay();
@@ -556,6 +630,7 @@ int command_check_plugin(const CheckPluginOptions& opt, const CommonOptions& com
                                          : Verdict{"restart", "FAIL", "a restarted instance differs from its first run: " + again});
       }
       verdicts.push_back(check_realization_run(plugin, spec, s, opt.seed));
+      verdicts.push_back(check_lanes(spec, e, opt.samples, opt.seed));
     } catch (const Error& err) {
       verdicts.push_back({"run", "FAIL", std::string("the plugin failed on ordinary random inputs: ") + err.what()});
     }

@@ -15,6 +15,8 @@
 #                           of `states` states (the bound on the exact analysis)
 #   conformance/wrong_realization.cpp predictor test_wrong_realization: a realization
 #                           whose gain is off by 1e-7 (check-plugin's realization check FAILs)
+#   conformance/wrong_lanes.cpp predictor test_wrong_lanes: lanes that reorder the
+#                           scalar arithmetic (check-plugin's lanes check FAILs)
 #   conformance/crash_on_nan.cpp controller test_crash_on_nan: SIGSEGV on a NaN y(t)
 #                           (check-plugin's bad-inputs check FAILs; check-plugin does not crash)
 #   conformance/unrepeatable.cpp disturbance test_unrepeatable: a shared counter, so
@@ -30,7 +32,7 @@ set(delaylab_test_plugin_targets "")
 foreach(source throwing/throw_at throwing/nan_at throwing/bad_extra throwing/nan_control throwing/throw_any
        checking/owner_thread checking/many_states
        conformance/wrong_realization conformance/crash_on_nan conformance/unrepeatable
-       conformance/bad_default conformance/needs_gain)
+       conformance/bad_default conformance/needs_gain conformance/wrong_lanes)
   get_filename_component(case ${source} NAME)
   set(target delaylab_test_plugin_${case})
   add_library(${target} MODULE ${source}.cpp)

@@ -29,7 +29,8 @@ TEST_CASE("a linear built-in passes every check, with its realization compared",
   const CliResult r = run_cli(s, "check-plugin " + plugin("smith") + " --set alpha=0.4");
   INFO(r.out << r.err);
   CHECK(r.code == 0);
-  for (const char* line : {"PASS parameters:", "PASS determinism:", "PASS restart:", "PASS realization:", "PASS bad-inputs:"})
+  for (const char* line : {"PASS parameters:", "PASS determinism:", "PASS restart:", "PASS realization:", "PASS lanes:",
+                           "PASS bad-inputs:"})
     CHECK(r.out.find(line) != std::string::npos);
   CHECK(r.out.find("alpha = 0.4") != std::string::npos);  // the --set value applied
   CHECK(r.out.find("first-order plant") != std::string::npos);  // the context is stated
@@ -38,7 +39,7 @@ TEST_CASE("a linear built-in passes every check, with its realization compared",
   CHECK(nlohmann::json::parse(j.out).at("passed") == true);
   CHECK(verdicts(j) == std::map<std::string, std::string>{{"parameters", "PASS"}, {"determinism", "PASS"},
                                                           {"restart", "PASS"}, {"realization", "PASS"},
-                                                          {"bad-inputs", "PASS"}});
+                                                          {"lanes", "PASS"}, {"bad-inputs", "PASS"}});
 }
 
 TEST_CASE("a noisy plant's realization is compared by differencing two runs of one seed", "[check-plugin]") {
@@ -66,7 +67,7 @@ TEST_CASE("a realization off by 1e-7 fails the realization check, and only it (e
   INFO(r.out << r.err);
   CHECK(r.code == 1);
   CHECK(r.out.find("FAIL realization:") != std::string::npos);
-  CHECK(r.out.find("1 of 5 checks failed") != std::string::npos);
+  CHECK(r.out.find("1 of 6 checks failed") != std::string::npos);
   const CliResult j = run_cli(s, "check-plugin " + test_plugin("wrong_realization") + " --json");
   CHECK(j.code == 1);
   const auto v = verdicts(j);
@@ -74,6 +75,20 @@ TEST_CASE("a realization off by 1e-7 fails the realization check, and only it (e
   CHECK(v.at("determinism") == "PASS");
   CHECK(v.at("bad-inputs") == "PASS");
   CHECK(nlohmann::json::parse(j.out).at("passed") == false);
+}
+
+TEST_CASE("lanes that reorder the scalar arithmetic fail the lanes check, and only it (exit 1)", "[check-plugin]") {
+  Scratch s("check-plugin-wrong-lanes");
+  const CliResult j = run_cli(s, "check-plugin " + test_plugin("wrong_lanes") + " --json");
+  INFO(j.out << j.err);
+  CHECK(j.code == 1);
+  const auto v = verdicts(j);
+  CHECK(v.at("lanes") == "FAIL");
+  for (const char* other : {"parameters", "determinism", "restart", "bad-inputs"}) CHECK(v.at(other) == "PASS");
+  CHECK(j.out.find("lane 0 differs from an instance run alone: yhat") != std::string::npos);
+  // a built-in without lanes of its own is a SKIP, not a FAIL
+  const CliResult imc = run_cli(s, "check-plugin " + plugin("imc") + " --json");
+  CHECK(verdicts(imc).at("lanes") == "SKIP");
 }
 
 TEST_CASE("a plugin that crashes on NaN is a FAIL naming the input, not a crash of check-plugin",
@@ -84,7 +99,7 @@ TEST_CASE("a plugin that crashes on NaN is a FAIL naming the input, not a crash 
   CHECK(r.code == 1);
   CHECK(r.out.find("FAIL bad-inputs: the plugin crashed (") != std::string::npos);
   CHECK(r.out.find("on NaN in y at sample") != std::string::npos);
-  CHECK(r.out.find("1 of 5 checks failed") != std::string::npos);  // it went on to its summary
+  CHECK(r.out.find("1 of 6 checks failed") != std::string::npos);  // it went on to its summary
 }
 
 TEST_CASE("a plugin that does not repeat itself fails determinism and restart (exit 1)", "[check-plugin]") {

@@ -35,6 +35,11 @@
 // block runs; t and y_sp, the same in every run of an experiment, only when
 // the workspace's last run was not one of them: the per-sample loop touches
 // memory as little as it can, because memory accesses, not arithmetic, bound it.
+//
+// A grid runs this loop for four replicates at once where it can
+// (run_lanes, lanes.cpp; docs/architecture.md, "Lanes"): the same steps in
+// the same order, each plugin call serving four runs, for runs that end
+// well; any other run is this one's, run_into.
 #pragma once
 
 #include "config.hpp"

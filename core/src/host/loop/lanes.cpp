@@ -21,6 +21,15 @@ constexpr std::size_t W = lane_width;
 
 using Streams = std::array<RandomStream, W>;
 
+// Whether v[0 … W−1] are all finite, in two vector operations: x − x is 0
+// for a finite x and NaN for an infinite or NaN one.
+bool finite(const double* v) noexcept {
+  const LaneDouble x = LaneDouble::load(v);
+  const LaneDouble zero = x - x;
+  const auto same = (zero.lo == zero.lo) & (zero.hi == zero.hi);  // false in a NaN lane
+  return same[0] && same[1];
+}
+
 Streams lane_streams(std::span<const std::uint64_t, W> keys, std::uint64_t slot) {
   return {RandomStream(keys[0]).substream(slot), RandomStream(keys[1]).substream(slot),
           RandomStream(keys[2]).substream(slot), RandomStream(keys[3]).substream(slot)};
@@ -234,33 +243,23 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
       }
       for (long s = t0; s < t1; ++s) {
         const std::size_t i = static_cast<std::size_t>(s);
-        bool bad = false;
         // assembled in registers: four stores read back as vectors would wait for the stores
         LaneDouble::of(col[0].xi[i], col[1].xi[i], col[2].xi[i], col[3].xi[i]).store(xi);
         plant.measure(xi, y, y_true);
-        for (std::size_t k = 0; k < W; ++k) {
-          col[k].y[i] = y[k], col[k].y_true[i] = y_true[k];
-          bad |= non_finite_value(y[k]) | non_finite_value(y_true[k]);
-        }
-        if (bad) return false;
+        for (std::size_t k = 0; k < W; ++k) col[k].y[i] = y[k], col[k].y_true[i] = y_true[k];
+        if (!finite(y) || !finite(y_true)) return false;
         predictor.update(y, yhat, extra);
         const double* const compensated = yhat + static_cast<std::size_t>(d) * W;  // ŷ(t+d|t) of each lane
-        for (std::size_t k = 0; k < W; ++k) {
-          col[k].yhat[i] = compensated[k];
-          bad |= non_finite_value(compensated[k]);
-          for (std::size_t j = 0; j < E; ++j) {
-            const double x = extra[j * W + k];
-            col[k].extra[j][i] = x;
-            bad |= non_finite_value(x);
-          }
+        for (std::size_t k = 0; k < W; ++k) col[k].yhat[i] = compensated[k];
+        bool bad = !finite(compensated);
+        for (std::size_t j = 0; j < E; ++j) {
+          for (std::size_t k = 0; k < W; ++k) col[k].extra[j][i] = extra[j * W + k];
+          bad |= !finite(extra + j * W);
         }
         if (bad) return false;
         controller.compute(s, y, std::span<const double>(setpoint + i, P + 1), yhat, extra, u);
-        for (std::size_t k = 0; k < W; ++k) {
-          col[k].u[i] = u[k];
-          bad |= non_finite_value(u[k]);
-        }
-        if (bad) return false;
+        for (std::size_t k = 0; k < W; ++k) col[k].u[i] = u[k];
+        if (!finite(u)) return false;
         predictor.advance(u);
         plant.advance(u);
       }
