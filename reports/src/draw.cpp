@@ -200,7 +200,8 @@ void fill_polygons(cv::Mat& img, const cv::Rect& clip, const std::vector<std::ve
   }
   if (fx.empty()) return;
   cv::Mat roi = img(area);
-  cv::Mat layer = roi.clone();
+  thread_local cv::Mat layer;  // kept from call to call: fresh megabytes are new pages to clear
+  roi.copyTo(layer);
   cv::fillPoly(layer, fx, color, cv::LINE_AA, shift);
   cv::addWeighted(layer, alpha, roi, 1.0 - alpha, 0.0, roi);
 }

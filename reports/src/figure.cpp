@@ -456,7 +456,9 @@ bool draw_subplot(Canvas& c, const Text& text, const Geometry& g, std::size_t i,
   const PlotArea& a = g.areas[i];
   const int panel = static_cast<int>(i);
   draw_grid(img, a, g.xt[i], g.yt[i]);
-  const cv::Mat before = img(a.rect).clone();  // to tell the data's pixels from the grid's
+  // to tell the data's pixels from the grid's; kept from call to call (fresh megabytes are new pages to clear)
+  thread_local cv::Mat before;
+  img(a.rect).copyTo(before);
 
   for (std::size_t k = 0; k < ax.series.size(); ++k) {
     const Series& s = ax.series[k];
@@ -482,9 +484,8 @@ bool draw_subplot(Canvas& c, const Text& text, const Geometry& g, std::size_t i,
     }
     if (s.mark_missing) draw_missing_marks(img, a, s, color);
   }
-  cv::Mat drawn;
+  thread_local cv::Mat drawn, diff;  // as `before`
   {
-    cv::Mat diff;
     cv::absdiff(img(a.rect), before, diff);
     cv::cvtColor(diff, drawn, cv::COLOR_BGR2GRAY);
     cv::threshold(drawn, drawn, 0, 1, cv::THRESH_BINARY);

@@ -37,7 +37,8 @@ cv::Size legend_size(const Text& text, const std::vector<LegendEntry>& entries) 
 std::optional<cv::Rect> free_place(const cv::Mat& drawn, const cv::Rect& area, cv::Size size) {
   const int w = size.width, h = size.height;
   if (w + 2 * legend_inset > area.width || h + 2 * legend_inset > area.height) return std::nullopt;
-  cv::Mat grown, sums;
+  // kept from call to call on each thread: a fresh image of this size is megabytes of new pages to clear
+  thread_local cv::Mat grown, sums;
   cv::dilate(drawn, grown, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));  // keep 2 px clear of every line
   cv::integral(grown, sums, CV_32S);
   auto clear = [&](int x, int y) {  // x, y relative to the area
