@@ -45,30 +45,23 @@ struct Counted {
 }  // namespace delaylab::kalman_detail
 
 namespace Eigen {
-template <>
-struct NumTraits<delaylab::kalman_detail::Counted> : GenericNumTraits<delaylab::kalman_detail::Counted> {
-  using Counted = delaylab::kalman_detail::Counted;
-  using Real = Counted;
-  using NonInteger = Counted;
-  using Nested = Counted;
-  using Literal = Counted;
+// Eigen's traits of a double-like scalar the filter steps run on: the
+// counting scalar, and the lanes' four doubles.
+template <class S>
+struct DoubleLikeTraits : GenericNumTraits<S> {
+  using Real = S;
+  using NonInteger = S;
+  using Nested = S;
+  using Literal = S;
   enum { IsComplex = 0, IsInteger = 0, IsSigned = 1, RequireInitialization = 1, ReadCost = 1, AddCost = 1, MulCost = 1 };
-  static Counted epsilon() { return NumTraits<double>::epsilon(); }
-  static Counted dummy_precision() { return NumTraits<double>::dummy_precision(); }
+  static S epsilon() { return NumTraits<double>::epsilon(); }
+  static S dummy_precision() { return NumTraits<double>::dummy_precision(); }
   static int digits10() { return NumTraits<double>::digits10(); }
 };
 template <>
-struct NumTraits<delaylab::LaneDouble> : GenericNumTraits<delaylab::LaneDouble> {
-  using Lane = delaylab::LaneDouble;
-  using Real = Lane;
-  using NonInteger = Lane;
-  using Nested = Lane;
-  using Literal = Lane;
-  enum { IsComplex = 0, IsInteger = 0, IsSigned = 1, RequireInitialization = 1, ReadCost = 1, AddCost = 1, MulCost = 1 };
-  static Lane epsilon() { return NumTraits<double>::epsilon(); }
-  static Lane dummy_precision() { return NumTraits<double>::dummy_precision(); }
-  static int digits10() { return NumTraits<double>::digits10(); }
-};
+struct NumTraits<delaylab::kalman_detail::Counted> : DoubleLikeTraits<delaylab::kalman_detail::Counted> {};
+template <>
+struct NumTraits<delaylab::LaneDouble> : DoubleLikeTraits<delaylab::LaneDouble> {};
 }  // namespace Eigen
 
 namespace delaylab {
