@@ -21,8 +21,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -262,6 +264,45 @@ TEST_CASE("a plugin that throws fails its runs with its message and sample — t
   whole["cells"] = none;
   CHECK(dump_summary(summary, none) == whole.dump(2));
   CHECK(dump_summary(summary, std::vector<std::string>{}) == whole.dump(2));
+}
+
+TEST_CASE("lanes on and off give the same runs, bit for bit, failures and their messages included") {
+  // 9 replicates: two groups of four in lanes and one run alone a cell; a
+  // throw at t = 50 or 300 fails every run of its cell, in lanes (which then
+  // run each alone) and alone
+  std::string text = noisy("replicates = 9", "[grid]\n\"disturbance[0].at\" = [-1, 50, 300]\n",
+                           "plugin = \"test_throw_at\"\nat = -1\n");
+  text.replace(text.find("samples = 200"), 13, "samples = 400");
+  const auto r = prepare(text);
+  TraceSink on_sink, off_sink;
+  RunnerOptions off = off_sink.options();
+  off.lanes = false;
+  for (const unsigned jobs : {1u, 2u}) {
+    INFO("jobs " << jobs);
+    const GridResult on = run(*r, jobs, on_sink.options()), alone = run(*r, jobs, off);
+    REQUIRE(on.runs.size() == 27);
+    CHECK(on.failures() == 18);
+    for (std::size_t i = 0; i < on.runs.size(); ++i) {
+      const RunRecord &a = on.runs[i], &b = alone.runs[i];
+      INFO("run " << i << ": " << a.status.message);
+      CHECK(a.key == b.key);
+      CHECK(a.status.code == b.status.code);
+      CHECK(a.status.sample == b.status.sample);
+      CHECK(a.status.message == b.status.message);
+      CHECK(a.status.plugin == b.status.plugin);
+      for (const auto& name : metric_names())
+        CHECK(std::bit_cast<std::uint64_t>(a.metrics.at(name)) == std::bit_cast<std::uint64_t>(b.metrics.at(name)));
+    }
+    CHECK(cells_csv(r->grid, on) == cells_csv(r->grid, alone));
+    REQUIRE(on_sink.traces.size() == off_sink.traces.size());
+    for (const auto& [at, trace] : on_sink.traces) {
+      const Trace& other = off_sink.traces.at(at);
+      CHECK(trace.names == other.names);
+      CHECK(trace.samples == other.samples);
+      for (std::size_t c = 0; c < trace.columns.size(); ++c)
+        CHECK(std::memcmp(trace.columns[c].data(), other.columns[c].data(), trace.columns[c].size() * sizeof(double)) == 0);
+    }
+  }
 }
 
 TEST_CASE("a plugin that returns NaN ends its runs as non_finite, naming the signal and the plugin") {

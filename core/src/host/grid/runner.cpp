@@ -192,6 +192,9 @@ std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells,
         // runs simulated, as the progress total counts them (a cell analysed exactly has none)
         if (counted) counted->store(counted->load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer
       };
+      // a cell whose lanes failed here runs its other groups alone: its runs
+      // diverge or fail, and each group would be run twice
+      std::size_t failed_in_lanes = std::numeric_limits<std::size_t>::max();
       for (std::size_t it = range.begin(); it != range.end(); ++it) {
         if (opt.stop && opt.stop->load(std::memory_order_relaxed)) {
           stopped.store(true, std::memory_order_relaxed);
@@ -211,7 +214,7 @@ std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells,
           continue;
         }
         const Engine& engine = *cells[c].engine;
-        if (item.count == lane_width) {
+        if (item.count == lane_width && c != failed_in_lanes) {
           LaneWorkspace& lanes = thread_lane_workspace();
           std::array<std::uint64_t, lane_width> keys;
           for (std::size_t k = 0; k < lane_width; ++k) keys[k] = records[item.begin + k].key;
@@ -220,6 +223,7 @@ std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells,
             continue;
           }
           // a lane failed: each run alone says what happened, and where
+          failed_in_lanes = c;
         }
         for (std::size_t j = item.begin; j < item.begin + item.count; ++j) {
           records[j].status = engine.run_into(records[j].key, ws);
