@@ -32,7 +32,8 @@ bool same_bits(const Trace& a, const Trace& b) {
   if (a.names != b.names || a.samples != b.samples || a.columns.size() != b.columns.size()) return false;
   for (std::size_t c = 0; c < a.columns.size(); ++c)
     if (a.columns[c].size() != b.columns[c].size() ||
-        std::memcmp(a.columns[c].data(), b.columns[c].data(), a.columns[c].size() * sizeof(double)) != 0)
+        (!a.columns[c].empty() &&  // memcmp of an empty vector's null data is undefined
+         std::memcmp(a.columns[c].data(), b.columns[c].data(), a.columns[c].size() * sizeof(double)) != 0))
       return false;
   return true;
 }

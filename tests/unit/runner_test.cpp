@@ -299,8 +299,11 @@ TEST_CASE("lanes on and off give the same runs, bit for bit, failures and their 
       const Trace& other = off_sink.traces.at(at);
       CHECK(trace.names == other.names);
       CHECK(trace.samples == other.samples);
-      for (std::size_t c = 0; c < trace.columns.size(); ++c)
-        CHECK(std::memcmp(trace.columns[c].data(), other.columns[c].data(), trace.columns[c].size() * sizeof(double)) == 0);
+      for (std::size_t c = 0; c < trace.columns.size(); ++c) {  // a run that failed at sample 0 has empty columns
+        REQUIRE(trace.columns[c].size() == other.columns[c].size());
+        CHECK((trace.columns[c].empty() ||
+               std::memcmp(trace.columns[c].data(), other.columns[c].data(), trace.columns[c].size() * sizeof(double)) == 0));
+      }
     }
   }
 }
