@@ -55,7 +55,11 @@ import tempfile
 HERE = pathlib.Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 SUITE = sorted((REPO / "experiments").rglob("*.toml"))
-SANITIZED_SLOWDOWN = 6  # the time limits' factor for a sanitized build (--sanitized)
+# The time limits' factor for a sanitized build (--sanitized). Under ASan the
+# trade-off study's validate takes 95 s alone and 120 s or more with the test's
+# two workers on a busier machine (CI on 2026-12-24 called two of its mutants
+# hangs at a factor of 6): 10 leaves it room, and a real hang never ends.
+SANITIZED_SLOWDOWN = 10
 GOOD = REPO / "tests" / "integration" / "experiments" / "good.toml"
 
 BAD = ("crash", "hang", "partial output", "wrong exit", "lost file")
