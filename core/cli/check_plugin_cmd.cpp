@@ -349,22 +349,24 @@ Verdict check_realization_run(Driven& plugin, const PluginSpec& spec, const Eige
 // lane k, restarted with the stream of seed + 10 + k and driven by inputs
 // of its own (a controller's set point the same in every lane, as the
 // engine hands it), must give bit for bit what an instance built with that
-// stream gives from the same inputs.
+// stream gives from the same inputs. A disturbance's lanes are asked for
+// blocks of 5 samples, its instances for blocks of 7 (Driven::run): its
+// values must not depend on the blocks.
 Verdict check_lanes(const PluginSpec& spec, const Experiment& e, long samples, std::uint64_t seed) {
   constexpr std::size_t W = lane_width;
   const PluginKind kind = spec.entry->kind;
-  if (kind == PluginKind::disturbance)
-    return {"lanes", "SKIP", "a disturbance has no lanes (the engine asks it for blocks of samples)"};
   Driven proto(spec, e, seed);
   std::unique_ptr<PlantLanes> plant;
   std::unique_ptr<PredictorLanes> predictor;
   std::unique_ptr<ControllerLanes> controller;
+  std::unique_ptr<DisturbanceLanes> disturbance;
   guard_plugin_call(proto.where(), [&] {
     if (kind == PluginKind::plant) plant = static_cast<Plant&>(proto.instance()).lanes();
     if (kind == PluginKind::predictor) predictor = static_cast<Predictor&>(proto.instance()).lanes();
     if (kind == PluginKind::controller) controller = static_cast<Controller&>(proto.instance()).lanes();
+    if (kind == PluginKind::disturbance) disturbance = static_cast<Disturbance&>(proto.instance()).lanes();
   });
-  if (!plant && !predictor && !controller)
+  if (!plant && !predictor && !controller && !disturbance)
     return {"lanes", "SKIP", "no lanes of its own (do_lanes): a grid runs it as four instances of itself"};
   const int d = proto.delay(), first = proto.first_compared();
   const std::size_t P = static_cast<std::size_t>(d) + 1, E = spec.extra_signals.size();
@@ -385,8 +387,16 @@ Verdict check_lanes(const PluginSpec& spec, const Experiment& e, long samples, s
     if (plant) plant->restart(streams);
     if (predictor) predictor->restart(streams);
     if (controller) controller->restart(streams);
+    if (disturbance) disturbance->restart(streams);
+    std::vector<double> block(5 * W);
     for (long t = 0; t < samples; ++t) {
-      if (plant) {  // measure(ξ), advance(u)
+      if (disturbance) {  // values(t0, …), one block of 5 samples every 5 samples
+        const long n = std::min<long>(5, samples - t);
+        disturbance->values(t, std::span<double>(block.data(), std::size_t(n) * W));
+        for (long i = 0; i < n; ++i)
+          for (std::size_t k = 0; k < W; ++k) lanes[k](t + i, 0) = block[std::size_t(i) * W + k];
+        t += n - 1;
+      } else if (plant) {  // measure(ξ), advance(u)
         for (std::size_t k = 0; k < W; ++k) a[k] = in[k](t, 1);
         plant->measure(a.data(), b.data(), c.data());
         for (std::size_t k = 0; k < W; ++k) a[k] = in[k](t, 0), lanes[k](t, 0) = b[k], lanes[k](t, 1) = c[k];

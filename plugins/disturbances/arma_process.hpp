@@ -24,6 +24,7 @@
 #include <delaylab/lyapunov.hpp>
 #include <delaylab/params.hpp>
 #include <delaylab/plugin.hpp>
+#include <delaylab/random_lanes.hpp>
 #include <delaylab/rng.hpp>
 #include <delaylab/spectrum.hpp>
 
@@ -68,28 +69,10 @@ class ArmaProcess {
   }
 
   // Back to the start, drawing the stationary initial state from `rng`.
-  void restart(RandomStream& rng) {
-    std::fill(x_.begin(), x_.end(), 0.0);
-    if (!stationary_ || N_ == 0) return;
-    Eigen::VectorXd z(static_cast<Eigen::Index>(N_));
-    for (Eigen::Index i = 0; i < z.size(); ++i) z(i) = rng.normal();
-    const Eigen::VectorXd x0 = start_factor_ * z;
-    for (std::size_t k = 0; k < N_; ++k) x_[k] = x0(static_cast<Eigen::Index>(k));
-  }
+  void restart(RandomStream& rng) { start(rng, x_.data()); }
 
   void values(std::span<double> out, RandomStream& rng) {
-    for (double& v : out) {
-      const double e = rng.normal();
-      if (N_ == 0) {
-        v = sd_ * e;
-        continue;
-      }
-      const double x1 = x_[0];
-      v = x1 + sd_ * e;
-      // x_k(t+1) = −a_k x1(t) + x_{k+1}(t) + g_k e(t)
-      for (std::size_t k = 0; k + 1 < N_; ++k) x_[k] = neg_a_[k] * x1 + x_[k + 1] + g_(static_cast<Eigen::Index>(k)) * e;
-      x_[N_ - 1] = neg_a_[N_ - 1] * x1 + g_(static_cast<Eigen::Index>(N_ - 1)) * e;
-    }
+    for (double& v : out) v = next(x_.data(), rng.normal());
   }
 
   LinearRealization realization() const {
@@ -106,6 +89,30 @@ class ArmaProcess {
   }
 
  private:
+  friend class ArmaProcessLanes;
+
+  // x(0) into x: 0, or drawn from `rng` for the stationary start.
+  void start(RandomStream& rng, double* x) const {
+    std::fill(x, x + N_, 0.0);
+    if (!stationary_ || N_ == 0) return;
+    Eigen::VectorXd z(static_cast<Eigen::Index>(N_));
+    for (Eigen::Index i = 0; i < z.size(); ++i) z(i) = rng.normal();
+    const Eigen::VectorXd x0 = start_factor_ * z;
+    for (std::size_t k = 0; k < N_; ++k) x[k] = x0(static_cast<Eigen::Index>(k));
+  }
+  // ξ(t) from x(t) and e(t), x moved on to x(t+1). On a double for a run,
+  // on a LaneDouble for lanes: one definition of the arithmetic.
+  template <class S>
+  S next(S* x, S e) const {
+    if (N_ == 0) return sd_ * e;
+    const S x1 = x[0];
+    const S v = x1 + sd_ * e;
+    // x_k(t+1) = −a_k x1(t) + x_{k+1}(t) + g_k e(t)
+    for (std::size_t k = 0; k + 1 < N_; ++k) x[k] = neg_a_[k] * x1 + x[k + 1] + g_(static_cast<Eigen::Index>(k)) * e;
+    x[N_ - 1] = neg_a_[N_ - 1] * x1 + g_(static_cast<Eigen::Index>(N_ - 1)) * e;
+    return v;
+  }
+
   std::size_t N_;
   double sd_;
   bool stationary_;
@@ -123,6 +130,30 @@ inline ParamDecl start_decl() {
                 "distribution); rest: the filter starts at rest");
 }
 
+// An ArmaProcess in every lane at once (<delaylab/lanes.hpp>): lane k
+// starts as the process restarted with its stream would, then draws four
+// normals at a time.
+class ArmaProcessLanes final : public DisturbanceLanes {
+ public:
+  explicit ArmaProcessLanes(const ArmaProcess& process) : process_(process), x_(process.N_) {}
+  void restart(std::span<const RandomStream, lane_width> streams) override {
+    const std::size_t N = process_.N_;
+    std::vector<RandomStream> started(streams.begin(), streams.end());
+    std::vector<double> x(lane_width * N);  // lane k's x(0) at k·N
+    for (std::size_t k = 0; k < lane_width; ++k) process_.start(started[k], x.data() + k * N);
+    for (std::size_t j = 0; j < N; ++j) x_[j] = LaneDouble::of(x[j], x[N + j], x[2 * N + j], x[3 * N + j]);
+    rng_ = RandomLanes<lane_width>(std::span<const RandomStream, lane_width>(started.data(), lane_width));
+  }
+  void values(long, std::span<double> out) override {
+    for (std::size_t i = 0; i < out.size(); i += lane_width) process_.next(x_.data(), rng_.normals()).store(out.data() + i);
+  }
+
+ private:
+  ArmaProcess process_;
+  std::vector<LaneDouble> x_;
+  RandomLanes<lane_width> rng_;
+};
+
 // A disturbance that is an ArmaProcess (ar1, arma): the values, restarts and
 // realization of its process, once; a plugin builds the process from its parameters.
 class ArmaDisturbanceBase : public Disturbance {
@@ -139,6 +170,7 @@ class ArmaDisturbanceBase : public Disturbance {
     return true;
   }
   Linearity do_linearity() const override { return Linearity::of(process_.realization()); }
+  std::unique_ptr<DisturbanceLanes> do_lanes() const override { return std::make_unique<ArmaProcessLanes>(process_); }
 
  private:
   RandomStream rng_;

@@ -20,7 +20,8 @@
 // Values cross as arrays of lane_width doubles, v[k] lane k's; a block of
 // them (ŷ, the extra signals) lane-minor: value i of lane k at v[i·lane_width + k].
 // A lane object serves one grid cell; the engine restarts it for the next
-// lane_width replicates of that cell. It need not check its inputs: a run that
+// lane_width replicates of that cell. The instance whose lanes() made it
+// outlives it, so a lane object may refer to that instance. It need not check its inputs: a run that
 // meets a non-finite value, a divergence or an exception is run again alone,
 // and the scalar instance then says what happened.
 #pragma once
@@ -66,6 +67,16 @@ class DELAYLAB_API ControllerLanes {
   // every lane) and yhat, extra laid out as PredictorLanes::update writes them.
   virtual void compute(long t, const double* y, std::span<const double> setpoint, const double* yhat,
                        const double* extra, double* u) = 0;
+};
+
+class DELAYLAB_API DisturbanceLanes {
+ public:
+  virtual ~DisturbanceLanes();
+  virtual void restart(std::span<const RandomStream, lane_width> streams) = 0;
+  // ξ of lane k at sample t0 + i into out[i·lane_width + k], for the
+  // out.size() / lane_width samples from t0 (Disturbance::values: blocks in
+  // order, t0 = 0 first).
+  virtual void values(long t0, std::span<double> out) = 0;
 };
 
 // One double a lane, for writing a plugin's lanes as its scalar code: the

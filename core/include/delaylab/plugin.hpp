@@ -139,9 +139,12 @@ class DELAYLAB_API Disturbance : public PluginBase {
  public:
   static constexpr PluginKind plugin_kind = PluginKind::disturbance;
   void values(long t0, std::span<double> out) { do_values(t0, out); }
+  // lane_width copies in lockstep, or null (as Plant::lanes).
+  std::unique_ptr<DisturbanceLanes> lanes() const { return do_lanes(); }
 
  protected:
   virtual void do_values(long t0, std::span<double> out) = 0;
+  virtual std::unique_ptr<DisturbanceLanes> do_lanes() const;
 };
 
 // Per sample: update(y(t)) (measurement update), then advance(u(t)) (time update).

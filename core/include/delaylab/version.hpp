@@ -27,7 +27,8 @@ inline constexpr const char* version_string = "0.1.0";
 // labels, ParamDecl::symbol, ArxModel::ts.
 // 5: LinearRealization::initial_covariance.
 // 6: lanes (<delaylab/lanes.hpp>): Plant, Predictor and Controller's do_lanes.
-inline constexpr std::uint32_t plugin_abi_version = 6;
+// 7: Disturbance::do_lanes.
+inline constexpr std::uint32_t plugin_abi_version = 7;
 
 #define DELAYLAB_STR2(x) #x
 #define DELAYLAB_STR(x) DELAYLAB_STR2(x)

@@ -41,7 +41,9 @@ Error::~Error() = default;
 PlantLanes::~PlantLanes() = default;
 PredictorLanes::~PredictorLanes() = default;
 ControllerLanes::~ControllerLanes() = default;
+DisturbanceLanes::~DisturbanceLanes() = default;
 std::unique_ptr<PlantLanes> Plant::do_lanes() const { return nullptr; }
 std::unique_ptr<PredictorLanes> Predictor::do_lanes() const { return nullptr; }
 std::unique_ptr<ControllerLanes> Controller::do_lanes() const { return nullptr; }
+std::unique_ptr<DisturbanceLanes> Disturbance::do_lanes() const { return nullptr; }
 }  // namespace delaylab

@@ -7,6 +7,7 @@
 #include <delaylab/plugin.hpp>
 
 #include <algorithm>
+#include <array>
 
 namespace {
 using namespace delaylab;
@@ -24,43 +25,68 @@ class DriftDisturbance final : public Disturbance {
   }
   explicit DriftDisturbance(const BuildContext& ctx)
       : rng_(ctx.rng),
-        slope_(ctx.params.number("slope")),
-        earliest_(static_cast<long>(ctx.params.integer("earliest"))),
-        latest_(ctx.params.integer("latest") < 0 ? std::max(0L, ctx.samples - 1) : static_cast<long>(ctx.params.integer("latest"))),
-        duration_(static_cast<long>(ctx.params.integer("duration"))) {
-    if (latest_ < earliest_)
-      throw ParamError("latest", "the latest onset (sample " + std::to_string(latest_) + ") is before the earliest (" +
-                                     std::to_string(earliest_) + ")");
-    draw_onset();
+        drift_{ctx.params.number("slope"), static_cast<long>(ctx.params.integer("earliest")),
+               ctx.params.integer("latest") < 0 ? std::max(0L, ctx.samples - 1) : static_cast<long>(ctx.params.integer("latest")),
+               static_cast<long>(ctx.params.integer("duration"))} {
+    if (drift_.latest < drift_.earliest)
+      throw ParamError("latest", "the latest onset (sample " + std::to_string(drift_.latest) + ") is before the earliest (" +
+                                     std::to_string(drift_.earliest) + ")");
+    onset_ = drift_.onset(rng_);
   }
 
  protected:
   void do_values(long t0, std::span<double> out) override {
-    for (std::size_t i = 0; i < out.size(); ++i) {
-      const long t = t0 + static_cast<long>(i);
-      const long k = duration_ > 0 ? std::min(t - onset_, duration_) : t - onset_;
-      out[i] = t < onset_ ? 0.0 : slope_ * static_cast<double>(k);
-    }
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = drift_.value(t0 + static_cast<long>(i), onset_);
   }
   bool do_restart(const RandomStream& rng) override {
     rng_ = rng;
-    draw_onset();
+    onset_ = drift_.onset(rng_);
     return true;
   }
+  std::unique_ptr<DisturbanceLanes> do_lanes() const override { return std::make_unique<Lanes>(drift_); }
   Linearity do_linearity() const override {
     return Linearity::none("the drift starts at a random sample (uniform over earliest … latest): the runs are not "
                            "one linear system's response, and a mean over the onsets is not a run's behaviour");
   }
 
  private:
-  RandomStream rng_;
-  double slope_;
-  long earliest_, latest_, duration_, onset_ = 0;
+  struct Drift {
+    double slope;
+    long earliest, latest, duration;
+    // the onset, uniform over earliest … latest
+    long onset(RandomStream& rng) const {
+      const double span = static_cast<double>(latest - earliest + 1);
+      return earliest + std::min(latest - earliest, static_cast<long>(rng.uniform() * span));
+    }
+    double value(long t, long onset) const {
+      const long k = duration > 0 ? std::min(t - onset, duration) : t - onset;
+      return t < onset ? 0.0 : slope * static_cast<double>(k);
+    }
+  };
 
-  void draw_onset() {
-    const double span = static_cast<double>(latest_ - earliest_ + 1);
-    onset_ = earliest_ + std::min(latest_ - earliest_, static_cast<long>(rng_.uniform() * span));
-  }
+  // Each lane's onset from its stream, then its values (<delaylab/lanes.hpp>).
+  class Lanes final : public DisturbanceLanes {
+   public:
+    explicit Lanes(const Drift& drift) : drift_(drift) {}
+    void restart(std::span<const RandomStream, lane_width> streams) override {
+      for (std::size_t k = 0; k < lane_width; ++k) {
+        RandomStream rng = streams[k];
+        onset_[k] = drift_.onset(rng);
+      }
+    }
+    void values(long t0, std::span<double> out) override {
+      for (std::size_t i = 0; i < out.size(); ++i)
+        out[i] = drift_.value(t0 + static_cast<long>(i / lane_width), onset_[i % lane_width]);
+    }
+
+   private:
+    Drift drift_;
+    std::array<long, lane_width> onset_{};
+  };
+
+  RandomStream rng_;
+  Drift drift_;
+  long onset_ = 0;
 };
 }  // namespace
 

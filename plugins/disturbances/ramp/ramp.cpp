@@ -2,6 +2,8 @@
 #include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
+#include "../time_only_lanes.hpp"
+
 #include <algorithm>
 
 namespace {
@@ -17,17 +19,15 @@ class RampDisturbance final : public Disturbance {
                 "samples the ramp lasts before ξ is held (0: forever)")};
   }
   explicit RampDisturbance(const BuildContext& ctx)
-      : at_(static_cast<long>(ctx.params.integer("at"))),
-        duration_(static_cast<long>(ctx.params.integer("duration"))),
-        slope_(ctx.params.number("slope")) {}
+      : ramp_{static_cast<long>(ctx.params.integer("at")), static_cast<long>(ctx.params.integer("duration")),
+              ctx.params.number("slope")} {}
 
  protected:
   void do_values(long t0, std::span<double> out) override {
-    for (std::size_t i = 0; i < out.size(); ++i) {
-      const long t = t0 + static_cast<long>(i);
-      const long k = duration_ > 0 ? std::min(t - at_, duration_) : t - at_;
-      out[i] = t < at_ ? 0.0 : slope_ * static_cast<double>(k);
-    }
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = ramp_(t0 + static_cast<long>(i));
+  }
+  std::unique_ptr<DisturbanceLanes> do_lanes() const override {
+    return std::make_unique<disturbances::TimeOnlyLanes<Ramp>>(ramp_);
   }
   bool do_restart(const RandomStream&) override { return true; }  // no state
   // x = [level, slope], level⁺ = level + slope, ξ = level: the slope jumps
@@ -38,14 +38,21 @@ class RampDisturbance final : public Disturbance {
     r.B = Eigen::MatrixXd::Zero(2, 0);
     r.C = (Eigen::MatrixXd(1, 2) << 1.0, 0.0).finished();
     r.D = Eigen::MatrixXd::Zero(1, 0);
-    r.jumps.push_back({at_, Eigen::Vector2d(0.0, slope_)});
-    if (duration_ > 0) r.jumps.push_back({at_ + duration_, Eigen::Vector2d(0.0, -slope_)});
+    r.jumps.push_back({ramp_.at, Eigen::Vector2d(0.0, ramp_.slope)});
+    if (ramp_.duration > 0) r.jumps.push_back({ramp_.at + ramp_.duration, Eigen::Vector2d(0.0, -ramp_.slope)});
     return Linearity::of(std::move(r));
   }
 
  private:
-  long at_, duration_;
-  double slope_;
+  struct Ramp {
+    long at, duration;
+    double slope;
+    double operator()(long t) const {
+      const long k = duration > 0 ? std::min(t - at, duration) : t - at;
+      return t < at ? 0.0 : slope * static_cast<double>(k);
+    }
+  };
+  Ramp ramp_;
 };
 }  // namespace
 

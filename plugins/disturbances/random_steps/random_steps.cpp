@@ -5,6 +5,9 @@
 #include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
+#include <array>
+#include <vector>
+
 namespace {
 using namespace delaylab;
 
@@ -20,17 +23,13 @@ class RandomSteps final : public Disturbance {
   }
   explicit RandomSteps(const BuildContext& ctx)
       : rng_(ctx.rng),
-        rate_(ctx.params.number("rate")),
-        size_(ctx.params.number("size")),
-        at_(static_cast<long>(ctx.params.integer("at"))) {}
+        steps_{ctx.params.number("rate"), ctx.params.number("size"), static_cast<long>(ctx.params.integer("at"))} {}
 
  protected:
   void do_values(long t0, std::span<double> out) override {
-    for (std::size_t i = 0; i < out.size(); ++i) {
-      if (t0 + static_cast<long>(i) >= at_ && rng_.uniform() < rate_) level_ += size_ * rng_.normal();
-      out[i] = level_;
-    }
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = level_ = steps_.next(rng_, level_, t0 + static_cast<long>(i));
   }
+  std::unique_ptr<DisturbanceLanes> do_lanes() const override { return std::make_unique<Lanes>(steps_); }
   Linearity do_linearity() const override {
     return Linearity::none(
         "steps come at random times (each sample with probability `rate`): the increments are not Gaussian "
@@ -43,9 +42,40 @@ class RandomSteps final : public Disturbance {
   }
 
  private:
+  struct Steps {
+    double rate, size;
+    long at;
+    // ξ(t) from ξ(t − 1): a step at t with probability `rate`, drawn from `rng`.
+    double next(RandomStream& rng, double level, long t) const {
+      if (t >= at && rng.uniform() < rate) level += size * rng.normal();
+      return level;
+    }
+  };
+
+  // Each lane by itself (<delaylab/lanes.hpp>): a lane draws a step's height
+  // only when it has a step, so the lanes' draws do not keep in step.
+  class Lanes final : public DisturbanceLanes {
+   public:
+    explicit Lanes(const Steps& steps) : steps_(steps) {}
+    void restart(std::span<const RandomStream, lane_width> streams) override {
+      rng_.assign(streams.begin(), streams.end());
+      level_.fill(0.0);
+    }
+    void values(long t0, std::span<double> out) override {
+      for (std::size_t k = 0; k < lane_width; ++k)
+        for (std::size_t i = k; i < out.size(); i += lane_width)
+          out[i] = level_[k] = steps_.next(rng_[k], level_[k], t0 + static_cast<long>(i / lane_width));
+    }
+
+   private:
+    Steps steps_;
+    std::vector<RandomStream> rng_;
+    std::array<double, lane_width> level_{};
+  };
+
   RandomStream rng_;
-  double rate_, size_, level_ = 0.0;
-  long at_;
+  Steps steps_;
+  double level_ = 0.0;
 };
 }  // namespace
 

@@ -2,6 +2,7 @@
 // the MKFP's own disturbance model (Eq. 27 with Gaussian increments), which
 // random_steps is with increments at random times. σ² = variance.
 #include <delaylab/plugin.hpp>
+#include <delaylab/random_lanes.hpp>
 
 #include <cmath>
 
@@ -22,6 +23,7 @@ class RandomWalk final : public Disturbance {
   void do_values(long, std::span<double> out) override {
     for (double& v : out) v = level_ += sd_ * rng_.normal();
   }
+  std::unique_ptr<DisturbanceLanes> do_lanes() const override { return std::make_unique<Lanes>(sd_); }
   bool do_restart(const RandomStream& rng) override {
     rng_ = rng;
     level_ = 0.0;
@@ -39,6 +41,24 @@ class RandomWalk final : public Disturbance {
   }
 
  private:
+  // do_values on every lane at once, four normals a draw (<delaylab/lanes.hpp>)
+  class Lanes final : public DisturbanceLanes {
+   public:
+    explicit Lanes(double sd) : sd_(sd) {}
+    void restart(std::span<const RandomStream, lane_width> streams) override {
+      rng_ = RandomLanes<lane_width>(streams);
+      level_ = LaneDouble(0.0);
+    }
+    void values(long, std::span<double> out) override {
+      for (std::size_t i = 0; i < out.size(); i += lane_width) (level_ += sd_ * rng_.normals()).store(out.data() + i);
+    }
+
+   private:
+    RandomLanes<lane_width> rng_;
+    double sd_;
+    LaneDouble level_;
+  };
+
   RandomStream rng_;
   double sd_, level_ = 0.0;
 };

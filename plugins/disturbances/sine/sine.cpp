@@ -2,6 +2,8 @@
 #include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
+#include "../time_only_lanes.hpp"
+
 #include <cmath>
 #include <numbers>
 
@@ -18,35 +20,39 @@ class SineDisturbance final : public Disturbance {
             ParamDecl::integer("at", 0).written("start").range(0, max_samples).in_unit("samples").describe("first sample with ξ ≠ 0")};
   }
   explicit SineDisturbance(const BuildContext& ctx)
-      : amplitude_(ctx.params.number("amplitude")),
-        omega_(2.0 * std::numbers::pi / ctx.params.number("period")),
-        phase_(ctx.params.number("phase")),
-        at_(static_cast<long>(ctx.params.integer("at"))) {}
+      : sine_{ctx.params.number("amplitude"), 2.0 * std::numbers::pi / ctx.params.number("period"),
+              ctx.params.number("phase"), static_cast<long>(ctx.params.integer("at"))} {}
 
  protected:
   void do_values(long t0, std::span<double> out) override {
-    for (std::size_t i = 0; i < out.size(); ++i) {
-      const long t = t0 + static_cast<long>(i);
-      out[i] = t < at_ ? 0.0 : amplitude_ * std::sin(omega_ * static_cast<double>(t - at_) + phase_);
-    }
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = sine_(t0 + static_cast<long>(i));
+  }
+  std::unique_ptr<DisturbanceLanes> do_lanes() const override {
+    return std::make_unique<disturbances::TimeOnlyLanes<Sine>>(sine_);
   }
   bool do_restart(const RandomStream&) override { return true; }  // no state
   // x = amplitude · [sin θ, cos θ], θ = ω (t − at) + phase, turned by ω each
   // sample; ξ = x[0]; x jumps to its value at θ = phase at sample `at`
   Linearity do_linearity() const override {
-    const double c = std::cos(omega_), s = std::sin(omega_);
+    const double c = std::cos(sine_.omega), s = std::sin(sine_.omega);
     LinearRealization r;
     r.A = (Eigen::MatrixXd(2, 2) << c, s, -s, c).finished();
     r.B = Eigen::MatrixXd::Zero(2, 0);
     r.C = (Eigen::MatrixXd(1, 2) << 1.0, 0.0).finished();
     r.D = Eigen::MatrixXd::Zero(1, 0);
-    r.jumps.push_back({at_, amplitude_ * Eigen::Vector2d(std::sin(phase_), std::cos(phase_))});
+    r.jumps.push_back({sine_.at, sine_.amplitude * Eigen::Vector2d(std::sin(sine_.phase), std::cos(sine_.phase))});
     return Linearity::of(std::move(r));
   }
 
  private:
-  double amplitude_, omega_, phase_;
-  long at_;
+  struct Sine {
+    double amplitude, omega, phase;
+    long at;
+    double operator()(long t) const {
+      return t < at ? 0.0 : amplitude * std::sin(omega * static_cast<double>(t - at) + phase);
+    }
+  };
+  Sine sine_;
 };
 }  // namespace
 

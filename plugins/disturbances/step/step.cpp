@@ -2,6 +2,8 @@
 #include <delaylab/limits.hpp>
 #include <delaylab/plugin.hpp>
 
+#include "../time_only_lanes.hpp"
+
 namespace {
 using namespace delaylab;
 
@@ -13,11 +15,14 @@ class StepDisturbance final : public Disturbance {
             ParamDecl::number("size", 1.0).written("step size").describe("height of the step")};
   }
   explicit StepDisturbance(const BuildContext& ctx)
-      : at_(static_cast<long>(ctx.params.integer("at"))), size_(ctx.params.number("size")) {}
+      : step_{static_cast<long>(ctx.params.integer("at")), ctx.params.number("size")} {}
 
  protected:
   void do_values(long t0, std::span<double> out) override {
-    for (std::size_t i = 0; i < out.size(); ++i) out[i] = t0 + static_cast<long>(i) >= at_ ? size_ : 0.0;
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = step_(t0 + static_cast<long>(i));
+  }
+  std::unique_ptr<DisturbanceLanes> do_lanes() const override {
+    return std::make_unique<disturbances::TimeOnlyLanes<Step>>(step_);
   }
   bool do_restart(const RandomStream&) override { return true; }  // no state
   // ξ = x, x(t+1) = x(t), with a jump of `size` at sample `at`
@@ -27,13 +32,17 @@ class StepDisturbance final : public Disturbance {
     r.B = Eigen::MatrixXd::Zero(1, 0);
     r.C = Eigen::MatrixXd::Ones(1, 1);
     r.D = Eigen::MatrixXd::Zero(1, 0);
-    r.jumps.push_back({at_, Eigen::VectorXd::Constant(1, size_)});
+    r.jumps.push_back({step_.at, Eigen::VectorXd::Constant(1, step_.size)});
     return Linearity::of(std::move(r));
   }
 
  private:
-  long at_;
-  double size_;
+  struct Step {
+    long at;
+    double size;
+    double operator()(long t) const { return t >= at ? size : 0.0; }
+  };
+  Step step_;
 };
 }  // namespace
 

@@ -1,5 +1,6 @@
 // white — ξ(t) = mean + white normal noise of the given variance.
 #include <delaylab/plugin.hpp>
+#include <delaylab/random_lanes.hpp>
 
 #include <cmath>
 
@@ -20,6 +21,7 @@ class WhiteDisturbance final : public Disturbance {
   void do_values(long, std::span<double> out) override {
     for (double& v : out) v = mean_ + sd_ * rng_.normal();
   }
+  std::unique_ptr<DisturbanceLanes> do_lanes() const override { return std::make_unique<Lanes>(sd_, mean_); }
   bool do_restart(const RandomStream& rng) override {
     rng_ = rng;
     return true;
@@ -38,6 +40,20 @@ class WhiteDisturbance final : public Disturbance {
   }
 
  private:
+  // do_values on every lane at once, four normals a draw (<delaylab/lanes.hpp>)
+  class Lanes final : public DisturbanceLanes {
+   public:
+    Lanes(double sd, double mean) : sd_(sd), mean_(mean) {}
+    void restart(std::span<const RandomStream, lane_width> streams) override { rng_ = RandomLanes<lane_width>(streams); }
+    void values(long, std::span<double> out) override {
+      for (std::size_t i = 0; i < out.size(); i += lane_width) (mean_ + sd_ * rng_.normals()).store(out.data() + i);
+    }
+
+   private:
+    RandomLanes<lane_width> rng_;
+    double sd_, mean_;
+  };
+
   RandomStream rng_;
   double sd_, mean_;
 };

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 namespace delaylab {
 
@@ -19,7 +20,6 @@ namespace {
 constexpr long xi_block = 256;  // as engine.cpp: disturbances are asked for blocks of this many samples
 constexpr std::size_t W = lane_width;
 
-using Streams = std::array<RandomStream, W>;
 
 // Whether v[0 … W−1] are all finite, in two vector operations: x − x is 0
 // for a finite x and NaN for an infinite or NaN one.
@@ -30,9 +30,14 @@ bool finite(const double* v) noexcept {
   return same[0] && same[1];
 }
 
-Streams lane_streams(std::span<const std::uint64_t, W> keys, std::uint64_t slot) {
-  return {RandomStream(keys[0]).substream(slot), RandomStream(keys[1]).substream(slot),
-          RandomStream(keys[2]).substream(slot), RandomStream(keys[3]).substream(slot)};
+// Each lane's substream `slot` (engine.cpp's slots: 0 plant, 1 predictor, 2 controller, 3 + j disturbance j).
+template <std::size_t... k>
+std::array<RandomStream, W> lane_streams(std::span<const std::uint64_t, W> keys, std::uint64_t slot,
+                                         std::index_sequence<k...>) {
+  return {RandomStream(keys[k]).substream(slot)...};
+}
+std::array<RandomStream, W> lane_streams(std::span<const std::uint64_t, W> keys, std::uint64_t slot) {
+  return lane_streams(keys, slot, std::make_index_sequence<W>());
 }
 
 // lane_width scalar instances of a plugin, restarted (or built) with each lane's stream.
@@ -42,7 +47,7 @@ struct ScalarLanes {
   const PluginSpec* spec = nullptr;
   const ArxModel* model = nullptr;
   long samples = 0;
-  void restart_all(const Streams& streams) {
+  void restart_all(std::span<const RandomStream, W> streams) {
     for (std::size_t k = 0; k < W; ++k) {
       Instance<Interface>& slot = instances[k];
       if (slot.get() && slot->restart(streams[k])) continue;
@@ -53,9 +58,7 @@ struct ScalarLanes {
 
 class ScalarPlantLanes final : public PlantLanes, public ScalarLanes<Plant> {
  public:
-  void restart(std::span<const RandomStream, W> streams) override {
-    restart_all(Streams{streams[0], streams[1], streams[2], streams[3]});
-  }
+  void restart(std::span<const RandomStream, W> streams) override { restart_all(streams); }
   void measure(const double* xi, double* y, double* y_true) override {
     for (std::size_t k = 0; k < W; ++k) {
       const Measurement m = instances[k]->measure(xi[k]);
@@ -69,9 +72,7 @@ class ScalarPlantLanes final : public PlantLanes, public ScalarLanes<Plant> {
 
 class ScalarPredictorLanes final : public PredictorLanes, public ScalarLanes<Predictor> {
  public:
-  void restart(std::span<const RandomStream, W> streams) override {
-    restart_all(Streams{streams[0], streams[1], streams[2], streams[3]});
-  }
+  void restart(std::span<const RandomStream, W> streams) override { restart_all(streams); }
   void update(const double* y, double* yhat, double* extra) override {
     for (std::size_t k = 0; k < W; ++k) {
       const Prediction& p = instances[k]->update(y[k]);
@@ -87,9 +88,7 @@ class ScalarPredictorLanes final : public PredictorLanes, public ScalarLanes<Pre
 class ScalarControllerLanes final : public ControllerLanes, public ScalarLanes<Controller> {
  public:
   std::size_t predictions = 0, extras = 0;  // d + 1 and E
-  void restart(std::span<const RandomStream, W> streams) override {
-    restart_all(Streams{streams[0], streams[1], streams[2], streams[3]});
-  }
+  void restart(std::span<const RandomStream, W> streams) override { restart_all(streams); }
   void compute(long t, const double* y, std::span<const double> setpoint, const double* yhat, const double* extra,
                double* u) override {
     lane_values_.resize(W * (predictions + extras));
@@ -99,6 +98,22 @@ class ScalarControllerLanes final : public ControllerLanes, public ScalarLanes<C
       for (std::size_t j = 0; j < extras; ++j) mine[predictions + j] = extra[j * W + k];
       const Prediction p{std::span<const double>(mine, predictions), std::span<const double>(mine + predictions, extras)};
       u[k] = instances[k]->compute(ControlInput{t, y[k], setpoint, &p});
+    }
+  }
+
+ private:
+  std::vector<double> lane_values_;
+};
+
+class ScalarDisturbanceLanes final : public DisturbanceLanes, public ScalarLanes<Disturbance> {
+ public:
+  void restart(std::span<const RandomStream, W> streams) override { restart_all(streams); }
+  void values(long t0, std::span<double> out) override {
+    const std::size_t len = out.size() / W;
+    lane_values_.resize(len);
+    for (std::size_t k = 0; k < W; ++k) {
+      instances[k]->values(t0, lane_values_);
+      for (std::size_t i = 0; i < len; ++i) out[i * W + k] = lane_values_[i];
     }
   }
 
@@ -129,7 +144,7 @@ struct LaneInstances {
   Role<Plant, PlantLanes, ScalarPlantLanes> plant;
   Role<Predictor, PredictorLanes, ScalarPredictorLanes> predictor;
   Role<Controller, ControllerLanes, ScalarControllerLanes> controller;
-  std::vector<Instance<Disturbance>> disturbances;  // lane_width a disturbance: lane k's of disturbance j at j·W + k
+  std::vector<std::unique_ptr<Role<Disturbance, DisturbanceLanes, ScalarDisturbanceLanes>>> disturbances;
   int delay = 0;
   std::size_t extras = 0;
 };
@@ -162,22 +177,17 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
       in.extras = in.predictor.prototype->extra_signals().size();
       in.controller.adapter.predictions = static_cast<std::size_t>(in.delay) + 1;
       in.controller.adapter.extras = in.extras;
+      for (std::size_t j = 0; j < D; ++j) {
+        in.disturbances.push_back(std::make_unique<Role<Disturbance, DisturbanceLanes, ScalarDisturbanceLanes>>());
+        in.disturbances.back()->build(e.disturbances[j], nullptr, T, RandomStream(keys[0]).substream(3 + j));
+      }
     }
     LaneInstances& in = *ws.instances;
     if (in.delay != d) return false;  // run_into names the mismatch
     in.plant.lanes().restart(lane_streams(keys, 0));
     in.predictor.lanes().restart(lane_streams(keys, 1));
     in.controller.lanes().restart(lane_streams(keys, 2));
-    in.disturbances.resize(D * W);
-    for (std::size_t j = 0; j < D; ++j) {
-      const Streams streams = lane_streams(keys, 3 + j);
-      for (std::size_t k = 0; k < W; ++k) {
-        Instance<Disturbance>& slot = in.disturbances[j * W + k];
-        if (slot.get() && slot->restart(streams[k])) continue;
-        slot = PluginRegistry::create<Disturbance>(*e.disturbances[j].entry,
-                                                    BuildContext{e.disturbances[j].params, nullptr, streams[k], T});
-      }
-    }
+    for (std::size_t j = 0; j < D; ++j) in.disturbances[j]->lanes().restart(lane_streams(keys, 3 + j));
     PlantLanes& plant = in.plant.lanes();
     PredictorLanes& predictor = in.predictor.lanes();
     ControllerLanes& controller = in.controller.lanes();
@@ -203,15 +213,17 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
       for (std::size_t j = 0; j < E; ++j) col[k].extra[j] = tr.columns[Trace::c_fixed + j].data();
     }
     // one sample's values of every lane (ŷ below the first horizon NaN, as
-    // Predictor leaves them), and one block of one disturbance's values
-    ws.buffers.assign(W * (4 + P + E) + static_cast<std::size_t>(xi_block), std::numeric_limits<double>::quiet_NaN());
+    // Predictor leaves them), and one block of ξ and of one disturbance's
+    // values, lane-minor
+    constexpr std::size_t block = static_cast<std::size_t>(xi_block) * W;
+    ws.buffers.assign(W * (3 + P + E) + 2 * block, std::numeric_limits<double>::quiet_NaN());
     double* const y = ws.buffers.data();
     double* const y_true = y + W;
     double* const u = y_true + W;
-    double* const xi = u + W;
-    double* const yhat = xi + W;
+    double* const yhat = u + W;
     double* const extra = yhat + W * P;
-    double* const part = extra + W * E;
+    double* const xi = extra + W * E;
+    double* const part = xi + block;
     const double* const setpoint = setpoint_.data();
     std::array<double, W> scale;
     scale.fill(setpoint_scale_);
@@ -219,18 +231,20 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
     for (long t0 = 0; t0 < T; t0 += xi_block) {
       const long t1 = std::min(T, t0 + xi_block);
       const std::size_t len = static_cast<std::size_t>(t1 - t0);
-      std::array<double, W> bound;
-      for (std::size_t k = 0; k < W; ++k) {  // ξ of lane k for the block, as run_into sums it
-        double* const x = col[k].xi + t0;
-        if (D == 1) {
-          in.disturbances[k]->values(t0, std::span<double>(x, len));
-        } else {
-          std::fill(x, x + len, 0.0);
-          for (std::size_t j = 0; j < D; ++j) {
-            in.disturbances[j * W + k]->values(t0, std::span<double>(part, len));
-            for (std::size_t i = 0; i < len; ++i) x[i] += part[i];
-          }
+      // ξ of every lane for the block, as run_into sums it
+      if (D == 1) {
+        in.disturbances[0]->lanes().values(t0, std::span<double>(xi, len * W));
+      } else {
+        std::fill(xi, xi + len * W, 0.0);
+        for (std::size_t j = 0; j < D; ++j) {
+          in.disturbances[j]->lanes().values(t0, std::span<double>(part, len * W));
+          for (std::size_t i = 0; i < len * W; ++i) xi[i] += part[i];
         }
+      }
+      std::array<double, W> bound;
+      for (std::size_t k = 0; k < W; ++k) {
+        double* const x = col[k].xi + t0;
+        for (std::size_t i = 0; i < len; ++i) x[i] = xi[i * W + k];
         double lane_scale = scale[k];  // in a register: through the array, each max waits for the last one's store
         bool bad = false;
         for (std::size_t i = 0; i < len; ++i) {
@@ -243,9 +257,7 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
       }
       for (long s = t0; s < t1; ++s) {
         const std::size_t i = static_cast<std::size_t>(s);
-        // assembled in registers: four stores read back as vectors would wait for the stores
-        LaneDouble::of(col[0].xi[i], col[1].xi[i], col[2].xi[i], col[3].xi[i]).store(xi);
-        plant.measure(xi, y, y_true);
+        plant.measure(xi + static_cast<std::size_t>(s - t0) * W, y, y_true);
         for (std::size_t k = 0; k < W; ++k) col[k].y[i] = y[k], col[k].y_true[i] = y_true[k];
         if (!finite(y) || !finite(y_true)) return false;
         predictor.update(y, yhat, extra);
