@@ -19,6 +19,7 @@
 #include <Eigen/Core>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -77,18 +78,13 @@ class LinearLawController : public Controller {
   int output_index() const noexcept { return 2 * delay_ + 3; }           // y(t)
 
   double do_compute(const ControlInput& in) override {
-    const int d = delay_;
-    for (int i = 0; i <= d + 1; ++i) s_(i) = in.setpoint[static_cast<std::size_t>(i)];
-    for (int i = 0; i <= d; ++i) s_(d + 2 + i) = in.prediction->at(i);
-    s_(2 * d + 3) = in.y;
-    const double u = std::clamp(law(x_, s_), u_min_, u_max_);
-    x_ = next(x_, s_, u);
-    return u;
+    return step(x_, s_, in.setpoint, [&](int i) { return in.prediction->at(i); }, in.y);
   }
   bool do_restart(const RandomStream&) override {
     x_.setZero();
     return true;
   }
+  std::unique_ptr<ControllerLanes> do_lanes() const override { return std::make_unique<Lanes>(*this); }
   Linearity do_linearity() const override {
     if (std::isfinite(u_min_) || std::isfinite(u_max_))
       return Linearity::none("the output is limited to [u_min, u_max], the memory keeping the applied u (anti-windup)");
@@ -113,6 +109,44 @@ class LinearLawController : public Controller {
   }
 
  private:
+  // One sample on the memory x, s filled from the inputs (yhat(i) = ŷ(t+i|t)):
+  // u(t), and x moved on to x(t+1).
+  template <class PredictionAt>
+  double step(Eigen::VectorXd& x, Eigen::VectorXd& s, std::span<const double> setpoint, PredictionAt yhat,
+              double y) const {
+    const int d = delay_;
+    for (int i = 0; i <= d + 1; ++i) s(i) = setpoint[static_cast<std::size_t>(i)];
+    for (int i = 0; i <= d; ++i) s(d + 2 + i) = yhat(i);
+    s(2 * d + 3) = y;
+    const double u = std::clamp(law(x, s), u_min_, u_max_);
+    x = next(x, s, u);
+    return u;
+  }
+
+  // Each lane's memory, stepped lane by lane (<delaylab/lanes.hpp>): the
+  // laws are Eigen expressions of each plugin's on vectors of one run's
+  // memory. The controller that made the lanes outlives them.
+  class Lanes final : public ControllerLanes {
+   public:
+    explicit Lanes(const LinearLawController& c) : c_(c), s_(c.s_.size()) {
+      for (auto& x : x_) x = Eigen::VectorXd::Zero(c.x_.size());
+    }
+    void restart(std::span<const RandomStream, lane_width>) override {
+      for (auto& x : x_) x.setZero();
+    }
+    void compute(long, const double* y, std::span<const double> setpoint, const double* yhat, const double*,
+                 double* u) override {
+      for (std::size_t k = 0; k < lane_width; ++k)
+        u[k] = c_.step(x_[k], s_, setpoint, [&](int i) { return yhat[static_cast<std::size_t>(i) * lane_width + k]; },
+                       y[k]);
+    }
+
+   private:
+    const LinearLawController& c_;
+    std::array<Eigen::VectorXd, lane_width> x_;
+    Eigen::VectorXd s_;
+  };
+
   int delay_;
   double u_min_, u_max_;
   Eigen::VectorXd x_, s_;

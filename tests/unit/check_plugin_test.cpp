@@ -86,9 +86,20 @@ TEST_CASE("lanes that reorder the scalar arithmetic fail the lanes check, and on
   CHECK(v.at("lanes") == "FAIL");
   for (const char* other : {"parameters", "determinism", "restart", "bad-inputs"}) CHECK(v.at(other) == "PASS");
   CHECK(j.out.find("lane 0 differs from an instance run alone: yhat") != std::string::npos);
-  // a built-in without lanes of its own is a SKIP, not a FAIL
-  const CliResult imc = run_cli(s, "check-plugin " + plugin("imc") + " --json");
-  CHECK(verdicts(imc).at("lanes") == "SKIP");
+  // a plugin without lanes of its own is a SKIP, not a FAIL
+  const CliResult none = run_cli(s, "check-plugin " + test_plugin("wrong_realization") + " --json");
+  CHECK(verdicts(none).at("lanes") == "SKIP");
+}
+
+TEST_CASE("every built-in plugin has lanes of its own, and passes the lanes check", "[check-plugin]") {
+  Scratch s("check-plugin-all-lanes");
+  for (const char* name : {"arx", "fopdt", "sopdt", "ipdt", "tf", "none", "smith", "imc", "filtered_smith", "kfp",
+                           "mkfp", "pid", "predictive", "incremental_predictive", "gpc", "lqg", "minimum_variance",
+                           "white", "ar1", "arma", "random_walk", "random_steps", "drift", "ramp", "sine", "step"}) {
+    const CliResult j = run_cli(s, "check-plugin " + plugin(name) + " --json");
+    INFO(name << ": " << j.out << j.err);
+    CHECK(verdicts(j).at("lanes") == "PASS");
+  }
 }
 
 TEST_CASE("a plugin that crashes on NaN is a FAIL naming the input, not a crash of check-plugin",

@@ -60,107 +60,149 @@ class FilteredSmithPredictor final : public Predictor {
   }
   explicit FilteredSmithPredictor(const BuildContext& ctx) : Predictor(ctx.model->delay) {
     const ArxModel& m = *ctx.model;
-    const int d = m.delay;
+    Equations& q = eq_;
+    q.d = m.delay;
     const double lambda = ctx.params.number("lambda");
-    first_ = d == 0 ? 0 : 1;
+    q.first = q.d == 0 ? 0 : 1;
     std::vector<FilteredSmithDesign> designs;
-    for (int h = first_; h <= d; ++h) designs.push_back(filtered_smith_design(m, lambda, h));  // checks λ < 1
-    horizons_ = static_cast<int>(designs.size());
-    den_ = designs.front().den;  // A_s (1 − λq⁻¹)^k, the same for every horizon
+    for (int h = q.first; h <= q.d; ++h) designs.push_back(filtered_smith_design(m, lambda, h));  // checks λ < 1
+    q.horizons = static_cast<int>(designs.size());
+    q.den = designs.front().den;  // A_s (1 − λq⁻¹)^k, the same for every horizon
     for (const auto& des : designs) {
-      u_len_ = std::max(u_len_, static_cast<int>(des.u_num.size()) - 1);
-      y_len_ = std::max(y_len_, static_cast<int>(des.y_num.size()) - 1);
+      q.u_len = std::max(q.u_len, static_cast<int>(des.u_num.size()) - 1);
+      q.y_len = std::max(q.y_len, static_cast<int>(des.y_num.size()) - 1);
     }
-    p_len_ = static_cast<int>(den_.size()) - 1;
-    u_coef_.assign(std::size_t(horizons_) * std::size_t(u_len_), 0.0);
-    y_coef_.assign(std::size_t(horizons_) * std::size_t(y_len_ + 1), 0.0);
-    for (int h = first_; h <= d; ++h) {
-      const FilteredSmithDesign& des = designs[std::size_t(h - first_)];
-      for (std::size_t j = 1; j < des.u_num.size(); ++j) u_coef_[u_at(h, int(j))] = des.u_num[j];
-      for (std::size_t j = 0; j < des.y_num.size(); ++j) y_coef_[y_at(h, int(j))] = des.y_num[j];
+    q.p_len = static_cast<int>(q.den.size()) - 1;
+    q.u_coef.assign(std::size_t(q.horizons) * std::size_t(q.u_len), 0.0);
+    q.y_coef.assign(std::size_t(q.horizons) * std::size_t(q.y_len + 1), 0.0);
+    for (int h = q.first; h <= q.d; ++h) {
+      const FilteredSmithDesign& des = designs[std::size_t(h - q.first)];
+      for (std::size_t j = 1; j < des.u_num.size(); ++j) q.u_coef[q.u_at(h, int(j))] = des.u_num[j];
+      for (std::size_t j = 0; j < des.y_num.size(); ++j) q.y_coef[q.y_at(h, int(j))] = des.y_num[j];
     }
-    u_hist_.assign(std::size_t(u_len_), 0.0);
-    y_hist_.assign(std::size_t(y_len_), 0.0);
-    p_hist_.assign(std::size_t(horizons_) * std::size_t(p_len_), 0.0);
+    hist_.resize(q);
   }
 
  protected:
-  // For each horizon h: den ŷ_h = u_num u + y_num y, from the histories
-  // u(t−1 …), y(t−1 …) and ŷ_h(t−1 …).
   void do_update(double y, std::span<double> yhat, std::span<double>) override {
     yhat[0] = y;
-    const int d = delay();
-    for (int h = first_; h <= d; ++h) {
-      double v = y_coef_[y_at(h, 0)] * y;
-      for (int j = 1; j <= u_len_; ++j) v += u_coef_[u_at(h, j)] * u_hist_[std::size_t(j - 1)];
-      for (int j = 1; j <= y_len_; ++j) v += y_coef_[y_at(h, j)] * y_hist_[std::size_t(j - 1)];
-      double* past = p_hist_.data() + std::size_t(h - first_) * std::size_t(p_len_);
-      for (int j = 1; j <= p_len_; ++j) v -= den_[std::size_t(j)] * past[j - 1];
-      if (p_len_ > 0) {
-        std::copy_backward(past, past + p_len_ - 1, past + p_len_);
-        past[0] = v;
-      }
-      yhat[std::size_t(h)] = v;
-    }
-    push(y_hist_, y);
+    eq_.update(hist_, y, [&](int h, double v) { yhat[std::size_t(h)] = v; });
   }
-  void do_advance(double u) override { push(u_hist_, u); }
+  void do_advance(double u) override { Equations::push(hist_.u.data(), eq_.u_len, u); }
+  std::unique_ptr<PredictorLanes> do_lanes() const override { return std::make_unique<Lanes>(eq_); }
   // State [u(t−1 … t−L_u); y(t−1 … t−L_y); ŷ_1(t−1 … t−L_p); …; ŷ_d(…)]
   // (for d = 0: ŷ_0); inputs y, u; outputs ŷ(t|t) = y(t) (d > 0), then
   // ŷ_h(t) by the difference equation above. Its poles: 0 (the histories) and the roots of
   // A_s (1 − λq⁻¹)^k, once per horizon, all inside the unit circle.
   Linearity do_linearity() const override {
-    const int d = delay(), S = u_len_ + y_len_ + horizons_ * p_len_;
+    const Equations& q = eq_;
+    const int d = q.d, S = q.u_len + q.y_len + q.horizons * q.p_len;
     LinearRealization r;
     r.A = Eigen::MatrixXd::Zero(S, S);
     r.B = Eigen::MatrixXd::Zero(S, 2);
     r.C = Eigen::MatrixXd::Zero(d + 1, S);
     r.D = Eigen::MatrixXd::Zero(d + 1, 2);
-    if (first_ == 1) r.D(0, 0) = 1.0;
-    const int y0 = u_len_, p0 = u_len_ + y_len_;
+    if (q.first == 1) r.D(0, 0) = 1.0;
+    const int y0 = q.u_len, p0 = q.u_len + q.y_len;
     auto shift = [&](int first, int len) {
       for (int j = 1; j < len; ++j) r.A(first + j, first + j - 1) = 1.0;
     };
-    shift(0, u_len_);
-    if (u_len_ > 0) r.B(0, 1) = 1.0;
-    shift(y0, y_len_);
-    if (y_len_ > 0) r.B(y0, 0) = 1.0;
-    for (int h = first_; h <= d; ++h) {
-      const int ph = p0 + (h - first_) * p_len_;
-      for (int j = 1; j <= u_len_; ++j) r.C(h, j - 1) = u_coef_[u_at(h, j)];
-      for (int j = 1; j <= y_len_; ++j) r.C(h, y0 + j - 1) = y_coef_[y_at(h, j)];
-      for (int j = 1; j <= p_len_; ++j) r.C(h, ph + j - 1) = -den_[std::size_t(j)];
-      r.D(h, 0) = y_coef_[y_at(h, 0)];
-      if (p_len_ > 0) {
+    shift(0, q.u_len);
+    if (q.u_len > 0) r.B(0, 1) = 1.0;
+    shift(y0, q.y_len);
+    if (q.y_len > 0) r.B(y0, 0) = 1.0;
+    for (int h = q.first; h <= d; ++h) {
+      const int ph = p0 + (h - q.first) * q.p_len;
+      for (int j = 1; j <= q.u_len; ++j) r.C(h, j - 1) = q.u_coef[q.u_at(h, j)];
+      for (int j = 1; j <= q.y_len; ++j) r.C(h, y0 + j - 1) = q.y_coef[q.y_at(h, j)];
+      for (int j = 1; j <= q.p_len; ++j) r.C(h, ph + j - 1) = -q.den[std::size_t(j)];
+      r.D(h, 0) = q.y_coef[q.y_at(h, 0)];
+      if (q.p_len > 0) {
         r.A.row(ph) = r.C.row(h);
         r.B(ph, 0) = r.D(h, 0);
-        shift(ph, p_len_);
+        shift(ph, q.p_len);
       }
     }
     return Linearity::of(std::move(r));
   }
   bool do_restart(const RandomStream&) override {
-    std::fill(u_hist_.begin(), u_hist_.end(), 0.0);
-    std::fill(y_hist_.begin(), y_hist_.end(), 0.0);
-    std::fill(p_hist_.begin(), p_hist_.end(), 0.0);
+    hist_.resize(eq_);
     return true;
   }
 
  private:
-  static void push(std::vector<double>& hist, double v) {
-    if (hist.empty()) return;
-    std::copy_backward(hist.begin(), hist.end() - 1, hist.end());
-    hist[0] = v;
-  }
-  std::size_t u_at(int h, int j) const { return std::size_t(h - first_) * std::size_t(u_len_) + std::size_t(j - 1); }
-  std::size_t y_at(int h, int j) const { return std::size_t(h - first_) * std::size_t(y_len_ + 1) + std::size_t(j); }
+  // The past the difference equations read, at zero (convention 1):
+  // u(t−1 …), y(t−1 …) and each horizon's ŷ_h(t−1 …).
+  template <class S>
+  struct Histories {
+    std::vector<S> u, y, p;
+    template <class Eq>
+    void resize(const Eq& q) {
+      u.assign(std::size_t(q.u_len), S(0.0));
+      y.assign(std::size_t(q.y_len), S(0.0));
+      p.assign(std::size_t(q.horizons) * std::size_t(q.p_len), S(0.0));
+    }
+  };
 
-  int first_ = 1;     // the first designed horizon: 1, or 0 when d = 0
-  int horizons_ = 0;  // designed horizons: first_ … d
-  int u_len_ = 0, y_len_ = 0, p_len_ = 0;
-  std::vector<double> den_{1.0};
-  std::vector<double> u_coef_, y_coef_;  // per horizon h = first_ … d: u_num[1 … L_u], y_num[0 … L_y]
-  std::vector<double> u_hist_, y_hist_, p_hist_;
+  // The designed difference equations, one a horizon.
+  struct Equations {
+    int d = 0;
+    int first = 1;     // the first designed horizon: 1, or 0 when d = 0
+    int horizons = 0;  // designed horizons: first … d
+    int u_len = 0, y_len = 0, p_len = 0;
+    std::vector<double> den{1.0};
+    std::vector<double> u_coef, y_coef;  // per horizon h = first … d: u_num[1 … L_u], y_num[0 … L_y]
+
+    std::size_t u_at(int h, int j) const { return std::size_t(h - first) * std::size_t(u_len) + std::size_t(j - 1); }
+    std::size_t y_at(int h, int j) const { return std::size_t(h - first) * std::size_t(y_len + 1) + std::size_t(j); }
+
+    template <class S>
+    static void push(S* hist, int len, S v) {
+      if (len == 0) return;
+      std::copy_backward(hist, hist + len - 1, hist + len);
+      hist[0] = v;
+    }
+    // For each horizon h: den ŷ_h = u_num u + y_num y, from the histories
+    // u(t−1 …), y(t−1 …) and ŷ_h(t−1 …); put(h, ŷ_h(t)), then y(t) into
+    // its history. On a double for a run, on a LaneDouble for lanes: one
+    // definition of the arithmetic.
+    template <class S, class Put>
+    void update(Histories<S>& hist, S y, Put put) const {
+      for (int h = first; h <= d; ++h) {
+        S v = y_coef[y_at(h, 0)] * y;
+        for (int j = 1; j <= u_len; ++j) v += u_coef[u_at(h, j)] * hist.u[std::size_t(j - 1)];
+        for (int j = 1; j <= y_len; ++j) v += y_coef[y_at(h, j)] * hist.y[std::size_t(j - 1)];
+        S* past = hist.p.data() + std::size_t(h - first) * std::size_t(p_len);
+        for (int j = 1; j <= p_len; ++j) v -= den[std::size_t(j)] * past[j - 1];
+        if (p_len > 0) {
+          std::copy_backward(past, past + p_len - 1, past + p_len);
+          past[0] = v;
+        }
+        put(h, v);
+      }
+      push(hist.y.data(), y_len, y);
+    }
+  };
+
+  // do_update and do_advance on every lane at once (<delaylab/lanes.hpp>)
+  class Lanes final : public PredictorLanes {
+   public:
+    explicit Lanes(const Equations& eq) : eq_(eq) { hist_.resize(eq_); }
+    void restart(std::span<const RandomStream, lane_width>) override { hist_.resize(eq_); }
+    void update(const double* y_in, double* yhat, double*) override {
+      const LaneDouble y = LaneDouble::load(y_in);
+      y.store(yhat);
+      eq_.update(hist_, y, [&](int h, LaneDouble v) { v.store(yhat + std::size_t(h) * lane_width); });
+    }
+    void advance(const double* u) override { Equations::push(hist_.u.data(), eq_.u_len, LaneDouble::load(u)); }
+
+   private:
+    Equations eq_;
+    Histories<LaneDouble> hist_;
+  };
+
+  Equations eq_;
+  Histories<double> hist_;
 };
 }  // namespace
 

@@ -25,7 +25,9 @@
 #include <delaylab/plugin.hpp>
 #include <delaylab/predictor_filters.hpp>
 
+#include <algorithm>
 #include <utility>
+#include <vector>
 
 namespace {
 using namespace delaylab;
@@ -36,6 +38,25 @@ struct FilterRealization {
   Eigen::VectorXd b;
   Eigen::RowVectorXd c;
   double d = 1.0;
+
+  // y(t) from s(t) and x(t), and s moved on to s(t+1) (`next` is scratch of
+  // s's size). On a double for a run, on a LaneDouble for lanes: one
+  // definition of the arithmetic, each sum from its first term up.
+  template <class S>
+  S step(std::vector<S>& s, std::vector<S>& next, S x) const {
+    const auto F = static_cast<std::size_t>(A.rows());
+    const auto at = [](std::size_t j) { return static_cast<Eigen::Index>(j); };
+    S y = F > 0 ? c(0) * s[0] : S(0.0);
+    for (std::size_t j = 1; j < F; ++j) y += c(at(j)) * s[j];
+    y = y + d * x;
+    for (std::size_t i = 0; i < F; ++i) {
+      S v = A(at(i), 0) * s[0];
+      for (std::size_t j = 1; j < F; ++j) v += A(at(i), at(j)) * s[j];
+      next[i] = v + b(at(i)) * x;
+    }
+    std::swap(s, next);
+    return y;
+  }
 };
 
 // r first-order sections (1 − λ)/(1 − λq⁻¹), state s_k = y_k(t−1).
@@ -90,25 +111,21 @@ class ImcPredictor final : public Predictor {
         model_ss_(augmented_state_space(*ctx.model)),
         sim_(model_ss_),
         filter_(make_filter(ctx.params)),
-        state_(Eigen::VectorXd::Zero(filter_.A.rows())),
+        state_(static_cast<std::size_t>(filter_.A.rows()), 0.0),
         next_(state_) {}
 
  protected:
   void do_update(double y, std::span<double> yhat, std::span<double> extra) override {
     const double* y_p = sim_.outputs();  // y_p[i] = x_{n+d−i}(t) = y_p(t+i−d)
     const double y_e = y - y_p[0];       // y(t) − G_m u(t)
-    const double y_f = filter_.c.dot(state_) + filter_.d * y_e;
-    if (state_.size() > 0) {
-      next_.noalias() = filter_.A * state_;
-      next_ += filter_.b * y_e;
-      std::swap(state_, next_);
-    }
+    const double y_f = filter_.step(state_, next_, y_e);
     const std::size_t d = yhat.size() - 1;
     yhat[d] = y_p[d] + y_f;  // first: the controller reads it next (as smith does)
     for (std::size_t i = 0; i < d; ++i) yhat[i] = y_p[i] + y_f;
     extra[0] = y_f;
   }
   void do_advance(double u) override { sim_.step(u); }
+  std::unique_ptr<PredictorLanes> do_lanes() const override { return std::make_unique<Lanes>(*this); }
   // State [x_m (Eqs. 6-7, open loop); s (G_F)]; inputs y, u. With
   // y_e = y − Θx_m: s⁺ = A_F s + b_F y_e, y_f = c_F s + d_F y_e and
   // ŷ(t+i|t) = x_m[k_i] + y_f (k_i = prediction_index(i)), extra y_f.
@@ -136,11 +153,37 @@ class ImcPredictor final : public Predictor {
   }
   bool do_restart(const RandomStream&) override {
     sim_.reset();
-    state_.setZero();
+    std::fill(state_.begin(), state_.end(), 0.0);
     return true;
   }
 
  private:
+  // do_update and do_advance on every lane at once (<delaylab/lanes.hpp>)
+  class Lanes final : public PredictorLanes {
+   public:
+    explicit Lanes(const ImcPredictor& p)
+        : sim_(p.sim_), filter_(p.filter_), state_(p.state_.size()), next_(p.state_.size()),
+          d_(static_cast<std::size_t>(p.delay())) {}
+    void restart(std::span<const RandomStream, lane_width>) override {
+      sim_.reset();
+      std::fill(state_.begin(), state_.end(), LaneDouble(0.0));
+    }
+    void update(const double* y_in, double* yhat, double* extra) override {
+      const LaneDouble* y_p = sim_.outputs();
+      const LaneDouble y_e = LaneDouble::load(y_in) - y_p[0];
+      const LaneDouble y_f = filter_.step(state_, next_, y_e);
+      for (std::size_t i = 0; i <= d_; ++i) (y_p[i] + y_f).store(yhat + i * lane_width);
+      y_f.store(extra);
+    }
+    void advance(const double* u) override { sim_.step(LaneDouble::load(u)); }
+
+   private:
+    StateSimulationLanes sim_;
+    FilterRealization filter_;
+    std::vector<LaneDouble> state_, next_;
+    std::size_t d_;
+  };
+
   static FilterRealization make_filter(const Params& p) {
     const std::vector<double>& num = p.numbers("filter_num");
     const std::vector<double>& den = p.numbers("filter_den");
@@ -164,7 +207,7 @@ class ImcPredictor final : public Predictor {
   StateSpace model_ss_;
   StateSimulation sim_;
   FilterRealization filter_;
-  Eigen::VectorXd state_, next_;
+  std::vector<double> state_, next_;
 };
 }  // namespace
 
