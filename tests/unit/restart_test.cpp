@@ -9,12 +9,15 @@
 #include "test_support.hpp"
 
 #include "grid.hpp"
+#include "metrics.hpp"
 #include "runner.hpp"
 
 #include <catch2/catch.hpp>
 
 #include <algorithm>
 #include <array>
+#include <bit>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <set>
@@ -64,8 +67,16 @@ void check_lanes(const Engine& engine, std::size_t c, LaneWorkspace& lanes) {
     const bool ran = engine.run_lanes(keys, lanes);
     CHECK(ran == all_ok);
     if (!ran) continue;
+    // the four runs' metrics in one pass (before any trace is made), then each trace
+    const MetricsWindow window = metrics_window(engine.experiment());
+    const std::array<Metrics, lane_width> metrics = compute_metrics(lanes, window);
     for (std::size_t k = 0; k < lane_width; ++k) {
       INFO("lane " << k);
+      const Metrics own = compute_metrics(alone[k].trace, window);
+      for (std::size_t i = 0; i < Metrics::count; ++i) {
+        INFO("metric " << metric_names()[i] << ": " << metrics[k][i] << " in lanes, " << own[i] << " alone");
+        CHECK(std::bit_cast<std::uint64_t>(metrics[k][i]) == std::bit_cast<std::uint64_t>(own[i]));
+      }
       CHECK(same_bits(lanes.trace(k), alone[k].trace));
     }
   }

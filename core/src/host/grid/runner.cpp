@@ -179,15 +179,15 @@ std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells,
       Workspace& ws = thread_workspace();  // reused from run to run
       std::atomic<std::size_t>* counted =
           done ? &(*done)[static_cast<std::size_t>(tbb::this_task_arena::current_thread_index())].runs : nullptr;
-      // A run's record from its status and trace (a failed run has no metrics,
-      // NaN, not those of the part that ran), and the trace if it is wanted.
-      const auto record = [&](RunRecord& rec, const Engine& engine, const Trace& trace) {
-        static const Trace no_trace;
-        rec.metrics = compute_metrics(rec.status.ok() ? trace : no_trace, metrics_window(engine.experiment()));
+      // A run's record from its metrics, and its trace if it is wanted
+      // (`trace()` gives it: a run in lanes has one only when asked).
+      const auto record = [&](RunRecord& rec, const Metrics& metrics, const auto& trace) {
+        rec.metrics = metrics;
         if (opt.keep_trace && opt.keep_trace(rec.cell, rec.replicate)) {
-          if (opt.on_trace) opt.on_trace(rec.cell, rec.replicate, trace);
+          const Trace& tr = trace();
+          if (opt.on_trace) opt.on_trace(rec.cell, rec.replicate, tr);
           std::lock_guard<std::mutex> lock(traces_mutex);
-          out.traces.push_back({{rec.cell, rec.replicate}, trace});
+          out.traces.push_back({{rec.cell, rec.replicate}, tr});
         }
         // runs simulated, as the progress total counts them (a cell analysed exactly has none)
         if (counted) counted->store(counted->load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer
@@ -219,15 +219,21 @@ std::optional<ChunkResult> execute_chunk(const std::vector<ResolvedCell>& cells,
           std::array<std::uint64_t, lane_width> keys;
           for (std::size_t k = 0; k < lane_width; ++k) keys[k] = records[item.begin + k].key;
           if (engine.run_lanes(keys, lanes)) {
-            for (std::size_t k = 0; k < lane_width; ++k) record(records[item.begin + k], engine, lanes.trace(k));
+            const std::array<Metrics, lane_width> metrics = compute_metrics(lanes, metrics_window(engine.experiment()));
+            for (std::size_t k = 0; k < lane_width; ++k)
+              record(records[item.begin + k], metrics[k], [&]() -> const Trace& { return lanes.trace(k); });
             continue;
           }
           // a lane failed: each run alone says what happened, and where
           failed_in_lanes = c;
         }
         for (std::size_t j = item.begin; j < item.begin + item.count; ++j) {
+          static const Trace no_trace;
           records[j].status = engine.run_into(records[j].key, ws);
-          record(records[j], engine, ws.trace());
+          // a failed run has no metrics, NaN, not those of the part that ran
+          const Metrics metrics =
+              compute_metrics(records[j].status.ok() ? ws.trace() : no_trace, metrics_window(engine.experiment()));
+          record(records[j], metrics, [&]() -> const Trace& { return ws.trace(); });
         }
       }
     });

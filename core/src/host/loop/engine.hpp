@@ -124,22 +124,41 @@ class Workspace {
 struct LaneInstances;  // lanes.cpp
 
 // What one worker keeps from a lanes run to the next (Engine::run_lanes):
-// each lane's trace, and the lane objects of the last engine it ran.
+// the four runs' columns, and the lane objects of the last engine it ran.
+// The columns are lane-minor, sample t of lane k at t·lane_width + k, so a
+// sample of the four runs is one vector store a signal, and their metrics
+// are summed in one pass for the four (metrics.hpp); a run's own trace is
+// made from them only when it is asked for (a plot, keep_runs).
 class LaneWorkspace {
  public:
   LaneWorkspace();
   ~LaneWorkspace();
   LaneWorkspace(const LaneWorkspace&) = delete;
   LaneWorkspace& operator=(const LaneWorkspace&) = delete;
-  // Lane k's trace after a run_lanes that returned true.
-  const Trace& trace(std::size_t k) const noexcept { return lanes_[k].trace(); }
+
+  // After a run_lanes that returned true, and while its engine lives: the
+  // samples run; the four runs' column of signal c (Trace::Column, or
+  // c_fixed + j for the predictor's extra signal j; not c_t nor c_y_sp),
+  // lane-minor; y*(t), the same in every lane.
+  long samples() const noexcept { return samples_; }
+  const double* column(std::size_t c) const noexcept { return columns_[c].data(); }
+  const double* setpoint() const noexcept { return setpoint_; }
+  // Lane k's trace, bit for bit as run_into records it: made from the
+  // columns the first time it is asked for after a run.
+  const Trace& trace(std::size_t k) const;
 
  private:
   friend class Engine;
-  std::array<Workspace, lane_width> lanes_;  // their traces only
-  std::uint64_t engine_id = 0;              // whose lane objects these are; 0: none
+  std::vector<std::string> names_;            // the trace's columns
+  std::vector<std::vector<double>> columns_;  // one a name; t and y* (the same in every lane) left empty
+  long samples_ = 0;
+  const double* setpoint_ = nullptr;
+  mutable std::array<Trace, lane_width> traces_;
+  mutable std::array<bool, lane_width> traced_{};  // traces_[k] is this run's
+  std::uint64_t engine_id = 0;                     // whose lane objects these are; 0: none
   std::unique_ptr<LaneInstances> instances;
-  std::vector<double> buffers;  // one sample's values of every lane, one block of ξ
+  std::vector<double*> extra_columns_;  // columns_ of the predictor's extra signals
+  std::vector<double> buffers;  // one sample's ŷ and extra signals of every lane, one block of a disturbance's values
 };
 
 // The key of replicate `replicate` of grid cell `cell`: derived from
@@ -161,8 +180,8 @@ class Engine {
   // kept from its last run (a grid worker keeps one per thread).
   RunStatus run_into(std::uint64_t key, Workspace& workspace) const;
   // lane_width runs at once (<delaylab/lanes.hpp>; docs/architecture.md,
-  // "Lanes"), each recorded into workspace.trace(k) bit for bit as run_into
-  // records it. Only for runs that end well: false when any lane meets a
+  // "Lanes"), recorded into the workspace's columns, each run's bit for bit
+  // what run_into records (workspace.trace(k)). Only for runs that end well: false when any lane meets a
   // non-finite value, a divergence or an exception, and the caller then runs
   // each key with run_into, which says what happened.
   bool run_lanes(std::span<const std::uint64_t, lane_width> keys, LaneWorkspace& workspace) const;

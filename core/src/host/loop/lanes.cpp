@@ -10,6 +10,8 @@
 #include "engine.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -28,6 +30,22 @@ bool finite(const double* v) noexcept {
   const LaneDouble zero = x - x;
   const auto same = (zero.lo == zero.lo) & (zero.hi == zero.hi);  // false in a NaN lane
   return same[0] && same[1];
+}
+
+// Whether |y| or |u| of some lane passes its bound at one of `samples` samples (lane-minor).
+bool passes(const double* y, const double* u, std::size_t samples, const std::array<double, W>& bound) noexcept {
+  using Bits = std::int64_t __attribute__((vector_size(16)));
+  constexpr std::int64_t magnitude = std::numeric_limits<std::int64_t>::max();
+  const auto abs = [](LaneDouble::Half x) {
+    return std::bit_cast<LaneDouble::Half>(std::bit_cast<Bits>(x) & Bits{magnitude, magnitude});
+  };
+  const LaneDouble b = LaneDouble::load(bound.data());
+  Bits over{0, 0};
+  for (std::size_t i = 0; i < samples * W; i += W) {
+    const LaneDouble yi = LaneDouble::load(y + i), ui = LaneDouble::load(u + i);
+    over |= (abs(yi.lo) > b.lo) | (abs(yi.hi) > b.hi) | (abs(ui.lo) > b.lo) | (abs(ui.hi) > b.hi);
+  }
+  return (over[0] | over[1]) != 0;
 }
 
 // Each lane's substream `slot` (engine.cpp's slots: 0 plant, 1 predictor, 2 controller, 3 + j disturbance j).
@@ -152,6 +170,29 @@ struct LaneInstances {
 LaneWorkspace::LaneWorkspace() = default;
 LaneWorkspace::~LaneWorkspace() = default;
 
+const Trace& LaneWorkspace::trace(std::size_t k) const {
+  Trace& tr = traces_[k];
+  if (traced_[k]) return tr;
+  const std::size_t T = static_cast<std::size_t>(samples_);
+  tr.names = names_;
+  tr.columns.resize(names_.size());
+  for (std::size_t c = 0; c < names_.size(); ++c) {
+    std::vector<double>& to = tr.columns[c];
+    to.resize(T);
+    if (c == Trace::c_t) {
+      for (std::size_t t = 0; t < T; ++t) to[t] = static_cast<double>(t);
+    } else if (c == Trace::c_y_sp) {
+      std::copy(setpoint_, setpoint_ + T, to.begin());
+    } else {
+      const double* from = columns_[c].data() + k;
+      for (std::size_t t = 0; t < T; ++t) to[t] = from[t * W];
+    }
+  }
+  tr.samples = samples_;
+  traced_[k] = true;
+  return tr;
+}
+
 bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws) const {
   const Experiment& e = experiment_;
   const long T = e.samples;
@@ -159,13 +200,8 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
   const std::size_t D = e.disturbances.size();
   const bool fresh = ws.engine_id != id_ || !ws.instances;
   ws.engine_id = 0;  // until this run ends well
-  // each lane's trace, laid out as run_into lays it out
-  struct Columns {
-    double *y, *y_true, *u, *xi, *yhat;
-    std::vector<double*> extra;
-    bool same_engine;  // t and y* are there from the lane's last run
-  };
-  std::array<Columns, W> col{};
+  ws.samples_ = 0;
+  ws.traced_.fill(false);
   try {
     if (fresh) {
       ws.instances = std::make_unique<LaneInstances>();
@@ -181,6 +217,12 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
         in.disturbances.push_back(std::make_unique<Role<Disturbance, DisturbanceLanes, ScalarDisturbanceLanes>>());
         in.disturbances.back()->build(e.disturbances[j], nullptr, T, RandomStream(keys[0]).substream(3 + j));
       }
+      ws.names_.assign(Trace::fixed_names.begin(), Trace::fixed_names.end());
+      for (const auto& name : in.predictor.prototype->extra_signals()) ws.names_.push_back(name);
+      ws.columns_.resize(ws.names_.size());
+      for (std::size_t c = 0; c < ws.names_.size(); ++c)
+        ws.columns_[c].resize(c == Trace::c_t || c == Trace::c_y_sp ? 0 : static_cast<std::size_t>(T) * W);
+      ws.setpoint_ = setpoint_.data();
     }
     LaneInstances& in = *ws.instances;
     if (in.delay != d) return false;  // run_into names the mismatch
@@ -193,37 +235,23 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
     ControllerLanes& controller = in.controller.lanes();
     const std::size_t E = in.extras, P = static_cast<std::size_t>(d) + 1;
 
-    for (std::size_t k = 0; k < W; ++k) {
-      Workspace& lw = ws.lanes_[k];
-      Trace& tr = lw.trace_;
-      col[k].same_engine = lw.engine_id == id_ && tr.names.size() == Trace::c_fixed + E && tr.samples == T;
-      lw.engine_id = 0;
-      if (!col[k].same_engine) {
-        tr.names.assign(Trace::fixed_names.begin(), Trace::fixed_names.end());
-        for (const auto& name : in.predictor.prototype->extra_signals()) tr.names.push_back(name);
-      }
-      tr.columns.resize(tr.names.size());
-      for (auto& c : tr.columns) c.resize(static_cast<std::size_t>(T));
-      col[k].y = tr.columns[Trace::c_y].data();
-      col[k].y_true = tr.columns[Trace::c_y_true].data();
-      col[k].u = tr.columns[Trace::c_u].data();
-      col[k].xi = tr.columns[Trace::c_xi].data();
-      col[k].yhat = tr.columns[Trace::c_yhat].data();
-      col[k].extra.resize(E);
-      for (std::size_t j = 0; j < E; ++j) col[k].extra[j] = tr.columns[Trace::c_fixed + j].data();
-    }
-    // one sample's values of every lane (ŷ below the first horizon NaN, as
-    // Predictor leaves them), and one block of ξ and of one disturbance's
-    // values, lane-minor
+    // the four runs' signals, lane-minor (LaneWorkspace)
+    double* const y = ws.columns_[Trace::c_y].data();
+    double* const y_true = ws.columns_[Trace::c_y_true].data();
+    double* const u = ws.columns_[Trace::c_u].data();
+    double* const xi = ws.columns_[Trace::c_xi].data();
+    double* const yhat_d = ws.columns_[Trace::c_yhat].data();
+    ws.extra_columns_.resize(E);
+    for (std::size_t j = 0; j < E; ++j) ws.extra_columns_[j] = ws.columns_[Trace::c_fixed + j].data();
+    double* const* const extra_col = ws.extra_columns_.data();
+    // one sample's ŷ and extra signals of every lane (ŷ below the first
+    // horizon NaN, as Predictor leaves them), and one block of one
+    // disturbance's values, lane-minor
     constexpr std::size_t block = static_cast<std::size_t>(xi_block) * W;
-    ws.buffers.assign(W * (3 + P + E) + 2 * block, std::numeric_limits<double>::quiet_NaN());
-    double* const y = ws.buffers.data();
-    double* const y_true = y + W;
-    double* const u = y_true + W;
-    double* const yhat = u + W;
+    ws.buffers.assign(W * (P + E) + block, std::numeric_limits<double>::quiet_NaN());
+    double* const yhat = ws.buffers.data();
     double* const extra = yhat + W * P;
-    double* const xi = extra + W * E;
-    double* const part = xi + block;
+    double* const part = extra + W * E;
     const double* const setpoint = setpoint_.data();
     std::array<double, W> scale;
     scale.fill(setpoint_scale_);
@@ -232,22 +260,21 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
       const long t1 = std::min(T, t0 + xi_block);
       const std::size_t len = static_cast<std::size_t>(t1 - t0);
       // ξ of every lane for the block, as run_into sums it
+      double* const x = xi + static_cast<std::size_t>(t0) * W;
       if (D == 1) {
-        in.disturbances[0]->lanes().values(t0, std::span<double>(xi, len * W));
+        in.disturbances[0]->lanes().values(t0, std::span<double>(x, len * W));
       } else {
-        std::fill(xi, xi + len * W, 0.0);
+        std::fill(x, x + len * W, 0.0);
         for (std::size_t j = 0; j < D; ++j) {
           in.disturbances[j]->lanes().values(t0, std::span<double>(part, len * W));
-          for (std::size_t i = 0; i < len * W; ++i) xi[i] += part[i];
+          for (std::size_t i = 0; i < len * W; ++i) x[i] += part[i];
         }
       }
       std::array<double, W> bound;
       for (std::size_t k = 0; k < W; ++k) {
-        double* const x = col[k].xi + t0;
-        for (std::size_t i = 0; i < len; ++i) x[i] = xi[i * W + k];
         double lane_scale = scale[k];  // in a register: through the array, each max waits for the last one's store
         bool bad = false;
-        for (std::size_t i = 0; i < len; ++i) {
+        for (std::size_t i = k; i < len * W; i += W) {
           bad |= non_finite_value(x[i]);
           lane_scale = std::max(lane_scale, std::fabs(x[i]));
         }
@@ -256,44 +283,31 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
         bound[k] = e.divergence_bound > 0.0 ? e.divergence_bound : 1e6 * lane_scale;
       }
       for (long s = t0; s < t1; ++s) {
-        const std::size_t i = static_cast<std::size_t>(s);
-        plant.measure(xi + static_cast<std::size_t>(s - t0) * W, y, y_true);
-        for (std::size_t k = 0; k < W; ++k) col[k].y[i] = y[k], col[k].y_true[i] = y_true[k];
-        if (!finite(y) || !finite(y_true)) return false;
-        predictor.update(y, yhat, extra);
+        const std::size_t o = static_cast<std::size_t>(s) * W;  // sample s of lane 0
+        plant.measure(xi + o, y + o, y_true + o);
+        if (!finite(y + o) || !finite(y_true + o)) return false;
+        predictor.update(y + o, yhat, extra);
         const double* const compensated = yhat + static_cast<std::size_t>(d) * W;  // ŷ(t+d|t) of each lane
-        for (std::size_t k = 0; k < W; ++k) col[k].yhat[i] = compensated[k];
+        LaneDouble::load(compensated).store(yhat_d + o);
         bool bad = !finite(compensated);
         for (std::size_t j = 0; j < E; ++j) {
-          for (std::size_t k = 0; k < W; ++k) col[k].extra[j][i] = extra[j * W + k];
+          LaneDouble::load(extra + j * W).store(extra_col[j] + o);
           bad |= !finite(extra + j * W);
         }
         if (bad) return false;
-        controller.compute(s, y, std::span<const double>(setpoint + i, P + 1), yhat, extra, u);
-        for (std::size_t k = 0; k < W; ++k) col[k].u[i] = u[k];
-        if (!finite(u)) return false;
-        predictor.advance(u);
-        plant.advance(u);
+        controller.compute(s, y + o, std::span<const double>(setpoint + s, P + 1), yhat, extra, u + o);
+        if (!finite(u + o)) return false;
+        predictor.advance(u + o);
+        plant.advance(u + o);
       }
-      // a lane that passed its divergence bound in the block: run_into tells where
-      for (std::size_t k = 0; k < W; ++k)
-        for (long s = t0; s < t1; ++s)
-          if (std::fabs(col[k].y[s]) > bound[k] || std::fabs(col[k].u[s]) > bound[k]) return false;
+      // a lane that passed its divergence bound in the block: run_into tells
+      // where (four lanes a comparison, the block's results or-ed together)
+      if (passes(y + static_cast<std::size_t>(t0) * W, u + static_cast<std::size_t>(t0) * W, len, bound)) return false;
     }
   } catch (...) {
     return false;  // the runs again, one by one: run_into says which plugin threw and where
   }
-  // t and y*(t), the same in every run of this engine, where a lane's last run was not one of them
-  for (std::size_t k = 0; k < W; ++k) {
-    Workspace& lw = ws.lanes_[k];
-    Trace& tr = lw.trace_;
-    if (!col[k].same_engine) {
-      for (long s = 0; s < T; ++s) tr.columns[Trace::c_t][static_cast<std::size_t>(s)] = static_cast<double>(s);
-      std::copy(setpoint_.begin(), setpoint_.begin() + T, tr.columns[Trace::c_y_sp].begin());
-    }
-    tr.samples = T;
-    lw.engine_id = id_;
-  }
+  ws.samples_ = T;
   ws.engine_id = id_;
   return true;
 }

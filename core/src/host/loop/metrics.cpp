@@ -39,30 +39,79 @@ Pair abs_pair(Pair x) noexcept {
   return std::bit_cast<Pair>(std::bit_cast<PairBits>(x) & PairBits{magnitude, magnitude});
 }
 
+// Where the sums below read a run's series: one run's trace (OneRun), or
+// four runs' lane-minor columns (FourRuns, LaneWorkspace). Each sum takes two
+// samples at a time: t and t + 1 of one run in the two lanes of a Pair, or
+// of four runs in the two LaneDoubles of a Quad. Either way each run's sums
+// are the same additions in the same order, so its metrics are bit for bit
+// the same however it ran.
+struct OneRun {
+  using P = Pair;    // samples t, t + 1
+  using V = double;  // sample t
+  static P splat(V x) noexcept { return Pair{x, x}; }
+  static P zero() noexcept { return Pair{0.0, 0.0}; }
+  static V halves(P p) noexcept { return p[0] + p[1]; }
+  static P abs(P x) noexcept { return abs_pair(x); }
+  static V abs(V x) noexcept { return std::fabs(x); }
+  P pair(const double* col, long t) const noexcept { return load_pair(col + t); }
+  V value(const double* col, long t) const noexcept { return col[t]; }
+  // a series every run shares (y*): the same as one's own here
+  P shared_pair(const double* col, long t) const noexcept { return load_pair(col + t); }
+  V shared_value(const double* col, long t) const noexcept { return col[t]; }
+};
+
+struct Quad {
+  LaneDouble even, odd;  // samples t and t + 1 of each lane
+  friend Quad operator+(Quad a, Quad b) noexcept { return {a.even + b.even, a.odd + b.odd}; }
+  friend Quad operator-(Quad a, Quad b) noexcept { return {a.even - b.even, a.odd - b.odd}; }
+  friend Quad operator*(Quad a, Quad b) noexcept { return {a.even * b.even, a.odd * b.odd}; }
+  Quad& operator+=(Quad b) noexcept { return *this = *this + b; }
+};
+
+LaneDouble abs_lanes(LaneDouble x) noexcept {
+  return LaneDouble::halves(abs_pair(x.lo), abs_pair(x.hi));
+}
+
+struct FourRuns {
+  using P = Quad;
+  using V = LaneDouble;
+  static P splat(V x) noexcept { return {x, x}; }
+  static P zero() noexcept { return {LaneDouble(0.0), LaneDouble(0.0)}; }
+  static V halves(P p) noexcept { return p.even + p.odd; }
+  static P abs(P x) noexcept { return {abs_lanes(x.even), abs_lanes(x.odd)}; }
+  static V abs(V x) noexcept { return abs_lanes(x); }
+  P pair(const double* col, long t) const noexcept { return {value(col, t), value(col, t + 1)}; }
+  V value(const double* col, long t) const noexcept { return LaneDouble::load(col + static_cast<std::size_t>(t) * lane_width); }
+  P shared_pair(const double* col, long t) const noexcept { return {LaneDouble(col[t]), LaneDouble(col[t + 1])}; }
+  V shared_value(const double* col, long t) const noexcept { return LaneDouble(col[t]); }
+};
+
 // Sums in blocks: each block of 256 samples summed from zero, two samples at
-// a time (one in each lane), then added to the total, so that a sum of n
+// a time (one in each half of a P), then added to the total, so that a sum of n
 // terms is off by about (256 + n/256)·ε of its terms' magnitudes, 5e-13 at
 // 10^6 samples, where one running sum drifts by up to n·ε; and the additions
 // of a block stay independent vector additions, as fast as a plain loop.
 // `pair_terms(t, acc)` adds the K terms of samples t and t + 1 into acc, one
-// sample in each lane; `value_terms(t, acc)` those of sample t alone.
-template <std::size_t K, class PairTerms, class ValueTerms>
-std::array<double, K> blocked_sums(long from, long to, PairTerms pair_terms, ValueTerms value_terms) {
+// sample in each half; `value_terms(t, acc)` those of sample t alone.
+template <std::size_t K, class Src, class PairTerms, class ValueTerms>
+std::array<typename Src::V, K> blocked_sums(long from, long to, PairTerms pair_terms, ValueTerms value_terms) {
+  using P = typename Src::P;
+  using V = typename Src::V;
   constexpr long block = 256;
-  std::array<Pair, K> total;
-  total.fill(Pair{0.0, 0.0});
+  std::array<P, K> total;
+  total.fill(Src::zero());
   long t = from;
   while (t + 1 < to) {
-    std::array<Pair, K> part;
-    part.fill(Pair{0.0, 0.0});
+    std::array<P, K> part;
+    part.fill(Src::zero());
     for (const long end = std::min(to - 1, t + block); t < end; t += 2) pair_terms(t, part);
     for (std::size_t k = 0; k < K; ++k) total[k] += part[k];
   }
-  std::array<double, K> out;
-  for (std::size_t k = 0; k < K; ++k) out[k] = total[k][0] + total[k][1];
+  std::array<V, K> out;
+  for (std::size_t k = 0; k < K; ++k) out[k] = Src::halves(total[k]);
   if (t < to) {
-    std::array<double, K> last;
-    last.fill(0.0);
+    std::array<V, K> last;
+    last.fill(V(0.0));
     value_terms(t, last);
     for (std::size_t k = 0; k < K; ++k) out[k] += last[k];
   }
@@ -110,31 +159,53 @@ bool all_finite(std::initializer_list<double> xs) noexcept {
   return std::all_of(xs.begin(), xs.end(), [](double x) { return std::isfinite(x); });
 }
 
-// x(t) for t in [from, to) (`pair(t)` gives x(t) and x(t + 1), `value(t)`
-// x(t)): its mean and variance; NaN for an empty range. A series holding a
-// NaN or ±∞ keeps it (the long double passes give NaN or ∞ as well).
-template <class PairAt, class ValueAt>
-Moments moments_of(long from, long to, PairAt pair, ValueAt value) {
-  Moments m;
+// The two passes' sums of one series x(t), t in [from, to) (`pair(t)`
+// gives x(t) and x(t + 1), `value(t)` x(t)): its mean, Σ(x − x̄) and
+// Σ(x − x̄)², as V (one run's double, or four runs' LaneDouble).
+template <class V>
+struct SeriesSums {
+  long count = 0;
+  V mean{}, dev{}, sq{};
+};
+
+template <class Src, class PairAt, class ValueAt>
+SeriesSums<typename Src::V> series_sums(long from, long to, PairAt pair, ValueAt value) {
+  using V = typename Src::V;
+  SeriesSums<V> m;
   if (to <= from) return m;
-  const auto [sum] = blocked_sums<1>(
+  m.count = to - from;
+  const auto [sum] = blocked_sums<1, Src>(
       from, to, [&](long t, auto& acc) { acc[0] += pair(t); }, [&](long t, auto& acc) { acc[0] += value(t); });
   m.mean = sum / static_cast<double>(to - from);
-  const Pair mean = splat(m.mean);
-  const auto [dev, sq] = blocked_sums<2>(
+  const auto mean = Src::splat(m.mean);
+  const auto [dev, sq] = blocked_sums<2, Src>(
       from, to,
       [&](long t, auto& acc) {
-        const Pair c = pair(t) - mean;
+        const auto c = pair(t) - mean;
         acc[0] += c;
         acc[1] += c * c;
       },
       [&](long t, auto& acc) {
-        const double c = value(t) - m.mean;
+        const V c = value(t) - m.mean;
         acc[0] += c;
         acc[1] += c * c;
       });
-  m.variance = two_pass_variance(dev, sq, to - from);
-  if (!all_finite({m.mean, dev, sq})) m = extended_moments(from, to, value);
+  m.dev = dev;
+  m.sq = sq;
+  return m;
+}
+
+// Mean and variance from the sums; NaN for an empty range. `exact(from,
+// to)` gives the long double passes' Moments, for a series whose double
+// sums overflowed. A series holding a NaN or ±∞ keeps it (the long double
+// passes give NaN or ∞ as well).
+template <class Extended>
+Moments moments_of(const SeriesSums<double>& s, Extended extended) {
+  Moments m;
+  if (s.count == 0) return m;
+  m.mean = s.mean;
+  m.variance = two_pass_variance(s.dev, s.sq, s.count);
+  if (!all_finite({s.mean, s.dev, s.sq})) m = extended();
   return m;
 }
 
@@ -166,57 +237,60 @@ std::pair<double, double> step_response(const double* yt, const double* sp, long
   while (settled > t && !(std::fabs(yt[settled - 1] - target) > band)) --settled;
   return {worst / std::fabs(step), settled < k ? static_cast<double>(settled - t) : nan};
 }
-}  // namespace
 
-// Indices below follow metric_names().
-Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
-  Metrics m;
-  const long a = std::max<long>(0, w.start), b = std::min<long>(w.end, tr.samples);
-  if (b <= a) return m;
-  // by index, not name: the lookups (or a check of the names) took 5–8% of
-  // the time of a run's metrics
-  assert(tr.has_engine_layout());
-  const double* y = tr.columns[Trace::c_y].data();
-  const double* yt = tr.columns[Trace::c_y_true].data();
-  const double* sp = tr.columns[Trace::c_y_sp].data();
-  const double* u = tr.columns[Trace::c_u].data();
-  const double* yhat = tr.columns[Trace::c_yhat].data();
+// A run's series, as the sums read them: y, y_true, u and ŷ(t+d|t) (one
+// run's, or four runs' lane-minor) and y*, shared.
+struct Series {
+  const double *y, *yt, *u, *yhat, *sp;
+};
+
+// Every sum of a run's metrics over the window [a, b) (b > a), two passes:
+// V is one run's double or four runs' LaneDouble.
+template <class V>
+struct MetricSums {
+  std::array<V, 5> first;   // Σe, Σ|e|, Σe², Σe_true, Σu
+  std::array<V, 6> second;  // Σ(e − ē), Σ(e − ē)², the same for e_true and u
+  V e_mean, et_mean, u_mean;
+  SeriesSums<V> du, pred, off;
+};
+
+template <class Src>
+MetricSums<typename Src::V> metric_sums(const Src& src, const Series& x, long a, long b, const MetricsWindow& w) {
+  using V = typename Src::V;
+  const double *y = x.y, *yt = x.yt, *sp = x.sp, *u = x.u, *yhat = x.yhat;
   const int d = w.delay;
-
+  MetricSums<V> r;
   // e, |e|, e², e_true and u share [a, b) and their loads: one loop a pass
-  // (Moments, above). du needs u(t − 1) and pred keeps t + d inside the
+  // (series_sums, above). du needs u(t − 1) and pred keeps t + d inside the
   // window: two passes each, over their own ranges.
   const long n = b - a;
-  const auto first = blocked_sums<5>(
+  r.first = blocked_sums<5, Src>(
       a, b,
       [&](long i, auto& acc) {
-        const Pair s = load_pair(sp + i), err = load_pair(y + i) - s;
+        const auto s = src.shared_pair(sp, i), err = src.pair(y, i) - s;
         acc[0] += err;
-        acc[1] += abs_pair(err);
+        acc[1] += Src::abs(err);
         acc[2] += err * err;
-        acc[3] += load_pair(yt + i) - s;
-        acc[4] += load_pair(u + i);
+        acc[3] += src.pair(yt, i) - s;
+        acc[4] += src.pair(u, i);
       },
       [&](long i, auto& acc) {
-        const double err = y[i] - sp[i];
+        const V s = src.shared_value(sp, i), err = src.value(y, i) - s;
         acc[0] += err;
-        acc[1] += std::fabs(err);
+        acc[1] += Src::abs(err);
         acc[2] += err * err;
-        acc[3] += yt[i] - sp[i];
-        acc[4] += u[i];
+        acc[3] += src.value(yt, i) - s;
+        acc[4] += src.value(u, i);
       });
-  Moments e, et, uu;
-  e.mean = first[0] / double(n);
-  e.sum_abs = first[1];
-  e.sum_squares = first[2];
-  et.mean = first[3] / double(n);
-  uu.mean = first[4] / double(n);
-  const Pair me = splat(e.mean), met = splat(et.mean), mu = splat(uu.mean);
-  const auto second = blocked_sums<6>(
+  r.e_mean = r.first[0] / double(n);
+  r.et_mean = r.first[3] / double(n);
+  r.u_mean = r.first[4] / double(n);
+  const auto me = Src::splat(r.e_mean), met = Src::splat(r.et_mean), mu = Src::splat(r.u_mean);
+  r.second = blocked_sums<6, Src>(
       a, b,
       [&](long i, auto& acc) {
-        const Pair s = load_pair(sp + i), ce = load_pair(y + i) - s - me, ct = load_pair(yt + i) - s - met,
-                   cu = load_pair(u + i) - mu;
+        const auto s = src.shared_pair(sp, i), ce = src.pair(y, i) - s - me, ct = src.pair(yt, i) - s - met,
+                   cu = src.pair(u, i) - mu;
         acc[0] += ce;
         acc[1] += ce * ce;
         acc[2] += ct;
@@ -225,7 +299,8 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
         acc[5] += cu * cu;
       },
       [&](long i, auto& acc) {
-        const double ce = y[i] - sp[i] - e.mean, ct = yt[i] - sp[i] - et.mean, cu = u[i] - uu.mean;
+        const V s = src.shared_value(sp, i), ce = src.value(y, i) - s - r.e_mean, ct = src.value(yt, i) - s - r.et_mean,
+                cu = src.value(u, i) - r.u_mean;
         acc[0] += ce;
         acc[1] += ce * ce;
         acc[2] += ct;
@@ -233,23 +308,71 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
         acc[4] += cu;
         acc[5] += cu * cu;
       });
-  e.variance = two_pass_variance(second[0], second[1], n);
-  et.variance = two_pass_variance(second[2], second[3], n);
-  uu.variance = two_pass_variance(second[4], second[5], n);
-  if (!all_finite({first[0], first[1], first[2], second[0], second[1]}))
-    e = extended_moments(a, b, [&](long i) { return y[i] - sp[i]; });
-  if (!all_finite({first[3], second[2], second[3]})) et = extended_moments(a, b, [&](long i) { return yt[i] - sp[i]; });
-  if (!all_finite({first[4], second[4], second[5]})) uu = extended_moments(a, b, [&](long i) { return u[i]; });
-  const Moments du = moments_of(
-      std::max<long>(a, 1), b, [&](long i) { return load_pair(u + i) - load_pair(u + i - 1); },
-      [&](long i) { return u[i] - u[i - 1]; });
-  const Moments pred = moments_of(
-      a, b - d, [&](long i) { return load_pair(y + i + d) - load_pair(yhat + i); },
-      [&](long i) { return y[i + d] - yhat[i]; });
+  r.du = series_sums<Src>(
+      std::max<long>(a, 1), b, [&](long i) { return src.pair(u, i) - src.pair(u, i - 1); },
+      [&](long i) { return src.value(u, i) - src.value(u, i - 1); });
+  r.pred = series_sums<Src>(
+      a, b - d, [&](long i) { return src.pair(y, i + d) - src.pair(yhat, i); },
+      [&](long i) { return src.value(y, i + d) - src.value(yhat, i); });
   const long n_off = std::min<long>(w.offset_samples, b - a);
-  const Moments off = moments_of(
-      b - n_off, b, [&](long i) { return load_pair(sp + i) - load_pair(y + i); }, [&](long i) { return sp[i] - y[i]; });
+  r.off = series_sums<Src>(
+      b - n_off, b, [&](long i) { return src.shared_pair(sp, i) - src.pair(y, i); },
+      [&](long i) { return src.shared_value(sp, i) - src.value(y, i); });
+  return r;
+}
 
+// Lane k's sums of four runs' as one run's.
+MetricSums<double> lane_of(const MetricSums<LaneDouble>& s, std::size_t k) {
+  MetricSums<double> r;
+  for (std::size_t j = 0; j < r.first.size(); ++j) r.first[j] = s.first[j][k];
+  for (std::size_t j = 0; j < r.second.size(); ++j) r.second[j] = s.second[j][k];
+  r.e_mean = s.e_mean[k], r.et_mean = s.et_mean[k], r.u_mean = s.u_mean[k];
+  const auto series = [k](const SeriesSums<LaneDouble>& x) {
+    return SeriesSums<double>{x.count, x.mean[k], x.dev[k], x.sq[k]};
+  };
+  r.du = series(s.du), r.pred = series(s.pred), r.off = series(s.off);
+  return r;
+}
+
+// Whether some double sum of a run's overflowed, and its series must be summed again in long double.
+bool any_overflow(const MetricSums<double>& s) {
+  for (double v : s.first)
+    if (!std::isfinite(v)) return true;
+  for (double v : s.second)
+    if (!std::isfinite(v)) return true;
+  for (const SeriesSums<double>* x : {&s.du, &s.pred, &s.off})
+    if (x->count > 0 && !all_finite({x->mean, x->dev, x->sq})) return true;
+  return false;
+}
+
+// The run's metrics from its sums (series `x`, the run's own, for the long
+// double passes of a series whose sums overflowed, and for the step).
+// Indices below follow metric_names().
+Metrics metrics_of(const MetricSums<double>& s, const Series& x, long a, long b, const MetricsWindow& w) {
+  const double *y = x.y, *yt = x.yt, *sp = x.sp, *u = x.u, *yhat = x.yhat;
+  const int d = w.delay;
+  const long n = b - a;
+  Moments e, et, uu;
+  e.mean = s.e_mean;
+  e.sum_abs = s.first[1];
+  e.sum_squares = s.first[2];
+  et.mean = s.et_mean;
+  uu.mean = s.u_mean;
+  e.variance = two_pass_variance(s.second[0], s.second[1], n);
+  et.variance = two_pass_variance(s.second[2], s.second[3], n);
+  uu.variance = two_pass_variance(s.second[4], s.second[5], n);
+  if (!all_finite({s.first[0], s.first[1], s.first[2], s.second[0], s.second[1]}))
+    e = extended_moments(a, b, [&](long i) { return y[i] - sp[i]; });
+  if (!all_finite({s.first[3], s.second[2], s.second[3]}))
+    et = extended_moments(a, b, [&](long i) { return yt[i] - sp[i]; });
+  if (!all_finite({s.first[4], s.second[4], s.second[5]})) uu = extended_moments(a, b, [&](long i) { return u[i]; });
+  const Moments du =
+      moments_of(s.du, [&] { return extended_moments(std::max<long>(a, 1), b, [&](long i) { return u[i] - u[i - 1]; }); });
+  const Moments pred = moments_of(s.pred, [&] { return extended_moments(a, b - d, [&](long i) { return y[i + d] - yhat[i]; }); });
+  const long n_off = std::min<long>(w.offset_samples, b - a);
+  const Moments off = moments_of(s.off, [&] { return extended_moments(b - n_off, b, [&](long i) { return sp[i] - y[i]; }); });
+
+  Metrics m;
   m[std::size_t{0}] = e.variance;
   m[std::size_t{1}] = et.variance;
   m[std::size_t{2}] = e.sum_abs;
@@ -267,6 +390,44 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
       break;
     }
   return m;
+}
+}  // namespace
+
+Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
+  const long a = std::max<long>(0, w.start), b = std::min<long>(w.end, tr.samples);
+  if (b <= a) return Metrics();
+  // by index, not name: the lookups (or a check of the names) took 5–8% of
+  // the time of a run's metrics
+  assert(tr.has_engine_layout());
+  const Series x{tr.columns[Trace::c_y].data(), tr.columns[Trace::c_y_true].data(), tr.columns[Trace::c_u].data(),
+                 tr.columns[Trace::c_yhat].data(), tr.columns[Trace::c_y_sp].data()};
+  return metrics_of(metric_sums(OneRun{}, x, a, b, w), x, a, b, w);
+}
+
+std::array<Metrics, lane_width> compute_metrics(const LaneWorkspace& lanes, const MetricsWindow& w) {
+  std::array<Metrics, lane_width> out;
+  const long a = std::max<long>(0, w.start), b = std::min<long>(w.end, lanes.samples());
+  if (b <= a) return out;
+  const Series four{lanes.column(Trace::c_y), lanes.column(Trace::c_y_true), lanes.column(Trace::c_u),
+                    lanes.column(Trace::c_yhat), lanes.setpoint()};
+  const MetricSums<LaneDouble> sums = metric_sums(FourRuns{}, four, a, b, w);
+  // each run's y_true on its own, for the step response, over the window
+  // (a series whose sums overflowed is summed again from the run's trace,
+  // and only there are the other series read again)
+  thread_local std::vector<double> own;
+  own.resize(static_cast<std::size_t>(b));
+  double* const y_true = own.data();  // y_true[t] for t in [a, b)
+  for (std::size_t k = 0; k < lane_width; ++k) {
+    const MetricSums<double> s = lane_of(sums, k);
+    if (any_overflow(s)) {
+      out[k] = compute_metrics(lanes.trace(k), w);
+      continue;
+    }
+    const double* from = lanes.column(Trace::c_y_true) + k;
+    for (long t = a; t < b; ++t) y_true[t] = from[static_cast<std::size_t>(t) * lane_width];
+    out[k] = metrics_of(s, Series{nullptr, y_true, nullptr, nullptr, lanes.setpoint()}, a, b, w);
+  }
+  return out;
 }
 
 }  // namespace delaylab
