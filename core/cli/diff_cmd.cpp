@@ -23,6 +23,7 @@
 // bad input, or two different experiments without --allow-different.
 #include "commands.hpp"
 #include "common.hpp"
+#include "interrupt.hpp"
 #include "run_steps.hpp"
 
 #include "atomic_file.hpp"
@@ -723,6 +724,7 @@ int command_diff(const DiffOptions& opt, const CommonOptions& common) {
   md << "\nFull report: [index.html](index.html); data: [diff.json](diff.json).\n";
   write_file_atomically(dir / "summary.md", md.str());
   generation.commit();
+  outputs_committed();
 
   if (!opt.quiet) {
     for (const auto& d : diffs) {

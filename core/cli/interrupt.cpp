@@ -14,6 +14,7 @@ namespace {
 
 std::atomic<bool> stop{false};
 std::atomic<int> stop_signal{0};
+std::atomic<bool> committed{false};  // the output folder holds this run's generation
 static_assert(std::atomic<bool>::is_always_lock_free && std::atomic<int>::is_always_lock_free,
               "the signal handler may only touch lock-free atomics");
 
@@ -37,6 +38,12 @@ void watchdog() {
   }
   std::this_thread::sleep_for(stop_grace);
   const int signal = stop_signal.load(std::memory_order_relaxed);
+  if (committed.load(std::memory_order_acquire)) {
+    // the signal came too late to stop the run: the folder holds its
+    // outputs, so the process ends by the signal, as it would with no handler
+    ::signal(signal, SIG_DFL);
+    ::raise(signal);
+  }
   const char* name = signal == SIGINT ? "SIGINT" : signal == SIGTERM ? "SIGTERM" : "a signal";
   const char* text = ": it did not stop cleanly within 0.8 s and ended at once; the output folder is as it was, and "
                      "the next run clears what this one left beside it\n";
@@ -62,6 +69,14 @@ void install_interrupt_handlers() {
 }
 
 const std::atomic<bool>& interrupt_flag() noexcept { return stop; }
+
+void outputs_committed() noexcept {
+  committed.store(true, std::memory_order_release);
+  for (const int signal : {SIGINT, SIGTERM}) {
+    struct sigaction now {};
+    if (::sigaction(signal, nullptr, &now) == 0 && now.sa_handler == on_stop_signal) ::signal(signal, SIG_DFL);
+  }
+}
 
 Interrupted::Interrupted(int signal)
     : signal_(signal),

@@ -37,4 +37,10 @@ class Interrupted : public std::exception {
 // Throws Interrupted when a signal arrived.
 void throw_if_interrupted();
 
+// Called once the output folder holds this run's generation: a signal can no
+// longer leave the folder "as it was", so from here on SIGINT and SIGTERM end
+// the process by the signal (a signal that arrived just before, and did not
+// stop the run within the grace time, does the same).
+void outputs_committed() noexcept;
+
 }  // namespace delaylab::cli

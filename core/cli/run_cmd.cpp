@@ -276,6 +276,7 @@ RunOutcome run_experiment(const RunOptions& opt, const PluginRegistry& reg, cons
   GridExecution ran = execute_grid(cells, R, ro, store ? &*store : nullptr);
   if (!ran.result) {  // a shard: its store is its output
     generation->commit();
+    outputs_committed();
     if (!opt.quiet)
       std::cout << base.name << ": shard " << shard.str() << ": " << ran.chunks_run + ran.chunks_resumed << " of "
                 << ran.chunks_total << " chunk(s) of the grid -> " << shown.string() << "/" << store_file_name
@@ -396,7 +397,10 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
                             summary["failures"][0]["cell"].dump() + " " + summary["failures"][0]["axes"].dump() + ")";
   write_file_atomically(dir / "summary.md", run_summary_markdown({outcome, {}, opt.file}));  // beside index.html
   throw_if_interrupted();
-  if (generation) generation->commit();
+  if (generation) {
+    generation->commit();
+    outputs_committed();
+  }
 
   std::vector<std::string> boundary_lines;
   if (exact_json.contains("boundaries"))

@@ -170,6 +170,7 @@ int command_suite(const std::filesystem::path& folder, const RunOptions& opt, co
   write_file_atomically(generation.staging() / "summary.md", suite_summary_markdown(title, ci));
   throw_if_interrupted();
   generation.commit();
+  outputs_committed();
   write_junit(opt.junit, junit_xml("delaylab suite " + title, ci));
   if (!opt.quiet)
     std::printf("suite: %zu experiments in %s -> %s\n", entries.size(), format_duration(total).c_str(),

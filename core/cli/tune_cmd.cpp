@@ -8,6 +8,7 @@
 // its constraints (each such cell says which constraint and the best value
 // reached), 2 for bad input.
 #include "common.hpp"
+#include "interrupt.hpp"
 
 #include "atomic_file.hpp"
 #include "output_generation.hpp"
@@ -401,6 +402,7 @@ int command_tune(const RunOptions& opt, const CommonOptions& common) {
                             (spec.grid_points ? std::to_string(spec.grid_points) : std::string("21, 11, 6, 4 or 3")) +
                             " points per knob (docs/tuning.md).</p>\n" + rows + "</body></html>\n");
   generation.commit();
+  outputs_committed();
   if (!opt.quiet) std::cout << base.name << ": tune.json, " << (cells.size() == 1 ? "tuned.toml" : "tuned/") << ", index.html -> " << target.string() << '\n';
   return all_feasible ? exit_ok : exit_infeasible;
 }
