@@ -544,9 +544,10 @@ int legend_column_width(const Figure& fig, const Text& text) {
   return w == 0 ? 0 : w + legend_gap;
 }
 
-// One pass of render(): nullopt when a legend found no free place and there
-// is no column outside the plot areas yet.
-std::optional<RenderedFigure> render_pass(const Figure& fig, const Text& text, int legend_column) {
+// One pass of render() onto `image` (made the figure's size, cleared to the
+// background): nullopt when a legend found no free place and there is no
+// column outside the plot areas yet.
+std::optional<RenderedFigure> render_pass(const Figure& fig, const Text& text, int legend_column, cv::Mat& image) {
   std::vector<int> x_lines(fig.subplots.size(), 1);
   Geometry g = compute(fig, text, legend_column, x_lines);
   for (std::size_t i = 0; i < g.x_label.size(); ++i) x_lines[i] = std::max<int>(1, static_cast<int>(g.x_label[i].lines.size()));
@@ -561,7 +562,9 @@ std::optional<RenderedFigure> render_pass(const Figure& fig, const Text& text, i
   }
   const int subplots_bottom = g.height;
   if (caption > 0) g.height += caption + outer;
-  Canvas c{cv::Mat(g.height, g.width, CV_8UC3, detail::background), {}};
+  image.create(g.height, g.width, CV_8UC3);
+  image.setTo(detail::background);
+  Canvas c{image, {}};
   c.layout.size = {g.width, g.height};
   c.layout.areas = g.areas;
   c.layout.panels = g.panels;
@@ -583,12 +586,20 @@ std::optional<RenderedFigure> render_pass(const Figure& fig, const Text& text, i
 
 }  // namespace
 
-RenderedFigure render_with_layout(const Figure& fig) {
+namespace {
+// The figure drawn onto `image`, which it shares.
+RenderedFigure render_onto(const Figure& fig, cv::Mat& image) {
   validate(fig);  // before the fonts, so data errors come first
   const Text& text = Text::get(fig.name);
-  if (auto first = render_pass(fig, text, 0)) return std::move(*first);
+  if (auto first = render_pass(fig, text, 0, image)) return std::move(*first);
   // a legend that covers data wherever it goes inside: every legend beside its plot area
-  return std::move(*render_pass(fig, text, legend_column_width(fig, text)));
+  return std::move(*render_pass(fig, text, legend_column_width(fig, text), image));
+}
+}  // namespace
+
+RenderedFigure render_with_layout(const Figure& fig) {
+  cv::Mat image;  // the caller's to keep
+  return render_onto(fig, image);
 }
 
 // The plot areas depend on where the legends go (a column beside them when
@@ -598,7 +609,10 @@ std::vector<PlotArea> layout(const Figure& fig) { return render_with_layout(fig)
 cv::Mat render(const Figure& fig) { return render_with_layout(fig).image; }
 
 void write_png(const Figure& fig, const std::filesystem::path& path) {
-  const RenderedFigure r = render_with_layout(fig);
+  // the canvas kept from figure to figure on this thread, as the scratch
+  // images are: a fresh one is megabytes of new pages for the kernel to clear
+  thread_local cv::Mat canvas;
+  const RenderedFigure r = render_onto(fig, canvas);
   write_png(r.image, path, fig.name, layout_json(r.layout));
 }
 
