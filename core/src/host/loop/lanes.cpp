@@ -22,7 +22,6 @@ namespace {
 constexpr long xi_block = 256;  // as engine.cpp: disturbances are asked for blocks of this many samples
 constexpr std::size_t W = lane_width;
 
-
 // Whether v[0 … W−1] are all finite, in two vector operations: x − x is 0
 // for a finite x and NaN for an infinite or NaN one.
 bool finite(const double* v) noexcept {
@@ -139,8 +138,9 @@ class ScalarDisturbanceLanes final : public DisturbanceLanes, public ScalarLanes
   std::vector<double> lane_values_;
 };
 
-// One role's lane object: the plugin's own, or the scalar adapter; `prototype`
-// keeps the plugin's library loaded while its lane object lives.
+// One role's lane object: the plugin's own, or the scalar adapter; `prototype`,
+// the instance that made the lane object, lives as long as it (it may refer to
+// the instance) and keeps the plugin's library loaded.
 template <class Interface, class Lanes, class Adapter>
 struct Role {
   Instance<Interface> prototype;
