@@ -345,13 +345,15 @@ RunOutcome write_run_outputs(const PreparedRun& p, const RunOptions& opt, const 
   }
   summary["expectations"] = exp;
   const double samples = double(runs) * double(base.samples);
-  summary["timings"] = {{"seconds", result.seconds},
-                        {"exact_seconds", exact_seconds},
-                        {"runs_per_second", double(runs) / std::max(result.seconds, 1e-9)},
-                        {"samples_per_second", samples / std::max(result.seconds, 1e-9)}};
+  // in a file of their own: summary.json is the same for the same results (any --jobs, --lanes, shard split)
+  const nlohmann::json timings = {{"seconds", result.seconds},
+                                  {"exact_seconds", exact_seconds},
+                                  {"runs_per_second", double(runs) / std::max(result.seconds, 1e-9)},
+                                  {"samples_per_second", samples / std::max(result.seconds, 1e-9)}};
+  write_file_atomically(dir / timings_file_name, timings.dump(2) + '\n');
 
   reports::ReportInput in{base.name, &doc, &grid, &cells, &result, &aggregates, &plots, &verdicts, &traces,
-                          summary, dir};
+                          summary, dir, result.seconds};
   // the tables and the pictures at once: they read the same results and write files of their own
   // (summary.json's cells are dumped in parallel, and the worker that drew the plots helps when it is done)
   std::vector<std::string> pngs;

@@ -42,7 +42,7 @@ void write_index_html(const ReportInput& in, const std::vector<std::string>& png
   const auto& prov = in.provenance;
   h << "<p>" << g.cells.size() << " cell(s) × " << prov.value("replicates", 1) << " replicate(s); "
     << prov["status"]["failed"].get<std::size_t>() << " failed run(s); the runs took "
-    << format_duration(prov["timings"]["seconds"].get<double>()) << ".</p>\n";
+    << format_duration(in.seconds) << ".</p>\n";
   if (!in.expectations->empty()) {
     h << "<h2>Expectations</h2>\n<div class=wide><table><tr><th class=l>claim</th><th>verdict</th><th class=l>values</th></tr>\n";
     for (const auto& v : *in.expectations) {

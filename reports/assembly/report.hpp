@@ -64,8 +64,9 @@ struct ReportInput {
   const std::vector<PlotSpec>* plots = nullptr;
   const std::vector<ExpectationResult>* expectations = nullptr;
   const std::map<std::pair<std::size_t, long>, Trace>* traces = nullptr;
-  nlohmann::json provenance;  // tool, versions, git revision, seed, timings
+  nlohmann::json provenance;  // summary.json's: tool, versions, git revision, seed, status
   std::filesystem::path out_dir;
+  double seconds = 0.0;  // how long the runs took (timings.json)
 };
 
 // Plots that could not be drawn (each message names the plot, its file:line

@@ -116,10 +116,10 @@ bool run_w1(const std::string& cli, const fs::path& out, double& process, double
   const auto t0 = std::chrono::steady_clock::now();
   if (spawn_and_wait(args, &cpu) != 0) return false;
   process = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::ifstream in(out / "summary.json");
-  const auto summary = nlohmann::json::parse(in, nullptr, false);
-  if (!summary.is_object() || !summary.contains("timings")) return false;
-  grid = summary["timings"]["seconds"].get<double>();
+  std::ifstream in(out / "timings.json");
+  const auto timings = nlohmann::json::parse(in, nullptr, false);
+  if (!timings.is_object() || !timings.contains("seconds")) return false;
+  grid = timings["seconds"].get<double>();
   return true;
 }
 
@@ -140,7 +140,7 @@ void BM_run_w1(benchmark::State& state) {
     first_ours = !first_ours;
     state.SetIterationTime(p);
     if (!ok) {
-      state.SkipWithError("a W1 run failed or wrote no summary.json timings");
+      state.SkipWithError("a W1 run failed or wrote no timings.json");
       break;
     }
     process.push_back(p * 1e3);

@@ -16,6 +16,7 @@
 #include <map>
 #include <regex>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <sys/wait.h>
 #include <thread>
@@ -79,9 +80,10 @@ struct Child {
 };
 
 // The folder's files, relative to it (folders as "name/"), with what differs
-// from one run of an experiment to the next taken out: the timings, and the
-// bytes of the result store (its pages depend on the order chunks finished
-// in; the outputs derived from it are compared).
+// from one run of an experiment to the next taken out: the timings (timings.json
+// and index.html's line), and the bytes of the result store (its pages depend
+// on the order chunks finished in; the outputs derived from it are compared).
+// summary.json is compared byte for byte.
 inline std::map<std::string, std::string> generation_of(const fs::path& dir) {
   std::map<std::string, std::string> out;
   if (!fs::exists(dir)) return out;
@@ -96,11 +98,14 @@ inline std::map<std::string, std::string> generation_of(const fs::path& dir) {
       out[rel] = "(result store)";
       continue;
     }
+    if (e.path().filename() == "timings.json") {
+      nlohmann::json j = nlohmann::json::parse(read_text(e.path()));  // a torn file would throw here
+      out[rel] = j.contains("seconds") ? "(timings)" : "(timings without seconds)";
+      continue;
+    }
     std::string text = read_text(e.path());
     if (rel == "summary.json" || rel.ends_with("/summary.json")) {
-      nlohmann::json j = nlohmann::json::parse(text);  // a torn file would throw here
-      j.erase("timings");
-      text = j.dump();
+      if (!nlohmann::json::accept(text)) throw std::runtime_error(rel + ": not JSON (torn?)");
     } else if (rel == "index.html" || rel.ends_with("/index.html")) {
       text = std::regex_replace(text, seconds, "; T s.</p>");
     }

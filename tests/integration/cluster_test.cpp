@@ -1,7 +1,7 @@
 // Grids beyond one process, through the CLI with real signals: a run killed
 // (SIGKILL) or stopped (SIGTERM) half way and then --resume'd, shards run one
 // after the other and merged, MPI ranks (with delaylab-mpi), all give the
-// outputs of one uninterrupted run, byte for byte (timings aside); a store or
+// outputs of one uninterrupted run, byte for byte (timings.json aside); a store or
 // shard of another experiment, a missing, duplicated or unfinished shard, and
 // a failing MPI rank are refused and named.
 #include "child_process.hpp"
@@ -189,6 +189,23 @@ TEST_CASE("cluster: --lanes off gives the outputs of lanes on, byte for byte, on
   CHECK(bad.exit_code == 2);
   CHECK_THAT(bad.err, Catch::Contains("--lanes"));
   CHECK(!fs::exists(root / "bad"));
+}
+
+TEST_CASE("cluster: summary.json is the same file from run to run, and the run's times are in timings.json", "[cluster][lanes]") {
+  const fs::path root = itest::fresh_dir("cluster_timings");
+  const auto r = itest::delaylab({"run", grid_file, "--out", (root / "a").string(), "--quiet", "--jobs", "2", "--lanes", "off"});
+  REQUIRE(r.exit_code == 0);
+  CHECK(itest::read_text(root / "a" / "summary.json") == itest::read_text(reference().dir / "summary.json"));
+  CHECK(itest::read_text(root / "a" / "cells.csv") == itest::read_text(reference().dir / "cells.csv"));
+  const auto summary = nlohmann::json::parse(itest::read_text(root / "a" / "summary.json"));
+  CHECK(!summary.contains("timings"));
+  const auto timings = nlohmann::json::parse(itest::read_text(root / "a" / "timings.json"));
+  for (const char* key : {"seconds", "exact_seconds", "runs_per_second", "samples_per_second"}) {
+    INFO(key);
+    REQUIRE(timings.contains(key));
+    CHECK(timings[key].get<double>() >= 0.0);
+  }
+  CHECK(timings["seconds"].get<double>() > 0.0);
 }
 
 TEST_CASE("cluster: without keep_runs, cells.csv has a row per cell, the same from shards as from one process",

@@ -235,7 +235,11 @@ const std::vector<OutputFile>& run_output_files() {
   static const std::vector<OutputFile> files = {
       {summary_file_name,
        "the resolved experiment (every parameter, defaults too), plugin versions, per-cell mean, standard deviation "
-       "and 95% CI of every metric, the exact analysis, the claims with their values, failures, timings"},
+       "and 95% CI of every metric, the exact analysis, the claims with their values, failures. The same "
+       "experiment, `--set` and build give the same file, byte for byte, whatever `--jobs`, `--lanes` or shards"},
+      {timings_file_name,
+       "how long the run took: the grid's seconds, the exact analysis's, runs and samples per second. With the "
+       "store and index.html's line on the runs' time, what differs from one run of the same experiment to the next"},
       {cells_file_name, "one row per cell × replicate: coordinates, seed, status, metrics"},
       {trace_file_name, "a one-cell experiment's first run, one row per sample"},
       {"traces/cellC_repR.csv", "every run a plot draws"},

@@ -65,6 +65,9 @@ struct OutputFile {
 const std::vector<OutputFile>& run_output_files();
 inline constexpr const char* summary_file_name = "summary.json";
 inline constexpr const char* cells_file_name = "cells.csv";
+// the run's wall times: kept out of summary.json, so that the same results
+// give the same summary.json, byte for byte (docs/command-line.md)
+inline constexpr const char* timings_file_name = "timings.json";
 inline constexpr const char* trace_file_name = "trace.csv";
 
 }  // namespace delaylab
