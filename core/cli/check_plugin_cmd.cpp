@@ -388,15 +388,16 @@ Verdict check_lanes(const PluginSpec& spec, const Experiment& e, long samples, s
     if (predictor) predictor->restart(streams);
     if (controller) controller->restart(streams);
     if (disturbance) disturbance->restart(streams);
+    // a disturbance: values(t0, …) in blocks of 5 samples (its instances alone get blocks of 7)
     std::vector<double> block(5 * W);
-    for (long t = 0; t < samples; ++t) {
-      if (disturbance) {  // values(t0, …), one block of 5 samples every 5 samples
-        const long n = std::min<long>(5, samples - t);
-        disturbance->values(t, std::span<double>(block.data(), std::size_t(n) * W));
-        for (long i = 0; i < n; ++i)
-          for (std::size_t k = 0; k < W; ++k) lanes[k](t + i, 0) = block[std::size_t(i) * W + k];
-        t += n - 1;
-      } else if (plant) {  // measure(ξ), advance(u)
+    for (long t0 = 0; disturbance && t0 < samples; t0 += 5) {
+      const long n = std::min<long>(5, samples - t0);
+      disturbance->values(t0, std::span<double>(block.data(), std::size_t(n) * W));
+      for (long i = 0; i < n; ++i)
+        for (std::size_t k = 0; k < W; ++k) lanes[k](t0 + i, 0) = block[std::size_t(i) * W + k];
+    }
+    for (long t = 0; !disturbance && t < samples; ++t) {
+      if (plant) {  // measure(ξ), advance(u)
         for (std::size_t k = 0; k < W; ++k) a[k] = in[k](t, 1);
         plant->measure(a.data(), b.data(), c.data());
         for (std::size_t k = 0; k < W; ++k) a[k] = in[k](t, 0), lanes[k](t, 0) = b[k], lanes[k](t, 1) = c[k];

@@ -135,14 +135,15 @@ inline ParamDecl start_decl() {
 // normals at a time.
 class ArmaProcessLanes final : public DisturbanceLanes {
  public:
-  explicit ArmaProcessLanes(const ArmaProcess& process) : process_(process), x_(process.N_) {}
+  explicit ArmaProcessLanes(const ArmaProcess& process)
+      : process_(process), x_(process.N_), starts_(lane_width * process.N_) {}
   void restart(std::span<const RandomStream, lane_width> streams) override {
     const std::size_t N = process_.N_;
-    std::vector<RandomStream> started(streams.begin(), streams.end());
-    std::vector<double> x(lane_width * N);  // lane k's x(0) at k·N
-    for (std::size_t k = 0; k < lane_width; ++k) process_.start(started[k], x.data() + k * N);
+    streams_.assign(streams.begin(), streams.end());  // each lane's, drawn from for its x(0)
+    double* const x = starts_.data();                 // lane k's x(0) at k·N
+    for (std::size_t k = 0; k < lane_width; ++k) process_.start(streams_[k], x + k * N);
     for (std::size_t j = 0; j < N; ++j) x_[j] = LaneDouble::of(x[j], x[N + j], x[2 * N + j], x[3 * N + j]);
-    rng_ = RandomLanes<lane_width>(std::span<const RandomStream, lane_width>(started.data(), lane_width));
+    rng_ = RandomLanes<lane_width>(std::span<const RandomStream, lane_width>(streams_.data(), lane_width));
   }
   void values(long, std::span<double> out) override {
     for (std::size_t i = 0; i < out.size(); i += lane_width) process_.next(x_.data(), rng_.normals()).store(out.data() + i);
@@ -151,6 +152,8 @@ class ArmaProcessLanes final : public DisturbanceLanes {
  private:
   ArmaProcess process_;
   std::vector<LaneDouble> x_;
+  std::vector<RandomStream> streams_;  // kept from restart to restart, as starts_: no allocation a run
+  std::vector<double> starts_;
   RandomLanes<lane_width> rng_;
 };
 

@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <array>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -162,6 +163,30 @@ TEST_CASE("a reused workspace, and runs in lanes, give the same runs as a new on
   for (const auto& entry : registry().entries()) {
     INFO("plugin " << entry->name);
     CHECK(seen.count(entry->name) == 1);
+  }
+}
+
+TEST_CASE("runs in lanes whose metrics' double sums overflow give each run's metrics alone, bit for bit") {
+  // An unstable loop under a divergence bound of 1e300: by sample 800 y is
+  // about 1e161, so the sums of e² pass the largest double and the run's
+  // metrics need the long double passes over its own trace (metrics.cpp);
+  // by 700 it is 1e140, and the double sums hold.
+  for (const long samples : {700L, 800L}) {
+    INFO(samples << " samples");
+    const Experiment e = resolve(experiment(
+        "[plant]\nplugin = \"arx\"\na = [-1.6]\nb = [-0.1717]\ndelay = 3\ndisturbance_gain = 0.9329\n"
+        "process_noise_variance = 0.001\nmeasurement_noise_variance = 0.1\n",
+        "plugin = \"smith\"\n", pi_controller, setpoint_step, samples));
+    Experiment bounded = e;
+    bounded.divergence_bound = 1e300;
+    const Engine engine(bounded);
+    LaneWorkspace lanes;
+    check_lanes(engine, 0, lanes);
+    const RunResult first = engine.run(engine.run_key(0, 0));
+    REQUIRE(first.status.ok());  // so that check_lanes compared the lanes with their runs alone
+    const Metrics alone = compute_metrics(first.trace, metrics_window(bounded));
+    CHECK(std::isinf(alone.at("ise")) == (samples == 800));
+    CHECK(std::isfinite(alone.at("iae")));
   }
 }
 

@@ -87,7 +87,15 @@ class DELAYLAB_API DisturbanceLanes {
 // anywhere a double does.
 struct LaneDouble {
   using Half = double __attribute__((vector_size(2 * sizeof(double)), aligned(alignof(double))));
+  using HalfBits = long long __attribute__((vector_size(2 * sizeof(double)), aligned(alignof(double))));
   Half lo, hi;  // lanes 0, 1 and 2, 3
+
+  // |x| in each lane (of a half, or of all four), as std::fabs gives it:
+  // the sign bit cleared, one instruction a half and no compare
+  static Half abs(Half x) noexcept {
+    constexpr long long magnitude = ~(1LL << 63);
+    return __builtin_bit_cast(Half, __builtin_bit_cast(HalfBits, x) & HalfBits{magnitude, magnitude});
+  }
 
   LaneDouble() : lo{}, hi{} {}
   LaneDouble(double x) : lo{x, x}, hi{x, x} {}  // NOLINT: implicit, as in the scalar code
@@ -112,6 +120,7 @@ struct LaneDouble {
   friend LaneDouble operator*(LaneDouble a, LaneDouble b) noexcept { return {a.lo * b.lo, a.hi * b.hi}; }
   friend LaneDouble operator/(LaneDouble a, LaneDouble b) noexcept { return {a.lo / b.lo, a.hi / b.hi}; }
   LaneDouble operator-() const noexcept { return {-lo, -hi}; }
+  static LaneDouble abs(LaneDouble x) noexcept { return {abs(x.lo), abs(x.hi)}; }
   LaneDouble& operator+=(LaneDouble b) noexcept { return *this = *this + b; }
   LaneDouble& operator-=(LaneDouble b) noexcept { return *this = *this - b; }
   LaneDouble& operator*=(LaneDouble b) noexcept { return *this = *this * b; }

@@ -33,16 +33,11 @@ bool finite(const double* v) noexcept {
 
 // Whether |y| or |u| of some lane passes its bound at one of `samples` samples (lane-minor).
 bool passes(const double* y, const double* u, std::size_t samples, const std::array<double, W>& bound) noexcept {
-  using Bits = std::int64_t __attribute__((vector_size(16)));
-  constexpr std::int64_t magnitude = std::numeric_limits<std::int64_t>::max();
-  const auto abs = [](LaneDouble::Half x) {
-    return std::bit_cast<LaneDouble::Half>(std::bit_cast<Bits>(x) & Bits{magnitude, magnitude});
-  };
   const LaneDouble b = LaneDouble::load(bound.data());
-  Bits over{0, 0};
+  LaneDouble::HalfBits over{0, 0};
   for (std::size_t i = 0; i < samples * W; i += W) {
-    const LaneDouble yi = LaneDouble::load(y + i), ui = LaneDouble::load(u + i);
-    over |= (abs(yi.lo) > b.lo) | (abs(yi.hi) > b.hi) | (abs(ui.lo) > b.lo) | (abs(ui.hi) > b.hi);
+    const LaneDouble yi = LaneDouble::abs(LaneDouble::load(y + i)), ui = LaneDouble::abs(LaneDouble::load(u + i));
+    over |= (yi.lo > b.lo) | (yi.hi > b.hi) | (ui.lo > b.lo) | (ui.hi > b.hi);
   }
   return (over[0] | over[1]) != 0;
 }
@@ -248,7 +243,8 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
     // horizon NaN, as Predictor leaves them), and one block of one
     // disturbance's values, lane-minor
     constexpr std::size_t block = static_cast<std::size_t>(xi_block) * W;
-    ws.buffers.assign(W * (P + E) + block, std::numeric_limits<double>::quiet_NaN());
+    ws.buffers.resize(W * (P + E) + block);
+    std::fill_n(ws.buffers.begin(), W * (P + E), std::numeric_limits<double>::quiet_NaN());
     double* const yhat = ws.buffers.data();
     double* const extra = yhat + W * P;
     double* const part = extra + W * E;

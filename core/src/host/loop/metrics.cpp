@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <tuple>
 #include <utility>
 
@@ -33,11 +34,6 @@ Pair load_pair(const double* p) noexcept {
 
 Pair splat(double x) noexcept { return Pair{x, x}; }
 
-// |x| in each lane: the sign bit cleared, one instruction and no compare
-Pair abs_pair(Pair x) noexcept {
-  constexpr std::int64_t magnitude = std::numeric_limits<std::int64_t>::max();
-  return std::bit_cast<Pair>(std::bit_cast<PairBits>(x) & PairBits{magnitude, magnitude});
-}
 
 // Where the sums below read a run's series: one run's trace (OneRun), or
 // four runs' lane-minor columns (FourRuns, LaneWorkspace). Each sum takes two
@@ -51,7 +47,7 @@ struct OneRun {
   static P splat(V x) noexcept { return Pair{x, x}; }
   static P zero() noexcept { return Pair{0.0, 0.0}; }
   static V halves(P p) noexcept { return p[0] + p[1]; }
-  static P abs(P x) noexcept { return abs_pair(x); }
+  static P abs(P x) noexcept { return std::bit_cast<Pair>(LaneDouble::abs(std::bit_cast<LaneDouble::Half>(x))); }
   static V abs(V x) noexcept { return std::fabs(x); }
   P pair(const double* col, long t) const noexcept { return load_pair(col + t); }
   V value(const double* col, long t) const noexcept { return col[t]; }
@@ -68,18 +64,14 @@ struct Quad {
   Quad& operator+=(Quad b) noexcept { return *this = *this + b; }
 };
 
-LaneDouble abs_lanes(LaneDouble x) noexcept {
-  return LaneDouble::halves(abs_pair(x.lo), abs_pair(x.hi));
-}
-
 struct FourRuns {
   using P = Quad;
   using V = LaneDouble;
   static P splat(V x) noexcept { return {x, x}; }
   static P zero() noexcept { return {LaneDouble(0.0), LaneDouble(0.0)}; }
   static V halves(P p) noexcept { return p.even + p.odd; }
-  static P abs(P x) noexcept { return {abs_lanes(x.even), abs_lanes(x.odd)}; }
-  static V abs(V x) noexcept { return abs_lanes(x); }
+  static P abs(P x) noexcept { return {LaneDouble::abs(x.even), LaneDouble::abs(x.odd)}; }
+  static V abs(V x) noexcept { return LaneDouble::abs(x); }
   P pair(const double* col, long t) const noexcept { return {value(col, t), value(col, t + 1)}; }
   V value(const double* col, long t) const noexcept { return LaneDouble::load(col + static_cast<std::size_t>(t) * lane_width); }
   P shared_pair(const double* col, long t) const noexcept { return {LaneDouble(col[t]), LaneDouble(col[t + 1])}; }
@@ -334,24 +326,31 @@ MetricSums<double> lane_of(const MetricSums<LaneDouble>& s, std::size_t k) {
   return r;
 }
 
-// Whether some double sum of a run's overflowed, and its series must be summed again in long double.
-bool any_overflow(const MetricSums<double>& s) {
-  for (double v : s.first)
-    if (!std::isfinite(v)) return true;
-  for (double v : s.second)
-    if (!std::isfinite(v)) return true;
-  for (const SeriesSums<double>* x : {&s.du, &s.pred, &s.off})
-    if (x->count > 0 && !all_finite({x->mean, x->dev, x->sq})) return true;
-  return false;
+// The first set-point step inside the window [a, b): its sample, or b.
+long first_step(const double* sp, long a, long b) noexcept {
+  for (long i = std::max<long>(a, 1); i < b; ++i)
+    if (sp[i] != sp[i - 1]) return i;
+  return b;
 }
 
-// The run's metrics from its sums (series `x`, the run's own, for the long
-// double passes of a series whose sums overflowed, and for the step).
-// Indices below follow metric_names().
-Metrics metrics_of(const MetricSums<double>& s, const Series& x, long a, long b, const MetricsWindow& w) {
+// The run's metrics from its sums. The run's series `x` are read for the
+// long double passes of a series whose double sums overflowed, and y_true
+// for the step response; a series `x` does not hold (nullptr) cannot be
+// summed again, and then there are no metrics (nullopt): the caller gives
+// the run's whole trace. Indices below follow metric_names().
+std::optional<Metrics> metrics_of(const MetricSums<double>& s, const Series& x, long a, long b, const MetricsWindow& w) {
   const double *y = x.y, *yt = x.yt, *sp = x.sp, *u = x.u, *yhat = x.yhat;
   const int d = w.delay;
   const long n = b - a;
+  bool missing = false;  // a long double pass needed a series x does not hold
+  const auto extended = [&](std::initializer_list<const double*> needs, long from, long to, auto value) {
+    for (const double* series : needs)
+      if (series == nullptr) {
+        missing = true;
+        return Moments{};
+      }
+    return extended_moments(from, to, value);
+  };
   Moments e, et, uu;
   e.mean = s.e_mean;
   e.sum_abs = s.first[1];
@@ -362,15 +361,19 @@ Metrics metrics_of(const MetricSums<double>& s, const Series& x, long a, long b,
   et.variance = two_pass_variance(s.second[2], s.second[3], n);
   uu.variance = two_pass_variance(s.second[4], s.second[5], n);
   if (!all_finite({s.first[0], s.first[1], s.first[2], s.second[0], s.second[1]}))
-    e = extended_moments(a, b, [&](long i) { return y[i] - sp[i]; });
+    e = extended({y}, a, b, [&](long i) { return y[i] - sp[i]; });
   if (!all_finite({s.first[3], s.second[2], s.second[3]}))
-    et = extended_moments(a, b, [&](long i) { return yt[i] - sp[i]; });
-  if (!all_finite({s.first[4], s.second[4], s.second[5]})) uu = extended_moments(a, b, [&](long i) { return u[i]; });
-  const Moments du =
-      moments_of(s.du, [&] { return extended_moments(std::max<long>(a, 1), b, [&](long i) { return u[i] - u[i - 1]; }); });
-  const Moments pred = moments_of(s.pred, [&] { return extended_moments(a, b - d, [&](long i) { return y[i + d] - yhat[i]; }); });
+    et = extended({yt}, a, b, [&](long i) { return yt[i] - sp[i]; });
+  if (!all_finite({s.first[4], s.second[4], s.second[5]})) uu = extended({u}, a, b, [&](long i) { return u[i]; });
+  const Moments du = moments_of(
+      s.du, [&] { return extended({u}, std::max<long>(a, 1), b, [&](long i) { return u[i] - u[i - 1]; }); });
+  const Moments pred =
+      moments_of(s.pred, [&] { return extended({y, yhat}, a, b - d, [&](long i) { return y[i + d] - yhat[i]; }); });
   const long n_off = std::min<long>(w.offset_samples, b - a);
-  const Moments off = moments_of(s.off, [&] { return extended_moments(b - n_off, b, [&](long i) { return sp[i] - y[i]; }); });
+  const Moments off = moments_of(s.off, [&] { return extended({y}, b - n_off, b, [&](long i) { return sp[i] - y[i]; }); });
+  const long step = first_step(sp, a, b);
+  if (step < b && yt == nullptr) missing = true;
+  if (missing) return std::nullopt;
 
   Metrics m;
   m[std::size_t{0}] = e.variance;
@@ -382,13 +385,7 @@ Metrics metrics_of(const MetricSums<double>& s, const Series& x, long a, long b,
   m[std::size_t{6}] = du.variance;
   m[std::size_t{7}] = pred.variance;
   m[std::size_t{8}] = pred.mean;
-
-  // the first set-point step inside the window
-  for (long i = std::max<long>(a, 1); i < b; ++i)
-    if (sp[i] != sp[i - 1]) {
-      std::tie(m[std::size_t{9}], m[std::size_t{10}]) = step_response(yt, sp, i, b);
-      break;
-    }
+  if (step < b) std::tie(m[std::size_t{9}], m[std::size_t{10}]) = step_response(yt, sp, step, b);
   return m;
 }
 }  // namespace
@@ -401,7 +398,7 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   assert(tr.has_engine_layout());
   const Series x{tr.columns[Trace::c_y].data(), tr.columns[Trace::c_y_true].data(), tr.columns[Trace::c_u].data(),
                  tr.columns[Trace::c_yhat].data(), tr.columns[Trace::c_y_sp].data()};
-  return metrics_of(metric_sums(OneRun{}, x, a, b, w), x, a, b, w);
+  return *metrics_of(metric_sums(OneRun{}, x, a, b, w), x, a, b, w);  // x holds every series
 }
 
 std::array<Metrics, lane_width> compute_metrics(const LaneWorkspace& lanes, const MetricsWindow& w) {
@@ -411,21 +408,21 @@ std::array<Metrics, lane_width> compute_metrics(const LaneWorkspace& lanes, cons
   const Series four{lanes.column(Trace::c_y), lanes.column(Trace::c_y_true), lanes.column(Trace::c_u),
                     lanes.column(Trace::c_yhat), lanes.setpoint()};
   const MetricSums<LaneDouble> sums = metric_sums(FourRuns{}, four, a, b, w);
-  // each run's y_true on its own, for the step response, over the window
-  // (a series whose sums overflowed is summed again from the run's trace,
-  // and only there are the other series read again)
+  // Each run's metrics from its lane of the sums. A run's y_true on its
+  // own, for the step response, only when the window has a step; a run whose
+  // sums need a series summed again gets its trace made (LaneWorkspace::trace).
+  const bool step = first_step(lanes.setpoint(), a, b) < b;
   thread_local std::vector<double> own;
-  own.resize(static_cast<std::size_t>(b));
-  double* const y_true = own.data();  // y_true[t] for t in [a, b)
+  if (step) own.resize(static_cast<std::size_t>(b));
   for (std::size_t k = 0; k < lane_width; ++k) {
-    const MetricSums<double> s = lane_of(sums, k);
-    if (any_overflow(s)) {
-      out[k] = compute_metrics(lanes.trace(k), w);
-      continue;
+    const double* y_true = nullptr;  // y_true[t] for t in [a, b)
+    if (step) {
+      const double* from = lanes.column(Trace::c_y_true) + k;
+      for (long t = a; t < b; ++t) own[static_cast<std::size_t>(t)] = from[static_cast<std::size_t>(t) * lane_width];
+      y_true = own.data();
     }
-    const double* from = lanes.column(Trace::c_y_true) + k;
-    for (long t = a; t < b; ++t) y_true[t] = from[static_cast<std::size_t>(t) * lane_width];
-    out[k] = metrics_of(s, Series{nullptr, y_true, nullptr, nullptr, lanes.setpoint()}, a, b, w);
+    std::optional<Metrics> m = metrics_of(lane_of(sums, k), Series{nullptr, y_true, nullptr, nullptr, lanes.setpoint()}, a, b, w);
+    out[k] = m ? *m : compute_metrics(lanes.trace(k), w);
   }
   return out;
 }
