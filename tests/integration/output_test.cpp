@@ -216,16 +216,16 @@ TEST_CASE("output: killed at random moments, the folder holds one complete gener
   std::mt19937 rng(16);
   std::uniform_real_distribution<double> when(0.0, 1.5 * longest);
   int current = 0, kept = 0, replaced = 0, reported = 0;
-  const int signals[3] = {SIGKILL, SIGTERM, SIGINT};
-  for (int round = 0; round < 24; ++round) {
-    const int next = 1 - current, sig = signals[round % 3];
-    const double delay = when(rng);
+  // One run of the other generation, sent `sig` after `delay` seconds: whatever the moment, the folder
+  // holds one complete generation, and a stop it reports leaves the folder as it was.
+  auto round = [&](int sig, double delay) {
+    const int next = 1 - current;
     const auto beside = entries(root / "out");  // with what an earlier killed run left
     Child c(args(next), root);
     std::this_thread::sleep_for(std::chrono::duration<double>(delay));
     c.signal(sig);
     c.wait();
-    INFO("round " << round << ": signal " << sig << " after " << delay << " s; stderr: " << c.err());
+    INFO("signal " << sig << " after " << delay << " s; stderr: " << c.err());
     // finished before the signal, stopped by it cleanly, or killed by it
     const bool finished = c.exit_code() == 0, stopped = c.exit_code() == 128 + sig;
     REQUIRE((finished || (stopped && sig != SIGKILL) || (WIFSIGNALED(c.status) && WTERMSIG(c.status) == sig)));
@@ -248,14 +248,25 @@ TEST_CASE("output: killed at random moments, the folder holds one complete gener
     } else {
       ++kept;
     }
+  };
+  const int signals[3] = {SIGKILL, SIGTERM, SIGINT};
+  for (int r = 0; r < 24; ++r) {
+    INFO("round " << r);
+    round(signals[r % 3], when(rng));
   }
+  // The kills must fall on both sides of the swap, and some stops must be reported. The moments
+  // above were drawn from the time a run took before them; on a machine whose load grew since,
+  // runs take longer: then more rounds, with later signals for a replaced generation and a
+  // reported stop, and an immediate kill for a kept one (a few each).
+  for (int extra = 0; replaced == 0 && extra < 6; ++extra) round(SIGTERM, longest * double(2 << extra));
+  for (int extra = 0; reported == 0 && extra < 8; ++extra) round(SIGTERM, 0.1 * longest * double(1 + extra));
+  for (int extra = 0; kept == 0 && extra < 8; ++extra) round(SIGKILL, 0.0);
   // what killed runs left, the next complete run removes
   Child last(args(1 - current), root);
   last.wait();
   REQUIRE(last.exit_code() == 0);
   CHECK(generation_of(out) == generation[1 - current]);
   CHECK(entries(root / "out") == std::set<std::string>{"generation"});
-  // the kills fell on both sides of the swap, and some were reported
   CHECK(kept > 0);
   CHECK(replaced > 0);
   CHECK(reported > 0);
