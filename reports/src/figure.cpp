@@ -584,9 +584,6 @@ std::optional<RenderedFigure> render_pass(const Figure& fig, const Text& text, i
   return RenderedFigure{c.img, std::move(c.layout)};
 }
 
-}  // namespace
-
-namespace {
 // The figure drawn onto `image`, which it shares.
 RenderedFigure render_onto(const Figure& fig, cv::Mat& image) {
   validate(fig);  // before the fonts, so data errors come first

@@ -34,7 +34,6 @@ Pair load_pair(const double* p) noexcept {
 
 Pair splat(double x) noexcept { return Pair{x, x}; }
 
-
 // Where the sums below read a run's series: one run's trace (OneRun), or
 // four runs' lane-minor columns (FourRuns, LaneWorkspace). Each sum takes two
 // samples at a time: t and t + 1 of one run in the two lanes of a Pair, or
@@ -187,9 +186,9 @@ SeriesSums<typename Src::V> series_sums(long from, long to, PairAt pair, ValueAt
   return m;
 }
 
-// Mean and variance from the sums; NaN for an empty range. `exact(from,
-// to)` gives the long double passes' Moments, for a series whose double
-// sums overflowed. A series holding a NaN or ±∞ keeps it (the long double
+// Mean and variance from the sums; NaN for an empty range. `extended()`
+// gives the long double passes' Moments, for a series whose double sums
+// overflowed. A series holding a NaN or ±∞ keeps it (the long double
 // passes give NaN or ∞ as well).
 template <class Extended>
 Moments moments_of(const SeriesSums<double>& s, Extended extended) {
@@ -337,8 +336,10 @@ long first_step(const double* sp, long a, long b) noexcept {
 // long double passes of a series whose double sums overflowed, and y_true
 // for the step response; a series `x` does not hold (nullptr) cannot be
 // summed again, and then there are no metrics (nullopt): the caller gives
-// the run's whole trace. Indices below follow metric_names().
-std::optional<Metrics> metrics_of(const MetricSums<double>& s, const Series& x, long a, long b, const MetricsWindow& w) {
+// the run's whole trace. `step` is first_step(x.sp, a, b). Indices below
+// follow metric_names().
+std::optional<Metrics> metrics_of(const MetricSums<double>& s, const Series& x, long a, long b, long step,
+                                  const MetricsWindow& w) {
   const double *y = x.y, *yt = x.yt, *sp = x.sp, *u = x.u, *yhat = x.yhat;
   const int d = w.delay;
   const long n = b - a;
@@ -371,7 +372,6 @@ std::optional<Metrics> metrics_of(const MetricSums<double>& s, const Series& x, 
       moments_of(s.pred, [&] { return extended({y, yhat}, a, b - d, [&](long i) { return y[i + d] - yhat[i]; }); });
   const long n_off = std::min<long>(w.offset_samples, b - a);
   const Moments off = moments_of(s.off, [&] { return extended({y}, b - n_off, b, [&](long i) { return sp[i] - y[i]; }); });
-  const long step = first_step(sp, a, b);
   if (step < b && yt == nullptr) missing = true;
   if (missing) return std::nullopt;
 
@@ -398,7 +398,7 @@ Metrics compute_metrics(const Trace& tr, const MetricsWindow& w) {
   assert(tr.has_engine_layout());
   const Series x{tr.columns[Trace::c_y].data(), tr.columns[Trace::c_y_true].data(), tr.columns[Trace::c_u].data(),
                  tr.columns[Trace::c_yhat].data(), tr.columns[Trace::c_y_sp].data()};
-  return *metrics_of(metric_sums(OneRun{}, x, a, b, w), x, a, b, w);  // x holds every series
+  return *metrics_of(metric_sums(OneRun{}, x, a, b, w), x, a, b, first_step(x.sp, a, b), w);  // x holds every series
 }
 
 std::array<Metrics, lane_width> compute_metrics(const LaneWorkspace& lanes, const MetricsWindow& w) {
@@ -411,17 +411,18 @@ std::array<Metrics, lane_width> compute_metrics(const LaneWorkspace& lanes, cons
   // Each run's metrics from its lane of the sums. A run's y_true on its
   // own, for the step response, only when the window has a step; a run whose
   // sums need a series summed again gets its trace made (LaneWorkspace::trace).
-  const bool step = first_step(lanes.setpoint(), a, b) < b;
+  const long step = first_step(lanes.setpoint(), a, b);  // the same in every lane
   thread_local std::vector<double> own;
-  if (step) own.resize(static_cast<std::size_t>(b));
+  if (step < b) own.resize(static_cast<std::size_t>(b));
   for (std::size_t k = 0; k < lane_width; ++k) {
     const double* y_true = nullptr;  // y_true[t] for t in [a, b)
-    if (step) {
+    if (step < b) {
       const double* from = lanes.column(Trace::c_y_true) + k;
       for (long t = a; t < b; ++t) own[static_cast<std::size_t>(t)] = from[static_cast<std::size_t>(t) * lane_width];
       y_true = own.data();
     }
-    std::optional<Metrics> m = metrics_of(lane_of(sums, k), Series{nullptr, y_true, nullptr, nullptr, lanes.setpoint()}, a, b, w);
+    const Series own_series{nullptr, y_true, nullptr, nullptr, lanes.setpoint()};
+    const std::optional<Metrics> m = metrics_of(lane_of(sums, k), own_series, a, b, step, w);
     out[k] = m ? *m : compute_metrics(lanes.trace(k), w);
   }
   return out;
