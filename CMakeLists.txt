@@ -41,10 +41,27 @@ if(DELAYLAB_SANITIZE_THREAD)
   add_link_options(-fsanitize=thread)
 endif()
 if(DELAYLAB_FUZZ)
-  # coverage for the fuzzer in every library and plugin, and the sanitizers' checks
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  # Coverage for the fuzzer in every library and plugin (the edges' counters,
+  # indirect calls), and the sanitizers' checks. The fuzzer's view of each
+  # comparison's operands (trace-cmp, what -fsanitize=fuzzer-no-link adds to
+  # these) is kept to the code that reads the fuzzer's input:
+  # delaylab_fuzz_compares() below. Everywhere, it is a call at every
+  # comparison, and the test suite runs on this build: in the numerical
+  # loops it made the tests 1.6 times slower (the margins test: 89 s with
+  # it, 56 s without), for operands no input reaches directly.
+  add_compile_options(-fsanitize=address,undefined -fsanitize-coverage=inline-8bit-counters,indirect-calls,pc-table
+    -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# delaylab_fuzz_compares(target): in the fuzz build, the fuzzer sees the
+# operands of the target's comparisons, so that it can write the values
+# (keys, names, limits) the checks of an experiment file or a store compare
+# against.
+function(delaylab_fuzz_compares target)
+  if(DELAYLAB_FUZZ)
+    target_compile_options(${target} PRIVATE -fsanitize-coverage=trace-cmp)
+  endif()
+endfunction()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Boost 1.74 REQUIRED)

@@ -1,31 +1,35 @@
-# Precompiled headers, with GCC. Eigen, nlohmann/json and the standard
-# library are most of what each of our files compiles: parsing Eigen/Core
-# alone costs a file about 1.8 s, nlohmann/json 3 s, while the code of a
-# plugin takes well under a second. So they are parsed once, into three
-# precompiled headers that every file of a target below includes first:
-#   api   Eigen/Core and the standard library: the plugin API and every
-#         in-tree plugin
-#   host  the same and nlohmann/json: core, the CLI's commands, the report
-#         assembly
-#   test  the same and Catch2: the test executables (tests/)
-# A header is precompiled with the flags of its users' kind of code: GCC
-# refuses a library's (-fPIC) for an executable's (-fPIE), so the test header
-# is built by an executable of its own, and the CLI's main() compiles without.
-# Off with -DDELAYLAB_PCH=OFF, and under clang (the sanitizer presets),
-# whose precompiled headers must match every flag. docs/architecture.md,
-# "Build", says why.
-option(DELAYLAB_PCH "Precompile the headers every file includes (GCC only)" ON)
+# Precompiled headers. Eigen, nlohmann/json and the standard library are
+# most of what each of our files compiles: parsing Eigen/Core alone costs a
+# file about 1.8 s, nlohmann/json 3 s, while the code of a plugin takes well
+# under a second. So they are parsed once, into four precompiled headers
+# that every file of a target below includes first:
+#   api     Eigen/Core and the standard library: the plugin API
+#   plugin  the same, for the in-tree plugins, which hide their symbols
+#           (clang refuses a header built with another visibility)
+#   host    the same as api and nlohmann/json: core, the CLI's commands,
+#           the report assembly
+#   test    the same and Catch2: the test executables (tests/)
+# A header is precompiled with the flags of its users' kind of code: GCC and
+# clang both refuse a library's (-fPIC) for an executable's (-fPIE), so the
+# test header is built by an executable of its own, and the CLI's main()
+# compiles without.
+# On in every build but the tsan preset's. The fuzz preset's clang build
+# has them too: CI builds that tree whole, and they take a quarter off its
+# files' compile time. The tsan preset builds without
+# (DELAYLAB_PCH=OFF), so that CI still sees a file that does not include
+# what it uses (docs/architecture.md, "Build").
+option(DELAYLAB_PCH "Precompile the headers every file includes" ON)
 
 set(_delaylab_pch_api <Eigen/Core> <algorithm> <array> <cmath> <cstdint> <functional> <limits> <memory>
   <optional> <span> <stdexcept> <string> <string_view> <type_traits> <utility> <variant> <vector>)
 set(_delaylab_pch_host ${_delaylab_pch_api} <nlohmann/json.hpp> <filesystem> <map> <set>)
 set(_delaylab_pch_test ${_delaylab_pch_host} <catch2/catch.hpp>)
 
-# delaylab_pch_owners(): the two targets that build the headers (an empty
+# delaylab_pch_owners(): the three targets that build the headers (an empty
 # object library each). Call once, after find_package() of Eigen and json
 # and the definition of delaylab_warnings().
 function(delaylab_pch_owners)
-  if(NOT DELAYLAB_PCH OR NOT CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  if(NOT DELAYLAB_PCH OR NOT CMAKE_CXX_COMPILER_ID MATCHES "^(GNU|Clang)$")
     return()
   endif()
   file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/pch/empty.cpp CONTENT "// the owner of a precompiled header\n")
@@ -33,6 +37,11 @@ function(delaylab_pch_owners)
   target_link_libraries(delaylab_pch_api PRIVATE Eigen3::Eigen)
   target_precompile_headers(delaylab_pch_api PRIVATE ${_delaylab_pch_api})
   delaylab_warnings(delaylab_pch_api)  # -Wpedantic changes a predefined macro, which a header must match
+  add_library(delaylab_pch_plugin OBJECT ${PROJECT_BINARY_DIR}/pch/empty.cpp)
+  target_link_libraries(delaylab_pch_plugin PRIVATE Eigen3::Eigen)
+  target_precompile_headers(delaylab_pch_plugin PRIVATE ${_delaylab_pch_api})
+  set_target_properties(delaylab_pch_plugin PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  delaylab_warnings(delaylab_pch_plugin)
   add_library(delaylab_pch_host OBJECT ${PROJECT_BINARY_DIR}/pch/empty.cpp)
   target_link_libraries(delaylab_pch_host PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
   target_precompile_headers(delaylab_pch_host PRIVATE ${_delaylab_pch_host})
@@ -52,17 +61,17 @@ function(delaylab_pch_test_owner)
   delaylab_warnings(delaylab_pch_test)
 endfunction()
 
-# delaylab_use_pch(target api|host|test): the target's files include that header first.
+# delaylab_use_pch(target api|plugin|host|test): the target's files include that header first.
 # From a precompiled header, GCC 12 no longer takes libstdc++'s code for a
 # system header's (whose warnings it drops), and then reports its known false
 # positives of -Wstringop-overflow and -Warray-bounds inside std::string
 # (GCC bugs 105329, 105651) wherever one is inlined into our code (a string
-# assigned from a literal, say). Those two are off for these targets; the
-# clang builds (fuzz, tsan), which have no precompiled headers, keep their
-# own checks, and ASan checks the real thing.
+# assigned from a literal, say). Those two are off for these targets with
+# GCC; clang (the fuzz and tsan presets) keeps its own checks, and ASan
+# checks the real thing.
 function(delaylab_use_pch target which)
   if(TARGET delaylab_pch_${which})
     target_precompile_headers(${target} REUSE_FROM delaylab_pch_${which})
-    target_compile_options(${target} PRIVATE -Wno-stringop-overflow -Wno-array-bounds)
+    target_compile_options(${target} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overflow> $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)
   endif()
 endfunction()

@@ -41,7 +41,7 @@ function(delaylab_add_plugin name)
     # in-tree: our warnings are errors, and the library goes to the build's
     # plugin folder, <libdir>/delaylab/plugins, as when installed
     delaylab_warnings(${name})
-    delaylab_use_pch(${name} api)
+    delaylab_use_pch(${name} plugin)
     set_target_properties(${name} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${DELAYLAB_PLUGIN_OUTPUT_DIR})
     delaylab_runpath(${name} "$ORIGIN/../..")
     set_property(GLOBAL APPEND PROPERTY DELAYLAB_PLUGIN_TARGETS ${name})

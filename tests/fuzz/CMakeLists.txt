@@ -1,7 +1,7 @@
 # The libFuzzer harnesses over the experiment path (experiment_fuzzer.cpp)
 # and over the result store reader (store_fuzzer.cpp), and their replays. The harness is built with `cmake --preset fuzz` (clang,
 # DELAYLAB_FUZZ=ON: everything instrumented for coverage, with ASan and
-# UBSan); the replay in every build with tests, as the ctest entry that keeps
+# UBSan; the comparisons of the code that reads the input traced too); the replay in every build with tests, as the ctest entry that keeps
 # each finding of the fuzzer (regressions/) and the corpus passing.
 
 # The CLI's checking path (core/cli/common.cpp) and the report library's loader.
@@ -18,6 +18,7 @@ function(delaylab_fuzz_target name)
     DELAYLAB_REPORT_LIBRARY="$<TARGET_SONAME_FILE_NAME:delaylab_report>")
   add_dependencies(${name} delaylab_report ${fuzz_plugin_targets})
   delaylab_warnings(${name})
+  delaylab_fuzz_compares(${name})
 endfunction()
 
 # fuzz_store_*: the store reader alone (core/src/host/grid/result_store.cpp)
@@ -25,6 +26,7 @@ function(delaylab_store_fuzz_target name)
   add_executable(${name} ${ARGN} store_fuzzer.cpp)
   target_link_libraries(${name} PRIVATE delaylab::core nlohmann_json::nlohmann_json)
   delaylab_warnings(${name})
+  delaylab_fuzz_compares(${name})
 endfunction()
 
 if(DELAYLAB_FUZZ)

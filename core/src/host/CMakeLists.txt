@@ -41,6 +41,12 @@ delaylab_room(claims USES grid analysis experiment support PRIVATE tomlplusplus:
 delaylab_room(output USES grid experiment support PRIVATE TBB::tbb)
 delaylab_room(tune USES claims grid analysis loop experiment support PRIVATE NLopt::nlopt TBB::tbb)
 
+# the rooms that read what the fuzzers write: an experiment file, a plugin's
+# declarations, a result store (tests/fuzz)
+foreach(room experiment loading grid)
+  delaylab_fuzz_compares(delaylab_room_${room})
+endforeach()
+
 target_compile_definitions(delaylab_room_loading PRIVATE
   BOOST_DLL_USE_STD_FS
   DELAYLAB_INSTALL_PLUGIN_DIR="${CMAKE_INSTALL_PREFIX}/${DELAYLAB_PLUGIN_SUBDIR}"
