@@ -25,27 +25,28 @@ set(_delaylab_pch_api <Eigen/Core> <algorithm> <array> <cmath> <cstdint> <functi
 set(_delaylab_pch_host ${_delaylab_pch_api} <nlohmann/json.hpp> <filesystem> <map> <set>)
 set(_delaylab_pch_test ${_delaylab_pch_host} <catch2/catch.hpp>)
 
-# delaylab_pch_owners(): the three targets that build the headers (an empty
-# object library each). Call once, after find_package() of Eigen and json
-# and the definition of delaylab_warnings().
+# _delaylab_pch_owner(name headers libraries): an empty object library that
+# builds the header delaylab_pch_<name> from `headers`, with our warnings
+# (-Wpedantic changes a predefined macro, which a header must match).
+function(_delaylab_pch_owner name headers libraries)
+  add_library(delaylab_pch_${name} OBJECT ${PROJECT_BINARY_DIR}/pch/empty.cpp)
+  target_link_libraries(delaylab_pch_${name} PRIVATE ${libraries})
+  target_precompile_headers(delaylab_pch_${name} PRIVATE ${headers})
+  delaylab_warnings(delaylab_pch_${name})
+endfunction()
+
+# delaylab_pch_owners(): the three targets that build the libraries'
+# headers. Call once, after find_package() of Eigen and json and the
+# definition of delaylab_warnings().
 function(delaylab_pch_owners)
   if(NOT DELAYLAB_PCH OR NOT CMAKE_CXX_COMPILER_ID MATCHES "^(GNU|Clang)$")
     return()
   endif()
   file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/pch/empty.cpp CONTENT "// the owner of a precompiled header\n")
-  add_library(delaylab_pch_api OBJECT ${PROJECT_BINARY_DIR}/pch/empty.cpp)
-  target_link_libraries(delaylab_pch_api PRIVATE Eigen3::Eigen)
-  target_precompile_headers(delaylab_pch_api PRIVATE ${_delaylab_pch_api})
-  delaylab_warnings(delaylab_pch_api)  # -Wpedantic changes a predefined macro, which a header must match
-  add_library(delaylab_pch_plugin OBJECT ${PROJECT_BINARY_DIR}/pch/empty.cpp)
-  target_link_libraries(delaylab_pch_plugin PRIVATE Eigen3::Eigen)
-  target_precompile_headers(delaylab_pch_plugin PRIVATE ${_delaylab_pch_api})
+  _delaylab_pch_owner(api "${_delaylab_pch_api}" Eigen3::Eigen)
+  _delaylab_pch_owner(plugin "${_delaylab_pch_api}" Eigen3::Eigen)
   set_target_properties(delaylab_pch_plugin PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
-  delaylab_warnings(delaylab_pch_plugin)
-  add_library(delaylab_pch_host OBJECT ${PROJECT_BINARY_DIR}/pch/empty.cpp)
-  target_link_libraries(delaylab_pch_host PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
-  target_precompile_headers(delaylab_pch_host PRIVATE ${_delaylab_pch_host})
-  delaylab_warnings(delaylab_pch_host)
+  _delaylab_pch_owner(host "${_delaylab_pch_host}" "Eigen3::Eigen;nlohmann_json::nlohmann_json")
 endfunction()
 
 # delaylab_pch_test_owner(): the tests' header, built by an executable of its

@@ -1,8 +1,10 @@
 # The libFuzzer harnesses over the experiment path (experiment_fuzzer.cpp)
-# and over the result store reader (store_fuzzer.cpp), and their replays. The harness is built with `cmake --preset fuzz` (clang,
-# DELAYLAB_FUZZ=ON: everything instrumented for coverage, with ASan and
-# UBSan; the comparisons of the code that reads the input traced too); the replay in every build with tests, as the ctest entry that keeps
-# each finding of the fuzzer (regressions/) and the corpus passing.
+# and over the result store reader (store_fuzzer.cpp), and their replays.
+# The harness is built with `cmake --preset fuzz` (clang, DELAYLAB_FUZZ=ON:
+# everything instrumented for coverage, with ASan and UBSan, and the
+# comparisons of the code that reads the input traced too); the replay in
+# every build with tests, as the ctest entry that keeps each finding of the
+# fuzzer (regressions/) and the corpus passing.
 
 # The CLI's checking path (core/cli/common.cpp) and the report library's loader.
 set(fuzz_cli_sources ${PROJECT_SOURCE_DIR}/core/cli/common.cpp ${PROJECT_SOURCE_DIR}/core/cli/report_library.cpp)
