@@ -131,8 +131,8 @@ inline ParamDecl start_decl() {
 }
 
 // An ArmaProcess in every lane at once (<delaylab/lanes.hpp>): lane k
-// starts as the process restarted with its stream would, then draws four
-// normals at a time.
+// starts as the process restarted with its stream would, then draws a
+// block's normals in one loop and filters them.
 class ArmaProcessLanes final : public DisturbanceLanes {
  public:
   explicit ArmaProcessLanes(const ArmaProcess& process)
@@ -146,7 +146,9 @@ class ArmaProcessLanes final : public DisturbanceLanes {
     rng_ = RandomLanes<lane_width>(std::span<const RandomStream, lane_width>(streams_.data(), lane_width));
   }
   void values(long, std::span<double> out) override {
-    for (std::size_t i = 0; i < out.size(); i += lane_width) process_.next(x_.data(), rng_.normals()).store(out.data() + i);
+    rng_.fill_normals(out.data(), out.size() / lane_width);  // the block's draws, then the filter over them
+    for (std::size_t i = 0; i < out.size(); i += lane_width)
+      process_.next(x_.data(), LaneDouble::load(out.data() + i)).store(out.data() + i);
   }
 
  private:

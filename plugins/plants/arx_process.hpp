@@ -172,7 +172,7 @@ class ArxProcessLanes final : public PlantLanes {
       : p_(process), output_only_(output_only), s_(process.s_.size()) {}
 
   void restart(std::span<const RandomStream, lane_width> streams) override {
-    rng_ = RandomLanes<lane_width>(streams);
+    normals_.restart(streams);
     std::fill(s_.begin(), s_.end(), LaneDouble(0.0));
     head_ = 0;
     y_true_ = load_ = LaneDouble(0.0);
@@ -189,7 +189,7 @@ class ArxProcessLanes final : public PlantLanes {
     y_true_ = (s_.empty() ? LaneDouble(0.0) : s_[head_]) + c_xi;
     y_true_.store(y_true);
     if (p_.sv_ > 0.0) {
-      (y_true_ + p_.sv_ * rng_.normals()).store(y);
+      (y_true_ + p_.sv_ * normals_.next()).store(y);
     } else {
       y_true_.store(y);
     }
@@ -198,7 +198,7 @@ class ArxProcessLanes final : public PlantLanes {
     LaneDouble u = LaneDouble::load(u_in);
     if (!output_only_) u = u + load_;
     LaneDouble w(0.0);
-    if (p_.sw_ > 0.0) w = p_.sw_ * rng_.normals();
+    if (p_.sw_ > 0.0) w = p_.sw_ * normals_.next();
     step(u, w);
   }
 
@@ -223,7 +223,7 @@ class ArxProcessLanes final : public PlantLanes {
 
   const ArxProcess p_;  // the coefficients; its own state is not used
   bool output_only_;
-  RandomLanes<lane_width> rng_;
+  LaneNormals normals_;  // both noises' draws, in the scalar process's order
   std::vector<LaneDouble> s_;
   std::size_t head_ = 0;
   LaneDouble y_true_, load_;

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <utility>
+#include <vector>
 
 using delaylab::RandomLanes;
 using delaylab::RandomStream;
@@ -103,4 +104,75 @@ TEST_CASE("random lanes: normals(), a plugin's lanes' draw, is lane k's scalar s
   }
   CHECK(mismatches == 0);
   CHECK(rare > 0);
+}
+
+namespace {
+// Whether scalar stream s's next normal takes the rare path (the tail or the
+// wedge): what RandomStream::normal() tests, on a copy of s.
+bool rare_next(RandomStream s) {
+  const auto& z = delaylab::detail::ziggurat_tables();
+  const std::uint64_t bits = s.next_u64();
+  const double u = static_cast<double>(static_cast<std::int64_t>(bits >> 11) - (std::int64_t{1} << 52)) * 0x1.0p-52;
+  return !(std::fabs(u) < z.inner[bits & 0xffu]);
+}
+}  // namespace
+
+TEST_CASE("random lanes: fill_normals is normals(), bit for bit, on both its loops and for blocks of any size") {
+  using delaylab::lane_width;
+  for (const bool wide : {false, true}) {
+    if (wide && !RandomLanes<lane_width>::has_avx2()) {
+      WARN("no AVX2 on this processor: fill_normals' wide loop is not tested");
+      continue;
+    }
+    INFO("wide " << wide);
+    auto scalar = streams<lane_width>(wide ? 21 : 22);
+    for (int i = 0; i < 11; ++i) (void)scalar[1].normal();  // lanes that stand at different places
+    RandomLanes<lane_width> lanes(scalar);
+    std::vector<double> out;
+    long mismatches = 0, rare = 0, drawn = 0;
+    const std::size_t sizes[] = {0, 1, 5, 128, 1000, 3, 4096};
+    for (int round = 0; round < 20; ++round) {
+      for (const std::size_t count : sizes) {
+        out.assign(count * lane_width + 1, -1.0);  // one more: nothing is written past the block
+        lanes.fill_normals(out.data(), count, wide);
+        for (std::size_t i = 0; i < count; ++i)
+          for (std::size_t k = 0; k < lane_width; ++k) {
+            rare += rare_next(scalar[k]);
+            mismatches += std::bit_cast<std::uint64_t>(out[i * lane_width + k]) !=
+                          std::bit_cast<std::uint64_t>(scalar[k].normal());
+          }
+        CHECK(out.back() == -1.0);
+        drawn += static_cast<long>(count);
+        // and normals() goes on from where the block ended
+        const delaylab::LaneDouble x = lanes.normals();
+        for (std::size_t k = 0; k < lane_width; ++k)
+          mismatches += std::bit_cast<std::uint64_t>(x[k]) != std::bit_cast<std::uint64_t>(scalar[k].normal());
+      }
+    }
+    CHECK(mismatches == 0);
+    CHECK(drawn > 100000);
+    CHECK(rare > 1000);  // the rare path ran, in every lane's turn
+    for (std::size_t k = 0; k < lane_width; ++k) {
+      RandomStream here = lanes.lane(k);
+      for (int i = 0; i < 10; ++i) CHECK(here.next_u64() == scalar[k].next_u64());
+    }
+  }
+}
+
+TEST_CASE("lane normals: next() is RandomLanes::normals(), call for call, across its blocks and restarts") {
+  using delaylab::lane_width;
+  auto from = streams<lane_width>(31);
+  delaylab::LaneNormals buffered;
+  for (int restart = 0; restart < 3; ++restart) {
+    for (auto& s : from) (void)s.normal();  // each restart from streams that stand elsewhere
+    buffered.restart(from);
+    RandomLanes<lane_width> plain(from);
+    long mismatches = 0;
+    for (int draw = 0; draw < 1000 + 77 * restart; ++draw) {
+      const delaylab::LaneDouble a = buffered.next(), b = plain.normals();
+      for (std::size_t k = 0; k < lane_width; ++k)
+        mismatches += std::bit_cast<std::uint64_t>(a[k]) != std::bit_cast<std::uint64_t>(b[k]);
+    }
+    CHECK(mismatches == 0);
+  }
 }

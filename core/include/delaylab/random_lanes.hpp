@@ -22,6 +22,10 @@
 #include <cstdint>
 #include <span>
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#endif
+
 namespace delaylab {
 
 // K streams as K/2 vectors of two 64-bit words each (one SSE2 register):
@@ -121,6 +125,90 @@ class RandomLanes {
     return LaneDouble::halves(x[0], x[1]);
   }
 
+  // Lane k's next `count` normals into out[i·K + k], i = 0 … count − 1:
+  // what `count` calls of normals() give, bit for bit, in one loop that
+  // keeps the streams in registers (a plant's or a disturbance's draws for a
+  // block of samples). `wide`: the four lanes in one 256-bit AVX2 vector
+  // (the default where the processor has AVX2: asked at run time), else in
+  // two of the baseline's; the same numbers either way.
+  void fill_normals(double* out, std::size_t count, bool wide = has_avx2()) noexcept
+    requires(K == lane_width)
+  {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+    if (wide) {
+      fill_normals_avx2(out, count);
+      return;
+    }
+#endif
+    (void)wide;
+    for (std::size_t i = 0; i < count; ++i) normals().store(out + i * K);
+  }
+
+  // Whether fill_normals can take its AVX2 loop on this processor.
+  static bool has_avx2() noexcept {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+    return __builtin_cpu_supports("avx2");
+#else
+    return false;
+#endif
+  }
+
+ private:
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  // normals() on four lanes a vector: the same integer operations, the same
+  // exact difference forming u, the same one product. No sum follows a
+  // product, so no fused multiply-add can form; and FMA is not enabled.
+  // Written without lambdas or library templates, which would not be
+  // compiled for the target.
+  [[gnu::target("avx2")]] void fill_normals_avx2(double* out, std::size_t count) noexcept
+    requires(K == lane_width)
+  {
+    using Quad = std::uint64_t __attribute__((vector_size(32)));
+    using QuadD = double __attribute__((vector_size(32)));
+    static_assert(sizeof s_[0] == sizeof(Quad), "word w of the four lanes is one Quad");
+    const auto& z = *tables_;
+    Quad s0 = __builtin_bit_cast(Quad, s_[0]), s1 = __builtin_bit_cast(Quad, s_[1]);
+    Quad s2 = __builtin_bit_cast(Quad, s_[2]), s3 = __builtin_bit_cast(Quad, s_[3]);
+    constexpr std::uint64_t low52 = (1ull << 52) - 1, bit52 = 1ull << 52;
+    constexpr std::uint64_t one = 0x3ff0000000000000ull, two = 0x4000000000000000ull;
+    for (std::size_t n = 0; n < count; ++n) {
+      // step(), four lanes at once
+      const Quad sum = s0 + s3;
+      const Quad bits = ((sum << 23) | (sum >> 41)) + s0;
+      const Quad t = s1 << 17;
+      s2 ^= s0;
+      s3 ^= s1;
+      s1 ^= s2;
+      s0 ^= s3;
+      s2 ^= t;
+      s3 = (s3 << 45) | (s3 >> 19);
+      // normals()'s u and x; the layers' table entries loaded one by one
+      // (faster here than a gather)
+      const Quad v = bits >> 11;
+      const QuadD u = __builtin_bit_cast(QuadD, (v & low52) | one) - __builtin_bit_cast(QuadD, two - (v & bit52));
+      const std::size_t i0 = bits[0] & 0xffu, i1 = bits[1] & 0xffu, i2 = bits[2] & 0xffu, i3 = bits[3] & 0xffu;
+      QuadD x = u * QuadD{z.x[i0], z.x[i1], z.x[i2], z.x[i3]};
+      const QuadD magnitude = __builtin_bit_cast(QuadD, __builtin_bit_cast(Quad, u) & (~0ull >> 1));
+      const int inside =
+          _mm256_movemask_pd(__builtin_bit_cast(__m256d, magnitude < QuadD{z.inner[i0], z.inner[i1], z.inner[i2], z.inner[i3]}));
+      if (inside != 0xf) [[unlikely]] {
+        const std::size_t layer[K] = {i0, i1, i2, i3};
+        for (std::size_t k = 0; k < K; ++k) {
+          if (inside >> k & 1) continue;
+          // the rare path on lane k's stream alone, as rejected()
+          RandomStream& lane = scratch_;
+          lane.s_[0] = s0[k], lane.s_[1] = s1[k], lane.s_[2] = s2[k], lane.s_[3] = s3[k];
+          x[k] = lane.normal_rejected(static_cast<unsigned>(layer[k]), u[k], x[k]);
+          s0[k] = lane.s_[0], s1[k] = lane.s_[1], s2[k] = lane.s_[2], s3[k] = lane.s_[3];
+        }
+      }
+      __builtin_memcpy(out + n * K, &x, sizeof x);
+    }
+    __builtin_memcpy(s_[0], &s0, sizeof s0), __builtin_memcpy(s_[1], &s1, sizeof s1);
+    __builtin_memcpy(s_[2], &s2, sizeof s2), __builtin_memcpy(s_[3], &s3, sizeof s3);
+  }
+#endif
+
  private:
   void set(std::size_t k, const RandomStream& s) noexcept {
     for (int w = 0; w < 4; ++w) s_[w][k / 2][k % 2] = s.s_[w];
@@ -145,18 +233,47 @@ class RandomLanes {
     }
   }
 
-  // The rare path on lane k alone: its state out, RandomStream's own rare
-  // path (which may draw again from it), its state back.
+  // The rare path on lane k alone: its state into a scratch stream (made
+  // once: a stream built from a key would run SplitMix64 again each time),
+  // RandomStream's own rare path (which may draw again from it), its state back.
   [[gnu::cold]] double rejected(std::size_t k, unsigned layer, double u, double x) noexcept {
-    RandomStream s = lane(k);
-    const double value = s.normal_rejected(layer, u, x);
-    set(k, s);
+    for (int w = 0; w < 4; ++w) scratch_.s_[w] = s_[w][k / 2][k % 2];
+    const double value = scratch_.normal_rejected(layer, u, x);
+    set(k, scratch_);
     return value;
   }
 
   Pair s_[4][H] = {};  // word w of lanes 2h, 2h + 1 at s_[w][h]
   std::array<std::uint64_t, K> keys_{};
   const detail::ZigguratTables* tables_;
+  RandomStream scratch_{0};  // the rare path's: a lane's state, for RandomStream::normal_rejected
+};
+
+// A plugin's lane normals drawn ahead, a block at a time
+// (RandomLanes::fill_normals), and handed out in order: next() gives what
+// RandomLanes::normals() would have, call for call, bit for bit. For a lane
+// object whose streams give nothing but normals, one or more a sample (a
+// plant's measurement and process noise): its streams then stand up to a
+// block ahead of what it has used, which no one sees.
+class LaneNormals {
+ public:
+  void restart(std::span<const RandomStream, lane_width> streams) noexcept {
+    rng_ = RandomLanes<lane_width>(streams);
+    next_ = block;
+  }
+  LaneDouble next() noexcept {
+    if (next_ == block) [[unlikely]] {
+      rng_.fill_normals(buffer_.data(), block);
+      next_ = 0;
+    }
+    return LaneDouble::load(buffer_.data() + lane_width * next_++);
+  }
+
+ private:
+  static constexpr std::size_t block = 128;  // 4 KiB of draws
+  RandomLanes<lane_width> rng_;
+  std::array<double, block * lane_width> buffer_{};
+  std::size_t next_ = block;
 };
 
 }  // namespace delaylab

@@ -41,7 +41,7 @@ class RandomWalk final : public Disturbance {
   }
 
  private:
-  // do_values on every lane at once, four normals a draw (<delaylab/lanes.hpp>)
+  // do_values on every lane at once, the block's normals drawn in one loop (<delaylab/lanes.hpp>)
   class Lanes final : public DisturbanceLanes {
    public:
     explicit Lanes(double sd) : sd_(sd) {}
@@ -50,7 +50,9 @@ class RandomWalk final : public Disturbance {
       level_ = LaneDouble(0.0);
     }
     void values(long, std::span<double> out) override {
-      for (std::size_t i = 0; i < out.size(); i += lane_width) (level_ += sd_ * rng_.normals()).store(out.data() + i);
+      rng_.fill_normals(out.data(), out.size() / lane_width);  // the block's draws, then the walk over them
+      for (std::size_t i = 0; i < out.size(); i += lane_width)
+        (level_ += sd_ * LaneDouble::load(out.data() + i)).store(out.data() + i);
     }
 
    private:

@@ -40,13 +40,14 @@ class WhiteDisturbance final : public Disturbance {
   }
 
  private:
-  // do_values on every lane at once, four normals a draw (<delaylab/lanes.hpp>)
+  // do_values on every lane at once, the block's normals drawn in one loop (<delaylab/lanes.hpp>)
   class Lanes final : public DisturbanceLanes {
    public:
     Lanes(double sd, double mean) : sd_(sd), mean_(mean) {}
     void restart(std::span<const RandomStream, lane_width> streams) override { rng_ = RandomLanes<lane_width>(streams); }
     void values(long, std::span<double> out) override {
-      for (std::size_t i = 0; i < out.size(); i += lane_width) (mean_ + sd_ * rng_.normals()).store(out.data() + i);
+      rng_.fill_normals(out.data(), out.size() / lane_width);  // the block's draws, then each as do_values makes it
+      for (double& v : out) v = mean_ + sd_ * v;
     }
 
    private:
