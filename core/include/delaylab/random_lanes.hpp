@@ -262,14 +262,17 @@ class LaneNormals {
     next_ = block;
   }
   LaneDouble next() noexcept {
-    if (next_ == block) [[unlikely]] {
-      rng_.fill_normals(buffer_.data(), block);
-      next_ = 0;
-    }
+    if (next_ == block) [[unlikely]] refill();
     return LaneDouble::load(buffer_.data() + lane_width * next_++);
   }
 
  private:
+  // out of line: the caller's sample then needs no stack frame of its own
+  [[gnu::noinline, gnu::cold]] void refill() noexcept {
+    rng_.fill_normals(buffer_.data(), block);
+    next_ = 0;
+  }
+
   static constexpr std::size_t block = 128;  // 4 KiB of draws
   RandomLanes<lane_width> rng_;
   std::array<double, block * lane_width> buffer_{};
