@@ -268,7 +268,7 @@ class LaneNormals {
 
  private:
   // out of line: the caller's sample then needs no stack frame of its own
-  [[gnu::noinline, gnu::cold]] void refill() noexcept {
+  [[gnu::noinline]] void refill() noexcept {
     rng_.fill_normals(buffer_.data(), block);
     next_ = 0;
   }
