@@ -172,16 +172,8 @@ class RandomLanes {
     constexpr std::uint64_t low52 = (1ull << 52) - 1, bit52 = 1ull << 52;
     constexpr std::uint64_t one = 0x3ff0000000000000ull, two = 0x4000000000000000ull;
     for (std::size_t n = 0; n < count; ++n) {
-      // step(), four lanes at once
-      const Quad sum = s0 + s3;
-      const Quad bits = ((sum << 23) | (sum >> 41)) + s0;
-      const Quad t = s1 << 17;
-      s2 ^= s0;
-      s3 ^= s1;
-      s1 ^= s2;
-      s0 ^= s3;
-      s2 ^= t;
-      s3 = (s3 << 45) | (s3 >> 19);
+      Quad bits;
+      xoshiro_step(s0, s1, s2, s3, bits);  // step(), four lanes at once
       // normals()'s u and x; the layers' table entries loaded one by one
       // (faster here than a gather)
       const Quad v = bits >> 11;
@@ -216,21 +208,22 @@ class RandomLanes {
 
   // One xoshiro256++ step in every lane (RandomStream::next_u64).
   void step(Pair* result) noexcept {
-    for (std::size_t h = 0; h < H; ++h) {
-      Pair& s0 = s_[0][h];
-      Pair& s1 = s_[1][h];
-      Pair& s2 = s_[2][h];
-      Pair& s3 = s_[3][h];
-      const Pair sum = s0 + s3;
-      result[h] = ((sum << 23) | (sum >> 41)) + s0;
-      const Pair t = s1 << 17;
-      s2 ^= s0;
-      s3 ^= s1;
-      s1 ^= s2;
-      s0 ^= s3;
-      s2 ^= t;
-      s3 = (s3 << 45) | (s3 >> 19);
-    }
+    for (std::size_t h = 0; h < H; ++h) xoshiro_step(s_[0][h], s_[1][h], s_[2][h], s_[3][h], result[h]);
+  }
+
+  // RandomStream::next_u64 on the lanes of V, a vector of state words
+  // (two or four lanes); by reference, so that a wider V crosses no call.
+  template <class V>
+  [[gnu::always_inline]] static void xoshiro_step(V& s0, V& s1, V& s2, V& s3, V& result) noexcept {
+    const V sum = s0 + s3;
+    result = ((sum << 23) | (sum >> 41)) + s0;
+    const V t = s1 << 17;
+    s2 ^= s0;
+    s3 ^= s1;
+    s1 ^= s2;
+    s0 ^= s3;
+    s2 ^= t;
+    s3 = (s3 << 45) | (s3 >> 19);
   }
 
   // The rare path on lane k alone: its state into a scratch stream (made
