@@ -169,7 +169,14 @@ class ArxProcessLanes final : public PlantLanes {
   // `output_only`: ξ at the output, as ArxProcess::measure_output (arx);
   // else at the process's entry, as measure and advance_loaded (the continuous plants).
   ArxProcessLanes(const ArxProcess& process, bool output_only)
-      : p_(process), output_only_(output_only), s_(process.s_.size()) {}
+      : p_(process),
+        output_only_(output_only),
+        s_(process.s_.size()),
+        N_(s_.size()),
+        n_(p_.b_.size()),
+        a1_(p_.model_.a[0]),
+        b1_(p_.b_[0]),
+        g1_(p_.noise_gain_[0]) {}
 
   void restart(std::span<const RandomStream, lane_width> streams) override {
     normals_.restart(streams);
@@ -208,15 +215,15 @@ class ArxProcessLanes final : public PlantLanes {
     return i < s_.size() ? i : i - s_.size();
   }
   void step(LaneDouble u, LaneDouble w) {  // ArxProcess::step
-    const std::size_t N = s_.size(), n = p_.b_.size(), d = N - n;
+    const std::size_t N = N_, n = n_, d = N - n;
     s_[head_] = LaneDouble(0.0);
     head_ = head_ + 1 < N ? head_ + 1 : 0;
-    const double* a = p_.model_.a.data();
-    if (n == 1) {
-      s_[head_] -= a[0] * y_true_;
-      s_[at(d + 1)] += p_.b_[0] * u + p_.noise_gain_[0] * w;
+    if (n == 1) {  // the coefficients held here: a sample reads no vector of p_
+      s_[head_] -= a1_ * y_true_;
+      s_[at(d + 1)] += b1_ * u + g1_ * w;
       return;
     }
+    const double* a = p_.model_.a.data();
     for (std::size_t k = 1; k <= n; ++k) s_[at(k)] -= a[k - 1] * y_true_;
     for (std::size_t k = 1; k <= n; ++k) s_[at(d + k)] += p_.b_[k - 1] * u + p_.noise_gain_[k - 1] * w;
   }
@@ -225,6 +232,8 @@ class ArxProcessLanes final : public PlantLanes {
   bool output_only_;
   LaneNormals normals_;  // both noises' draws, in the scalar process's order
   std::vector<LaneDouble> s_;
+  std::size_t N_, n_;         // n + d states, order n
+  double a1_, b1_, g1_;       // a₁, b₁ and γ_n: all a first-order process needs
   std::size_t head_ = 0;
   LaneDouble y_true_, load_;
 };
