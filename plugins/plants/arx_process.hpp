@@ -174,9 +174,9 @@ class ArxProcessLanes final : public PlantLanes {
         s_(process.s_.size()),
         N_(s_.size()),
         n_(p_.b_.size()),
-        a1_(p_.model_.a[0]),
-        b1_(p_.b_[0]),
-        g1_(p_.noise_gain_[0]) {}
+        a1_(n_ > 0 ? p_.model_.a[0] : 0.0),
+        b1_(n_ > 0 ? p_.b_[0] : 0.0),
+        g1_(n_ > 0 ? p_.noise_gain_[0] : 0.0) {}
 
   void restart(std::span<const RandomStream, lane_width> streams) override {
     normals_.restart(streams);
