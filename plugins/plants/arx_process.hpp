@@ -172,11 +172,9 @@ class ArxProcessLanes final : public PlantLanes {
       : p_(process),
         output_only_(output_only),
         s_(process.s_.size()),
-        N_(s_.size()),
-        n_(p_.b_.size()),
-        a1_(n_ > 0 ? p_.model_.a[0] : 0.0),
-        b1_(n_ > 0 ? p_.b_[0] : 0.0),
-        g1_(n_ > 0 ? p_.noise_gain_[0] : 0.0) {}
+        a1_(p_.model_.a.front()),  // the model has n ≥ 1 (ArxModel's check, in ArxProcess's constructor)
+        b1_(p_.b_.front()),
+        g1_(p_.noise_gain_.front()) {}
 
   void restart(std::span<const RandomStream, lane_width> streams) override {
     normals_.restart(streams);
@@ -215,7 +213,7 @@ class ArxProcessLanes final : public PlantLanes {
     return i < s_.size() ? i : i - s_.size();
   }
   void step(LaneDouble u, LaneDouble w) {  // ArxProcess::step
-    const std::size_t N = N_, n = n_, d = N - n;
+    const std::size_t N = s_.size(), n = p_.b_.size(), d = N - n;
     s_[head_] = LaneDouble(0.0);
     head_ = head_ + 1 < N ? head_ + 1 : 0;
     if (n == 1) {  // the coefficients held here: a sample reads no vector of p_
@@ -232,8 +230,7 @@ class ArxProcessLanes final : public PlantLanes {
   bool output_only_;
   LaneNormals normals_;  // both noises' draws, in the scalar process's order
   std::vector<LaneDouble> s_;
-  std::size_t N_, n_;         // n + d states, order n
-  double a1_, b1_, g1_;       // a₁, b₁ and γ_n: all a first-order process needs
+  double a1_, b1_, g1_;  // a₁, b₁ and γ_n: all a first-order process needs
   std::size_t head_ = 0;
   LaneDouble y_true_, load_;
 };

@@ -139,8 +139,9 @@ class RandomLanes {
       fill_normals_avx2(out, count);
       return;
     }
+#else
+    (void)wide;  // no wide loop off x86-64
 #endif
-    (void)wide;
     for (std::size_t i = 0; i < count; ++i) normals().store(out + i * K);
   }
 
