@@ -8,7 +8,10 @@
 
 #include <catch2/catch.hpp>
 
+#include <array>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <vector>
 
@@ -281,4 +284,50 @@ TEST_CASE("operation counts scale as O(N³)/O(N²) dense and O(N²)/O(N) structu
             2 * N + N * (N + 1) / 2 + 2 * n + n * N + n * (n + 1) / 2);
     }
   }
+}
+
+// Lanes (<delaylab/lanes.hpp>): lane k is the scalar filter on lane k's data,
+// bit for bit, run after run, the time-varying gains computed once and kept,
+// settled or not, and past the kept steps.
+TEST_CASE("filter lanes give each lane the scalar filter's x̂ bit for bit, the gains kept, settled and past the kept steps") {
+  std::vector<StateSpace> models = paper_state_spaces();
+  models.push_back(augmented_state_space(ArxModel{{0.0, -0.5}, {1.0, 0.3}, 3, 1.0}));  // the general time update
+  models.push_back(augmented_state_space(first_order(10)));                            // N > 8: no static size
+  int settled = 0;
+  for (const StateSpace& ss : models)
+    for (const std::size_t kept : {SIZE_MAX, std::size_t{0}, std::size_t{7}}) {
+      const KalmanNoise noise{0.001, 0.1};
+      KalmanFilter scalar(ss, noise, Implementation::structured);
+      KalmanFilterLanes lanes(scalar, kept);
+      const int n = static_cast<int>(ss.size());
+      long mismatches = 0;
+      // three runs of different lengths, with data of their own in every lane
+      for (const int samples : {3000, 200, 3500}) {
+        std::array<Data, lane_width> data;
+        for (std::size_t k = 0; k < lane_width; ++k)
+          data[k] = simulate(ss, noise, samples, static_cast<unsigned>(11 * samples + k));
+        std::array<KalmanFilter, lane_width> alone{scalar, scalar, scalar, scalar};
+        lanes.reset();
+        for (auto& f : alone) f.reset();
+        for (int t = 0; t < samples; ++t) {
+          const auto at = static_cast<std::size_t>(t);
+          lanes.measurement_update(LaneDouble::of(data[0].y[at], data[1].y[at], data[2].y[at], data[3].y[at]));
+          for (std::size_t k = 0; k < lane_width; ++k) alone[k].measurement_update(data[k].y[at]);
+          for (int i = 0; i < n; ++i)
+            for (std::size_t k = 0; k < lane_width; ++k)
+              mismatches += std::bit_cast<std::uint64_t>(lanes.x_hat()[i][k]) !=
+                            std::bit_cast<std::uint64_t>(alone[k].x_hat()(i));
+          lanes.time_update(LaneDouble::of(data[0].u[at], data[1].u[at], data[2].u[at], data[3].u[at]));
+          for (std::size_t k = 0; k < lane_width; ++k) alone[k].time_update(data[k].u[at]);
+        }
+      }
+      CAPTURE(ss.n, ss.offset, kept, lanes.gains_kept(), lanes.gains_settled());
+      CHECK(mismatches == 0);
+      CHECK(lanes.gains_kept() <= kept);
+      if (kept == 0) CHECK(lanes.gains_kept() == 0);
+      // gains that settle are kept up to there; the others up to the longest run so far
+      if (kept == SIZE_MAX) CHECK(lanes.gains_kept() == (lanes.gains_settled() ? lanes.gains_kept() : 3500));
+      settled += lanes.gains_settled();
+    }
+  CHECK(settled > 0);  // the first-order plant's KFP (Fig. 4's) settles at step 149
 }

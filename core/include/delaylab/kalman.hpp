@@ -50,6 +50,7 @@
 #include <delaylab/model.hpp>
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <memory>
 
 namespace delaylab {
@@ -159,10 +160,20 @@ class SteadyStateKalmanFilter {
 // the structured steps above run on LaneDouble, so lane k computes exactly
 // what the filter it was made from computes on lane k's y and u. Made as
 // that filter stands after reset(), and reset() puts it back there.
+//
+// A time-varying filter's gains L(t) do not depend on the data, so every
+// lane and every run after a reset() steps through the same sequence: it
+// is computed once, on doubles (the same operations, so the same bits), and
+// kept for the next runs, up to the step where the recursion reaches a
+// fixed point bit for bit, `kept_steps` steps, or kept_bytes of gains (8·N
+// bytes a step), whichever comes first. A run past the kept steps computes
+// its own gains from there.
 class KalmanFilterLanes {
  public:
+  static constexpr std::size_t kept_bytes = std::size_t{4} << 20;
   // Throws Error for a dense filter (its products are Eigen's, in an order of their own).
   explicit KalmanFilterLanes(const KalmanFilter& filter);
+  KalmanFilterLanes(const KalmanFilter& filter, std::size_t kept_steps);
   explicit KalmanFilterLanes(const SteadyStateKalmanFilter& filter);
   ~KalmanFilterLanes();
   KalmanFilterLanes(KalmanFilterLanes&&) noexcept;
@@ -173,6 +184,10 @@ class KalmanFilterLanes {
   void reset();
   // x̂(t): x_hat()[i] is state i of every lane
   const LaneDouble* x_hat() const noexcept;
+  // Time-varying: how many steps' gains are kept so far, and whether the
+  // last of them is every later step's (the recursion's fixed point).
+  std::size_t gains_kept() const noexcept;
+  bool gains_settled() const noexcept;
 
  private:
   struct Impl;

@@ -8,7 +8,10 @@
 #include <delaylab/spectrum.hpp>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -689,19 +692,81 @@ Implementation SteadyStateKalmanFilter::implementation() const noexcept { return
 
 // ---- KalmanFilterLanes ------------------------------------------------------
 
+// The time-varying filter's gains L(0), L(1), … depend on the model and
+// M(0) alone, not on the measurements (Eqs. 8, 10, 12): every lane, and
+// every restart, steps through the same sequence. So the Riccati recursion
+// runs once, on doubles, the first time a step is reached: the same
+// operations a lane of a LaneDouble performs on the same values, so the same
+// bits. Each lane's step is then Eqs. 9 and 11 alone, as in the steady state.
 struct KalmanFilterLanes::Impl {
   Structure structure;
   bool time_varying = true;
-  Eigen::MatrixXd m0;     // time-varying: M(0)
   Eigen::VectorXd gain;   // steady state: L
   FilterState<LaneDouble> st;
+  std::size_t step = 0;   // measurement updates since the last reset
+
+  // time-varying: L(k) at gains[k·n …], for the `known` steps k < known;
+  // `riccati` stands at step `known`. Once a step leaves (M, 1/s) as it
+  // found them, every later step repeats it: `settled`, and L(known − 1)
+  // is every later gain. Past `max_known` steps (a long run whose gains
+  // never settle) each run steps its own copy, `beyond`.
+  std::size_t max_known = 0;
+  std::vector<double> gains;
+  std::size_t known = 0;
+  bool settled = false;
+  FilterState<double> riccati, beyond;
+  Eigen::MatrixXd last_m;  // M after the last step of `riccati`
+
+  // One step of the recursion on `f` (its state stays at zero: y = u = 0).
+  template <int N>
+  void riccati_step(FilterState<double>& f) {
+    structured_measurement<double, N>(structure, f, 0.0);
+    if (N > 0 && structure.companion)
+      structured_companion_time<double, N>(structure, f, 0.0);
+    else
+      structured_time<double, N>(structure, f, 0.0);
+  }
+
+  // L(step) into st.L, each value broadcast to every lane.
+  template <int N>
+  void lane_gain() {
+    const int n = structure.n;
+    const double* l = nullptr;
+    if (step < known) {
+      l = gains.data() + step * static_cast<std::size_t>(n);
+    } else if (settled) {
+      l = gains.data() + (known - 1) * static_cast<std::size_t>(n);
+    } else if (known < max_known) {  // step == known: the first run to get here
+      const double inv = riccati.inv_s;
+      riccati_step<N>(riccati);
+      gains.insert(gains.end(), riccati.L.data(), riccati.L.data() + n);
+      // bit for bit: the step maps (M, 1/s) to itself
+      settled = known > 0 && std::bit_cast<std::uint64_t>(inv) == std::bit_cast<std::uint64_t>(riccati.inv_s) &&
+                std::memcmp(last_m.data(), riccati.M.data(), sizeof(double) * static_cast<std::size_t>(n * n)) == 0;
+      last_m = riccati.M;
+      ++known;
+      l = gains.data() + step * static_cast<std::size_t>(n);
+    } else {  // past what is kept: this run's own recursion, from where the kept steps end
+      if (step == known) beyond = riccati;
+      riccati_step<N>(beyond);
+      l = beyond.L.data();
+    }
+    LaneDouble* L = st.L.data();
+    for (int i = 0; i < n; ++i) L[i] = LaneDouble(l[i]);
+  }
 };
 
-KalmanFilterLanes::KalmanFilterLanes(const KalmanFilter& filter) : impl_(std::make_unique<Impl>()) {
+KalmanFilterLanes::KalmanFilterLanes(const KalmanFilter& filter) : KalmanFilterLanes(filter, SIZE_MAX) {}
+
+KalmanFilterLanes::KalmanFilterLanes(const KalmanFilter& filter, std::size_t kept_steps)
+    : impl_(std::make_unique<Impl>()) {
   const KalmanFilter::Impl& f = *filter.impl_;
   if (f.impl != Implementation::structured) throw Error("KalmanFilterLanes: only the structured filter runs in lanes");
   impl_->structure = f.structure;
-  impl_->m0 = f.m0;
+  const auto step_bytes = sizeof(double) * static_cast<std::size_t>(std::max(f.structure.n, 1));
+  impl_->max_known = std::min(kept_steps, kept_bytes / step_bytes);
+  init_state(impl_->riccati, f.m0, f.structure.n);
+  impl_->last_m = impl_->riccati.M;
   reset();
 }
 
@@ -722,39 +787,31 @@ void KalmanFilterLanes::measurement_update(LaneDouble y) {  // KalmanFilter's an
   Impl& p = *impl_;
   with_static_size(p.structure.n, [&](auto nc) {
     constexpr int N = decltype(nc)::value;
-    if (p.time_varying)
-      structured_measurement<LaneDouble, N>(p.structure, p.st, y);
-    else
-      structured_ss_measurement<LaneDouble, N>(p.structure, p.st, y);
+    if (p.time_varying) p.lane_gain<N>();
+    structured_ss_measurement<LaneDouble, N>(p.structure, p.st, y);  // Eq. 9, as structured_measurement forms it
   });
+  ++p.step;
 }
 
 void KalmanFilterLanes::time_update(LaneDouble u) {
   Impl& p = *impl_;
   with_static_size(p.structure.n, [&](auto nc) {
-    constexpr int N = decltype(nc)::value;
-    if (!p.time_varying)
-      structured_state_time<LaneDouble, N>(p.structure, p.st, u);
-    else if (N > 0 && p.structure.companion)
-      structured_companion_time<LaneDouble, N>(p.structure, p.st, u);
-    else
-      structured_time<LaneDouble, N>(p.structure, p.st, u);
+    structured_state_time<LaneDouble, decltype(nc)::value>(p.structure, p.st, u);  // Eq. 11; Eq. 12 in lane_gain
   });
 }
 
 void KalmanFilterLanes::reset() {
   Impl& p = *impl_;
   const Eigen::Index n = p.structure.n;
-  if (p.time_varying) {
-    init_state(p.st, p.m0, n);
-  } else {  // SteadyStateKalmanFilter::reset
-    p.st.x_bar = Vec<LaneDouble>::Zero(n);
-    p.st.x_hat = Vec<LaneDouble>::Zero(n);
-    p.st.L = p.gain.cast<LaneDouble>();
-  }
+  p.st.x_bar = Vec<LaneDouble>::Zero(n);
+  p.st.x_hat = Vec<LaneDouble>::Zero(n);
+  p.st.L = p.time_varying ? Vec<LaneDouble>::Zero(n) : Vec<LaneDouble>(p.gain.cast<LaneDouble>());
+  p.step = 0;
 }
 
 const LaneDouble* KalmanFilterLanes::x_hat() const noexcept { return impl_->st.x_hat.data(); }
+std::size_t KalmanFilterLanes::gains_kept() const noexcept { return impl_->known; }
+bool KalmanFilterLanes::gains_settled() const noexcept { return impl_->settled; }
 
 // ---- operation counts -------------------------------------------------------
 
