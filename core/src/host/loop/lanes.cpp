@@ -21,23 +21,59 @@ namespace {
 constexpr long xi_block = 256;  // as engine.cpp: disturbances are asked for blocks of this many samples
 constexpr std::size_t W = lane_width;
 
-// Whether v[0 … W−1] are all finite, in two vector operations: x − x is 0
-// for a finite x and NaN for an infinite or NaN one.
-bool finite(const double* v) noexcept {
-  const LaneDouble x = LaneDouble::load(v);
-  const LaneDouble zero = x - x;
-  const auto same = (zero.lo == zero.lo) & (zero.hi == zero.hi);  // false in a NaN lane
-  return same[0] && same[1];
+using Half = LaneDouble::Half;
+
+// In each lane, 0 for a finite x and NaN for an infinite or NaN one.
+Half nan_unless_finite(Half x) noexcept { return x - x; }
+
+// Whether every lane of every half is a number: one compare a half, the
+// halves and-ed, one test of the two bits.
+template <class... H>
+bool all_numbers(H... zero) noexcept {
+  const LaneDouble::HalfBits same = ((zero == zero) & ...);
+  return (same[0] & same[1]) != 0;
 }
 
-// Whether |y| or |u| of some lane passes its bound at one of `samples` samples (lane-minor).
+// Whether v[0 … W−1] are all finite, and whether a[…] and b[…] all are.
+bool finite(const double* v) noexcept {
+  const LaneDouble x = LaneDouble::load(v);
+  return all_numbers(nan_unless_finite(x.lo), nan_unless_finite(x.hi));
+}
+bool finite(const double* a, const double* b) noexcept {
+  const LaneDouble x = LaneDouble::load(a), y = LaneDouble::load(b);
+  return all_numbers(nan_unless_finite(x.lo), nan_unless_finite(x.hi), nan_unless_finite(y.lo),
+                     nan_unless_finite(y.hi));
+}
+
+// In each lane the larger of a and b, b where they are equal: what
+// std::max(b, a) gives, for the numbers it is used on here.
+Half larger(Half a, Half b) noexcept { return a > b ? a : b; }
+
+// Each lane's largest |v| over `samples` samples (lane-minor) and `from`,
+// and whether all were finite.
+bool largest_magnitude(const double* v, std::size_t samples, std::array<double, W>& from) noexcept {
+  LaneDouble m = LaneDouble::load(from.data()), bad(0.0);
+  for (std::size_t i = 0; i < samples * W; i += W) {
+    const LaneDouble x = LaneDouble::load(v + i);
+    bad += x - x;  // stays 0 while every value is finite
+    const LaneDouble a = LaneDouble::abs(x);
+    m = LaneDouble::halves(larger(a.lo, m.lo), larger(a.hi, m.hi));
+  }
+  m.store(from.data());
+  return all_numbers(bad.lo, bad.hi);
+}
+
+// Whether |y| or |u| of some lane passes its bound at one of `samples`
+// samples (lane-minor): the largest of each against the bound, as y and u
+// are finite here.
 bool passes(const double* y, const double* u, std::size_t samples, const std::array<double, W>& bound) noexcept {
-  const LaneDouble b = LaneDouble::load(bound.data());
-  LaneDouble::HalfBits over{0, 0};
+  LaneDouble m(0.0);
   for (std::size_t i = 0; i < samples * W; i += W) {
     const LaneDouble yi = LaneDouble::abs(LaneDouble::load(y + i)), ui = LaneDouble::abs(LaneDouble::load(u + i));
-    over |= (yi.lo > b.lo) | (yi.hi > b.hi) | (ui.lo > b.lo) | (ui.hi > b.hi);
+    m = LaneDouble::halves(larger(larger(yi.lo, ui.lo), m.lo), larger(larger(yi.hi, ui.hi), m.hi));
   }
+  const LaneDouble b = LaneDouble::load(bound.data());
+  const LaneDouble::HalfBits over = (m.lo > b.lo) | (m.hi > b.hi);
   return (over[0] | over[1]) != 0;
 }
 
@@ -216,6 +252,7 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
       ws.columns_.resize(ws.names_.size());
       for (std::size_t c = 0; c < ws.names_.size(); ++c)
         ws.columns_[c].resize(c == Trace::c_t || c == Trace::c_y_sp ? 0 : static_cast<std::size_t>(T) * W);
+      if (D == 0) std::fill(ws.columns_[Trace::c_xi].begin(), ws.columns_[Trace::c_xi].end(), 0.0);  // ξ, once
       ws.setpoint_ = setpoint_.data();
     }
     LaneInstances& in = *ws.instances;
@@ -258,29 +295,22 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
       double* const x = xi + static_cast<std::size_t>(t0) * W;
       if (D == 1) {
         in.disturbances[0]->lanes().values(t0, std::span<double>(x, len * W));
-      } else {
+      } else if (D > 1) {
         std::fill(x, x + len * W, 0.0);
         for (std::size_t j = 0; j < D; ++j) {
           in.disturbances[j]->lanes().values(t0, std::span<double>(part, len * W));
           for (std::size_t i = 0; i < len * W; ++i) x[i] += part[i];
         }
       }
+      // (no disturbance: ξ = 0, the column as a fresh workspace zeroed it,
+      // and |ξ| leaves the scale, at least 1, as it is)
+      if (D > 0 && !largest_magnitude(x, len, scale)) return false;
       std::array<double, W> bound;
-      for (std::size_t k = 0; k < W; ++k) {
-        double lane_scale = scale[k];  // in a register: through the array, each max waits for the last one's store
-        bool bad = false;
-        for (std::size_t i = k; i < len * W; i += W) {
-          bad |= non_finite_value(x[i]);
-          lane_scale = std::max(lane_scale, std::fabs(x[i]));
-        }
-        if (bad) return false;
-        scale[k] = lane_scale;
-        bound[k] = e.divergence_bound > 0.0 ? e.divergence_bound : 1e6 * lane_scale;
-      }
+      for (std::size_t k = 0; k < W; ++k) bound[k] = e.divergence_bound > 0.0 ? e.divergence_bound : 1e6 * scale[k];
       for (long s = t0; s < t1; ++s) {
         const std::size_t o = static_cast<std::size_t>(s) * W;  // sample s of lane 0
         plant.measure(xi + o, y + o, y_true + o);
-        if (!finite(y + o) || !finite(y_true + o)) return false;
+        if (!finite(y + o, y_true + o)) return false;
         predictor.update(y + o, yhat, extra);
         const double* const compensated = yhat + static_cast<std::size_t>(d) * W;  // ŷ(t+d|t) of each lane
         LaneDouble::load(compensated).store(yhat_d + o);
