@@ -10,6 +10,12 @@
 
 int main(int argc, char** argv) {
   using namespace delaylab;
+  // one argument at most, a file: `--help` or a typo is not written to
+  if (argc > 2 || (argc == 2 && argv[1][0] == '-')) {
+    std::fprintf(stderr, "usage: %s [OUT.csv]  (W1 hand-fused: each cell's mean metrics as CSV, to stdout without a file)\n",
+                 argv[0]);
+    return 2;
+  }
   const auto cells = w1::cells();
   const auto means = w1::run_all();
   std::FILE* out = argc > 1 ? std::fopen(argv[1], "w") : stdout;
