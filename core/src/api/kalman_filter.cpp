@@ -715,7 +715,7 @@ struct KalmanFilterLanes::Impl {
   std::size_t known = 0;
   bool settled = false;
   FilterState<double> riccati, beyond;
-  Eigen::MatrixXd last_m;  // M after the last step of `riccati`
+  Eigen::MatrixXd last_m;  // M after the last step of `riccati`: kept, not copied before each step (no allocation a step)
 
   // One step of the recursion on `f` (its state stays at zero: y = u = 0).
   template <int N>

@@ -55,7 +55,7 @@ bool largest_magnitude(const double* v, std::size_t samples, std::array<double, 
   LaneDouble m = LaneDouble::load(from.data()), bad(0.0);
   for (std::size_t i = 0; i < samples * W; i += W) {
     const LaneDouble x = LaneDouble::load(v + i);
-    bad += x - x;  // stays 0 while every value is finite
+    bad += LaneDouble::halves(nan_unless_finite(x.lo), nan_unless_finite(x.hi));  // 0 while every value is finite
     const LaneDouble a = LaneDouble::abs(x);
     m = LaneDouble::halves(larger(a.lo, m.lo), larger(a.hi, m.hi));
   }
