@@ -1,5 +1,7 @@
 #include "closed_loop.hpp"
 
+#include "row_products.hpp"
+
 #include <delaylab/limits.hpp>
 
 #include <delaylab/plugin.hpp>
@@ -360,8 +362,7 @@ Eigen::MatrixXd deterministic_response(const ClosedLoop& loop, const Experiment&
   const std::vector<double> sp = e.setpoint_trajectory();
   const long T = e.samples;
   const int R = loop.delay + 2, N = loop.states(), P = ClosedLoop::output_count;
-  // Row-major copies and plain loops: the matrices are small (N ≈ 15) and
-  // Eigen's general products cost more in their set-up than in their sums.
+  // row-major copies (row_products.hpp)
   const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A = loop.A, Br = loop.Br, C = loop.C,
                                                                                Dr = loop.Dr;
   // after the last change of the exogenous inputs (the set point window
@@ -371,28 +372,28 @@ Eigen::MatrixXd deterministic_response(const ClosedLoop& loop, const Experiment&
     if (sp[static_cast<std::size_t>(t)] != sp[static_cast<std::size_t>(t - 1)]) last_event = t;
   for (const auto& j : loop.jumps) last_event = std::max(last_event, j.at);
   Eigen::MatrixXd z(T, P);
-  std::vector<double> x(static_cast<std::size_t>(N), 0.0), next(static_cast<std::size_t>(N));
+  std::vector<double> x(static_cast<std::size_t>(N), 0.0), next(static_cast<std::size_t>(N)),
+      out(static_cast<std::size_t>(P));
   std::size_t j = 0;
   int still = 0;  // samples in a row with x unchanged to rounding
   for (long t = 0; t < T; ++t) {
     for (; j < loop.jumps.size() && loop.jumps[j].at <= t; ++j)
       if (loop.jumps[j].at == t)
         for (int i = 0; i < N; ++i) x[static_cast<std::size_t>(i)] += loop.jumps[j].dx(i);
+    // z(t) = C x + Dr r and x(t+1) = A x + Br r, each row summed over x and then over r
     const double* r = sp.data() + t;
-    for (int o = 0; o < P; ++o) {
-      double acc = 0.0;
-      for (int i = 0; i < N; ++i) acc += C(o, i) * x[static_cast<std::size_t>(i)];
-      for (int i = 0; i < R; ++i) acc += Dr(o, i) * r[i];
-      z(t, o) = acc;
-    }
+    std::fill(out.begin(), out.end(), 0.0);
+    accumulate_row_products(C.data(), P, N, x.data(), 1, out.data(), 1);
+    accumulate_row_products(Dr.data(), P, R, r, 1, out.data(), 1);
+    for (int o = 0; o < P; ++o) z(t, o) = out[static_cast<std::size_t>(o)];
+    std::fill(next.begin(), next.end(), 0.0);
+    accumulate_row_products(A.data(), N, N, x.data(), 1, next.data(), 1);
+    accumulate_row_products(Br.data(), N, R, r, 1, next.data(), 1);
     double change = 0.0, size = 0.0;
     for (int o = 0; o < N; ++o) {
-      double acc = 0.0;
-      for (int i = 0; i < N; ++i) acc += A(o, i) * x[static_cast<std::size_t>(i)];
-      for (int i = 0; i < R; ++i) acc += Br(o, i) * r[i];
-      next[static_cast<std::size_t>(o)] = acc;
-      change = std::max(change, std::fabs(acc - x[static_cast<std::size_t>(o)]));
-      size = std::max(size, std::fabs(acc));
+      const double xo = next[static_cast<std::size_t>(o)];
+      change = std::max(change, std::fabs(xo - x[static_cast<std::size_t>(o)]));
+      size = std::max(size, std::fabs(xo));
     }
     x.swap(next);
     still = t > last_event && change <= 1e-16 * size ? still + 1 : 0;

@@ -1,6 +1,7 @@
 #include "exact.hpp"
 
 #include "lyapunov.hpp"
+#include "row_products.hpp"
 
 #include <delaylab/spectrum.hpp>
 
@@ -9,6 +10,7 @@
 #include <Eigen/SVD>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -70,7 +72,7 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
   std::vector<double> h;
   long K = 0;
   if (M > 0) {
-    // plain loops on row-major copies: N ≈ 15 and M ≈ 2, too small for Eigen's general products
+    // row-major copies (row_products.hpp): N ≈ 15 and M ≈ 2
     const int N = cl.states();
     const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A = cl.A, C = cl.C;
     std::vector<double> v(static_cast<std::size_t>(N) * M), next(v.size());  // Aᵏ Bn, row-major
@@ -86,18 +88,14 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
       for (double x : v) size += (x / unit) * (x / unit);
       total += size;
       if (size <= 1e-34 * total) break;  // the rest is below rounding
-      for (int o = 0; o < P; ++o)
-        for (int i = 0; i < M; ++i) {
-          double acc = 0.0;
-          for (int r = 0; r < N; ++r) acc += C(o, r) * v[static_cast<std::size_t>(r) * M + i];
-          h.push_back(acc);
-        }
-      for (int o = 0; o < N; ++o)
-        for (int i = 0; i < M; ++i) {
-          double acc = 0.0;
-          for (int r = 0; r < N; ++r) acc += A(o, r) * v[static_cast<std::size_t>(r) * M + i];
-          next[static_cast<std::size_t>(o) * M + i] = acc;
-        }
+      // h_k = C v and Aᵏ⁺¹ Bn = A v, column by column of v
+      const std::size_t at = h.size();
+      h.resize(at + static_cast<std::size_t>(P) * M, 0.0);
+      std::fill(next.begin(), next.end(), 0.0);
+      for (int i = 0; i < M; ++i) {
+        accumulate_row_products(C.data(), P, N, v.data() + i, M, h.data() + at + i, M);
+        accumulate_row_products(A.data(), N, N, v.data() + i, M, next.data() + i, M);
+      }
       v.swap(next);
     }
   }
@@ -137,76 +135,105 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
     return s;
   };
 
-  // For output j over [lo, b): the expected windowed variance, and the
-  // per-sample variances var z_t (t < b).
+  // For each metric's output j over its window [lo, b): the expected
+  // windowed variance, and the per-sample variances var z_t (t < b). The five
+  // are computed side by side, each sum in its own order as before: a
+  // compensated addition waits on the one before it, and five independent
+  // chains of them run in the time of one.
+  constexpr int Q = 5;
+  const std::array<int, Q> output_of = {Out::e, Out::e_true, Out::u, Out::du, Out::pred};
+  const std::array<long, Q> lo_of = {a, a, a, std::max<long>(a, 1), a + w.delay};
   struct Moments {
     double expected_variance = nan;
     std::vector<double> var_t;
   };
-  std::vector<double> H;  // prefix sums H_m = Σ_{k<m} h_k of one output, (b + 1) × M
-  auto moments = [&](int j, long lo) {
-    Moments r;
-    r.var_t.assign(static_cast<std::size_t>(b), 0.0);
-    if (lo >= b) return r;
+  std::array<Moments, Q> mo;
+  std::array<double, Q> s2_start{}, dn{};
+  long first = b;  // the earliest window start
+  for (int q = 0; q < Q; ++q) {
+    const int j = output_of[q];
+    const long lo = lo_of[q];
+    std::vector<double>& var_t = mo[q].var_t;
+    var_t.assign(static_cast<std::size_t>(b), 0.0);
+    if (lo >= b) continue;
+    first = std::min(first, lo);
     const double dn2 = M > 0 ? cl.Dn.row(j).squaredNorm() : 0.0;
     double acc = 0.0;  // Σ_{k<t} |h_k[j]|²
     for (long t = 0; t < b; ++t) {
-      r.var_t[static_cast<std::size_t>(t)] = acc + dn2;
+      var_t[static_cast<std::size_t>(t)] = acc + dn2;
       if (t < K)
         for (int i = 0; i < M; ++i) acc += hkj(t, j)[i] * hkj(t, j)[i];
     }
-    // Each sum compensated, the mean's part in two passes (m̄ first, then
-    // Σ(m_t − m̄)²): a persistent mean (a set point, a load) cancelled the
-    // one-pass Σm²/n − m̄² down to 4e-7 relative at 10^6 samples (issue 23
-    // §4). The noises' parts are divided by n as they are summed, so that
-    // only a variance past the largest double overflows.
-    const double s2_start = M0 > 0 ? add_random_start(j, lo, r.var_t) : 0.0;
-    const long n = b - lo;
-    const double dn = static_cast<double>(n);
-    CompensatedSum s1, m1;  // Σ var z_t / n, Σ m_t
-    for (long t = lo; t < b; ++t) {
-      s1.add(r.var_t[static_cast<std::size_t>(t)] / dn);
-      m1.add(mean(t, j));
-    }
-    const double mbar = m1.total() / dn;
-    CompensatedSum deviation, m2;  // Σ (m_t − m̄), Σ (m_t − m̄)²
-    for (long t = lo; t < b; ++t) {
-      const double c = mean(t, j) - mbar;
-      deviation.add(c);
-      m2.add(c * c);
-    }
-    // var z̄ = var(Σ_{t∈W} z_t) / n² = Σ_s |g_s / n|², g_s = H_{b−1−s} − H_{max(lo−1−s, 0)} + [s ≥ lo] Dn
-    CompensatedSum s2;
-    s2.add(s2_start / (dn * dn));  // the random start's part of var Σ z_t (its covariance, propagated)
-    if (M > 0) {
-      H.assign(static_cast<std::size_t>(b + 1) * M, 0.0);
-      for (long k = 0; k < b; ++k)
-        for (int i = 0; i < M; ++i)
-          H[static_cast<std::size_t>(k + 1) * M + i] = H[static_cast<std::size_t>(k) * M + i] + (k < K ? hkj(k, j)[i] : 0.0);
-      for (long s = 0; s < b; ++s) {
-        const double* hi = &H[static_cast<std::size_t>(b - 1 - s) * M];
-        const double* lo_h = &H[static_cast<std::size_t>(std::max<long>(lo - 1 - s, 0)) * M];
-        for (int i = 0; i < M; ++i) {
-          const double g = (hi[i] - lo_h[i] + (s >= lo ? cl.Dn(j, i) : 0.0)) / dn;
-          s2.add(g * g);
+    s2_start[q] = M0 > 0 ? add_random_start(j, lo, var_t) : 0.0;
+    dn[q] = static_cast<double>(b - lo);
+  }
+  // Each sum compensated, the mean's part in two passes (m̄ first, then
+  // Σ(m_t − m̄)²): a persistent mean (a set point, a load) cancelled the
+  // one-pass Σm²/n − m̄² down to 4e-7 relative at 10^6 samples (issue 23
+  // §4). The noises' parts are divided by n as they are summed, so that
+  // only a variance past the largest double overflows.
+  std::array<CompensatedSum, Q> s1, m1, deviation, m2, s2;  // Σ var z_t / n, Σ m_t, Σ (m_t − m̄), Σ (m_t − m̄)², var z̄
+  for (long t = first; t < b; ++t)
+#pragma GCC unroll 5  // the sums in registers, not in memory
+    for (int q = 0; q < Q; ++q)
+      if (t >= lo_of[q]) {
+        s1[q].add(mo[q].var_t[static_cast<std::size_t>(t)] / dn[q]);
+        m1[q].add(mean(t, output_of[q]));
+      }
+  std::array<double, Q> mbar{};
+  for (int q = 0; q < Q; ++q) mbar[q] = m1[q].total() / dn[q];
+  for (long t = first; t < b; ++t)
+#pragma GCC unroll 5  // the sums in registers, not in memory
+    for (int q = 0; q < Q; ++q)
+      if (t >= lo_of[q]) {
+        const double c = mean(t, output_of[q]) - mbar[q];
+        deviation[q].add(c);
+        m2[q].add(c * c);
+      }
+  // var z̄ = var(Σ_{t∈W} z_t) / n² = Σ_s |g_s / n|², g_s = H_{b−1−s} − H_{max(lo−1−s, 0)} + [s ≥ lo] Dn
+  for (int q = 0; q < Q; ++q)
+    s2[q].add(s2_start[q] / (dn[q] * dn[q]));  // the random start's part of var Σ z_t (its covariance, propagated)
+  if (M > 0) {
+    std::array<std::vector<double>, Q> H;  // prefix sums H_m = Σ_{k<m} h_k of each output, (b + 1) × M
+    for (int q = 0; q < Q; ++q) {
+      if (lo_of[q] >= b) continue;
+      std::vector<double>& Hq = H[static_cast<std::size_t>(q)];
+      Hq.assign(static_cast<std::size_t>(b + 1) * M, 0.0);
+      for (int i = 0; i < M; ++i) {  // the running sum in a register, not read back from H
+        double running = 0.0;
+        for (long k = 0; k < b; ++k) {
+          running += k < K ? hkj(k, output_of[q])[i] : 0.0;
+          Hq[static_cast<std::size_t>(k + 1) * M + i] = running;
         }
       }
     }
-    const double dev = deviation.total();
-    const double v = (m2.total() - dev * (dev / dn)) / dn + s1.total() - s2.total();
+    for (long s = 0; s < b; ++s)
+#pragma GCC unroll 5
+      for (int q = 0; q < Q; ++q) {
+        const long lo = lo_of[q];
+        if (lo >= b) continue;
+        const double* hi = &H[static_cast<std::size_t>(q)][static_cast<std::size_t>(b - 1 - s) * M];
+        const double* lo_h = &H[static_cast<std::size_t>(q)][static_cast<std::size_t>(std::max<long>(lo - 1 - s, 0)) * M];
+        for (int i = 0; i < M; ++i) {
+          const double g = (hi[i] - lo_h[i] + (s >= lo ? cl.Dn(output_of[q], i) : 0.0)) / dn[q];
+          s2[q].add(g * g);
+        }
+      }
+  }
+  for (int q = 0; q < Q; ++q) {
+    if (lo_of[q] >= b) continue;
+    const double n = dn[q], dev = deviation[q].total();
+    const double v = (m2[q].total() - dev * (dev / n)) / n + s1[q].total() - s2[q].total();
     // a sum that overflowed is a variance past the largest double: +∞, not
     // the 0 that max(0, ∞ − ∞) made (issue 24 §5)
-    r.expected_variance = std::isfinite(v) ? std::max(0.0, v) : std::numeric_limits<double>::infinity();
-    return r;
-  };
-
-  const Moments me = moments(Out::e, a), met = moments(Out::e_true, a), mu = moments(Out::u, a);
-  const Moments mdu = moments(Out::du, std::max<long>(a, 1)), mp = moments(Out::pred, a + w.delay);
+    mo[q].expected_variance = std::isfinite(v) ? std::max(0.0, v) : std::numeric_limits<double>::infinity();
+  }
+  const Moments& me = mo[0];
   m["var_e"] = me.expected_variance;
-  m["var_e_true"] = met.expected_variance;
-  m["var_u"] = mu.expected_variance;
-  m["var_du"] = mdu.expected_variance;
-  m["var_pred"] = mp.expected_variance;
+  m["var_e_true"] = mo[1].expected_variance;
+  m["var_u"] = mo[2].expected_variance;
+  m["var_du"] = mo[3].expected_variance;
+  m["var_pred"] = mo[4].expected_variance;
   CompensatedSum iae, ise;
   for (long t = a; t < b; ++t) {
     const double mt = mean(t, Out::e), vt = me.var_t[static_cast<std::size_t>(t)];
