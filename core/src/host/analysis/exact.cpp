@@ -194,31 +194,29 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
   for (int q = 0; q < Q; ++q)
     s2[q].add(s2_start[q] / (dn[q] * dn[q]));  // the random start's part of var Σ z_t (its covariance, propagated)
   if (M > 0) {
-    std::array<std::vector<double>, Q> H;  // prefix sums H_m = Σ_{k<m} h_k of each output, (b + 1) × M
+    // one output at a time, so that one H is held: (b + 1) × M doubles, 16 MB at 10^6 samples
+    std::vector<double> H;  // prefix sums H_m = Σ_{k<m} h_k of the output, (b + 1) × M
     for (int q = 0; q < Q; ++q) {
-      if (lo_of[q] >= b) continue;
-      std::vector<double>& Hq = H[static_cast<std::size_t>(q)];
-      Hq.assign(static_cast<std::size_t>(b + 1) * M, 0.0);
+      const int j = output_of[q];
+      const long lo = lo_of[q];
+      if (lo >= b) continue;
+      H.assign(static_cast<std::size_t>(b + 1) * M, 0.0);
       for (int i = 0; i < M; ++i) {  // the running sum in a register, not read back from H
         double running = 0.0;
         for (long k = 0; k < b; ++k) {
-          running += k < K ? hkj(k, output_of[q])[i] : 0.0;
-          Hq[static_cast<std::size_t>(k + 1) * M + i] = running;
+          running += k < K ? hkj(k, j)[i] : 0.0;
+          H[static_cast<std::size_t>(k + 1) * M + i] = running;
         }
       }
-    }
-    for (long s = 0; s < b; ++s)
-#pragma GCC unroll 5
-      for (int q = 0; q < Q; ++q) {
-        const long lo = lo_of[q];
-        if (lo >= b) continue;
-        const double* hi = &H[static_cast<std::size_t>(q)][static_cast<std::size_t>(b - 1 - s) * M];
-        const double* lo_h = &H[static_cast<std::size_t>(q)][static_cast<std::size_t>(std::max<long>(lo - 1 - s, 0)) * M];
+      for (long s = 0; s < b; ++s) {
+        const double* hi = &H[static_cast<std::size_t>(b - 1 - s) * M];
+        const double* lo_h = &H[static_cast<std::size_t>(std::max<long>(lo - 1 - s, 0)) * M];
         for (int i = 0; i < M; ++i) {
-          const double g = (hi[i] - lo_h[i] + (s >= lo ? cl.Dn(output_of[q], i) : 0.0)) / dn[q];
+          const double g = (hi[i] - lo_h[i] + (s >= lo ? cl.Dn(j, i) : 0.0)) / dn[q];
           s2[q].add(g * g);
         }
       }
+    }
   }
   for (int q = 0; q < Q; ++q) {
     if (lo_of[q] >= b) continue;
