@@ -166,11 +166,12 @@ TEST_CASE("a reused workspace, and runs in lanes, give the same runs as a new on
   }
 }
 
-TEST_CASE("runs in lanes of a PID with limits give each run alone, bit for bit: saturated, wound up and free") {
+TEST_CASE("runs in lanes of controllers with limits give each run alone, bit for bit: saturated, wound up and free") {
   // No shipped experiment limits u. Limits close around the u of the steady
-  // state (−0.395) that the noise crosses again and again, on both sides, on
-  // one side only, with a derivative term, and a wrong-signed gain held at its
-  // limits, so that every lane saturates, winds and leaves its limit at its own samples.
+  // state (−0.395) that the noise crosses again and again: the PID's on both
+  // sides, on one side only and with a derivative term, the two predictive
+  // laws', and a wrong-signed PID held at its limits; every lane saturates,
+  // winds up and leaves its limit at samples of its own.
   const std::string noisy = std::string(first_order_plant) + "process_noise_variance = 0.01\nmeasurement_noise_variance = 0.1\n";
   const Grid grid = expand_grid(ExperimentDocument::parse_string(
       experiment(noisy, "plugin = \"kfp\"\n", pi_controller + "td = 2.0\n",
@@ -179,6 +180,8 @@ TEST_CASE("runs in lanes of a PID with limits give each run alone, bit for bit: 
                      "[[grid.controller]]\nlabel = \"above\"\nplugin = \"pid\"\nkp = -1.36\nti = 14.2\nu_max = -0.38\n"
                      "[[grid.controller]]\nlabel = \"below\"\nplugin = \"pid\"\nkp = -1.36\nti = 14.2\nu_min = -0.41\n"
                      "[[grid.controller]]\nlabel = \"derivative\"\nplugin = \"pid\"\nkp = -1.36\nti = 14.2\ntd = 2.0\nu_min = -0.45\nu_max = -0.35\n"
+                     "[[grid.controller]]\nlabel = \"predictive\"\nplugin = \"predictive\"\nu_min = -0.45\nu_max = -0.35\n"
+                     "[[grid.controller]]\nlabel = \"incremental\"\nplugin = \"incremental_predictive\"\nu_min = -0.45\nu_max = -0.35\n"
                      "[[grid.controller]]\nlabel = \"wrong-sign\"\nplugin = \"pid\"\nkp = 1.36\nti = 14.2\nu_min = -0.3\nu_max = 0.3\n",
                  600),
       "limited.toml"));
