@@ -44,7 +44,7 @@ bool same_bits(const Trace& a, const Trace& b) {
 
 std::vector<fs::path> experiment_files() {
   std::vector<fs::path> files;
-  for (const char* dir : {"/experiments/examples", "/experiments/walgama1989"})
+  for (const char* dir : {"/experiments/examples", "/experiments/walgama1989", "/experiments/studies", "/experiments/batch"})
     for (const auto& f : fs::directory_iterator(fs::path(DELAYLAB_SOURCE_DIR) / fs::path(dir).relative_path()))
       if (f.path().extension() == ".toml") files.push_back(f.path());
   std::sort(files.begin(), files.end());
