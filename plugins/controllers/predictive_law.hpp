@@ -37,9 +37,14 @@ struct PredictiveLaw {
   }
   bool limited() const { return std::isfinite(u_min) || std::isfinite(u_max); }
   double limit(double u) const { return std::clamp(u, u_min, u_max); }
-  // limit() lane by lane (<delaylab/lanes.hpp>); without limits std::clamp gives u itself
+  // limit() in every lane (<delaylab/lanes.hpp>): std::clamp's u < lo ? lo : hi < u ? hi : u,
+  // by selects; without limits std::clamp gives u itself
   LaneDouble limit(LaneDouble u) const {
-    return limited() ? LaneDouble::of(limit(u[0]), limit(u[1]), limit(u[2]), limit(u[3])) : u;
+    if (!limited()) return u;
+    using Half = LaneDouble::Half;
+    const Half lo{u_min, u_min}, hi{u_max, u_max};
+    const auto clamp = [&](Half x) { return LaneDouble::select(x < lo, lo, LaneDouble::select(hi < x, hi, x)); };
+    return LaneDouble::halves(clamp(u.lo), clamp(u.hi));
   }
   // y*(t+d+1), or y*(t) without look-ahead.
   double target(std::span<const double> setpoint) const { return setpoint[lookahead ? static_cast<std::size_t>(d) + 1 : 0]; }

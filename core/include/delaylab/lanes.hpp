@@ -97,6 +97,15 @@ struct LaneDouble {
     return __builtin_bit_cast(Half, __builtin_bit_cast(HalfBits, x) & HalfBits{magnitude, magnitude});
   }
 
+  // a where mask is all ones, b where it is all zeros, lane by lane: a
+  // branch of the scalar code on a comparison (mask = x < y, of halves),
+  // taken in every lane without branching. The mask is made opaque: GCC 12
+  // otherwise takes masks combined with & and | apart into scalar tests.
+  static Half select(HalfBits mask, Half a, Half b) noexcept {
+    asm("" : "+x"(mask));
+    return __builtin_bit_cast(Half, (__builtin_bit_cast(HalfBits, a) & mask) | (__builtin_bit_cast(HalfBits, b) & ~mask));
+  }
+
   LaneDouble() : lo{}, hi{} {}
   LaneDouble(double x) : lo{x, x}, hi{x, x} {}  // NOLINT: implicit, as in the scalar code
   static LaneDouble load(const double* p) noexcept {

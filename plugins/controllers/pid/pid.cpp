@@ -139,25 +139,26 @@ class PidController final : public Controller {
         u.store(out);
         return;
       }
-      double kept[lane_width];
-      integral_.store(kept);
-      for (std::size_t k = 0; k < lane_width; ++k) {
-        const double uk = u[k], ek = e[k];
-        if (uk > c_.u_max) {
-          if (c_.kp * ek <= 0.0) kept[k] = integral[k];
-          out[k] = c_.u_max;
-        } else if (uk < c_.u_min) {
-          if (c_.kp * ek >= 0.0) kept[k] = integral[k];
-          out[k] = c_.u_min;
-        } else {
-          kept[k] = integral[k];
-          out[k] = uk;
-        }
-      }
-      integral_ = LaneDouble::load(kept);
+      // do_compute's clamp and anti-windup in every lane, by selects instead
+      // of branches (a lane's saturation comes and goes with its noise): where
+      // u passes a limit it is the limit, and the sum moves on where u is
+      // inside or the error drives it back inside
+      const LaneDouble kpe = c_.kp * e;
+      const auto clamp = [this](Half uk, Half kpe_k, Half summed, Half& sum) {
+        const Half zero{0.0, 0.0}, hi{c_.u_max, c_.u_max}, lo{c_.u_min, c_.u_min};
+        const HalfBits over = uk > hi, under = uk < lo;  // all ones or all zeros, lane by lane
+        // kept where u passes a limit and the error does not drive it back (NaN: kept, as there)
+        const HalfBits kept = (over & ~(kpe_k <= zero)) | (under & ~(kpe_k >= zero));
+        sum = LaneDouble::select(kept, sum, summed);
+        return LaneDouble::select(over, hi, LaneDouble::select(under, lo, uk));
+      };
+      LaneDouble::halves(clamp(u.lo, kpe.lo, integral.lo, integral_.lo), clamp(u.hi, kpe.hi, integral.hi, integral_.hi))
+          .store(out);
     }
 
    private:
+    using Half = LaneDouble::Half;
+    using HalfBits = LaneDouble::HalfBits;
     struct Law {
       double kp, ti, td, tf, u_min, u_max;
       std::size_t setpoint_index;
