@@ -372,8 +372,7 @@ Eigen::MatrixXd deterministic_response(const ClosedLoop& loop, const Experiment&
     if (sp[static_cast<std::size_t>(t)] != sp[static_cast<std::size_t>(t - 1)]) last_event = t;
   for (const auto& j : loop.jumps) last_event = std::max(last_event, j.at);
   Eigen::MatrixXd z(T, P);
-  std::vector<double> x(static_cast<std::size_t>(N), 0.0), next(static_cast<std::size_t>(N)),
-      out(static_cast<std::size_t>(P));
+  std::vector<double> x(static_cast<std::size_t>(N), 0.0), next(static_cast<std::size_t>(N));
   std::size_t j = 0;
   int still = 0;  // samples in a row with x unchanged to rounding
   for (long t = 0; t < T; ++t) {
@@ -382,10 +381,9 @@ Eigen::MatrixXd deterministic_response(const ClosedLoop& loop, const Experiment&
         for (int i = 0; i < N; ++i) x[static_cast<std::size_t>(i)] += loop.jumps[j].dx(i);
     // z(t) = C x + Dr r and x(t+1) = A x + Br r, each row summed over x and then over r
     const double* r = sp.data() + t;
-    std::fill(out.begin(), out.end(), 0.0);
-    accumulate_row_products(C.data(), P, N, x.data(), 1, out.data(), 1);
-    accumulate_row_products(Dr.data(), P, R, r, 1, out.data(), 1);
-    for (int o = 0; o < P; ++o) z(t, o) = out[static_cast<std::size_t>(o)];
+    z.row(t).setZero();
+    accumulate_row_products(C.data(), P, N, x.data(), 1, &z(t, 0), T);  // z is column-major: row t at stride T
+    accumulate_row_products(Dr.data(), P, R, r, 1, &z(t, 0), T);
     std::fill(next.begin(), next.end(), 0.0);
     accumulate_row_products(A.data(), N, N, x.data(), 1, next.data(), 1);
     accumulate_row_products(Br.data(), N, R, r, 1, next.data(), 1);

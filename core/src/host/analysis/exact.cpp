@@ -226,15 +226,14 @@ Metrics expected_metrics(const ClosedLoop& cl, const Experiment& e) {
     // the 0 that max(0, ∞ − ∞) made (issue 24 §5)
     mo[q].expected_variance = std::isfinite(v) ? std::max(0.0, v) : std::numeric_limits<double>::infinity();
   }
-  const Moments& me = mo[0];
-  m["var_e"] = me.expected_variance;
+  m["var_e"] = mo[0].expected_variance;
   m["var_e_true"] = mo[1].expected_variance;
   m["var_u"] = mo[2].expected_variance;
   m["var_du"] = mo[3].expected_variance;
   m["var_pred"] = mo[4].expected_variance;
   CompensatedSum iae, ise;
   for (long t = a; t < b; ++t) {
-    const double mt = mean(t, Out::e), vt = me.var_t[static_cast<std::size_t>(t)];
+    const double mt = mean(t, Out::e), vt = mo[0].var_t[static_cast<std::size_t>(t)];
     iae.add(mean_abs_normal(mt, vt));
     ise.add(mt * mt + vt);
   }
