@@ -69,7 +69,13 @@ find_package(TBB REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
+# OpenCV's freetype module only for the test that the plots' text is drawn
+# as it draws it (tests/unit/font_face_test.cpp); the reports use FreeType
+# and HarfBuzz directly (reports/src/font_face.hpp says why).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc freetype)
+find_package(Freetype 2.10 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HarfBuzz REQUIRED IMPORTED_TARGET harfbuzz>=2.6)
 find_package(PNG 1.6 REQUIRED)
 find_package(SQLite3 3.31 REQUIRED)   # result stores (core/src/host/grid/result_store.hpp)
 find_package(NLopt 2.7 REQUIRED CONFIG)  # `delaylab tune` (core/src/host/tune/)

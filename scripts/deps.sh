@@ -13,11 +13,12 @@ packages=(
   libtomlplusplus-dev    # experiment files
   libcli11-dev           # command line
   nlohmann-json3-dev     # summary.json, --json outputs
-  # Off-screen plots link only OpenCV's core, imgproc and freetype modules.
-  # freetype ships only in libopencv-contrib-dev, which depends on every
-  # OpenCV -dev package, and OpenCVConfig.cmake only in libopencv-dev (which
-  # adds nothing else), so libopencv-core-dev and -imgproc-dev do not suffice.
+  # Off-screen plots link only OpenCV's core and imgproc modules; a test
+  # compares their text with OpenCV's freetype module, which ships only in
+  # libopencv-contrib-dev (it depends on every OpenCV -dev package), and
+  # OpenCVConfig.cmake only in libopencv-dev (which adds nothing else).
   libopencv-dev libopencv-contrib-dev
+  libfreetype-dev libharfbuzz-dev   # the plots' text: glyphs hinted, shaped and cached (reports/src/font_face.hpp)
   libpng-dev             # PNG encoding (reports), decoding in tests
   libsqlite3-dev         # result stores of grids (--resume, --shard, merge)
   libnlopt-cxx-dev       # delaylab tune: COBYLA, the constrained derivative-free search

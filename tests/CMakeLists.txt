@@ -52,6 +52,12 @@ if(TARGET test_plot)
   target_include_directories(test_plot PRIVATE ${PROJECT_SOURCE_DIR}/reports/src)
 endif()
 
+# The plots' text against OpenCV's FreeType module, which draws it the same (reports/src/font_face.hpp).
+if(TARGET test_font_face)
+  target_link_libraries(test_font_face PRIVATE delaylab_reports opencv_freetype)
+  target_include_directories(test_font_face PRIVATE ${PROJECT_SOURCE_DIR}/reports/src)
+endif()
+
 # The Riccati and Lyapunov tests compare with SLICOT (SB02OD, SB03MD) when
 # libslicot is installed (scripts/deps.sh installs it).
 find_library(DELAYLAB_SLICOT_LIBRARY NAMES slicot)

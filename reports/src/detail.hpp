@@ -4,8 +4,9 @@
 #include "delaylab/reports/palette.hpp"
 #include "delaylab/reports/plot.hpp"
 
+#include "font_face.hpp"
+
 #include <opencv2/core.hpp>
-#include <opencv2/freetype.hpp>
 
 #include <string>
 #include <unordered_map>
@@ -42,6 +43,10 @@ inline const Font title_font{22, Weight::bold};
 inline const Font label_font{16};
 inline const Font tick_font{14};
 
+/// The font file's path: DELAYLAB_FONT_DIR first, then the usual folders;
+/// throws PlotError naming plot_name, and what to install, when none has it.
+std::filesystem::path find_font(const std::string& file, const std::string& plot_name);
+
 /// DejaVu Sans regular and bold, loaded once per thread.
 class Text {
  public:
@@ -63,12 +68,12 @@ class Text {
   /// per-channel minimum).
   cv::Rect draw_vertical(cv::Mat& img, const std::string& s, cv::Point at, const Font& f) const;
 
-  Text(cv::Ptr<cv::freetype::FreeType2> regular, cv::Ptr<cv::freetype::FreeType2> bold)
+  Text(std::unique_ptr<FontFace> regular, std::unique_ptr<FontFace> bold)
       : regular_(std::move(regular)), bold_(std::move(bold)) {}
 
  private:
-  [[nodiscard]] cv::freetype::FreeType2& face(Weight w) const { return w == Weight::bold ? *bold_ : *regular_; }
-  cv::Ptr<cv::freetype::FreeType2> regular_, bold_;
+  [[nodiscard]] FontFace& face(Weight w) const { return w == Weight::bold ? *bold_ : *regular_; }
+  std::unique_ptr<FontFace> regular_, bold_;  // their caches change as they draw: the thread's own
   // Widths measured so far, by weight, size and text: fitting a figure's
   // texts measures the same strings again and again (each candidate size
   // and wrapping, each layout pass), and every measurement shapes the text

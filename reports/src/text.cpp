@@ -22,6 +22,8 @@ std::vector<fs::path> font_dirs() {
   return dirs;
 }
 
+}  // namespace
+
 fs::path find_font(const std::string& file, const std::string& plot_name) {
   std::string looked;
   for (const auto& dir : font_dirs()) {
@@ -34,13 +36,13 @@ fs::path find_font(const std::string& file, const std::string& plot_name) {
                                  "DELAYLAB_FONT_DIR to a folder that holds " + file);
 }
 
-cv::Ptr<cv::freetype::FreeType2> load(const std::string& file, const std::string& plot_name) {
+namespace {
+
+std::unique_ptr<FontFace> load(const std::string& file, const std::string& plot_name) {
   const fs::path path = find_font(file, plot_name);
   try {
-    auto face = cv::freetype::createFreeType2();
-    face->loadFontData(path.string(), 0);
-    return face;
-  } catch (const cv::Exception& e) {
+    return std::make_unique<FontFace>(path);
+  } catch (const std::runtime_error& e) {
     throw PlotError(plot_name, "cannot load font " + path.string() + ": " + e.what());
   }
 }
@@ -58,8 +60,7 @@ int Text::width(const std::string& s, const Font& f) const {
   if (s.empty()) return 0;
   std::string key = std::to_string(f.height_px) + (f.weight == Weight::bold ? 'b' : 'r') + s;
   if (const auto it = widths_.find(key); it != widths_.end()) return it->second;
-  int baseline = 0;
-  const int w = face(f.weight).getTextSize(s, f.height_px, -1, &baseline).width;
+  const int w = face(f.weight).width(s, f.height_px);
   if (widths_.size() >= 100000) widths_.clear();  // a long suite's texts: bounded memory
   widths_.emplace(std::move(key), w);
   return w;
@@ -77,7 +78,7 @@ cv::Rect Text::draw(cv::Mat& img, const std::string& s, cv::Point at, const Font
     case VAlign::baseline: break;
     case VAlign::bottom: baseline -= descent(f); break;
   }
-  face(f.weight).putText(img, s, {x, baseline}, f.height_px, f.color, -1, cv::LINE_AA, true);
+  face(f.weight).draw(img, s, {x, baseline}, f.height_px, f.color);
   return {x, baseline - ascent(f), w, ascent(f) + descent(f)};
 }
 

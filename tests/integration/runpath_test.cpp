@@ -128,6 +128,9 @@ TEST_CASE("runpath: --version and plugins load few libraries and no OpenCV, a ru
   CHECK_FALSE(any_contains(loaded_by({"plugins"}, dir), "opencv"));
   const auto run = loaded_by({"run", "plotted.toml", "--out", "out", "-q"}, dir);
   CHECK(any_contains(run, "libdelaylab_report.so"));
-  CHECK(any_contains(run, "libopencv_freetype"));
+  CHECK(any_contains(run, "libopencv_imgproc"));
+  CHECK(any_contains(run, "libfreetype"));
+  CHECK(any_contains(run, "libharfbuzz"));
+  CHECK_FALSE(any_contains(run, "libopencv_freetype"));  // the text is FreeType's and HarfBuzz's (reports/src/font_face.hpp)
   CHECK(fs::is_regular_file(dir / "out" / "ts.png"));
 }
