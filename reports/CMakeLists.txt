@@ -11,12 +11,14 @@ target_include_directories(delaylab_reports PUBLIC
 target_include_directories(delaylab_reports SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 # The public headers use cv::Mat, cv::Rect and cv::Point2d (opencv_core);
 # imgproc is public too, as users of a rendered cv::Mat (and our tests)
-# convert images. FreeType and HarfBuzz (the text) stay private, and PNGs are encoded with libpng:
+# convert images. FreeType and HarfBuzz (the text) and zlib (the PNGs, src/png.cpp) stay private:
 # OpenCV's image-codec module would bring GDAL, poppler, HDF5 and a hundred
 # more libraries into every process that draws.
 target_link_libraries(delaylab_reports
   PUBLIC opencv_core opencv_imgproc
-  PRIVATE Freetype::Freetype PkgConfig::HarfBuzz PNG::PNG)
+  PRIVATE Freetype::Freetype PkgConfig::HarfBuzz ZLIB::ZLIB TBB::tbb)
+# the PNG bands are compressed in parallel by core's one fork-join helper (header-only)
+target_include_directories(delaylab_reports PRIVATE ${PROJECT_SOURCE_DIR}/core/src/host/support)
 set_target_properties(delaylab_reports PROPERTIES
   OUTPUT_NAME delaylab_reports EXPORT_NAME reports
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})

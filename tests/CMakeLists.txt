@@ -47,7 +47,7 @@ endif()
 
 # The plot and report tests decode PNGs with libpng (tests/support/png_read.hpp).
 if(TARGET test_plot)
-  target_link_libraries(test_plot PRIVATE delaylab_reports PNG::PNG)
+  target_link_libraries(test_plot PRIVATE delaylab_reports PNG::PNG TBB::tbb)  # TBB: the PNG bands on one thread and on two
   # the tick labels are internal to the library (reports/src/detail.hpp)
   target_include_directories(test_plot PRIVATE ${PROJECT_SOURCE_DIR}/reports/src)
 endif()

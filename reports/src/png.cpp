@@ -1,8 +1,10 @@
 #include "delaylab/reports/heatmap.hpp"
 #include "delaylab/reports/plot.hpp"
 
-#include <png.h>
-#include <zlib.h>  // Z_BEST_SPEED, Z_RLE (libpng-dev depends on zlib1g-dev)
+#include "parallel.hpp"  // core/src/host/support, header-only
+
+#include <tbb/task_arena.h>
+#include <zlib.h>
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -10,7 +12,6 @@
 #include <atomic>
 #include <cerrno>
 #include <system_error>
-#include <csetjmp>
 #include <cstring>
 #include <cstdint>
 #include <fstream>
@@ -24,78 +25,104 @@ namespace delaylab::reports {
 
 namespace {
 
-// Where libpng's callbacks write: the encoded bytes, and the message of the
-// first error.
-struct PngSink {
-  std::vector<unsigned char>* bytes = nullptr;
-  char error[200] = {};
+// PNG (ISO/IEC 15948) written here rather than by libpng: libpng filters and
+// compresses the rows on one thread, and its filter pass alone took a third
+// as long as zlib did. The image is cut into bands of rows, each filtered and
+// deflated on its own, in parallel, and the bands' streams joined into the
+// one zlib stream of the image data, as pigz joins them: every band but the
+// last ends on a byte boundary (Z_SYNC_FLUSH), and the checksum of the whole
+// is combined from the bands' (adler32_combine). The bands are the same for
+// any number of threads, so the bytes are too.
+constexpr int band_rows = 64;
+constexpr std::size_t idat_max = std::size_t{1} << 16;  // data bytes per IDAT chunk
+
+void put32(std::vector<unsigned char>& out, std::uint32_t v) {
+  for (int shift = 24; shift >= 0; shift -= 8) out.push_back(static_cast<unsigned char>(v >> shift));
+}
+
+// A chunk: its length, type, data and the CRC-32 of type and data.
+void put_chunk(std::vector<unsigned char>& out, const char (&type)[5], const unsigned char* data, std::size_t size) {
+  put32(out, static_cast<std::uint32_t>(size));
+  const std::size_t at = out.size();
+  out.insert(out.end(), type, type + 4);
+  if (size > 0) out.insert(out.end(), data, data + size);
+  const uLong crc = crc32_z(crc32(0L, Z_NULL, 0), out.data() + at, out.size() - at);
+  put32(out, static_cast<std::uint32_t>(crc));
+}
+
+// One band's rows as PNG stores them: each row its filter type, 1 (Sub: each
+// byte less the byte of the pixel to its left), then the filtered bytes, in
+// RGB(A) order where OpenCV keeps blue first. Sub leaves runs of zeros
+// wherever a row is flat, which zlib's run-length matching takes in long
+// strides.
+template <int C>
+void filter_row(const unsigned char* in, unsigned char* out, int width) {
+  // the channels in PNG's order: red, green, blue (and alpha) from OpenCV's blue, green, red (and alpha)
+  constexpr int order[4] = {C == 1 ? 0 : 2, 1, 0, 3};
+  unsigned char left[C] = {};
+  for (int x = 0; x < width; ++x, in += C, out += C)
+    for (int c = 0; c < C; ++c) {
+      const unsigned char v = in[order[c]];
+      out[c] = static_cast<unsigned char>(v - left[c]);
+      left[c] = v;
+    }
+}
+
+void filter_rows(const cv::Mat& image, int row0, int row1, std::vector<unsigned char>& out) {
+  const int channels = image.channels(), width = image.cols;
+  const std::size_t stride = 1 + static_cast<std::size_t>(width) * static_cast<std::size_t>(channels);
+  out.resize(stride * static_cast<std::size_t>(row1 - row0));
+  for (int y = row0; y < row1; ++y) {
+    unsigned char* o = out.data() + stride * static_cast<std::size_t>(y - row0);
+    *o = 1;
+    if (channels == 1) filter_row<1>(image.ptr(y), o + 1, width);
+    else if (channels == 3) filter_row<3>(image.ptr(y), o + 1, width);
+    else filter_row<4>(image.ptr(y), o + 1, width);
+  }
+}
+
+// One band's filtered rows deflated (raw, without zlib's header and
+// checksum: those are the whole image's), and their Adler-32.
+struct Band {
+  std::vector<unsigned char> deflated;
+  uLong adler = 1;
+  std::size_t size = 0;  // filtered bytes
+  bool failed = false;
 };
 
-void on_png_error(png_structp png, png_const_charp message) {
-  auto* sink = static_cast<PngSink*>(png_get_error_ptr(png));
-  std::strncpy(sink->error, message, sizeof sink->error - 1);
-  png_longjmp(png, 1);
-}
-
-void on_png_warning(png_structp, png_const_charp) {}  // nothing we write can warn; stderr stays ours
-
-void append_png_bytes(png_structp png, png_bytep data, png_size_t size) {
-  auto* sink = static_cast<PngSink*>(png_get_io_ptr(png));
-  bool out_of_memory = false;
-  try {
-    sink->bytes->insert(sink->bytes->end(), data, data + size);
-  } catch (const std::bad_alloc&) {
-    out_of_memory = true;  // png_error leaves by longjmp, which must not leave a catch block
+void deflate_band(const cv::Mat& image, int row0, int row1, bool last, Band& band) {
+  thread_local std::vector<unsigned char> rows;  // kept from band to band: fresh megabytes are new pages to clear
+  filter_rows(image, row0, row1, rows);
+  band.size = rows.size();
+  band.adler = adler32_z(adler32(0L, Z_NULL, 0), rows.data(), rows.size());
+  z_stream z{};
+  // zlib's fastest level with run-length matching, as plots of flat colour suit
+  if (deflateInit2(&z, Z_BEST_SPEED, Z_DEFLATED, -15, 8, Z_RLE) != Z_OK) {
+    band.failed = true;
+    return;
   }
-  if (out_of_memory) png_error(png, "out of memory");
-}
-
-// Encodes 8-bit rows of 1 (grey), 3 (BGR) or 4 (BGRA) channels into
-// sink.bytes; false with sink.error set on failure. libpng reports errors
-// by longjmp back into this frame, so nothing here has a destructor.
-// The settings are a fast encoder's (OpenCV's defaults): the SUB filter and
-// zlib's fastest level with run-length matching suit plots of flat colour.
-bool encode_rows(png_bytep* rows, png_uint_32 width, png_uint_32 height, int channels, const std::string& layout,
-                 PngSink& sink) {
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &sink, on_png_error, on_png_warning);
-  if (png == nullptr) {
-    std::strncpy(sink.error, "out of memory", sizeof sink.error - 1);
-    return false;
+  band.deflated.resize(deflateBound(&z, static_cast<uLong>(rows.size())) + 64);
+  z.next_in = rows.data();
+  z.avail_in = static_cast<uInt>(rows.size());
+  const int flush = last ? Z_FINISH : Z_SYNC_FLUSH;
+  for (std::size_t done = 0;;) {
+    z.next_out = band.deflated.data() + done;
+    z.avail_out = static_cast<uInt>(band.deflated.size() - done);
+    const int status = deflate(&z, flush);
+    done = band.deflated.size() - z.avail_out;
+    if (status == Z_STREAM_ERROR) {
+      band.failed = true;
+      break;
+    }
+    // finished when all is in and zlib had room to spare (a flush that
+    // filled the buffer may have more to write)
+    if (last ? status == Z_STREAM_END : z.avail_in == 0 && z.avail_out > 0) {
+      band.deflated.resize(done);
+      break;
+    }
+    band.deflated.resize(band.deflated.size() * 2);
   }
-  png_infop info = png_create_info_struct(png);
-  if (info == nullptr) {
-    png_destroy_write_struct(&png, nullptr);
-    std::strncpy(sink.error, "out of memory", sizeof sink.error - 1);
-    return false;
-  }
-  if (setjmp(png_jmpbuf(png))) {
-    png_destroy_write_struct(&png, &info);
-    return false;
-  }
-  png_set_write_fn(png, &sink, append_png_bytes, nullptr);
-  const int color_type = channels == 1 ? PNG_COLOR_TYPE_GRAY
-                         : channels == 3 ? PNG_COLOR_TYPE_RGB
-                                         : PNG_COLOR_TYPE_RGB_ALPHA;
-  png_set_IHDR(png, info, width, height, 8, color_type, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-               PNG_FILTER_TYPE_DEFAULT);
-  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
-  png_set_compression_level(png, Z_BEST_SPEED);
-  png_set_compression_strategy(png, Z_RLE);
-  // the figure's layout (plot.hpp), UTF-8 text before the image data
-  png_text text{};
-  if (!layout.empty()) {
-    text.compression = PNG_ITXT_COMPRESSION_NONE;
-    text.key = const_cast<png_charp>(layout_png_keyword);
-    text.text = const_cast<png_charp>(layout.c_str());
-    text.itxt_length = layout.size();
-    png_set_text(png, info, &text, 1);
-  }
-  png_write_info(png, info);
-  if (channels > 1) png_set_bgr(png);  // OpenCV keeps blue first
-  png_write_image(png, rows);
-  png_write_end(png, info);
-  png_destroy_write_struct(&png, &info);
-  return true;
+  deflateEnd(&z);
 }
 
 }  // namespace
@@ -106,14 +133,49 @@ std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& p
   const int channels = image.channels();
   if (channels != 1 && channels != 3 && channels != 4)
     throw PlotError(plot_name, "PNG output needs 1, 3 or 4 channels, not " + std::to_string(channels));
-  std::vector<png_bytep> rows(static_cast<std::size_t>(image.rows));
-  for (int y = 0; y < image.rows; ++y) rows[static_cast<std::size_t>(y)] = const_cast<png_bytep>(image.ptr(y));
-  std::vector<unsigned char> bytes;
-  PngSink sink{&bytes};
-  if (!encode_rows(rows.data(), static_cast<png_uint_32>(image.cols), static_cast<png_uint_32>(image.rows), channels,
-                   layout, sink))
-    throw PlotError(plot_name, std::string("PNG encoding failed: ") + sink.error);
-  return bytes;
+  const std::size_t bands = static_cast<std::size_t>((image.rows + band_rows - 1) / band_rows);
+  std::vector<Band> band(bands);
+  // Isolated: a thread waiting here for the other bands takes only bands,
+  // not another plot, whose drawing would reuse this thread's canvas (being
+  // encoded here).
+  tbb::this_task_arena::isolate([&] {
+    parallel_for_each(std::size_t{0}, bands, [&](std::size_t b) {
+      const int row0 = static_cast<int>(b) * band_rows;
+      deflate_band(image, row0, std::min(image.rows, row0 + band_rows), b + 1 == bands, band[b]);
+    });
+  });
+  for (const Band& b : band)
+    if (b.failed) throw PlotError(plot_name, "PNG encoding failed: zlib could not compress the image");
+
+  std::vector<unsigned char> out = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  // IHDR: width, height, bit depth 8, colour type (0 grey, 2 RGB, 6 RGBA), deflate, adaptive filtering, no interlace
+  std::vector<unsigned char> header;
+  put32(header, static_cast<std::uint32_t>(image.cols));
+  put32(header, static_cast<std::uint32_t>(image.rows));
+  const unsigned char colour_type = channels == 1 ? 0 : channels == 3 ? 2 : 6;
+  header.insert(header.end(), {8, colour_type, 0, 0, 0});
+  put_chunk(out, "IHDR", header.data(), header.size());
+  // the figure's layout (plot.hpp), UTF-8 text before the image data: keyword,
+  // NUL, not compressed (0, 0), no language tag, no translated keyword, text
+  if (!layout.empty()) {
+    std::vector<unsigned char> text(layout_png_keyword, layout_png_keyword + std::strlen(layout_png_keyword));
+    text.insert(text.end(), {0, 0, 0, 0, 0});
+    text.insert(text.end(), layout.begin(), layout.end());
+    put_chunk(out, "iTXt", text.data(), text.size());
+  }
+  // the zlib stream: its header (deflate, 32 KB window, fastest level), the
+  // bands, and the Adler-32 of all the filtered bytes
+  std::vector<unsigned char> stream = {0x78, 0x01};
+  uLong adler = band.front().adler;
+  for (std::size_t b = 0; b < bands; ++b) {
+    stream.insert(stream.end(), band[b].deflated.begin(), band[b].deflated.end());
+    if (b > 0) adler = adler32_combine(adler, band[b].adler, static_cast<z_off_t>(band[b].size));
+  }
+  put32(stream, static_cast<std::uint32_t>(adler));
+  for (std::size_t at = 0; at < stream.size(); at += idat_max)
+    put_chunk(out, "IDAT", stream.data() + at, std::min(idat_max, stream.size() - at));
+  put_chunk(out, "IEND", nullptr, 0);
+  return out;
 }
 
 std::string read_layout_json(const std::filesystem::path& png) {

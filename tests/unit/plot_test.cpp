@@ -12,6 +12,8 @@
 #include <catch2/catch.hpp>
 
 #include <opencv2/imgproc.hpp>
+#include <png.h>
+#include <tbb/task_arena.h>
 
 #include <unistd.h>
 
@@ -306,6 +308,52 @@ TEST_CASE("PNG encoding is lossless for grey, BGR and BGRA images, also of a reg
              Catch::Contains("plot 'two': PNG output needs 1, 3 or 4 channels, not 2"));
   CHECK_THAT(error_of([&] { (void)encode_png(cv::Mat(), "none"); }), Catch::Contains("cannot encode an empty image"));
   fs::remove_all(dir);
+}
+
+namespace {
+// A PNG's pixels in its own format (grey, BGR or BGRA, alpha as it is), by
+// libpng's reader from memory.
+cv::Mat decode_as(const std::vector<unsigned char>& png, int channels, std::string& why) {
+  png_image image{};
+  image.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_memory(&image, png.data(), png.size())) return why = image.message, cv::Mat();
+  image.format = channels == 1 ? PNG_FORMAT_GRAY : channels == 3 ? PNG_FORMAT_BGR : PNG_FORMAT_BGRA;
+  cv::Mat out(static_cast<int>(image.height), static_cast<int>(image.width), CV_8UC(channels));
+  if (!png_image_finish_read(&image, nullptr, out.data, static_cast<png_int_32>(out.step[0]), nullptr))
+    return why = image.message, png_image_free(&image), cv::Mat();
+  return out;
+}
+}  // namespace
+
+TEST_CASE("PNG encoding in bands: every pixel back, alpha and grey too, at every size around a band's edge, "
+          "the same bytes on any number of threads", "[plot][png]") {
+  // The encoder deflates bands of 64 rows in parallel and joins them
+  // (reports/src/png.cpp): flat rows and noise, so that runs cross the bands'
+  // edges and the flushes between them.
+  cv::RNG rng(29);
+  for (const cv::Size size : {cv::Size(1, 1), cv::Size(1, 200), cv::Size(300, 1), cv::Size(65, 63), cv::Size(17, 64),
+                              cv::Size(129, 65), cv::Size(200, 128), cv::Size(640, 129), cv::Size(1200, 800)})
+    for (const int channels : {1, 3, 4}) {
+      INFO(size.width << " × " << size.height << ", " << channels << " channel(s)");
+      cv::Mat image(size, CV_8UC(channels), cv::Scalar::all(255));
+      cv::Mat noisy = image(cv::Rect(0, size.height / 3, size.width, std::max(1, size.height / 3)));
+      rng.fill(noisy, cv::RNG::UNIFORM, 0, 256);
+      cv::line(image, {0, 0}, {size.width, size.height}, cv::Scalar(40, 90, 200, 128), 3, cv::LINE_AA);
+      std::vector<unsigned char> one, two;
+      tbb::task_arena(1).execute([&] { one = encode_png(image, "bands", "{\"size\": [1, 1]}"); });
+      tbb::task_arena(2).execute([&] { two = encode_png(image, "bands", "{\"size\": [1, 1]}"); });
+      CHECK(one == two);
+      std::string why;
+      const cv::Mat back = decode_as(one, channels, why);
+      INFO(why);
+      REQUIRE(back.size() == image.size());
+      CHECK(cv::norm(back, image, cv::NORM_INF) == 0);
+    }
+  // the layout chunk is found before the image data, as index.html reads it
+  const fs::path file = scratch_dir() / "bands" / "layout.png";
+  write_png(cv::Mat(130, 90, CV_8UC3, cv::Scalar(1, 2, 3)), file, "bands", "{\"size\": [90, 130]}");
+  CHECK(read_layout_json(file) == "{\"size\": [90, 130]}");
+  fs::remove_all(file.parent_path());
 }
 
 TEST_CASE("atomic write leaves the final file and no temporary file", "[plot][png]") {
