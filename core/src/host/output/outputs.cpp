@@ -19,11 +19,19 @@ namespace {
 // Ten significant digits, as printf's "%.10g" writes them: std::to_chars with
 // a precision is specified to give printf's text, at a fraction of its cost
 // (cells.csv holds a number per run and metric: 30 000 of them for Fig. 4).
-std::string num(double v) {
-  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+void append_num(std::string& out, double v) {
+  if (!std::isfinite(v)) {
+    out += std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+    return;
+  }
   char buf[32];
   const auto end = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 10).ptr;
-  return std::string(buf, end);
+  out.append(buf, end);
+}
+std::string num(double v) {
+  std::string out;
+  append_num(out, v);
+  return out;
 }
 std::string coord(const nlohmann::json& j) {
   if (j.is_null()) return "";
@@ -87,15 +95,42 @@ std::string cells_csv(const Grid& grid, const GridResult& result,
     }
     return out;
   }
+  // A row per run: what it repeats of its cell (the axes' coordinates, the
+  // cell's own metrics) is formatted once a cell, the rest straight into
+  // `out`; the same text as csv_line(fields) gives (numbers, statuses and
+  // seeds need no quotes).
+  std::vector<std::string> repeated_before(grid.cells.size()), repeated_after(grid.cells.size());
+  std::vector<char> formatted(grid.cells.size(), 0);
+  const auto join = [](const std::vector<std::string>& f) {
+    std::string text;
+    for (const auto& x : f) text += ',', append_csv_field(text, x);
+    return text;
+  };
   for (const RunRecord& r : result.runs) {
     if (r.status.code == RunStatus::Code::not_run && r.replicate > 0) continue;  // one row for the cell
-    fields = {std::to_string(r.cell), std::to_string(r.replicate)};
-    axes_of(r.cell);
-    fields.insert(fields.end(), {std::to_string(r.key), status_name(r.status.code)});
-    for (std::size_t m = 0; m < Metrics::count; ++m)
-      fields.push_back(r.status.code == RunStatus::Code::not_run ? std::string() : num(r.metrics[m]));
-    cell_columns(r.cell);
-    out += csv_line(fields);
+    if (!formatted[r.cell]) {
+      fields.clear();
+      axes_of(r.cell);
+      repeated_before[r.cell] = join(fields);
+      fields.clear();
+      cell_columns(r.cell);
+      repeated_after[r.cell] = join(fields);
+      formatted[r.cell] = 1;
+    }
+    out += std::to_string(r.cell);
+    out += ',';
+    out += std::to_string(r.replicate);
+    out += repeated_before[r.cell];
+    out += ',';
+    out += std::to_string(r.key);
+    out += ',';
+    out += status_name(r.status.code);
+    for (std::size_t m = 0; m < Metrics::count; ++m) {
+      out += ',';
+      if (r.status.code != RunStatus::Code::not_run) append_num(out, r.metrics[m]);
+    }
+    out += repeated_after[r.cell];
+    out += '\n';
   }
   return out;
 }

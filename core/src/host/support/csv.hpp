@@ -14,6 +14,8 @@ namespace delaylab {
 
 // `field`, quoted when it needs to be.
 std::string csv_field(std::string_view field);
+// The same, appended to `out`.
+void append_csv_field(std::string& out, std::string_view field);
 
 // The fields joined by commas, each quoted when it needs to be, and "\n".
 std::string csv_line(const std::vector<std::string>& fields);
