@@ -1,13 +1,16 @@
 // Runs in lanes (<delaylab/lanes.hpp>; docs/architecture.md, "Lanes"): the
 // loop of engine.hpp for lane_width replicates of one cell at once, each
 // plugin call serving every lane. A plugin without lanes runs as lane_width
-// instances of itself (the adapters below). Only the clean case runs here:
+// instances of itself (scalar_lanes.hpp). Only the clean case runs here:
 // the first non-finite value, divergence or exception in any lane ends the
 // lanes' run, and the caller runs each replicate with Engine::run_into, the
 // definition of a run, which then reports what happened exactly as it always
 // does. A lane's arithmetic is the scalar run's, so a clean lane records bit
 // for bit what run_into records.
 #include "engine.hpp"
+#include "scalar_lanes.hpp"
+
+#include <emmintrin.h>  // SSE2, the x86-64 baseline
 
 #include <algorithm>
 #include <cmath>
@@ -26,12 +29,18 @@ using Half = LaneDouble::Half;
 // In each lane, 0 for a finite x and NaN for an infinite or NaN one.
 Half nan_unless_finite(Half x) noexcept { return x - x; }
 
+// The tests below are SSE2's own instructions: written with vector
+// operators, GCC 12 took the and-ed masks apart into the two lanes and built
+// them again, one scalar at a time, before the test.
+__m128d reg(Half x) noexcept { return __builtin_bit_cast(__m128d, x); }
+
 // Whether every lane of every half is a number: one compare a half, the
-// halves and-ed, one test of the two bits.
+// halves and-ed, one test of their sign bits (movmskpd).
 template <class... H>
-bool all_numbers(H... zero) noexcept {
-  const LaneDouble::HalfBits same = ((zero == zero) & ...);
-  return (same[0] & same[1]) != 0;
+bool all_numbers(Half zero, H... more) noexcept {
+  __m128d same = _mm_cmpeq_pd(reg(zero), reg(zero));
+  ((same = _mm_and_pd(same, _mm_cmpeq_pd(reg(more), reg(more)))), ...);
+  return _mm_movemask_pd(same) == 3;
 }
 
 // Whether v[0 … W−1] are all finite, and whether a[…] and b[…] all are.
@@ -73,8 +82,7 @@ bool passes(const double* y, const double* u, std::size_t samples, const std::ar
     m = LaneDouble::halves(larger(larger(yi.lo, ui.lo), m.lo), larger(larger(yi.hi, ui.hi), m.hi));
   }
   const LaneDouble b = LaneDouble::load(bound.data());
-  const LaneDouble::HalfBits over = (m.lo > b.lo) | (m.hi > b.hi);
-  return (over[0] | over[1]) != 0;
+  return _mm_movemask_pd(_mm_or_pd(_mm_cmpgt_pd(reg(m.lo), reg(b.lo)), _mm_cmpgt_pd(reg(m.hi), reg(b.hi)))) != 0;
 }
 
 // Each lane's substream `slot` (engine.cpp's slots: 0 plant, 1 predictor, 2 controller, 3 + j disturbance j).
@@ -87,112 +95,30 @@ std::array<RandomStream, W> lane_streams(std::span<const std::uint64_t, W> keys,
   return lane_streams(keys, slot, std::make_index_sequence<W>());
 }
 
-// lane_width scalar instances of a plugin, restarted (or built) with each lane's stream.
+// One role's lane object: the plugin's own, or lane_width instances of it
+// (scalar_lanes.hpp); `prototype`, the instance that made the lane object,
+// lives as long as it (it may refer to the instance) and keeps the plugin's
+// library loaded.
 template <class Interface>
-struct ScalarLanes {
-  std::array<Instance<Interface>, W> instances;
-  const PluginSpec* spec = nullptr;
-  const ArxModel* model = nullptr;
-  long samples = 0;
-  void restart_all(std::span<const RandomStream, W> streams) {
-    for (std::size_t k = 0; k < W; ++k) {
-      Instance<Interface>& slot = instances[k];
-      if (slot.get() && slot->restart(streams[k])) continue;
-      slot = PluginRegistry::create<Interface>(*spec->entry, BuildContext{spec->params, model, streams[k], samples});
-    }
-  }
-};
-
-class ScalarPlantLanes final : public PlantLanes, public ScalarLanes<Plant> {
- public:
-  void restart(std::span<const RandomStream, W> streams) override { restart_all(streams); }
-  void measure(const double* xi, double* y, double* y_true) override {
-    for (std::size_t k = 0; k < W; ++k) {
-      const Measurement m = instances[k]->measure(xi[k]);
-      y[k] = m.y, y_true[k] = m.y_true;
-    }
-  }
-  void advance(const double* u) override {
-    for (std::size_t k = 0; k < W; ++k) instances[k]->advance(u[k]);
-  }
-};
-
-class ScalarPredictorLanes final : public PredictorLanes, public ScalarLanes<Predictor> {
- public:
-  void restart(std::span<const RandomStream, W> streams) override { restart_all(streams); }
-  void update(const double* y, double* yhat, double* extra) override {
-    for (std::size_t k = 0; k < W; ++k) {
-      const Prediction& p = instances[k]->update(y[k]);
-      for (std::size_t i = 0; i < p.yhat.size(); ++i) yhat[i * W + k] = p.yhat[i];
-      for (std::size_t j = 0; j < p.extra.size(); ++j) extra[j * W + k] = p.extra[j];
-    }
-  }
-  void advance(const double* u) override {
-    for (std::size_t k = 0; k < W; ++k) instances[k]->advance(u[k]);
-  }
-};
-
-class ScalarControllerLanes final : public ControllerLanes, public ScalarLanes<Controller> {
- public:
-  std::size_t predictions = 0, extras = 0;  // d + 1 and E
-  void restart(std::span<const RandomStream, W> streams) override { restart_all(streams); }
-  void compute(long t, const double* y, std::span<const double> setpoint, const double* yhat, const double* extra,
-               double* u) override {
-    lane_values_.resize(W * (predictions + extras));
-    for (std::size_t k = 0; k < W; ++k) {  // lane k's ŷ and extra signals, as its own Prediction
-      double* mine = lane_values_.data() + k * (predictions + extras);
-      for (std::size_t i = 0; i < predictions; ++i) mine[i] = yhat[i * W + k];
-      for (std::size_t j = 0; j < extras; ++j) mine[predictions + j] = extra[j * W + k];
-      const Prediction p{std::span<const double>(mine, predictions), std::span<const double>(mine + predictions, extras)};
-      u[k] = instances[k]->compute(ControlInput{t, y[k], setpoint, &p});
-    }
-  }
-
- private:
-  std::vector<double> lane_values_;
-};
-
-class ScalarDisturbanceLanes final : public DisturbanceLanes, public ScalarLanes<Disturbance> {
- public:
-  void restart(std::span<const RandomStream, W> streams) override { restart_all(streams); }
-  void values(long t0, std::span<double> out) override {
-    const std::size_t len = out.size() / W;
-    lane_values_.resize(len);
-    for (std::size_t k = 0; k < W; ++k) {
-      instances[k]->values(t0, lane_values_);
-      for (std::size_t i = 0; i < len; ++i) out[i * W + k] = lane_values_[i];
-    }
-  }
-
- private:
-  std::vector<double> lane_values_;
-};
-
-// One role's lane object: the plugin's own, or the scalar adapter; `prototype`,
-// the instance that made the lane object, lives as long as it (it may refer to
-// the instance) and keeps the plugin's library loaded.
-template <class Interface, class Lanes, class Adapter>
 struct Role {
   Instance<Interface> prototype;
-  std::unique_ptr<Lanes> own;  // from Interface::lanes
-  Adapter adapter;
-  Lanes& lanes() noexcept { return own ? *own : static_cast<Lanes&>(adapter); }
+  std::unique_ptr<typename LanesOf<Interface>::type> own;
+  typename LanesOf<Interface>::type& lanes() noexcept { return *own; }
 
-  void build(const PluginSpec& spec, const ArxModel* model, long samples, const RandomStream& stream) {
+  void build(const PluginSpec& spec, const ArxModel* model, long samples, const RandomStream& stream,
+             std::size_t predictions = 0, std::size_t extras = 0) {
     prototype = PluginRegistry::create<Interface>(*spec.entry, BuildContext{spec.params, model, stream, samples});
     own = prototype->lanes();
-    adapter.spec = &spec;
-    adapter.model = model;
-    adapter.samples = samples;
+    if (!own) own = scalar_lanes<Interface>(spec, model, samples, predictions, extras);
   }
 };
 }  // namespace
 
 struct LaneInstances {
-  Role<Plant, PlantLanes, ScalarPlantLanes> plant;
-  Role<Predictor, PredictorLanes, ScalarPredictorLanes> predictor;
-  Role<Controller, ControllerLanes, ScalarControllerLanes> controller;
-  std::vector<std::unique_ptr<Role<Disturbance, DisturbanceLanes, ScalarDisturbanceLanes>>> disturbances;
+  Role<Plant> plant;
+  Role<Predictor> predictor;
+  Role<Controller> controller;
+  std::vector<std::unique_ptr<Role<Disturbance>>> disturbances;
   int delay = 0;
   std::size_t extras = 0;
 };
@@ -238,13 +164,12 @@ bool Engine::run_lanes(std::span<const std::uint64_t, W> keys, LaneWorkspace& ws
       LaneInstances& in = *ws.instances;
       in.plant.build(e.plant, nullptr, T, RandomStream(keys[0]).substream(0));
       in.predictor.build(e.predictor, &e.design_model, T, RandomStream(keys[0]).substream(1));
-      in.controller.build(e.controller, &e.design_model, T, RandomStream(keys[0]).substream(2));
       in.delay = in.predictor.prototype->delay();
       in.extras = in.predictor.prototype->extra_signals().size();
-      in.controller.adapter.predictions = static_cast<std::size_t>(in.delay) + 1;
-      in.controller.adapter.extras = in.extras;
+      in.controller.build(e.controller, &e.design_model, T, RandomStream(keys[0]).substream(2),
+                          static_cast<std::size_t>(in.delay) + 1, in.extras);
       for (std::size_t j = 0; j < D; ++j) {
-        in.disturbances.push_back(std::make_unique<Role<Disturbance, DisturbanceLanes, ScalarDisturbanceLanes>>());
+        in.disturbances.push_back(std::make_unique<Role<Disturbance>>());
         in.disturbances.back()->build(e.disturbances[j], nullptr, T, RandomStream(keys[0]).substream(3 + j));
       }
       ws.names_.assign(Trace::fixed_names.begin(), Trace::fixed_names.end());
