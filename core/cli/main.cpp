@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -90,6 +91,31 @@ std::string nearest_option(const CLI::App& app, int argc, char** argv) {
     return "`" + std::string(argv[1]) + "` has no option '" + word + "'; did you mean '" + near + "'?";
   }
   return {};
+}
+
+}  // namespace
+
+namespace {
+
+// A finished command's exit status, and the process's end: its outputs are
+// written and closed (a generation is committed before its command
+// returns), so nothing is left to do but give back memory and unload the
+// libraries, which the kernel does at once for a process that ends. Ending
+// here skips doing it one block and one library at a time (for W1, 3–4 ms,
+// mostly unmapping the plugins and OpenCV); stdout and stderr are flushed
+// first. Sanitizer builds end normally: their leak check runs at exit.
+int finished(int code) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  return code;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+  return code;
+#endif
+#endif
+  std::cout.flush();
+  std::cerr.flush();
+  std::fflush(nullptr);
+  std::_Exit(code);
 }
 
 }  // namespace
@@ -307,16 +333,16 @@ int main(int argc, char** argv) {
   // run and suite stop cleanly on SIGINT / SIGTERM; the other commands just end
   if (*run_cmd || *suite_cmd || *merge_cmd || *diff_cmd) install_interrupt_handlers();
   try {
-    if (*run_cmd) return command_run(run, common);
+    if (*run_cmd) return finished(command_run(run, common));
     if (*validate_cmd) return command_validate(validate, common);
     if (*plugins_cmd) return command_plugins(plugins_json, common);
     if (*describe_cmd) return command_describe(describe, common);
     if (*check_cmd) return command_check_plugin(check, common);
     if (*examples_cmd) return command_examples(common);
     if (*analyze_cmd) return command_analyze(analyze, analyze_json, analyze_select, common);
-    if (*suite_cmd) return command_suite(suite_dir, suite, common);
+    if (*suite_cmd) return finished(command_suite(suite_dir, suite, common));
     if (*tune_cmd) return command_tune(tune, common);
-    if (*merge_cmd) return command_merge(merge_out, merge_stores, merge, common);
+    if (*merge_cmd) return finished(command_merge(merge_out, merge_stores, merge, common));
     if (*diff_cmd) return command_diff(diff, common);
   } catch (const Interrupted& e) {
     if (::isatty(2)) std::cerr << '\n';  // below the progress bar
