@@ -19,7 +19,7 @@ packages=(
   # OpenCVConfig.cmake only in libopencv-dev (which adds nothing else).
   libopencv-dev libopencv-contrib-dev
   libfreetype-dev libharfbuzz-dev   # the plots' text: glyphs hinted, shaped and cached (reports/src/font_face.hpp)
-  libpng-dev             # PNG encoding (reports), decoding in tests
+  libpng-dev             # decoding PNGs in tests (the reports write them with zlib: reports/src/png.cpp)
   libsqlite3-dev         # result stores of grids (--resume, --shard, merge)
   libnlopt-cxx-dev       # delaylab tune: COBYLA, the constrained derivative-free search
   libjemalloc-dev        # the delaylab command's allocator (core/cli/allocator.cpp)
