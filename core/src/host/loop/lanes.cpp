@@ -102,8 +102,8 @@ std::array<RandomStream, W> lane_streams(std::span<const std::uint64_t, W> keys,
 template <class Interface>
 struct Role {
   Instance<Interface> prototype;
-  std::unique_ptr<typename LanesOf<Interface>::type> own;
-  typename LanesOf<Interface>::type& lanes() noexcept { return *own; }
+  std::unique_ptr<LanesOf<Interface>> own;
+  LanesOf<Interface>& lanes() noexcept { return *own; }
 
   void build(const PluginSpec& spec, const ArxModel* model, long samples, const RandomStream& stream,
              std::size_t predictions = 0, std::size_t extras = 0) {

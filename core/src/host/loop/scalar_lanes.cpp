@@ -2,6 +2,7 @@
 
 #include <array>
 #include <span>
+#include <type_traits>
 #include <vector>
 
 namespace delaylab {
@@ -90,36 +91,26 @@ class ScalarDisturbanceLanes final : public DisturbanceLanes, public ScalarLanes
   std::vector<double> lane_values_;
 };
 
-template <class Interface>
-struct AdapterOf;
-template <>
-struct AdapterOf<Plant> {
-  using type = ScalarPlantLanes;
-};
-template <>
-struct AdapterOf<Predictor> {
-  using type = ScalarPredictorLanes;
-};
-template <>
-struct AdapterOf<Controller> {
-  using type = ScalarControllerLanes;
-};
-template <>
-struct AdapterOf<Disturbance> {
-  using type = ScalarDisturbanceLanes;
-};
 }  // namespace
 
 template <class Interface>
-std::unique_ptr<typename LanesOf<Interface>::type> scalar_lanes(const PluginSpec& spec, const ArxModel* model,
-                                                                long samples, std::size_t predictions,
-                                                                std::size_t extras) {
-  auto lanes = std::make_unique<typename AdapterOf<Interface>::type>();
-  lanes->spec = &spec;
-  lanes->model = model;
-  lanes->samples = samples;
-  if constexpr (std::is_same_v<Interface, Controller>) lanes->predictions = predictions, lanes->extras = extras;
-  return lanes;
+std::unique_ptr<LanesOf<Interface>> scalar_lanes(const PluginSpec& spec, const ArxModel* model, long samples,
+                                                 std::size_t predictions, std::size_t extras) {
+  const auto made = [&]<class Adapter>(std::unique_ptr<Adapter> lanes) {
+    lanes->spec = &spec;
+    lanes->model = model;
+    lanes->samples = samples;
+    return lanes;
+  };
+  if constexpr (std::is_same_v<Interface, Plant>) return made(std::make_unique<ScalarPlantLanes>());
+  if constexpr (std::is_same_v<Interface, Predictor>) return made(std::make_unique<ScalarPredictorLanes>());
+  if constexpr (std::is_same_v<Interface, Disturbance>) return made(std::make_unique<ScalarDisturbanceLanes>());
+  if constexpr (std::is_same_v<Interface, Controller>) {
+    auto lanes = made(std::make_unique<ScalarControllerLanes>());
+    lanes->predictions = predictions;
+    lanes->extras = extras;
+    return lanes;
+  }
 }
 
 template std::unique_ptr<PlantLanes> scalar_lanes<Plant>(const PluginSpec&, const ArxModel*, long, std::size_t,

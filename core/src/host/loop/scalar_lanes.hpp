@@ -14,34 +14,20 @@
 
 #include <cstddef>
 #include <memory>
+#include <utility>
 
 namespace delaylab {
 
+// The lane object type of a plugin interface: what Interface::lanes() gives.
 template <class Interface>
-struct LanesOf;
-template <>
-struct LanesOf<Plant> {
-  using type = PlantLanes;
-};
-template <>
-struct LanesOf<Predictor> {
-  using type = PredictorLanes;
-};
-template <>
-struct LanesOf<Controller> {
-  using type = ControllerLanes;
-};
-template <>
-struct LanesOf<Disturbance> {
-  using type = DisturbanceLanes;
-};
+using LanesOf = typename decltype(std::declval<const Interface&>().lanes())::element_type;
 
 // lane_width instances of the plugin of `spec`, built as the grid builds it
 // (model: the design model, for a predictor or controller; samples: the
 // run's length), made as the first restart() asks. A controller's lanes
 // carry `predictions` (d + 1) ŷ and `extras` extra signals a lane.
 template <class Interface>
-std::unique_ptr<typename LanesOf<Interface>::type> scalar_lanes(const PluginSpec& spec, const ArxModel* model,
+std::unique_ptr<LanesOf<Interface>> scalar_lanes(const PluginSpec& spec, const ArxModel* model,
                                                                 long samples, std::size_t predictions = 0,
                                                                 std::size_t extras = 0);
 
