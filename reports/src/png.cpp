@@ -90,39 +90,56 @@ struct Band {
   bool failed = false;
 };
 
+// A thread's raw deflate stream and output buffer, kept from band to band
+// (reset, not made again): zlib's tables and a buffer the size of a band's
+// bound are fresh pages for the kernel to clear each time they are made.
+struct Deflater {
+  z_stream z{};
+  bool ready = false;
+  std::vector<unsigned char> out;
+  ~Deflater() {
+    if (ready) deflateEnd(&z);
+  }
+  bool start() {
+    if (ready) return deflateReset(&z) == Z_OK;
+    // zlib's fastest level with run-length matching, as plots of flat colour suit
+    return ready = deflateInit2(&z, Z_BEST_SPEED, Z_DEFLATED, -15, 8, Z_RLE) == Z_OK;
+  }
+};
+
 void deflate_band(const cv::Mat& image, int row0, int row1, bool last, Band& band) {
-  thread_local std::vector<unsigned char> rows;  // kept from band to band: fresh megabytes are new pages to clear
+  thread_local std::vector<unsigned char> rows;  // kept from band to band, as the Deflater
+  thread_local Deflater d;
   filter_rows(image, row0, row1, rows);
   band.size = rows.size();
   band.adler = adler32_z(adler32(0L, Z_NULL, 0), rows.data(), rows.size());
-  z_stream z{};
-  // zlib's fastest level with run-length matching, as plots of flat colour suit
-  if (deflateInit2(&z, Z_BEST_SPEED, Z_DEFLATED, -15, 8, Z_RLE) != Z_OK) {
+  if (!d.start()) {
     band.failed = true;
     return;
   }
-  band.deflated.resize(deflateBound(&z, static_cast<uLong>(rows.size())) + 64);
+  z_stream& z = d.z;
+  const std::size_t bound = deflateBound(&z, static_cast<uLong>(rows.size())) + 64;
+  if (d.out.size() < bound) d.out.resize(bound);
   z.next_in = rows.data();
   z.avail_in = static_cast<uInt>(rows.size());
   const int flush = last ? Z_FINISH : Z_SYNC_FLUSH;
   for (std::size_t done = 0;;) {
-    z.next_out = band.deflated.data() + done;
-    z.avail_out = static_cast<uInt>(band.deflated.size() - done);
+    z.next_out = d.out.data() + done;
+    z.avail_out = static_cast<uInt>(d.out.size() - done);
     const int status = deflate(&z, flush);
-    done = band.deflated.size() - z.avail_out;
+    done = d.out.size() - z.avail_out;
     if (status == Z_STREAM_ERROR) {
       band.failed = true;
-      break;
+      return;
     }
     // finished when all is in and zlib had room to spare (a flush that
     // filled the buffer may have more to write)
     if (last ? status == Z_STREAM_END : z.avail_in == 0 && z.avail_out > 0) {
-      band.deflated.resize(done);
-      break;
+      band.deflated.assign(d.out.begin(), d.out.begin() + static_cast<std::ptrdiff_t>(done));
+      return;
     }
-    band.deflated.resize(band.deflated.size() * 2);
+    d.out.resize(d.out.size() * 2);
   }
-  deflateEnd(&z);
 }
 
 }  // namespace
@@ -144,10 +161,14 @@ std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& p
       deflate_band(image, row0, std::min(image.rows, row0 + band_rows), b + 1 == bands, band[b]);
     });
   });
-  for (const Band& b : band)
+  std::size_t deflated = 0;
+  for (const Band& b : band) {
     if (b.failed) throw PlotError(plot_name, "PNG encoding failed: zlib could not compress the image");
+    deflated += b.deflated.size();
+  }
 
   std::vector<unsigned char> out = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  out.reserve(deflated + layout.size() + 1024);
   // IHDR: width, height, bit depth 8, colour type (0 grey, 2 RGB, 6 RGBA), deflate, adaptive filtering, no interlace
   std::vector<unsigned char> header;
   put32(header, static_cast<std::uint32_t>(image.cols));
@@ -166,6 +187,7 @@ std::vector<unsigned char> encode_png(const cv::Mat& image, const std::string& p
   // the zlib stream: its header (deflate, 32 KB window, fastest level), the
   // bands, and the Adler-32 of all the filtered bytes
   std::vector<unsigned char> stream = {0x78, 0x01};
+  stream.reserve(deflated + 6);
   uLong adler = band.front().adler;
   for (std::size_t b = 0; b < bands; ++b) {
     stream.insert(stream.end(), band[b].deflated.begin(), band[b].deflated.end());
