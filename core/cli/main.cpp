@@ -93,17 +93,14 @@ std::string nearest_option(const CLI::App& app, int argc, char** argv) {
   return {};
 }
 
-}  // namespace
-
-namespace {
-
 // A finished command's exit status, and the process's end: its outputs are
 // written and closed (a generation is committed before its command
 // returns), so nothing is left to do but give back memory and unload the
 // libraries, which the kernel does at once for a process that ends. Ending
-// here skips doing it one block and one library at a time (for W1, 3–4 ms,
-// mostly unmapping the plugins and OpenCV); stdout and stderr are flushed
-// first. Sanitizer builds end normally: their leak check runs at exit.
+// here skips the static destructors and unloading the report library and
+// OpenCV (for W1, under 1 ms of the 3–4 the process took after its last
+// file); stdout and stderr are flushed first. Sanitizer builds end normally:
+// their leak check runs at exit.
 int finished(int code) {
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
   return code;

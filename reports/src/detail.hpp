@@ -76,8 +76,9 @@ class Text {
   std::unique_ptr<FontFace> regular_, bold_;  // their caches change as they draw: the thread's own
   // Widths measured so far, by weight, size and text: fitting a figure's
   // texts measures the same strings again and again (each candidate size
-  // and wrapping, each layout pass), and every measurement shapes the text
-  // and loads its glyphs anew. The Text is the thread's own (get()).
+  // and wrapping, each layout pass), and each measurement walks the text's
+  // glyphs (their shapes and boxes are FontFace's caches). The Text is the
+  // thread's own (get()).
   mutable std::unordered_map<std::string, int> widths_;
 };
 

@@ -15,10 +15,8 @@
 #include <cstring>
 #include <cstdint>
 #include <fstream>
-#include <iterator>
 #include <string_view>
 #include <functional>
-#include <new>
 #include <thread>
 
 namespace delaylab::reports {
